@@ -1,0 +1,29 @@
+"""Attitude guidance after Basilisk's flight algorithms, as a numpy library.
+
+Modules, one concept each:
+
+* :mod:`guidance.kinematics`: MRP, DCM, PRV and Euler-parameter kinematics (Schaub and Junkins).
+* :mod:`guidance.messages`: ``AttRefMsg`` and ``AttGuidMsg``, Basilisk's guidance payloads.
+* :mod:`guidance.orbit_frames`: Hill and velocity orbit frames (``hill_point``, ``velocity_point``).
+* :mod:`guidance.tracking_error`: ``attitude_tracking_error`` of the body relative to a reference.
+* :mod:`guidance.opnav_point`: ``OpNavPoint``, camera pointing at an optical-navigation heading.
+* :mod:`guidance.orbit_axis_spin`: ``OrbitAxisSpin``, spin about an orbit-frame axis.
+
+Every function takes one spacecraft, ``(3,)``, or a batch, ``(N, 3)``.
+"""
+
+from guidance.messages import AttGuidMsg, AttRefMsg
+from guidance.opnav_point import OpNavPoint
+from guidance.orbit_axis_spin import OrbitAxisSpin
+from guidance.orbit_frames import hill_point, velocity_point
+from guidance.tracking_error import attitude_tracking_error
+
+__all__ = [
+    "AttGuidMsg",
+    "AttRefMsg",
+    "OpNavPoint",
+    "OrbitAxisSpin",
+    "attitude_tracking_error",
+    "hill_point",
+    "velocity_point",
+]

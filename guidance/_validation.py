@@ -1,0 +1,98 @@
+"""Input checks shared by the guidance, dynamics and env modules.
+
+Every public entry point turns user input into float64 arrays here, so that bad
+input fails early with a ``ValueError`` that names the argument and says what was
+expected, instead of a silent NaN or a crash deep inside a kernel.
+"""
+
+from __future__ import annotations
+
+import numbers
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = [
+    "as_vector3",
+    "as_matrix33",
+    "as_axis_index",
+    "as_finite_scalar",
+    "as_positive_scalar",
+    "as_nonnegative_scalar",
+]
+
+
+def _finite_or_raise(arr: NDArray[np.float64], name: str) -> None:
+    if not np.all(np.isfinite(arr)):
+        bad = np.argwhere(~np.isfinite(arr))[0]
+        where = f" at index {tuple(int(i) for i in bad)}" if arr.ndim else ""
+        raise ValueError(f"{name} must be finite, got a NaN or infinite value{where}.")
+
+
+def as_vector3(x: ArrayLike, name: str, *, batch: bool = True) -> NDArray[np.float64]:
+    """Return ``x`` as a float64 array of shape ``(3,)`` or, if ``batch``, ``(N, 3)``.
+
+    Raises ``ValueError`` naming ``name`` on a wrong shape or a non-finite entry.
+    """
+    try:
+        arr = np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be an array of numbers with shape (3,), got {x!r}.") from exc
+    ok = arr.shape == (3,) or (batch and arr.ndim == 2 and arr.shape[1] == 3)
+    if not ok:
+        expected = "(3,) or (N, 3)" if batch else "(3,)"
+        raise ValueError(f"{name} must have shape {expected}, got shape {arr.shape}.")
+    _finite_or_raise(arr, name)
+    return arr
+
+
+def as_matrix33(x: ArrayLike, name: str, *, batch: bool = True) -> NDArray[np.float64]:
+    """Return ``x`` as a float64 array of shape ``(3, 3)`` or, if ``batch``, ``(N, 3, 3)``."""
+    try:
+        arr = np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be a 3x3 array of numbers, got {x!r}.") from exc
+    ok = arr.shape == (3, 3) or (batch and arr.ndim == 3 and arr.shape[1:] == (3, 3))
+    if not ok:
+        expected = "(3, 3) or (N, 3, 3)" if batch else "(3, 3)"
+        raise ValueError(f"{name} must have shape {expected}, got shape {arr.shape}.")
+    _finite_or_raise(arr, name)
+    return arr
+
+
+def as_axis_index(x: object, name: str) -> int:
+    """Return ``x`` as an axis index in {0, 1, 2}; bools and non-integers are refused."""
+    if isinstance(x, bool) or not isinstance(x, numbers.Integral):
+        raise ValueError(f"{name} must be an integer axis index 0, 1 or 2, got {x!r}.")
+    if not 0 <= int(x) <= 2:
+        raise ValueError(f"{name} must be an axis index 0, 1 or 2, got {int(x)}.")
+    return int(x)
+
+
+def as_finite_scalar(x: object, name: str) -> float:
+    """Return ``x`` as a finite Python float."""
+    if isinstance(x, bool):
+        raise ValueError(f"{name} must be a real number, got {x!r}.")
+    try:
+        value = float(x)  # type: ignore[arg-type]
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be a real number, got {x!r}.") from exc
+    if not np.isfinite(value):
+        raise ValueError(f"{name} must be finite, got {value}.")
+    return value
+
+
+def as_positive_scalar(x: object, name: str) -> float:
+    """Return ``x`` as a finite float > 0."""
+    value = as_finite_scalar(x, name)
+    if value <= 0.0:
+        raise ValueError(f"{name} must be positive, got {value}.")
+    return value
+
+
+def as_nonnegative_scalar(x: object, name: str) -> float:
+    """Return ``x`` as a finite float >= 0."""
+    value = as_finite_scalar(x, name)
+    if value < 0.0:
+        raise ValueError(f"{name} must be non-negative, got {value}.")
+    return value

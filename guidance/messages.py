@@ -1,0 +1,102 @@
+"""Guidance messages, mirroring Basilisk's ``AttRefMsgPayload`` and ``AttGuidMsgPayload``.
+
+Each field is a float64 array of shape ``(3,)`` for one spacecraft or ``(N, 3)``
+for a batch of ``N``; all fields of one message share that shape. Construction
+converts and checks the fields (``ValueError`` on wrong shapes or non-finite
+values), so a message that exists is well formed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from guidance._validation import as_vector3
+
+__all__ = ["AttRefMsg", "AttGuidMsg"]
+
+Array = NDArray[np.float64]
+
+
+class _Message:
+    """Shared construction checks and batch helpers of the message dataclasses."""
+
+    def __post_init__(self) -> None:
+        shape = None
+        for f in fields(self):  # type: ignore[arg-type]
+            arr = as_vector3(getattr(self, f.name), f"{type(self).__name__}.{f.name}")
+            if shape is None:
+                shape = arr.shape
+            elif arr.shape != shape:
+                raise ValueError(
+                    f"{type(self).__name__}.{f.name} has shape {arr.shape} but the other fields "
+                    f"have shape {shape}; all fields must be (3,) or all (N, 3) with the same N."
+                )
+            object.__setattr__(self, f.name, arr)
+
+    @classmethod
+    def _trusted(cls, *arrays: Array):  # noqa: ANN206
+        """Build from float64 arrays already checked by the caller (skips the checks)."""
+        msg = object.__new__(cls)
+        for f, arr in zip(fields(cls), arrays, strict=True):  # type: ignore[arg-type]
+            object.__setattr__(msg, f.name, arr)
+        return msg
+
+    @property
+    def batch_size(self) -> int | None:
+        """``N`` for a batched message, ``None`` for a single one."""
+        first = getattr(self, fields(self)[0].name)  # type: ignore[arg-type]
+        return None if first.ndim == 1 else first.shape[0]
+
+    def __getitem__(self, index: int | slice | ArrayLike):  # noqa: ANN204
+        """Select spacecraft of a batched message (``msg[i]``, ``msg[mask]``)."""
+        if self.batch_size is None:
+            raise TypeError(f"{type(self).__name__} holds one spacecraft and cannot be indexed.")
+        return type(self)(*(getattr(self, f.name)[index] for f in fields(self)))  # type: ignore[arg-type]
+
+    def copy(self):  # noqa: ANN201
+        """A deep copy (the arrays are copied)."""
+        return type(self)(*(getattr(self, f.name).copy() for f in fields(self)))  # type: ignore[arg-type]
+
+    def allclose(self, other: _Message, atol: float = 1e-12, rtol: float = 0.0) -> bool:
+        """Field-wise ``np.allclose`` against another message of the same type."""
+        if type(other) is not type(self):
+            return False
+        return all(
+            np.allclose(getattr(self, f.name), getattr(other, f.name), atol=atol, rtol=rtol)
+            for f in fields(self)  # type: ignore[arg-type]
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class AttRefMsg(_Message):
+    """Attitude reference of a frame R relative to the inertial frame N.
+
+    Attributes:
+        sigma_RN: MRP of R relative to N [-].
+        omega_RN_N: angular velocity of R relative to N, N components [rad/s].
+        domega_RN_N: inertial derivative of ``omega_RN``, N components [rad/s^2].
+    """
+
+    sigma_RN: Array
+    omega_RN_N: Array
+    domega_RN_N: Array
+
+
+@dataclass(frozen=True, eq=False)
+class AttGuidMsg(_Message):
+    """Attitude tracking error of the body frame B relative to a reference frame R.
+
+    Attributes:
+        sigma_BR: MRP of B relative to R, ``|sigma_BR| <= 1`` [-].
+        omega_BR_B: angular velocity of B relative to R, B components [rad/s].
+        omega_RN_B: angular velocity of R relative to N, B components [rad/s].
+        domega_RN_B: inertial derivative of ``omega_RN``, B components [rad/s^2].
+    """
+
+    sigma_BR: Array
+    omega_BR_B: Array
+    omega_RN_B: Array
+    domega_RN_B: Array

@@ -1,0 +1,196 @@
+"""opNavPoint: point a body-fixed camera axis at a planet heading measured by optical navigation.
+
+Specification: AVS Lab memo *Basilisk-opNavPoint* (T. Teil), sections 1.2.1 to 1.2.3.
+All vectors are in body components B. With the commanded camera axis ``h_c``
+(unit vector) and the measured heading ``h`` from the spacecraft to the target
+(any length):
+
+* Heading available (1.2.1): ``Phi = arccos(h . h_c / |h|)`` [rad],
+  ``e_hat = (h x h_c)/|h x h_c|``, ``sigma_BR = tan(Phi/4) e_hat``,
+  ``omega_RN_B = h_hat * opnav_axis_spin_rate``, ``omega_BR_B = omega_BN_B - omega_RN_B``,
+  ``domega_RN_B = 0``.
+* No heading (1.2.2): ``sigma_BR = 0``, ``omega_RN_B`` = the body-fixed search rate
+  ``omega_RN_B`` parameter, ``omega_BR_B = omega_BN_B - omega_RN_B``, ``domega_RN_B = 0``.
+* Collinear (1.2.3): ``Phi < small_angle`` gives ``sigma_BR = 0``; ``pi - Phi < small_angle``
+  uses the fixed eigen-axis ``e_180 = (h_c x b_1)/|h_c x b_1|``, or ``h_c x b_2`` where
+  ``|h_c x b_1| < 0.1`` (Basilisk's threshold), computed once at construction.
+
+The reference R implied here satisfies ``[BR] h_c = h_hat``: in the reference
+attitude the camera axis lies on the heading, reached by the smallest rotation.
+
+Decisions where the memo is ambiguous or silent:
+
+* Section 1.2.2 says "if Phi is less than minUnitMag"; the parameter is a minimum
+  norm, so the test is ``|h| < min_unit_mag`` (the memo's typo).
+* A zero-length heading carries no direction: it is treated as "no heading"
+  even when ``min_unit_mag`` is 0, rather than producing NaN.
+* Exact anti-alignment with ``small_angle = 0`` leaves ``h x h_c = 0``; Basilisk then
+  reports a zero attitude error for a 180 deg pointing error. Here any heading
+  whose cross product vanishes uses ``e_180`` if ``Phi > 90 deg`` (error 180 deg)
+  and zero error otherwise, so the reported error angle is always ``Phi``.
+* ``arccos`` is evaluated on the dot product clipped to [-1, 1].
+
+Options beyond the memo, after Basilisk's current module, whose defaults
+reproduce the memo exactly:
+
+* ``sigma_CB``: the camera frame C relative to B. ``opnav_heading`` is then given in
+  C components (Basilisk's ``alignAxis_C``) and :meth:`OpNavPoint.update_camera`
+  takes the measurement in C components.
+* ``valid``: a per-measurement validity flag; an invalid measurement is "no heading".
+* ``time_out`` [s]: after a valid measurement, the heading is held in the inertial
+  frame N; while no valid heading arrives and ``time - t_last < time_out``, the
+  held heading rotated into the current body frame, ``[BN(sigma_BN)] h_N``, is used.
+  ``update`` then needs ``sigma_BN`` and ``time``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from guidance._validation import as_finite_scalar, as_nonnegative_scalar, as_vector3
+from guidance.kinematics import _mrp_to_dcm
+from guidance.messages import AttGuidMsg
+
+__all__ = ["OpNavPoint"]
+
+Array = NDArray[np.float64]
+
+# |h_c x b_1| below this selects b_2 for the 180 deg eigen-axis (Basilisk's value).
+_E180_SWITCH = 0.1
+
+
+def _eigen_axis_180(h_c: Array) -> Array:
+    """Eigen-axis for a 180 deg pointing error, orthogonal to ``h_c`` (memo eqs. 8, 9)."""
+    e = np.cross(h_c, np.array([1.0, 0.0, 0.0]))
+    if np.linalg.norm(e) < _E180_SWITCH:
+        e = np.cross(h_c, np.array([0.0, 1.0, 0.0]))
+    return e / np.linalg.norm(e)
+
+
+def _opnav_error(
+    h_B: Array, omega_BN_B: Array, available: Array, h_c: Array, e_180: Array,
+    small_angle: float, search_rate_B: Array, spin_rate: float,
+) -> tuple[Array, Array, Array, Array]:
+    """Kernel on checked arrays; ``available`` is a bool array of shape ``h_B.shape[:-1]``."""
+    hn = np.linalg.norm(h_B, axis=-1)
+    h_hat = h_B / np.where(hn > 0.0, hn, 1.0)[..., None]
+    phi = np.arccos(np.clip(np.einsum("...i,i->...", h_hat, h_c), -1.0, 1.0))
+    cross = np.cross(h_hat, h_c)
+    cn = np.linalg.norm(cross, axis=-1)
+    degenerate = cn == 0.0
+    e_hat = cross / np.where(degenerate, 1.0, cn)[..., None]
+    use_180 = (np.pi - phi < small_angle) | (degenerate & (phi > 0.5 * np.pi))
+    e_hat = np.where(use_180[..., None], e_180, e_hat)
+    zero_error = ~available | ((phi < small_angle) | (degenerate & (phi <= 0.5 * np.pi))) & ~use_180
+    sigma_BR = np.where(zero_error[..., None], 0.0, np.tan(phi / 4.0)[..., None] * e_hat)
+    omega_RN_B = np.where(available[..., None], spin_rate * h_hat, search_rate_B)
+    return sigma_BR, omega_BN_B - omega_RN_B, omega_RN_B, np.zeros_like(omega_RN_B)
+
+
+class OpNavPoint:
+    """Attitude guidance that points the camera axis ``opnav_heading`` at a measured heading.
+
+    Args:
+        opnav_heading: commanded camera axis ``h_c`` (B components, or C components
+            when ``sigma_CB`` is given); normalised here, must not be zero.
+        min_unit_mag: minimum norm of the measured heading for it to count [same
+            unit as the heading]; below it the search mode is used.
+        small_angle: angle within which ``h`` and ``h_c`` count as collinear [rad].
+        omega_RN_B: body-fixed search rate used when no heading is available [rad/s].
+        opnav_axis_spin_rate: spin rate about the unit heading when one is available [rad/s].
+        sigma_CB: MRP of the camera frame C relative to B; ``None`` for C = B.
+        time_out: how long a valid heading is held in the inertial frame when
+            measurements stop [s]; 0 (default) holds nothing, as in the memo.
+    """
+
+    def __init__(
+        self,
+        opnav_heading: ArrayLike,
+        min_unit_mag: float = 0.0,
+        small_angle: float = 0.0,
+        omega_RN_B: ArrayLike = (0.0, 0.0, 0.0),
+        opnav_axis_spin_rate: float = 0.0,
+        sigma_CB: ArrayLike | None = None,
+        time_out: float = 0.0,
+    ) -> None:
+        h_c = as_vector3(opnav_heading, "opnav_heading", batch=False)
+        norm = np.linalg.norm(h_c)
+        if norm == 0.0:
+            raise ValueError("opnav_heading must be a non-zero vector (the camera axis to point at the target).")
+        self.CB: Array = np.eye(3) if sigma_CB is None else _mrp_to_dcm(as_vector3(sigma_CB, "sigma_CB", batch=False))
+        self.h_c_B: Array = self.CB.T @ (h_c / norm)
+        self.e_180_B: Array = _eigen_axis_180(self.h_c_B)
+        self.min_unit_mag = as_nonnegative_scalar(min_unit_mag, "min_unit_mag")
+        self.small_angle = as_nonnegative_scalar(small_angle, "small_angle")
+        self.omega_RN_B = as_vector3(omega_RN_B, "omega_RN_B", batch=False).copy()
+        self.opnav_axis_spin_rate = as_finite_scalar(opnav_axis_spin_rate, "opnav_axis_spin_rate")
+        self.time_out = as_nonnegative_scalar(time_out, "time_out")
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget any held heading (call at the start of an episode)."""
+        self._held_N: Array | None = None
+        self._held_time: Array | None = None
+
+    def update(
+        self,
+        r_B: ArrayLike,
+        omega_BN_B: ArrayLike,
+        *,
+        valid: bool | ArrayLike = True,
+        sigma_BN: ArrayLike | None = None,
+        time: float | None = None,
+    ) -> AttGuidMsg:
+        """Guidance from one heading measurement.
+
+        Args:
+            r_B: measured heading from the spacecraft to the target, B components,
+                any length; ``(3,)`` or ``(N, 3)``.
+            omega_BN_B: body angular velocity, B components [rad/s], same shape.
+            valid: whether each measurement is valid (bool or ``(N,)`` bools).
+            sigma_BN: body attitude MRP; needed only when ``time_out > 0``.
+            time: simulation time [s]; needed only when ``time_out > 0``.
+
+        Returns:
+            ``AttGuidMsg(sigma_BR, omega_BR_B, omega_RN_B, domega_RN_B)``.
+        """
+        h = as_vector3(r_B, "r_B")
+        omega = as_vector3(omega_BN_B, "omega_BN_B")
+        if h.shape != omega.shape:
+            raise ValueError(f"r_B has shape {h.shape} but omega_BN_B has shape {omega.shape}; they must match.")
+        ok = np.asarray(valid)
+        if ok.dtype != np.bool_ or ok.shape not in ((), h.shape[:-1]):
+            raise ValueError(f"valid must be a bool or a bool array of shape {h.shape[:-1]}, got {valid!r}.")
+        hn = np.linalg.norm(h, axis=-1)
+        available = np.broadcast_to(ok, hn.shape) & (hn > 0.0) & (hn >= self.min_unit_mag)
+        if self.time_out > 0.0:
+            h, available = self._hold(h, available, sigma_BN, time)
+        out = _opnav_error(h, omega, available, self.h_c_B, self.e_180_B, self.small_angle,
+                           self.omega_RN_B, self.opnav_axis_spin_rate)
+        return AttGuidMsg._trusted(*out)
+
+    def update_camera(self, r_C: ArrayLike, omega_BN_B: ArrayLike, **kwargs: object) -> AttGuidMsg:
+        """As :meth:`update`, with the measured heading ``r_C`` in camera components."""
+        return self.update(np.einsum("ji,...j->...i", self.CB, as_vector3(r_C, "r_C")), omega_BN_B, **kwargs)  # type: ignore[arg-type]
+
+    def _hold(self, h: Array, available: Array, sigma_BN: ArrayLike | None, time: float | None) -> tuple[Array, Array]:
+        """Store valid headings in N; substitute the held heading where one is missing but recent."""
+        if sigma_BN is None or time is None:
+            raise ValueError("with time_out > 0, update() needs sigma_BN and time to hold the heading in the inertial frame.")
+        BN = _mrp_to_dcm(as_vector3(sigma_BN, "sigma_BN"))
+        if BN.shape[:-2] != h.shape[:-1]:
+            raise ValueError(f"sigma_BN has shape {BN.shape[:-2] + (3,)} but r_B has shape {h.shape}; they must match.")
+        t = as_finite_scalar(time, "time")
+        if self._held_N is None or self._held_N.shape != h.shape:
+            self._held_N = np.zeros_like(h)
+            self._held_time = np.full(h.shape[:-1], -np.inf)
+        assert self._held_time is not None
+        if np.any(t < self._held_time):
+            raise ValueError(f"time went backwards ({t} s is before the last measurement); call reset() between episodes.")
+        h_N = np.einsum("...ji,...j->...i", BN, h)
+        self._held_N = np.where(available[..., None], h_N, self._held_N)
+        self._held_time = np.where(available, t, self._held_time)
+        recent = ~available & (t - self._held_time < self.time_out)
+        h_held = np.einsum("...ij,...j->...i", BN, self._held_N)
+        return np.where(recent[..., None], h_held, h), available | recent

@@ -1,0 +1,150 @@
+"""Orbit frames that feed orbitAxisSpin: Hill frame H and velocity frame V.
+
+Both are computed from the spacecraft position and velocity relative to the
+celestial body P, ``r = r_BN_N - r_PN_N`` [m] and ``v = v_BN_N - v_PN_N`` [m/s],
+in inertial components:
+
+* Hill frame H = {i_r, i_theta, i_h}: ``i_r = r/|r|``, ``i_h = (r x v)/|r x v|``,
+  ``i_theta = i_h x i_r``.
+* Velocity frame V = {i_n, i_v, i_h}: ``i_v = v/|v|``, ``i_h`` as above,
+  ``i_n = i_v x i_h``.
+
+Rows of ``[HN]`` (``[VN]``) are these base vectors in N components.
+
+Rates (Schaub and Junkins, ch. 9), valid for two-body motion, in which the orbit
+plane is inertially fixed and both frames turn about ``i_h`` only. With the true
+anomaly rate ``f' = |h|/|r|^2`` [rad/s] and ``f'' = -2 (v . r)/|r|^2 f'`` [rad/s^2]:
+
+* Hill: ``omega_HN = f' i_h``, ``domega_HN = f'' i_h``.
+* Velocity: the flight-path angle ``gamma`` obeys ``tan(gamma) = e sin f / (1 + e cos f)``
+  and ``omega_VN = (f' - gamma') i_h = f' g i_h`` with
+  ``g = (1 + e cos f) / (1 + e^2 + 2 e cos f)``, so
+  ``domega_VN = (f'' g + f'^2 dg/df) i_h``, ``dg/df = e sin f (1 - e^2) / (1 + e^2 + 2 e cos f)^2``.
+  ``e cos f = p/|r| - 1`` and ``e sin f = (r . v) |h| / (mu |r|)`` (``p = |h|^2/mu``) are
+  used directly, so that no orbital elements, and no singularity at ``e = 0``, appear.
+
+These are the formulas of Basilisk's hillPoint and velocityPoint, against which
+the tests compare. A spacecraft at the body's centre (``r = 0``) or moving along
+its radius (``r x v = 0``) has no orbit frame: that input is refused.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from guidance._validation import as_positive_scalar, as_vector3
+from guidance.kinematics import _dcm_to_mrp
+from guidance.messages import AttRefMsg
+
+__all__ = ["hill_point", "velocity_point"]
+
+Array = NDArray[np.float64]
+
+# |r x v| below this fraction of |r| |v| means position and velocity are parallel.
+_PARALLEL_TOL = 1e-10
+
+
+def _relative_state(r_BN_N: ArrayLike, v_BN_N: ArrayLike, r_PN_N: ArrayLike | None, v_PN_N: ArrayLike | None) -> tuple[Array, Array]:
+    """Checked position and velocity of the spacecraft relative to the celestial body."""
+    r = as_vector3(r_BN_N, "r_BN_N")
+    v = as_vector3(v_BN_N, "v_BN_N")
+    if r.shape != v.shape:
+        raise ValueError(f"r_BN_N has shape {r.shape} but v_BN_N has shape {v.shape}; they must match.")
+    if r_PN_N is not None:
+        r = r - as_vector3(r_PN_N, "r_PN_N")
+    if v_PN_N is not None:
+        v = v - as_vector3(v_PN_N, "v_PN_N")
+    rn = np.linalg.norm(r, axis=-1)
+    hn = np.linalg.norm(np.cross(r, v), axis=-1)
+    vn = np.linalg.norm(v, axis=-1)
+    if np.any(rn == 0.0):
+        raise ValueError("r_BN_N - r_PN_N is zero: the spacecraft is at the centre of the celestial body, which has no orbit frame.")
+    if np.any(hn <= _PARALLEL_TOL * rn * vn) or np.any(vn == 0.0):
+        raise ValueError(
+            "the relative position and velocity are parallel (or the velocity is zero): "
+            "the orbit normal r x v is undefined. Give a state with a tangential velocity."
+        )
+    return r, v
+
+
+def _orbit_rates(r: Array, v: Array) -> tuple[Array, Array, Array, Array]:
+    """Orbit normal ``i_h``, ``|h|`` [m^2/s], true anomaly rate ``f'`` [rad/s] and ``f''`` [rad/s^2]."""
+    h = np.cross(r, v)
+    hn = np.linalg.norm(h, axis=-1)
+    r2 = np.einsum("...i,...i->...", r, r)
+    df = hn / r2
+    ddf = -2.0 * np.einsum("...i,...i->...", v, r) / r2 * df
+    return h / hn[..., None], hn, df, ddf
+
+
+def _hill_frame(r: Array, v: Array) -> tuple[Array, Array, Array]:
+    """Kernel: ``[HN]``, ``omega_HN_N``, ``domega_HN_N`` from checked relative r, v."""
+    i_h, _, df, ddf = _orbit_rates(r, v)
+    i_r = r / np.linalg.norm(r, axis=-1)[..., None]
+    i_theta = np.cross(i_h, i_r)
+    HN = np.stack([i_r, i_theta, i_h], axis=-2)
+    return HN, df[..., None] * i_h, ddf[..., None] * i_h
+
+
+def _velocity_frame(r: Array, v: Array, mu: float) -> tuple[Array, Array, Array]:
+    """Kernel: ``[VN]``, ``omega_VN_N``, ``domega_VN_N`` from checked relative r, v and mu [m^3/s^2]."""
+    i_h, hn, df, ddf = _orbit_rates(r, v)
+    rn = np.linalg.norm(r, axis=-1)
+    i_v = v / np.linalg.norm(v, axis=-1)[..., None]
+    i_n = np.cross(i_v, i_h)
+    VN = np.stack([i_n, i_v, i_h], axis=-2)
+    e_cos_f = hn * hn / (mu * rn) - 1.0
+    e_sin_f = np.einsum("...i,...i->...", r, v) * hn / (mu * rn)
+    e2 = e_cos_f**2 + e_sin_f**2
+    denom = 1.0 + e2 + 2.0 * e_cos_f
+    g = (1.0 + e_cos_f) / denom
+    dg_df = e_sin_f * (1.0 - e2) / denom**2
+    rate = df * g
+    accel = ddf * g + df * df * dg_df
+    return VN, rate[..., None] * i_h, accel[..., None] * i_h
+
+
+def hill_point(
+    r_BN_N: ArrayLike,
+    v_BN_N: ArrayLike,
+    r_PN_N: ArrayLike | None = None,
+    v_PN_N: ArrayLike | None = None,
+) -> AttRefMsg:
+    """Attitude reference of the Hill frame H = {i_r, i_theta, i_h}.
+
+    Args:
+        r_BN_N: spacecraft inertial position [m], ``(3,)`` or ``(N, 3)``.
+        v_BN_N: spacecraft inertial velocity [m/s], same shape.
+        r_PN_N: celestial body inertial position [m]; ``None`` for the origin.
+        v_PN_N: celestial body inertial velocity [m/s]; ``None`` for zero.
+
+    Returns:
+        ``AttRefMsg(sigma_RN, omega_RN_N, domega_RN_N)`` with R = H.
+    """
+    HN, omega, domega = _hill_frame(*_relative_state(r_BN_N, v_BN_N, r_PN_N, v_PN_N))
+    return AttRefMsg._trusted(_dcm_to_mrp(HN), omega, domega)
+
+
+def velocity_point(
+    r_BN_N: ArrayLike,
+    v_BN_N: ArrayLike,
+    mu: float,
+    r_PN_N: ArrayLike | None = None,
+    v_PN_N: ArrayLike | None = None,
+) -> AttRefMsg:
+    """Attitude reference of the velocity frame V = {i_n, i_v, i_h}.
+
+    Args:
+        r_BN_N: spacecraft inertial position [m], ``(3,)`` or ``(N, 3)``.
+        v_BN_N: spacecraft inertial velocity [m/s], same shape.
+        mu: gravitational parameter of the celestial body [m^3/s^2], > 0.
+        r_PN_N: celestial body inertial position [m]; ``None`` for the origin.
+        v_PN_N: celestial body inertial velocity [m/s]; ``None`` for zero.
+
+    Returns:
+        ``AttRefMsg(sigma_RN, omega_RN_N, domega_RN_N)`` with R = V.
+    """
+    mu = as_positive_scalar(mu, "mu")
+    VN, omega, domega = _velocity_frame(*_relative_state(r_BN_N, v_BN_N, r_PN_N, v_PN_N), mu)
+    return AttRefMsg._trusted(_dcm_to_mrp(VN), omega, domega)
