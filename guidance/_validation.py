@@ -13,12 +13,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
-    "as_vector3",
-    "as_matrix33",
     "as_axis_index",
     "as_finite_scalar",
-    "as_positive_scalar",
+    "as_matrix33",
     "as_nonnegative_scalar",
+    "as_positive_scalar",
+    "as_vector3",
 ]
 
 

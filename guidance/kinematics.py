@@ -30,19 +30,19 @@ from numpy.typing import ArrayLike, NDArray
 from guidance._validation import as_axis_index, as_matrix33, as_vector3
 
 __all__ = [
-    "tilde",
     "Mi",
-    "mrp_to_dcm",
-    "dcm_to_mrp",
-    "dcm_to_ep",
-    "prv_to_dcm",
-    "dcm_to_prv",
-    "mrp_shadow",
     "compose_mrp",
-    "relative_mrp",
+    "dcm_to_ep",
+    "dcm_to_mrp",
+    "dcm_to_prv",
     "mrp_b_matrix",
-    "mrp_rate",
     "mrp_principal_angle",
+    "mrp_rate",
+    "mrp_shadow",
+    "mrp_to_dcm",
+    "prv_to_dcm",
+    "relative_mrp",
+    "tilde",
 ]
 
 Array = NDArray[np.float64]
@@ -56,7 +56,7 @@ _COMPOSE_SWITCH = 0.1
 
 # --------------------------------------------------------------------------- kernels
 def _tilde(v: Array) -> Array:
-    out = np.zeros(v.shape[:-1] + (3, 3))
+    out = np.zeros((*v.shape[:-1], 3, 3))
     x, y, z = v[..., 0], v[..., 1], v[..., 2]
     out[..., 0, 1] = -z
     out[..., 0, 2] = y
@@ -69,7 +69,7 @@ def _tilde(v: Array) -> Array:
 
 def _Mi(theta: Array, axis: int) -> Array:
     c, s = np.cos(theta), np.sin(theta)
-    out = np.zeros(np.shape(theta) + (3, 3))
+    out = np.zeros((*np.shape(theta), 3, 3))
     i, j = (axis + 1) % 3, (axis + 2) % 3
     out[..., axis, axis] = 1.0
     out[..., i, i] = c

@@ -15,7 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from guidance._validation import as_vector3
 
-__all__ = ["AttRefMsg", "AttGuidMsg"]
+__all__ = ["AttGuidMsg", "AttRefMsg"]
 
 Array = NDArray[np.float64]
 
@@ -37,7 +37,7 @@ class _Message:
             object.__setattr__(self, f.name, arr)
 
     @classmethod
-    def _trusted(cls, *arrays: Array):  # noqa: ANN206
+    def _trusted(cls, *arrays: Array):
         """Build from float64 arrays already checked by the caller (skips the checks)."""
         msg = object.__new__(cls)
         for f, arr in zip(fields(cls), arrays, strict=True):  # type: ignore[arg-type]
@@ -50,13 +50,13 @@ class _Message:
         first = getattr(self, fields(self)[0].name)  # type: ignore[arg-type]
         return None if first.ndim == 1 else first.shape[0]
 
-    def __getitem__(self, index: int | slice | ArrayLike):  # noqa: ANN204
+    def __getitem__(self, index: int | slice | ArrayLike):
         """Select spacecraft of a batched message (``msg[i]``, ``msg[mask]``)."""
         if self.batch_size is None:
             raise TypeError(f"{type(self).__name__} holds one spacecraft and cannot be indexed.")
         return type(self)(*(getattr(self, f.name)[index] for f in fields(self)))  # type: ignore[arg-type]
 
-    def copy(self):  # noqa: ANN201
+    def copy(self):
         """A deep copy (the arrays are copied)."""
         return type(self)(*(getattr(self, f.name).copy() for f in fields(self)))  # type: ignore[arg-type]
 

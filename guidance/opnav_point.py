@@ -69,8 +69,14 @@ def _eigen_axis_180(h_c: Array) -> Array:
 
 
 def _opnav_error(
-    h_B: Array, omega_BN_B: Array, available: Array, h_c: Array, e_180: Array,
-    small_angle: float, search_rate_B: Array, spin_rate: float,
+    h_B: Array,
+    omega_BN_B: Array,
+    available: Array,
+    h_c: Array,
+    e_180: Array,
+    small_angle: float,
+    search_rate_B: Array,
+    spin_rate: float,
 ) -> tuple[Array, Array, Array, Array]:
     """Kernel on checked arrays; ``available`` is a bool array of shape ``h_B.shape[:-1]``."""
     hn = np.linalg.norm(h_B, axis=-1)
@@ -166,8 +172,7 @@ class OpNavPoint:
         available = np.broadcast_to(ok, hn.shape) & (hn > 0.0) & (hn >= self.min_unit_mag)
         if self.time_out > 0.0:
             h, available = self._hold(h, available, sigma_BN, time)
-        out = _opnav_error(h, omega, available, self.h_c_B, self.e_180_B, self.small_angle,
-                           self.omega_RN_B, self.opnav_axis_spin_rate)
+        out = _opnav_error(h, omega, available, self.h_c_B, self.e_180_B, self.small_angle, self.omega_RN_B, self.opnav_axis_spin_rate)
         return AttGuidMsg._trusted(*out)
 
     def update_camera(self, r_C: ArrayLike, omega_BN_B: ArrayLike, **kwargs: object) -> AttGuidMsg:
@@ -180,7 +185,7 @@ class OpNavPoint:
             raise ValueError("with time_out > 0, update() needs sigma_BN and time to hold the heading in the inertial frame.")
         BN = _mrp_to_dcm(as_vector3(sigma_BN, "sigma_BN"))
         if BN.shape[:-2] != h.shape[:-1]:
-            raise ValueError(f"sigma_BN has shape {BN.shape[:-2] + (3,)} but r_B has shape {h.shape}; they must match.")
+            raise ValueError(f"sigma_BN has shape {(*BN.shape[:-2], 3)} but r_B has shape {h.shape}; they must match.")
         t = as_finite_scalar(time, "time")
         if self._held_N is None or self._held_N.shape != h.shape:
             self._held_N = np.zeros_like(h)

@@ -57,8 +57,9 @@ def _row_map(o_spin: int, b_spin: int) -> Array:
     return idx
 
 
-def _spun_reference(sigma_R0N: Array, omega_R0N_N: Array, domega_R0N_N: Array, phi: Array,
-                    o_spin: int, b_spin: int, omega_spin: float) -> tuple[Array, Array, Array]:
+def _spun_reference(
+    sigma_R0N: Array, omega_R0N_N: Array, domega_R0N_N: Array, phi: Array, o_spin: int, b_spin: int, omega_spin: float
+) -> tuple[Array, Array, Array]:
     """Kernel: ``(sigma_RN, omega_RN_N, domega_RN_N)`` at spin angle ``phi`` [rad]."""
     R0N = _mrp_to_dcm(sigma_R0N)
     SN = _Mi(phi, o_spin) @ R0N
@@ -151,10 +152,9 @@ class OrbitAxisSpin:
         if self._phi is None:
             raise RuntimeError("OrbitAxisSpin.reset(sigma_BN, ref0) must be called before update().")
         dt = as_nonnegative_scalar(dt, "dt")
-        self._check_ref(ref0, self._phi.shape + (3,))
+        self._check_ref(ref0, (*self._phi.shape, 3))
         self._phi = self._phi + self.omega_spin * dt
-        out = _spun_reference(ref0.sigma_RN, ref0.omega_RN_N, ref0.domega_RN_N, self._phi,
-                              self.o_spin, self.b_spin, self.omega_spin)
+        out = _spun_reference(ref0.sigma_RN, ref0.omega_RN_N, ref0.domega_RN_N, self._phi, self.o_spin, self.b_spin, self.omega_spin)
         return AttRefMsg._trusted(*out)
 
     @staticmethod

@@ -25,7 +25,9 @@ __all__ = ["attitude_tracking_error"]
 Array = NDArray[np.float64]
 
 
-def _tracking_error(sigma_BN: Array, omega_BN_B: Array, sigma_RN: Array, omega_RN_N: Array, domega_RN_N: Array) -> tuple[Array, Array, Array, Array]:
+def _tracking_error(
+    sigma_BN: Array, omega_BN_B: Array, sigma_RN: Array, omega_RN_N: Array, domega_RN_N: Array
+) -> tuple[Array, Array, Array, Array]:
     """Kernel on checked arrays: ``(sigma_BR, omega_BR_B, omega_RN_B, domega_RN_B)``."""
     BN = _mrp_to_dcm(sigma_BN)
     omega_RN_B = np.einsum("...ij,...j->...i", BN, omega_RN_N)
