@@ -55,6 +55,20 @@ _COMPOSE_SWITCH = 0.1
 
 
 # --------------------------------------------------------------------------- kernels
+def _cross(a: Array, b: Array) -> Array:
+    """``a x b`` over the last axis, written out (``np.cross`` costs ~20 us of overhead per call)."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
+
+
+def _dot(a: Array, b: Array) -> Array:
+    """``a . b`` over the last axis."""
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+
+
 def _tilde(v: Array) -> Array:
     out = np.zeros((*v.shape[:-1], 3, 3))
     x, y, z = v[..., 0], v[..., 1], v[..., 2]
@@ -144,7 +158,7 @@ def _dcm_to_prv(C: Array) -> Array:
 
 
 def _mrp_shadow(sigma: Array) -> Array:
-    s2 = np.einsum("...i,...i->...", sigma, sigma)[..., None]
+    s2 = _dot(sigma, sigma)[..., None]
     return np.where(s2 > 1.0, -sigma / np.where(s2 > 1.0, s2, 1.0), sigma)
 
 
@@ -159,7 +173,7 @@ def _compose_mrp(sigma_FB: Array, sigma_BN: Array) -> Array:
         q1q1 = np.einsum("...i,...i->...", q1, q1)
         den = 1.0 + q1q1 * np.einsum("...i,...i->...", q2, q2) - 2.0 * np.einsum("...i,...i->...", q1, q2)
     q2q2 = np.einsum("...i,...i->...", q2, q2)
-    num = (1.0 - q1q1)[..., None] * q2 + (1.0 - q2q2)[..., None] * q1 - 2.0 * np.cross(q2, q1)
+    num = (1.0 - q1q1)[..., None] * q2 + (1.0 - q2q2)[..., None] * q1 - 2.0 * _cross(q2, q1)
     return _mrp_shadow(num / den[..., None])
 
 
@@ -175,9 +189,9 @@ def _mrp_b_matrix(sigma: Array) -> Array:
 
 def _mrp_rate(sigma: Array, omega: Array) -> Array:
     """d(sigma)/dt = 1/4 [B(sigma)] omega, written without forming [B]."""
-    s2 = np.einsum("...i,...i->...", sigma, sigma)[..., None]
-    sw = np.einsum("...i,...i->...", sigma, omega)[..., None]
-    return 0.25 * ((1.0 - s2) * omega + 2.0 * np.cross(sigma, omega) + 2.0 * sw * sigma)
+    s2 = _dot(sigma, sigma)[..., None]
+    sw = _dot(sigma, omega)[..., None]
+    return 0.25 * ((1.0 - s2) * omega + 2.0 * _cross(sigma, omega) + 2.0 * sw * sigma)
 
 
 def _mrp_principal_angle(sigma: Array) -> Array:

@@ -40,7 +40,22 @@ reproduce the memo exactly:
 * ``time_out`` [s]: after a valid measurement, the heading is held in the inertial
   frame N; while no valid heading arrives and ``time - t_last < time_out``, the
   held heading rotated into the current body frame, ``[BN(sigma_BN)] h_N``, is used.
-  ``update`` then needs ``sigma_BN`` and ``time``.
+  ``update`` then needs ``sigma_BN`` and ``time``. A held heading is used while
+  ``time - t_last < time_out`` (strict, as in Basilisk).
+
+Differences from Basilisk 2.12.1's opNavPoint, established by the differential
+tests (``tests/test_basilisk_guidance.py``), each a deliberate choice of the memo's
+or the physically right reading:
+
+* Basilisk spins the reference about the camera axis ``h_c``; the memo (eq. 4), and
+  this module, spin about the measured heading ``h_hat``. Both agree once aligned.
+* Basilisk ignores ``minUnitMag`` and returns NaN for a zero heading flagged valid;
+  here both mean "no heading".
+* Basilisk's ``timeOut`` also gates fresh measurements (with ``timeOut = 0`` a valid
+  measurement is never used, and a measurement at t = 0 is never held); here a
+  valid measurement is always used and ``time_out = 0`` is the memo's behaviour.
+* With a non-zero ``sigma_CB`` Basilisk returns ``sigma_BR`` in camera components;
+  here it is in body components, so that ``[BR] h_c = h_hat`` holds in B.
 """
 
 from __future__ import annotations
@@ -132,12 +147,26 @@ class OpNavPoint:
         self.omega_RN_B = as_vector3(omega_RN_B, "omega_RN_B", batch=False).copy()
         self.opnav_axis_spin_rate = as_finite_scalar(opnav_axis_spin_rate, "opnav_axis_spin_rate")
         self.time_out = as_nonnegative_scalar(time_out, "time_out")
+        self._held_time = None
         self.reset()
+        #: where the last update had a heading (measured, or held): bool, () or (N,).
+        self.heading_available: NDArray[np.bool_] = np.asarray(False)
 
-    def reset(self) -> None:
-        """Forget any held heading (call at the start of an episode)."""
-        self._held_N: Array | None = None
-        self._held_time: Array | None = None
+    def reset(self, mask: ArrayLike | None = None) -> None:
+        """Forget held headings (call at the start of an episode).
+
+        Args:
+            mask: for a batch, ``(N,)`` bools selecting the spacecraft to reset;
+                ``None`` resets all.
+        """
+        if mask is None or self._held_time is None:
+            self._held_N: Array | None = None
+            self._held_time: Array | None = None
+            return
+        m = np.asarray(mask)
+        if m.dtype != np.bool_ or m.shape != self._held_time.shape:
+            raise ValueError(f"mask must be a bool array of shape {self._held_time.shape}, got {mask!r}.")
+        self._held_time = np.where(m, -np.inf, self._held_time)
 
     def update(
         self,
@@ -146,7 +175,7 @@ class OpNavPoint:
         *,
         valid: bool | ArrayLike = True,
         sigma_BN: ArrayLike | None = None,
-        time: float | None = None,
+        time: float | ArrayLike | None = None,
     ) -> AttGuidMsg:
         """Guidance from one heading measurement.
 
@@ -156,7 +185,7 @@ class OpNavPoint:
             omega_BN_B: body angular velocity, B components [rad/s], same shape.
             valid: whether each measurement is valid (bool or ``(N,)`` bools).
             sigma_BN: body attitude MRP; needed only when ``time_out > 0``.
-            time: simulation time [s]; needed only when ``time_out > 0``.
+            time: simulation time [s], scalar or one per spacecraft; needed only when ``time_out > 0``.
 
         Returns:
             ``AttGuidMsg(sigma_BR, omega_BR_B, omega_RN_B, domega_RN_B)``.
@@ -172,6 +201,7 @@ class OpNavPoint:
         available = np.broadcast_to(ok, hn.shape) & (hn > 0.0) & (hn >= self.min_unit_mag)
         if self.time_out > 0.0:
             h, available = self._hold(h, available, sigma_BN, time)
+        self.heading_available = available
         out = _opnav_error(h, omega, available, self.h_c_B, self.e_180_B, self.small_angle, self.omega_RN_B, self.opnav_axis_spin_rate)
         return AttGuidMsg._trusted(*out)
 
@@ -179,20 +209,22 @@ class OpNavPoint:
         """As :meth:`update`, with the measured heading ``r_C`` in camera components."""
         return self.update(np.einsum("ji,...j->...i", self.CB, as_vector3(r_C, "r_C")), omega_BN_B, **kwargs)  # type: ignore[arg-type]
 
-    def _hold(self, h: Array, available: Array, sigma_BN: ArrayLike | None, time: float | None) -> tuple[Array, Array]:
+    def _hold(self, h: Array, available: Array, sigma_BN: ArrayLike | None, time: float | ArrayLike | None) -> tuple[Array, Array]:
         """Store valid headings in N; substitute the held heading where one is missing but recent."""
         if sigma_BN is None or time is None:
             raise ValueError("with time_out > 0, update() needs sigma_BN and time to hold the heading in the inertial frame.")
         BN = _mrp_to_dcm(as_vector3(sigma_BN, "sigma_BN"))
         if BN.shape[:-2] != h.shape[:-1]:
             raise ValueError(f"sigma_BN has shape {(*BN.shape[:-2], 3)} but r_B has shape {h.shape}; they must match.")
-        t = as_finite_scalar(time, "time")
+        t = np.asarray(time, dtype=np.float64)
+        if t.shape not in ((), h.shape[:-1]) or not np.all(np.isfinite(t)):
+            raise ValueError(f"time must be a finite scalar or an array of shape {h.shape[:-1]} [s], got {time!r}.")
         if self._held_N is None or self._held_N.shape != h.shape:
             self._held_N = np.zeros_like(h)
             self._held_time = np.full(h.shape[:-1], -np.inf)
         assert self._held_time is not None
         if np.any(t < self._held_time):
-            raise ValueError(f"time went backwards ({t} s is before the last measurement); call reset() between episodes.")
+            raise ValueError("time went backwards (before the last held measurement); call reset() between episodes.")
         h_N = np.einsum("...ji,...j->...i", BN, h)
         self._held_N = np.where(available[..., None], h_N, self._held_N)
         self._held_time = np.where(available, t, self._held_time)

@@ -21,7 +21,10 @@ anomaly rate ``f' = |h|/|r|^2`` [rad/s] and ``f'' = -2 (v . r)/|r|^2 f'`` [rad/s
   ``g = (1 + e cos f) / (1 + e^2 + 2 e cos f)``, so
   ``domega_VN = (f'' g + f'^2 dg/df) i_h``, ``dg/df = e sin f (1 - e^2) / (1 + e^2 + 2 e cos f)^2``.
   ``e cos f = p/|r| - 1`` and ``e sin f = (r . v) |h| / (mu |r|)`` (``p = |h|^2/mu``) are
-  used directly, so that no orbital elements, and no singularity at ``e = 0``, appear.
+  used directly, so that no orbital elements, and no singularity at ``e = 0``, appear;
+  the denominator is evaluated as ``(1 + e cos f)^2 + (e sin f)^2``, which avoids the
+  cancellation of ``1 + e^2 + 2 e cos f`` near ``e = 1``, ``f = pi`` (Basilisk's
+  element-based evaluation loses about 5 digits there).
 
 These are the formulas of Basilisk's hillPoint and velocityPoint, against which
 the tests compare. A spacecraft at the body's centre (``r = 0``) or moving along
@@ -97,7 +100,8 @@ def _velocity_frame(r: Array, v: Array, mu: float) -> tuple[Array, Array, Array]
     e_cos_f = hn * hn / (mu * rn) - 1.0
     e_sin_f = np.einsum("...i,...i->...", r, v) * hn / (mu * rn)
     e2 = e_cos_f**2 + e_sin_f**2
-    denom = 1.0 + e2 + 2.0 * e_cos_f
+    # 1 + e^2 + 2 e cos f, written without its cancellation near e = 1, f = pi
+    denom = (1.0 + e_cos_f) ** 2 + e_sin_f**2
     g = (1.0 + e_cos_f) / denom
     dg_df = e_sin_f * (1.0 - e2) / denom**2
     rate = df * g

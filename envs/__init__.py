@@ -1,0 +1,30 @@
+"""Gymnasium environments for spacecraft attitude control on Basilisk's flight guidance.
+
+Importing this package registers:
+
+* ``AttitudeGym/OrbitAxisSpin-v0``: put a body axis on an orbit-frame axis and spin about it.
+* ``AttitudeGym/OpNavPoint-v0``: point a camera at a planet heading from optical navigation.
+* ``AttitudeGym/OpNavSearch-v0``: the same with a 40 deg field of view, so the planet must be found.
+
+Each has a native vector env: ``gym.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point")``.
+"""
+
+from gymnasium.envs.registration import register, registry
+
+from envs.opnav_point_env import OpNavPointEnv, OpNavPointVectorEnv
+from envs.orbit_axis_spin_env import OrbitAxisSpinEnv, OrbitAxisSpinVectorEnv
+
+__all__ = ["ENV_IDS", "OpNavPointEnv", "OpNavPointVectorEnv", "OrbitAxisSpinEnv", "OrbitAxisSpinVectorEnv"]
+
+#: the registered environment ids
+ENV_IDS = ("AttitudeGym/OrbitAxisSpin-v0", "AttitudeGym/OpNavPoint-v0", "AttitudeGym/OpNavSearch-v0")
+
+_SPECS = {
+    "AttitudeGym/OrbitAxisSpin-v0": ("envs:OrbitAxisSpinEnv", "envs:OrbitAxisSpinVectorEnv", 300, {}),
+    "AttitudeGym/OpNavPoint-v0": ("envs:OpNavPointEnv", "envs:OpNavPointVectorEnv", 300, {}),
+    "AttitudeGym/OpNavSearch-v0": ("envs:OpNavPointEnv", "envs:OpNavPointVectorEnv", 600, {"fov_deg": 40.0}),
+}
+
+for _id, (_entry, _vector_entry, _steps, _kwargs) in _SPECS.items():
+    if _id not in registry:
+        register(id=_id, entry_point=_entry, vector_entry_point=_vector_entry, max_episode_steps=_steps, kwargs=_kwargs)

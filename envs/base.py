@@ -1,0 +1,230 @@
+"""Gymnasium API over ``AttitudeCore``: the single env (N = 1) and the native vector env (N sub-envs).
+
+Both classes are thin: all physics, guidance and reward live in the core, so a
+vector env's sub-env i and a single env given the same seed and actions follow
+the same code and agree to round-off.
+
+Seeding follows ``SyncVectorEnv``: ``reset(seed=s)`` seeds sub-env i with ``s + i``,
+so it starts where a single env started with ``reset(seed=s + i)`` starts.
+Autoreset follows gymnasium 1.x: ``AutoresetMode.NEXT_STEP`` by default (the step
+after an episode ends resets that sub-env and ignores its action), or
+``SAME_STEP`` (reset at once; the last observation and info go to
+``info["final_obs"]`` and ``info["final_info"]``).
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+from numpy.typing import NDArray
+
+from envs.core import AttitudeCore
+
+__all__ = ["AttitudeEnv", "AttitudeVectorEnv"]
+
+RENDER_MODES = ["human", "rgb_array"]
+
+
+def _check_render_mode(render_mode: str | None) -> str | None:
+    if render_mode is not None and render_mode not in RENDER_MODES:
+        raise ValueError(f"render_mode must be one of {RENDER_MODES} or None, got {render_mode!r}.")
+    return render_mode
+
+
+def _spaces(core: AttitudeCore) -> tuple[spaces.Box, spaces.Box]:
+    obs = spaces.Box(-1.0, 1.0, shape=(core.obs_dim,), dtype=np.float32)
+    act = spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
+    return obs, act
+
+
+class AttitudeEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
+    """One spacecraft; subclasses set ``core_class`` and document the task."""
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": RENDER_MODES, "render_fps": 10}
+    core_class: ClassVar[type[AttitudeCore]]
+
+    def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
+        self.render_mode = _check_render_mode(render_mode)
+        self.core = self.core_class(1, **kwargs)
+        self.observation_space, self.action_space = _spaces(self.core)
+        self._renderer: Any = None
+        self._has_reset = False
+
+    @property
+    def inertia(self) -> NDArray[np.float64]:
+        """Nominal inertia tensor [kg m^2] (what a controller may assume)."""
+        return self.core.inertia_nominal
+
+    @property
+    def max_torque(self) -> NDArray[np.float64]:
+        """Nominal per-axis torque limit [N m] that action 1 maps to."""
+        return self.core.max_torque_nominal
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        """Start an episode; ``options`` may set ``"sigma_BN"`` and ``"omega_BN_B"`` exactly."""
+        super().reset(seed=seed)
+        self.core.reset(np.ones(1, dtype=bool), [self.np_random], options)
+        self._has_reset = True
+        if self.render_mode == "human":
+            self.render()
+        return self.core.observation()[0], self._info()
+
+    def step(self, action: Any) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        """Apply the normalised torque ``action`` (3,), clipped to [-1, 1], for one control period."""
+        if not self._has_reset:
+            raise RuntimeError("reset() must be called before step().")
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != (3,):
+            raise ValueError(f"action must have shape (3,), got {a.shape}.")
+        reward, terminated = self.core.step(a[None, :])
+        if self.render_mode == "human":
+            self.render()
+        return self.core.observation()[0], float(reward[0]), bool(terminated[0]), False, self._info()
+
+    def _info(self) -> dict[str, Any]:
+        info = self.core.info()
+        return {k: v[0] for k, v in info.items()}
+
+    def render(self) -> NDArray[np.uint8] | None:
+        """An RGB frame (``rgb_array``) or a window update (``human``) of the body axes and the target."""
+        if self.render_mode is None:
+            gym.logger.warn("render() was called without a render_mode; pass render_mode='rgb_array' or 'human' to gym.make.")
+            return None
+        if not self._has_reset:
+            raise RuntimeError("reset() must be called before render().")
+        from envs.rendering import Renderer
+
+        if self._renderer is None:
+            self._renderer = Renderer(self.render_mode, title=type(self).__name__)
+        return self._renderer.draw(self.core.render_state(0))
+
+    def close(self) -> None:
+        """Close the render window, if any."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+class AttitudeVectorEnv(VectorEnv):
+    """N spacecraft stepped together on one batched core; subclasses set ``core_class``."""
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": RENDER_MODES, "render_fps": 10, "autoreset_mode": AutoresetMode.NEXT_STEP}
+    core_class: ClassVar[type[AttitudeCore]]
+
+    def __init__(
+        self,
+        num_envs: int,
+        max_episode_steps: int | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        render_mode: str | None = None,
+        **kwargs: Any,
+    ) -> None:
+        self.render_mode = _check_render_mode(render_mode)
+        self.core = self.core_class(num_envs, **kwargs)
+        self.num_envs = self.core.num_envs
+        try:
+            self.autoreset_mode = AutoresetMode(autoreset_mode)
+        except ValueError:
+            raise ValueError(f"autoreset_mode must be NEXT_STEP or SAME_STEP, got {autoreset_mode!r}.") from None
+        if self.autoreset_mode is AutoresetMode.DISABLED:
+            raise ValueError("autoreset_mode DISABLED is not supported; use NEXT_STEP or SAME_STEP.")
+        self.metadata = {**self.metadata, "autoreset_mode": self.autoreset_mode}
+        if max_episode_steps is not None and (isinstance(max_episode_steps, bool) or int(max_episode_steps) != max_episode_steps or max_episode_steps < 1):
+            raise ValueError(f"max_episode_steps must be a positive integer or None, got {max_episode_steps!r}.")
+        self.max_episode_steps = None if max_episode_steps is None else int(max_episode_steps)
+        self.single_observation_space, self.single_action_space = _spaces(self.core)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self._rngs: list[np.random.Generator] = []
+        self._elapsed = np.zeros(self.num_envs, dtype=np.int64)
+        self._autoreset = np.zeros(self.num_envs, dtype=bool)
+        self._renderer: Any = None
+
+    @property
+    def inertia(self) -> NDArray[np.float64]:
+        """Nominal inertia tensor [kg m^2]."""
+        return self.core.inertia_nominal
+
+    @property
+    def max_torque(self) -> NDArray[np.float64]:
+        """Nominal per-axis torque limit [N m]."""
+        return self.core.max_torque_nominal
+
+    def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        """Reset every sub-env; sub-env i is seeded with ``seed + i`` (or ``seed[i]``)."""
+        if seed is None:
+            seeds: list[int | None] = [None] * self.num_envs
+        elif isinstance(seed, int | np.integer):
+            seeds = [int(seed) + i for i in range(self.num_envs)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"seed must be an int, None or a list of {self.num_envs} seeds, got {len(seeds)} seeds.")
+        if not self._rngs or seed is not None:
+            self._rngs = [self._rngs[i] if (s is None and self._rngs) else seeding.np_random(s)[0] for i, s in enumerate(seeds)]
+        self.core.reset(np.ones(self.num_envs, dtype=bool), self._rngs, options)
+        self._elapsed[:] = 0
+        self._autoreset[:] = False
+        return self.core.observation(), self._info()
+
+    def step(self, actions: Any) -> tuple[NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
+        """Step all sub-envs with actions of shape (N, 3), autoresetting as configured."""
+        if not self._rngs:
+            raise RuntimeError("reset() must be called before step().")
+        a = np.asarray(actions, dtype=np.float64)
+        if a.shape != (self.num_envs, 3):
+            raise ValueError(f"actions must have shape ({self.num_envs}, 3), got {a.shape}.")
+        reward, terminated = self.core.step(a)
+        self._elapsed += 1
+        truncated = np.zeros(self.num_envs, dtype=bool) if self.max_episode_steps is None else self._elapsed >= self.max_episode_steps
+        if self.autoreset_mode is AutoresetMode.NEXT_STEP:
+            done_before = self._autoreset
+            if np.any(done_before):
+                self.core.reset(done_before, self._rngs)
+                reward = np.where(done_before, 0.0, reward)
+                terminated = terminated & ~done_before
+                self._elapsed[done_before] = 0
+                truncated = truncated & ~done_before
+            self._autoreset = terminated | truncated
+            return self.core.observation(), reward, terminated, truncated, self._info()
+        done = terminated | truncated
+        if not np.any(done):
+            return self.core.observation(), reward, terminated, truncated, self._info()
+        final_obs, final_info = self.core.observation(), self._info()
+        self.core.reset(done, self._rngs)
+        self._elapsed[done] = 0
+        info = self._info()
+        info["final_obs"], info["_final_obs"] = final_obs, done.copy()
+        info["final_info"], info["_final_info"] = final_info, done.copy()
+        return self.core.observation(), reward, terminated, truncated, info
+
+    def _info(self) -> dict[str, Any]:
+        info = self.core.info()
+        mask = np.ones(self.num_envs, dtype=bool)
+        return {**info, **{f"_{k}": mask for k in info}}
+
+    def render(self) -> tuple[NDArray[np.uint8], ...] | None:
+        """RGB frames of every sub-env (``rgb_array``), or a window of sub-env 0 (``human``)."""
+        if self.render_mode is None:
+            gym.logger.warn("render() was called without a render_mode; pass render_mode='rgb_array' to gym.make_vec.")
+            return None
+        from envs.rendering import Renderer
+
+        if self._renderer is None:
+            self._renderer = Renderer(self.render_mode, title=type(self).__name__)
+        if self.render_mode == "human":
+            self._renderer.draw(self.core.render_state(0))
+            return None
+        return tuple(self._renderer.draw(self.core.render_state(i)) for i in range(self.num_envs))
+
+    def close_extras(self, **kwargs: Any) -> None:
+        """Close the render window, if any."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

@@ -1,0 +1,186 @@
+"""``AttitudeGym/OrbitAxisSpin-v0``: put a body axis on an orbit-frame axis and spin about it."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from envs.base import AttitudeEnv, AttitudeVectorEnv
+from envs.core import AttitudeCore
+from envs.orbit import elements_to_rv
+from guidance._validation import as_axis_index, as_finite_scalar
+from guidance.kinematics import _mrp_to_dcm
+from guidance.messages import AttGuidMsg, AttRefMsg
+from guidance.orbit_axis_spin import OrbitAxisSpin
+from guidance.orbit_frames import _hill_frame, _velocity_frame
+from guidance.kinematics import _dcm_to_mrp
+from guidance.tracking_error import _tracking_error
+
+__all__ = ["OrbitAxisSpinEnv", "OrbitAxisSpinVectorEnv"]
+
+MU_EARTH = 3.986004418e14  # [m^3/s^2]
+R_EARTH = 6378.1363e3  # [m]
+
+
+class OrbitAxisSpinCore(AttitudeCore):
+    """Earth-orbit task: guidance ``hill_point`` / ``velocity_point`` -> ``OrbitAxisSpin`` -> tracking error.
+
+    Args (beyond ``AttitudeCore``'s):
+        orbit_frame: ``"hill"`` or ``"velocity"``, the orbit frame R0.
+        o_spin: orbit axis index to spin about (0, 1, 2).
+        b_spin: body axis index to put on it (0, 1, 2).
+        omega_spin: spin rate [rad/s].
+        altitude_range: circular-orbit altitude range [m] for the semi-major axis.
+        max_eccentricity: eccentricity drawn from U(0, max), in [0, 0.5].
+    """
+
+    mu = MU_EARTH
+
+    def __init__(
+        self,
+        num_envs: int,
+        *,
+        orbit_frame: str = "hill",
+        o_spin: int = 0,
+        b_spin: int = 2,
+        omega_spin: float = float(np.deg2rad(0.5)),
+        altitude_range: tuple[float, float] = (400e3, 800e3),
+        max_eccentricity: float = 0.01,
+        **kwargs: Any,
+    ) -> None:
+        if orbit_frame not in ("hill", "velocity"):
+            raise ValueError(f"orbit_frame must be 'hill' or 'velocity', got {orbit_frame!r}.")
+        self.orbit_frame = orbit_frame
+        self.spin = OrbitAxisSpin(o_spin, b_spin, omega_spin)
+        self.o_spin, self.b_spin = as_axis_index(o_spin, "o_spin"), as_axis_index(b_spin, "b_spin")
+        try:
+            lo, hi = (float(x) for x in altitude_range)
+        except (TypeError, ValueError):
+            raise ValueError(f"altitude_range must be a pair (low, high) of altitudes [m], got {altitude_range!r}.") from None
+        if not (np.isfinite(lo) and np.isfinite(hi) and 100e3 <= lo <= hi):
+            raise ValueError(f"altitude_range must satisfy 100 km <= low <= high [m], got {altitude_range!r}.")
+        self.altitude_range = (lo, hi)
+        self.max_eccentricity = as_finite_scalar(max_eccentricity, "max_eccentricity")
+        if not 0.0 <= self.max_eccentricity <= 0.5:
+            raise ValueError(f"max_eccentricity must be in [0, 0.5], got {self.max_eccentricity}.")
+        super().__init__(num_envs, **kwargs)
+
+    def _sample_orbit(self, rng: np.random.Generator) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        a = R_EARTH + rng.uniform(*self.altitude_range)
+        e = rng.uniform(0.0, self.max_eccentricity)
+        incl = np.arccos(rng.uniform(-1.0, 1.0))  # orbit normal uniform on the sphere
+        raan, argp, f = rng.uniform(0.0, 2.0 * np.pi, 3)
+        return elements_to_rv(self.mu, a, e, incl, raan, argp, f)
+
+    def _orbit_reference(self) -> AttRefMsg:
+        if self.orbit_frame == "hill":
+            R0N, omega, domega = _hill_frame(self.r_BN_N, self.v_BN_N)
+        else:
+            R0N, omega, domega = _velocity_frame(self.r_BN_N, self.v_BN_N, self.mu)
+        return AttRefMsg._trusted(_dcm_to_mrp(R0N), omega, domega)
+
+    def _reset_guidance(self, mask: NDArray[np.bool_]) -> None:
+        first = self.spin._phi is None
+        self.spin.reset(self.sigma_BN, self._orbit_reference(), mask=None if first else mask)
+
+    def _guidance(self, dt: float) -> tuple[AttGuidMsg, NDArray[np.bool_]]:
+        ref = self.spin.update(self._orbit_reference(), dt)
+        out = _tracking_error(self.sigma_BN, self.omega_BN_B, ref.sigma_RN, ref.omega_RN_N, ref.domega_RN_N)
+        return AttGuidMsg._trusted(*out), np.ones(self.num_envs, dtype=bool)
+
+    def _pointing(self, i: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        R0N = _mrp_to_dcm(self._orbit_reference().sigma_RN[i])
+        return np.eye(3)[self.b_spin], R0N[self.o_spin]
+
+
+_DOC = """
+    ## Description
+
+    A rigid spacecraft (full inertia tensor, default about 10 kg m^2) in a randomised
+    low Earth orbit is turned by a commanded body torque. Basilisk's flight guidance
+    defines the task: the Hill frame (``orbit_frame="hill"``: i_r, i_theta, i_h) or the
+    velocity frame (``"velocity"``: i_n, i_v, i_h) feeds ``OrbitAxisSpin``, which asks
+    body axis ``b_spin`` to lie on orbit axis ``o_spin`` and spin about it at
+    ``omega_spin``. The spin angle is initialised the short way from the attitude at
+    every reset. The observation is the attitude tracking error of the body relative
+    to that reference; the reward is computed from it.
+
+    Dynamics: Euler's equations and MRP kinematics by RK4 (``dt``, default 0.1 s), the
+    torque held over each control period (one env step, default 1 s); Kepler orbit.
+
+    ## Action Space
+
+    ``Box(-1, 1, (3,), float32)``: body torque ``torque_B = action * max_torque`` [N m]
+    (default 0.05 N m per axis). Out-of-range actions are clipped to [-1, 1]; NaN or
+    infinite actions raise ``ValueError``.
+
+    ## Observation Space
+
+    ``Box(-1, 1, (12,), float32)``, the guidance message ``AttGuidMsg`` scaled and clipped to [-1, 1]:
+
+    | index | quantity    | unit     | scaling           |
+    |-------|-------------|----------|-------------------|
+    | 0-2   | sigma_BR    | -        | 1 (``|sigma| <= 1``) |
+    | 3-5   | omega_BR_B  | rad/s    | / ``rate_scale`` (0.5) |
+    | 6-8   | omega_RN_B  | rad/s    | / ``rate_scale`` (0.5) |
+    | 9-11  | domega_RN_B | rad/s^2  | / ``accel_scale`` (0.01) |
+
+    The body rate is ``omega_BN_B = omega_BR_B + omega_RN_B``, so a PD law acts from the
+    observation alone.
+
+    ## Rewards
+
+    ``r = -(w_att Phi/pi + w_rate min(|omega_BR_B|/rate_scale, 1) + w_ctrl |action|^2/3)``,
+    ``Phi`` the principal angle of ``sigma_BR``; weights ``attitude_weight`` (1),
+    ``rate_weight`` (0.1), ``control_weight`` (0.01). Per step it lies in
+    ``[-(w_att + w_rate + w_ctrl), 0]``.
+
+    ## Starting State
+
+    Attitude uniform over SO(3); body rate uniform in a ball of ``max_initial_rate``
+    (0.02 rad/s); orbit: altitude U(400, 800) km, eccentricity U(0, 0.01), orbit normal
+    uniform on the sphere, node, periapsis and true anomaly U(0, 2 pi).
+    ``reset(options={"sigma_BN": ..., "omega_BN_B": ...})`` sets attitude and rate exactly.
+    Inertia and torque limit can be randomised (``inertia_randomization``,
+    ``max_torque_randomization``).
+
+    ## Episode End
+
+    Truncation after ``max_episode_steps`` = 300 steps (300 s, enough for a 180 deg slew
+    and settling at the default torque limit). No termination: the task has no failure
+    state in this model, and ending an episode early would cut the (negative) reward.
+
+    ## Arguments
+
+    ``orbit_frame``, ``o_spin`` (0), ``b_spin`` (2), ``omega_spin`` [rad/s] (0.5 deg/s),
+    ``altitude_range`` [m], ``max_eccentricity``, and the spacecraft arguments of
+    ``envs.core.AttitudeCore``: ``inertia``, ``max_torque``, ``dt``, ``control_period``,
+    ``max_initial_rate``, ``inertia_randomization``, ``max_torque_randomization``,
+    ``disturbance_torque``, ``disturbance_torque_std``, ``gravity_gradient``, reward
+    weights, ``rate_scale``, ``accel_scale``; ``render_mode`` ("human", "rgb_array").
+
+    ## Version History
+
+    * v0: initial version.
+
+    ## Example
+
+    >>> import gymnasium as gym, envs
+    >>> env = gym.make("AttitudeGym/OrbitAxisSpin-v0")
+    >>> obs, info = env.reset(seed=0)
+    >>> obs.shape
+    (12,)
+"""
+
+
+class OrbitAxisSpinEnv(AttitudeEnv):
+    __doc__ = "Spin about an orbit-frame axis (Basilisk orbitAxisSpin guidance).\n" + _DOC
+    core_class = OrbitAxisSpinCore
+
+
+class OrbitAxisSpinVectorEnv(AttitudeVectorEnv):
+    """Native vector version of :class:`OrbitAxisSpinEnv`: ``gym.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point")``."""
+
+    core_class = OrbitAxisSpinCore
