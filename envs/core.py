@@ -37,7 +37,7 @@ from guidance._validation import as_nonnegative_scalar, as_positive_scalar, as_v
 from guidance.kinematics import _mrp_principal_angle, _mrp_shadow, _mrp_to_dcm
 from guidance.messages import AttGuidMsg
 
-__all__ = ["DEFAULT_INERTIA", "AttitudeCore"]
+__all__ = ["DEFAULT_INERTIA", "AttitudeCore", "observation_to_guidance"]
 
 Array = NDArray[np.float64]
 
@@ -61,6 +61,13 @@ def _sample_ball(rng: np.random.Generator, radius: float) -> Array:
     d = rng.standard_normal(3)
     d /= np.linalg.norm(d)
     return d * radius * rng.uniform() ** (1.0 / 3.0)
+
+
+def observation_to_guidance(obs: Array, rate_scale: float, accel_scale: float) -> AttGuidMsg:
+    """The guidance message in the first 12 observation entries, ``(12+,)`` or ``(N, 12+)``; inverse of the scaling."""
+    return AttGuidMsg._trusted(
+        obs[..., 0:3].copy(), obs[..., 3:6] * rate_scale, obs[..., 6:9] * rate_scale, obs[..., 9:12] * accel_scale
+    )
 
 
 class AttitudeCore(ABC):
@@ -242,6 +249,13 @@ class AttitudeCore(ABC):
         parts = [g.sigma_BR, g.omega_BR_B / self.rate_scale, g.omega_RN_B / self.rate_scale, g.domega_RN_B / self.accel_scale]
         obs = np.clip(np.concatenate([*parts, self._extra_observation()], axis=1), -1.0, 1.0)
         return obs.astype(np.float32)
+
+    def decode_observation(self, obs: ArrayLike) -> AttGuidMsg:
+        """Invert the observation scaling: the guidance message an observation carries (clipping aside)."""
+        o = np.asarray(obs, dtype=np.float64)
+        if o.shape[-1] != self.obs_dim:
+            raise ValueError(f"observation must have {self.obs_dim} entries in its last axis, got shape {o.shape}.")
+        return observation_to_guidance(o, self.rate_scale, self.accel_scale)
 
     def info(self) -> dict[str, Any]:
         """Per-spacecraft diagnostics, arrays with leading dimension N."""

@@ -56,7 +56,7 @@ class OpNavPointCore(AttitudeCore):
         opnav_axis_spin_rate: float = 0.0,
         small_angle: float = float(np.deg2rad(0.01)),
         time_out: float = 0.0,
-        altitude_range: tuple[float, float] = (2000e3, 10000e3),
+        altitude_range: tuple[float, float] = (10000e3, 20000e3),
         max_eccentricity: float = 0.05,
         **kwargs: Any,
     ) -> None:
@@ -173,7 +173,7 @@ _DOC = """
     ## Starting State
 
     Attitude uniform over SO(3), rate uniform in a ball of ``max_initial_rate``; orbit
-    altitude U(2000, 10000) km, eccentricity U(0, 0.05), orbit normal uniform on the
+    altitude U(10000, 20000) km, eccentricity U(0, 0.05), orbit normal uniform on the
     sphere, angles U(0, 2 pi). ``reset(options={"sigma_BN": ..., "omega_BN_B": ...})``.
 
     ## Episode End

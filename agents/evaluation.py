@@ -1,0 +1,127 @@
+"""Evaluation of any policy (trained agent or PD baseline) on held-out seeds, with the same code for both.
+
+A policy is any object with SB3's ``predict(observation, state=None,
+episode_start=None, deterministic=True) -> (actions, state)`` that accepts a batch
+of observations. :func:`rollout` runs one full episode per seed at once on the
+native vector env (sub-env i reset with ``seeds[i]``, exactly like a single env
+reset with that seed) and records the per-step diagnostics; :func:`episode_metrics`
+reduces them to the metrics reported by ``train.py``:
+
+* ``return``: sum of rewards.
+* ``final_attitude_error_deg``: mean attitude error over the last 10 % of the episode [deg].
+* ``settling_time_s``: time after which the error stays below ``tolerance_deg`` to the
+  end [s]; an episode that never settles counts as the episode duration.
+* ``final_rate_error``: mean ``|omega_BR_B|`` over the last 10 % [rad/s].
+* ``control_effort``: ``sum |torque_B| * control_period`` [N m s].
+* ``success``: final attitude error below ``tolerance_deg``.
+
+Where the guidance has no reference (opNav without a heading) the attitude error
+counts as 180 deg: a lost target is never a small error.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["METRICS", "NormalizedPolicy", "Rollout", "episode_metrics", "evaluate", "rollout", "summarize"]
+
+METRICS = ("return", "final_attitude_error_deg", "settling_time_s", "final_rate_error", "control_effort", "success")
+
+
+@dataclass(frozen=True)
+class Rollout:
+    """Per-step records of one episode per seed: arrays of shape (T, S) or (T, S, 3)."""
+
+    seeds: tuple[int, ...]
+    time: NDArray[np.float64]  # (T,) [s], time at the end of each step
+    reward: NDArray[np.float64]
+    attitude_error_deg: NDArray[np.float64]
+    rate_error: NDArray[np.float64]  # [rad/s]
+    torque_B: NDArray[np.float64]  # [N m]
+    control_period: float  # [s]
+
+
+class NormalizedPolicy:
+    """A trained SB3 model behind the observation normalisation it was trained with (``VecNormalize`` statistics)."""
+
+    def __init__(self, model: Any, obs_rms: Any | None = None, clip_obs: float = 10.0, epsilon: float = 1e-8) -> None:
+        self.model, self.obs_rms, self.clip_obs, self.epsilon = model, obs_rms, clip_obs, epsilon
+
+    def predict(self, observation: NDArray[Any], state: Any = None, episode_start: Any = None, deterministic: bool = True) -> tuple[NDArray[Any], Any]:
+        """Normalise the observation as in training, then ask the model."""
+        obs = np.asarray(observation, dtype=np.float64)
+        if self.obs_rms is not None:
+            obs = np.clip((obs - self.obs_rms.mean) / np.sqrt(self.obs_rms.var + self.epsilon), -self.clip_obs, self.clip_obs)
+        return self.model.predict(obs.astype(np.float32), state=state, episode_start=episode_start, deterministic=deterministic)
+
+
+def rollout(policy: Any, env_id: str, seeds: Sequence[int], env_kwargs: dict[str, Any] | None = None, deterministic: bool = True) -> Rollout:
+    """Run one episode per seed, all at once, with the registered time limit."""
+    seeds = tuple(int(s) for s in seeds)
+    if not seeds:
+        raise ValueError("seeds must contain at least one seed.")
+    env = gym.make_vec(env_id, num_envs=len(seeds), vectorization_mode="vector_entry_point", **(env_kwargs or {}))
+    try:
+        core = env.unwrapped.core
+        steps = env.unwrapped.max_episode_steps
+        if steps is None:
+            raise ValueError(f"{env_id} has no time limit; give max_episode_steps in env_kwargs.")
+        obs, _ = env.reset(seed=list(seeds))
+        rec: dict[str, list[NDArray[np.float64]]] = {k: [] for k in ("time", "reward", "att", "rate", "torque")}
+        for _ in range(steps):
+            action, _ = policy.predict(obs, deterministic=deterministic)
+            obs, reward, _, _, info = env.step(action)
+            rec["time"].append(info["time"][0:1])
+            rec["reward"].append(reward)
+            rec["att"].append(np.where(info["reference_valid"], info["attitude_error_deg"], 180.0))
+            rec["rate"].append(info["rate_error"])
+            rec["torque"].append(info["torque_B"])
+        return Rollout(
+            seeds=seeds,
+            time=np.concatenate(rec["time"]),
+            reward=np.array(rec["reward"]),
+            attitude_error_deg=np.array(rec["att"]),
+            rate_error=np.array(rec["rate"]),
+            torque_B=np.array(rec["torque"]),
+            control_period=core.control_period,
+        )
+    finally:
+        env.close()
+
+
+def episode_metrics(ro: Rollout, tolerance_deg: float = 1.0) -> dict[str, NDArray[np.float64]]:
+    """Per-seed metrics (arrays of shape (S,)) of a rollout; see the module docstring."""
+    T = ro.reward.shape[0]
+    tail = slice(T - max(1, T // 10), T)
+    err = ro.attitude_error_deg
+    above = err >= tolerance_deg  # (T, S)
+    # last step at which the error was at or above tolerance; settled after it
+    last_above = np.where(above.any(axis=0), T - 1 - np.argmax(above[::-1], axis=0), -1)
+    duration = T * ro.control_period
+    settling = np.where(last_above == T - 1, duration, (last_above + 1) * ro.control_period)
+    final_err = err[tail].mean(axis=0)
+    return {
+        "return": ro.reward.sum(axis=0),
+        "final_attitude_error_deg": final_err,
+        "settling_time_s": settling,
+        "final_rate_error": ro.rate_error[tail].mean(axis=0),
+        "control_effort": np.linalg.norm(ro.torque_B, axis=2).sum(axis=0) * ro.control_period,
+        "success": (final_err < tolerance_deg).astype(np.float64),
+    }
+
+
+def summarize(metrics: dict[str, NDArray[np.float64]]) -> dict[str, dict[str, float]]:
+    """Mean and standard deviation of each metric over seeds."""
+    return {k: {"mean": float(np.mean(v)), "std": float(np.std(v)), "n": int(np.size(v))} for k, v in metrics.items()}
+
+
+def evaluate(policy: Any, env_id: str, seeds: Sequence[int], env_kwargs: dict[str, Any] | None = None, tolerance_deg: float = 1.0) -> tuple[Rollout, dict[str, NDArray[np.float64]]]:
+    """:func:`rollout` then :func:`episode_metrics`."""
+    ro = rollout(policy, env_id, seeds, env_kwargs)
+    return ro, episode_metrics(ro, tolerance_deg)

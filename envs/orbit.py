@@ -1,0 +1,196 @@
+"""Two-body (Keplerian) orbit propagation, decoupled from the attitude dynamics.
+
+The spacecraft position ``r_BN_N`` [m] and velocity ``v_BN_N`` [m/s] relative to
+the attracting body (gravitational parameter ``mu`` [m^3/s^2]) obey
+``d^2 r/dt^2 = -mu r / |r|^3``. The attitude has no effect on the orbit, so the
+env propagates the orbit on its own and hands the position to the
+gravity-gradient torque of ``envs.dynamics``.
+
+Method (Vallado, *Fundamentals of Astrodynamics and Applications*, alg. 8;
+Curtis, *Orbital Mechanics for Engineering Students*, sec. 3.7): the universal
+Kepler equation in the universal anomaly ``chi`` [m^1/2], with ``alpha = 2/|r0| -
+|v0|^2/mu`` [1/m] and ``z = alpha chi^2``,
+
+    sqrt(mu) t = (r0 . v0)/sqrt(mu) chi^2 C(z) + (1 - alpha |r0|) chi^3 S(z) + |r0| chi,
+
+is solved by Newton's method safeguarded by bisection (its derivative is
+``|r| > 0``, so the root is unique and bracketed by ``[0, 2 pi / sqrt(alpha)]``),
+then the Lagrange coefficients give ``r = f r0 + g v0``, ``v = fdot r0 + gdot v0``.
+The formulation has no singularity at ``e = 0`` or ``i = 0``. Only elliptic orbits
+are supported (``alpha > 0``): the duration is first reduced modulo the period,
+so any duration is as accurate as one under a period (~1e-12 relative). A
+hyperbolic or parabolic state is refused with a ``ValueError``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from guidance._validation import as_finite_scalar, as_positive_scalar, as_vector3
+from guidance.kinematics import _Mi
+
+__all__ = ["elements_to_rv", "kepler_propagate"]
+
+Array = NDArray[np.float64]
+
+_MAX_ITER = 100
+# |z| below this uses the Stumpff series (the closed forms lose digits near z = 0).
+_SERIES_Z = 0.1
+
+
+def _stumpff(z: Array) -> tuple[Array, Array]:
+    """Stumpff functions ``C(z) = (1 - cos sqrt z)/z`` and ``S(z) = (sqrt z - sin sqrt z)/sqrt(z)^3``, z >= 0."""
+    small = z < _SERIES_Z
+    zs = np.where(small, 1.0, z)
+    sq = np.sqrt(zs)
+    c_closed = (1.0 - np.cos(sq)) / zs
+    s_closed = (sq - np.sin(sq)) / (zs * sq)
+    # Series sum_k (-z)^k / (2k+2)! and sum_k (-z)^k / (2k+3)!, to k = 7 (error < 1e-23 at z = 0.1).
+    c_ser = np.zeros_like(z)
+    s_ser = np.zeros_like(z)
+    term_c = np.full_like(z, 0.5)
+    term_s = np.full_like(z, 1.0 / 6.0)
+    for k in range(8):
+        c_ser = c_ser + term_c
+        s_ser = s_ser + term_s
+        term_c = -term_c * z / ((2 * k + 3) * (2 * k + 4))
+        term_s = -term_s * z / ((2 * k + 4) * (2 * k + 5))
+    return np.where(small, c_ser, c_closed), np.where(small, s_ser, s_closed)
+
+
+def _kepler_propagate(r0: Array, v0: Array, mu: float, duration: float) -> tuple[Array, Array]:
+    """Unchecked kernel: elliptic two-body propagation of (N, 3) states by ``duration`` [s]."""
+    sqmu = np.sqrt(mu)
+    r0n = np.linalg.norm(r0, axis=-1)
+    rv = np.einsum("...i,...i->...", r0, v0) / sqmu
+    alpha = 2.0 / r0n - np.einsum("...i,...i->...", v0, v0) / mu
+    period = 2.0 * np.pi / (sqmu * alpha**1.5)
+    t = np.mod(duration, period)  # in [0, period)
+    target = sqmu * t
+    lo = np.zeros_like(t)
+    hi = 2.0 * np.pi / np.sqrt(alpha)
+    tol = 1e-14 * hi  # round-off of F is ~1e-16 of the full-orbit anomaly
+    chi = np.clip(sqmu * t / r0n, lo, hi)  # first-order exact in t, exact for a circular orbit
+    last_step = hi.copy()
+    done = np.zeros(t.shape, dtype=bool)
+    for _ in range(_MAX_ITER):
+        z = alpha * chi * chi
+        c, s = _stumpff(z)
+        F = rv * chi * chi * c + (1.0 - alpha * r0n) * chi**3 * s + r0n * chi - target
+        dF = rv * chi * (1.0 - z * s) + (1.0 - alpha * r0n) * chi * chi * c + r0n  # = |r(chi)| > 0
+        lo = np.where(F < 0.0, chi, lo)
+        hi = np.where(F > 0.0, chi, hi)
+        # Newton, or bisection where Newton leaves the bracket or converges slower than it (rtsafe).
+        newton = chi - F / dF
+        bisect = (newton < lo) | (newton > hi) | (np.abs(2.0 * F) > np.abs(last_step * dF))
+        new = np.where(done | (F == 0.0), chi, np.where(bisect, 0.5 * (lo + hi), newton))
+        last_step = np.abs(new - chi)
+        chi = new
+        done |= (last_step <= tol) | (hi - lo <= tol)  # converged elements are frozen
+        if np.all(done):
+            break
+    else:  # pragma: no cover - the bracketed iteration always converges
+        raise RuntimeError("kepler_propagate: the universal Kepler equation did not converge.")
+    z = alpha * chi * chi
+    c, s = _stumpff(z)
+    f = 1.0 - chi * chi / r0n * c
+    g = t - chi**3 / sqmu * s
+    r = f[..., None] * r0 + g[..., None] * v0
+    rn = np.linalg.norm(r, axis=-1)
+    fdot = sqmu / (rn * r0n) * chi * (z * s - 1.0)
+    gdot = 1.0 - chi * chi / rn * c
+    return r, fdot[..., None] * r0 + gdot[..., None] * v0
+
+
+def kepler_propagate(r_BN_N: ArrayLike, v_BN_N: ArrayLike, mu: float, duration: float) -> tuple[Array, Array]:
+    """Propagate elliptic two-body orbits by ``duration``.
+
+    Args:
+        r_BN_N: position [m] relative to the attracting body, inertial components, (3,) or (N, 3).
+        v_BN_N: velocity [m/s], same shape.
+        mu: gravitational parameter [m^3/s^2] > 0.
+        duration: time [s]; negative propagates backwards.
+
+    Returns:
+        ``(r_BN_N, v_BN_N)`` after ``duration``, shapes as the input.
+
+    Raises:
+        ValueError: on bad shapes, non-finite values, ``mu <= 0``, ``r = 0``, or a
+            hyperbolic / parabolic (non-elliptic) state.
+    """
+    r = as_vector3(r_BN_N, "r_BN_N")
+    v = as_vector3(v_BN_N, "v_BN_N")
+    if r.shape != v.shape:
+        raise ValueError(f"r_BN_N has shape {r.shape} but v_BN_N has shape {v.shape}; they must match.")
+    mu = as_positive_scalar(mu, "mu")
+    duration = as_finite_scalar(duration, "duration")
+    r2, v2 = r.reshape(-1, 3), v.reshape(-1, 3)
+    rn = np.linalg.norm(r2, axis=-1)
+    if np.any(rn == 0.0):
+        raise ValueError("r_BN_N must be non-zero: a spacecraft at the body's centre has no orbit.")
+    energy = 0.5 * np.einsum("ij,ij->i", v2, v2) - mu / rn
+    if np.any(energy >= 0.0):
+        k = int(np.flatnonzero(energy >= 0.0)[0])
+        raise ValueError(
+            f"r_BN_N, v_BN_N (index {k}) is a hyperbolic or parabolic orbit (specific energy {energy[k]:.6g} J/kg >= 0); "
+            "only elliptic orbits are supported."
+        )
+    r_out, v_out = _kepler_propagate(r2, v2, mu, duration)
+    return r_out.reshape(r.shape), v_out.reshape(v.shape)
+
+
+def elements_to_rv(
+    mu: float, a: ArrayLike, e: ArrayLike, i: ArrayLike, raan: ArrayLike, argp: ArrayLike, f: ArrayLike
+) -> tuple[Array, Array]:
+    """Position and velocity of elliptic orbits from classical orbital elements.
+
+    ``r_BN_N = [PN]^T r_P`` with the perifocal frame P rotated from N by the 3-1-3
+    angles ``(raan, i, argp)``: ``[PN] = M3(argp) M1(i) M3(raan)``. Each element
+    may be a scalar or an array of shape (N,); they broadcast together.
+
+    Args:
+        mu: gravitational parameter [m^3/s^2] > 0.
+        a: semi-major axis [m] > 0.
+        e: eccentricity, 0 <= e < 1.
+        i: inclination [rad].
+        raan: right ascension of the ascending node [rad].
+        argp: argument of periapsis [rad].
+        f: true anomaly [rad].
+
+    Returns:
+        ``(r_BN_N [m], v_BN_N [m/s])``, shape (3,) if every element is a scalar, else (N, 3).
+
+    Raises:
+        ValueError: naming the element that is non-finite, of the wrong shape or out of range.
+    """
+    mu = as_positive_scalar(mu, "mu")
+    named = {"a": a, "e": e, "i": i, "raan": raan, "argp": argp, "f": f}
+    arrs = {}
+    for name, value in named.items():
+        try:
+            arr = np.asarray(value, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{name} must be a number or a 1-D array of numbers, got {value!r}.") from exc
+        if arr.ndim > 1 or not np.all(np.isfinite(arr)):
+            raise ValueError(f"{name} must be a finite scalar or 1-D array, got {value!r}.")
+        arrs[name] = arr
+    try:
+        b = np.broadcast_arrays(*arrs.values())
+    except ValueError as exc:
+        shapes = {k: v.shape for k, v in arrs.items()}
+        raise ValueError(f"the orbital elements must be scalars or arrays of one length N, got shapes {shapes}.") from exc
+    a_, e_, i_, raan_, argp_, f_ = b
+    if np.any(a_ <= 0.0):
+        raise ValueError(f"a must be positive [m] (elliptic orbits only), got {arrs['a']!r}.")
+    if np.any(e_ < 0.0) or np.any(e_ >= 1.0):
+        raise ValueError(f"e must satisfy 0 <= e < 1 (elliptic orbits only), got {arrs['e']!r}.")
+    p = a_ * (1.0 - e_ * e_)
+    cf, sf = np.cos(f_), np.sin(f_)
+    rn = p / (1.0 + e_ * cf)
+    zero = np.zeros_like(f_)
+    r_P = np.stack([rn * cf, rn * sf, zero], axis=-1)
+    v_P = np.sqrt(mu / p)[..., None] * np.stack([-sf, e_ + cf, zero], axis=-1)
+    PN = _Mi(argp_, 2) @ _Mi(i_, 0) @ _Mi(raan_, 2)
+    NP = np.swapaxes(PN, -1, -2)
+    return (NP @ r_P[..., None])[..., 0], (NP @ v_P[..., None])[..., 0]
