@@ -1,0 +1,21 @@
+# SAC hyperparameters keyed by env id, in rl-baselines3-zoo's schema (policy_kwargs as a mapping).
+AttitudeGym/OrbitAxisSpin-v0: &attitude
+  n_envs: 4
+  n_timesteps: !!float 3e5
+  policy: MlpPolicy
+  normalize: {norm_obs: true, norm_reward: false}
+  learning_rate: !!float 3e-4
+  buffer_size: 300000
+  batch_size: 256
+  learning_starts: 5000
+  train_freq: 1
+  gradient_steps: 1
+  gamma: 0.99
+  tau: 0.005
+  ent_coef: auto
+  policy_kwargs:
+    net_arch: [256, 256]
+    activation_fn: relu
+
+AttitudeGym/OpNavPoint-v0: *attitude
+AttitudeGym/OpNavSearch-v0: *attitude

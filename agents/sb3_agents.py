@@ -1,0 +1,130 @@
+"""Stable-Baselines3 agents (PPO, SAC, TD3, A2C) on the native vector envs, with zoo-style hyperparameters.
+
+Hyperparameters live in ``agents/hyperparams/{algo}.yml`` keyed by env id, in
+rl-baselines3-zoo's schema: ``n_envs``, ``n_timesteps``, ``policy``, ``normalize``
+(bool or a mapping of ``VecNormalize`` arguments), ``noise_type``/``noise_std`` for
+off-policy exploration, and the algorithm's own constructor arguments. One
+deviation: ``policy_kwargs`` is a YAML mapping, never a Python string to evaluate;
+``activation_fn`` is a name from :data:`ACTIVATIONS`.
+
+Training envs are ``envs.sb3.SB3VecEnv`` (the batched core, no per-env Python
+loop) wrapped in ``VecMonitor`` and, if ``normalize``, ``VecNormalize``, whose
+statistics are saved beside the model.
+"""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from stable_baselines3 import A2C, PPO, SAC, TD3
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.noise import NormalActionNoise
+from stable_baselines3.common.vec_env import VecEnv, VecMonitor, VecNormalize
+from torch import nn
+
+from envs.sb3 import make_sb3_vec_env
+
+__all__ = ["ACTIVATIONS", "ALGOS", "HYPERPARAMS_DIR", "build_model", "load_hyperparams", "make_training_env"]
+
+ALGOS: dict[str, type[BaseAlgorithm]] = {"ppo": PPO, "sac": SAC, "td3": TD3, "a2c": A2C}
+ACTIVATIONS: dict[str, type[nn.Module]] = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU, "leaky_relu": nn.LeakyReLU}
+HYPERPARAMS_DIR = Path(__file__).resolve().parent / "hyperparams"
+
+# Keys of the zoo schema that are not constructor arguments of the algorithm.
+_ZOO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "noise_type", "noise_std")
+
+
+def _check_algo(algo: str) -> str:
+    if algo not in ALGOS:
+        raise ValueError(f"algo must be one of {sorted(ALGOS)}, got {algo!r}.")
+    return algo
+
+
+def load_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> dict[str, Any]:
+    """The hyperparameters of ``algo`` for ``env_id`` from ``path`` (default ``agents/hyperparams/{algo}.yml``)."""
+    _check_algo(algo)
+    file = Path(path) if path is not None else HYPERPARAMS_DIR / f"{algo}.yml"
+    if not file.is_file():
+        raise ValueError(f"hyperparameter file {file} does not exist.")
+    table = yaml.safe_load(file.read_text()) or {}
+    if env_id not in table:
+        raise ValueError(f"{file} has no entry for {env_id!r}; it has {sorted(table)}. Add one in the zoo schema.")
+    hp = copy.deepcopy(table[env_id])
+    for key in ("n_envs", "n_timesteps", "policy"):
+        if key not in hp:
+            raise ValueError(f"{file}: entry {env_id!r} lacks the required key {key!r}.")
+    hp["n_envs"], hp["n_timesteps"] = int(hp["n_envs"]), int(hp["n_timesteps"])
+    return hp
+
+
+def _normalize_kwargs(normalize: Any) -> dict[str, Any] | None:
+    if normalize in (None, False):
+        return None
+    if normalize is True:
+        return {}
+    if isinstance(normalize, dict):
+        return dict(normalize)
+    raise ValueError(f"normalize must be a bool or a mapping of VecNormalize arguments, got {normalize!r}.")
+
+
+def make_training_env(
+    env_id: str,
+    n_envs: int,
+    seed: int,
+    normalize: Any = False,
+    env_kwargs: dict[str, Any] | None = None,
+    training: bool = True,
+    stats_path: str | Path | None = None,
+) -> VecEnv:
+    """SB3 VecEnv of ``n_envs`` sub-envs (sub-env i seeded ``seed + i``), monitored and optionally normalised.
+
+    With ``stats_path`` the ``VecNormalize`` statistics are loaded from that file.
+    """
+    venv: VecEnv = VecMonitor(make_sb3_vec_env(env_id, n_envs, seed=seed, **(env_kwargs or {})))
+    if stats_path is not None:
+        venv = VecNormalize.load(str(stats_path), venv)
+        venv.training = training
+        return venv
+    norm = _normalize_kwargs(normalize)
+    if norm is not None:
+        venv = VecNormalize(venv, training=training, **norm)
+    return venv
+
+
+def _algo_kwargs(algo: str, hp: dict[str, Any], n_actions: int) -> dict[str, Any]:
+    kwargs = {k: v for k, v in hp.items() if k not in _ZOO_KEYS}
+    policy_kwargs = dict(kwargs.pop("policy_kwargs", None) or {})
+    if isinstance(policy_kwargs.get("activation_fn"), str):
+        name = policy_kwargs["activation_fn"]
+        if name not in ACTIVATIONS:
+            raise ValueError(f"policy_kwargs.activation_fn must be one of {sorted(ACTIVATIONS)}, got {name!r}.")
+        policy_kwargs["activation_fn"] = ACTIVATIONS[name]
+    if policy_kwargs:
+        kwargs["policy_kwargs"] = policy_kwargs
+    noise_type = hp.get("noise_type")
+    if noise_type is not None:
+        if algo not in ("td3", "sac") or noise_type != "normal":
+            raise ValueError(f"noise_type {noise_type!r} is supported only as 'normal' for td3/sac.")
+        kwargs["action_noise"] = NormalActionNoise(np.zeros(n_actions), float(hp.get("noise_std", 0.1)) * np.ones(n_actions))
+    return kwargs
+
+
+def build_model(
+    algo: str,
+    env: VecEnv,
+    hyperparams: dict[str, Any],
+    seed: int,
+    tensorboard_log: str | None = None,
+    verbose: int = 0,
+) -> BaseAlgorithm:
+    """A new ``algo`` model on ``env`` with the zoo-schema ``hyperparams``; CPU, seeded."""
+    cls = ALGOS[_check_algo(algo)]
+    kwargs = _algo_kwargs(algo, hyperparams, env.action_space.shape[0])
+    try:
+        return cls(hyperparams["policy"], env, seed=seed, tensorboard_log=tensorboard_log, verbose=verbose, device="cpu", **kwargs)
+    except TypeError as exc:
+        raise ValueError(f"bad hyperparameter for {algo}: {exc}") from exc
