@@ -101,7 +101,7 @@ class AttitudeEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         from envs.rendering import Renderer
 
         if self._renderer is None:
-            self._renderer = Renderer(self.render_mode, title=type(self).__name__)
+            self._renderer = Renderer(self.render_mode, title=type(self).__name__, fps=self.metadata["render_fps"])
         return self._renderer.draw(self.core.render_state(0))
 
     def close(self) -> None:
@@ -217,7 +217,7 @@ class AttitudeVectorEnv(VectorEnv):
         from envs.rendering import Renderer
 
         if self._renderer is None:
-            self._renderer = Renderer(self.render_mode, title=type(self).__name__)
+            self._renderer = Renderer(self.render_mode, title=type(self).__name__, fps=self.metadata["render_fps"])
         if self.render_mode == "human":
             self._renderer.draw(self.core.render_state(0))
             return None
