@@ -53,7 +53,9 @@ class NormalizedPolicy:
     def __init__(self, model: Any, obs_rms: Any | None = None, clip_obs: float = 10.0, epsilon: float = 1e-8) -> None:
         self.model, self.obs_rms, self.clip_obs, self.epsilon = model, obs_rms, clip_obs, epsilon
 
-    def predict(self, observation: NDArray[Any], state: Any = None, episode_start: Any = None, deterministic: bool = True) -> tuple[NDArray[Any], Any]:
+    def predict(
+        self, observation: NDArray[Any], state: Any = None, episode_start: Any = None, deterministic: bool = True
+    ) -> tuple[NDArray[Any], Any]:
         """Normalise the observation as in training, then ask the model."""
         obs = np.asarray(observation, dtype=np.float64)
         if self.obs_rms is not None:
@@ -61,7 +63,9 @@ class NormalizedPolicy:
         return self.model.predict(obs.astype(np.float32), state=state, episode_start=episode_start, deterministic=deterministic)
 
 
-def rollout(policy: Any, env_id: str, seeds: Sequence[int], env_kwargs: dict[str, Any] | None = None, deterministic: bool = True) -> Rollout:
+def rollout(
+    policy: Any, env_id: str, seeds: Sequence[int], env_kwargs: dict[str, Any] | None = None, deterministic: bool = True
+) -> Rollout:
     """Run one episode per seed, all at once, with the registered time limit."""
     seeds = tuple(int(s) for s in seeds)
     if not seeds:
@@ -121,7 +125,9 @@ def summarize(metrics: dict[str, NDArray[np.float64]]) -> dict[str, dict[str, fl
     return {k: {"mean": float(np.mean(v)), "std": float(np.std(v)), "n": int(np.size(v))} for k, v in metrics.items()}
 
 
-def evaluate(policy: Any, env_id: str, seeds: Sequence[int], env_kwargs: dict[str, Any] | None = None, tolerance_deg: float = 1.0) -> tuple[Rollout, dict[str, NDArray[np.float64]]]:
+def evaluate(
+    policy: Any, env_id: str, seeds: Sequence[int], env_kwargs: dict[str, Any] | None = None, tolerance_deg: float = 1.0
+) -> tuple[Rollout, dict[str, NDArray[np.float64]]]:
     """:func:`rollout` then :func:`episode_metrics`."""
     ro = rollout(policy, env_id, seeds, env_kwargs)
     return ro, episode_metrics(ro, tolerance_deg)

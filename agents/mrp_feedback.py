@@ -107,7 +107,7 @@ class MRPFeedback:
 
     def unsaturated_torque(self, guid: AttGuidMsg) -> Array:
         """``-L_r`` [N m] before saturation, (3,) or (N, 3)."""
-        I = self.inertia
+        I = self.inertia  # noqa: E741 (the inertia tensor [I], as in the equations)
         omega_BN_B = guid.omega_BR_B + guid.omega_RN_B
         I_omega = omega_BN_B @ I.T
         L_r = (

@@ -14,7 +14,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
-import numpy as np
 
 from agents.evaluation import rollout
 from agents.mrp_feedback import MRPFeedback, gains_from_settling_time

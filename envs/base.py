@@ -135,7 +135,9 @@ class AttitudeVectorEnv(VectorEnv):
         if self.autoreset_mode is AutoresetMode.DISABLED:
             raise ValueError("autoreset_mode DISABLED is not supported; use NEXT_STEP or SAME_STEP.")
         self.metadata = {**self.metadata, "autoreset_mode": self.autoreset_mode}
-        if max_episode_steps is not None and (isinstance(max_episode_steps, bool) or int(max_episode_steps) != max_episode_steps or max_episode_steps < 1):
+        if max_episode_steps is not None and (
+            isinstance(max_episode_steps, bool) or int(max_episode_steps) != max_episode_steps or max_episode_steps < 1
+        ):
             raise ValueError(f"max_episode_steps must be a positive integer or None, got {max_episode_steps!r}.")
         self.max_episode_steps = None if max_episode_steps is None else int(max_episode_steps)
         self.single_observation_space, self.single_action_space = _spaces(self.core)
@@ -156,7 +158,9 @@ class AttitudeVectorEnv(VectorEnv):
         """Nominal per-axis torque limit [N m]."""
         return self.core.max_torque_nominal
 
-    def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None) -> tuple[NDArray[np.float32], dict[str, Any]]:
+    def reset(
+        self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
         """Reset every sub-env; sub-env i is seeded with ``seed + i`` (or ``seed[i]``)."""
         if seed is None:
             seeds: list[int | None] = [None] * self.num_envs

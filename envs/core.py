@@ -65,9 +65,7 @@ def _sample_ball(rng: np.random.Generator, radius: float) -> Array:
 
 def observation_to_guidance(obs: Array, rate_scale: float, accel_scale: float) -> AttGuidMsg:
     """The guidance message in the first 12 observation entries, ``(12+,)`` or ``(N, 12+)``; inverse of the scaling."""
-    return AttGuidMsg._trusted(
-        obs[..., 0:3].copy(), obs[..., 3:6] * rate_scale, obs[..., 6:9] * rate_scale, obs[..., 9:12] * accel_scale
-    )
+    return AttGuidMsg._trusted(obs[..., 0:3].copy(), obs[..., 3:6] * rate_scale, obs[..., 6:9] * rate_scale, obs[..., 9:12] * accel_scale)
 
 
 class AttitudeCore(ABC):

@@ -132,7 +132,9 @@ class OpNavPointCore(AttitudeCore):
         return self.nav.h_c_B, -self.r_BN_N[i] / np.linalg.norm(self.r_BN_N[i])
 
 
-_DOC = """
+class OpNavPointEnv(AttitudeEnv):
+    """Point a camera at a planet measured by optical navigation (Basilisk opNavPoint guidance).
+
     ## Description
 
     A rigid spacecraft (full inertia tensor, default about 10 kg m^2) in a randomised
@@ -198,11 +200,8 @@ _DOC = """
     >>> obs, info = env.reset(seed=0)
     >>> obs.shape, bool(info["heading_valid"])
     ((13,), True)
-"""
+    """
 
-
-class OpNavPointEnv(AttitudeEnv):
-    __doc__ = "Point a camera at a planet measured by optical navigation (Basilisk opNavPoint guidance).\n" + _DOC
     core_class = OpNavPointCore
 
 

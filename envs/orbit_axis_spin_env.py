@@ -11,11 +11,10 @@ from envs.base import AttitudeEnv, AttitudeVectorEnv
 from envs.core import AttitudeCore
 from envs.orbit import elements_to_rv
 from guidance._validation import as_axis_index, as_finite_scalar
-from guidance.kinematics import _mrp_to_dcm
+from guidance.kinematics import _dcm_to_mrp, _mrp_to_dcm
 from guidance.messages import AttGuidMsg, AttRefMsg
 from guidance.orbit_axis_spin import OrbitAxisSpin
 from guidance.orbit_frames import _hill_frame, _velocity_frame
-from guidance.kinematics import _dcm_to_mrp
 from guidance.tracking_error import _tracking_error
 
 __all__ = ["OrbitAxisSpinEnv", "OrbitAxisSpinVectorEnv"]
@@ -95,7 +94,9 @@ class OrbitAxisSpinCore(AttitudeCore):
         return np.eye(3)[self.b_spin], R0N[self.o_spin]
 
 
-_DOC = """
+class OrbitAxisSpinEnv(AttitudeEnv):
+    """Spin about an orbit-frame axis (Basilisk orbitAxisSpin guidance).
+
     ## Description
 
     A rigid spacecraft (full inertia tensor, default about 10 kg m^2) in a randomised
@@ -172,11 +173,8 @@ _DOC = """
     >>> obs, info = env.reset(seed=0)
     >>> obs.shape
     (12,)
-"""
+    """
 
-
-class OrbitAxisSpinEnv(AttitudeEnv):
-    __doc__ = "Spin about an orbit-frame axis (Basilisk orbitAxisSpin guidance).\n" + _DOC
     core_class = OrbitAxisSpinCore
 
 

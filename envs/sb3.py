@@ -35,7 +35,10 @@ class SB3VecEnv(VecEnv):
 
     def __init__(self, vector_env: AttitudeVectorEnv) -> None:
         if not isinstance(vector_env, AttitudeVectorEnv):
-            raise ValueError(f"vector_env must be an AttitudeVectorEnv (from gym.make_vec(..., vectorization_mode='vector_entry_point')), got {type(vector_env).__name__}.")
+            raise ValueError(
+                "vector_env must be an AttitudeVectorEnv (from gym.make_vec(..., vectorization_mode='vector_entry_point')), "
+                f"got {type(vector_env).__name__}."
+            )
         if vector_env.autoreset_mode is not AutoresetMode.SAME_STEP:
             raise ValueError("vector_env must use autoreset_mode=AutoresetMode.SAME_STEP; build it with make_sb3_vec_env().")
         self.vector_env = vector_env
@@ -81,7 +84,7 @@ class SB3VecEnv(VecEnv):
                     out[i][key] = values[i].item()
         return out
 
-    def seed(self, seed: int | None = None) -> Sequence[None | int]:
+    def seed(self, seed: int | None = None) -> Sequence[int | None]:
         """Seed the next reset: sub-env i gets ``seed + i``."""
         if seed is None:
             seed = int(np.random.SeedSequence().entropy % 2**31)  # fresh entropy, as SB3's DummyVecEnv
@@ -119,7 +122,9 @@ class SB3VecEnv(VecEnv):
         return [False] * len(self._get_indices(indices))
 
 
-def make_sb3_vec_env(env_id: str, n_envs: int, seed: int | None = None, max_episode_steps: int | None = None, **env_kwargs: Any) -> SB3VecEnv:
+def make_sb3_vec_env(
+    env_id: str, n_envs: int, seed: int | None = None, max_episode_steps: int | None = None, **env_kwargs: Any
+) -> SB3VecEnv:
     """Build an SB3 VecEnv of ``n_envs`` sub-envs of a registered ``AttitudeGym`` id.
 
     Args:
@@ -132,7 +137,9 @@ def make_sb3_vec_env(env_id: str, n_envs: int, seed: int | None = None, max_epis
     kwargs = dict(env_kwargs)
     if max_episode_steps is not None:
         kwargs["max_episode_steps"] = max_episode_steps
-    vector_env = gym.make_vec(env_id, num_envs=n_envs, vectorization_mode="vector_entry_point", autoreset_mode=AutoresetMode.SAME_STEP, **kwargs)
+    vector_env = gym.make_vec(
+        env_id, num_envs=n_envs, vectorization_mode="vector_entry_point", autoreset_mode=AutoresetMode.SAME_STEP, **kwargs
+    )
     sb3 = SB3VecEnv(vector_env.unwrapped if not isinstance(vector_env, AttitudeVectorEnv) else vector_env)  # type: ignore[arg-type]
     if seed is not None:
         sb3.seed(seed)

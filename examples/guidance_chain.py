@@ -40,8 +40,10 @@ def main() -> None:
     for heading, valid in [((1, 0, 0), True), ((0, 1, 1), True), ((0, 0, 5), True), ((0, 0, -1), True), ((1, 0, 0), False)]:
         guid = nav.update(heading, [0.01, 0.5, -0.2], valid=valid)
         err = np.degrees(mrp_principal_angle(guid.sigma_BR))
-        print(f"  heading {heading!s:>12} valid={valid!s:5}  error {err:7.2f} deg  sigma_BR {np.round(guid.sigma_BR, 4)}"
-              f"  omega_RN_B {guid.omega_RN_B}")
+        print(
+            f"  heading {heading!s:>12} valid={valid!s:5}  error {err:7.2f} deg  sigma_BR {np.round(guid.sigma_BR, 4)}"
+            f"  omega_RN_B {guid.omega_RN_B}"
+        )
 
 
 if __name__ == "__main__":
