@@ -5,7 +5,8 @@ rl-baselines3-zoo's schema: ``n_envs``, ``n_timesteps``, ``policy``, ``normalize
 (bool or a mapping of ``VecNormalize`` arguments), ``noise_type``/``noise_std`` for
 off-policy exploration, and the algorithm's own constructor arguments. One
 deviation: ``policy_kwargs`` is a YAML mapping, never a Python string to evaluate;
-``activation_fn`` is a name from :data:`ACTIVATIONS`.
+``activation_fn`` is a name from :data:`ACTIVATIONS`. ``learning_rate`` and
+``clip_range`` accept the zoo's ``lin_<value>`` linear schedules.
 
 Training envs are ``envs.sb3.SB3VecEnv`` (the batched core, no per-env Python
 loop) wrapped in ``VecMonitor`` and, if ``normalize``, ``VecNormalize``, whose
@@ -28,7 +29,7 @@ from torch import nn
 
 from envs.sb3 import make_sb3_vec_env
 
-__all__ = ["ACTIVATIONS", "ALGOS", "HYPERPARAMS_DIR", "build_model", "load_hyperparams", "make_training_env"]
+__all__ = ["ACTIVATIONS", "ALGOS", "HYPERPARAMS_DIR", "LinearSchedule", "build_model", "load_hyperparams", "make_training_env"]
 
 ALGOS: dict[str, type[BaseAlgorithm]] = {"ppo": PPO, "sac": SAC, "td3": TD3, "a2c": A2C}
 ACTIVATIONS: dict[str, type[nn.Module]] = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU, "leaky_relu": nn.LeakyReLU}
@@ -95,8 +96,37 @@ def make_training_env(
     return venv
 
 
+class LinearSchedule:
+    """Zoo's ``lin_<value>``: decays linearly from ``initial`` to 0 over training (SB3 passes progress 1 -> 0)."""
+
+    def __init__(self, initial: float) -> None:
+        self.initial = initial
+
+    def __call__(self, progress_remaining: float) -> float:
+        """The value at ``progress_remaining`` (1 at the start, 0 at the end)."""
+        return progress_remaining * self.initial
+
+    def __repr__(self) -> str:
+        return f"lin_{self.initial:g}"
+
+
+def _schedule(key: str, value: Any) -> Any:
+    """Parse zoo schedule strings (``lin_3e-4``) of ``learning_rate`` and ``clip_range``."""
+    if isinstance(value, str):
+        if not value.startswith("lin_"):
+            raise ValueError(f"{key} must be a number or 'lin_<number>', got {value!r}.")
+        try:
+            return LinearSchedule(float(value[4:]))
+        except ValueError:
+            raise ValueError(f"{key} must be a number or 'lin_<number>', got {value!r}.") from None
+    return value
+
+
 def _algo_kwargs(algo: str, hp: dict[str, Any], n_actions: int) -> dict[str, Any]:
     kwargs = {k: v for k, v in hp.items() if k not in _ZOO_KEYS}
+    for key in ("learning_rate", "clip_range"):
+        if key in kwargs:
+            kwargs[key] = _schedule(key, kwargs[key])
     policy_kwargs = dict(kwargs.pop("policy_kwargs", None) or {})
     if isinstance(policy_kwargs.get("activation_fn"), str):
         name = policy_kwargs["activation_fn"]

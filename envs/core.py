@@ -14,11 +14,14 @@ noise comes from counter-based streams keyed at reset (``envs.noise``).
 
 Reward (per step, dense, bounded in ``[-(w_att + w_rate + w_ctrl), 0]``)::
 
-    r = -(w_att * Phi / pi + w_rate * min(|omega_BR_B| / rate_scale, 1) + w_ctrl * |u|^2 / 3)
+    r = -(w_att * (Phi / pi)^p + w_rate * min(|omega_BR_B| / rate_scale, 1) + w_ctrl * |u|^2 / 3)
 
 with ``Phi`` the principal angle of ``sigma_BR`` [rad] (taken as ``pi`` when the
 task has no valid reference, so that losing the target is never rewarded) and
-``u`` the clipped action in [-1, 1]^3.
+``u`` the clipped action in [-1, 1]^3. The exponent ``p`` (default 0.5) makes the
+attitude term steep near zero error: with ``p = 1`` a 1 deg residual costs only
+0.006 per step and a learner has little reason to remove it; with ``p = 0.5`` it
+costs 0.075, and 0.1 deg still costs 0.024.
 """
 
 from __future__ import annotations
@@ -84,6 +87,7 @@ class AttitudeCore(ABC):
         disturbance_torque_std: standard deviation of a random body torque drawn each step [N m].
         gravity_gradient: whether to apply the gravity-gradient torque.
         attitude_weight, rate_weight, control_weight: reward weights ``w_att, w_rate, w_ctrl`` >= 0.
+        attitude_exponent: exponent ``p`` of the attitude term, in (0, 2].
         rate_scale: rates are divided by this in the observation and reward [rad/s], > 0.
         accel_scale: reference accelerations are divided by this in the observation [rad/s^2], > 0.
     """
@@ -108,6 +112,7 @@ class AttitudeCore(ABC):
         disturbance_torque_std: float = 0.0,
         gravity_gradient: bool = False,
         attitude_weight: float = 1.0,
+        attitude_exponent: float = 0.5,
         rate_weight: float = 0.1,
         control_weight: float = 0.01,
         rate_scale: float = 0.5,
@@ -141,6 +146,9 @@ class AttitudeCore(ABC):
             raise ValueError(f"gravity_gradient must be True or False, got {gravity_gradient!r}.")
         self.gravity_gradient = bool(gravity_gradient)
         self.attitude_weight = as_nonnegative_scalar(attitude_weight, "attitude_weight")
+        self.attitude_exponent = as_positive_scalar(attitude_exponent, "attitude_exponent")
+        if self.attitude_exponent > 2.0:
+            raise ValueError(f"attitude_exponent must be in (0, 2], got {self.attitude_exponent}.")
         self.rate_weight = as_nonnegative_scalar(rate_weight, "rate_weight")
         self.control_weight = as_nonnegative_scalar(control_weight, "control_weight")
         self.rate_scale = as_positive_scalar(rate_scale, "rate_scale")
@@ -273,7 +281,7 @@ class AttitudeCore(ABC):
         assert self.guid is not None
         phi = np.where(self.reference_valid, _mrp_principal_angle(self.guid.sigma_BR), np.pi)
         terms = {
-            "attitude": self.attitude_weight * phi / np.pi,
+            "attitude": self.attitude_weight * (phi / np.pi) ** self.attitude_exponent,
             "rate": self.rate_weight * np.minimum(np.linalg.norm(self.guid.omega_BR_B, axis=1) / self.rate_scale, 1.0),
             "control": self.control_weight * np.einsum("ij,ij->i", u, u) / 3.0,
         }

@@ -168,7 +168,7 @@ class OpNavPointEnv(AttitudeEnv):
 
     ## Rewards
 
-    As ``OrbitAxisSpin-v0``: ``-(w_att Phi/pi + w_rate min(|omega_BR_B|/rate_scale, 1) +
+    As ``OrbitAxisSpin-v0``: ``-(w_att (Phi/pi)^p + w_rate min(|omega_BR_B|/rate_scale, 1) +
     w_ctrl |action|^2/3)``, where ``Phi`` is the pointing error; while no heading is
     available ``Phi`` counts as ``pi``, so looking away from the planet is never rewarded.
 

@@ -133,8 +133,9 @@ class OrbitAxisSpinEnv(AttitudeEnv):
 
     ## Rewards
 
-    ``r = -(w_att Phi/pi + w_rate min(|omega_BR_B|/rate_scale, 1) + w_ctrl |action|^2/3)``,
-    ``Phi`` the principal angle of ``sigma_BR``; weights ``attitude_weight`` (1),
+    ``r = -(w_att (Phi/pi)^p + w_rate min(|omega_BR_B|/rate_scale, 1) + w_ctrl |action|^2/3)``,
+    ``Phi`` the principal angle of ``sigma_BR``, ``p`` = ``attitude_exponent`` (0.5, steep near
+    zero error so that residual errors matter); weights ``attitude_weight`` (1),
     ``rate_weight`` (0.1), ``control_weight`` (0.01). Per step it lies in
     ``[-(w_att + w_rate + w_ctrl), 0]``.
 

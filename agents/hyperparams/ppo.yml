@@ -11,7 +11,7 @@ AttitudeGym/OrbitAxisSpin-v0: &attitude
   n_epochs: 10
   gamma: 0.99
   gae_lambda: 0.95
-  learning_rate: !!float 3e-4
+  learning_rate: lin_3e-4
   clip_range: 0.2
   ent_coef: 0.0
   max_grad_norm: 0.5
