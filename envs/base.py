@@ -9,7 +9,8 @@ so it starts where a single env started with ``reset(seed=s + i)`` starts.
 Autoreset follows gymnasium 1.x: ``AutoresetMode.NEXT_STEP`` by default (the step
 after an episode ends resets that sub-env and ignores its action), or
 ``SAME_STEP`` (reset at once; the last observation and info go to
-``info["final_obs"]`` and ``info["final_info"]``).
+``info["final_obs"]``, a dense ``(N, obs_dim)`` array valid where ``info["_final_obs"]``
+is set, and ``info["final_info"]``, whose ``_key`` masks are the ended sub-envs).
 """
 
 from __future__ import annotations
@@ -136,7 +137,7 @@ class AttitudeVectorEnv(VectorEnv):
             raise ValueError("autoreset_mode DISABLED is not supported; use NEXT_STEP or SAME_STEP.")
         self.metadata = {**self.metadata, "autoreset_mode": self.autoreset_mode}
         if max_episode_steps is not None and (
-            isinstance(max_episode_steps, bool) or int(max_episode_steps) != max_episode_steps or max_episode_steps < 1
+            isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, int | np.integer) or max_episode_steps < 1
         ):
             raise ValueError(f"max_episode_steps must be a positive integer or None, got {max_episode_steps!r}.")
         self.max_episode_steps = None if max_episode_steps is None else int(max_episode_steps)
@@ -205,6 +206,7 @@ class AttitudeVectorEnv(VectorEnv):
         self._elapsed[done] = 0
         info = self._info()
         info["final_obs"], info["_final_obs"] = final_obs, done.copy()
+        final_info.update({f"_{k}": done.copy() for k in list(final_info) if not k.startswith("_")})
         info["final_info"], info["_final_info"] = final_info, done.copy()
         return self.core.observation(), reward, terminated, truncated, info
 

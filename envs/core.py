@@ -193,7 +193,8 @@ class AttitudeCore(ABC):
         """Draw new initial states for the masked spacecraft, each from its own generator.
 
         ``options`` may hold ``"sigma_BN"`` and ``"omega_BN_B"``, (3,) for all masked
-        spacecraft or (N, 3), which then replace the sampled values exactly.
+        spacecraft or (N, 3), which then replace the sampled values exactly (an MRP
+        with ``|sigma| > 1`` is stored as its shadow set, the same attitude).
         """
         idx = np.flatnonzero(mask)
         for i in idx:
@@ -203,6 +204,9 @@ class AttitudeCore(ABC):
             self.r_BN_N[i], self.v_BN_N[i] = self._sample_orbit(rng)
             self._randomize_spacecraft(i, rng)
             self.noise_keys[i] = noise.new_keys(rng)
+        unknown = set(options or {}) - {"sigma_BN", "omega_BN_B"}
+        if unknown:
+            raise ValueError(f"unknown reset options {sorted(unknown)}; the options are 'sigma_BN' and 'omega_BN_B'.")
         for key, target in (("sigma_BN", self.sigma_BN), ("omega_BN_B", self.omega_BN_B)):
             if options and options.get(key) is not None:
                 value = as_vector3(options[key], f"options['{key}']")
@@ -216,7 +220,10 @@ class AttitudeCore(ABC):
         self.action[idx] = 0.0
         self._reset_guidance(mask)
         self.guid, self.reference_valid = self._guidance(0.0)
+        previous = self.reward_terms
         self._compute_reward(np.zeros((self.num_envs, 3)))
+        if previous:  # the sub-envs that were not reset keep the terms of their last step
+            self.reward_terms = {k: np.where(mask, v, previous[k]) for k, v in self.reward_terms.items()}
 
     def step(self, action: ArrayLike) -> tuple[Array, NDArray[np.bool_]]:
         """Apply normalised torques ``action`` (N, 3) for one control period; return (reward, terminated)."""

@@ -10,7 +10,7 @@ from numpy.typing import NDArray
 from envs import noise
 from envs.base import AttitudeEnv, AttitudeVectorEnv
 from envs.core import AttitudeCore
-from envs.orbit import elements_to_rv
+from envs.orbit import OrbitSampler
 from guidance._validation import as_nonnegative_scalar, as_vector3
 from guidance.kinematics import _mrp_to_dcm
 from guidance.messages import AttGuidMsg
@@ -37,8 +37,8 @@ class OpNavPointCore(AttitudeCore):
         opnav_axis_spin_rate: spin rate about the heading while one is available [rad/s].
         small_angle: collinearity angle of ``OpNavPoint`` [rad].
         time_out: how long the last heading is held in the inertial frame [s].
-        altitude_range: periapsis-free range of orbit altitudes for the semi-major axis [m].
-        max_eccentricity: eccentricity drawn from U(0, max), in [0, 0.5].
+        altitude_range: range of the semi-major axis' altitude above the surface [m].
+        max_eccentricity: eccentricity drawn from U(0, max); the periapsis must stay 100 km up.
     """
 
     mu = MU_MARS
@@ -60,8 +60,11 @@ class OpNavPointCore(AttitudeCore):
         max_eccentricity: float = 0.05,
         **kwargs: Any,
     ) -> None:
+        axis_C = as_vector3(camera_axis_C, "camera_axis_C", batch=False)
+        if not np.any(axis_C):
+            raise ValueError("camera_axis_C must be a non-zero vector (the camera boresight in camera components).")
         self.nav = OpNavPoint(
-            as_vector3(camera_axis_C, "camera_axis_C", batch=False),
+            axis_C,
             small_angle=small_angle,
             omega_RN_B=as_vector3(search_rate_B, "search_rate_B", batch=False),
             opnav_axis_spin_rate=opnav_axis_spin_rate,
@@ -77,25 +80,12 @@ class OpNavPointCore(AttitudeCore):
             if not 0.0 < fov < 360.0:
                 raise ValueError(f"fov_deg must be in (0, 360) degrees or None (always measured), got {fov_deg!r}.")
             self.half_fov = np.deg2rad(fov) / 2.0
-        try:
-            lo, hi = (float(x) for x in altitude_range)
-        except (TypeError, ValueError):
-            raise ValueError(f"altitude_range must be a pair (low, high) of altitudes [m], got {altitude_range!r}.") from None
-        if not (np.isfinite(lo) and np.isfinite(hi) and 100e3 <= lo <= hi):
-            raise ValueError(f"altitude_range must satisfy 100 km <= low <= high [m], got {altitude_range!r}.")
-        self.altitude_range = (lo, hi)
-        self.max_eccentricity = as_nonnegative_scalar(max_eccentricity, "max_eccentricity")
-        if self.max_eccentricity > 0.5:
-            raise ValueError(f"max_eccentricity must be in [0, 0.5], got {self.max_eccentricity}.")
+        self.orbits = OrbitSampler(self.mu, R_MARS, altitude_range, max_eccentricity)
         super().__init__(num_envs, **kwargs)
         self.heading_valid = np.ones(self.num_envs, dtype=bool)
 
     def _sample_orbit(self, rng: np.random.Generator) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        a = R_MARS + rng.uniform(*self.altitude_range)
-        e = rng.uniform(0.0, self.max_eccentricity)
-        incl = np.arccos(rng.uniform(-1.0, 1.0))
-        raan, argp, f = rng.uniform(0.0, 2.0 * np.pi, 3)
-        return elements_to_rv(self.mu, a, e, incl, raan, argp, f)
+        return self.orbits.sample(rng)
 
     def measure_heading(self) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
         """Camera measurement: heading to the planet centre in C components [m], and whether it is in view."""

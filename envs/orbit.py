@@ -30,7 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 from guidance._validation import as_finite_scalar, as_positive_scalar, as_vector3
 from guidance.kinematics import _Mi
 
-__all__ = ["elements_to_rv", "kepler_propagate"]
+__all__ = ["OrbitSampler", "elements_to_rv", "kepler_propagate"]
 
 Array = NDArray[np.float64]
 
@@ -194,3 +194,48 @@ def elements_to_rv(
     PN = _Mi(argp_, 2) @ _Mi(i_, 0) @ _Mi(raan_, 2)
     NP = np.swapaxes(PN, -1, -2)
     return (NP @ r_P[..., None])[..., 0], (NP @ v_P[..., None])[..., 0]
+
+
+class OrbitSampler:
+    """Random elliptic orbits about a spherical body, for env resets.
+
+    Semi-major axis ``R + U(low, high)``, eccentricity ``U(0, max_eccentricity)``,
+    orbit normal uniform on the sphere, node, periapsis argument and true anomaly
+    ``U(0, 2 pi)``. Every orbit's periapsis stays at least 100 km above the surface.
+
+    Args:
+        mu: gravitational parameter [m^3/s^2] > 0.
+        body_radius: radius of the body [m] > 0.
+        altitude_range: ``(low, high)`` altitude of the semi-major axis above the surface [m].
+        max_eccentricity: largest eccentricity, in [0, 1).
+    """
+
+    MIN_PERIAPSIS_ALTITUDE = 100e3  # [m]
+
+    def __init__(self, mu: float, body_radius: float, altitude_range: tuple[float, float], max_eccentricity: float) -> None:
+        self.mu = as_positive_scalar(mu, "mu")
+        self.body_radius = as_positive_scalar(body_radius, "body_radius")
+        try:
+            lo, hi = (float(x) for x in altitude_range)
+        except (TypeError, ValueError):
+            raise ValueError(f"altitude_range must be a pair (low, high) of altitudes [m], got {altitude_range!r}.") from None
+        if not (np.isfinite(lo) and np.isfinite(hi) and 0.0 < lo <= hi):
+            raise ValueError(f"altitude_range must satisfy 0 < low <= high [m], got {altitude_range!r}.")
+        e_max = as_finite_scalar(max_eccentricity, "max_eccentricity")
+        if not 0.0 <= e_max < 1.0:
+            raise ValueError(f"max_eccentricity must be in [0, 1), got {e_max}.")
+        periapsis_altitude = (self.body_radius + lo) * (1.0 - e_max) - self.body_radius
+        if periapsis_altitude < self.MIN_PERIAPSIS_ALTITUDE:
+            raise ValueError(
+                f"altitude_range low = {lo:.0f} m with max_eccentricity = {e_max} puts the periapsis at "
+                f"{periapsis_altitude / 1e3:.0f} km altitude (below 100 km); raise the altitude or lower the eccentricity."
+            )
+        self.altitude_range, self.max_eccentricity = (lo, hi), e_max
+
+    def sample(self, rng: np.random.Generator) -> tuple[Array, Array]:
+        """``(r_BN_N [m], v_BN_N [m/s])`` of one random orbit, drawn from ``rng``."""
+        a = self.body_radius + rng.uniform(*self.altitude_range)
+        e = rng.uniform(0.0, self.max_eccentricity)
+        incl = np.arccos(rng.uniform(-1.0, 1.0))  # orbit normal uniform on the sphere
+        raan, argp, f = rng.uniform(0.0, 2.0 * np.pi, 3)
+        return elements_to_rv(self.mu, a, e, incl, raan, argp, f)

@@ -9,8 +9,8 @@ from numpy.typing import NDArray
 
 from envs.base import AttitudeEnv, AttitudeVectorEnv
 from envs.core import AttitudeCore
-from envs.orbit import elements_to_rv
-from guidance._validation import as_axis_index, as_finite_scalar
+from envs.orbit import OrbitSampler
+from guidance._validation import as_axis_index
 from guidance.kinematics import _dcm_to_mrp, _mrp_to_dcm
 from guidance.messages import AttGuidMsg, AttRefMsg
 from guidance.orbit_axis_spin import OrbitAxisSpin
@@ -32,7 +32,7 @@ class OrbitAxisSpinCore(AttitudeCore):
         b_spin: body axis index to put on it (0, 1, 2).
         omega_spin: spin rate [rad/s].
         altitude_range: circular-orbit altitude range [m] for the semi-major axis.
-        max_eccentricity: eccentricity drawn from U(0, max), in [0, 0.5].
+        max_eccentricity: eccentricity drawn from U(0, max); the periapsis must stay 100 km up.
     """
 
     mu = MU_EARTH
@@ -54,24 +54,11 @@ class OrbitAxisSpinCore(AttitudeCore):
         self.orbit_frame = orbit_frame
         self.spin = OrbitAxisSpin(o_spin, b_spin, omega_spin)
         self.o_spin, self.b_spin = as_axis_index(o_spin, "o_spin"), as_axis_index(b_spin, "b_spin")
-        try:
-            lo, hi = (float(x) for x in altitude_range)
-        except (TypeError, ValueError):
-            raise ValueError(f"altitude_range must be a pair (low, high) of altitudes [m], got {altitude_range!r}.") from None
-        if not (np.isfinite(lo) and np.isfinite(hi) and 100e3 <= lo <= hi):
-            raise ValueError(f"altitude_range must satisfy 100 km <= low <= high [m], got {altitude_range!r}.")
-        self.altitude_range = (lo, hi)
-        self.max_eccentricity = as_finite_scalar(max_eccentricity, "max_eccentricity")
-        if not 0.0 <= self.max_eccentricity <= 0.5:
-            raise ValueError(f"max_eccentricity must be in [0, 0.5], got {self.max_eccentricity}.")
+        self.orbits = OrbitSampler(self.mu, R_EARTH, altitude_range, max_eccentricity)
         super().__init__(num_envs, **kwargs)
 
     def _sample_orbit(self, rng: np.random.Generator) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        a = R_EARTH + rng.uniform(*self.altitude_range)
-        e = rng.uniform(0.0, self.max_eccentricity)
-        incl = np.arccos(rng.uniform(-1.0, 1.0))  # orbit normal uniform on the sphere
-        raan, argp, f = rng.uniform(0.0, 2.0 * np.pi, 3)
-        return elements_to_rv(self.mu, a, e, incl, raan, argp, f)
+        return self.orbits.sample(rng)
 
     def _orbit_reference(self) -> AttRefMsg:
         if self.orbit_frame == "hill":

@@ -60,6 +60,14 @@ class _Message:
         """A deep copy (the arrays are copied)."""
         return type(self)(*(getattr(self, f.name).copy() for f in fields(self)))  # type: ignore[arg-type]
 
+    def __eq__(self, other: object) -> bool:
+        """Exact field-wise equality (the arrays compared with ``np.array_equal``)."""
+        if type(other) is not type(self):
+            return NotImplemented
+        return all(np.array_equal(getattr(self, f.name), getattr(other, f.name)) for f in fields(self))  # type: ignore[arg-type]
+
+    __hash__ = None  # type: ignore[assignment]  (mutable arrays)
+
     def allclose(self, other: _Message, atol: float = 1e-12, rtol: float = 0.0) -> bool:
         """Field-wise ``np.allclose`` against another message of the same type."""
         if type(other) is not type(self):
