@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from envs.core import observation_to_guidance
+from envs.observation import ObservationScaling
 from guidance._validation import as_matrix33, as_positive_scalar, as_vector3
 from guidance.kinematics import _cross
 from guidance.messages import AttGuidMsg
@@ -64,8 +64,8 @@ class MRPFeedback:
         known_torque_B: known external torque to compensate [N m], (3,).
         max_torque: per-axis saturation [N m], scalar or (3,); ``None`` for none.
             Also the torque that action 1 maps to, for :meth:`predict`.
-        rate_scale: the env's observation rate scale [rad/s] (for :meth:`predict`).
-        accel_scale: the env's observation acceleration scale [rad/s^2].
+        observation_scaling: how the env scales the guidance message into the
+            observation (for :meth:`predict`); ``None`` for the default one.
     """
 
     def __init__(
@@ -75,8 +75,7 @@ class MRPFeedback:
         inertia: ArrayLike,
         known_torque_B: ArrayLike = (0.0, 0.0, 0.0),
         max_torque: float | ArrayLike | None = None,
-        rate_scale: float = 1.0,
-        accel_scale: float = 1.0,
+        observation_scaling: ObservationScaling | None = None,
     ) -> None:
         self.K = as_positive_scalar(K, "K")
         self.P = as_positive_scalar(P, "P")
@@ -89,8 +88,9 @@ class MRPFeedback:
             if not np.all(np.isfinite(mt)) or np.any(mt <= 0.0):
                 raise ValueError(f"max_torque must be positive on every axis [N m] or None, got {max_torque!r}.")
             self.max_torque = mt
-        self.rate_scale = as_positive_scalar(rate_scale, "rate_scale")
-        self.accel_scale = as_positive_scalar(accel_scale, "accel_scale")
+        if observation_scaling is not None and not isinstance(observation_scaling, ObservationScaling):
+            raise ValueError(f"observation_scaling must be an envs.observation.ObservationScaling, got {observation_scaling!r}.")
+        self.observation_scaling = observation_scaling or ObservationScaling()
 
     @classmethod
     def from_env(cls, env: Any, K: float | None = None, P: float | None = None, settling_time: float = 60.0) -> MRPFeedback:
@@ -103,7 +103,7 @@ class MRPFeedback:
             K_rule, P_rule = gains_from_settling_time(core.inertia_nominal, settling_time)
             K = K_rule if K is None else K
             P = P_rule if P is None else P
-        return cls(K, P, core.inertia_nominal, max_torque=core.max_torque_nominal, rate_scale=core.rate_scale, accel_scale=core.accel_scale)
+        return cls(K, P, core.inertia_nominal, max_torque=core.max_torque_nominal, observation_scaling=core.obs_scaling)
 
     def unsaturated_torque(self, guid: AttGuidMsg) -> Array:
         """``-L_r`` [N m] before saturation, (3,) or (N, 3)."""
@@ -139,7 +139,7 @@ class MRPFeedback:
         obs = np.asarray(observation, dtype=np.float64)
         if obs.shape[-1] < 12 or obs.ndim > 2:
             raise ValueError(f"observation must have shape (obs_dim,) or (N, obs_dim) with obs_dim >= 12, got {obs.shape}.")
-        guid = observation_to_guidance(obs, self.rate_scale, self.accel_scale)
+        guid = self.observation_scaling.decode(obs)
         action = np.clip(self.unsaturated_torque(guid) / self.max_torque, -1.0, 1.0)
         return action.astype(np.float32), None
 

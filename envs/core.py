@@ -35,12 +35,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from envs import noise
 from envs.dynamics import _rk4_attitude, _whole_steps, check_inertia
+from envs.observation import GUIDANCE_OBS_SIZE, ObservationScaling
 from envs.orbit import _kepler_propagate
 from guidance._validation import as_nonnegative_scalar, as_positive_scalar, as_vector3
 from guidance.kinematics import _mrp_principal_angle, _mrp_shadow, _mrp_to_dcm
 from guidance.messages import AttGuidMsg
 
-__all__ = ["DEFAULT_INERTIA", "AttitudeCore", "observation_to_guidance"]
+__all__ = ["DEFAULT_INERTIA", "AttitudeCore"]
 
 Array = NDArray[np.float64]
 
@@ -66,11 +67,6 @@ def _sample_ball(rng: np.random.Generator, radius: float) -> Array:
     return d * radius * rng.uniform() ** (1.0 / 3.0)
 
 
-def observation_to_guidance(obs: Array, rate_scale: float, accel_scale: float) -> AttGuidMsg:
-    """The guidance message in the first 12 observation entries, ``(12+,)`` or ``(N, 12+)``; inverse of the scaling."""
-    return AttGuidMsg._trusted(obs[..., 0:3].copy(), obs[..., 3:6] * rate_scale, obs[..., 6:9] * rate_scale, obs[..., 9:12] * accel_scale)
-
-
 class AttitudeCore(ABC):
     """N spacecraft under commanded body torque, with a guidance chain that produces the observation.
 
@@ -90,6 +86,7 @@ class AttitudeCore(ABC):
         attitude_exponent: exponent ``p`` of the attitude term, in (0, 2].
         rate_scale: rates are divided by this in the observation and reward [rad/s], > 0.
         accel_scale: reference accelerations are divided by this in the observation [rad/s^2], > 0.
+        observation_scaling: ``"sqrt"`` (default) or ``"linear"``, see ``envs.observation``.
     """
 
     #: gravitational parameter of the central body [m^3/s^2]; set by the task.
@@ -117,6 +114,7 @@ class AttitudeCore(ABC):
         control_weight: float = 0.01,
         rate_scale: float = 0.5,
         accel_scale: float = 0.01,
+        observation_scaling: str = "sqrt",
     ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}.")
@@ -151,8 +149,8 @@ class AttitudeCore(ABC):
             raise ValueError(f"attitude_exponent must be in (0, 2], got {self.attitude_exponent}.")
         self.rate_weight = as_nonnegative_scalar(rate_weight, "rate_weight")
         self.control_weight = as_nonnegative_scalar(control_weight, "control_weight")
-        self.rate_scale = as_positive_scalar(rate_scale, "rate_scale")
-        self.accel_scale = as_positive_scalar(accel_scale, "accel_scale")
+        self.obs_scaling = ObservationScaling(rate_scale, accel_scale, observation_scaling)
+        self.rate_scale = self.obs_scaling.rate_scale
 
         n = self.num_envs
         self.sigma_BN = np.zeros((n, 3))
@@ -253,22 +251,13 @@ class AttitudeCore(ABC):
     @property
     def obs_dim(self) -> int:
         """Length of one observation."""
-        return 12 + self.extra_obs
+        return GUIDANCE_OBS_SIZE + self.extra_obs
 
     def observation(self) -> NDArray[np.float32]:
         """Scaled guidance message (and task entries), float32, shape (N, obs_dim), in [-1, 1]."""
-        g = self.guid
-        assert g is not None, "reset() must be called first"
-        parts = [g.sigma_BR, g.omega_BR_B / self.rate_scale, g.omega_RN_B / self.rate_scale, g.domega_RN_B / self.accel_scale]
-        obs = np.clip(np.concatenate([*parts, self._extra_observation()], axis=1), -1.0, 1.0)
-        return obs.astype(np.float32)
-
-    def decode_observation(self, obs: ArrayLike) -> AttGuidMsg:
-        """Invert the observation scaling: the guidance message an observation carries (clipping aside)."""
-        o = np.asarray(obs, dtype=np.float64)
-        if o.shape[-1] != self.obs_dim:
-            raise ValueError(f"observation must have {self.obs_dim} entries in its last axis, got shape {o.shape}.")
-        return observation_to_guidance(o, self.rate_scale, self.accel_scale)
+        assert self.guid is not None, "reset() must be called first"
+        obs = np.concatenate([self.obs_scaling.encode(self.guid), self._extra_observation()], axis=1)
+        return np.clip(obs, -1.0, 1.0).astype(np.float32)
 
     def info(self) -> dict[str, Any]:
         """Per-spacecraft diagnostics, arrays with leading dimension N."""

@@ -146,14 +146,14 @@ class OpNavPointEnv(AttitudeEnv):
 
     ## Observation Space
 
-    ``Box(-1, 1, (13,), float32)``:
+    ``Box(-1, 1, (13,), float32)``, scaled as in ``OrbitAxisSpin-v0`` (``envs.observation``):
 
-    | index | quantity        | unit    | scaling                   |
+    | index | quantity        | unit    | scale                     |
     |-------|-----------------|---------|---------------------------|
     | 0-2   | sigma_BR        | -       | 1                         |
-    | 3-5   | omega_BR_B      | rad/s   | / ``rate_scale`` (0.5)    |
-    | 6-8   | omega_RN_B      | rad/s   | / ``rate_scale`` (0.5)    |
-    | 9-11  | domega_RN_B     | rad/s^2 | / ``accel_scale`` (0.01)  |
+    | 3-5   | omega_BR_B      | rad/s   | ``rate_scale`` (0.5)      |
+    | 6-8   | omega_RN_B      | rad/s   | ``rate_scale`` (0.5)      |
+    | 9-11  | domega_RN_B     | rad/s^2 | ``accel_scale`` (0.01)    |
     | 12    | heading available | -     | 1 if the guidance has a heading, else 0 |
 
     ## Rewards

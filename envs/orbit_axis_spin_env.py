@@ -106,17 +106,19 @@ class OrbitAxisSpinEnv(AttitudeEnv):
 
     ## Observation Space
 
-    ``Box(-1, 1, (12,), float32)``, the guidance message ``AttGuidMsg`` scaled and clipped to [-1, 1]:
+    ``Box(-1, 1, (12,), float32)``, the guidance message ``AttGuidMsg``, each vector divided by its
+    scale and mapped by ``x -> x_hat sqrt(min(|x|, 1))`` (``observation_scaling="sqrt"``, which
+    magnifies small errors; ``"linear"`` clips ``x`` instead), see ``envs.observation``:
 
-    | index | quantity    | unit     | scaling           |
+    | index | quantity    | unit     | scale             |
     |-------|-------------|----------|-------------------|
-    | 0-2   | sigma_BR    | -        | 1 (``|sigma| <= 1``) |
-    | 3-5   | omega_BR_B  | rad/s    | / ``rate_scale`` (0.5) |
-    | 6-8   | omega_RN_B  | rad/s    | / ``rate_scale`` (0.5) |
-    | 9-11  | domega_RN_B | rad/s^2  | / ``accel_scale`` (0.01) |
+    | 0-2   | sigma_BR    | -        | 1                 |
+    | 3-5   | omega_BR_B  | rad/s    | ``rate_scale`` (0.5) |
+    | 6-8   | omega_RN_B  | rad/s    | ``rate_scale`` (0.5) |
+    | 9-11  | domega_RN_B | rad/s^2  | ``accel_scale`` (0.01) |
 
-    The body rate is ``omega_BN_B = omega_BR_B + omega_RN_B``, so a PD law acts from the
-    observation alone.
+    ``ObservationScaling.decode`` inverts the map, and ``omega_BN_B = omega_BR_B + omega_RN_B``,
+    so a PD law acts from the observation alone.
 
     ## Rewards
 
@@ -148,7 +150,7 @@ class OrbitAxisSpinEnv(AttitudeEnv):
     ``envs.core.AttitudeCore``: ``inertia``, ``max_torque``, ``dt``, ``control_period``,
     ``max_initial_rate``, ``inertia_randomization``, ``max_torque_randomization``,
     ``disturbance_torque``, ``disturbance_torque_std``, ``gravity_gradient``, reward
-    weights, ``rate_scale``, ``accel_scale``; ``render_mode`` ("human", "rgb_array").
+    weights, ``rate_scale``, ``accel_scale``, ``observation_scaling``; ``render_mode`` ("human", "rgb_array").
 
     ## Version History
 

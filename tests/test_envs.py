@@ -419,9 +419,14 @@ def test_info_keys_units_and_reward(env_id, kwargs):
         if env_id in OPNAV_IDS:
             assert isinstance(info["heading_valid"], np.bool_ | bool)
             assert obs[12] == float(info["reference_valid"])
-        # observation = the scaled guidance message
-        parts = [g.sigma_BR, g.omega_BR_B / core.rate_scale, g.omega_RN_B / core.rate_scale, g.domega_RN_B / core.accel_scale]
-        np.testing.assert_array_equal(obs[:12], np.clip(np.concatenate(parts), -1.0, 1.0).astype(np.float32))
+        # observation = the scaled guidance message, and it decodes back to the message
+        np.testing.assert_array_equal(obs[:12], np.clip(core.obs_scaling.encode(g), -1.0, 1.0).astype(np.float32))
+        decoded = core.obs_scaling.decode(obs)
+        for name in ("sigma_BR", "omega_BR_B", "omega_RN_B", "domega_RN_B"):
+            exact = getattr(g, name)
+            scale = np.linalg.norm(exact) if name == "sigma_BR" else max(np.linalg.norm(exact), 1e-9)
+            if np.linalg.norm(exact) / {"sigma_BR": 1.0, "domega_RN_B": core.obs_scaling.accel_scale}.get(name, core.rate_scale) < 1.0:
+                np.testing.assert_allclose(getattr(decoded, name), exact, atol=1e-6 * scale + 1e-30)
         # reward = the documented formula, inside its range
         u = np.clip(action.astype(np.float64), -1.0, 1.0)
         phi = np.radians(info["attitude_error_deg"]) if info["reference_valid"] else np.pi
