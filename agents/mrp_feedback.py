@@ -93,10 +93,12 @@ class MRPFeedback:
         self.observation_scaling = observation_scaling or ObservationScaling()
 
     @classmethod
-    def from_env(cls, env: Any, K: float | None = None, P: float | None = None, settling_time: float = 60.0) -> MRPFeedback:
+    def from_env(cls, env: Any, K: float | None = None, P: float | None = None, settling_time: float = 20.0) -> MRPFeedback:
         """The baseline for an env (single, vector or wrapped): its nominal inertia, torque limit and scaling.
 
-        Gains default to :func:`gains_from_settling_time` with ``settling_time`` [s].
+        Gains default to :func:`gains_from_settling_time` with ``settling_time`` [s]
+        (20 s: on OpNavPoint the heading turns with the orbit while the memo's reference
+        rate is zero, so softer gains leave a steady lag of ``~4 P |omega_orbit| / K`` rad).
         """
         core = getattr(env, "unwrapped", env).core
         if K is None or P is None:

@@ -1,0 +1,346 @@
+"""The run folder of ``train.py``: layout, atomic files, seed sets, checkpoints and evaluation callbacks.
+
+A run lives in ``{log_folder}/{algo}/{env_short}_{run}/`` (``env_short`` is the env id
+without its namespace, ``run`` the next free integer). Every file in it is written
+atomically (a temporary file in the same folder, then ``os.replace``), so an
+interruption never leaves a half-written model, checkpoint or report: a reader sees
+the previous version or the new one.
+
+Seeds (:class:`RunSeeds`): the training envs, the ``EvalCallback`` env and the PD
+gain search use one contiguous training-side block starting at ``seed``; the final
+comparison uses the held-out seeds ``10_000_000 + k``. :meth:`RunSeeds.check`
+asserts that the sets are disjoint.
+
+Checkpoints are taken at rollout boundaries (:class:`RolloutCheckpoint`), where the
+model has been trained on exactly ``num_timesteps`` steps, so a resumed run collects
+the same number of steps as an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib.metadata
+import json
+import os
+import pickle
+import platform
+import re
+import subprocess
+import tempfile
+import tomllib
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
+from stable_baselines3.common.vec_env import VecEnv
+
+from agents.evaluation import NormalizedPolicy
+from agents.sb3_agents import ALGOS
+
+__all__ = [
+    "CHECKPOINTS",
+    "HELD_OUT_BASE",
+    "EvalOnSeeds",
+    "RolloutCheckpoint",
+    "RunSeeds",
+    "atomic_save",
+    "atomic_write_text",
+    "env_short",
+    "latest_checkpoint",
+    "load_policy",
+    "log_training_segment",
+    "new_run_folder",
+    "read_config",
+    "save_final",
+    "save_model",
+    "save_vecnormalize",
+    "vecnormalize_path_for",
+    "versions",
+    "yaml_safe",
+]
+
+#: first held-out evaluation seed; every training-side seed is below it.
+HELD_OUT_BASE = 10_000_000
+_ROOT = Path(__file__).resolve().parent.parent
+CHECKPOINTS = "checkpoints"
+_CKPT_RE = re.compile(r"^rl_model_(\d+)_steps\.zip$")
+_UMASK = os.umask(0)
+os.umask(_UMASK)
+
+
+def env_short(env_id: str) -> str:
+    """The env id without its namespace: ``"AttitudeGym/OrbitAxisSpin-v0"`` -> ``"OrbitAxisSpin-v0"``."""
+    return env_id.rsplit("/", 1)[-1]
+
+
+def new_run_folder(log_folder: str | Path, algo: str, env_id: str) -> Path:
+    """Create and return ``{log_folder}/{algo}/{env_short}_{run}`` with ``run`` the next free integer (from 1)."""
+    parent = Path(log_folder) / algo
+    parent.mkdir(parents=True, exist_ok=True)
+    prefix = f"{env_short(env_id)}_"
+    taken = [int(p.name[len(prefix) :]) for p in parent.glob(prefix + "*") if p.name[len(prefix) :].isdigit()]
+    run = max(taken, default=0) + 1
+    while True:  # mkdir is atomic: two concurrent runs never share a folder
+        try:
+            (parent / f"{prefix}{run}").mkdir()
+            return parent / f"{prefix}{run}"
+        except FileExistsError:
+            run += 1
+
+
+def atomic_save(path: str | Path, write: Callable[[Path], None], suffix: str = "") -> Path:
+    """Call ``write(tmp)`` on a temporary path beside ``path`` (ending in ``suffix``), then move it onto ``path``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=f".tmp{suffix}", dir=path.parent)
+    os.close(fd)
+    tmp = Path(name)
+    try:
+        write(tmp)
+        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600 files; give the usual permissions
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return path
+
+
+def atomic_write_text(path: str | Path, text: str) -> Path:
+    """Write ``text`` to ``path`` atomically."""
+    return atomic_save(path, lambda tmp: tmp.write_text(text))
+
+
+def save_model(model: BaseAlgorithm, path: str | Path) -> Path:
+    """``model.save`` atomically (SB3 wants a ``.zip`` suffix on the temporary file)."""
+    return atomic_save(path, lambda tmp: model.save(tmp), suffix=".zip")
+
+
+def save_vecnormalize(env: VecEnv | None, path: str | Path) -> Path | None:
+    """Save the ``VecNormalize`` statistics of ``env`` atomically; ``None`` when ``env`` is not normalised."""
+    if env is None:
+        return None
+    return atomic_save(path, lambda tmp: env.save(str(tmp)))  # type: ignore[attr-defined]
+
+
+def vecnormalize_path_for(model_path: str | Path) -> Path:
+    """The statistics file saved with a model.
+
+    ``model.zip`` -> ``vecnormalize.pkl``, ``best_model.zip`` -> ``best_vecnormalize.pkl``,
+    ``rl_model_N_steps.zip`` -> ``rl_model_vecnormalize_N_steps.pkl``, ``x.zip`` -> ``x_vecnormalize.pkl``.
+    """
+    p = Path(model_path)
+    if m := _CKPT_RE.match(p.name):
+        return p.with_name(f"rl_model_vecnormalize_{m.group(1)}_steps.pkl")
+    stem = p.name.removesuffix(".zip")
+    if stem == "model":
+        return p.with_name("vecnormalize.pkl")
+    return p.with_name(f"{stem.removesuffix('model')}vecnormalize.pkl" if stem.endswith("_model") else f"{stem}_vecnormalize.pkl")
+
+
+def load_policy(algo: str, model_path: str | Path) -> tuple[BaseAlgorithm, NormalizedPolicy]:
+    """Load a model (CPU) and wrap it with the observation normalisation saved beside it, if any."""
+    model = ALGOS[algo].load(str(model_path), device="cpu")
+    stats = vecnormalize_path_for(model_path)
+    if not stats.is_file():
+        return model, NormalizedPolicy(model)
+    with stats.open("rb") as f:
+        vn = pickle.load(f)  # the pickled VecNormalize without its venv
+    obs_rms = vn.obs_rms if vn.norm_obs else None
+    return model, NormalizedPolicy(model, obs_rms, clip_obs=vn.clip_obs, epsilon=vn.epsilon)
+
+
+def versions() -> dict[str, str]:
+    """Versions of Python, the main libraries and the project (with the git commit, if any)."""
+    out = {"python": platform.python_version(), "platform": platform.platform()}
+    for dist in ("numpy", "gymnasium", "stable-baselines3", "torch", "matplotlib"):
+        out[dist] = importlib.metadata.version(dist)
+    with contextlib.suppress(OSError, KeyError, tomllib.TOMLDecodeError):
+        out["attitude-gym"] = tomllib.loads((_ROOT / "pyproject.toml").read_text())["project"]["version"]
+    with contextlib.suppress(OSError, subprocess.SubprocessError):
+        git = subprocess.run(["git", "-C", str(_ROOT), "describe", "--always", "--dirty"], capture_output=True, text=True, timeout=10)
+        if git.returncode == 0:
+            out["git"] = git.stdout.strip()
+    return out
+
+
+def read_config(run_dir: str | Path) -> dict[str, Any]:
+    """``config.yml`` of a run folder (or of a pretrained-model folder)."""
+    file = Path(run_dir) / "config.yml"
+    if not file.is_file():
+        raise ValueError(f"{run_dir} has no config.yml; give a run folder written by train.py (or a model inside one).")
+    return yaml.safe_load(file.read_text())
+
+
+def yaml_safe(value: Any) -> Any:
+    """``value`` with tuples as lists and numpy scalars as Python numbers (for ``yaml.safe_dump``)."""
+    if isinstance(value, dict):
+        return {str(k): yaml_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [yaml_safe(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+@dataclass(frozen=True)
+class RunSeeds:
+    """The seed sets of a run; the first three are training-side, ``held_out`` is for the final comparison only."""
+
+    train: tuple[int, ...]
+    eval_callback: tuple[int, ...]
+    pd_tuning: tuple[int, ...]
+    held_out: tuple[int, ...]
+
+    @classmethod
+    def make(cls, seed: int, n_envs: int, n_callback: int, n_tuning: int, n_held_out: int) -> RunSeeds:
+        """Training block ``seed, seed + 1, ...`` (train envs, EvalCallback env, PD tuning); held out ``10_000_000 + k``."""
+        a, b, c = seed + n_envs, seed + n_envs + n_callback, seed + n_envs + n_callback + n_tuning
+        seeds = cls(tuple(range(seed, a)), tuple(range(a, b)), tuple(range(b, c)), tuple(range(HELD_OUT_BASE, HELD_OUT_BASE + n_held_out)))
+        seeds.check()
+        return seeds
+
+    @classmethod
+    def from_config(cls, seeds: dict[str, Any], n_held_out: int | None = None) -> RunSeeds:
+        """The recorded seeds; ``n_held_out`` replaces the held-out set by ``10_000_000 + k``, k < n_held_out."""
+        held = seeds["held_out"] if n_held_out is None else range(HELD_OUT_BASE, HELD_OUT_BASE + n_held_out)
+        out = cls(*(tuple(int(s) for s in seeds[k]) for k in ("train", "eval_callback", "pd_tuning")), tuple(int(s) for s in held))
+        out.check()
+        return out
+
+    def check(self) -> None:
+        """Assert the four sets are pairwise disjoint and the training side lies below the held-out base."""
+        sets = {k: set(v) for k, v in asdict(self).items()}
+        for i, (ka, a) in enumerate(sets.items()):
+            for kb, b in list(sets.items())[i + 1 :]:
+                assert not a & b, f"seed sets {ka} and {kb} overlap: {sorted(a & b)[:5]}"
+        training = sets["train"] | sets["eval_callback"] | sets["pd_tuning"]
+        assert all(0 <= s < HELD_OUT_BASE for s in training), f"training-side seeds must lie in [0, {HELD_OUT_BASE})"
+        assert all(s >= HELD_OUT_BASE for s in sets["held_out"]), f"held-out seeds must be >= {HELD_OUT_BASE}"
+
+    def as_dict(self) -> dict[str, list[int]]:
+        """JSON/YAML form."""
+        return {k: list(v) for k, v in asdict(self).items()}
+
+
+def latest_checkpoint(run_dir: str | Path) -> tuple[Path, int] | None:
+    """The newest complete checkpoint (model and, if the run normalises, its statistics) and its step count."""
+    ckpt = Path(run_dir) / CHECKPOINTS
+    normalised = (Path(run_dir) / "config.yml").is_file() and bool(read_config(run_dir).get("hyperparams", {}).get("normalize"))
+    found = sorted(((int(m.group(1)), p) for p in ckpt.glob("rl_model_*_steps.zip") if (m := _CKPT_RE.match(p.name))), reverse=True)
+    for steps, path in found:
+        if not normalised or vecnormalize_path_for(path).is_file():
+            return path, steps
+    return None
+
+
+class RolloutCheckpoint(BaseCallback):
+    """Checkpoint every ``save_every`` env steps, at the start of a rollout (the model is then trained on all steps so far).
+
+    Writes ``checkpoints/rl_model_{steps}_steps.zip``, its ``VecNormalize`` statistics, for
+    off-policy models the replay buffer (latest only), and ``checkpoints/last.json``.
+    ``trained_steps`` is the step count at the latest rollout start.
+    """
+
+    def __init__(self, run_dir: str | Path, save_every: int, verbose: int = 0) -> None:
+        super().__init__(verbose)
+        self.dir = Path(run_dir) / CHECKPOINTS
+        self.save_every = int(save_every)
+        self.trained_steps = 0
+        self.next_save = self.save_every
+
+    def _init_callback(self) -> None:
+        self.dir.mkdir(parents=True, exist_ok=True)
+        self.trained_steps = self.model.num_timesteps
+        self.next_save = (self.model.num_timesteps // self.save_every + 1) * self.save_every
+
+    def _on_rollout_start(self) -> None:
+        self.trained_steps = self.model.num_timesteps
+        if self.trained_steps >= self.next_save:
+            self.save()
+            self.next_save = (self.trained_steps // self.save_every + 1) * self.save_every
+
+    def _on_step(self) -> bool:
+        return True
+
+    def save(self) -> Path:
+        """Write a checkpoint at the model's current ``num_timesteps``."""
+        steps = self.model.num_timesteps
+        path = save_model(self.model, self.dir / f"rl_model_{steps}_steps.zip")
+        save_vecnormalize(self.model.get_vec_normalize_env(), vecnormalize_path_for(path))
+        replay = None
+        if getattr(self.model, "replay_buffer", None) is not None:
+            replay = atomic_save(self.dir / "replay_buffer.pkl", lambda tmp: self.model.save_replay_buffer(tmp), suffix=".pkl")  # type: ignore[attr-defined]
+        last = {"steps": steps, "model": path.name, "replay_buffer_steps": steps if replay else None}
+        atomic_write_text(self.dir / "last.json", json.dumps(last, indent=2) + "\n")
+        if self.verbose:
+            print(f"checkpoint: {path}")
+        return path
+
+
+def save_final(model: BaseAlgorithm, run_dir: str | Path, checkpoint: RolloutCheckpoint) -> None:
+    """Save ``model.zip``, ``vecnormalize.pkl`` and, unless one exists at this step, a checkpoint."""
+    save_model(model, Path(run_dir) / "model.zip")
+    save_vecnormalize(model.get_vec_normalize_env(), Path(run_dir) / "vecnormalize.pkl")
+    latest = latest_checkpoint(run_dir)
+    if latest is None or latest[1] != model.num_timesteps:
+        checkpoint.save()
+
+
+def log_training_segment(run_dir: str | Path, start: int, end: int, seconds: float, status: str) -> None:
+    """Append one training segment (steps, wall time, steps/s, status) to ``training.json``."""
+    file = Path(run_dir) / "training.json"
+    segments = json.loads(file.read_text())["segments"] if file.is_file() else []
+    fps = round((end - start) / max(seconds, 1e-9), 1)
+    segments.append({"start_steps": start, "end_steps": end, "wall_time_s": round(seconds, 2), "fps": fps, "status": status})
+    atomic_write_text(file, json.dumps({"segments": segments}, indent=2) + "\n")
+
+
+class EvalOnSeeds(EvalCallback):
+    """``EvalCallback`` every ``eval_every`` env steps (counted in total steps, not calls) on the fixed ``seeds``.
+
+    The eval env is reseeded before each evaluation, so every point of the learning curve
+    scores the same episodes. ``evaluations.npz``, ``best_model.zip`` and
+    ``best_vecnormalize.pkl`` are written atomically; an existing ``evaluations.npz`` (a
+    resumed run) is continued from the evaluations up to the resumed step.
+    """
+
+    def __init__(self, eval_env: VecEnv, run_dir: str | Path, eval_every: int, seeds: tuple[int, ...], verbose: int = 0) -> None:
+        if list(seeds) != list(range(seeds[0], seeds[0] + len(seeds))) or eval_env.num_envs != len(seeds):
+            raise ValueError("EvalOnSeeds needs consecutive seeds, one per eval sub-env.")
+        super().__init__(eval_env, n_eval_episodes=len(seeds), eval_freq=1, deterministic=True, verbose=verbose, warn=False)
+        self.run_dir, self.eval_every, self.seeds = Path(run_dir), int(eval_every), seeds
+        self.final = self.run_dir / "evaluations.npz"
+        self.log_path = str(self.run_dir / ".evaluations.tmp")  # EvalCallback appends .npz, then we move it
+        self.next_eval = self.eval_every
+
+    def _init_callback(self) -> None:
+        super()._init_callback()
+        done = self.model.num_timesteps
+        self.next_eval = (done // self.eval_every + 1) * self.eval_every
+        if done > 0 and self.final.is_file():  # a resumed run: keep the evaluations up to its checkpoint
+            with np.load(self.final) as data:
+                keep = [i for i, t in enumerate(data["timesteps"]) if t <= done]
+                self.evaluations_timesteps = [int(data["timesteps"][i]) for i in keep]
+                self.evaluations_results = [list(data["results"][i]) for i in keep]
+                self.evaluations_length = [list(data["ep_lengths"][i]) for i in keep]
+            self.best_mean_reward = max((float(np.mean(r)) for r in self.evaluations_results), default=-np.inf)
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps < self.next_eval:
+            return True
+        self.next_eval = (self.num_timesteps // self.eval_every + 1) * self.eval_every
+        self.eval_env.seed(self.seeds[0])  # sub-env i gets seeds[0] + i
+        best = self.best_mean_reward
+        keep_going = super()._on_step()
+        os.replace(self.log_path + ".npz", self.final)
+        if self.verbose == 0:
+            r = self.evaluations_results[-1]
+            print(f"step {self.num_timesteps}: EvalCallback mean return {np.mean(r):.4g} ± {np.std(r):.3g} ({len(r)} episodes)")
+        if self.best_mean_reward > best:
+            save_model(self.model, self.run_dir / "best_model.zip")
+            save_vecnormalize(self.model.get_vec_normalize_env(), self.run_dir / "best_vecnormalize.pkl")
+        return keep_going

@@ -1,0 +1,122 @@
+"""Agents: the PD baseline closes the loop and acts from the observation alone; SB3 agents train, save and load."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+from agents.evaluation import NormalizedPolicy, evaluate
+from agents.mrp_feedback import MRPFeedback
+from agents.sb3_agents import ALGOS, build_model, load_hyperparams, make_training_env
+
+ORBIT = "AttitudeGym/OrbitAxisSpin-v0"
+OPNAV = "AttitudeGym/OpNavPoint-v0"
+
+
+@pytest.fixture(autouse=True)
+def one_torch_thread() -> Iterator[None]:
+    """Small networks on shared cores: more torch threads only contend (train.py uses 1 too)."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
+# --------------------------------------------------------------------------- PD baseline
+@pytest.mark.parametrize("env_id", [ORBIT, OPNAV])
+def test_pd_closes_the_loop_from_random_attitudes(env_id: str) -> None:
+    env = gym.make(env_id)
+    pd = MRPFeedback.from_env(env)
+    env.close()
+    ro, m = evaluate(pd, env_id, range(20))
+    # the initial attitudes are spread over SO(3): large errors must be removed
+    assert ro.attitude_error_deg[0].max() > 90.0
+    assert np.all(m["final_attitude_error_deg"] < 0.1), m["final_attitude_error_deg"]
+    assert np.all(m["success"] == 1.0)
+
+
+@pytest.mark.parametrize("env_id", [ORBIT, OPNAV])
+def test_pd_predict_equals_torque_from_the_guidance_message(env_id: str) -> None:
+    env = gym.make(env_id)
+    pd = MRPFeedback.from_env(env, settling_time=30.0)
+    max_torque = env.unwrapped.max_torque
+    rng = np.random.default_rng(0)
+    obs, info = env.reset(seed=5)
+    for _ in range(25):
+        action, state = pd.predict(obs, deterministic=True)
+        expected = pd.torque(info["guidance"]) / max_torque
+        assert state is None and action.dtype == np.float32 and action.shape == (3,)
+        np.testing.assert_allclose(action, expected, atol=2e-5)
+        # follow a mix of PD and random actions so the states are not all alike
+        step = action if rng.uniform() < 0.5 else rng.uniform(-1, 1, 3).astype(np.float32)
+        obs, _, _, _, info = env.step(step)
+    env.close()
+
+
+def test_pd_predict_is_batched() -> None:
+    venv = gym.make_vec(ORBIT, num_envs=4, vectorization_mode="vector_entry_point")
+    pd = MRPFeedback.from_env(venv)
+    obs, info = venv.reset(seed=11)
+    actions, _ = pd.predict(obs)
+    assert actions.shape == (4, 3)
+    np.testing.assert_allclose(actions, pd.torque(info["guidance"]) / venv.unwrapped.max_torque, atol=2e-5)
+    for i in range(4):
+        np.testing.assert_array_equal(pd.predict(obs[i])[0], actions[i])
+    venv.close()
+
+
+# ----------------------------------------------------------------------- hyperparameters
+def test_load_hyperparams_defaults() -> None:
+    for algo in ALGOS:
+        hp = load_hyperparams(algo, ORBIT)
+        assert isinstance(hp["n_envs"], int) and isinstance(hp["n_timesteps"], int) and hp["policy"] == "MlpPolicy"
+
+
+def test_load_hyperparams_errors(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="algo must be one of"):
+        load_hyperparams("dqn", ORBIT)
+    with pytest.raises(ValueError, match="no entry for 'AttitudeGym/Nope-v0'"):
+        load_hyperparams("ppo", "AttitudeGym/Nope-v0")
+    with pytest.raises(ValueError, match="does not exist"):
+        load_hyperparams("ppo", ORBIT, tmp_path / "missing.yml")
+    bad = tmp_path / "bad.yml"
+    bad.write_text(f"{ORBIT}:\n  n_envs: 2\n  policy: MlpPolicy\n")
+    with pytest.raises(ValueError, match="n_timesteps"):
+        load_hyperparams("ppo", ORBIT, bad)
+
+
+# ------------------------------------------------------------------ training smoke tests
+SMOKE = {
+    "ppo": {"n_steps": 32, "batch_size": 64, "n_epochs": 1},
+    "a2c": {"n_steps": 8},
+    "sac": {"learning_starts": 64, "buffer_size": 2000, "batch_size": 32},
+    "td3": {"learning_starts": 64, "buffer_size": 2000, "batch_size": 32},
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("algo", sorted(SMOKE))
+def test_training_smoke_and_save_load_round_trip(algo: str, tmp_path: Path) -> None:
+    hp = {**load_hyperparams(algo, ORBIT), **SMOKE[algo]}
+    if "policy_kwargs" in hp:
+        hp["policy_kwargs"] = {**hp["policy_kwargs"], "net_arch": [32, 32]}
+    env = make_training_env(ORBIT, 2, seed=0, normalize=hp.get("normalize", False))
+    model = build_model(algo, env, hp, seed=0)
+    model.learn(256)
+    assert model.num_timesteps >= 256
+    if algo in ("sac", "td3"):
+        assert model.replay_buffer.size() > 0  # trained past learning_starts
+    model.save(tmp_path / "model.zip")
+    env.save(str(tmp_path / "vecnormalize.pkl"))
+    loaded = ALGOS[algo].load(tmp_path / "model.zip", device="cpu")
+    obs = np.random.default_rng(1).uniform(-1, 1, (16, env.observation_space.shape[0])).astype(np.float32)
+    np.testing.assert_array_equal(model.predict(obs, deterministic=True)[0], loaded.predict(obs, deterministic=True)[0])
+    # the normalised policy from the saved statistics acts like the model behind the training VecNormalize
+    norm = NormalizedPolicy(loaded, env.obs_rms, clip_obs=env.clip_obs, epsilon=env.epsilon)
+    np.testing.assert_allclose(norm.predict(obs)[0], model.predict(env.normalize_obs(obs), deterministic=True)[0], atol=1e-6)
+    env.close()
