@@ -44,7 +44,23 @@ def _spaces(core: AttitudeCore) -> tuple[spaces.Box, spaces.Box]:
     return obs, act
 
 
-class AttitudeEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
+class _NominalSpacecraft:
+    """What a controller may assume about the spacecraft, shared by the single and the vector env."""
+
+    core: AttitudeCore
+
+    @property
+    def inertia(self) -> NDArray[np.float64]:
+        """Nominal inertia tensor [kg m^2]."""
+        return self.core.inertia_nominal
+
+    @property
+    def max_torque(self) -> NDArray[np.float64]:
+        """Nominal per-axis torque limit [N m] that action 1 maps to."""
+        return self.core.max_torque_nominal
+
+
+class AttitudeEnv(_NominalSpacecraft, gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     """One spacecraft; subclasses set ``core_class`` and document the task."""
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": RENDER_MODES, "render_fps": 10}
@@ -56,16 +72,6 @@ class AttitudeEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self.observation_space, self.action_space = _spaces(self.core)
         self._renderer: Any = None
         self._has_reset = False
-
-    @property
-    def inertia(self) -> NDArray[np.float64]:
-        """Nominal inertia tensor [kg m^2] (what a controller may assume)."""
-        return self.core.inertia_nominal
-
-    @property
-    def max_torque(self) -> NDArray[np.float64]:
-        """Nominal per-axis torque limit [N m] that action 1 maps to."""
-        return self.core.max_torque_nominal
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[NDArray[np.float32], dict[str, Any]]:
         """Start an episode; ``options`` may set ``"sigma_BN"`` and ``"omega_BN_B"`` exactly."""
@@ -112,7 +118,7 @@ class AttitudeEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             self._renderer = None
 
 
-class AttitudeVectorEnv(VectorEnv):
+class AttitudeVectorEnv(_NominalSpacecraft, VectorEnv):
     """N spacecraft stepped together on one batched core; subclasses set ``core_class``."""
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": RENDER_MODES, "render_fps": 10, "autoreset_mode": AutoresetMode.NEXT_STEP}
@@ -148,16 +154,6 @@ class AttitudeVectorEnv(VectorEnv):
         self._elapsed = np.zeros(self.num_envs, dtype=np.int64)
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
         self._renderer: Any = None
-
-    @property
-    def inertia(self) -> NDArray[np.float64]:
-        """Nominal inertia tensor [kg m^2]."""
-        return self.core.inertia_nominal
-
-    @property
-    def max_torque(self) -> NDArray[np.float64]:
-        """Nominal per-axis torque limit [N m]."""
-        return self.core.max_torque_nominal
 
     def reset(
         self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
