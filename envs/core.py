@@ -35,7 +35,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from envs import noise
 from envs.dynamics import _rk4_attitude, _whole_steps, check_inertia
-from envs.observation import GUIDANCE_OBS_SIZE, ObservationScaling
+from envs.observation import ObservationScaling
 from envs.orbit import _kepler_propagate
 from guidance._validation import as_nonnegative_scalar, as_positive_scalar, as_vector3
 from guidance.kinematics import _mrp_principal_angle, _mrp_shadow, _mrp_to_dcm
@@ -86,7 +86,7 @@ class AttitudeCore(ABC):
         attitude_exponent: exponent ``p`` of the attitude term, in (0, 2].
         rate_scale: rates are divided by this in the observation and reward [rad/s], > 0.
         accel_scale: reference accelerations are divided by this in the observation [rad/s^2], > 0.
-        observation_scaling: ``"sqrt"`` (default) or ``"linear"``, see ``envs.observation``.
+        observation_scaling: ``"hybrid"`` (default), ``"linear"`` or ``"sqrt"``, see ``envs.observation``.
     """
 
     #: gravitational parameter of the central body [m^3/s^2]; set by the task.
@@ -114,7 +114,7 @@ class AttitudeCore(ABC):
         control_weight: float = 0.01,
         rate_scale: float = 0.5,
         accel_scale: float = 0.01,
-        observation_scaling: str = "sqrt",
+        observation_scaling: str = "hybrid",
     ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}.")
@@ -251,7 +251,7 @@ class AttitudeCore(ABC):
     @property
     def obs_dim(self) -> int:
         """Length of one observation."""
-        return GUIDANCE_OBS_SIZE + self.extra_obs
+        return self.obs_scaling.size + self.extra_obs
 
     def observation(self) -> NDArray[np.float32]:
         """Scaled guidance message (and task entries), float32, shape (N, obs_dim), in [-1, 1]."""

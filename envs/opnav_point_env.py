@@ -146,7 +146,7 @@ class OpNavPointEnv(AttitudeEnv):
 
     ## Observation Space
 
-    ``Box(-1, 1, (13,), float32)``, scaled as in ``OrbitAxisSpin-v0`` (``envs.observation``):
+    ``Box(-1, 1, (19,), float32)``, scaled as in ``OrbitAxisSpin-v0`` (``envs.observation``):
 
     | index | quantity        | unit    | scale                     |
     |-------|-----------------|---------|---------------------------|
@@ -154,7 +154,8 @@ class OpNavPointEnv(AttitudeEnv):
     | 3-5   | omega_BR_B      | rad/s   | ``rate_scale`` (0.5)      |
     | 6-8   | omega_RN_B      | rad/s   | ``rate_scale`` (0.5)      |
     | 9-11  | domega_RN_B     | rad/s^2 | ``accel_scale`` (0.01)    |
-    | 12    | heading available | -     | 1 if the guidance has a heading, else 0 |
+    | 12-17 | sqrt maps of sigma_BR, omega_BR_B | | as in ``OrbitAxisSpin-v0`` |
+    | 18    | heading available | -     | 1 if the guidance has a heading, else 0 (last entry) |
 
     ## Rewards
 
@@ -189,7 +190,7 @@ class OpNavPointEnv(AttitudeEnv):
     >>> env = gym.make("AttitudeGym/OpNavPoint-v0")
     >>> obs, info = env.reset(seed=0)
     >>> obs.shape, bool(info["heading_valid"])
-    ((13,), True)
+    ((19,), True)
     """
 
     core_class = OpNavPointCore

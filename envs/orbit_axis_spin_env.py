@@ -106,9 +106,11 @@ class OrbitAxisSpinEnv(AttitudeEnv):
 
     ## Observation Space
 
-    ``Box(-1, 1, (12,), float32)``, the guidance message ``AttGuidMsg``, each vector divided by its
-    scale and mapped by ``x -> x_hat sqrt(min(|x|, 1))`` (``observation_scaling="sqrt"``, which
-    magnifies small errors; ``"linear"`` clips ``x`` instead), see ``envs.observation``:
+    ``Box(-1, 1, (18,), float32)``: the guidance message ``AttGuidMsg``, each vector divided by its
+    scale and clipped to [-1, 1], then the attitude and rate errors again through the signed
+    square root ``x -> x_hat sqrt(min(|x|, 1))``, which magnifies small residuals
+    (``observation_scaling="hybrid"``; ``"linear"`` keeps entries 0-11 only, ``"sqrt"`` maps
+    entries 0-11 by the square root instead), see ``envs.observation``:
 
     | index | quantity    | unit     | scale             |
     |-------|-------------|----------|-------------------|
@@ -116,6 +118,8 @@ class OrbitAxisSpinEnv(AttitudeEnv):
     | 3-5   | omega_BR_B  | rad/s    | ``rate_scale`` (0.5) |
     | 6-8   | omega_RN_B  | rad/s    | ``rate_scale`` (0.5) |
     | 9-11  | domega_RN_B | rad/s^2  | ``accel_scale`` (0.01) |
+    | 12-14 | sqrt map of sigma_BR   | - | 1             |
+    | 15-17 | sqrt map of omega_BR_B | rad/s | ``rate_scale`` |
 
     ``ObservationScaling.decode`` inverts the map, and ``omega_BN_B = omega_BR_B + omega_RN_B``,
     so a PD law acts from the observation alone.
@@ -162,7 +166,7 @@ class OrbitAxisSpinEnv(AttitudeEnv):
     >>> env = gym.make("AttitudeGym/OrbitAxisSpin-v0")
     >>> obs, info = env.reset(seed=0)
     >>> obs.shape
-    (12,)
+    (18,)
     """
 
     core_class = OrbitAxisSpinCore

@@ -119,9 +119,9 @@ def test_registered_ids():
 
 
 @pytest.mark.parametrize(("env_id", "cls", "vec_cls", "obs_dim"), [
-    (SPIN, OrbitAxisSpinEnv, OrbitAxisSpinVectorEnv, 12),
-    (POINT, OpNavPointEnv, OpNavPointVectorEnv, 13),
-    (SEARCH, OpNavPointEnv, OpNavPointVectorEnv, 13),
+    (SPIN, OrbitAxisSpinEnv, OrbitAxisSpinVectorEnv, 18),
+    (POINT, OpNavPointEnv, OpNavPointVectorEnv, 19),
+    (SEARCH, OpNavPointEnv, OpNavPointVectorEnv, 19),
 ])  # fmt: skip
 def test_spaces_and_classes(env_id, cls, vec_cls, obs_dim):
     env = gym.make(env_id)
@@ -418,9 +418,10 @@ def test_info_keys_units_and_reward(env_id, kwargs):
         assert isinstance(info["reference_valid"], np.bool_ | bool)
         if env_id in OPNAV_IDS:
             assert isinstance(info["heading_valid"], np.bool_ | bool)
-            assert obs[12] == float(info["reference_valid"])
+            assert obs[-1] == float(info["reference_valid"])
         # observation = the scaled guidance message, and it decodes back to the message
-        np.testing.assert_array_equal(obs[:12], np.clip(core.obs_scaling.encode(g), -1.0, 1.0).astype(np.float32))
+        n_guid = core.obs_scaling.size
+        np.testing.assert_array_equal(obs[:n_guid], np.clip(core.obs_scaling.encode(g), -1.0, 1.0).astype(np.float32))
         decoded = core.obs_scaling.decode(obs)
         for name in ("sigma_BR", "omega_BR_B", "omega_RN_B", "domega_RN_B"):
             exact = getattr(g, name)
@@ -467,7 +468,7 @@ def test_opnav_search_loses_the_planet_and_says_so():
     obs, info = env.reset(seed=0, options={"sigma_BN": _dcm_to_mrp(BN)})
     assert not info["heading_valid"]
     assert not info["reference_valid"]
-    assert obs[12] == 0.0
+    assert obs[-1] == 0.0
     np.testing.assert_array_equal(info["guidance"].sigma_BR, np.zeros(3))
     assert info["reward_attitude"] == core.attitude_weight  # no heading counts as pi (the worst): never rewarded
 

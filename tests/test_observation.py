@@ -16,13 +16,13 @@ def _msg(v, scaling):
     return AttGuidMsg(v[0] * 0.3, v[1] * scaling.rate_scale, v[2] * scaling.rate_scale, v[3] * scaling.accel_scale)
 
 
-@pytest.mark.parametrize("mode", ["sqrt", "linear"])
+@pytest.mark.parametrize("mode", ["sqrt", "linear", "hybrid"])
 @given(v=vec)
 def test_encode_is_bounded_and_decode_inverts_below_saturation(mode, v):
     sc = ObservationScaling(mode=mode)
     g = _msg(v, sc)
     obs = sc.encode(g)
-    assert obs.shape == (12,)
+    assert obs.shape == (sc.size,)
     assert np.all(np.abs(obs) <= 1.0)
     back = sc.decode(obs)
     for k, (name, scale) in enumerate(
@@ -37,11 +37,19 @@ def test_encode_is_bounded_and_decode_inverts_below_saturation(mode, v):
 
 
 def test_sqrt_mode_magnifies_small_errors():
-    sc = ObservationScaling()
+    sc = ObservationScaling(mode="sqrt")
     sigma = np.tan(np.radians(0.01) / 4) * np.array([1.0, 0.0, 0.0])  # 0.01 deg
     g = AttGuidMsg(sigma, np.zeros(3), np.zeros(3), np.zeros(3))
     assert sc.encode(g)[0] == pytest.approx(np.sqrt(sigma[0]))
     assert sc.encode(g)[0] > 100 * sigma[0]
+
+
+def test_hybrid_appends_the_magnified_errors_to_the_linear_entries():
+    rng = np.random.default_rng(3)
+    g = AttGuidMsg(*(rng.normal(size=3) * 0.01 for _ in range(4)))
+    hybrid, linear, sqrt = (ObservationScaling(mode=m).encode(g) for m in ("hybrid", "linear", "sqrt"))
+    np.testing.assert_array_equal(hybrid[:12], linear)
+    np.testing.assert_array_equal(hybrid[12:], sqrt[:6])
 
 
 def test_batch_and_bad_input():
