@@ -1,0 +1,40 @@
+"""The committed pretrained policies: small enough, and `train.py --eval-only` reproduces their published numbers."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import train
+from agents.evaluation import METRICS
+
+ROOT = Path(__file__).resolve().parents[1]
+PRETRAINED = sorted(p for p in (ROOT / "pretrained").glob("*") if p.is_dir())
+REQUIRED = ("model.zip", "config.yml", "metrics.json", "report.md", "COMMAND.txt")
+
+
+def test_a_pretrained_policy_per_main_env():
+    envs_covered = {json.loads((p / "metrics.json").read_text())["env_id"] for p in PRETRAINED}
+    assert {"AttitudeGym/OrbitAxisSpin-v0", "AttitudeGym/OpNavPoint-v0"} <= envs_covered
+
+
+@pytest.mark.parametrize("folder", PRETRAINED, ids=lambda p: p.name)
+def test_pretrained_folder_is_complete_and_small(folder):
+    for name in REQUIRED:
+        assert (folder / name).is_file(), f"{folder.name} lacks {name}"
+    assert (folder / "model.zip").stat().st_size <= 2 * 1024 * 1024
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("folder", PRETRAINED, ids=lambda p: p.name)
+def test_eval_only_reproduces_the_published_metrics(folder, tmp_path):
+    assert train.main(["--eval-only", str(folder), "-f", str(tmp_path), "--no-progress"]) == 0
+    new = json.loads(next((tmp_path / "eval").rglob("metrics.json")).read_text())
+    ref = json.loads((folder / "metrics.json").read_text())
+    assert new["seeds"] == ref["seeds"]
+    for who in ("agent", "pd"):
+        for metric in METRICS:
+            np.testing.assert_allclose(
+                new[who]["per_seed"][metric], ref[who]["per_seed"][metric], rtol=1e-9, atol=1e-12, err_msg=f"{who} {metric}"
+            )
