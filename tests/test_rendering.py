@@ -272,10 +272,11 @@ def test_record_video(tmp_path):
     pytest.importorskip("moviepy")
     from gymnasium.wrappers import RecordVideo
 
-    env = RecordVideo(gym.make(POINT_IDS[0], render_mode="rgb_array"), str(tmp_path / "videos"), episode_trigger=lambda e: True, disable_logger=True)
+    folder = tmp_path / "videos"
+    env = RecordVideo(gym.make(POINT_IDS[0], render_mode="rgb_array"), str(folder), episode_trigger=lambda e: True, disable_logger=True)
     env.reset(seed=0)
     for a in _actions(12):
         env.step(a)
     env.close()
-    videos = list((tmp_path / "videos").glob("*.mp4"))
+    videos = list(folder.glob("*.mp4"))
     assert videos and all(v.stat().st_size > 0 for v in videos)
