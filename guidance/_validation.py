@@ -70,8 +70,8 @@ def as_axis_index(x: object, name: str) -> int:
 
 
 def as_finite_scalar(x: object, name: str) -> float:
-    """Return ``x`` as a finite Python float."""
-    if isinstance(x, bool):
+    """Return ``x`` as a finite Python float (numbers only: bools and strings are refused)."""
+    if isinstance(x, bool | str | bytes):
         raise ValueError(f"{name} must be a real number, got {x!r}.")
     try:
         value = float(x)  # type: ignore[arg-type]

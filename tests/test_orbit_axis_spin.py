@@ -153,6 +153,7 @@ def test_batch_and_masked_reset():
         (lambda: OrbitAxisSpin(0, 1.0, 0.1), "b_spin"),
         (lambda: OrbitAxisSpin(0, True, 0.1), "b_spin"),
         (lambda: OrbitAxisSpin(0, 0, np.inf), "omega_spin"),
+        (lambda: OrbitAxisSpin(0, 0, "0.1"), "omega_spin"),
         (lambda: OrbitAxisSpin(0, 0, 0.1).reset([0, 0], _orbit_ref(0.0)), "sigma_BN"),
         (lambda: OrbitAxisSpin(0, 0, 0.1).reset(np.zeros(3), (0, 0, 0)), "ref0"),
         (lambda: OrbitAxisSpin(0, 0, 0.1).reset(np.zeros((2, 3)), _orbit_ref(0.0)), "shape"),
