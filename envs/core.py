@@ -150,7 +150,6 @@ class AttitudeCore(ABC):
         self.rate_weight = as_nonnegative_scalar(rate_weight, "rate_weight")
         self.control_weight = as_nonnegative_scalar(control_weight, "control_weight")
         self.obs_scaling = ObservationScaling(rate_scale, accel_scale, observation_scaling)
-        self.rate_scale = self.obs_scaling.rate_scale
 
         n = self.num_envs
         self.sigma_BN = np.zeros((n, 3))
@@ -283,6 +282,11 @@ class AttitudeCore(ABC):
         }
         self.reward_terms = terms
         return -(terms["attitude"] + terms["rate"] + terms["control"])
+
+    @property
+    def rate_scale(self) -> float:
+        """Rate scale of the observation and the reward [rad/s]."""
+        return self.obs_scaling.rate_scale
 
     @property
     def reward_range(self) -> tuple[float, float]:

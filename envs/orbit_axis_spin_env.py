@@ -10,8 +10,7 @@ from numpy.typing import NDArray
 from envs.base import AttitudeEnv, AttitudeVectorEnv
 from envs.core import AttitudeCore
 from envs.orbit import OrbitSampler
-from guidance._validation import as_axis_index
-from guidance.kinematics import _dcm_to_mrp, _mrp_to_dcm
+from guidance.kinematics import _dcm_to_mrp
 from guidance.messages import AttGuidMsg, AttRefMsg
 from guidance.orbit_axis_spin import OrbitAxisSpin
 from guidance.orbit_frames import _hill_frame, _velocity_frame
@@ -53,18 +52,18 @@ class OrbitAxisSpinCore(AttitudeCore):
             raise ValueError(f"orbit_frame must be 'hill' or 'velocity', got {orbit_frame!r}.")
         self.orbit_frame = orbit_frame
         self.spin = OrbitAxisSpin(o_spin, b_spin, omega_spin)
-        self.o_spin, self.b_spin = as_axis_index(o_spin, "o_spin"), as_axis_index(b_spin, "b_spin")
         self.orbits = OrbitSampler(self.mu, R_EARTH, altitude_range, max_eccentricity)
         super().__init__(num_envs, **kwargs)
 
     def _sample_orbit(self, rng: np.random.Generator) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         return self.orbits.sample(rng)
 
+    def _orbit_frame(self, r: NDArray[np.float64], v: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+        """``([R0N], omega_R0N_N, domega_R0N_N)`` of the configured orbit frame."""
+        return _hill_frame(r, v) if self.orbit_frame == "hill" else _velocity_frame(r, v, self.mu)
+
     def _orbit_reference(self) -> AttRefMsg:
-        if self.orbit_frame == "hill":
-            R0N, omega, domega = _hill_frame(self.r_BN_N, self.v_BN_N)
-        else:
-            R0N, omega, domega = _velocity_frame(self.r_BN_N, self.v_BN_N, self.mu)
+        R0N, omega, domega = self._orbit_frame(self.r_BN_N, self.v_BN_N)
         return AttRefMsg._trusted(_dcm_to_mrp(R0N), omega, domega)
 
     def _reset_guidance(self, mask: NDArray[np.bool_]) -> None:
@@ -77,8 +76,8 @@ class OrbitAxisSpinCore(AttitudeCore):
         return AttGuidMsg._trusted(*out), np.ones(self.num_envs, dtype=bool)
 
     def _pointing(self, i: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        R0N = _mrp_to_dcm(self._orbit_reference().sigma_RN[i])
-        return np.eye(3)[self.b_spin], R0N[self.o_spin]
+        R0N = self._orbit_frame(self.r_BN_N[i], self.v_BN_N[i])[0]  # spacecraft i only
+        return np.eye(3)[self.spin.b_spin], R0N[self.spin.o_spin]
 
 
 class OrbitAxisSpinEnv(AttitudeEnv):

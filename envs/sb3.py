@@ -75,11 +75,12 @@ class SB3VecEnv(VecEnv):
         return obs, reward.astype(np.float32), dones, infos
 
     def _split_info(self, info: dict[str, Any], dones: np.ndarray) -> list[dict[str, Any]]:
-        source = info.get("final_info", info) if np.any(dones) else info
+        """Per-sub-env scalar diagnostics; ended sub-envs report their last step, not the reset."""
+        final = info["final_info"] if np.any(dones) else None
         out: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         for key in _INFO_KEYS:
             if key in info:
-                values = np.where(dones, source[key], info[key]) if key in source else info[key]
+                values = info[key] if final is None else np.where(dones, final[key], info[key])
                 for i in range(self.num_envs):
                     out[i][key] = values[i].item()
         return out
