@@ -1,0 +1,31 @@
+"""Record reference trajectories with the pre-numba implementation (commit bec034f)."""
+import numpy as np, gymnasium as gym, envs
+out = {}
+cases = {
+    "spin_default": ("AttitudeGym/OrbitAxisSpin-v0", {}),
+    "spin_velocity_gg": ("AttitudeGym/OrbitAxisSpin-v0", {"orbit_frame": "velocity", "o_spin": 1, "b_spin": 0, "gravity_gradient": True,
+                          "disturbance_torque_std": 1e-3, "inertia_randomization": 0.1, "max_torque_randomization": 0.2, "max_eccentricity": 0.05, "altitude_range": (2000e3, 4000e3)}),
+    "opnav_default": ("AttitudeGym/OpNavPoint-v0", {}),
+    "opnav_search_hold": ("AttitudeGym/OpNavSearch-v0", {"time_out": 5.0, "opnav_axis_spin_rate": 0.01, "sigma_CB": (0.1, -0.2, 0.3)}),
+}
+for name, (env_id, kw) in cases.items():
+    env = gym.make(env_id, **kw)
+    rng = np.random.default_rng(123)
+    obs, info = env.reset(seed=42)
+    O, R, S, W, RV, G = [obs], [], [], [], [], []
+    for t in range(400):
+        a = rng.uniform(-1.2, 1.2, 3) if t % 50 < 25 else np.zeros(3)
+        obs, r, term, trunc, info = env.step(a)
+        core = env.unwrapped.core
+        O.append(obs); R.append(r); S.append(core.sigma_BN[0].copy()); W.append(core.omega_BN_B[0].copy())
+        g = info['guidance']; G.append(np.concatenate([g.sigma_BR, g.omega_BR_B, g.omega_RN_B, g.domega_RN_B]))
+        RV.append(np.concatenate([core.r_BN_N[0], core.v_BN_N[0]]))
+        if term or trunc:
+            obs, info = env.reset()
+            O.append(obs)
+    for k, v in (("obs", O), ("reward", R), ("sigma_BN", S), ("omega_BN_B", W), ("rv", RV), ("guidance", G)):
+        out[f"{name}/{k}"] = np.array(v)
+    out[f"{name}/kwargs"] = np.array(repr(kw))
+    out[f"{name}/env_id"] = np.array(env_id)
+np.savez_compressed("tests/data/reference_trajectories.npz", **out)
+print({k: v.shape for k, v in out.items()})
