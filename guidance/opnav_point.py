@@ -60,16 +60,23 @@ or the physically right reading:
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from guidance._jit import jit
 from guidance._validation import as_finite_scalar, as_nonnegative_scalar, as_vector3
-from guidance.kinematics import _mrp_to_dcm
+from guidance.kinematics import _cross, _dot, _matTvec, _matvec, _mrp_to_dcm, _norm, _put, _scale, _sub, _vec, mrp_to_dcm
 from guidance.messages import AttGuidMsg
 
 __all__ = ["OpNavPoint"]
 
 Array = NDArray[np.float64]
+
+
+def _vec3(a: Array) -> tuple[float, float, float]:
+    return (float(a[0]), float(a[1]), float(a[2]))
 
 # |h_c x b_1| below this selects b_2 for the 180 deg eigen-axis (Basilisk's value).
 _E180_SWITCH = 0.1
@@ -83,30 +90,67 @@ def _eigen_axis_180(h_c: Array) -> Array:
     return e / np.linalg.norm(e)
 
 
-def _opnav_error(
-    h_B: Array,
-    omega_BN_B: Array,
-    available: Array,
-    h_c: Array,
-    e_180: Array,
-    small_angle: float,
-    search_rate_B: Array,
-    spin_rate: float,
-) -> tuple[Array, Array, Array, Array]:
-    """Kernel on checked arrays; ``available`` is a bool array of shape ``h_B.shape[:-1]``."""
-    hn = np.linalg.norm(h_B, axis=-1)
-    h_hat = h_B / np.where(hn > 0.0, hn, 1.0)[..., None]
-    phi = np.arccos(np.clip(np.einsum("...i,i->...", h_hat, h_c), -1.0, 1.0))
-    cross = np.cross(h_hat, h_c)
-    cn = np.linalg.norm(cross, axis=-1)
+@jit
+def _heading_available(h_B, valid, min_unit_mag):
+    """Whether a measured heading counts: flagged valid, non-zero and at least ``min_unit_mag`` long."""
+    hn = _norm(h_B)
+    return valid and hn > 0.0 and hn >= min_unit_mag
+
+
+@jit
+def _hold(h_B, available, BN, time, held_N, held_time, time_out):
+    """Store a valid heading in N; use the held one, rotated into B, while none is valid and it is recent.
+
+    Returns ``(h_B, available, held_N, held_time)``.
+    """
+    if available:
+        return h_B, True, _matTvec(BN, h_B), time
+    if time - held_time < time_out:
+        return _matvec(BN, held_N), True, held_N, held_time
+    return h_B, False, held_N, held_time
+
+
+@jit
+def _opnav_error(h_B, omega_BN_B, available, h_c, e_180, small_angle, search_rate_B, spin_rate):
+    """Kernel: ``(sigma_BR, omega_BR_B, omega_RN_B, domega_RN_B)`` of one spacecraft."""
+    hn = _norm(h_B)
+    h_hat = (h_B[0] / hn, h_B[1] / hn, h_B[2] / hn) if hn > 0.0 else _vec(h_B)
+    phi = math.acos(min(max(_dot(h_hat, h_c), -1.0), 1.0))
+    cross = _cross(h_hat, h_c)
+    cn = _norm(cross)
     degenerate = cn == 0.0
-    e_hat = cross / np.where(degenerate, 1.0, cn)[..., None]
-    use_180 = (np.pi - phi < small_angle) | (degenerate & (phi > 0.5 * np.pi))
-    e_hat = np.where(use_180[..., None], e_180, e_hat)
-    zero_error = ~available | ((phi < small_angle) | (degenerate & (phi <= 0.5 * np.pi))) & ~use_180
-    sigma_BR = np.where(zero_error[..., None], 0.0, np.tan(phi / 4.0)[..., None] * e_hat)
-    omega_RN_B = np.where(available[..., None], spin_rate * h_hat, search_rate_B)
-    return sigma_BR, omega_BN_B - omega_RN_B, omega_RN_B, np.zeros_like(omega_RN_B)
+    e_hat = cross if degenerate else (cross[0] / cn, cross[1] / cn, cross[2] / cn)
+    use_180 = (math.pi - phi < small_angle) or (degenerate and phi > 0.5 * math.pi)
+    if use_180:
+        e_hat = _vec(e_180)
+    zero_error = (not available) or (((phi < small_angle) or (degenerate and phi <= 0.5 * math.pi)) and not use_180)
+    sigma_BR = (0.0, 0.0, 0.0) if zero_error else _scale(math.tan(phi / 4.0), e_hat)
+    omega_RN_B = _scale(spin_rate, h_hat) if available else _vec(search_rate_B)
+    return sigma_BR, _sub(omega_BN_B, omega_RN_B), omega_RN_B, (0.0, 0.0, 0.0)
+
+
+@jit
+def _batch_available(h, valid, min_unit_mag, out):
+    for n in range(h.shape[0]):
+        out[n] = _heading_available(_vec(h[n]), valid[n], min_unit_mag)
+
+
+@jit
+def _batch_hold(h, available, sigma_BN, time, held_N, held_time, time_out):
+    for n in range(h.shape[0]):
+        out = _hold(_vec(h[n]), available[n], _mrp_to_dcm(_vec(sigma_BN[n])), time[n], _vec(held_N[n]), held_time[n], time_out)
+        _put(h[n], out[0])
+        available[n] = out[1]
+        _put(held_N[n], out[2])
+        held_time[n] = out[3]
+
+
+@jit
+def _batch_opnav_error(h, omega, available, h_c, e_180, small_angle, search_rate_B, spin_rate, out):
+    for n in range(h.shape[0]):
+        g = _opnav_error(_vec(h[n]), _vec(omega[n]), available[n], h_c, e_180, small_angle, search_rate_B, spin_rate)
+        for k in range(4):
+            _put(out[k, n], g[k])
 
 
 class OpNavPoint:
@@ -139,7 +183,7 @@ class OpNavPoint:
         norm = np.linalg.norm(h_c)
         if norm == 0.0:
             raise ValueError("opnav_heading must be a non-zero vector (the camera axis to point at the target).")
-        self.CB: Array = np.eye(3) if sigma_CB is None else _mrp_to_dcm(as_vector3(sigma_CB, "sigma_CB", batch=False))
+        self.CB: Array = np.eye(3) if sigma_CB is None else mrp_to_dcm(as_vector3(sigma_CB, "sigma_CB", batch=False))
         self.h_c_B: Array = self.CB.T @ (h_c / norm)
         self.e_180_B: Array = _eigen_axis_180(self.h_c_B)
         self.min_unit_mag = as_nonnegative_scalar(min_unit_mag, "min_unit_mag")
@@ -197,37 +241,48 @@ class OpNavPoint:
         ok = np.asarray(valid)
         if ok.dtype != np.bool_ or ok.shape not in ((), h.shape[:-1]):
             raise ValueError(f"valid must be a bool or a bool array of shape {h.shape[:-1]}, got {valid!r}.")
-        hn = np.linalg.norm(h, axis=-1)
-        available = np.broadcast_to(ok, hn.shape) & (hn > 0.0) & (hn >= self.min_unit_mag)
+        lead = h.shape[:-1]
+        h_flat = np.array(h.reshape(-1, 3))  # a copy: the hold writes into it
+        available = np.empty(h_flat.shape[0], dtype=np.bool_)
+        _batch_available(h_flat, np.ascontiguousarray(np.broadcast_to(ok, lead).reshape(-1)), self.min_unit_mag, available)
         if self.time_out > 0.0:
-            h, available = self._hold(h, available, sigma_BN, time)
-        self.heading_available = available
-        out = _opnav_error(h, omega, available, self.h_c_B, self.e_180_B, self.small_angle, self.omega_RN_B, self.opnav_axis_spin_rate)
-        return AttGuidMsg._trusted(*out)
+            self._hold_batch(h_flat, available, sigma_BN, time, lead)
+        self.heading_available = available.reshape(lead)
+        out = np.empty((4, h_flat.shape[0], 3))
+        _batch_opnav_error(
+            h_flat,
+            np.ascontiguousarray(omega.reshape(-1, 3)),
+            available,
+            _vec3(self.h_c_B),
+            _vec3(self.e_180_B),
+            self.small_angle,
+            _vec3(self.omega_RN_B),
+            self.opnav_axis_spin_rate,
+            out,
+        )
+        return AttGuidMsg._trusted(*(o.reshape((*lead, 3)) for o in out))
 
     def update_camera(self, r_C: ArrayLike, omega_BN_B: ArrayLike, **kwargs: object) -> AttGuidMsg:
         """As :meth:`update`, with the measured heading ``r_C`` in camera components."""
         return self.update(np.einsum("ji,...j->...i", self.CB, as_vector3(r_C, "r_C")), omega_BN_B, **kwargs)  # type: ignore[arg-type]
 
-    def _hold(self, h: Array, available: Array, sigma_BN: ArrayLike | None, time: float | ArrayLike | None) -> tuple[Array, Array]:
-        """Store valid headings in N; substitute the held heading where one is missing but recent."""
+    def _hold_batch(
+        self, h: Array, available: NDArray[np.bool_], sigma_BN: ArrayLike | None, time: float | ArrayLike | None, lead: tuple[int, ...]
+    ) -> None:
+        """Store valid headings in N; substitute the held heading (in ``h``, ``available``) where one is missing but recent."""
         if sigma_BN is None or time is None:
             raise ValueError("with time_out > 0, update() needs sigma_BN and time to hold the heading in the inertial frame.")
-        BN = _mrp_to_dcm(as_vector3(sigma_BN, "sigma_BN"))
-        if BN.shape[:-2] != h.shape[:-1]:
-            raise ValueError(f"sigma_BN has shape {(*BN.shape[:-2], 3)} but r_B has shape {h.shape}; they must match.")
+        sigma = as_vector3(sigma_BN, "sigma_BN")
+        if sigma.shape[:-1] != lead:
+            raise ValueError(f"sigma_BN has shape {sigma.shape} but r_B has shape {(*lead, 3)}; they must match.")
         t = np.asarray(time, dtype=np.float64)
-        if t.shape not in ((), h.shape[:-1]) or not np.all(np.isfinite(t)):
-            raise ValueError(f"time must be a finite scalar or an array of shape {h.shape[:-1]} [s], got {time!r}.")
+        if t.shape not in ((), lead) or not np.all(np.isfinite(t)):
+            raise ValueError(f"time must be a finite scalar or an array of shape {lead} [s], got {time!r}.")
         if self._held_N is None or self._held_N.shape != h.shape:
             self._held_N = np.zeros_like(h)
-            self._held_time = np.full(h.shape[:-1], -np.inf)
+            self._held_time = np.full(h.shape[0], -np.inf)
         assert self._held_time is not None
-        if np.any(t < self._held_time):
+        t_flat = np.ascontiguousarray(np.broadcast_to(t, lead).reshape(-1))
+        if np.any(t_flat < self._held_time):
             raise ValueError("time went backwards (before the last held measurement); call reset() between episodes.")
-        h_N = np.einsum("...ji,...j->...i", BN, h)
-        self._held_N = np.where(available[..., None], h_N, self._held_N)
-        self._held_time = np.where(available, t, self._held_time)
-        recent = ~available & (t - self._held_time < self.time_out)
-        h_held = np.einsum("...ij,...j->...i", BN, self._held_N)
-        return np.where(recent[..., None], h_held, h), available | recent
+        _batch_hold(h, available, np.ascontiguousarray(sigma.reshape(-1, 3)), t_flat, self._held_N, self._held_time, self.time_out)

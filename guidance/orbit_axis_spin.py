@@ -37,11 +37,29 @@ components.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from guidance._jit import jit
 from guidance._validation import as_axis_index, as_finite_scalar, as_nonnegative_scalar, as_vector3
-from guidance.kinematics import _dcm_to_mrp, _Mi, _mrp_to_dcm, _prv_to_dcm
+from guidance.kinematics import (
+    _add,
+    _cross,
+    _dcm_to_mrp,
+    _dot,
+    _matmul,
+    _matvec,
+    _Mi,
+    _mrp_to_dcm,
+    _norm,
+    _prv_to_dcm,
+    _put,
+    _rows,
+    _scale,
+    _vec,
+)
 from guidance.messages import AttRefMsg
 
 __all__ = ["OrbitAxisSpin"]
@@ -49,43 +67,60 @@ __all__ = ["OrbitAxisSpin"]
 Array = NDArray[np.float64]
 
 
-def _row_map(o_spin: int, b_spin: int) -> Array:
-    """Index array ``idx`` with ``[RN] = [SN][idx]``: ``idx[(b + k) % 3] = (o + k) % 3``."""
-    idx = np.empty(3, dtype=np.intp)
-    for k in range(3):
-        idx[(b_spin + k) % 3] = (o_spin + k) % 3
-    return idx
-
-
-def _spun_reference(
-    sigma_R0N: Array, omega_R0N_N: Array, domega_R0N_N: Array, phi: Array, o_spin: int, b_spin: int, omega_spin: float
-) -> tuple[Array, Array, Array]:
+@jit
+def _spun_reference(sigma_R0N, omega_R0N_N, domega_R0N_N, phi, o_spin, b_spin, omega_spin):
     """Kernel: ``(sigma_RN, omega_RN_N, domega_RN_N)`` at spin angle ``phi`` [rad]."""
     R0N = _mrp_to_dcm(sigma_R0N)
-    SN = _Mi(phi, o_spin) @ R0N
-    RN = SN[..., _row_map(o_spin, b_spin), :]
-    spin_N = omega_spin * R0N[..., o_spin, :]
-    return _dcm_to_mrp(RN), omega_R0N_N + spin_N, domega_R0N_N + np.cross(omega_R0N_N, spin_N)
+    SN = _matmul(_Mi(phi, o_spin), R0N)
+    # row (b + k) % 3 of [RN] is row (o + k) % 3 of [SN]
+    RN = (SN[(o_spin - b_spin + 3) % 3], SN[(o_spin - b_spin + 4) % 3], SN[(o_spin - b_spin + 5) % 3])
+    spin_N = _scale(omega_spin, R0N[o_spin])
+    return _dcm_to_mrp(RN), _add(omega_R0N_N, spin_N), _add(domega_R0N_N, _cross(omega_R0N_N, spin_N))
 
 
-def _initial_spin_angle(sigma_BN: Array, sigma_R0N: Array, o_spin: int, b_spin: int) -> Array:
+@jit
+def _initial_spin_angle(sigma_BN, sigma_R0N, o_spin, b_spin):
     """Kernel: spin angle [rad] in (-pi, pi] that makes R the body turned the short way onto o_spin."""
     BN = _mrp_to_dcm(sigma_BN)
     R0N = _mrp_to_dcm(sigma_R0N)
-    b_hat, o_hat = BN[..., b_spin, :], R0N[..., o_spin, :]
-    axis_N = np.cross(b_hat, o_hat)
-    sin_a = np.linalg.norm(axis_N, axis=-1)
-    cos_a = np.einsum("...i,...i->...", b_hat, o_hat)
-    phi_align = np.arctan2(sin_a, cos_a)
-    axis_B = np.einsum("...ij,...j->...i", BN, axis_N) / np.where(sin_a > 0.0, sin_a, 1.0)[..., None]
-    opposite = (sin_a == 0.0) & (cos_a < 0.0)
-    axis_B = np.where(opposite[..., None], np.eye(3)[(b_spin + 1) % 3], axis_B)
-    FN = _prv_to_dcm(phi_align[..., None] * axis_B) @ BN
-    # [M_o(phi0)] = P^T [FN] [R0N]^T; P^T takes row (o + k) % 3 from row (b + k) % 3.
-    inverse = np.argsort(_row_map(o_spin, b_spin))
-    M = FN[..., inverse, :] @ np.swapaxes(R0N, -1, -2)
+    b_hat, o_hat = BN[b_spin], R0N[o_spin]
+    axis_N = _cross(b_hat, o_hat)
+    sin_a = _norm(axis_N)
+    cos_a = _dot(b_hat, o_hat)
+    phi_align = math.atan2(sin_a, cos_a)
+    axis_B = _matvec(BN, axis_N)
+    if sin_a > 0.0:
+        axis_B = (axis_B[0] / sin_a, axis_B[1] / sin_a, axis_B[2] / sin_a)
+    elif cos_a < 0.0:  # opposite: 180 deg about body axis (b_spin + 1) % 3
+        axis_B = _unit((b_spin + 1) % 3)
+    FN = _matmul(_prv_to_dcm(_scale(phi_align, axis_B)), BN)
+    # [M_o(phi0)] = P^T [FN] [R0N]^T: row (o + k) % 3 of M is row (b + k) % 3 of [FN]; only rows i, j are needed.
     i, j = (o_spin + 1) % 3, (o_spin + 2) % 3
-    return np.arctan2(M[..., i, j] - M[..., j, i], M[..., i, i] + M[..., j, j])
+    Fi, Fj = FN[(b_spin + 1) % 3], FN[(b_spin + 2) % 3]
+    return math.atan2(_dot(Fi, R0N[j]) - _dot(Fj, R0N[i]), _dot(Fi, R0N[i]) + _dot(Fj, R0N[j]))
+
+
+@jit
+def _unit(axis):
+    if axis == 0:
+        return (1.0, 0.0, 0.0)
+    if axis == 1:
+        return (0.0, 1.0, 0.0)
+    return (0.0, 0.0, 1.0)
+
+
+@jit
+def _batch_spun_reference(sigma_R0N, omega_R0N_N, domega_R0N_N, phi, o_spin, b_spin, omega_spin, out):
+    for n in range(phi.shape[0]):
+        ref = _spun_reference(_vec(sigma_R0N[n]), _vec(omega_R0N_N[n]), _vec(domega_R0N_N[n]), phi[n], o_spin, b_spin, omega_spin)
+        for k in range(3):
+            _put(out[k, n], ref[k])
+
+
+@jit
+def _batch_initial_spin_angle(sigma_BN, sigma_R0N, o_spin, b_spin, out):
+    for n in range(out.shape[0]):
+        out[n] = _initial_spin_angle(_vec(sigma_BN[n]), _vec(sigma_R0N[n]), o_spin, b_spin)
 
 
 class OrbitAxisSpin:
@@ -127,7 +162,10 @@ class OrbitAxisSpin:
         """
         sigma = as_vector3(sigma_BN, "sigma_BN")
         self._check_ref(ref0, sigma.shape)
-        phi0 = _initial_spin_angle(sigma, ref0.sigma_RN, self.o_spin, self.b_spin)
+        lead, (s_BN, s_R0N) = _rows(sigma, ref0.sigma_RN)
+        phi0 = np.empty(s_BN.shape[0])
+        _batch_initial_spin_angle(s_BN, s_R0N, self.o_spin, self.b_spin, phi0)
+        phi0 = phi0.reshape(lead)
         if mask is not None:
             m = np.asarray(mask)
             if m.dtype != np.bool_ or m.shape != phi0.shape or phi0.ndim == 0:
@@ -154,8 +192,10 @@ class OrbitAxisSpin:
         dt = as_nonnegative_scalar(dt, "dt")
         self._check_ref(ref0, (*self._phi.shape, 3))
         self._phi = self._phi + self.omega_spin * dt
-        out = _spun_reference(ref0.sigma_RN, ref0.omega_RN_N, ref0.domega_RN_N, self._phi, self.o_spin, self.b_spin, self.omega_spin)
-        return AttRefMsg._trusted(*out)
+        lead, flat = _rows(ref0.sigma_RN, ref0.omega_RN_N, ref0.domega_RN_N)
+        out = np.empty((3, flat[0].shape[0], 3))
+        _batch_spun_reference(*flat, np.ascontiguousarray(self._phi.reshape(-1)), self.o_spin, self.b_spin, self.omega_spin, out)
+        return AttRefMsg._trusted(*(o.reshape((*lead, 3)) for o in out))
 
     @staticmethod
     def _check_ref(ref0: AttRefMsg, shape: tuple[int, ...]) -> None:

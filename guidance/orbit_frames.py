@@ -36,11 +36,12 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from guidance._jit import jit
 from guidance._validation import as_positive_scalar, as_vector3
-from guidance.kinematics import _dcm_to_mrp
+from guidance.kinematics import _cross, _dot, _norm, _put, _put_matrix, _scale, _vec, dcm_to_mrp
 from guidance.messages import AttRefMsg
 
-__all__ = ["hill_point", "velocity_point"]
+__all__ = ["hill_point", "orbit_frame_arrays", "velocity_point"]
 
 Array = NDArray[np.float64]
 
@@ -71,42 +72,71 @@ def _relative_state(r_BN_N: ArrayLike, v_BN_N: ArrayLike, r_PN_N: ArrayLike | No
     return r, v
 
 
-def _orbit_rates(r: Array, v: Array) -> tuple[Array, Array, Array, Array]:
+@jit
+def _orbit_rates(r, v):
     """Orbit normal ``i_h``, ``|h|`` [m^2/s], true anomaly rate ``f'`` [rad/s] and ``f''`` [rad/s^2]."""
-    h = np.cross(r, v)
-    hn = np.linalg.norm(h, axis=-1)
-    r2 = np.einsum("...i,...i->...", r, r)
+    h = _cross(r, v)
+    hn = _norm(h)
+    r2 = _dot(r, r)
     df = hn / r2
-    ddf = -2.0 * np.einsum("...i,...i->...", v, r) / r2 * df
-    return h / hn[..., None], hn, df, ddf
+    ddf = -2.0 * _dot(v, r) / r2 * df
+    return (h[0] / hn, h[1] / hn, h[2] / hn), hn, df, ddf
 
 
-def _hill_frame(r: Array, v: Array) -> tuple[Array, Array, Array]:
+@jit
+def _hill_frame(r, v):
     """Kernel: ``[HN]``, ``omega_HN_N``, ``domega_HN_N`` from checked relative r, v."""
     i_h, _, df, ddf = _orbit_rates(r, v)
-    i_r = r / np.linalg.norm(r, axis=-1)[..., None]
-    i_theta = np.cross(i_h, i_r)
-    HN = np.stack([i_r, i_theta, i_h], axis=-2)
-    return HN, df[..., None] * i_h, ddf[..., None] * i_h
+    rn = _norm(r)
+    i_r = (r[0] / rn, r[1] / rn, r[2] / rn)
+    HN = (i_r, _cross(i_h, i_r), i_h)
+    return HN, _scale(df, i_h), _scale(ddf, i_h)
 
 
-def _velocity_frame(r: Array, v: Array, mu: float) -> tuple[Array, Array, Array]:
+@jit
+def _velocity_frame(r, v, mu):
     """Kernel: ``[VN]``, ``omega_VN_N``, ``domega_VN_N`` from checked relative r, v and mu [m^3/s^2]."""
     i_h, hn, df, ddf = _orbit_rates(r, v)
-    rn = np.linalg.norm(r, axis=-1)
-    i_v = v / np.linalg.norm(v, axis=-1)[..., None]
-    i_n = np.cross(i_v, i_h)
-    VN = np.stack([i_n, i_v, i_h], axis=-2)
+    rn = _norm(r)
+    vn = _norm(v)
+    i_v = (v[0] / vn, v[1] / vn, v[2] / vn)
+    VN = (_cross(i_v, i_h), i_v, i_h)
     e_cos_f = hn * hn / (mu * rn) - 1.0
-    e_sin_f = np.einsum("...i,...i->...", r, v) * hn / (mu * rn)
-    e2 = e_cos_f**2 + e_sin_f**2
+    e_sin_f = _dot(r, v) * hn / (mu * rn)
+    e2 = e_cos_f * e_cos_f + e_sin_f * e_sin_f
     # 1 + e^2 + 2 e cos f, written without its cancellation near e = 1, f = pi
-    denom = (1.0 + e_cos_f) ** 2 + e_sin_f**2
+    denom = (1.0 + e_cos_f) * (1.0 + e_cos_f) + e_sin_f * e_sin_f
     g = (1.0 + e_cos_f) / denom
-    dg_df = e_sin_f * (1.0 - e2) / denom**2
+    dg_df = e_sin_f * (1.0 - e2) / (denom * denom)
     rate = df * g
     accel = ddf * g + df * df * dg_df
-    return VN, rate[..., None] * i_h, accel[..., None] * i_h
+    return VN, _scale(rate, i_h), _scale(accel, i_h)
+
+
+@jit
+def _orbit_frame(velocity, r, v, mu):
+    """The Hill frame (``velocity`` False) or the velocity frame (True)."""
+    if velocity:
+        return _velocity_frame(r, v, mu)
+    return _hill_frame(r, v)
+
+
+@jit
+def _batch_orbit_frame(velocity, r, v, mu, dcm, omega, domega):
+    for n in range(r.shape[0]):
+        F, w, dw = _orbit_frame(velocity, _vec(r[n]), _vec(v[n]), mu)
+        _put_matrix(dcm[n], F)
+        _put(omega[n], w)
+        _put(domega[n], dw)
+
+
+def orbit_frame_arrays(velocity: bool, r: Array, v: Array, mu: float = 0.0) -> tuple[Array, Array, Array]:
+    """``([FN], omega_FN_N, domega_FN_N)`` of the Hill or velocity frame from checked relative r, v of shape (..., 3)."""
+    lead = r.shape[:-1]
+    rf, vf = np.ascontiguousarray(r.reshape(-1, 3)), np.ascontiguousarray(v.reshape(-1, 3))
+    dcm, omega, domega = np.empty((rf.shape[0], 3, 3)), np.empty_like(rf), np.empty_like(rf)
+    _batch_orbit_frame(velocity, rf, vf, float(mu), dcm, omega, domega)
+    return dcm.reshape((*lead, 3, 3)), omega.reshape(r.shape), domega.reshape(r.shape)
 
 
 def hill_point(
@@ -126,8 +156,8 @@ def hill_point(
     Returns:
         ``AttRefMsg(sigma_RN, omega_RN_N, domega_RN_N)`` with R = H.
     """
-    HN, omega, domega = _hill_frame(*_relative_state(r_BN_N, v_BN_N, r_PN_N, v_PN_N))
-    return AttRefMsg._trusted(_dcm_to_mrp(HN), omega, domega)
+    HN, omega, domega = orbit_frame_arrays(False, *_relative_state(r_BN_N, v_BN_N, r_PN_N, v_PN_N))
+    return AttRefMsg._trusted(dcm_to_mrp(HN), omega, domega)
 
 
 def velocity_point(
@@ -150,5 +180,5 @@ def velocity_point(
         ``AttRefMsg(sigma_RN, omega_RN_N, domega_RN_N)`` with R = V.
     """
     mu = as_positive_scalar(mu, "mu")
-    VN, omega, domega = _velocity_frame(*_relative_state(r_BN_N, v_BN_N, r_PN_N, v_PN_N), mu)
-    return AttRefMsg._trusted(_dcm_to_mrp(VN), omega, domega)
+    VN, omega, domega = orbit_frame_arrays(True, *_relative_state(r_BN_N, v_BN_N, r_PN_N, v_PN_N), mu)
+    return AttRefMsg._trusted(dcm_to_mrp(VN), omega, domega)

@@ -16,8 +16,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from guidance._jit import jit
 from guidance._validation import as_vector3
-from guidance.kinematics import _mrp_to_dcm, _relative_mrp
+from guidance.kinematics import _matvec, _mrp_to_dcm, _put, _relative_mrp, _rows, _sub, _vec
 from guidance.messages import AttGuidMsg, AttRefMsg
 
 __all__ = ["attitude_tracking_error"]
@@ -25,14 +26,20 @@ __all__ = ["attitude_tracking_error"]
 Array = NDArray[np.float64]
 
 
-def _tracking_error(
-    sigma_BN: Array, omega_BN_B: Array, sigma_RN: Array, omega_RN_N: Array, domega_RN_N: Array
-) -> tuple[Array, Array, Array, Array]:
-    """Kernel on checked arrays: ``(sigma_BR, omega_BR_B, omega_RN_B, domega_RN_B)``."""
+@jit
+def _tracking_error(sigma_BN, omega_BN_B, sigma_RN, omega_RN_N, domega_RN_N):
+    """Kernel: ``(sigma_BR, omega_BR_B, omega_RN_B, domega_RN_B)`` of one spacecraft."""
     BN = _mrp_to_dcm(sigma_BN)
-    omega_RN_B = np.einsum("...ij,...j->...i", BN, omega_RN_N)
-    domega_RN_B = np.einsum("...ij,...j->...i", BN, domega_RN_N)
-    return _relative_mrp(sigma_BN, sigma_RN), omega_BN_B - omega_RN_B, omega_RN_B, domega_RN_B
+    omega_RN_B = _matvec(BN, omega_RN_N)
+    return _relative_mrp(sigma_BN, sigma_RN), _sub(omega_BN_B, omega_RN_B), omega_RN_B, _matvec(BN, domega_RN_N)
+
+
+@jit
+def _batch_tracking_error(sigma_BN, omega_BN_B, sigma_RN, omega_RN_N, domega_RN_N, out):
+    for n in range(sigma_BN.shape[0]):
+        g = _tracking_error(_vec(sigma_BN[n]), _vec(omega_BN_B[n]), _vec(sigma_RN[n]), _vec(omega_RN_N[n]), _vec(domega_RN_N[n]))
+        for k in range(4):
+            _put(out[k, n], g[k])
 
 
 def attitude_tracking_error(sigma_BN: ArrayLike, omega_BN_B: ArrayLike, ref: AttRefMsg) -> AttGuidMsg:
@@ -55,5 +62,7 @@ def attitude_tracking_error(sigma_BN: ArrayLike, omega_BN_B: ArrayLike, ref: Att
     ref_n, n = ref.batch_size, (None if sigma.ndim == 1 else sigma.shape[0])
     if ref_n is not None and ref_n != n:
         raise ValueError(f"ref holds {ref_n} spacecraft but sigma_BN has shape {sigma.shape}; give one reference per spacecraft.")
-    out = _tracking_error(sigma, omega, ref.sigma_RN, ref.omega_RN_N, ref.domega_RN_N)
-    return AttGuidMsg._trusted(*out)
+    lead, flat = _rows(sigma, omega, ref.sigma_RN, ref.omega_RN_N, ref.domega_RN_N)
+    out = np.empty((4, flat[0].shape[0], 3))
+    _batch_tracking_error(*flat, out)
+    return AttGuidMsg._trusted(*(o.reshape((*lead, 3)) for o in out))

@@ -5,8 +5,15 @@ from typing import Any
 
 import gymnasium as gym
 import pytest
+from hypothesis import settings
+
 
 import envs  # noqa: F401  (registers the AttitudeGym ids)
+
+# No per-example deadline: the first example of a test may include compiling (or loading
+# from the cache) the numba kernels it calls, which says nothing about the property.
+settings.register_profile("attitude_gym", deadline=None)
+settings.load_profile("attitude_gym")
 
 
 @pytest.fixture
