@@ -89,14 +89,13 @@ class AttitudeEnv(_NominalSpacecraft, gym.Env[NDArray[np.float32], NDArray[np.fl
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (3,):
             raise ValueError(f"action must have shape (3,), got {a.shape}.")
-        reward, terminated = self.core.step(a[None, :])
+        reward, terminated = self.core.step(a.reshape(1, 3))
         if self.render_mode == "human":
             self.render()
         return self.core.observation()[0], float(reward[0]), bool(terminated[0]), False, self._info()
 
     def _info(self) -> dict[str, Any]:
-        info = self.core.info()
-        return {k: v[0] for k, v in info.items()}
+        return self.core.info(0)
 
     def render(self) -> NDArray[np.uint8] | None:
         """An RGB frame (``rgb_array``) or a window update (``human``) of the body axes and the target."""

@@ -12,6 +12,17 @@ orbit sampling and the guidance chain. Randomness: every spacecraft is reset
 from its own seeded ``numpy.random.Generator`` (the env's ``np_random``); per-step
 noise comes from counter-based streams keyed at reset (``envs.noise``).
 
+Speed: one env step is one call of a compiled kernel (``guidance._jit``) that runs,
+for every spacecraft, the per-spacecraft kernels of the dynamics, the orbit, the
+task's guidance chain, the observation and the reward -- the same kernels that the
+public ``guidance`` functions and ``envs.dynamics.propagate`` run, so no formula is
+written twice. To keep the per-call overhead to a few arguments, the state of all
+spacecraft lives in one float64 array ``(N, STATE_SIZE)`` whose columns are named
+below (``sigma_BN`` and the other attributes are views into it), the spacecraft
+parameters in a second, and the constants of the configuration in a vector. From
+``PARALLEL_MIN_ENVS`` spacecraft on, the loop over spacecraft runs on all cores
+(``numba.prange``); a spacecraft computes the same bits either way.
+
 Reward (per step, dense, bounded in ``[-(w_att + w_rate + w_ctrl), 0]``)::
 
     r = -(w_att * (Phi / pi)^p + w_rate * min(|omega_BR_B| / rate_scale, 1) + w_ctrl * |u|^2 / 3)
@@ -26,29 +37,108 @@ costs 0.075, and 0.1 deg still costs 0.024.
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from envs import noise
 from envs.dynamics import _rk4_attitude, _whole_steps, check_inertia
-from envs.observation import ObservationScaling
+from envs.observation import ObservationScaling, _encode_into
 from envs.orbit import _kepler_propagate
+from guidance._jit import jit
 from guidance._validation import as_nonnegative_scalar, as_positive_scalar, as_vector3
-from guidance.kinematics import _mrp_principal_angle, _mrp_shadow, _mrp_to_dcm
+from guidance.kinematics import _dot, _mrp_principal_angle, _norm, _put, _vec, mrp_shadow, mrp_to_dcm
 from guidance.messages import AttGuidMsg
 
-__all__ = ["DEFAULT_INERTIA", "AttitudeCore"]
+__all__ = ["DEFAULT_INERTIA", "PARALLEL_MIN_ENVS", "AttitudeCore"]
 
 Array = NDArray[np.float64]
 
 #: Nominal inertia of a 50 kg class microsatellite [kg m^2], deliberately not diagonal.
 DEFAULT_INERTIA = np.array([[10.0, 0.2, -0.1], [0.2, 9.0, 0.15], [-0.1, 0.15, 7.0]])
 
+#: From this many spacecraft on, a step runs on all cores.
+PARALLEL_MIN_ENVS = 256
+
 _NOISE_DISTURBANCE = 1  # noise stream ids; tasks use 0 and >= 2
+
+# Columns of the state array: the spacecraft state, the last guidance message, reward and diagnostics.
+SIGMA, OMEGA, R, V = 0, 3, 6, 9  # sigma_BN, omega_BN_B [rad/s], r_BN_N [m], v_BN_N [m/s]: 3 columns each
+TIME = 12  # [s]
+TORQUE, ACTION = 13, 16  # torque_B [N m], clipped action [-]: 3 columns each
+GUID = 19  # sigma_BR, omega_BR_B, omega_RN_B, domega_RN_B: 12 columns
+REWARD, R_ATT, R_RATE, R_CTRL = 31, 32, 33, 34  # reward and its three terms (positive costs)
+ATT_ERR_DEG, RATE_ERR, REF_VALID = 35, 36, 37  # principal angle of sigma_BR [deg], |omega_BR_B| [rad/s], 1.0 / 0.0
+TASK = 38  # first column of the task's own state
+
+# Columns of the parameter array.
+P_INERTIA, P_INERTIA_INV, P_MAX_TORQUE = 0, 9, 18  # [kg m^2] row-major, its inverse, [N m]
+PARAM_SIZE = 21
+
+# Entries of the constant vector shared by both tasks; the tasks append theirs from CFG_TASK on.
+C_DT, C_SUBSTEPS, C_PERIOD, C_MU, C_GG = 0, 1, 2, 3, 4
+C_DIST, C_DIST_STD = 5, 8  # constant disturbance [N m] (3), std of the random one [N m]
+C_W_ATT, C_W_RATE, C_W_CTRL, C_EXPONENT = 9, 10, 11, 12
+C_RATE_SCALE, C_ACCEL_SCALE, C_OBS_MODE = 13, 14, 15
+CFG_TASK = 16
+
+
+# ------------------------------------------------------------- per-spacecraft kernels
+@jit
+def _actions_finite(actions):
+    for n in range(actions.shape[0]):
+        for i in range(3):
+            if not math.isfinite(actions[n, i]):
+                return False
+    return True
+
+
+@jit
+def _advance(x, p, key, step, cfg, action):
+    """Clip the action, hold the torque over one control period: attitude by RK4, orbit by Kepler, time."""
+    for i in range(3):
+        u = min(max(action[i], -1.0), 1.0)
+        x[ACTION + i] = u
+        x[TORQUE + i] = u * p[P_MAX_TORQUE + i]
+    total = (x[TORQUE] + cfg[C_DIST], x[TORQUE + 1] + cfg[C_DIST + 1], x[TORQUE + 2] + cfg[C_DIST + 2])
+    if cfg[C_DIST_STD] > 0.0:
+        z = noise._normal3(key, step, _NOISE_DISTURBANCE)
+        std = cfg[C_DIST_STD]
+        total = (total[0] + std * z[0], total[1] + std * z[1], total[2] + std * z[2])
+    r, v = _vec(x[R : R + 3]), _vec(x[V : V + 3])
+    J = ((p[0], p[1], p[2]), (p[3], p[4], p[5]), (p[6], p[7], p[8]))
+    J_inv = ((p[9], p[10], p[11]), (p[12], p[13], p[14]), (p[15], p[16], p[17]))
+    sigma, omega = _rk4_attitude(
+        _vec(x[SIGMA : SIGMA + 3]), _vec(x[OMEGA : OMEGA + 3]), total, J, J_inv, int(cfg[C_SUBSTEPS]), cfg[C_DT], r, cfg[C_MU], cfg[C_GG] > 0.0
+    )
+    _put(x[SIGMA : SIGMA + 3], sigma)
+    _put(x[OMEGA : OMEGA + 3], omega)
+    r, v = _kepler_propagate(r, v, cfg[C_MU], cfg[C_PERIOD])
+    _put(x[R : R + 3], r)
+    _put(x[V : V + 3], v)
+    x[TIME] = x[TIME] + cfg[C_PERIOD]
+
+
+@jit
+def _finish(x, cfg, obs):
+    """Observation entries 0-17, reward and diagnostics from the guidance message in ``x``."""
+    g = x[GUID : GUID + 12]
+    sigma_BR, omega_BR_B = _vec(g[0:3]), _vec(g[3:6])
+    _encode_into(obs, sigma_BR, omega_BR_B, _vec(g[6:9]), _vec(g[9:12]), cfg[C_RATE_SCALE], cfg[C_ACCEL_SCALE], int(cfg[C_OBS_MODE]))
+    angle = _mrp_principal_angle(sigma_BR)
+    rate = _norm(omega_BR_B)
+    phi = angle if x[REF_VALID] > 0.0 else math.pi
+    u = _vec(x[ACTION : ACTION + 3])
+    x[R_ATT] = cfg[C_W_ATT] * (phi / math.pi) ** cfg[C_EXPONENT]
+    x[R_RATE] = cfg[C_W_RATE] * min(rate / cfg[C_RATE_SCALE], 1.0)
+    x[R_CTRL] = cfg[C_W_CTRL] * _dot(u, u) / 3.0
+    x[REWARD] = -(x[R_ATT] + x[R_RATE] + x[R_CTRL])
+    x[ATT_ERR_DEG] = angle * (180.0 / math.pi)
+    x[RATE_ERR] = rate
 
 
 def _sample_mrp(rng: np.random.Generator) -> Array:
@@ -91,8 +181,12 @@ class AttitudeCore(ABC):
 
     #: gravitational parameter of the central body [m^3/s^2]; set by the task.
     mu: float
-    #: number of task-specific observation entries after the 12 guidance entries.
+    #: number of task-specific observation entries after the guidance entries.
     extra_obs: int = 0
+    #: number of task state columns after ``TASK`` in the state array.
+    task_state_size: ClassVar[int] = 0
+    #: the task's compiled ``(step_serial, step_parallel, reset)`` kernels, see ``envs.orbit_axis_spin_env``.
+    kernels: ClassVar[tuple[Any, Any, Any]]
 
     def __init__(
         self,
@@ -152,21 +246,28 @@ class AttitudeCore(ABC):
         self.obs_scaling = ObservationScaling(rate_scale, accel_scale, observation_scaling)
 
         n = self.num_envs
-        self.sigma_BN = np.zeros((n, 3))
-        self.omega_BN_B = np.zeros((n, 3))
-        self.r_BN_N = np.zeros((n, 3))
-        self.v_BN_N = np.zeros((n, 3))
-        self.time = np.zeros(n)
-        self.step_count = np.zeros(n, dtype=np.int64)
-        self.inertia = np.tile(self.inertia_nominal, (n, 1, 1))
-        self.inertia_inv = np.linalg.inv(self.inertia)
-        self.max_torque = np.tile(self.max_torque_nominal, (n, 1))
-        self.torque_B = np.zeros((n, 3))
-        self.action = np.zeros((n, 3))
-        self.noise_keys = np.zeros(n, dtype=np.uint64)
-        self.guid: AttGuidMsg | None = None
-        self.reference_valid = np.ones(n, dtype=bool)
-        self.reward_terms: dict[str, Array] = {}
+        self._x = np.zeros((n, TASK + self.task_state_size))
+        self._p = np.zeros((n, PARAM_SIZE))
+        self._p[:, P_INERTIA : P_INERTIA + 9] = self.inertia_nominal.ravel()
+        self._p[:, P_INERTIA_INV : P_INERTIA_INV + 9] = np.linalg.inv(self.inertia_nominal).ravel()
+        self._p[:, P_MAX_TORQUE : P_MAX_TORQUE + 3] = self.max_torque_nominal
+        self._keys = np.zeros(n, dtype=np.uint64)
+        self._steps = np.zeros(n, dtype=np.int64)
+        self._obs = np.zeros((n, self.obs_dim), dtype=np.float32)
+        self._cfg = np.array(self._config() + self._task_config(), dtype=np.float64)
+        self._cfg.flags.writeable = False
+        self._step_kernel = self.kernels[1] if n >= PARALLEL_MIN_ENVS else self.kernels[0]
+
+    def _config(self) -> list[float]:
+        """The constants shared by both tasks, in the order of the ``C_*`` indices."""
+        gg = 1.0 if self.gravity_gradient else 0.0
+        return [
+            *(self.dt, float(self.n_substeps), self.control_period, self.mu, gg),
+            *self.disturbance_torque.tolist(),
+            self.disturbance_torque_std,
+            *(self.attitude_weight, self.rate_weight, self.control_weight, self.attitude_exponent),
+            *(self.obs_scaling.rate_scale, self.obs_scaling.accel_scale, float(self.obs_scaling.mode_index)),
+        ]
 
     # ------------------------------------------------------------------ task hooks
     @abstractmethod
@@ -174,16 +275,46 @@ class AttitudeCore(ABC):
         """Initial ``(r_BN_N [m], v_BN_N [m/s])`` of one spacecraft relative to the central body."""
 
     @abstractmethod
-    def _reset_guidance(self, mask: NDArray[np.bool_]) -> None:
-        """Re-initialise guidance state (spin angle, held heading) of the masked spacecraft."""
+    def _task_config(self) -> list[float]:
+        """The task's constants, appended to the shared ones at ``CFG_TASK``."""
 
-    @abstractmethod
-    def _guidance(self, dt: float) -> tuple[AttGuidMsg, NDArray[np.bool_]]:
-        """Guidance for all spacecraft after ``dt`` [s]; returns the message and where it has a reference."""
+    # ----------------------------------------------------------------- state views
+    def _columns(self, start: int, width: int = 3) -> Array:
+        return self._x[:, start : start + width]
 
-    def _extra_observation(self) -> Array:
-        """Task-specific observation entries, shape ``(N, extra_obs)``, in [-1, 1]."""
-        return np.zeros((self.num_envs, 0))
+    sigma_BN = property(lambda self: self._columns(SIGMA), lambda self, v: self._columns(SIGMA).__setitem__(..., v), doc="MRPs [BN], (N, 3).")
+    omega_BN_B = property(
+        lambda self: self._columns(OMEGA), lambda self, v: self._columns(OMEGA).__setitem__(..., v), doc="Body rates [rad/s], (N, 3)."
+    )
+    r_BN_N = property(lambda self: self._columns(R), lambda self, v: self._columns(R).__setitem__(..., v), doc="Positions [m], (N, 3).")
+    v_BN_N = property(lambda self: self._columns(V), lambda self, v: self._columns(V).__setitem__(..., v), doc="Velocities [m/s], (N, 3).")
+    time = property(lambda self: self._x[:, TIME], doc="Time since reset [s], (N,).")
+    torque_B = property(lambda self: self._columns(TORQUE), doc="Commanded torque of the last step [N m], (N, 3).")
+    action = property(lambda self: self._columns(ACTION), doc="Clipped action of the last step, (N, 3).")
+    step_count = property(lambda self: self._steps, doc="Steps since reset, (N,) int64.")
+    noise_keys = property(lambda self: self._keys, doc="Per-spacecraft noise stream keys, (N,) uint64.")
+    max_torque = property(lambda self: self._p[:, P_MAX_TORQUE : P_MAX_TORQUE + 3], doc="Per-axis torque limits [N m], (N, 3).")
+
+    @property
+    def inertia(self) -> Array:
+        """Inertia tensors [kg m^2], (N, 3, 3) (a copy)."""
+        return self._p[:, P_INERTIA : P_INERTIA + 9].reshape(-1, 3, 3).copy()
+
+    @property
+    def reference_valid(self) -> NDArray[np.bool_]:
+        """Where the guidance had a reference in the last step, (N,) bool."""
+        return self._x[:, REF_VALID] > 0.0
+
+    @property
+    def guid(self) -> AttGuidMsg:
+        """The guidance message of the last step or reset (copies), fields (N, 3)."""
+        g = self._x[:, GUID : GUID + 12].copy()
+        return AttGuidMsg._trusted(g[:, 0:3], g[:, 3:6], g[:, 6:9], g[:, 9:12])
+
+    @property
+    def reward_terms(self) -> dict[str, Array]:
+        """The three (positive) cost terms of the last reward, (N,) each."""
+        return {"attitude": self._x[:, R_ATT].copy(), "rate": self._x[:, R_RATE].copy(), "control": self._x[:, R_CTRL].copy()}
 
     # ------------------------------------------------------------------ reset/step
     def reset(self, mask: NDArray[np.bool_], rngs: Sequence[np.random.Generator], options: Mapping[str, Any] | None = None) -> None:
@@ -193,58 +324,36 @@ class AttitudeCore(ABC):
         spacecraft or (N, 3), which then replace the sampled values exactly (an MRP
         with ``|sigma| > 1`` is stored as its shadow set, the same attitude).
         """
-        idx = np.flatnonzero(mask)
-        for i in idx:
-            rng = rngs[i]
-            self.sigma_BN[i] = _sample_mrp(rng)
-            self.omega_BN_B[i] = _sample_ball(rng, self.max_initial_rate)
-            self.r_BN_N[i], self.v_BN_N[i] = self._sample_orbit(rng)
-            self._randomize_spacecraft(i, rng)
-            self.noise_keys[i] = noise.new_keys(rng)
         unknown = set(options or {}) - {"sigma_BN", "omega_BN_B"}
         if unknown:
             raise ValueError(f"unknown reset options {sorted(unknown)}; the options are 'sigma_BN' and 'omega_BN_B'.")
-        for key, target in (("sigma_BN", self.sigma_BN), ("omega_BN_B", self.omega_BN_B)):
+        idx = np.flatnonzero(mask)
+        x = self._x
+        for i in idx:
+            rng = rngs[i]
+            x[i, SIGMA : SIGMA + 3] = _sample_mrp(rng)
+            x[i, OMEGA : OMEGA + 3] = _sample_ball(rng, self.max_initial_rate)
+            x[i, R : R + 3], x[i, V : V + 3] = self._sample_orbit(rng)
+            self._randomize_spacecraft(i, rng)
+            self._keys[i] = noise.new_keys(rng)
+        for key, column in (("sigma_BN", SIGMA), ("omega_BN_B", OMEGA)):
             if options and options.get(key) is not None:
                 value = as_vector3(options[key], f"options['{key}']")
                 if value.ndim == 2 and value.shape[0] != self.num_envs:
                     raise ValueError(f"options['{key}'] has shape {value.shape}; give (3,) or ({self.num_envs}, 3).")
-                target[idx] = value if value.ndim == 1 else value[idx]
-        self.sigma_BN[idx] = _mrp_shadow(self.sigma_BN[idx])
-        self.time[idx] = 0.0
-        self.step_count[idx] = 0
-        self.torque_B[idx] = 0.0
-        self.action[idx] = 0.0
-        self._reset_guidance(mask)
-        self.guid, self.reference_valid = self._guidance(0.0)
-        previous = self.reward_terms
-        self._compute_reward(np.zeros((self.num_envs, 3)))
-        if previous:  # the sub-envs that were not reset keep the terms of their last step
-            self.reward_terms = {k: np.where(mask, v, previous[k]) for k, v in self.reward_terms.items()}
+                x[idx, column : column + 3] = value if value.ndim == 1 else value[idx]
+        if idx.size:
+            x[idx, SIGMA : SIGMA + 3] = mrp_shadow(x[idx, SIGMA : SIGMA + 3])
+        self.kernels[2](np.ascontiguousarray(mask, dtype=np.bool_), x, self._p, self._keys, self._steps, self._cfg, self._obs)
 
     def step(self, action: ArrayLike) -> tuple[Array, NDArray[np.bool_]]:
         """Apply normalised torques ``action`` (N, 3) for one control period; return (reward, terminated)."""
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (self.num_envs, 3):
             raise ValueError(f"action must have shape ({self.num_envs}, 3), got {a.shape}.")
-        if not np.all(np.isfinite(a)):
+        if not self._step_kernel(self._x, self._p, self._keys, self._steps, self._cfg, np.ascontiguousarray(a), self._obs):
             raise ValueError("action contains NaN or infinite values; actions must be finite numbers in [-1, 1].")
-        u = np.clip(a, -1.0, 1.0)
-        self.action = u
-        self.torque_B = u * self.max_torque
-        total = self.torque_B + self.disturbance_torque
-        if self.disturbance_torque_std > 0.0:
-            total = total + self.disturbance_torque_std * noise.standard_normal(self.noise_keys, self.step_count, _NOISE_DISTURBANCE, 3)
-        gg = (self.r_BN_N, self.mu) if self.gravity_gradient else (None, 0.0)
-        self.sigma_BN, self.omega_BN_B = _rk4_attitude(
-            self.sigma_BN, self.omega_BN_B, total, self.inertia, self.inertia_inv, self.n_substeps, self.dt, *gg
-        )
-        self.r_BN_N, self.v_BN_N = _kepler_propagate(self.r_BN_N, self.v_BN_N, self.mu, self.control_period)
-        self.time = self.time + self.control_period
-        self.step_count = self.step_count + 1
-        self.guid, self.reference_valid = self._guidance(self.control_period)
-        reward = self._compute_reward(u)
-        return reward, np.zeros(self.num_envs, dtype=bool)
+        return self._x[:, REWARD].copy(), np.zeros(self.num_envs, dtype=bool)
 
     # ------------------------------------------------------------ observation etc.
     @property
@@ -254,34 +363,36 @@ class AttitudeCore(ABC):
 
     def observation(self) -> NDArray[np.float32]:
         """Scaled guidance message (and task entries), float32, shape (N, obs_dim), in [-1, 1]."""
-        assert self.guid is not None, "reset() must be called first"
-        obs = np.concatenate([self.obs_scaling.encode(self.guid), self._extra_observation()], axis=1)
-        return np.clip(obs, -1.0, 1.0).astype(np.float32)
+        return self._obs.copy()
 
-    def info(self) -> dict[str, Any]:
-        """Per-spacecraft diagnostics, arrays with leading dimension N."""
-        g = self.guid
-        assert g is not None, "reset() must be called first"
+    def info(self, index: int | None = None) -> dict[str, Any]:
+        """Per-spacecraft diagnostics: arrays with leading dimension N, or the values of spacecraft ``index``."""
+        if index is not None:
+            row = self._x[index].tolist()
+            g = np.array(row[GUID : GUID + 12])
+            return {
+                "attitude_error_deg": row[ATT_ERR_DEG],
+                "rate_error": row[RATE_ERR],
+                "torque_B": np.array(row[TORQUE : TORQUE + 3]),
+                "time": row[TIME],
+                "reference_valid": row[REF_VALID] > 0.0,
+                "guidance": AttGuidMsg._trusted(g[0:3], g[3:6], g[6:9], g[9:12]),
+                "reward_attitude": row[R_ATT],
+                "reward_rate": row[R_RATE],
+                "reward_control": row[R_CTRL],
+            }
+        x = self._x
         return {
-            "attitude_error_deg": np.degrees(_mrp_principal_angle(g.sigma_BR)),
-            "rate_error": np.linalg.norm(g.omega_BR_B, axis=1),
+            "attitude_error_deg": x[:, ATT_ERR_DEG].copy(),
+            "rate_error": x[:, RATE_ERR].copy(),
             "torque_B": self.torque_B.copy(),
-            "time": self.time.copy(),
-            "reference_valid": self.reference_valid.copy(),
-            "guidance": g,
-            **{f"reward_{k}": v for k, v in self.reward_terms.items()},
+            "time": x[:, TIME].copy(),
+            "reference_valid": self.reference_valid,
+            "guidance": self.guid,
+            "reward_attitude": x[:, R_ATT].copy(),
+            "reward_rate": x[:, R_RATE].copy(),
+            "reward_control": x[:, R_CTRL].copy(),
         }
-
-    def _compute_reward(self, u: Array) -> Array:
-        assert self.guid is not None
-        phi = np.where(self.reference_valid, _mrp_principal_angle(self.guid.sigma_BR), np.pi)
-        terms = {
-            "attitude": self.attitude_weight * (phi / np.pi) ** self.attitude_exponent,
-            "rate": self.rate_weight * np.minimum(np.linalg.norm(self.guid.omega_BR_B, axis=1) / self.rate_scale, 1.0),
-            "control": self.control_weight * np.einsum("ij,ij->i", u, u) / 3.0,
-        }
-        self.reward_terms = terms
-        return -(terms["attitude"] + terms["rate"] + terms["control"])
 
     @property
     def rate_scale(self) -> float:
@@ -316,9 +427,10 @@ class AttitudeCore(ABC):
         if self.inertia_randomization > 0.0:
             moments, axes = np.linalg.eigh(self.inertia_nominal)
             J = (axes * (moments * f_inertia)) @ axes.T
-            self.inertia[i] = 0.5 * (J + J.T)
-            self.inertia_inv[i] = np.linalg.inv(self.inertia[i])
-        self.max_torque[i] = self.max_torque_nominal * f_torque
+            J = 0.5 * (J + J.T)
+            self._p[i, P_INERTIA : P_INERTIA + 9] = J.ravel()
+            self._p[i, P_INERTIA_INV : P_INERTIA_INV + 9] = np.linalg.inv(J).ravel()
+        self._p[i, P_MAX_TORQUE : P_MAX_TORQUE + 3] = self.max_torque_nominal * f_torque
 
     # -------------------------------------------------------------------- rendering
     @abstractmethod
@@ -327,19 +439,31 @@ class AttitudeCore(ABC):
 
     def render_state(self, i: int) -> dict[str, Any]:
         """What a renderer draws for spacecraft ``i``: frames, pointing axis and target, errors."""
-        assert self.guid is not None, "reset() must be called first"
-        BN = _mrp_to_dcm(self.sigma_BN[i])
-        BR = _mrp_to_dcm(self.guid.sigma_BR[i])
+        x = self._x[i]
+        BN = mrp_to_dcm(x[SIGMA : SIGMA + 3])
+        BR = mrp_to_dcm(x[GUID : GUID + 3])
         axis_B, target_N = self._pointing(i)
         return {
             "BN": BN,
             "RN": BR.T @ BN,
             "axis_N": BN.T @ axis_B,
             "target_N": target_N,
-            "attitude_error_deg": float(np.degrees(_mrp_principal_angle(self.guid.sigma_BR[i]))),
-            "rate_error": float(np.linalg.norm(self.guid.omega_BR_B[i])),
-            "torque_B": self.torque_B[i].copy(),
-            "max_torque": self.max_torque[i].copy(),
-            "time": float(self.time[i]),
-            "reference_valid": bool(self.reference_valid[i]),
+            "attitude_error_deg": float(x[ATT_ERR_DEG]),
+            "rate_error": float(x[RATE_ERR]),
+            "torque_B": x[TORQUE : TORQUE + 3].copy(),
+            "max_torque": self._p[i, P_MAX_TORQUE : P_MAX_TORQUE + 3].copy(),
+            "time": float(x[TIME]),
+            "reference_valid": bool(x[REF_VALID] > 0.0),
         }
+
+
+# ---------------------------------------------------------- batch loops of the tasks
+@jit
+def _reset_common(x, steps, n):
+    """Zero time, step count, torque and action of spacecraft ``n`` at reset."""
+    x[n, TIME] = 0.0
+    steps[n] = 0
+    for i in range(3):
+        x[n, TORQUE + i] = 0.0
+        x[n, ACTION + i] = 0.0
+

@@ -27,29 +27,29 @@ Decisions:
   frozen: in LEO the radius direction turns by ``n dt ~ 1e-3`` rad per 1 s period,
   which changes ``L_gg`` by the same relative amount. Propagate the orbit
   (``envs.orbit``) between calls to refresh ``r_BN_N``.
-* ``propagate`` checks everything and then calls the kernel ``_rk4_attitude``,
-  which does no checks, always works on ``(N, 3)`` arrays (one code path for any
-  ``N``, no Python loop over spacecraft) and is the function to call every env step
-  (and to compile with numba later). ``propagate`` inverts the inertia once per
-  call; a caller of the kernel inverts it once (e.g. at env reset) and passes it.
+* ``propagate`` checks everything and then runs the compiled kernel ``_rk4_attitude``
+  (one spacecraft, tuples, no checks; ``guidance._jit``) over the batch. The envs
+  call the same kernel from their fused step. ``propagate`` inverts the inertia once
+  per call; the envs invert it once per reset and pass it.
 * Validation: ``tests/test_basilisk_dynamics.py`` matches Basilisk's ``Spacecraft``
   hub (RK4, 0.1 s) driven by ``ExtForceTorque`` with the same zero-order hold to
   round-off (~5e-16) over 60 s of random torques, including MRP switches.
-* Bit-for-bit batching: matrix-vector and cross products are written out
-  component by component, and the kernel works on C-ordered arrays (the einsum
-  reductions inside the kinematics kernels sum in a memory-layout-dependent
-  order), so every spacecraft of a batch goes through the same floating-point
-  operations as a single one: a batch result equals the per-spacecraft results
-  bit for bit, and ``k`` calls of ``duration`` equal one call of ``k * duration``.
+* Bit-for-bit batching: the kernel handles one spacecraft at a time, so every
+  spacecraft of a batch goes through the same floating-point operations as a
+  single one: a batch result equals the per-spacecraft results bit for bit, and
+  ``k`` calls of ``duration`` equal one call of ``k * duration``.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from guidance._jit import jit
 from guidance._validation import as_matrix33, as_positive_scalar, as_vector3
-from guidance.kinematics import _cross, _mrp_rate, _mrp_shadow, _mrp_to_dcm
+from guidance.kinematics import _add, _cross, _dot, _mat, _matvec, _mrp_rate, _mrp_shadow, _mrp_to_dcm, _put, _scale, _sub, _vec
 
 __all__ = ["check_inertia", "propagate"]
 
@@ -66,76 +66,63 @@ _STEP_COUNT_TOL = 1e-9
 
 
 # --------------------------------------------------------------------------- kernels
-def _matvec(M: Array, v: Array) -> Array:
-    """``M v`` for ``M`` (3, 3) or (N, 3, 3) and ``v`` (3,) or (N, 3), one component at a time."""
-    out = np.empty(np.broadcast_shapes(M.shape[:-1], v.shape))
-    x, y, z = v[..., 0], v[..., 1], v[..., 2]
-    for i in range(3):
-        out[..., i] = M[..., i, 0] * x + M[..., i, 1] * y + M[..., i, 2] * z
-    return out
-
-
-def _attitude_rhs(
-    sigma: Array,
-    omega: Array,
-    torque: Array,
-    inertia: Array,
-    inertia_inv: Array,
-    r_BN_N: Array | None,
-    mu: float,
-) -> tuple[Array, Array]:
-    """Time derivatives ``(d sigma/dt [1/s], d omega/dt [rad/s^2])`` of the state."""
-    dsigma = _mrp_rate(sigma, omega)
+@jit
+def _attitude_rhs(sigma, omega, torque, J, J_inv, r_BN_N, mu, gravity_gradient):
+    """Time derivatives ``(d sigma/dt [1/s], d omega/dt [rad/s^2])`` of one spacecraft's state."""
     total = torque
-    if r_BN_N is not None:
+    if gravity_gradient:
         r_B = _matvec(_mrp_to_dcm(sigma), r_BN_N)
-        r2 = (r_B[:, 0] * r_B[:, 0] + r_B[:, 1] * r_B[:, 1] + r_B[:, 2] * r_B[:, 2])[:, None]
-        total = total + (3.0 * mu / (r2 * r2 * np.sqrt(r2))) * _cross(r_B, _matvec(inertia, r_B))
-    domega = _matvec(inertia_inv, total - _cross(omega, _matvec(inertia, omega)))
-    return dsigma, domega
+        r2 = _dot(r_B, r_B)
+        total = _add(total, _scale(3.0 * mu / (r2 * r2 * math.sqrt(r2)), _cross(r_B, _matvec(J, r_B))))
+    return _mrp_rate(sigma, omega), _matvec(J_inv, _sub(total, _cross(omega, _matvec(J, omega))))
 
 
-def _rk4_attitude(
-    sigma: Array,
-    omega: Array,
-    torque: Array,
-    inertia: Array,
-    inertia_inv: Array,
-    n_steps: int,
-    dt: float,
-    r_BN_N: Array | None = None,
-    mu: float = 0.0,
-) -> tuple[Array, Array]:
-    """Unchecked kernel: ``n_steps`` RK4 steps of ``dt`` [s] with an MRP switch after each.
+@jit
+def _rk4_combine(x, h, k1, k2, k3, k4):
+    """``x + h (k1 + 2 k2 + 2 k3 + k4)``."""
+    return (
+        x[0] + h * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
+        x[1] + h * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
+        x[2] + h * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]),
+    )
+
+
+@jit
+def _rk4_attitude(sigma, omega, torque, J, J_inv, n_steps, dt, r_BN_N, mu, gravity_gradient):
+    """Kernel: ``n_steps`` RK4 steps of ``dt`` [s] with an MRP switch after each, for one spacecraft.
 
     Args:
-        sigma: MRPs ``sigma_BN``, shape (N, 3).
-        omega: body rates ``omega_BN_B`` [rad/s], shape (N, 3).
-        torque: total constant body torque ``L_B`` [N m], shape (3,) or (N, 3).
-        inertia: inertia tensors [kg m^2], shape (3, 3) or (N, 3, 3).
-        inertia_inv: their inverses [1/(kg m^2)], same shape as ``inertia``.
-        n_steps: number of RK4 steps, >= 1.
-        dt: RK4 step [s], > 0.
-        r_BN_N: position [m] for the gravity-gradient torque, (3,) or (N, 3); ``None`` for none.
+        sigma: MRP ``sigma_BN``; omega: body rate ``omega_BN_B`` [rad/s]; 3-tuples.
+        torque: total constant body torque ``L_B`` [N m].
+        J, J_inv: inertia tensor [kg m^2] and its inverse, matrix tuples.
+        n_steps: number of RK4 steps, >= 1; dt: RK4 step [s], > 0.
+        r_BN_N: position [m] for the gravity-gradient torque, used when ``gravity_gradient``.
         mu: gravitational parameter [m^3/s^2] of the gravity-gradient torque.
 
     Returns:
-        ``(sigma_BN, omega_BN_B)`` after ``n_steps * dt`` seconds, shapes (N, 3), ``|sigma| <= 1``.
+        ``(sigma_BN, omega_BN_B)`` after ``n_steps * dt`` seconds, ``|sigma| <= 1``.
     """
-    # C order throughout: the einsum reductions inside the kinematics kernels sum in
-    # a layout-dependent order, and C order gives a batch row the same bits as a (1, 3) call.
-    sigma, omega = np.ascontiguousarray(sigma), np.ascontiguousarray(omega)
     h2 = 0.5 * dt
     h6 = dt / 6.0
-    args = (torque, inertia, inertia_inv, r_BN_N, mu)
     for _ in range(n_steps):
-        k1s, k1w = _attitude_rhs(sigma, omega, *args)
-        k2s, k2w = _attitude_rhs(sigma + h2 * k1s, omega + h2 * k1w, *args)
-        k3s, k3w = _attitude_rhs(sigma + h2 * k2s, omega + h2 * k2w, *args)
-        k4s, k4w = _attitude_rhs(sigma + dt * k3s, omega + dt * k3w, *args)
-        sigma = _mrp_shadow(sigma + h6 * (k1s + 2.0 * k2s + 2.0 * k3s + k4s))
-        omega = omega + h6 * (k1w + 2.0 * k2w + 2.0 * k3w + k4w)
+        k1s, k1w = _attitude_rhs(sigma, omega, torque, J, J_inv, r_BN_N, mu, gravity_gradient)
+        k2s, k2w = _attitude_rhs(_add(sigma, _scale(h2, k1s)), _add(omega, _scale(h2, k1w)), torque, J, J_inv, r_BN_N, mu, gravity_gradient)
+        k3s, k3w = _attitude_rhs(_add(sigma, _scale(h2, k2s)), _add(omega, _scale(h2, k2w)), torque, J, J_inv, r_BN_N, mu, gravity_gradient)
+        k4s, k4w = _attitude_rhs(_add(sigma, _scale(dt, k3s)), _add(omega, _scale(dt, k3w)), torque, J, J_inv, r_BN_N, mu, gravity_gradient)
+        sigma = _mrp_shadow(_rk4_combine(sigma, h6, k1s, k2s, k3s, k4s))
+        omega = _rk4_combine(omega, h6, k1w, k2w, k3w, k4w)
     return sigma, omega
+
+
+@jit
+def _batch_rk4_attitude(sigma, omega, torque, J, J_inv, n_steps, dt, r_BN_N, mu, gravity_gradient):
+    """``_rk4_attitude`` over (N, 3) / (N, 3, 3) arrays, in place on ``sigma`` and ``omega``."""
+    for n in range(sigma.shape[0]):
+        s, w = _rk4_attitude(
+            _vec(sigma[n]), _vec(omega[n]), _vec(torque[n]), _mat(J[n]), _mat(J_inv[n]), n_steps, dt, _vec(r_BN_N[n]), mu, gravity_gradient
+        )
+        _put(sigma[n], s)
+        _put(omega[n], w)
 
 
 def _whole_steps(duration: float, dt: float) -> int:
@@ -265,5 +252,22 @@ def propagate(
         if np.any(np.linalg.norm(r, axis=-1) == 0.0):
             raise ValueError("r_BN_N must be non-zero: the gravity-gradient torque is undefined at the body's centre.")
         mu_value = as_positive_scalar(mu, "mu")
-    sigma_out, omega_out = _rk4_attitude(sigma.reshape(-1, 3), omega.reshape(-1, 3), torque, J, np.linalg.inv(J), n_steps, dt, r, mu_value)
+    m = 1 if n is None else n
+    sigma_out, omega_out = np.array(sigma.reshape(-1, 3)), np.array(omega.reshape(-1, 3))
+
+    def per_spacecraft(x: Array, shape: tuple[int, ...]) -> Array:
+        return np.ascontiguousarray(np.broadcast_to(x, (m, *shape)))
+
+    _batch_rk4_attitude(
+        sigma_out,
+        omega_out,
+        per_spacecraft(torque, (3,)),
+        per_spacecraft(J, (3, 3)),
+        per_spacecraft(np.linalg.inv(J), (3, 3)),
+        n_steps,
+        dt,
+        per_spacecraft(np.zeros(3) if r is None else r, (3,)),
+        mu_value,
+        r is not None,
+    )
     return sigma_out.reshape(sigma.shape), omega_out.reshape(omega.shape)

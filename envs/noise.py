@@ -14,21 +14,64 @@ only source of entropy.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
+
+from guidance._jit import jit
 
 __all__ = ["new_keys", "standard_normal"]
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
 _M2 = np.uint64(0x94D049BB133111EB)
+# All integer constants are uint64: numba turns uint64-with-int64 arithmetic into float64.
+_S11, _S27, _S30, _S31 = np.uint64(11), np.uint64(27), np.uint64(30), np.uint64(31)
+_STREAMS = np.uint64(1024)
 
 
-def _splitmix64(x: NDArray[np.uint64]) -> NDArray[np.uint64]:
+@jit
+def _splitmix64(x):
     z = x + _GOLDEN
-    z = (z ^ (z >> np.uint64(30))) * _M1
-    z = (z ^ (z >> np.uint64(27))) * _M2
-    return z ^ (z >> np.uint64(31))
+    z = (z ^ (z >> _S30)) * _M1
+    z = (z ^ (z >> _S27)) * _M2
+    return z ^ (z >> _S31)
+
+
+@jit
+def _uniform(base, j):
+    """Uniform number in (0, 1) number ``j`` of a draw."""
+    bits = _splitmix64(base + np.uint64(j) * _GOLDEN)
+    return (float(bits >> _S11) + 0.5) * (1.0 / 2.0**53)
+
+
+@jit
+def _normal(key, counter, stream, j, dim):
+    """Standard normal number ``j`` of ``dim``, a pure function of ``(key, counter, stream)``.
+
+    Box-Muller on uniform pairs ``(u_k, u_{p + k})``, ``p = ceil(dim / 2)``: number ``k < p``
+    is ``sqrt(-2 ln u_k) cos(2 pi u_{p+k})``, number ``p + k`` the matching sine.
+    """
+    base = _splitmix64(key ^ _splitmix64(np.uint64(counter) * _STREAMS + np.uint64(stream)))
+    p = (dim + 1) // 2
+    k = j if j < p else j - p
+    radius = math.sqrt(-2.0 * math.log(_uniform(base, k)))
+    angle = 2.0 * math.pi * _uniform(base, p + k)
+    return radius * math.cos(angle) if j < p else radius * math.sin(angle)
+
+
+@jit
+def _normal3(key, counter, stream):
+    """Three standard normal numbers as a tuple."""
+    return (_normal(key, counter, stream, 0, 3), _normal(key, counter, stream, 1, 3), _normal(key, counter, stream, 2, 3))
+
+
+@jit
+def _batch_normal(keys, counters, stream, out):
+    for n in range(out.shape[0]):
+        for j in range(out.shape[1]):
+            out[n, j] = _normal(keys[n], counters[n], stream, j, out.shape[1])
 
 
 def new_keys(rng: np.random.Generator, size: int | None = None) -> NDArray[np.uint64]:
@@ -45,13 +88,6 @@ def standard_normal(keys: NDArray[np.uint64], counters: NDArray[np.int64], strea
         stream: which use this is (0, 1, ...): distinct uses never share numbers.
         dim: how many numbers per spacecraft.
     """
-    n_pairs = (dim + 1) // 2
-    with np.errstate(over="ignore"):
-        base = _splitmix64(keys ^ _splitmix64(counters.astype(np.uint64) * np.uint64(1024) + np.uint64(stream)))
-        j = np.arange(2 * n_pairs, dtype=np.uint64)
-        bits = _splitmix64(base[:, None] + j[None, :] * _GOLDEN)
-    u = ((bits >> np.uint64(11)).astype(np.float64) + 0.5) * (1.0 / 2**53)  # in (0, 1)
-    u1, u2 = u[:, :n_pairs], u[:, n_pairs:]
-    radius = np.sqrt(-2.0 * np.log(u1))
-    z = np.concatenate([radius * np.cos(2.0 * np.pi * u2), radius * np.sin(2.0 * np.pi * u2)], axis=1)
-    return z[:, :dim]
+    out = np.empty((len(keys), dim))
+    _batch_normal(np.ascontiguousarray(keys, dtype=np.uint64), np.ascontiguousarray(counters, dtype=np.int64), stream, out)
+    return out

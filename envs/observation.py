@@ -25,10 +25,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
+from guidance._jit import jit
 from guidance._validation import as_positive_scalar
+from guidance.kinematics import _rows, _vec
 from guidance.messages import AttGuidMsg
 
 __all__ = ["GUIDANCE_OBS_SIZE", "SCALING_MODES", "ObservationScaling"]
@@ -37,6 +41,42 @@ GUIDANCE_OBS_SIZE = 12
 SCALING_MODES = ("sqrt", "linear", "hybrid")
 
 Array = NDArray[np.float64]
+
+
+@jit
+def _sqrt_map_into(out, k, x, scale):
+    """``out[k:k+3]`` = the signed square-root map of ``x / scale``, ``x_hat sqrt(min(|x|, 1))``."""
+    y = (x[0] / scale, x[1] / scale, x[2] / scale)
+    n = math.sqrt(y[0] * y[0] + y[1] * y[1] + y[2] * y[2])
+    for i in range(3):
+        out[k + i] = y[i] / n * math.sqrt(min(n, 1.0)) if n > 0.0 else 0.0
+
+
+@jit
+def _encode_into(out, sigma_BR, omega_BR_B, omega_RN_B, domega_RN_B, rate_scale, accel_scale, mode):
+    """Write the observation entries of one guidance message into ``out``, clipped to [-1, 1].
+
+    ``mode`` is the index of the scaling in ``SCALING_MODES`` (0 sqrt, 1 linear, 2 hybrid).
+    """
+    parts = (sigma_BR, omega_BR_B, omega_RN_B, domega_RN_B)
+    scales = (1.0, rate_scale, rate_scale, accel_scale)
+    for k in range(4):
+        if mode == 0:
+            _sqrt_map_into(out, 3 * k, parts[k], scales[k])
+        else:
+            for i in range(3):
+                out[3 * k + i] = min(max(parts[k][i] / scales[k], -1.0), 1.0)
+    if mode == 2:
+        _sqrt_map_into(out, 12, sigma_BR, 1.0)
+        _sqrt_map_into(out, 15, omega_BR_B, rate_scale)
+    for i in range(12 + (6 if mode == 2 else 0)):
+        out[i] = min(max(out[i], -1.0), 1.0)
+
+
+@jit
+def _batch_encode(sigma_BR, omega_BR_B, omega_RN_B, domega_RN_B, rate_scale, accel_scale, mode, out):
+    for n in range(out.shape[0]):
+        _encode_into(out[n], _vec(sigma_BR[n]), _vec(omega_BR_B[n]), _vec(omega_RN_B[n]), _vec(domega_RN_B[n]), rate_scale, accel_scale, mode)
 
 
 @dataclass(frozen=True)
@@ -67,21 +107,17 @@ class ObservationScaling:
         """Number of observation entries this scaling produces."""
         return GUIDANCE_OBS_SIZE + (6 if self.mode == "hybrid" else 0)
 
-    @staticmethod
-    def _sqrt_map(x: Array) -> Array:
-        n = np.linalg.norm(x, axis=-1, keepdims=True)
-        return np.where(n > 0.0, x / np.where(n > 0.0, n, 1.0) * np.sqrt(np.minimum(n, 1.0)), 0.0)
+    @property
+    def mode_index(self) -> int:
+        """Index of the mode in ``SCALING_MODES``, as the compiled encoder takes it."""
+        return SCALING_MODES.index(self.mode)
 
     def encode(self, guid: AttGuidMsg) -> Array:
         """Observation entries ``(N, size)`` (or ``(size,)``) in [-1, 1] of a guidance message."""
-        parts = [guid.sigma_BR, guid.omega_BR_B, guid.omega_RN_B, guid.domega_RN_B]
-        scaled = [v / scale for v, scale in zip(parts, self._scales(), strict=True)]
-        if self.mode == "sqrt":
-            return np.concatenate([self._sqrt_map(x) for x in scaled], axis=-1)
-        linear = [np.clip(x, -1.0, 1.0) for x in scaled]
-        if self.mode == "linear":
-            return np.concatenate(linear, axis=-1)
-        return np.concatenate([*linear, self._sqrt_map(scaled[0]), self._sqrt_map(scaled[1])], axis=-1)
+        lead, flat = _rows(guid.sigma_BR, guid.omega_BR_B, guid.omega_RN_B, guid.domega_RN_B)
+        out = np.empty((flat[0].shape[0], self.size))
+        _batch_encode(*flat, self.rate_scale, self.accel_scale, self.mode_index, out)
+        return out.reshape((*lead, self.size))
 
     def decode(self, obs: NDArray[np.floating]) -> AttGuidMsg:
         """The guidance message in the first 12 entries of observations ``(..., >= 12)``.

@@ -2,25 +2,150 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
 from envs import noise
 from envs.base import AttitudeEnv, AttitudeVectorEnv
-from envs.core import AttitudeCore
+from envs.core import (
+    CFG_TASK,
+    GUID,
+    OMEGA,
+    REF_VALID,
+    SIGMA,
+    TASK,
+    TIME,
+    AttitudeCore,
+    R,
+    _actions_finite,
+    _advance,
+    _finish,
+    _reset_common,
+)
 from envs.orbit import OrbitSampler
+from guidance._jit import jit, jit_parallel
 from guidance._validation import as_nonnegative_scalar, as_vector3
-from guidance.kinematics import _mrp_to_dcm
-from guidance.messages import AttGuidMsg
-from guidance.opnav_point import OpNavPoint
+from guidance.kinematics import _dot, _matTvec, _matvec, _mrp_to_dcm, _norm, _put, _scale, _vec
+from guidance.opnav_point import OpNavPoint, _heading_available, _hold, _opnav_error
 
 __all__ = ["OpNavPointEnv", "OpNavPointVectorEnv"]
 
 MU_MARS = 4.282837e13  # [m^3/s^2]
 R_MARS = 3396.19e3  # [m]
 _NOISE_HEADING = 0  # noise stream id
+
+
+HEADING_VALID, HELD_N, HELD_TIME = TASK, TASK + 1, TASK + 4  # state columns
+# constants: camera axis h_c in B (3), 180 deg eigen-axis (3), small angle [rad], search rate [rad/s] (3),
+# spin rate [rad/s], min unit mag, time out [s], [CB] (9), camera axis in C (3), half FOV [rad], heading noise [rad], obs index
+K_H_C, K_E_180, K_SMALL, K_SEARCH, K_SPIN, K_MIN_MAG, K_TIME_OUT = (CFG_TASK + k for k in (0, 3, 6, 7, 10, 11, 12))
+K_CB, K_AXIS_C, K_HALF_FOV, K_NOISE, K_OBS_FLAG = (CFG_TASK + k for k in (13, 22, 25, 26, 27))
+
+
+@jit
+def _measure_heading(x, cfg, key, step):
+    """Noisy heading to the planet centre in C components [m], whether it is in view, and ``[BN]``."""
+    BN = _mrp_to_dcm(_vec(x[SIGMA : SIGMA + 3]))
+    h_B = _matvec(BN, (-x[R], -x[R + 1], -x[R + 2]))
+    c = cfg[K_CB : K_CB + 9]
+    h_C = _matvec(((c[0], c[1], c[2]), (c[3], c[4], c[5]), (c[6], c[7], c[8])), h_B)
+    dist = _norm(h_C)
+    u = (h_C[0] / dist, h_C[1] / dist, h_C[2] / dist)
+    if cfg[K_NOISE] > 0.0:
+        z = noise._normal3(key, step, _NOISE_HEADING)
+        zu = _dot(z, u)
+        z = (z[0] - zu * u[0], z[1] - zu * u[1], z[2] - zu * u[2])
+        u = (u[0] + cfg[K_NOISE] * z[0], u[1] + cfg[K_NOISE] * z[1], u[2] + cfg[K_NOISE] * z[2])
+        un = _norm(u)
+        u = (u[0] / un, u[1] / un, u[2] / un)
+    in_view = math.acos(min(max(_dot(u, cfg[K_AXIS_C : K_AXIS_C + 3]), -1.0), 1.0)) <= cfg[K_HALF_FOV]
+    return _scale(dist, u), in_view, BN
+
+
+@jit
+def _guidance(x, cfg, key, step):
+    """camera measurement -> opNavPoint (with the heading hold when ``time_out > 0``), into ``x``."""
+    h_C, in_view, BN = _measure_heading(x, cfg, key, step)
+    c = cfg[K_CB : K_CB + 9]
+    h_B = _matTvec(((c[0], c[1], c[2]), (c[3], c[4], c[5]), (c[6], c[7], c[8])), h_C)
+    available = _heading_available(h_B, in_view, cfg[K_MIN_MAG])
+    if cfg[K_TIME_OUT] > 0.0:
+        h_B, available, held_N, held_time = _hold(
+            h_B, available, BN, x[TIME], _vec(x[HELD_N : HELD_N + 3]), x[HELD_TIME], cfg[K_TIME_OUT]
+        )
+        _put(x[HELD_N : HELD_N + 3], held_N)
+        x[HELD_TIME] = held_time
+    g = _opnav_error(
+        h_B,
+        _vec(x[OMEGA : OMEGA + 3]),
+        available,
+        _vec(cfg[K_H_C : K_H_C + 3]),
+        _vec(cfg[K_E_180 : K_E_180 + 3]),
+        cfg[K_SMALL],
+        _vec(cfg[K_SEARCH : K_SEARCH + 3]),
+        cfg[K_SPIN],
+    )
+    for k in range(4):
+        _put(x[GUID + 3 * k : GUID + 3 * k + 3], g[k])
+    x[REF_VALID] = 1.0 if available else 0.0
+    x[HEADING_VALID] = 1.0 if in_view else 0.0
+
+
+@jit
+def _finish_opnav(x, cfg, obs):
+    _finish(x, cfg, obs)
+    obs[int(cfg[K_OBS_FLAG])] = x[REF_VALID]
+
+
+@jit
+def _step_one(x, p, keys, steps, n, cfg, action, obs):
+    _advance(x, p, keys[n], steps[n], cfg, action)
+    steps[n] += 1
+    _guidance(x, cfg, keys[n], steps[n])
+    _finish_opnav(x, cfg, obs)
+
+
+@jit
+def _step_serial(x, p, keys, steps, cfg, actions, obs):
+    """One env step of every spacecraft; False (and nothing done) if an action is not finite."""
+    if not _actions_finite(actions):
+        return False
+    for n in range(x.shape[0]):
+        _step_one(x[n], p[n], keys, steps, n, cfg, actions[n], obs[n])
+    return True
+
+
+@jit_parallel
+def _step_parallel(x, p, keys, steps, cfg, actions, obs):
+    """``_step_serial`` on all cores."""
+    if not _actions_finite(actions):
+        return False
+    for n in numba.prange(x.shape[0]):
+        _step_one(x[n], p[n], keys, steps, n, cfg, actions[n], obs[n])
+    return True
+
+
+@jit
+def _reset(mask, x, p, keys, steps, cfg, obs):
+    """Forget the held heading and evaluate the guidance of the masked spacecraft."""
+    for n in range(x.shape[0]):
+        if mask[n]:
+            _reset_common(x, steps, n)
+            x[n, HELD_TIME] = -math.inf
+            _guidance(x[n], cfg, keys[n], 0)
+            _finish_opnav(x[n], cfg, obs[n])
+
+
+@jit
+def _batch_measure_heading(x, keys, steps, cfg, h_C, in_view):
+    for n in range(x.shape[0]):
+        h, view, _ = _measure_heading(x[n], cfg, keys[n], steps[n])
+        _put(h_C[n], h)
+        in_view[n] = view
 
 
 class OpNavPointCore(AttitudeCore):
@@ -43,6 +168,8 @@ class OpNavPointCore(AttitudeCore):
 
     mu = MU_MARS
     extra_obs = 1
+    task_state_size = 5  # heading measured (1.0 / 0.0), held heading in N [m] (3), its time [s]
+    kernels = (_step_serial, _step_parallel, _reset)
 
     def __init__(
         self,
@@ -82,41 +209,42 @@ class OpNavPointCore(AttitudeCore):
             self.half_fov = np.deg2rad(fov) / 2.0
         self.orbits = OrbitSampler(self.mu, R_MARS, altitude_range, max_eccentricity)
         super().__init__(num_envs, **kwargs)
-        self.heading_valid = np.ones(self.num_envs, dtype=bool)
 
     def _sample_orbit(self, rng: np.random.Generator) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         return self.orbits.sample(rng)
 
+    def _task_config(self) -> list[float]:
+        nav = self.nav
+        return [
+            *nav.h_c_B.tolist(),
+            *nav.e_180_B.tolist(),
+            nav.small_angle,
+            *nav.omega_RN_B.tolist(),
+            nav.opnav_axis_spin_rate,
+            nav.min_unit_mag,
+            nav.time_out,
+            *nav.CB.ravel().tolist(),
+            *self.camera_axis_C.tolist(),
+            self.half_fov,
+            self.heading_noise,
+            float(self.obs_scaling.size),
+        ]
+
+    @property
+    def heading_valid(self) -> NDArray[np.bool_]:
+        """Where the camera measured the planet in the last step, (N,) bool."""
+        return self._x[:, HEADING_VALID] > 0.0
+
     def measure_heading(self) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
-        """Camera measurement: heading to the planet centre in C components [m], and whether it is in view."""
-        CB = self.nav.CB
-        h_B = np.einsum("nij,nj->ni", _mrp_to_dcm(self.sigma_BN), -self.r_BN_N)
-        h_C = h_B @ CB.T
-        dist = np.linalg.norm(h_C, axis=1, keepdims=True)
-        u = h_C / dist
-        if self.heading_noise > 0.0:
-            z = noise.standard_normal(self.noise_keys, self.step_count, _NOISE_HEADING, 3)
-            z -= np.einsum("ni,ni->n", z, u)[:, None] * u
-            u = u + self.heading_noise * z
-            u /= np.linalg.norm(u, axis=1, keepdims=True)
-        in_view = np.arccos(np.clip(u @ self.camera_axis_C, -1.0, 1.0)) <= self.half_fov
-        return u * dist, in_view
+        """Camera measurement now: heading to the planet centre in C components [m], and whether it is in view."""
+        h_C, in_view = np.empty((self.num_envs, 3)), np.empty(self.num_envs, dtype=np.bool_)
+        _batch_measure_heading(self._x, self._keys, self._steps, self._cfg, h_C, in_view)
+        return h_C, in_view
 
-    def _reset_guidance(self, mask: NDArray[np.bool_]) -> None:
-        self.nav.reset(mask)
-
-    def _guidance(self, dt: float) -> tuple[AttGuidMsg, NDArray[np.bool_]]:
-        h_C, self.heading_valid = self.measure_heading()
-        hold = {"sigma_BN": self.sigma_BN, "time": self.time} if self.nav.time_out > 0.0 else {}
-        guid = self.nav.update_camera(h_C, self.omega_BN_B, valid=self.heading_valid, **hold)
-        return guid, np.broadcast_to(self.nav.heading_available, (self.num_envs,)).copy()
-
-    def _extra_observation(self) -> NDArray[np.float64]:
-        return self.reference_valid.astype(np.float64)[:, None]
-
-    def info(self) -> dict[str, Any]:
+    def info(self, index: int | None = None) -> dict[str, Any]:
         """Core diagnostics plus ``heading_valid`` (the planet was measured this step)."""
-        return {**super().info(), "heading_valid": self.heading_valid.copy()}
+        heading_valid = self.heading_valid
+        return {**super().info(index), "heading_valid": bool(heading_valid[index]) if index is not None else heading_valid}
 
     def _pointing(self, i: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         return self.nav.h_c_B, -self.r_BN_N[i] / np.linalg.norm(self.r_BN_N[i])

@@ -24,11 +24,14 @@ hyperbolic or parabolic state is refused with a ``ValueError``.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from guidance._jit import jit
 from guidance._validation import as_finite_scalar, as_positive_scalar, as_vector3
-from guidance.kinematics import _Mi
+from guidance.kinematics import Mi, _add, _dot, _norm, _put, _scale, _vec
 
 __all__ = ["OrbitSampler", "elements_to_rv", "kepler_propagate"]
 
@@ -39,68 +42,75 @@ _MAX_ITER = 100
 _SERIES_Z = 0.1
 
 
-def _stumpff(z: Array) -> tuple[Array, Array]:
+@jit
+def _stumpff(z):
     """Stumpff functions ``C(z) = (1 - cos sqrt z)/z`` and ``S(z) = (sqrt z - sin sqrt z)/sqrt(z)^3``, z >= 0."""
-    small = z < _SERIES_Z
-    zs = np.where(small, 1.0, z)
-    sq = np.sqrt(zs)
-    c_closed = (1.0 - np.cos(sq)) / zs
-    s_closed = (sq - np.sin(sq)) / (zs * sq)
+    if z >= _SERIES_Z:
+        sq = math.sqrt(z)
+        return (1.0 - math.cos(sq)) / z, (sq - math.sin(sq)) / (z * sq)
     # Series sum_k (-z)^k / (2k+2)! and sum_k (-z)^k / (2k+3)!, to k = 7 (error < 1e-23 at z = 0.1).
-    c_ser = np.zeros_like(z)
-    s_ser = np.zeros_like(z)
-    term_c = np.full_like(z, 0.5)
-    term_s = np.full_like(z, 1.0 / 6.0)
+    c, s = 0.0, 0.0
+    term_c, term_s = 0.5, 1.0 / 6.0
     for k in range(8):
-        c_ser = c_ser + term_c
-        s_ser = s_ser + term_s
+        c += term_c
+        s += term_s
         term_c = -term_c * z / ((2 * k + 3) * (2 * k + 4))
         term_s = -term_s * z / ((2 * k + 4) * (2 * k + 5))
-    return np.where(small, c_ser, c_closed), np.where(small, s_ser, s_closed)
+    return c, s
 
 
-def _kepler_propagate(r0: Array, v0: Array, mu: float, duration: float) -> tuple[Array, Array]:
-    """Unchecked kernel: elliptic two-body propagation of (N, 3) states by ``duration`` [s]."""
-    sqmu = np.sqrt(mu)
-    r0n = np.linalg.norm(r0, axis=-1)
-    rv = np.einsum("...i,...i->...", r0, v0) / sqmu
-    alpha = 2.0 / r0n - np.einsum("...i,...i->...", v0, v0) / mu
-    period = 2.0 * np.pi / (sqmu * alpha**1.5)
-    t = np.mod(duration, period)  # in [0, period)
+@jit
+def _kepler_propagate(r0, v0, mu, duration):
+    """Kernel: elliptic two-body propagation of one state (3-tuples) by ``duration`` [s]; returns ``(r, v)``."""
+    sqmu = math.sqrt(mu)
+    r0n = _norm(r0)
+    rv = _dot(r0, v0) / sqmu
+    alpha = 2.0 / r0n - _dot(v0, v0) / mu
+    period = 2.0 * math.pi / (sqmu * alpha**1.5)
+    t = duration % period  # in [0, period), as numpy's mod
     target = sqmu * t
-    lo = np.zeros_like(t)
-    hi = 2.0 * np.pi / np.sqrt(alpha)
+    lo = 0.0
+    hi = 2.0 * math.pi / math.sqrt(alpha)
     tol = 1e-14 * hi  # round-off of F is ~1e-16 of the full-orbit anomaly
-    chi = np.clip(sqmu * t / r0n, lo, hi)  # first-order exact in t, exact for a circular orbit
-    last_step = hi.copy()
-    done = np.zeros(t.shape, dtype=bool)
+    chi = min(max(sqmu * t / r0n, lo), hi)  # first-order exact in t, exact for a circular orbit
+    last_step = hi
     for _ in range(_MAX_ITER):
         z = alpha * chi * chi
         c, s = _stumpff(z)
         F = rv * chi * chi * c + (1.0 - alpha * r0n) * chi**3 * s + r0n * chi - target
         dF = rv * chi * (1.0 - z * s) + (1.0 - alpha * r0n) * chi * chi * c + r0n  # = |r(chi)| > 0
-        lo = np.where(F < 0.0, chi, lo)
-        hi = np.where(F > 0.0, chi, hi)
+        if F < 0.0:
+            lo = chi
+        if F > 0.0:
+            hi = chi
+        if F == 0.0:
+            break
         # Newton, or bisection where Newton leaves the bracket or converges slower than it (rtsafe).
         newton = chi - F / dF
-        bisect = (newton < lo) | (newton > hi) | (np.abs(2.0 * F) > np.abs(last_step * dF))
-        new = np.where(done | (F == 0.0), chi, np.where(bisect, 0.5 * (lo + hi), newton))
-        last_step = np.abs(new - chi)
+        bisect = newton < lo or newton > hi or abs(2.0 * F) > abs(last_step * dF)
+        new = 0.5 * (lo + hi) if bisect else newton
+        last_step = abs(new - chi)
         chi = new
-        done |= (last_step <= tol) | (hi - lo <= tol)  # converged elements are frozen
-        if np.all(done):
+        if last_step <= tol or hi - lo <= tol:
             break
-    else:  # pragma: no cover - the bracketed iteration always converges
-        raise RuntimeError("kepler_propagate: the universal Kepler equation did not converge.")
     z = alpha * chi * chi
     c, s = _stumpff(z)
     f = 1.0 - chi * chi / r0n * c
     g = t - chi**3 / sqmu * s
-    r = f[..., None] * r0 + g[..., None] * v0
-    rn = np.linalg.norm(r, axis=-1)
+    r = _add(_scale(f, r0), _scale(g, v0))
+    rn = _norm(r)
     fdot = sqmu / (rn * r0n) * chi * (z * s - 1.0)
     gdot = 1.0 - chi * chi / rn * c
-    return r, fdot[..., None] * r0 + gdot[..., None] * v0
+    return r, _add(_scale(fdot, r0), _scale(gdot, v0))
+
+
+@jit
+def _batch_kepler_propagate(r, v, mu, duration):
+    """``_kepler_propagate`` over (N, 3) arrays, in place."""
+    for n in range(r.shape[0]):
+        rn, vn = _kepler_propagate(_vec(r[n]), _vec(v[n]), mu, duration)
+        _put(r[n], rn)
+        _put(v[n], vn)
 
 
 def kepler_propagate(r_BN_N: ArrayLike, v_BN_N: ArrayLike, mu: float, duration: float) -> tuple[Array, Array]:
@@ -136,7 +146,8 @@ def kepler_propagate(r_BN_N: ArrayLike, v_BN_N: ArrayLike, mu: float, duration: 
             f"r_BN_N, v_BN_N (index {k}) is a hyperbolic or parabolic orbit (specific energy {energy[k]:.6g} J/kg >= 0); "
             "only elliptic orbits are supported."
         )
-    r_out, v_out = _kepler_propagate(r2, v2, mu, duration)
+    r_out, v_out = np.array(r2), np.array(v2)
+    _batch_kepler_propagate(r_out, v_out, mu, duration)
     return r_out.reshape(r.shape), v_out.reshape(v.shape)
 
 
@@ -191,7 +202,7 @@ def elements_to_rv(
     zero = np.zeros_like(f_)
     r_P = np.stack([rn * cf, rn * sf, zero], axis=-1)
     v_P = np.sqrt(mu / p)[..., None] * np.stack([-sf, e_ + cf, zero], axis=-1)
-    PN = _Mi(argp_, 2) @ _Mi(i_, 0) @ _Mi(raan_, 2)
+    PN = Mi(argp_, 2) @ Mi(i_, 0) @ Mi(raan_, 2)
     NP = np.swapaxes(PN, -1, -2)
     return (NP @ r_P[..., None])[..., 0], (NP @ v_P[..., None])[..., 0]
 

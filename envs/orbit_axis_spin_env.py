@@ -4,22 +4,102 @@ from __future__ import annotations
 
 from typing import Any
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
 from envs.base import AttitudeEnv, AttitudeVectorEnv
-from envs.core import AttitudeCore
+from envs.core import (
+    C_MU,
+    C_PERIOD,
+    CFG_TASK,
+    GUID,
+    OMEGA,
+    REF_VALID,
+    SIGMA,
+    TASK,
+    AttitudeCore,
+    R,
+    V,
+    _actions_finite,
+    _advance,
+    _finish,
+    _reset_common,
+)
 from envs.orbit import OrbitSampler
-from guidance.kinematics import _dcm_to_mrp
-from guidance.messages import AttGuidMsg, AttRefMsg
-from guidance.orbit_axis_spin import OrbitAxisSpin
-from guidance.orbit_frames import _hill_frame, _velocity_frame
+from guidance._jit import jit, jit_parallel
+from guidance.kinematics import _dcm_to_mrp, _put, _vec
+from guidance.orbit_axis_spin import OrbitAxisSpin, _initial_spin_angle, _spun_reference
+from guidance.orbit_frames import _orbit_frame, orbit_frame_arrays
 from guidance.tracking_error import _tracking_error
 
 __all__ = ["OrbitAxisSpinEnv", "OrbitAxisSpinVectorEnv"]
 
 MU_EARTH = 3.986004418e14  # [m^3/s^2]
 R_EARTH = 6378.1363e3  # [m]
+
+
+PHI = TASK  # state column: spin angle [rad]
+K_VELOCITY, K_O_SPIN, K_B_SPIN, K_OMEGA_SPIN = CFG_TASK, CFG_TASK + 1, CFG_TASK + 2, CFG_TASK + 3  # constants
+
+
+@jit
+def _orbit_reference(x, cfg):
+    """``sigma_R0N``, ``omega_R0N_N``, ``domega_R0N_N`` of the configured orbit frame."""
+    R0N, omega, domega = _orbit_frame(cfg[K_VELOCITY] > 0.0, _vec(x[R : R + 3]), _vec(x[V : V + 3]), cfg[C_MU])
+    return _dcm_to_mrp(R0N), omega, domega
+
+
+@jit
+def _guidance(x, cfg, dt):
+    """orbit frame -> orbitAxisSpin (spin angle advanced by ``dt`` [s]) -> tracking error, into ``x``."""
+    sigma_R0N, omega_R0N_N, domega_R0N_N = _orbit_reference(x, cfg)
+    x[PHI] = x[PHI] + cfg[K_OMEGA_SPIN] * dt
+    ref = _spun_reference(sigma_R0N, omega_R0N_N, domega_R0N_N, x[PHI], int(cfg[K_O_SPIN]), int(cfg[K_B_SPIN]), cfg[K_OMEGA_SPIN])
+    g = _tracking_error(_vec(x[SIGMA : SIGMA + 3]), _vec(x[OMEGA : OMEGA + 3]), ref[0], ref[1], ref[2])
+    for k in range(4):
+        _put(x[GUID + 3 * k : GUID + 3 * k + 3], g[k])
+    x[REF_VALID] = 1.0
+
+
+@jit
+def _step_one(x, p, keys, steps, n, cfg, action, obs):
+    _advance(x, p, keys[n], steps[n], cfg, action)
+    steps[n] += 1
+    _guidance(x, cfg, cfg[C_PERIOD])
+    _finish(x, cfg, obs)
+
+
+@jit
+def _step_serial(x, p, keys, steps, cfg, actions, obs):
+    """One env step of every spacecraft; False (and nothing done) if an action is not finite."""
+    if not _actions_finite(actions):
+        return False
+    for n in range(x.shape[0]):
+        _step_one(x[n], p[n], keys, steps, n, cfg, actions[n], obs[n])
+    return True
+
+
+@jit_parallel
+def _step_parallel(x, p, keys, steps, cfg, actions, obs):
+    """``_step_serial`` on all cores."""
+    if not _actions_finite(actions):
+        return False
+    for n in numba.prange(x.shape[0]):
+        _step_one(x[n], p[n], keys, steps, n, cfg, actions[n], obs[n])
+    return True
+
+
+@jit
+def _reset(mask, x, p, keys, steps, cfg, obs):
+    """Initialise the spin angle the short way and evaluate the guidance of the masked spacecraft."""
+    for n in range(x.shape[0]):
+        if mask[n]:
+            _reset_common(x, steps, n)
+            row = x[n]
+            row[PHI] = _initial_spin_angle(_vec(row[SIGMA : SIGMA + 3]), _orbit_reference(row, cfg)[0], int(cfg[K_O_SPIN]), int(cfg[K_B_SPIN]))
+            _guidance(row, cfg, 0.0)
+            _finish(row, cfg, obs[n])
 
 
 class OrbitAxisSpinCore(AttitudeCore):
@@ -35,6 +115,8 @@ class OrbitAxisSpinCore(AttitudeCore):
     """
 
     mu = MU_EARTH
+    task_state_size = 1  # the spin angle [rad], column PHI
+    kernels = (_step_serial, _step_parallel, _reset)
 
     def __init__(
         self,
@@ -58,25 +140,17 @@ class OrbitAxisSpinCore(AttitudeCore):
     def _sample_orbit(self, rng: np.random.Generator) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         return self.orbits.sample(rng)
 
-    def _orbit_frame(self, r: NDArray[np.float64], v: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
-        """``([R0N], omega_R0N_N, domega_R0N_N)`` of the configured orbit frame."""
-        return _hill_frame(r, v) if self.orbit_frame == "hill" else _velocity_frame(r, v, self.mu)
+    def _task_config(self) -> list[float]:
+        velocity = 1.0 if self.orbit_frame == "velocity" else 0.0
+        return [velocity, float(self.spin.o_spin), float(self.spin.b_spin), self.spin.omega_spin]
 
-    def _orbit_reference(self) -> AttRefMsg:
-        R0N, omega, domega = self._orbit_frame(self.r_BN_N, self.v_BN_N)
-        return AttRefMsg._trusted(_dcm_to_mrp(R0N), omega, domega)
-
-    def _reset_guidance(self, mask: NDArray[np.bool_]) -> None:
-        first = self.spin._phi is None
-        self.spin.reset(self.sigma_BN, self._orbit_reference(), mask=None if first else mask)
-
-    def _guidance(self, dt: float) -> tuple[AttGuidMsg, NDArray[np.bool_]]:
-        ref = self.spin.update(self._orbit_reference(), dt)
-        out = _tracking_error(self.sigma_BN, self.omega_BN_B, ref.sigma_RN, ref.omega_RN_N, ref.domega_RN_N)
-        return AttGuidMsg._trusted(*out), np.ones(self.num_envs, dtype=bool)
+    @property
+    def spin_angle(self) -> NDArray[np.float64]:
+        """Spin angle ``phi`` [rad] of every spacecraft's reference, (N,)."""
+        return self._x[:, PHI].copy()
 
     def _pointing(self, i: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        R0N = self._orbit_frame(self.r_BN_N[i], self.v_BN_N[i])[0]  # spacecraft i only
+        R0N = orbit_frame_arrays(self.orbit_frame == "velocity", self.r_BN_N[i], self.v_BN_N[i], self.mu)[0]  # spacecraft i only
         return np.eye(3)[self.spin.b_spin], R0N[self.spin.o_spin]
 
 

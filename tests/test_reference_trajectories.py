@@ -1,0 +1,57 @@
+"""The compiled envs reproduce trajectories recorded with the original numpy implementation.
+
+``tests/data/reference_trajectories.npz`` was written by ``tests/data/record_reference_trajectories.py``
+at commit bec034f (pure numpy kernels), before the kernels were compiled with numba: 400
+steps of each case with seeded random actions (clipping included) and autoresets. The
+float64 state, guidance message and reward must agree to 1e-12 (positions and
+velocities relatively), the float32 observations to 1e-6 (a few float32 ulps).
+"""
+
+import ast
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import envs  # noqa: F401
+
+DATA = np.load(Path(__file__).parent / "data" / "reference_trajectories.npz")
+CASES = sorted({key.split("/")[0] for key in DATA.files})
+
+
+def _replay(env_id, kwargs):
+    env = gym.make(env_id, **kwargs)
+    rng = np.random.default_rng(123)
+    obs, info = env.reset(seed=42)
+    rec = {"obs": [obs], "reward": [], "sigma_BN": [], "omega_BN_B": [], "rv": [], "guidance": []}
+    for t in range(400):
+        a = rng.uniform(-1.2, 1.2, 3) if t % 50 < 25 else np.zeros(3)
+        obs, r, term, trunc, info = env.step(a)
+        core = env.unwrapped.core
+        g = info["guidance"]
+        rec["obs"].append(obs)
+        rec["reward"].append(r)
+        rec["sigma_BN"].append(core.sigma_BN[0].copy())
+        rec["omega_BN_B"].append(core.omega_BN_B[0].copy())
+        rec["rv"].append(np.concatenate([core.r_BN_N[0], core.v_BN_N[0]]))
+        rec["guidance"].append(np.concatenate([g.sigma_BR, g.omega_BR_B, g.omega_RN_B, g.domega_RN_B]))
+        if term or trunc:
+            obs, info = env.reset()
+            rec["obs"].append(obs)
+    return {k: np.array(v) for k, v in rec.items()}
+
+
+def test_the_reference_data_covers_both_tasks_and_their_options():
+    assert set(CASES) == {"opnav_default", "opnav_search_hold", "spin_default", "spin_velocity_gg"}
+    assert DATA["spin_default/reward"].shape == (400,)
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_trajectory_matches_the_numpy_implementation(case):
+    env_id = str(DATA[f"{case}/env_id"])
+    got = _replay(env_id, ast.literal_eval(str(DATA[f"{case}/kwargs"])))
+    for key in ("sigma_BN", "omega_BN_B", "reward", "guidance"):
+        np.testing.assert_allclose(got[key], DATA[f"{case}/{key}"], rtol=0, atol=1e-12, err_msg=f"{case}: {key}")
+    np.testing.assert_allclose(got["rv"], DATA[f"{case}/rv"], rtol=1e-12, atol=0, err_msg=f"{case}: r, v")
+    np.testing.assert_allclose(got["obs"], DATA[f"{case}/obs"], rtol=0, atol=1e-6, err_msg=f"{case}: observations")
