@@ -30,7 +30,6 @@ from numpy.typing import ArrayLike, NDArray
 
 from envs.observation import ObservationScaling
 from guidance._validation import as_matrix33, as_positive_scalar, as_vector3
-from guidance.kinematics import _cross
 from guidance.messages import AttGuidMsg
 
 __all__ = ["MRPFeedback", "gains_from_settling_time"]
@@ -115,8 +114,8 @@ class MRPFeedback:
         L_r = (
             self.K * guid.sigma_BR
             + self.P * guid.omega_BR_B
-            - _cross(guid.omega_RN_B, I_omega)
-            + (_cross(omega_BN_B, guid.omega_RN_B) - guid.domega_RN_B) @ I.T
+            - np.cross(guid.omega_RN_B, I_omega)
+            + (np.cross(omega_BN_B, guid.omega_RN_B) - guid.domega_RN_B) @ I.T
             + self.known_torque_B
         )
         return -L_r

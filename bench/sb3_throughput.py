@@ -89,6 +89,19 @@ def make_env(env_id: str, hp: dict[str, Any], seed: int) -> VecEnv:
     return venv
 
 
+def _warm_up(env_id: str, hp: dict[str, Any], seed: int, max_steps: int = 1_000) -> None:
+    """Step a throwaway env with random actions until an episode ends, untimed: loads compiled kernels (numba) and imports."""
+    env = make_env(env_id, hp, seed)
+    env.reset()
+    rng = np.random.default_rng(seed)
+    low, high = env.action_space.low, env.action_space.high
+    for _ in range(max_steps):
+        _, _, dones, _ = env.step(rng.uniform(low, high, (env.num_envs, *env.action_space.shape)).astype(np.float32))
+        if dones.any():
+            break
+    env.close()
+
+
 def _one_run(env_id: str, hp: dict[str, Any], total_timesteps: int, seed: int) -> tuple[float, float]:
     """(fps, env share) of one ``learn`` of a fresh model."""
     env = TimedVecEnv(make_env(env_id, hp, seed))
@@ -105,6 +118,7 @@ def ppo_fps(env_id: str, total_timesteps: int = DEFAULT_TIMESTEPS, repeats: int 
     """Median over repeats of {'fps': ..., 'env_share': ...} for PPO.learn(total_timesteps) on env_id ('Pendulum-v1' or an AttitudeGym id).
 
     AttitudeGym ids use their own ppo.yml entry, other ids that of :data:`REFERENCE_ID`.
+    A throwaway env is stepped first, untimed, so one-off costs (compiling or loading numba kernels) stay out.
     Runs with one torch thread (the previous count is restored afterwards).
     """
     if repeats < 1 or total_timesteps < 1:
@@ -113,6 +127,7 @@ def ppo_fps(env_id: str, total_timesteps: int = DEFAULT_TIMESTEPS, repeats: int 
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
+        _warm_up(env_id, hp, seed)
         runs = [_one_run(env_id, hp, total_timesteps, seed) for _ in range(repeats)]
     finally:
         torch.set_num_threads(threads)

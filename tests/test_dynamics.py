@@ -10,7 +10,7 @@ from scipy.spatial.transform import Rotation
 
 from envs.dynamics import _rk4_attitude, check_inertia, propagate
 from envs.orbit import elements_to_rv, kepler_propagate
-from guidance.kinematics import _mrp_to_dcm, _prv_to_dcm
+from guidance.kinematics import mrp_to_dcm, prv_to_dcm
 
 # A full (non-diagonal) physical inertia [kg m^2], principal moments ~ (6.5, 9.2, 12.3).
 INERTIA = np.array([[12.0, 1.1, -0.6], [1.1, 9.0, 0.4], [-0.6, 0.4, 7.0]])
@@ -36,7 +36,7 @@ def _random_inertias(n, seed=1):
 def _momentum_energy(sigma, omega, inertia):
     """Angular momentum in N components, [BN]^T I omega [N m s], and kinetic energy [J]."""
     h_B = np.einsum("...ij,...j->...i", inertia, omega)
-    h_N = np.einsum("...ji,...j->...i", _mrp_to_dcm(sigma), h_B)
+    h_N = np.einsum("...ji,...j->...i", mrp_to_dcm(sigma), h_B)
     return h_N, 0.5 * np.einsum("...i,...i->...", omega, h_B)
 
 
@@ -108,14 +108,17 @@ def test_per_spacecraft_inertia():
     assert not np.allclose(mixed[1], shared[1])
 
 
-def test_kernel_is_callable_without_checks():
+def test_per_spacecraft_kernel_gives_the_bits_of_propagate():
+    # the kernel the envs call (tuples, no checks) and the checked batch API are one implementation
     sigma, omega = _random_states(5, 0.1)
     J = _random_inertias(5)
     torque = np.full((5, 3), 0.01)
-    s_k, w_k = _rk4_attitude(sigma, omega, torque, J, np.linalg.inv(J), 10, 0.1)
     s_p, w_p = propagate(sigma, omega, torque, J, 1.0, 0.1)
-    np.testing.assert_array_equal(s_k, s_p)
-    np.testing.assert_array_equal(w_k, w_p)
+    for k in range(5):
+        Jk, Jk_inv = (tuple(map(tuple, m)) for m in (J[k], np.linalg.inv(J[k])))
+        s_k, w_k = _rk4_attitude(tuple(sigma[k]), tuple(omega[k]), tuple(torque[k]), Jk, Jk_inv, 10, 0.1, (0.0, 0.0, 0.0), 0.0, False)
+        np.testing.assert_array_equal(s_k, s_p[k])
+        np.testing.assert_array_equal(w_k, w_p[k])
 
 
 # ------------------------------------------------------------------ analytic cases
@@ -130,11 +133,11 @@ def test_constant_torque_about_principal_axis_from_rest(axis):
         sigma, omega = propagate(sigma, omega, L * e_hat, INERTIA, 1.0, 0.1)
         angle = 0.5 * L / moments[axis] * t**2
         np.testing.assert_allclose(omega, L / moments[axis] * t * e_hat, rtol=0, atol=1e-14)
-        # [BN](t) = R(angle about e_hat) [BN](0); _prv_to_dcm gives that passive rotation.
-        expected = _prv_to_dcm(angle * e_hat) @ _mrp_to_dcm(sigma0)
+        # [BN](t) = R(angle about e_hat) [BN](0); prv_to_dcm gives that passive rotation.
+        expected = prv_to_dcm(angle * e_hat) @ mrp_to_dcm(sigma0)
         # omega is linear in t, which RK4 integrates exactly; the MRP kinematics carry the
         # RK4 truncation error, ~1e-11 at 0.18 rad/s after 60 s.
-        np.testing.assert_allclose(_mrp_to_dcm(sigma), expected, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(mrp_to_dcm(sigma), expected, rtol=0, atol=1e-10)
         assert np.linalg.norm(sigma) <= 1.0
 
 

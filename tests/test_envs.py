@@ -16,7 +16,7 @@ from envs import validation
 from envs.opnav_point_env import OpNavPointCore, OpNavPointEnv, OpNavPointVectorEnv
 from envs.orbit_axis_spin_env import OrbitAxisSpinCore, OrbitAxisSpinEnv, OrbitAxisSpinVectorEnv
 from envs.validation import EnvValidationError
-from guidance.kinematics import _dcm_to_mrp, _mrp_to_dcm
+from guidance.kinematics import dcm_to_mrp, mrp_to_dcm
 from guidance.messages import AttGuidMsg
 
 SPIN, POINT, SEARCH = envs.ENV_IDS
@@ -336,7 +336,7 @@ def test_reset_option_outside_unit_ball_is_stored_as_its_shadow_set():
     env.reset(seed=0, options={"sigma_BN": sigma})
     stored = env.unwrapped.core.sigma_BN[0]
     assert np.linalg.norm(stored) <= 1.0
-    np.testing.assert_allclose(_mrp_to_dcm(stored), _mrp_to_dcm(sigma), atol=1e-14)
+    np.testing.assert_allclose(mrp_to_dcm(stored), mrp_to_dcm(sigma), atol=1e-14)
 
 
 _PROPERTY_ENV = {}
@@ -465,7 +465,7 @@ def test_opnav_search_loses_the_planet_and_says_so():
     x_N = np.cross([0.0, 0.0, 1.0], z_N)
     x_N /= np.linalg.norm(x_N)
     BN = np.array([x_N, np.cross(z_N, x_N), z_N])
-    obs, info = env.reset(seed=0, options={"sigma_BN": _dcm_to_mrp(BN)})
+    obs, info = env.reset(seed=0, options={"sigma_BN": dcm_to_mrp(BN)})
     assert not info["heading_valid"]
     assert not info["reference_valid"]
     assert obs[-1] == 0.0
@@ -527,9 +527,9 @@ def test_next_step_autoreset_resets_on_the_following_step(env_id):
 
 
 # ===================================================== the validation helper itself
-def _info_without_guidance(self):
+def _info_without_guidance(self, index=None):
     """``OrbitAxisSpinCore.info`` without ``"guidance"`` (works around the known check_env failure)."""
-    return {k: v for k, v in OrbitAxisSpinCore.info(self).items() if k != "guidance"}
+    return {k: v for k, v in OrbitAxisSpinCore.info(self, index).items() if k != "guidance"}
 
 
 def _variant(base_core, base_env, base_vec, name, **methods):
@@ -569,7 +569,11 @@ def test_check_api_passes_once_guidance_is_out_of_info(register_env):
 
 
 def test_check_bounds_catches_a_reward_outside_its_range(register_env):
-    env, vec = _spin_variant("BigReward", _compute_reward=lambda self, u: 1.5 * OrbitAxisSpinCore._compute_reward(self, u))
+    def step(self, action):
+        reward, terminated = OrbitAxisSpinCore.step(self, action)
+        return 1.5 * reward, terminated
+
+    env, vec = _spin_variant("BigReward", step=step)
     env_id = register_env("AttitudeGymTest/BigReward-v0", env, vec, max_episode_steps=50)
     with pytest.raises(
         EnvValidationError, match=r"^\[AttitudeGymTest/BigReward-v0\] reward in core.reward_range .* violated at step \d+, sub-env \d+"
