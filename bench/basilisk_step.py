@@ -89,6 +89,11 @@ def _rotate_by_mrp(s: list[float], r: list[float]) -> list[float]:
     return [r1 + a * d1 - b * c1, r2 + a * d2 - b * c2, r3 + a * d3 - b * c3]
 
 
+def _expect(ok: bool, what: str) -> None:
+    if not ok:
+        raise RuntimeError(f"Basilisk step check failed: {what}")
+
+
 class BasiliskEnvStep:
     """One Basilisk simulation of a task, stepped one 1 s control period at a time (see the module docstring).
 
@@ -217,7 +222,7 @@ class BasiliskEnvStep:
         return g.sigma_BR, g.omega_BR_B, g.omega_RN_B, g.domega_RN_B
 
     def checked_steps(self, n: int) -> None:
-        """Run ``n`` steps, asserting what one step must do; raise AssertionError otherwise."""
+        """Run ``n`` steps, checking what one step must do; raise RuntimeError otherwise."""
         for _ in range(n):
             t0, sc0, guid0 = self.sim.TotalSim.CurrentNanos, self.sc.CallCounts, self.guid.CallCounts
             state = self.sc.scStateOutMsg.read()  # a C++ message: read() is a live view, so copy now
@@ -227,14 +232,14 @@ class BasiliskEnvStep:
             guid = self.step()
             state = self.sc.scStateOutMsg.read()
             after = (list(state.sigma_BN), list(state.omega_BN_B), list(state.r_BN_N))
-            assert self.sim.TotalSim.CurrentNanos == t0 + _NS, "sim time did not advance by 1 s"
-            assert self.sc.CallCounts == sc0 + round(PERIOD / DT), "not 10 dynamics (RK4) updates per step"
-            assert self.guid.CallCounts == guid0 + 1, "not 1 guidance update per step"
-            assert self.guid_out.header.timeWritten == t0 + _NS, "guidance not written at the step's end"
-            assert math.isclose(self.nav.attOutMsg.read().timeTag, (t0 + _NS) / _NS, abs_tol=1e-9), "nav not updated at the step's end"
-            assert all(a != b for a, b in zip(before, after, strict=True)), "spacecraft state did not change"
-            assert all(math.isfinite(x) for v in guid for x in v), f"non-finite guidance {guid}"
-            assert [list(guid[0]), list(guid[1])] != last, "guidance did not change"
+            _expect(self.sim.TotalSim.CurrentNanos == t0 + _NS, "sim time did not advance by 1 s")
+            _expect(self.sc.CallCounts == sc0 + round(PERIOD / DT), "not 10 dynamics (RK4) updates per step")
+            _expect(self.guid.CallCounts == guid0 + 1, "not 1 guidance update per step")
+            _expect(self.guid_out.header.timeWritten == t0 + _NS, "guidance not written at the step's end")
+            _expect(math.isclose(self.nav.attOutMsg.read().timeTag, (t0 + _NS) / _NS, abs_tol=1e-9), "nav not updated at the step's end")
+            _expect(all(a != b for a, b in zip(before, after, strict=True)), "spacecraft state did not change")
+            _expect(all(math.isfinite(x) for v in guid for x in v), f"non-finite guidance {guid}")
+            _expect([list(guid[0]), list(guid[1])] != last, "guidance did not change")
 
 
 def basilisk_step_us(

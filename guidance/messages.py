@@ -38,10 +38,15 @@ class _Message:
 
     @classmethod
     def _trusted(cls, *arrays: Array):
-        """Build from float64 arrays already checked by the caller (skips the checks)."""
+        """Build from float64 arrays already checked by the caller (skips the checks; a hot path of the envs)."""
         msg = object.__new__(cls)
-        for f, arr in zip(fields(cls), arrays, strict=True):  # type: ignore[arg-type]
-            object.__setattr__(msg, f.name, arr)
+        names = cls.__dict__.get("_names")
+        if names is None:
+            names = tuple(f.name for f in fields(cls))  # type: ignore[arg-type]
+            cls._names = names  # type: ignore[attr-defined]
+        if len(arrays) != len(names):
+            raise TypeError(f"{cls.__name__} has {len(names)} fields, got {len(arrays)} arrays.")
+        msg.__dict__.update(zip(names, arrays, strict=True))
         return msg
 
     @property
