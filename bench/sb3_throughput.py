@@ -44,8 +44,8 @@ __all__ = ["DEFAULT_TIMESTEPS", "PENDULUM_ID", "REFERENCE_ID", "TimedVecEnv", "m
 PENDULUM_ID = "Pendulum-v1"
 #: the ppo.yml entry whose settings envs without an entry of their own (Pendulum-v1) use
 REFERENCE_ID = "AttitudeGym/OrbitAxisSpin-v0"
-#: 8 rollouts of the ppo.yml settings (16 envs x 256 steps): ~10-15 s per learn of ours, ~4-8 s of Pendulum-v1 on 2 shared cores
-DEFAULT_TIMESTEPS = 32_768
+#: 12 rollouts of the ppo.yml settings (16 envs x 256 steps, 80 minibatch updates each): 6-20 s per learn on 2 shared cores
+DEFAULT_TIMESTEPS = 49_152
 
 
 class TimedVecEnv(VecEnvWrapper):

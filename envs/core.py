@@ -46,15 +46,26 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from envs import noise
-from envs.dynamics import _rk4_attitude, _whole_steps, check_inertia
+from envs.dynamics import (
+    L_OMEGA,
+    L_SIGMA,
+    LANES,
+    _gyroscopic_coefficients,
+    _lane3,
+    _load_lane,
+    _new_lanes,
+    _rk4_lanes,
+    _whole_steps,
+    check_inertia,
+)
 from envs.observation import ObservationScaling, _encode_into
 from envs.orbit import _kepler_propagate
 from guidance._jit import jit
 from guidance._validation import as_nonnegative_scalar, as_positive_scalar, as_vector3
-from guidance.kinematics import _dot, _mrp_principal_angle, _norm, _put, _vec, mrp_shadow, mrp_to_dcm
+from guidance.kinematics import _dot, _mrp_principal_angle, _norm, mrp_shadow, mrp_to_dcm
 from guidance.messages import AttGuidMsg
 
-__all__ = ["DEFAULT_INERTIA", "PARALLEL_MIN_ENVS", "AttitudeCore"]
+__all__ = ["BLOCK", "DEFAULT_INERTIA", "PARALLEL_MIN_ENVS", "AttitudeCore"]
 
 Array = NDArray[np.float64]
 
@@ -63,6 +74,8 @@ DEFAULT_INERTIA = np.array([[10.0, 0.2, -0.1], [0.2, 9.0, 0.15], [-0.1, 0.15, 7.
 
 #: From this many spacecraft on, a step runs on all cores.
 PARALLEL_MIN_ENVS = 256
+#: Spacecraft per block: a step runs each phase (dynamics, guidance, observation and reward) over a block.
+BLOCK = LANES
 
 _NOISE_DISTURBANCE = 1  # noise stream ids; tasks use 0 and >= 2
 
@@ -75,9 +88,10 @@ REWARD, R_ATT, R_RATE, R_CTRL = 31, 32, 33, 34  # reward and its three terms (po
 ATT_ERR_DEG, RATE_ERR, REF_VALID = 35, 36, 37  # principal angle of sigma_BR [deg], |omega_BR_B| [rad/s], 1.0 / 0.0
 TASK = 38  # first column of the task's own state
 
-# Columns of the parameter array.
-P_INERTIA, P_INERTIA_INV, P_MAX_TORQUE = 0, 9, 18  # [kg m^2] row-major, its inverse, [N m]
-PARAM_SIZE = 21
+# Columns of the parameter array: inertia [kg m^2] row-major, its inverse, torque limits [N m],
+# gyroscopic coefficients (envs.dynamics._gyroscopic_coefficients).
+P_INERTIA, P_INERTIA_INV, P_MAX_TORQUE, P_GYRO = 0, 9, 18, 21
+PARAM_SIZE = 39
 
 # Entries of the constant vector shared by both tasks; the tasks append theirs from CFG_TASK on.
 C_DT, C_SUBSTEPS, C_PERIOD, C_MU, C_GG = 0, 1, 2, 3, 4
@@ -88,6 +102,30 @@ CFG_TASK = 16
 
 
 # ------------------------------------------------------------- per-spacecraft kernels
+# They read and write spacecraft n of the 2-D arrays by index, never through a row or
+# column view: a view costs a reference count, an atomic operation that threads contend for.
+@jit
+def _get3(a, n, k):
+    """Columns ``k, k+1, k+2`` of row ``n`` as a tuple."""
+    return (a[n, k], a[n, k + 1], a[n, k + 2])
+
+
+@jit
+def _set3(a, n, k, v):
+    a[n, k], a[n, k + 1], a[n, k + 2] = v[0], v[1], v[2]
+
+
+@jit
+def _get33(a, n, k):
+    """Nine columns from ``k`` of row ``n`` as a matrix tuple, row-major."""
+    return (_get3(a, n, k), _get3(a, n, k + 3), _get3(a, n, k + 6))
+
+
+@jit
+def _const3(cfg, k):
+    return (cfg[k], cfg[k + 1], cfg[k + 2])
+
+
 @jit
 def _actions_finite(actions):
     for n in range(actions.shape[0]):
@@ -98,47 +136,70 @@ def _actions_finite(actions):
 
 
 @jit
-def _advance(x, p, key, step, cfg, action):
-    """Clip the action, hold the torque over one control period: attitude by RK4, orbit by Kepler, time."""
-    for i in range(3):
-        u = min(max(action[i], -1.0), 1.0)
-        x[ACTION + i] = u
-        x[TORQUE + i] = u * p[P_MAX_TORQUE + i]
-    total = (x[TORQUE] + cfg[C_DIST], x[TORQUE + 1] + cfg[C_DIST + 1], x[TORQUE + 2] + cfg[C_DIST + 2])
-    if cfg[C_DIST_STD] > 0.0:
-        z = noise._normal3(key, step, _NOISE_DISTURBANCE)
-        std = cfg[C_DIST_STD]
-        total = (total[0] + std * z[0], total[1] + std * z[1], total[2] + std * z[2])
-    r, v = _vec(x[R : R + 3]), _vec(x[V : V + 3])
-    J = ((p[0], p[1], p[2]), (p[3], p[4], p[5]), (p[6], p[7], p[8]))
-    J_inv = ((p[9], p[10], p[11]), (p[12], p[13], p[14]), (p[15], p[16], p[17]))
-    sigma, omega = _rk4_attitude(
-        _vec(x[SIGMA : SIGMA + 3]), _vec(x[OMEGA : OMEGA + 3]), total, J, J_inv, int(cfg[C_SUBSTEPS]), cfg[C_DT], r, cfg[C_MU], cfg[C_GG] > 0.0
-    )
-    _put(x[SIGMA : SIGMA + 3], sigma)
-    _put(x[OMEGA : OMEGA + 3], omega)
-    r, v = _kepler_propagate(r, v, cfg[C_MU], cfg[C_PERIOD])
-    _put(x[R : R + 3], r)
-    _put(x[V : V + 3], v)
-    x[TIME] = x[TIME] + cfg[C_PERIOD]
+def _advance_block(x, p, keys, steps, cfg, actions, start, stop):
+    """Spacecraft ``start..stop-1`` (at most ``LANES``): clip the actions and hold the torques over one
+    control period -- attitudes by RK4 (in lanes), orbits by Kepler -- and advance the time.
+    """
+    w = _new_lanes(stop - start)
+    gg = cfg[C_GG] > 0.0
+    for lane in range(stop - start):
+        n = start + lane
+        for i in range(3):
+            u = min(max(actions[n, i], -1.0), 1.0)
+            x[n, ACTION + i] = u
+            x[n, TORQUE + i] = u * p[n, P_MAX_TORQUE + i]
+        total = (x[n, TORQUE] + cfg[C_DIST], x[n, TORQUE + 1] + cfg[C_DIST + 1], x[n, TORQUE + 2] + cfg[C_DIST + 2])
+        if cfg[C_DIST_STD] > 0.0:
+            z = noise._normal3(keys[n], steps[n], _NOISE_DISTURBANCE)
+            std = cfg[C_DIST_STD]
+            total = (total[0] + std * z[0], total[1] + std * z[1], total[2] + std * z[2])
+        G = (
+            *(p[n, P_GYRO], p[n, P_GYRO + 1], p[n, P_GYRO + 2], p[n, P_GYRO + 3], p[n, P_GYRO + 4], p[n, P_GYRO + 5]),
+            *(p[n, P_GYRO + 6], p[n, P_GYRO + 7], p[n, P_GYRO + 8], p[n, P_GYRO + 9], p[n, P_GYRO + 10], p[n, P_GYRO + 11]),
+            *(p[n, P_GYRO + 12], p[n, P_GYRO + 13], p[n, P_GYRO + 14], p[n, P_GYRO + 15], p[n, P_GYRO + 16], p[n, P_GYRO + 17]),
+        )
+        state = (_get3(x, n, SIGMA), _get3(x, n, OMEGA), total, _get33(p, n, P_INERTIA), _get33(p, n, P_INERTIA_INV), G)
+        if gg:
+            _load_lane(w, lane, *state, _get3(x, n, R))
+        else:
+            _load_lane(w, lane, *state, None)
+    if gg:
+        _rk4_lanes(w, stop - start, int(cfg[C_SUBSTEPS]), cfg[C_DT], cfg[C_MU], True)
+    else:
+        _rk4_lanes(w, stop - start, int(cfg[C_SUBSTEPS]), cfg[C_DT], cfg[C_MU], None)
+    for lane in range(stop - start):
+        n = start + lane
+        _set3(x, n, SIGMA, _lane3(w, L_SIGMA, lane))
+        _set3(x, n, OMEGA, _lane3(w, L_OMEGA, lane))
+        r, v = _kepler_propagate(_get3(x, n, R), _get3(x, n, V), cfg[C_MU], cfg[C_PERIOD])
+        _set3(x, n, R, r)
+        _set3(x, n, V, v)
+        x[n, TIME] = x[n, TIME] + cfg[C_PERIOD]
 
 
 @jit
-def _finish(x, cfg, obs):
+def _set_guidance(x, n, g):
+    """Store the guidance message ``g`` (four 3-tuples) of spacecraft ``n``."""
+    for k in range(4):
+        _set3(x, n, GUID + 3 * k, g[k])
+
+
+@jit
+def _finish(x, n, cfg, obs):
     """Observation entries 0-17, reward and diagnostics from the guidance message in ``x``."""
-    g = x[GUID : GUID + 12]
-    sigma_BR, omega_BR_B = _vec(g[0:3]), _vec(g[3:6])
-    _encode_into(obs, sigma_BR, omega_BR_B, _vec(g[6:9]), _vec(g[9:12]), cfg[C_RATE_SCALE], cfg[C_ACCEL_SCALE], int(cfg[C_OBS_MODE]))
+    sigma_BR, omega_BR_B = _get3(x, n, GUID), _get3(x, n, GUID + 3)
+    omega_RN_B, domega_RN_B = _get3(x, n, GUID + 6), _get3(x, n, GUID + 9)
+    _encode_into(obs, n, sigma_BR, omega_BR_B, omega_RN_B, domega_RN_B, cfg[C_RATE_SCALE], cfg[C_ACCEL_SCALE], int(cfg[C_OBS_MODE]))
     angle = _mrp_principal_angle(sigma_BR)
     rate = _norm(omega_BR_B)
-    phi = angle if x[REF_VALID] > 0.0 else math.pi
-    u = _vec(x[ACTION : ACTION + 3])
-    x[R_ATT] = cfg[C_W_ATT] * (phi / math.pi) ** cfg[C_EXPONENT]
-    x[R_RATE] = cfg[C_W_RATE] * min(rate / cfg[C_RATE_SCALE], 1.0)
-    x[R_CTRL] = cfg[C_W_CTRL] * _dot(u, u) / 3.0
-    x[REWARD] = -(x[R_ATT] + x[R_RATE] + x[R_CTRL])
-    x[ATT_ERR_DEG] = angle * (180.0 / math.pi)
-    x[RATE_ERR] = rate
+    phi = angle if x[n, REF_VALID] > 0.0 else math.pi
+    u = _get3(x, n, ACTION)
+    x[n, R_ATT] = cfg[C_W_ATT] * (phi / math.pi) ** cfg[C_EXPONENT]
+    x[n, R_RATE] = cfg[C_W_RATE] * min(rate / cfg[C_RATE_SCALE], 1.0)
+    x[n, R_CTRL] = cfg[C_W_CTRL] * _dot(u, u) / 3.0
+    x[n, REWARD] = -(x[n, R_ATT] + x[n, R_RATE] + x[n, R_CTRL])
+    x[n, ATT_ERR_DEG] = angle * (180.0 / math.pi)
+    x[n, RATE_ERR] = rate
 
 
 def _sample_mrp(rng: np.random.Generator) -> Array:
@@ -248,9 +309,7 @@ class AttitudeCore(ABC):
         n = self.num_envs
         self._x = np.zeros((n, TASK + self.task_state_size))
         self._p = np.zeros((n, PARAM_SIZE))
-        self._p[:, P_INERTIA : P_INERTIA + 9] = self.inertia_nominal.ravel()
-        self._p[:, P_INERTIA_INV : P_INERTIA_INV + 9] = np.linalg.inv(self.inertia_nominal).ravel()
-        self._p[:, P_MAX_TORQUE : P_MAX_TORQUE + 3] = self.max_torque_nominal
+        self._p[:, :] = self._parameters(self.inertia_nominal, self.max_torque_nominal)
         self._keys = np.zeros(n, dtype=np.uint64)
         self._steps = np.zeros(n, dtype=np.int64)
         self._obs = np.zeros((n, self.obs_dim), dtype=np.float32)
@@ -351,7 +410,9 @@ class AttitudeCore(ABC):
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (self.num_envs, 3):
             raise ValueError(f"action must have shape ({self.num_envs}, 3), got {a.shape}.")
-        if not self._step_kernel(self._x, self._p, self._keys, self._steps, self._cfg, np.ascontiguousarray(a), self._obs):
+        if not a.flags.c_contiguous:
+            a = np.ascontiguousarray(a)
+        if not self._step_kernel(self._x, self._p, self._keys, self._steps, self._cfg, a, self._obs):
             raise ValueError("action contains NaN or infinite values; actions must be finite numbers in [-1, 1].")
         return self._x[:, REWARD].copy(), np.zeros(self.num_envs, dtype=bool)
 
@@ -367,19 +428,20 @@ class AttitudeCore(ABC):
 
     def info(self, index: int | None = None) -> dict[str, Any]:
         """Per-spacecraft diagnostics: arrays with leading dimension N, or the values of spacecraft ``index``."""
-        if index is not None:
-            row = self._x[index].tolist()
-            g = np.array(row[GUID : GUID + 12])
+        if index is not None:  # the single env's hot path: one list of floats, two small arrays
+            row = self._x[index]
+            v = row.tolist()
+            g = row[GUID : GUID + 12].copy()
             return {
-                "attitude_error_deg": row[ATT_ERR_DEG],
-                "rate_error": row[RATE_ERR],
-                "torque_B": np.array(row[TORQUE : TORQUE + 3]),
-                "time": row[TIME],
-                "reference_valid": row[REF_VALID] > 0.0,
+                "attitude_error_deg": v[ATT_ERR_DEG],
+                "rate_error": v[RATE_ERR],
+                "torque_B": row[TORQUE : TORQUE + 3].copy(),
+                "time": v[TIME],
+                "reference_valid": v[REF_VALID] > 0.0,
                 "guidance": AttGuidMsg._trusted(g[0:3], g[3:6], g[6:9], g[9:12]),
-                "reward_attitude": row[R_ATT],
-                "reward_rate": row[R_RATE],
-                "reward_control": row[R_CTRL],
+                "reward_attitude": v[R_ATT],
+                "reward_rate": v[R_RATE],
+                "reward_control": v[R_CTRL],
             }
         x = self._x
         return {
@@ -421,16 +483,22 @@ class AttitudeCore(ABC):
                 "inertia (I1 + I2 < I3); use a smaller spread."
             )
 
+    @staticmethod
+    def _parameters(J: Array, max_torque: Array) -> Array:
+        """One row of the parameter array for inertia ``J`` [kg m^2] and torque limits [N m]."""
+        J_inv = np.linalg.inv(J)
+        G = _gyroscopic_coefficients(tuple(map(tuple, J)), tuple(map(tuple, J_inv)))
+        return np.concatenate([J.ravel(), J_inv.ravel(), max_torque, G])
+
     def _randomize_spacecraft(self, i: int, rng: np.random.Generator) -> None:
         f_inertia = rng.uniform(1.0 - self.inertia_randomization, 1.0 + self.inertia_randomization, 3)
         f_torque = rng.uniform(1.0 - self.max_torque_randomization, 1.0 + self.max_torque_randomization, 3)
         if self.inertia_randomization > 0.0:
             moments, axes = np.linalg.eigh(self.inertia_nominal)
             J = (axes * (moments * f_inertia)) @ axes.T
-            J = 0.5 * (J + J.T)
-            self._p[i, P_INERTIA : P_INERTIA + 9] = J.ravel()
-            self._p[i, P_INERTIA_INV : P_INERTIA_INV + 9] = np.linalg.inv(J).ravel()
-        self._p[i, P_MAX_TORQUE : P_MAX_TORQUE + 3] = self.max_torque_nominal * f_torque
+            self._p[i] = self._parameters(0.5 * (J + J.T), self.max_torque_nominal * f_torque)
+        else:
+            self._p[i, P_MAX_TORQUE : P_MAX_TORQUE + 3] = self.max_torque_nominal * f_torque
 
     # -------------------------------------------------------------------- rendering
     @abstractmethod

@@ -23,9 +23,8 @@ baseline acts from the observation alone.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -44,17 +43,17 @@ Array = NDArray[np.float64]
 
 
 @jit
-def _sqrt_map_into(out, k, x, scale):
-    """``out[k:k+3]`` = the signed square-root map of ``x / scale``, ``x_hat sqrt(min(|x|, 1))``."""
+def _sqrt_map_into(out, n, k, x, scale):
+    """``out[n, k:k+3]`` = the signed square-root map of ``x / scale``, ``x_hat sqrt(min(|x|, 1))``, clipped to [-1, 1]."""
     y = (x[0] / scale, x[1] / scale, x[2] / scale)
-    n = math.sqrt(y[0] * y[0] + y[1] * y[1] + y[2] * y[2])
+    norm = math.sqrt(y[0] * y[0] + y[1] * y[1] + y[2] * y[2])
     for i in range(3):
-        out[k + i] = y[i] / n * math.sqrt(min(n, 1.0)) if n > 0.0 else 0.0
+        out[n, k + i] = min(max(y[i] / norm * math.sqrt(min(norm, 1.0)), -1.0), 1.0) if norm > 0.0 else 0.0
 
 
 @jit
-def _encode_into(out, sigma_BR, omega_BR_B, omega_RN_B, domega_RN_B, rate_scale, accel_scale, mode):
-    """Write the observation entries of one guidance message into ``out``, clipped to [-1, 1].
+def _encode_into(out, n, sigma_BR, omega_BR_B, omega_RN_B, domega_RN_B, rate_scale, accel_scale, mode):
+    """Write the observation entries of one guidance message into row ``n`` of ``out``, in [-1, 1].
 
     ``mode`` is the index of the scaling in ``SCALING_MODES`` (0 sqrt, 1 linear, 2 hybrid).
     """
@@ -62,21 +61,19 @@ def _encode_into(out, sigma_BR, omega_BR_B, omega_RN_B, domega_RN_B, rate_scale,
     scales = (1.0, rate_scale, rate_scale, accel_scale)
     for k in range(4):
         if mode == 0:
-            _sqrt_map_into(out, 3 * k, parts[k], scales[k])
+            _sqrt_map_into(out, n, 3 * k, parts[k], scales[k])
         else:
             for i in range(3):
-                out[3 * k + i] = min(max(parts[k][i] / scales[k], -1.0), 1.0)
+                out[n, 3 * k + i] = min(max(parts[k][i] / scales[k], -1.0), 1.0)
     if mode == 2:
-        _sqrt_map_into(out, 12, sigma_BR, 1.0)
-        _sqrt_map_into(out, 15, omega_BR_B, rate_scale)
-    for i in range(12 + (6 if mode == 2 else 0)):
-        out[i] = min(max(out[i], -1.0), 1.0)
+        _sqrt_map_into(out, n, 12, sigma_BR, 1.0)
+        _sqrt_map_into(out, n, 15, omega_BR_B, rate_scale)
 
 
 @jit
 def _batch_encode(sigma_BR, omega_BR_B, omega_RN_B, domega_RN_B, rate_scale, accel_scale, mode, out):
     for n in range(out.shape[0]):
-        _encode_into(out[n], _vec(sigma_BR[n]), _vec(omega_BR_B[n]), _vec(omega_RN_B[n]), _vec(domega_RN_B[n]), rate_scale, accel_scale, mode)
+        _encode_into(out, n, _vec(sigma_BR[n]), _vec(omega_BR_B[n]), _vec(omega_RN_B[n]), _vec(domega_RN_B[n]), rate_scale, accel_scale, mode)
 
 
 @dataclass(frozen=True)

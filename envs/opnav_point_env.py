@@ -12,8 +12,8 @@ from numpy.typing import NDArray
 from envs import noise
 from envs.base import AttitudeEnv, AttitudeVectorEnv
 from envs.core import (
+    BLOCK,
     CFG_TASK,
-    GUID,
     OMEGA,
     REF_VALID,
     SIGMA,
@@ -22,14 +22,18 @@ from envs.core import (
     AttitudeCore,
     R,
     _actions_finite,
-    _advance,
+    _advance_block,
+    _const3,
     _finish,
+    _get3,
     _reset_common,
+    _set3,
+    _set_guidance,
 )
 from envs.orbit import OrbitSampler
 from guidance._jit import jit, jit_parallel
 from guidance._validation import as_nonnegative_scalar, as_vector3
-from guidance.kinematics import _dot, _matTvec, _matvec, _mrp_to_dcm, _norm, _put, _scale, _vec
+from guidance.kinematics import _dot, _matTvec, _matvec, _mrp_to_dcm, _norm, _scale
 from guidance.opnav_point import OpNavPoint, _heading_available, _hold, _opnav_error
 
 __all__ = ["OpNavPointEnv", "OpNavPointVectorEnv"]
@@ -47,66 +51,71 @@ K_CB, K_AXIS_C, K_HALF_FOV, K_NOISE, K_OBS_FLAG = (CFG_TASK + k for k in (13, 22
 
 
 @jit
-def _measure_heading(x, cfg, key, step):
+def _measure_heading(x, n, cfg, key, step):
     """Noisy heading to the planet centre in C components [m], whether it is in view, and ``[BN]``."""
-    BN = _mrp_to_dcm(_vec(x[SIGMA : SIGMA + 3]))
-    h_B = _matvec(BN, (-x[R], -x[R + 1], -x[R + 2]))
-    c = cfg[K_CB : K_CB + 9]
-    h_C = _matvec(((c[0], c[1], c[2]), (c[3], c[4], c[5]), (c[6], c[7], c[8])), h_B)
+    BN = _mrp_to_dcm(_get3(x, n, SIGMA))
+    h_B = _matvec(BN, (-x[n, R], -x[n, R + 1], -x[n, R + 2]))
+    h_C = _matvec(_camera_dcm(cfg), h_B)
     dist = _norm(h_C)
     u = (h_C[0] / dist, h_C[1] / dist, h_C[2] / dist)
-    if cfg[K_NOISE] > 0.0:
+    sd = cfg[K_NOISE]
+    if sd > 0.0:
         z = noise._normal3(key, step, _NOISE_HEADING)
         zu = _dot(z, u)
         z = (z[0] - zu * u[0], z[1] - zu * u[1], z[2] - zu * u[2])
-        u = (u[0] + cfg[K_NOISE] * z[0], u[1] + cfg[K_NOISE] * z[1], u[2] + cfg[K_NOISE] * z[2])
+        u = (u[0] + sd * z[0], u[1] + sd * z[1], u[2] + sd * z[2])
         un = _norm(u)
         u = (u[0] / un, u[1] / un, u[2] / un)
-    in_view = math.acos(min(max(_dot(u, cfg[K_AXIS_C : K_AXIS_C + 3]), -1.0), 1.0)) <= cfg[K_HALF_FOV]
+    in_view = math.acos(min(max(_dot(u, _const3(cfg, K_AXIS_C)), -1.0), 1.0)) <= cfg[K_HALF_FOV]
     return _scale(dist, u), in_view, BN
 
 
 @jit
-def _guidance(x, cfg, key, step):
-    """camera measurement -> opNavPoint (with the heading hold when ``time_out > 0``), into ``x``."""
-    h_C, in_view, BN = _measure_heading(x, cfg, key, step)
-    c = cfg[K_CB : K_CB + 9]
-    h_B = _matTvec(((c[0], c[1], c[2]), (c[3], c[4], c[5]), (c[6], c[7], c[8])), h_C)
+def _camera_dcm(cfg):
+    """``[CB]`` from the constants."""
+    return (_const3(cfg, K_CB), _const3(cfg, K_CB + 3), _const3(cfg, K_CB + 6))
+
+
+@jit
+def _guidance(x, n, cfg, key, step):
+    """Camera measurement -> opNavPoint (with the heading hold when ``time_out > 0``), into ``x``."""
+    h_C, in_view, BN = _measure_heading(x, n, cfg, key, step)
+    h_B = _matTvec(_camera_dcm(cfg), h_C)
     available = _heading_available(h_B, in_view, cfg[K_MIN_MAG])
     if cfg[K_TIME_OUT] > 0.0:
-        h_B, available, held_N, held_time = _hold(
-            h_B, available, BN, x[TIME], _vec(x[HELD_N : HELD_N + 3]), x[HELD_TIME], cfg[K_TIME_OUT]
-        )
-        _put(x[HELD_N : HELD_N + 3], held_N)
-        x[HELD_TIME] = held_time
+        h_B, available, held_N, held_time = _hold(h_B, available, BN, x[n, TIME], _get3(x, n, HELD_N), x[n, HELD_TIME], cfg[K_TIME_OUT])
+        _set3(x, n, HELD_N, held_N)
+        x[n, HELD_TIME] = held_time
     g = _opnav_error(
         h_B,
-        _vec(x[OMEGA : OMEGA + 3]),
+        _get3(x, n, OMEGA),
         available,
-        _vec(cfg[K_H_C : K_H_C + 3]),
-        _vec(cfg[K_E_180 : K_E_180 + 3]),
+        _const3(cfg, K_H_C),
+        _const3(cfg, K_E_180),
         cfg[K_SMALL],
-        _vec(cfg[K_SEARCH : K_SEARCH + 3]),
+        _const3(cfg, K_SEARCH),
         cfg[K_SPIN],
     )
-    for k in range(4):
-        _put(x[GUID + 3 * k : GUID + 3 * k + 3], g[k])
-    x[REF_VALID] = 1.0 if available else 0.0
-    x[HEADING_VALID] = 1.0 if in_view else 0.0
+    _set_guidance(x, n, g)
+    x[n, REF_VALID] = 1.0 if available else 0.0
+    x[n, HEADING_VALID] = 1.0 if in_view else 0.0
 
 
 @jit
-def _finish_opnav(x, cfg, obs):
-    _finish(x, cfg, obs)
-    obs[int(cfg[K_OBS_FLAG])] = x[REF_VALID]
+def _finish_opnav(x, n, cfg, obs):
+    _finish(x, n, cfg, obs)
+    obs[n, int(cfg[K_OBS_FLAG])] = x[n, REF_VALID]
 
 
 @jit
-def _step_one(x, p, keys, steps, n, cfg, action, obs):
-    _advance(x, p, keys[n], steps[n], cfg, action)
-    steps[n] += 1
-    _guidance(x, cfg, keys[n], steps[n])
-    _finish_opnav(x, cfg, obs)
+def _step_block(x, p, keys, steps, cfg, actions, obs, start, stop):
+    """Spacecraft ``start`` to ``stop - 1``, one phase at a time (smaller compiled loops run faster)."""
+    _advance_block(x, p, keys, steps, cfg, actions, start, stop)
+    for n in range(start, stop):
+        steps[n] += 1
+        _guidance(x, n, cfg, keys[n], steps[n])
+    for n in range(start, stop):
+        _finish_opnav(x, n, cfg, obs)
 
 
 @jit
@@ -114,18 +123,19 @@ def _step_serial(x, p, keys, steps, cfg, actions, obs):
     """One env step of every spacecraft; False (and nothing done) if an action is not finite."""
     if not _actions_finite(actions):
         return False
-    for n in range(x.shape[0]):
-        _step_one(x[n], p[n], keys, steps, n, cfg, actions[n], obs[n])
+    for start in range(0, x.shape[0], BLOCK):
+        _step_block(x, p, keys, steps, cfg, actions, obs, start, min(start + BLOCK, x.shape[0]))
     return True
 
 
 @jit_parallel
 def _step_parallel(x, p, keys, steps, cfg, actions, obs):
-    """``_step_serial`` on all cores."""
+    """``_step_serial`` on all cores, a block of spacecraft at a time."""
     if not _actions_finite(actions):
         return False
-    for n in numba.prange(x.shape[0]):
-        _step_one(x[n], p[n], keys, steps, n, cfg, actions[n], obs[n])
+    n_blocks = (x.shape[0] + BLOCK - 1) // BLOCK
+    for b in numba.prange(n_blocks):
+        _step_block(x, p, keys, steps, cfg, actions, obs, b * BLOCK, min((b + 1) * BLOCK, x.shape[0]))
     return True
 
 
@@ -136,15 +146,15 @@ def _reset(mask, x, p, keys, steps, cfg, obs):
         if mask[n]:
             _reset_common(x, steps, n)
             x[n, HELD_TIME] = -math.inf
-            _guidance(x[n], cfg, keys[n], 0)
-            _finish_opnav(x[n], cfg, obs[n])
+            _guidance(x, n, cfg, keys[n], 0)
+            _finish_opnav(x, n, cfg, obs)
 
 
 @jit
 def _batch_measure_heading(x, keys, steps, cfg, h_C, in_view):
     for n in range(x.shape[0]):
-        h, view, _ = _measure_heading(x[n], cfg, keys[n], steps[n])
-        _put(h_C[n], h)
+        h, view, _ = _measure_heading(x, n, cfg, keys[n], steps[n])
+        _set3(h_C, n, 0, h)
         in_view[n] = view
 
 
@@ -243,8 +253,9 @@ class OpNavPointCore(AttitudeCore):
 
     def info(self, index: int | None = None) -> dict[str, Any]:
         """Core diagnostics plus ``heading_valid`` (the planet was measured this step)."""
-        heading_valid = self.heading_valid
-        return {**super().info(index), "heading_valid": bool(heading_valid[index]) if index is not None else heading_valid}
+        info = super().info(index)
+        info["heading_valid"] = self.heading_valid if index is None else bool(self._x[index, HEADING_VALID] > 0.0)
+        return info
 
     def _pointing(self, i: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         return self.nav.h_c_B, -self.r_BN_N[i] / np.linalg.norm(self.r_BN_N[i])

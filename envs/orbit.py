@@ -42,20 +42,22 @@ _MAX_ITER = 100
 _SERIES_Z = 0.1
 
 
+# Series coefficients of C(z) = sum_k (-z)^k / (2k+2)! and S(z) = sum_k (-z)^k / (2k+3)!, k = 0..7
+# (truncation error < 1e-23 at z = 0.1), evaluated by Horner's rule with no division.
+_C_SERIES = tuple(float((-1) ** k / math.factorial(2 * k + 2)) for k in range(8))
+_S_SERIES = tuple(float((-1) ** k / math.factorial(2 * k + 3)) for k in range(8))
+
+
 @jit
 def _stumpff(z):
     """Stumpff functions ``C(z) = (1 - cos sqrt z)/z`` and ``S(z) = (sqrt z - sin sqrt z)/sqrt(z)^3``, z >= 0."""
     if z >= _SERIES_Z:
         sq = math.sqrt(z)
         return (1.0 - math.cos(sq)) / z, (sq - math.sin(sq)) / (z * sq)
-    # Series sum_k (-z)^k / (2k+2)! and sum_k (-z)^k / (2k+3)!, to k = 7 (error < 1e-23 at z = 0.1).
-    c, s = 0.0, 0.0
-    term_c, term_s = 0.5, 1.0 / 6.0
-    for k in range(8):
-        c += term_c
-        s += term_s
-        term_c = -term_c * z / ((2 * k + 3) * (2 * k + 4))
-        term_s = -term_s * z / ((2 * k + 4) * (2 * k + 5))
+    c, s = _C_SERIES[7], _S_SERIES[7]
+    for k in range(6, -1, -1):
+        c = c * z + _C_SERIES[k]
+        s = s * z + _S_SERIES[k]
     return c, s
 
 

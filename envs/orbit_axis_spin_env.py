@@ -10,10 +10,10 @@ from numpy.typing import NDArray
 
 from envs.base import AttitudeEnv, AttitudeVectorEnv
 from envs.core import (
+    BLOCK,
     C_MU,
     C_PERIOD,
     CFG_TASK,
-    GUID,
     OMEGA,
     REF_VALID,
     SIGMA,
@@ -22,13 +22,15 @@ from envs.core import (
     R,
     V,
     _actions_finite,
-    _advance,
+    _advance_block,
     _finish,
+    _get3,
     _reset_common,
+    _set_guidance,
 )
 from envs.orbit import OrbitSampler
 from guidance._jit import jit, jit_parallel
-from guidance.kinematics import _dcm_to_mrp, _put, _vec
+from guidance.kinematics import _dcm_to_mrp
 from guidance.orbit_axis_spin import OrbitAxisSpin, _initial_spin_angle, _spun_reference
 from guidance.orbit_frames import _orbit_frame, orbit_frame_arrays
 from guidance.tracking_error import _tracking_error
@@ -44,30 +46,31 @@ K_VELOCITY, K_O_SPIN, K_B_SPIN, K_OMEGA_SPIN = CFG_TASK, CFG_TASK + 1, CFG_TASK 
 
 
 @jit
-def _orbit_reference(x, cfg):
+def _orbit_reference(x, n, cfg):
     """``sigma_R0N``, ``omega_R0N_N``, ``domega_R0N_N`` of the configured orbit frame."""
-    R0N, omega, domega = _orbit_frame(cfg[K_VELOCITY] > 0.0, _vec(x[R : R + 3]), _vec(x[V : V + 3]), cfg[C_MU])
+    R0N, omega, domega = _orbit_frame(cfg[K_VELOCITY] > 0.0, _get3(x, n, R), _get3(x, n, V), cfg[C_MU])
     return _dcm_to_mrp(R0N), omega, domega
 
 
 @jit
-def _guidance(x, cfg, dt):
-    """orbit frame -> orbitAxisSpin (spin angle advanced by ``dt`` [s]) -> tracking error, into ``x``."""
-    sigma_R0N, omega_R0N_N, domega_R0N_N = _orbit_reference(x, cfg)
-    x[PHI] = x[PHI] + cfg[K_OMEGA_SPIN] * dt
-    ref = _spun_reference(sigma_R0N, omega_R0N_N, domega_R0N_N, x[PHI], int(cfg[K_O_SPIN]), int(cfg[K_B_SPIN]), cfg[K_OMEGA_SPIN])
-    g = _tracking_error(_vec(x[SIGMA : SIGMA + 3]), _vec(x[OMEGA : OMEGA + 3]), ref[0], ref[1], ref[2])
-    for k in range(4):
-        _put(x[GUID + 3 * k : GUID + 3 * k + 3], g[k])
-    x[REF_VALID] = 1.0
+def _guidance(x, n, cfg, dt):
+    """Orbit frame -> orbitAxisSpin (spin angle advanced by ``dt`` [s]) -> tracking error, into ``x``."""
+    sigma_R0N, omega_R0N_N, domega_R0N_N = _orbit_reference(x, n, cfg)
+    x[n, PHI] = x[n, PHI] + cfg[K_OMEGA_SPIN] * dt
+    ref = _spun_reference(sigma_R0N, omega_R0N_N, domega_R0N_N, x[n, PHI], int(cfg[K_O_SPIN]), int(cfg[K_B_SPIN]), cfg[K_OMEGA_SPIN])
+    _set_guidance(x, n, _tracking_error(_get3(x, n, SIGMA), _get3(x, n, OMEGA), ref[0], ref[1], ref[2]))
+    x[n, REF_VALID] = 1.0
 
 
 @jit
-def _step_one(x, p, keys, steps, n, cfg, action, obs):
-    _advance(x, p, keys[n], steps[n], cfg, action)
-    steps[n] += 1
-    _guidance(x, cfg, cfg[C_PERIOD])
-    _finish(x, cfg, obs)
+def _step_block(x, p, keys, steps, cfg, actions, obs, start, stop):
+    """Spacecraft ``start`` to ``stop - 1``, one phase at a time (smaller compiled loops run faster)."""
+    _advance_block(x, p, keys, steps, cfg, actions, start, stop)
+    for n in range(start, stop):
+        steps[n] += 1
+        _guidance(x, n, cfg, cfg[C_PERIOD])
+    for n in range(start, stop):
+        _finish(x, n, cfg, obs)
 
 
 @jit
@@ -75,18 +78,19 @@ def _step_serial(x, p, keys, steps, cfg, actions, obs):
     """One env step of every spacecraft; False (and nothing done) if an action is not finite."""
     if not _actions_finite(actions):
         return False
-    for n in range(x.shape[0]):
-        _step_one(x[n], p[n], keys, steps, n, cfg, actions[n], obs[n])
+    for start in range(0, x.shape[0], BLOCK):
+        _step_block(x, p, keys, steps, cfg, actions, obs, start, min(start + BLOCK, x.shape[0]))
     return True
 
 
 @jit_parallel
 def _step_parallel(x, p, keys, steps, cfg, actions, obs):
-    """``_step_serial`` on all cores."""
+    """``_step_serial`` on all cores, a block of spacecraft at a time."""
     if not _actions_finite(actions):
         return False
-    for n in numba.prange(x.shape[0]):
-        _step_one(x[n], p[n], keys, steps, n, cfg, actions[n], obs[n])
+    n_blocks = (x.shape[0] + BLOCK - 1) // BLOCK
+    for b in numba.prange(n_blocks):
+        _step_block(x, p, keys, steps, cfg, actions, obs, b * BLOCK, min((b + 1) * BLOCK, x.shape[0]))
     return True
 
 
@@ -96,10 +100,10 @@ def _reset(mask, x, p, keys, steps, cfg, obs):
     for n in range(x.shape[0]):
         if mask[n]:
             _reset_common(x, steps, n)
-            row = x[n]
-            row[PHI] = _initial_spin_angle(_vec(row[SIGMA : SIGMA + 3]), _orbit_reference(row, cfg)[0], int(cfg[K_O_SPIN]), int(cfg[K_B_SPIN]))
-            _guidance(row, cfg, 0.0)
-            _finish(row, cfg, obs[n])
+            sigma_R0N = _orbit_reference(x, n, cfg)[0]
+            x[n, PHI] = _initial_spin_angle(_get3(x, n, SIGMA), sigma_R0N, int(cfg[K_O_SPIN]), int(cfg[K_B_SPIN]))
+            _guidance(x, n, cfg, 0.0)
+            _finish(x, n, cfg, obs)
 
 
 class OrbitAxisSpinCore(AttitudeCore):

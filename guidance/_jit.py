@@ -1,8 +1,7 @@
 """The compiler settings shared by every kernel of ``guidance`` and ``envs``.
 
 Kernels are compiled with numba (``njit``) on first use and cached on disk
-(``cache=True``, in ``__pycache__`` next to the source, or ``NUMBA_CACHE_DIR``), so
-only the first import on a machine pays the compilation. Settings:
+(``cache=True``), so only the first run on a machine pays the compilation. Settings:
 
 * ``error_model="numpy"``: a division by zero gives inf/NaN as in numpy instead of
   raising ``ZeroDivisionError``; the public wrappers check their input, so kernels
@@ -10,18 +9,54 @@ only the first import on a machine pays the compilation. Settings:
 * no ``fastmath``: IEEE semantics, no reassociation or fused multiply-add, so a
   spacecraft gives the same bits alone and in a batch, serial or parallel.
 
-Two layers use them. Per-spacecraft kernels take and return tuples of floats
-(a vector is a 3-tuple, a matrix a 3-tuple of row 3-tuples) and allocate nothing;
-they hold the formulas, once each. Batch kernels loop them over ``(N, 3)`` arrays
-for the public, checked functions; the envs call the per-spacecraft kernels from
-one fused step kernel.
+Cache location. numba checks a cached kernel against its own source file only, not
+against the files of the kernels it calls and inlines, so an edit to
+``guidance/kinematics.py`` would leave stale compiled env steps in place. The cache
+therefore lives in a directory named by a hash of every kernel source file of both
+packages: ``$NUMBA_CACHE_DIR/attitude-gym-<hash>`` if ``NUMBA_CACHE_DIR`` is set, else
+``$XDG_CACHE_HOME`` (default ``~/.cache``) ``/attitude-gym/numba-<hash>``. Any edit gives
+a fresh directory, and a read-only install still caches.
+
+Two layers use these decorators. Per-spacecraft kernels take and return tuples of
+floats (a vector is a 3-tuple, a matrix a 3-tuple of row 3-tuples) and allocate
+nothing; they hold the formulas, once each. Batch kernels loop them over ``(N, 3)``
+arrays for the public, checked functions; the envs call the per-spacecraft kernels
+from one fused step kernel.
 """
 
 from __future__ import annotations
 
+import hashlib
+import os
+from pathlib import Path
+
 import numba
 
-__all__ = ["jit", "jit_parallel"]
+__all__ = ["CACHE_DIR", "jit", "jit_parallel"]
+
+_PACKAGES = (Path(__file__).resolve().parent, Path(__file__).resolve().parent.parent / "envs")
+
+
+def _source_hash() -> str:
+    digest = hashlib.sha256()
+    for package in _PACKAGES:
+        for path in sorted(package.glob("*.py")):
+            digest.update(path.name.encode())
+            digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def _cache_dir() -> Path:
+    tag = _source_hash()
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return Path(os.environ["NUMBA_CACHE_DIR"]) / f"attitude-gym-{tag}"
+    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    return base / "attitude-gym" / f"numba-{tag}"
+
+
+#: Where the compiled kernels of this source tree are cached.
+CACHE_DIR = _cache_dir()
+numba.config.CACHE_DIR = str(CACHE_DIR)
 
 jit = numba.njit(cache=True, error_model="numpy", nogil=True)
 """Decorator for a serial kernel."""

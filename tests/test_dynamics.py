@@ -8,7 +8,7 @@ from hypothesis.extra.numpy import arrays
 from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
 
-from envs.dynamics import _rk4_attitude, check_inertia, propagate
+from envs.dynamics import _gyroscopic_coefficients, check_inertia, propagate
 from envs.orbit import elements_to_rv, kepler_propagate
 from guidance.kinematics import mrp_to_dcm, prv_to_dcm
 
@@ -108,15 +108,14 @@ def test_per_spacecraft_inertia():
     assert not np.allclose(mixed[1], shared[1])
 
 
-def test_per_spacecraft_kernel_gives_the_bits_of_propagate():
-    # the kernel the envs call (tuples, no checks) and the checked batch API are one implementation
-    sigma, omega = _random_states(5, 0.1)
-    J = _random_inertias(5)
-    torque = np.full((5, 3), 0.01)
+def test_a_lane_batch_gives_each_spacecraft_the_bits_it_gets_alone():
+    # propagate runs LANES spacecraft per SIMD batch; 70 spacecraft make a full batch and a partial one
+    sigma, omega = _random_states(70, 0.1)
+    J = _random_inertias(70)
+    torque = np.linspace(-0.02, 0.02, 210).reshape(70, 3)
     s_p, w_p = propagate(sigma, omega, torque, J, 1.0, 0.1)
-    for k in range(5):
-        Jk, Jk_inv = (tuple(map(tuple, m)) for m in (J[k], np.linalg.inv(J[k])))
-        s_k, w_k = _rk4_attitude(tuple(sigma[k]), tuple(omega[k]), tuple(torque[k]), Jk, Jk_inv, 10, 0.1, (0.0, 0.0, 0.0), 0.0, False)
+    for k in (0, 1, 63, 64, 69):
+        s_k, w_k = propagate(sigma[k], omega[k], torque[k], J[k], 1.0, 0.1)
         np.testing.assert_array_equal(s_k, s_p[k])
         np.testing.assert_array_equal(w_k, w_p[k])
 
@@ -390,3 +389,13 @@ def test_elements_to_rv_geometry():
 def test_orbit_bad_input(call, match):
     with pytest.raises(ValueError, match=match):
         call()
+
+
+def test_gyroscopic_quadratic_form_equals_the_cross_product_form():
+    rng = np.random.default_rng(5)
+    for J in _random_inertias(5):
+        J_inv = np.linalg.inv(J)
+        G = np.array(_gyroscopic_coefficients(tuple(map(tuple, J)), tuple(map(tuple, J_inv)))).reshape(3, 6)
+        for w in rng.normal(0.0, 0.3, (20, 3)):
+            q = np.array([w[0] ** 2, w[1] ** 2, w[2] ** 2, w[0] * w[1], w[0] * w[2], w[1] * w[2]])
+            np.testing.assert_allclose(G @ q, J_inv @ np.cross(w, J @ w), rtol=1e-12, atol=1e-16)

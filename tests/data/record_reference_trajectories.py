@@ -1,5 +1,7 @@
 """Record reference trajectories with the pre-numba implementation (commit bec034f)."""
-import numpy as np, gymnasium as gym, envs
+import gymnasium as gym
+import numpy as np
+
 out = {}
 cases = {
     "spin_default": ("AttitudeGym/OrbitAxisSpin-v0", {}),
