@@ -59,7 +59,7 @@ from envs.dynamics import (
     check_inertia,
 )
 from envs.observation import ObservationScaling, _encode_into
-from envs.orbit import _kepler_propagate
+from envs.orbit import OrbitSampler, _kepler_propagate, _orbit_from_uniforms
 from guidance._jit import jit
 from guidance._validation import as_nonnegative_scalar, as_positive_scalar, as_vector3
 from guidance.kinematics import _dot, _mrp_principal_angle, _norm, mrp_shadow, mrp_to_dcm
@@ -202,20 +202,39 @@ def _finish(x, n, cfg, obs):
     x[n, RATE_ERR] = rate
 
 
-def _sample_mrp(rng: np.random.Generator) -> Array:
-    """Attitude uniform over SO(3): a uniform unit quaternion, as an MRP with |sigma| <= 1."""
-    q = rng.standard_normal(4)
-    q /= np.linalg.norm(q)
-    if q[0] < 0.0:
-        q = -q
-    return q[1:] / (1.0 + q[0])
+# Random numbers of one reset, per spacecraft, in the order drawn from its generator:
+N_NORMALS = 7  # standard normal: 4 for the attitude quaternion, 3 for the direction of the rate
+N_UNIFORMS = 13  # uniform in [0, 1): rate magnitude, orbit (6), inertia factors (3), torque limit factors (3)
+U_RATE, U_ORBIT, U_INERTIA, U_TORQUE = 0, 1, 7, 10
 
 
-def _sample_ball(rng: np.random.Generator, radius: float) -> Array:
-    """A vector uniform in the ball of ``radius``."""
-    d = rng.standard_normal(3)
-    d /= np.linalg.norm(d)
-    return d * radius * rng.uniform() ** (1.0 / 3.0)
+@jit
+def _uniform(low, high, u):
+    """``Generator.uniform(low, high)``'s arithmetic on a uniform number ``u`` in [0, 1)."""
+    return low + (high - low) * u
+
+
+@jit
+def _initial_states(mask, normals, uniforms, x, p, max_rate, orbit, max_torque, torque_spread):
+    """Initial attitude (uniform over SO(3)), rate (uniform in a ball), orbit and torque limits from the raw draws."""
+    for n in range(x.shape[0]):
+        if not mask[n]:
+            continue
+        q = (normals[n, 0], normals[n, 1], normals[n, 2], normals[n, 3])  # a uniform unit quaternion ...
+        qn = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+        sign = -1.0 if q[0] < 0.0 else 1.0  # ... with b0 >= 0, as an MRP with |sigma| <= 1
+        b0 = sign * q[0] / qn
+        _set3(x, n, SIGMA, (sign * q[1] / qn / (1.0 + b0), sign * q[2] / qn / (1.0 + b0), sign * q[3] / qn / (1.0 + b0)))
+        d = _get3(normals, n, 4)
+        dn = _norm(d)
+        scale = max_rate * uniforms[n, U_RATE] ** (1.0 / 3.0)
+        _set3(x, n, OMEGA, (d[0] / dn * scale, d[1] / dn * scale, d[2] / dn * scale))
+        r, v = _orbit_from_uniforms(uniforms[n], U_ORBIT, orbit[0], orbit[1], orbit[2], orbit[3], orbit[4])
+        _set3(x, n, R, r)
+        _set3(x, n, V, v)
+        for i in range(3):
+            f = _uniform(1.0 - torque_spread, 1.0 + torque_spread, uniforms[n, U_TORQUE + i])
+            p[n, P_MAX_TORQUE + i] = max_torque[i] * f
 
 
 class AttitudeCore(ABC):
@@ -248,6 +267,8 @@ class AttitudeCore(ABC):
     task_state_size: ClassVar[int] = 0
     #: the task's compiled ``(step_serial, step_parallel, reset)`` kernels, see ``envs.orbit_axis_spin_env``.
     kernels: ClassVar[tuple[Any, Any, Any]]
+    #: the initial orbits; set by the task before ``AttitudeCore.__init__``.
+    orbits: OrbitSampler
 
     def __init__(
         self,
@@ -330,10 +351,6 @@ class AttitudeCore(ABC):
 
     # ------------------------------------------------------------------ task hooks
     @abstractmethod
-    def _sample_orbit(self, rng: np.random.Generator) -> tuple[Array, Array]:
-        """Initial ``(r_BN_N [m], v_BN_N [m/s])`` of one spacecraft relative to the central body."""
-
-    @abstractmethod
     def _task_config(self) -> list[float]:
         """The task's constants, appended to the shared ones at ``CFG_TASK``."""
 
@@ -388,13 +405,19 @@ class AttitudeCore(ABC):
             raise ValueError(f"unknown reset options {sorted(unknown)}; the options are 'sigma_BN' and 'omega_BN_B'.")
         idx = np.flatnonzero(mask)
         x = self._x
-        for i in idx:
+        normals, uniforms = np.zeros((self.num_envs, N_NORMALS)), np.zeros((self.num_envs, N_UNIFORMS))
+        for i in idx:  # only the draws stay in Python: each spacecraft has its own generator
             rng = rngs[i]
-            x[i, SIGMA : SIGMA + 3] = _sample_mrp(rng)
-            x[i, OMEGA : OMEGA + 3] = _sample_ball(rng, self.max_initial_rate)
-            x[i, R : R + 3], x[i, V : V + 3] = self._sample_orbit(rng)
-            self._randomize_spacecraft(i, rng)
+            normals[i] = rng.standard_normal(N_NORMALS)
+            uniforms[i] = rng.random(N_UNIFORMS)
             self._keys[i] = noise.new_keys(rng)
+        m = np.ascontiguousarray(mask, dtype=np.bool_)
+        _initial_states(
+            m, normals, uniforms, x, self._p, self.max_initial_rate, self.orbits.constants, self.max_torque_nominal, self.max_torque_randomization
+        )
+        if self.inertia_randomization > 0.0:
+            for i in idx:
+                self._randomize_inertia(i, uniforms[i, U_INERTIA : U_INERTIA + 3])
         for key, column in (("sigma_BN", SIGMA), ("omega_BN_B", OMEGA)):
             if options and options.get(key) is not None:
                 value = as_vector3(options[key], f"options['{key}']")
@@ -403,7 +426,7 @@ class AttitudeCore(ABC):
                 x[idx, column : column + 3] = value if value.ndim == 1 else value[idx]
         if idx.size:
             x[idx, SIGMA : SIGMA + 3] = mrp_shadow(x[idx, SIGMA : SIGMA + 3])
-        self.kernels[2](np.ascontiguousarray(mask, dtype=np.bool_), x, self._p, self._keys, self._steps, self._cfg, self._obs)
+        self.kernels[2](m, x, self._p, self._keys, self._steps, self._cfg, self._obs)
 
     def step(self, action: ArrayLike) -> tuple[Array, NDArray[np.bool_]]:
         """Apply normalised torques ``action`` (N, 3) for one control period; return (reward, terminated)."""
@@ -490,15 +513,13 @@ class AttitudeCore(ABC):
         G = _gyroscopic_coefficients(tuple(map(tuple, J)), tuple(map(tuple, J_inv)))
         return np.concatenate([J.ravel(), J_inv.ravel(), max_torque, G])
 
-    def _randomize_spacecraft(self, i: int, rng: np.random.Generator) -> None:
-        f_inertia = rng.uniform(1.0 - self.inertia_randomization, 1.0 + self.inertia_randomization, 3)
-        f_torque = rng.uniform(1.0 - self.max_torque_randomization, 1.0 + self.max_torque_randomization, 3)
-        if self.inertia_randomization > 0.0:
-            moments, axes = np.linalg.eigh(self.inertia_nominal)
-            J = (axes * (moments * f_inertia)) @ axes.T
-            self._p[i] = self._parameters(0.5 * (J + J.T), self.max_torque_nominal * f_torque)
-        else:
-            self._p[i, P_MAX_TORQUE : P_MAX_TORQUE + 3] = self.max_torque_nominal * f_torque
+    def _randomize_inertia(self, i: int, u: Array) -> None:
+        """Scale the principal moments of spacecraft ``i`` by U(1 - a, 1 + a) (from the uniform numbers ``u``)."""
+        a = self.inertia_randomization
+        f_inertia = (1.0 - a) + ((1.0 + a) - (1.0 - a)) * u
+        moments, axes = np.linalg.eigh(self.inertia_nominal)
+        J = (axes * (moments * f_inertia)) @ axes.T
+        self._p[i] = self._parameters(0.5 * (J + J.T), self._p[i, P_MAX_TORQUE : P_MAX_TORQUE + 3].copy())
 
     # -------------------------------------------------------------------- rendering
     @abstractmethod

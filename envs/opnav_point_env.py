@@ -220,9 +220,6 @@ class OpNavPointCore(AttitudeCore):
         self.orbits = OrbitSampler(self.mu, R_MARS, altitude_range, max_eccentricity)
         super().__init__(num_envs, **kwargs)
 
-    def _sample_orbit(self, rng: np.random.Generator) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        return self.orbits.sample(rng)
-
     def _task_config(self) -> list[float]:
         nav = self.nav
         return [

@@ -31,7 +31,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from guidance._jit import jit
 from guidance._validation import as_finite_scalar, as_positive_scalar, as_vector3
-from guidance.kinematics import Mi, _add, _dot, _norm, _put, _scale, _vec
+from guidance.kinematics import _add, _dot, _matmul, _matTvec, _Mi, _norm, _put, _scale, _vec
 
 __all__ = ["OrbitSampler", "elements_to_rv", "kepler_propagate"]
 
@@ -113,6 +113,38 @@ def _batch_kepler_propagate(r, v, mu, duration):
         rn, vn = _kepler_propagate(_vec(r[n]), _vec(v[n]), mu, duration)
         _put(r[n], rn)
         _put(v[n], vn)
+
+
+@jit
+def _elements_to_rv(mu, a, e, i, raan, argp, f):
+    """Kernel: ``(r_BN_N, v_BN_N)`` of one elliptic orbit, ``[PN] = M3(argp) M1(i) M3(raan)``."""
+    p = a * (1.0 - e * e)
+    cf, sf = math.cos(f), math.sin(f)
+    rn = p / (1.0 + e * cf)
+    k = math.sqrt(mu / p)
+    PN = _matmul(_matmul(_Mi(argp, 2), _Mi(i, 0)), _Mi(raan, 2))
+    return _matTvec(PN, (rn * cf, rn * sf, 0.0)), _matTvec(PN, (k * -sf, k * (e + cf), 0.0))
+
+
+@jit
+def _batch_elements_to_rv(mu, a, e, i, raan, argp, f, r, v):
+    for n in range(a.shape[0]):
+        rn, vn = _elements_to_rv(mu, a[n], e[n], i[n], raan[n], argp[n], f[n])
+        _put(r[n], rn)
+        _put(v[n], vn)
+
+
+@jit
+def _orbit_from_uniforms(u, k, mu, body_radius, altitude_low, altitude_high, max_eccentricity):
+    """Kernel: the orbit of ``OrbitSampler`` from the six uniform numbers ``u[k:k+6]`` in [0, 1).
+
+    The arithmetic is that of ``Generator.uniform(low, high)``, ``low + (high - low) u``.
+    """
+    a = body_radius + (altitude_low + (altitude_high - altitude_low) * u[k])
+    e = 0.0 + max_eccentricity * u[k + 1]
+    incl = math.acos(-1.0 + 2.0 * u[k + 2])  # orbit normal uniform on the sphere
+    two_pi = 2.0 * math.pi
+    return _elements_to_rv(mu, a, e, incl, 0.0 + two_pi * u[k + 3], 0.0 + two_pi * u[k + 4], 0.0 + two_pi * u[k + 5])
 
 
 def kepler_propagate(r_BN_N: ArrayLike, v_BN_N: ArrayLike, mu: float, duration: float) -> tuple[Array, Array]:
@@ -198,15 +230,10 @@ def elements_to_rv(
         raise ValueError(f"a must be positive [m] (elliptic orbits only), got {arrs['a']!r}.")
     if np.any(e_ < 0.0) or np.any(e_ >= 1.0):
         raise ValueError(f"e must satisfy 0 <= e < 1 (elliptic orbits only), got {arrs['e']!r}.")
-    p = a_ * (1.0 - e_ * e_)
-    cf, sf = np.cos(f_), np.sin(f_)
-    rn = p / (1.0 + e_ * cf)
-    zero = np.zeros_like(f_)
-    r_P = np.stack([rn * cf, rn * sf, zero], axis=-1)
-    v_P = np.sqrt(mu / p)[..., None] * np.stack([-sf, e_ + cf, zero], axis=-1)
-    PN = Mi(argp_, 2) @ Mi(i_, 0) @ Mi(raan_, 2)
-    NP = np.swapaxes(PN, -1, -2)
-    return (NP @ r_P[..., None])[..., 0], (NP @ v_P[..., None])[..., 0]
+    flat = [np.ascontiguousarray(x.reshape(-1)) for x in (a_, e_, i_, raan_, argp_, f_)]
+    r, v = np.empty((flat[0].shape[0], 3)), np.empty((flat[0].shape[0], 3))
+    _batch_elements_to_rv(mu, *flat, r, v)
+    return r.reshape((*a_.shape, 3)), v.reshape((*a_.shape, 3))
 
 
 class OrbitSampler:
@@ -245,10 +272,15 @@ class OrbitSampler:
             )
         self.altitude_range, self.max_eccentricity = (lo, hi), e_max
 
+    #: how many uniform numbers one orbit takes
+    N_UNIFORMS = 6
+
+    @property
+    def constants(self) -> tuple[float, float, float, float, float]:
+        """``(mu, body_radius, altitude_low, altitude_high, max_eccentricity)`` as ``_orbit_from_uniforms`` takes them."""
+        return (self.mu, self.body_radius, *self.altitude_range, self.max_eccentricity)
+
     def sample(self, rng: np.random.Generator) -> tuple[Array, Array]:
-        """``(r_BN_N [m], v_BN_N [m/s])`` of one random orbit, drawn from ``rng``."""
-        a = self.body_radius + rng.uniform(*self.altitude_range)
-        e = rng.uniform(0.0, self.max_eccentricity)
-        incl = np.arccos(rng.uniform(-1.0, 1.0))  # orbit normal uniform on the sphere
-        raan, argp, f = rng.uniform(0.0, 2.0 * np.pi, 3)
-        return elements_to_rv(self.mu, a, e, incl, raan, argp, f)
+        """``(r_BN_N [m], v_BN_N [m/s])`` of one random orbit, drawn from ``rng`` (six uniform numbers)."""
+        r, v = _orbit_from_uniforms(rng.random(self.N_UNIFORMS), 0, *self.constants)
+        return np.array(r), np.array(v)

@@ -141,9 +141,6 @@ class OrbitAxisSpinCore(AttitudeCore):
         self.orbits = OrbitSampler(self.mu, R_EARTH, altitude_range, max_eccentricity)
         super().__init__(num_envs, **kwargs)
 
-    def _sample_orbit(self, rng: np.random.Generator) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        return self.orbits.sample(rng)
-
     def _task_config(self) -> list[float]:
         velocity = 1.0 if self.orbit_frame == "velocity" else 0.0
         return [velocity, float(self.spin.o_spin), float(self.spin.b_spin), self.spin.omega_spin]

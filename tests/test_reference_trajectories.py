@@ -4,7 +4,7 @@
 at commit bec034f (pure numpy kernels), before the kernels were compiled with numba: 400
 steps of each case with seeded random actions (clipping included) and autoresets. The
 float64 state, guidance message and reward must agree to 1e-12 (positions and
-velocities relatively), the float32 observations to 1e-6 (a few float32 ulps).
+velocities relative to their norms), the float32 observations to 1e-6 (a few float32 ulps).
 """
 
 import ast
@@ -53,5 +53,8 @@ def test_trajectory_matches_the_numpy_implementation(case):
     got = _replay(env_id, ast.literal_eval(str(DATA[f"{case}/kwargs"])))
     for key in ("sigma_BN", "omega_BN_B", "reward", "guidance"):
         np.testing.assert_allclose(got[key], DATA[f"{case}/{key}"], rtol=0, atol=1e-12, err_msg=f"{case}: {key}")
-    np.testing.assert_allclose(got["rv"], DATA[f"{case}/rv"], rtol=1e-12, atol=0, err_msg=f"{case}: r, v")
+    for k, name in ((slice(0, 3), "r_BN_N"), (slice(3, 6), "v_BN_N")):  # relative to |r|, |v|: components cross zero
+        ref = DATA[f"{case}/rv"][:, k]
+        error = np.linalg.norm(got["rv"][:, k] - ref, axis=1) / np.linalg.norm(ref, axis=1)
+        assert error.max() <= 1e-12, f"{case}: {name} differs by {error.max():.3g} relative"
     np.testing.assert_allclose(got["obs"], DATA[f"{case}/obs"], rtol=0, atol=1e-6, err_msg=f"{case}: observations")
