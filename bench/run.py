@@ -1,14 +1,23 @@
-"""Environment throughput benchmark: prints the figures, measured in one run on this machine.
+"""Performance benchmark: prints the figures, measured in one run on this machine.
 
-Run: ``python bench/run.py [--quick]``. Reports, as medians over repetitions:
+Run: ``python bench/run.py [--quick] [--no-basilisk] [--no-ppo]`` (``make bench``). Medians over
+repetitions throughout; timed unit tests are flaky on shared machines, so figures live here.
 
-1. single-env step cost [us] through the gymnasium API (``gym.make``, with its wrappers),
-   default settings (1 s control period, 10 RK4 steps of 0.1 s);
-2. single-env reset cost [us];
-3. native vector env throughput [env-steps/s] at N = 1, 64, 1024, 16384 and the
-   memory of the core's state per env at N = 16384 [bytes].
-
-Timed unit tests are flaky on shared machines; figures belong here.
+1. Single-env step cost [us] through the gymnasium API (``gym.make``, with its wrappers), default
+   settings (1 s control period, 10 RK4 steps of 0.1 s), and reset cost [us]; each in a fresh
+   subprocess pinned to CPU 0 and unpinned.
+2. The same work done by Basilisk (``bench/basilisk_step.py``: Spacecraft + ExtForceTorque + SimpleNav
+   + guidance + mrpFeedback, a torque written and the guidance read per 1 s step), pinned and
+   unpinned, and its ratio to item 1 under the same pinning.
+3. Native vector env throughput [env-steps/s] at N = 1, 64, 1024, 16384 over windows of one episode
+   (300 steps), so every sub-env's autoreset is included, and memory per env at N = 16384: the
+   core's arrays, and the peak of numpy allocations of making, resetting and stepping the env
+   (tracemalloc) divided by N.
+4. Stable-Baselines3 PPO training throughput (fps) on our envs and on Pendulum-v1 with the same PPO
+   settings, and the share of training time spent in the env (``bench/sb3_throughput.py``).
+5. Import and compile time: a fresh interpreter that imports ``envs``, makes both envs, resets and
+   steps them and a 256-env vector env (every kernel of a default run), with an empty numba cache
+   (cold) and with the cache it left (cached).
 """
 
 from __future__ import annotations
@@ -17,12 +26,26 @@ import argparse
 import os
 import platform
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
+import tracemalloc
+from pathlib import Path
 
-import gymnasium as gym
-import numpy as np
+REPO_ROOT = Path(__file__).resolve().parents[1]
+if str(REPO_ROOT) not in sys.path:
+    sys.path.insert(0, str(REPO_ROOT))
 
-import envs  # registers the ids
+import gymnasium as gym  # noqa: E402
+import numpy as np  # noqa: E402
+
+import envs  # noqa: E402  (registers the ids)
+from bench.basilisk_step import run_isolated  # noqa: E402
+
+SPIN, POINT = envs.ENV_IDS[:2]
+BASILISK_TASK = {SPIN: "orbit_axis_spin", POINT: "opnav_point"}
+EPISODE = 300  # steps of both ids
 
 
 def _median_time(fn, repeats: int, inner: int) -> float:
@@ -36,8 +59,8 @@ def _median_time(fn, repeats: int, inner: int) -> float:
     return statistics.median(samples)
 
 
-def single_env(env_id: str, repeats: int, inner: int) -> tuple[float, float]:
-    """(step [us], reset [us]) of a made env."""
+def single_env(env_id: str, repeats: int = 7, inner: int = 3000) -> list[float]:
+    """``[step us, reset us]`` of a made env (its wrappers included), autoresetting at truncation."""
     env = gym.make(env_id)
     env.reset(seed=0)
     action = np.full(3, 0.3, dtype=np.float32)
@@ -47,41 +70,125 @@ def single_env(env_id: str, repeats: int, inner: int) -> tuple[float, float]:
         if terminated or truncated:
             env.reset()
 
+    for _ in range(EPISODE):  # warm: compiled kernels loaded, caches filled
+        step()
     step_s = _median_time(step, repeats, inner)
-    reset_s = _median_time(lambda: env.reset(), repeats, max(1, inner // 4))
+    reset_s = _median_time(lambda: env.reset(), repeats, max(1, inner // 10))
     env.close()
-    return step_s * 1e6, reset_s * 1e6
+    return [step_s * 1e6, reset_s * 1e6]
 
 
-def vector_env(env_id: str, n: int, repeats: int, inner: int) -> tuple[float, int]:
-    """(env-steps/s, core state bytes per env) of the native vector env with ``n`` sub-envs."""
+def vector_env(env_id: str, n: int, repeats: int) -> tuple[float, float, float]:
+    """(env-steps/s over one-episode windows, core array bytes per env, peak numpy bytes per env) with ``n`` sub-envs."""
+    tracemalloc.start()
     venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point")
     venv.reset(seed=0)
     actions = np.full((n, 3), 0.3, dtype=np.float32)
-    step_s = _median_time(lambda: venv.step(actions), repeats, inner)
+    venv.step(actions)
+    samples = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(EPISODE):
+            venv.step(actions)
+        samples.append(n * EPISODE / (time.perf_counter() - t0))
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
     core = venv.unwrapped.core
-    state_bytes = sum(v.nbytes for v in vars(core).values() if isinstance(v, np.ndarray))
+    core_bytes = sum(a.nbytes for a in (core._x, core._p, core._keys, core._steps, core._obs))
     venv.close()
-    return n / step_s, state_bytes // n
+    return statistics.median(samples), core_bytes / n, peak / n
+
+
+_WARM_SCRIPT = """
+import time
+t0 = time.perf_counter()
+import gymnasium as gym, numpy as np, envs
+t_import = time.perf_counter() - t0
+for env_id in envs.ENV_IDS[:2]:
+    env = gym.make(env_id); env.reset(seed=0); env.step(np.zeros(3, dtype=np.float32))
+    venv = gym.make_vec(env_id, num_envs=256, vectorization_mode="vector_entry_point"); venv.reset(seed=0)
+    venv.step(np.zeros((256, 3), dtype=np.float32))
+print(t_import, time.perf_counter() - t0)
+"""
+
+
+def startup(cache_dir: str) -> tuple[float, float]:
+    """(import s, import + first reset/step of every default kernel s) in a fresh interpreter using ``cache_dir``."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(REPO_ROOT), env.get("PYTHONPATH", "")) if p)
+    out = subprocess.run([sys.executable, "-c", _WARM_SCRIPT], cwd=REPO_ROOT, env=env, capture_output=True, text=True, check=True)
+    t_import, t_total = (float(x) for x in out.stdout.split())
+    return t_import, t_total
+
+
+def _machine() -> str:
+    model = "unknown CPU"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    import numba
+
+    versions = f"Python {platform.python_version()}, numpy {np.__version__}, numba {numba.__version__}, gymnasium {gym.__version__}"
+    return f"{platform.machine()} {model}, {os.cpu_count()} cores; {versions}"
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Print the benchmark table."""
+    """Print the benchmark tables."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer repetitions (a smoke run, not for quoting)")
+    parser.add_argument("--no-basilisk", action="store_true", help="skip the Basilisk comparison (needs the bsk extra)")
+    parser.add_argument("--no-ppo", action="store_true", help="skip the PPO training throughput")
     args = parser.parse_args(argv)
-    repeats, inner = (3, 20) if args.quick else (7, 100)
-    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, numpy {np.__version__}")
-    print(f"medians over {repeats} repetitions\n")
-    print(f"{'env':32} {'step [us]':>10} {'reset [us]':>11}")
-    for env_id in envs.ENV_IDS[:2]:
-        step_us, reset_us = single_env(env_id, repeats, inner)
-        print(f"{env_id:32} {step_us:10.0f} {reset_us:11.0f}")
-    print(f"\n{'vector env':32} {'N':>6} {'env-steps/s':>12} {'bytes/env':>10}")
-    for env_id in envs.ENV_IDS[:2]:
+    repeats = 3 if args.quick else 7
+    inner = 300 if args.quick else 3000
+    print(f"machine: {_machine()}")
+    print(f"medians over {repeats} repetitions; command: python bench/run.py{' --quick' if args.quick else ''}\n")
+
+    print("## 1-2. Single env step (gym.make, wrappers included) and Basilisk doing the same work [us]\n")
+    print("| env | pinning | step | reset | Basilisk step | Basilisk / env |")
+    print("|---|---|---|---|---|---|")
+    for env_id in (SPIN, POINT):
+        for cpu, label in ((0, "CPU 0"), (None, "unpinned")):
+            step_us, reset_us = run_isolated("bench.run:single_env", [env_id, repeats, inner], cpu)
+            if args.no_basilisk:
+                bsk, ratio = "-", "-"
+            else:
+                b = run_isolated("bench.basilisk_step:basilisk_step_us", [BASILISK_TASK[env_id], 300, repeats], cpu)
+                bsk, ratio = f"{b:.0f}", f"{b / step_us:.0f}x"
+            print(f"| {env_id} | {label} | {step_us:.1f} | {reset_us:.1f} | {bsk} | {ratio} |", flush=True)
+
+    print("\n## 3. Native vector env, windows of one episode (autoresets included)\n")
+    print("| env | N | env-steps/s | core bytes/env | peak numpy bytes/env |")
+    print("|---|---|---|---|---|")
+    for env_id in (SPIN, POINT):
         for n in (1, 64, 1024, 16384):
-            rate, per_env = vector_env(env_id, n, repeats, max(2, inner // (1 + n // 256)))
-            print(f"{env_id:32} {n:6d} {rate:12.0f} {per_env:10d}")
+            rate, core_bytes, peak = vector_env(env_id, n, 3 if n >= 1024 or args.quick else repeats)
+            print(f"| {env_id} | {n} | {rate:,.0f} | {core_bytes:.0f} | {peak:.0f} |", flush=True)
+
+    if not args.no_ppo:
+        from bench.sb3_throughput import ppo_fps
+
+        print("\n## 4. Stable-Baselines3 PPO training throughput (same PPO settings, one torch thread)\n")
+        print("| env | fps | env share of training time | fps / Pendulum-v1 |")
+        print("|---|---|---|---|")
+        timesteps = 4096 if args.quick else 49_152
+        results = {env_id: ppo_fps(env_id, timesteps, 1 if args.quick else 3) for env_id in ("Pendulum-v1", SPIN, POINT)}
+        pendulum = results["Pendulum-v1"]["fps"]
+        for env_id, r in results.items():
+            print(f"| {env_id} | {r['fps']:.0f} | {100 * r['env_share']:.0f} % | {r['fps'] / pendulum:.2f} |", flush=True)
+
+    print("\n## 5. Import and compile time (fresh interpreter; every default kernel compiled or loaded) [s]\n")
+    print("| numba cache | import envs | import + first reset/step of both envs and a 256-env vector env |")
+    print("|---|---|---|")
+    with tempfile.TemporaryDirectory() as cache:
+        cold = startup(cache)
+        cached = [startup(cache) for _ in range(1 if args.quick else 3)]
+    print(f"| cold (empty) | {cold[0]:.2f} | {cold[1]:.2f} |")
+    print(f"| cached | {statistics.median(c[0] for c in cached):.2f} | {statistics.median(c[1] for c in cached):.2f} |")
 
 
 if __name__ == "__main__":

@@ -35,9 +35,10 @@ def test_eval_only_reproduces_the_published_metrics(folder, tmp_path):
     assert new["seeds"] == ref["seeds"]
     # The metrics were written by the numpy kernels; the compiled ones round differently (they
     # agree to 1e-12 per step, tests/test_reference_trajectories.py), and 300 closed-loop steps
-    # through a float32 policy amplify that round-off: measured 4e-9 relative on OpNavPoint returns.
+    # through a float32 policy amplify that round-off: measured up to 4e-9 relative on OpNavPoint
+    # returns and 4e-7 relative (6e-9 deg) on the agent's chattering final attitude error.
     for who in ("agent", "pd"):
         for metric in METRICS:
             np.testing.assert_allclose(
-                new[who]["per_seed"][metric], ref[who]["per_seed"][metric], rtol=1e-7, atol=1e-10, err_msg=f"{who} {metric}"
+                new[who]["per_seed"][metric], ref[who]["per_seed"][metric], rtol=1e-6, atol=1e-8, err_msg=f"{who} {metric}"
             )
