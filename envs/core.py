@@ -79,14 +79,18 @@ BLOCK = LANES
 
 _NOISE_DISTURBANCE = 1  # noise stream ids; tasks use 0 and >= 2
 
-# Columns of the state array: the spacecraft state, the last guidance message, reward and diagnostics.
+# Columns of the state array x (N, .): what carries over from one step to the next.
 SIGMA, OMEGA, R, V = 0, 3, 6, 9  # sigma_BN, omega_BN_B [rad/s], r_BN_N [m], v_BN_N [m/s]: 3 columns each
 TIME = 12  # [s]
-TORQUE, ACTION = 13, 16  # torque_B [N m], clipped action [-]: 3 columns each
-GUID = 19  # sigma_BR, omega_BR_B, omega_RN_B, domega_RN_B: 12 columns
-REWARD, R_ATT, R_RATE, R_CTRL = 31, 32, 33, 34  # reward and its three terms (positive costs)
-ATT_ERR_DEG, RATE_ERR, REF_VALID = 35, 36, 37  # principal angle of sigma_BR [deg], |omega_BR_B| [rad/s], 1.0 / 0.0
-TASK = 38  # first column of the task's own state
+TASK = 13  # first column of the task's own state
+
+# Rows of the output array y (., N), one row per quantity so that a batch's info entries are
+# contiguous copies: what the last step (or reset) produced.
+TORQUE, ACTION = 0, 3  # torque_B [N m], clipped action [-]: 3 rows each
+GUID = 6  # sigma_BR, omega_BR_B, omega_RN_B, domega_RN_B: 12 rows
+REWARD, R_ATT, R_RATE, R_CTRL = 18, 19, 20, 21  # reward and its three terms (positive costs)
+ATT_ERR_DEG, RATE_ERR, REF_VALID = 22, 23, 24  # principal angle of sigma_BR [deg], |omega_BR_B| [rad/s], 1.0 / 0.0
+OUT_TASK = 25  # first row of the task's own outputs
 
 # Columns of the parameter array: inertia [kg m^2] row-major, its inverse, torque limits [N m],
 # gyroscopic coefficients (envs.dynamics._gyroscopic_coefficients).
@@ -122,6 +126,17 @@ def _get33(a, n, k):
 
 
 @jit
+def _get3_rows(y, k, n):
+    """Rows ``k, k+1, k+2`` of column ``n`` as a tuple."""
+    return (y[k, n], y[k + 1, n], y[k + 2, n])
+
+
+@jit
+def _set3_rows(y, k, n, v):
+    y[k, n], y[k + 1, n], y[k + 2, n] = v[0], v[1], v[2]
+
+
+@jit
 def _const3(cfg, k):
     return (cfg[k], cfg[k + 1], cfg[k + 2])
 
@@ -136,9 +151,10 @@ def _actions_finite(actions):
 
 
 @jit
-def _advance_block(x, p, keys, steps, cfg, actions, start, stop):
-    """Spacecraft ``start..stop-1`` (at most ``LANES``): clip the actions and hold the torques over one
-    control period -- attitudes by RK4 (in lanes), orbits by Kepler -- and advance the time.
+def _advance_block(x, p, y, keys, steps, cfg, actions, start, stop):
+    """One control period of spacecraft ``start..stop-1`` (at most ``LANES``).
+
+    Clips the actions and holds the torques: attitudes by RK4 (in lanes), orbits by Kepler, then the time.
     """
     w = _new_lanes(stop - start)
     gg = cfg[C_GG] > 0.0
@@ -146,9 +162,9 @@ def _advance_block(x, p, keys, steps, cfg, actions, start, stop):
         n = start + lane
         for i in range(3):
             u = min(max(actions[n, i], -1.0), 1.0)
-            x[n, ACTION + i] = u
-            x[n, TORQUE + i] = u * p[n, P_MAX_TORQUE + i]
-        total = (x[n, TORQUE] + cfg[C_DIST], x[n, TORQUE + 1] + cfg[C_DIST + 1], x[n, TORQUE + 2] + cfg[C_DIST + 2])
+            y[ACTION + i, n] = u
+            y[TORQUE + i, n] = u * p[n, P_MAX_TORQUE + i]
+        total = (y[TORQUE, n] + cfg[C_DIST], y[TORQUE + 1, n] + cfg[C_DIST + 1], y[TORQUE + 2, n] + cfg[C_DIST + 2])
         if cfg[C_DIST_STD] > 0.0:
             z = noise._normal3(keys[n], steps[n], _NOISE_DISTURBANCE)
             std = cfg[C_DIST_STD]
@@ -178,28 +194,28 @@ def _advance_block(x, p, keys, steps, cfg, actions, start, stop):
 
 
 @jit
-def _set_guidance(x, n, g):
+def _set_guidance(y, n, g):
     """Store the guidance message ``g`` (four 3-tuples) of spacecraft ``n``."""
     for k in range(4):
-        _set3(x, n, GUID + 3 * k, g[k])
+        _set3_rows(y, GUID + 3 * k, n, g[k])
 
 
 @jit
-def _finish(x, n, cfg, obs):
-    """Observation entries 0-17, reward and diagnostics from the guidance message in ``x``."""
-    sigma_BR, omega_BR_B = _get3(x, n, GUID), _get3(x, n, GUID + 3)
-    omega_RN_B, domega_RN_B = _get3(x, n, GUID + 6), _get3(x, n, GUID + 9)
+def _finish(y, n, cfg, obs):
+    """Observation entries 0-17, reward and diagnostics from the guidance message in ``y``."""
+    sigma_BR, omega_BR_B = _get3_rows(y, GUID, n), _get3_rows(y, GUID + 3, n)
+    omega_RN_B, domega_RN_B = _get3_rows(y, GUID + 6, n), _get3_rows(y, GUID + 9, n)
     _encode_into(obs, n, sigma_BR, omega_BR_B, omega_RN_B, domega_RN_B, cfg[C_RATE_SCALE], cfg[C_ACCEL_SCALE], int(cfg[C_OBS_MODE]))
     angle = _mrp_principal_angle(sigma_BR)
     rate = _norm(omega_BR_B)
-    phi = angle if x[n, REF_VALID] > 0.0 else math.pi
-    u = _get3(x, n, ACTION)
-    x[n, R_ATT] = cfg[C_W_ATT] * (phi / math.pi) ** cfg[C_EXPONENT]
-    x[n, R_RATE] = cfg[C_W_RATE] * min(rate / cfg[C_RATE_SCALE], 1.0)
-    x[n, R_CTRL] = cfg[C_W_CTRL] * _dot(u, u) / 3.0
-    x[n, REWARD] = -(x[n, R_ATT] + x[n, R_RATE] + x[n, R_CTRL])
-    x[n, ATT_ERR_DEG] = angle * (180.0 / math.pi)
-    x[n, RATE_ERR] = rate
+    phi = angle if y[REF_VALID, n] > 0.0 else math.pi
+    u = _get3_rows(y, ACTION, n)
+    y[R_ATT, n] = cfg[C_W_ATT] * (phi / math.pi) ** cfg[C_EXPONENT]
+    y[R_RATE, n] = cfg[C_W_RATE] * min(rate / cfg[C_RATE_SCALE], 1.0)
+    y[R_CTRL, n] = cfg[C_W_CTRL] * _dot(u, u) / 3.0
+    y[REWARD, n] = -(y[R_ATT, n] + y[R_RATE, n] + y[R_CTRL, n])
+    y[ATT_ERR_DEG, n] = angle * (180.0 / math.pi)
+    y[RATE_ERR, n] = rate
 
 
 # Random numbers of one reset, per spacecraft, in the order drawn from its generator:
@@ -265,6 +281,8 @@ class AttitudeCore(ABC):
     extra_obs: int = 0
     #: number of task state columns after ``TASK`` in the state array.
     task_state_size: ClassVar[int] = 0
+    #: number of task output rows after ``OUT_TASK`` in the output array.
+    task_output_size: ClassVar[int] = 0
     #: the task's compiled ``(step_serial, step_parallel, reset)`` kernels, see ``envs.orbit_axis_spin_env``.
     kernels: ClassVar[tuple[Any, Any, Any]]
     #: the initial orbits; set by the task before ``AttitudeCore.__init__``.
@@ -329,6 +347,7 @@ class AttitudeCore(ABC):
 
         n = self.num_envs
         self._x = np.zeros((n, TASK + self.task_state_size))
+        self._y = np.zeros((OUT_TASK + self.task_output_size, n))
         self._p = np.zeros((n, PARAM_SIZE))
         self._p[:, :] = self._parameters(self.inertia_nominal, self.max_torque_nominal)
         self._keys = np.zeros(n, dtype=np.uint64)
@@ -358,15 +377,17 @@ class AttitudeCore(ABC):
     def _columns(self, start: int, width: int = 3) -> Array:
         return self._x[:, start : start + width]
 
-    sigma_BN = property(lambda self: self._columns(SIGMA), lambda self, v: self._columns(SIGMA).__setitem__(..., v), doc="MRPs [BN], (N, 3).")
+    sigma_BN = property(
+        lambda self: self._columns(SIGMA), lambda self, v: self._columns(SIGMA).__setitem__(..., v), doc="MRPs [BN], (N, 3)."
+    )
     omega_BN_B = property(
         lambda self: self._columns(OMEGA), lambda self, v: self._columns(OMEGA).__setitem__(..., v), doc="Body rates [rad/s], (N, 3)."
     )
     r_BN_N = property(lambda self: self._columns(R), lambda self, v: self._columns(R).__setitem__(..., v), doc="Positions [m], (N, 3).")
     v_BN_N = property(lambda self: self._columns(V), lambda self, v: self._columns(V).__setitem__(..., v), doc="Velocities [m/s], (N, 3).")
     time = property(lambda self: self._x[:, TIME], doc="Time since reset [s], (N,).")
-    torque_B = property(lambda self: self._columns(TORQUE), doc="Commanded torque of the last step [N m], (N, 3).")
-    action = property(lambda self: self._columns(ACTION), doc="Clipped action of the last step, (N, 3).")
+    torque_B = property(lambda self: self._y[TORQUE : TORQUE + 3].T, doc="Commanded torque of the last step [N m], (N, 3).")
+    action = property(lambda self: self._y[ACTION : ACTION + 3].T, doc="Clipped action of the last step, (N, 3).")
     step_count = property(lambda self: self._steps, doc="Steps since reset, (N,) int64.")
     noise_keys = property(lambda self: self._keys, doc="Per-spacecraft noise stream keys, (N,) uint64.")
     max_torque = property(lambda self: self._p[:, P_MAX_TORQUE : P_MAX_TORQUE + 3], doc="Per-axis torque limits [N m], (N, 3).")
@@ -379,18 +400,18 @@ class AttitudeCore(ABC):
     @property
     def reference_valid(self) -> NDArray[np.bool_]:
         """Where the guidance had a reference in the last step, (N,) bool."""
-        return self._x[:, REF_VALID] > 0.0
+        return self._y[REF_VALID] > 0.0
 
     @property
     def guid(self) -> AttGuidMsg:
         """The guidance message of the last step or reset (copies), fields (N, 3)."""
-        g = self._x[:, GUID : GUID + 12].copy()
+        g = self._y[GUID : GUID + 12].T.copy()
         return AttGuidMsg._trusted(g[:, 0:3], g[:, 3:6], g[:, 6:9], g[:, 9:12])
 
     @property
     def reward_terms(self) -> dict[str, Array]:
         """The three (positive) cost terms of the last reward, (N,) each."""
-        return {"attitude": self._x[:, R_ATT].copy(), "rate": self._x[:, R_RATE].copy(), "control": self._x[:, R_CTRL].copy()}
+        return {"attitude": self._y[R_ATT].copy(), "rate": self._y[R_RATE].copy(), "control": self._y[R_CTRL].copy()}
 
     # ------------------------------------------------------------------ reset/step
     def reset(self, mask: NDArray[np.bool_], rngs: Sequence[np.random.Generator], options: Mapping[str, Any] | None = None) -> None:
@@ -413,7 +434,15 @@ class AttitudeCore(ABC):
             self._keys[i] = noise.new_keys(rng)
         m = np.ascontiguousarray(mask, dtype=np.bool_)
         _initial_states(
-            m, normals, uniforms, x, self._p, self.max_initial_rate, self.orbits.constants, self.max_torque_nominal, self.max_torque_randomization
+            m,
+            normals,
+            uniforms,
+            x,
+            self._p,
+            self.max_initial_rate,
+            self.orbits.constants,
+            self.max_torque_nominal,
+            self.max_torque_randomization,
         )
         if self.inertia_randomization > 0.0:
             for i in idx:
@@ -426,7 +455,7 @@ class AttitudeCore(ABC):
                 x[idx, column : column + 3] = value if value.ndim == 1 else value[idx]
         if idx.size:
             x[idx, SIGMA : SIGMA + 3] = mrp_shadow(x[idx, SIGMA : SIGMA + 3])
-        self.kernels[2](m, x, self._p, self._keys, self._steps, self._cfg, self._obs)
+        self.kernels[2](m, x, self._p, self._y, self._keys, self._steps, self._cfg, self._obs)
 
     def step(self, action: ArrayLike) -> tuple[Array, NDArray[np.bool_]]:
         """Apply normalised torques ``action`` (N, 3) for one control period; return (reward, terminated)."""
@@ -435,9 +464,9 @@ class AttitudeCore(ABC):
             raise ValueError(f"action must have shape ({self.num_envs}, 3), got {a.shape}.")
         if not a.flags.c_contiguous:
             a = np.ascontiguousarray(a)
-        if not self._step_kernel(self._x, self._p, self._keys, self._steps, self._cfg, a, self._obs):
+        if not self._step_kernel(self._x, self._p, self._y, self._keys, self._steps, self._cfg, a, self._obs):
             raise ValueError("action contains NaN or infinite values; actions must be finite numbers in [-1, 1].")
-        return self._x[:, REWARD].copy(), np.zeros(self.num_envs, dtype=bool)
+        return self._y[REWARD].copy(), np.zeros(self.num_envs, dtype=bool)
 
     # ------------------------------------------------------------ observation etc.
     @property
@@ -451,32 +480,31 @@ class AttitudeCore(ABC):
 
     def info(self, index: int | None = None) -> dict[str, Any]:
         """Per-spacecraft diagnostics: arrays with leading dimension N, or the values of spacecraft ``index``."""
+        y = self._y
         if index is not None:  # the single env's hot path: one list of floats, two small arrays
-            row = self._x[index]
-            v = row.tolist()
-            g = row[GUID : GUID + 12].copy()
+            v = y[:, index].tolist()
+            g = np.array(v[GUID : GUID + 12])
             return {
                 "attitude_error_deg": v[ATT_ERR_DEG],
                 "rate_error": v[RATE_ERR],
-                "torque_B": row[TORQUE : TORQUE + 3].copy(),
-                "time": v[TIME],
+                "torque_B": np.array(v[TORQUE : TORQUE + 3]),
+                "time": self._x[index, TIME].item(),
                 "reference_valid": v[REF_VALID] > 0.0,
                 "guidance": AttGuidMsg._trusted(g[0:3], g[3:6], g[6:9], g[9:12]),
                 "reward_attitude": v[R_ATT],
                 "reward_rate": v[R_RATE],
                 "reward_control": v[R_CTRL],
             }
-        x = self._x
         return {
-            "attitude_error_deg": x[:, ATT_ERR_DEG].copy(),
-            "rate_error": x[:, RATE_ERR].copy(),
-            "torque_B": self.torque_B.copy(),
-            "time": x[:, TIME].copy(),
-            "reference_valid": self.reference_valid,
+            "attitude_error_deg": y[ATT_ERR_DEG].copy(),
+            "rate_error": y[RATE_ERR].copy(),
+            "torque_B": y[TORQUE : TORQUE + 3].T.copy(),
+            "time": self._x[:, TIME].copy(),
+            "reference_valid": y[REF_VALID] > 0.0,
             "guidance": self.guid,
-            "reward_attitude": x[:, R_ATT].copy(),
-            "reward_rate": x[:, R_RATE].copy(),
-            "reward_control": x[:, R_CTRL].copy(),
+            "reward_attitude": y[R_ATT].copy(),
+            "reward_rate": y[R_RATE].copy(),
+            "reward_control": y[R_CTRL].copy(),
         }
 
     @property
@@ -528,31 +556,30 @@ class AttitudeCore(ABC):
 
     def render_state(self, i: int) -> dict[str, Any]:
         """What a renderer draws for spacecraft ``i``: frames, pointing axis and target, errors."""
-        x = self._x[i]
+        x, y = self._x[i], self._y[:, i]
         BN = mrp_to_dcm(x[SIGMA : SIGMA + 3])
-        BR = mrp_to_dcm(x[GUID : GUID + 3])
+        BR = mrp_to_dcm(y[GUID : GUID + 3])
         axis_B, target_N = self._pointing(i)
         return {
             "BN": BN,
             "RN": BR.T @ BN,
             "axis_N": BN.T @ axis_B,
             "target_N": target_N,
-            "attitude_error_deg": float(x[ATT_ERR_DEG]),
-            "rate_error": float(x[RATE_ERR]),
-            "torque_B": x[TORQUE : TORQUE + 3].copy(),
+            "attitude_error_deg": float(y[ATT_ERR_DEG]),
+            "rate_error": float(y[RATE_ERR]),
+            "torque_B": y[TORQUE : TORQUE + 3].copy(),
             "max_torque": self._p[i, P_MAX_TORQUE : P_MAX_TORQUE + 3].copy(),
             "time": float(x[TIME]),
-            "reference_valid": bool(x[REF_VALID] > 0.0),
+            "reference_valid": bool(y[REF_VALID] > 0.0),
         }
 
 
 # ---------------------------------------------------------- batch loops of the tasks
 @jit
-def _reset_common(x, steps, n):
+def _reset_common(x, y, steps, n):
     """Zero time, step count, torque and action of spacecraft ``n`` at reset."""
     x[n, TIME] = 0.0
     steps[n] = 0
     for i in range(3):
-        x[n, TORQUE + i] = 0.0
-        x[n, ACTION + i] = 0.0
-
+        y[TORQUE + i, n] = 0.0
+        y[ACTION + i, n] = 0.0

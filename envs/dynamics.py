@@ -225,8 +225,12 @@ def _rk4_update(w, h6, lanes):
     """``x + h/6 (k1 + 2 k2 + 2 k3 + k4)`` of every lane, then the MRP switch."""
     k = L_K
     for lane in range(len(lanes)):
-        sigma = _rk4_combine(_lane3(w, L_SIGMA, lane), h6, _lane3(w, k, lane), _lane3(w, k + 6, lane), _lane3(w, k + 12, lane), _lane3(w, k + 18, lane))
-        omega = _rk4_combine(_lane3(w, L_OMEGA, lane), h6, _lane3(w, k + 3, lane), _lane3(w, k + 9, lane), _lane3(w, k + 15, lane), _lane3(w, k + 21, lane))
+        sigma = _rk4_combine(
+            _lane3(w, L_SIGMA, lane), h6, _lane3(w, k, lane), _lane3(w, k + 6, lane), _lane3(w, k + 12, lane), _lane3(w, k + 18, lane)
+        )
+        omega = _rk4_combine(
+            _lane3(w, L_OMEGA, lane), h6, _lane3(w, k + 3, lane), _lane3(w, k + 9, lane), _lane3(w, k + 15, lane), _lane3(w, k + 21, lane)
+        )
         _set_lane3(w, L_SIGMA, lane, _mrp_shadow(sigma))
         _set_lane3(w, L_OMEGA, lane, omega)
 

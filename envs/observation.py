@@ -73,7 +73,9 @@ def _encode_into(out, n, sigma_BR, omega_BR_B, omega_RN_B, domega_RN_B, rate_sca
 @jit
 def _batch_encode(sigma_BR, omega_BR_B, omega_RN_B, domega_RN_B, rate_scale, accel_scale, mode, out):
     for n in range(out.shape[0]):
-        _encode_into(out, n, _vec(sigma_BR[n]), _vec(omega_BR_B[n]), _vec(omega_RN_B[n]), _vec(domega_RN_B[n]), rate_scale, accel_scale, mode)
+        _encode_into(
+            out, n, _vec(sigma_BR[n]), _vec(omega_BR_B[n]), _vec(omega_RN_B[n]), _vec(domega_RN_B[n]), rate_scale, accel_scale, mode
+        )
 
 
 @dataclass(frozen=True)

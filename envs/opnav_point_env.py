@@ -15,6 +15,7 @@ from envs.core import (
     BLOCK,
     CFG_TASK,
     OMEGA,
+    OUT_TASK,
     REF_VALID,
     SIGMA,
     TASK,
@@ -43,7 +44,8 @@ R_MARS = 3396.19e3  # [m]
 _NOISE_HEADING = 0  # noise stream id
 
 
-HEADING_VALID, HELD_N, HELD_TIME = TASK, TASK + 1, TASK + 4  # state columns
+HELD_N, HELD_TIME = TASK, TASK + 3  # state columns: held heading in N [m], its time [s]
+HEADING_VALID = OUT_TASK  # output row: the camera measured the planet this step (1.0 / 0.0)
 # constants: camera axis h_c in B (3), 180 deg eigen-axis (3), small angle [rad], search rate [rad/s] (3),
 # spin rate [rad/s], min unit mag, time out [s], [CB] (9), camera axis in C (3), half FOV [rad], heading noise [rad], obs index
 K_H_C, K_E_180, K_SMALL, K_SEARCH, K_SPIN, K_MIN_MAG, K_TIME_OUT = (CFG_TASK + k for k in (0, 3, 6, 7, 10, 11, 12))
@@ -77,7 +79,7 @@ def _camera_dcm(cfg):
 
 
 @jit
-def _guidance(x, n, cfg, key, step):
+def _guidance(x, y, n, cfg, key, step):
     """Camera measurement -> opNavPoint (with the heading hold when ``time_out > 0``), into ``x``."""
     h_C, in_view, BN = _measure_heading(x, n, cfg, key, step)
     h_B = _matTvec(_camera_dcm(cfg), h_C)
@@ -96,58 +98,58 @@ def _guidance(x, n, cfg, key, step):
         _const3(cfg, K_SEARCH),
         cfg[K_SPIN],
     )
-    _set_guidance(x, n, g)
-    x[n, REF_VALID] = 1.0 if available else 0.0
-    x[n, HEADING_VALID] = 1.0 if in_view else 0.0
+    _set_guidance(y, n, g)
+    y[REF_VALID, n] = 1.0 if available else 0.0
+    y[HEADING_VALID, n] = 1.0 if in_view else 0.0
 
 
 @jit
-def _finish_opnav(x, n, cfg, obs):
-    _finish(x, n, cfg, obs)
-    obs[n, int(cfg[K_OBS_FLAG])] = x[n, REF_VALID]
+def _finish_opnav(y, n, cfg, obs):
+    _finish(y, n, cfg, obs)
+    obs[n, int(cfg[K_OBS_FLAG])] = y[REF_VALID, n]
 
 
 @jit
-def _step_block(x, p, keys, steps, cfg, actions, obs, start, stop):
+def _step_block(x, p, y, keys, steps, cfg, actions, obs, start, stop):
     """Spacecraft ``start`` to ``stop - 1``, one phase at a time (smaller compiled loops run faster)."""
-    _advance_block(x, p, keys, steps, cfg, actions, start, stop)
+    _advance_block(x, p, y, keys, steps, cfg, actions, start, stop)
     for n in range(start, stop):
         steps[n] += 1
-        _guidance(x, n, cfg, keys[n], steps[n])
+        _guidance(x, y, n, cfg, keys[n], steps[n])
     for n in range(start, stop):
-        _finish_opnav(x, n, cfg, obs)
+        _finish_opnav(y, n, cfg, obs)
 
 
 @jit
-def _step_serial(x, p, keys, steps, cfg, actions, obs):
+def _step_serial(x, p, y, keys, steps, cfg, actions, obs):
     """One env step of every spacecraft; False (and nothing done) if an action is not finite."""
     if not _actions_finite(actions):
         return False
     for start in range(0, x.shape[0], BLOCK):
-        _step_block(x, p, keys, steps, cfg, actions, obs, start, min(start + BLOCK, x.shape[0]))
+        _step_block(x, p, y, keys, steps, cfg, actions, obs, start, min(start + BLOCK, x.shape[0]))
     return True
 
 
 @jit_parallel
-def _step_parallel(x, p, keys, steps, cfg, actions, obs):
+def _step_parallel(x, p, y, keys, steps, cfg, actions, obs):
     """``_step_serial`` on all cores, a block of spacecraft at a time."""
     if not _actions_finite(actions):
         return False
     n_blocks = (x.shape[0] + BLOCK - 1) // BLOCK
     for b in numba.prange(n_blocks):
-        _step_block(x, p, keys, steps, cfg, actions, obs, b * BLOCK, min((b + 1) * BLOCK, x.shape[0]))
+        _step_block(x, p, y, keys, steps, cfg, actions, obs, b * BLOCK, min((b + 1) * BLOCK, x.shape[0]))
     return True
 
 
 @jit
-def _reset(mask, x, p, keys, steps, cfg, obs):
+def _reset(mask, x, p, y, keys, steps, cfg, obs):
     """Forget the held heading and evaluate the guidance of the masked spacecraft."""
     for n in range(x.shape[0]):
         if mask[n]:
-            _reset_common(x, steps, n)
+            _reset_common(x, y, steps, n)
             x[n, HELD_TIME] = -math.inf
-            _guidance(x, n, cfg, keys[n], 0)
-            _finish_opnav(x, n, cfg, obs)
+            _guidance(x, y, n, cfg, keys[n], 0)
+            _finish_opnav(y, n, cfg, obs)
 
 
 @jit
@@ -178,7 +180,8 @@ class OpNavPointCore(AttitudeCore):
 
     mu = MU_MARS
     extra_obs = 1
-    task_state_size = 5  # heading measured (1.0 / 0.0), held heading in N [m] (3), its time [s]
+    task_state_size = 4
+    task_output_size = 1
     kernels = (_step_serial, _step_parallel, _reset)
 
     def __init__(
@@ -240,7 +243,7 @@ class OpNavPointCore(AttitudeCore):
     @property
     def heading_valid(self) -> NDArray[np.bool_]:
         """Where the camera measured the planet in the last step, (N,) bool."""
-        return self._x[:, HEADING_VALID] > 0.0
+        return self._y[HEADING_VALID] > 0.0
 
     def measure_heading(self) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
         """Camera measurement now: heading to the planet centre in C components [m], and whether it is in view."""
@@ -251,7 +254,7 @@ class OpNavPointCore(AttitudeCore):
     def info(self, index: int | None = None) -> dict[str, Any]:
         """Core diagnostics plus ``heading_valid`` (the planet was measured this step)."""
         info = super().info(index)
-        info["heading_valid"] = self.heading_valid if index is None else bool(self._x[index, HEADING_VALID] > 0.0)
+        info["heading_valid"] = self.heading_valid if index is None else bool(self._y[HEADING_VALID, index] > 0.0)
         return info
 
     def _pointing(self, i: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

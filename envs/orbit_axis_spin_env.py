@@ -53,57 +53,57 @@ def _orbit_reference(x, n, cfg):
 
 
 @jit
-def _guidance(x, n, cfg, dt):
+def _guidance(x, y, n, cfg, dt):
     """Orbit frame -> orbitAxisSpin (spin angle advanced by ``dt`` [s]) -> tracking error, into ``x``."""
     sigma_R0N, omega_R0N_N, domega_R0N_N = _orbit_reference(x, n, cfg)
     x[n, PHI] = x[n, PHI] + cfg[K_OMEGA_SPIN] * dt
     ref = _spun_reference(sigma_R0N, omega_R0N_N, domega_R0N_N, x[n, PHI], int(cfg[K_O_SPIN]), int(cfg[K_B_SPIN]), cfg[K_OMEGA_SPIN])
-    _set_guidance(x, n, _tracking_error(_get3(x, n, SIGMA), _get3(x, n, OMEGA), ref[0], ref[1], ref[2]))
-    x[n, REF_VALID] = 1.0
+    _set_guidance(y, n, _tracking_error(_get3(x, n, SIGMA), _get3(x, n, OMEGA), ref[0], ref[1], ref[2]))
+    y[REF_VALID, n] = 1.0
 
 
 @jit
-def _step_block(x, p, keys, steps, cfg, actions, obs, start, stop):
+def _step_block(x, p, y, keys, steps, cfg, actions, obs, start, stop):
     """Spacecraft ``start`` to ``stop - 1``, one phase at a time (smaller compiled loops run faster)."""
-    _advance_block(x, p, keys, steps, cfg, actions, start, stop)
+    _advance_block(x, p, y, keys, steps, cfg, actions, start, stop)
     for n in range(start, stop):
         steps[n] += 1
-        _guidance(x, n, cfg, cfg[C_PERIOD])
+        _guidance(x, y, n, cfg, cfg[C_PERIOD])
     for n in range(start, stop):
-        _finish(x, n, cfg, obs)
+        _finish(y, n, cfg, obs)
 
 
 @jit
-def _step_serial(x, p, keys, steps, cfg, actions, obs):
+def _step_serial(x, p, y, keys, steps, cfg, actions, obs):
     """One env step of every spacecraft; False (and nothing done) if an action is not finite."""
     if not _actions_finite(actions):
         return False
     for start in range(0, x.shape[0], BLOCK):
-        _step_block(x, p, keys, steps, cfg, actions, obs, start, min(start + BLOCK, x.shape[0]))
+        _step_block(x, p, y, keys, steps, cfg, actions, obs, start, min(start + BLOCK, x.shape[0]))
     return True
 
 
 @jit_parallel
-def _step_parallel(x, p, keys, steps, cfg, actions, obs):
+def _step_parallel(x, p, y, keys, steps, cfg, actions, obs):
     """``_step_serial`` on all cores, a block of spacecraft at a time."""
     if not _actions_finite(actions):
         return False
     n_blocks = (x.shape[0] + BLOCK - 1) // BLOCK
     for b in numba.prange(n_blocks):
-        _step_block(x, p, keys, steps, cfg, actions, obs, b * BLOCK, min((b + 1) * BLOCK, x.shape[0]))
+        _step_block(x, p, y, keys, steps, cfg, actions, obs, b * BLOCK, min((b + 1) * BLOCK, x.shape[0]))
     return True
 
 
 @jit
-def _reset(mask, x, p, keys, steps, cfg, obs):
+def _reset(mask, x, p, y, keys, steps, cfg, obs):
     """Initialise the spin angle the short way and evaluate the guidance of the masked spacecraft."""
     for n in range(x.shape[0]):
         if mask[n]:
-            _reset_common(x, steps, n)
+            _reset_common(x, y, steps, n)
             sigma_R0N = _orbit_reference(x, n, cfg)[0]
             x[n, PHI] = _initial_spin_angle(_get3(x, n, SIGMA), sigma_R0N, int(cfg[K_O_SPIN]), int(cfg[K_B_SPIN]))
-            _guidance(x, n, cfg, 0.0)
-            _finish(x, n, cfg, obs)
+            _guidance(x, y, n, cfg, 0.0)
+            _finish(y, n, cfg, obs)
 
 
 class OrbitAxisSpinCore(AttitudeCore):

@@ -78,6 +78,7 @@ Array = NDArray[np.float64]
 def _vec3(a: Array) -> tuple[float, float, float]:
     return (float(a[0]), float(a[1]), float(a[2]))
 
+
 # |h_c x b_1| below this selects b_2 for the 180 deg eigen-axis (Basilisk's value).
 _E180_SWITCH = 0.1
 

@@ -1,12 +1,25 @@
 """Record reference trajectories with the pre-numba implementation (commit bec034f)."""
+
 import gymnasium as gym
 import numpy as np
 
 out = {}
 cases = {
     "spin_default": ("AttitudeGym/OrbitAxisSpin-v0", {}),
-    "spin_velocity_gg": ("AttitudeGym/OrbitAxisSpin-v0", {"orbit_frame": "velocity", "o_spin": 1, "b_spin": 0, "gravity_gradient": True,
-                          "disturbance_torque_std": 1e-3, "inertia_randomization": 0.1, "max_torque_randomization": 0.2, "max_eccentricity": 0.05, "altitude_range": (2000e3, 4000e3)}),
+    "spin_velocity_gg": (
+        "AttitudeGym/OrbitAxisSpin-v0",
+        {
+            "orbit_frame": "velocity",
+            "o_spin": 1,
+            "b_spin": 0,
+            "gravity_gradient": True,
+            "disturbance_torque_std": 1e-3,
+            "inertia_randomization": 0.1,
+            "max_torque_randomization": 0.2,
+            "max_eccentricity": 0.05,
+            "altitude_range": (2000e3, 4000e3),
+        },
+    ),
     "opnav_default": ("AttitudeGym/OpNavPoint-v0", {}),
     "opnav_search_hold": ("AttitudeGym/OpNavSearch-v0", {"time_out": 5.0, "opnav_axis_spin_rate": 0.01, "sigma_CB": (0.1, -0.2, 0.3)}),
 }
@@ -19,8 +32,12 @@ for name, (env_id, kw) in cases.items():
         a = rng.uniform(-1.2, 1.2, 3) if t % 50 < 25 else np.zeros(3)
         obs, r, term, trunc, info = env.step(a)
         core = env.unwrapped.core
-        O.append(obs); R.append(r); S.append(core.sigma_BN[0].copy()); W.append(core.omega_BN_B[0].copy())
-        g = info['guidance']; G.append(np.concatenate([g.sigma_BR, g.omega_BR_B, g.omega_RN_B, g.domega_RN_B]))
+        O.append(obs)
+        R.append(r)
+        S.append(core.sigma_BN[0].copy())
+        W.append(core.omega_BN_B[0].copy())
+        g = info["guidance"]
+        G.append(np.concatenate([g.sigma_BR, g.omega_BR_B, g.omega_RN_B, g.domega_RN_B]))
         RV.append(np.concatenate([core.r_BN_N[0], core.v_BN_N[0]]))
         if term or trunc:
             obs, info = env.reset()
