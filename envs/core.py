@@ -405,8 +405,8 @@ class AttitudeCore(ABC):
     @property
     def guid(self) -> AttGuidMsg:
         """The guidance message of the last step or reset (copies), fields (N, 3)."""
-        g = self._y[GUID : GUID + 12].T.copy()
-        return AttGuidMsg._trusted(g[:, 0:3], g[:, 3:6], g[:, 6:9], g[:, 9:12])
+        g = self._y[GUID : GUID + 12].copy()  # contiguous rows; the fields are (N, 3) views of them
+        return AttGuidMsg._trusted(g[0:3].T, g[3:6].T, g[6:9].T, g[9:12].T)
 
     @property
     def reward_terms(self) -> dict[str, Array]:
@@ -498,7 +498,7 @@ class AttitudeCore(ABC):
         return {
             "attitude_error_deg": y[ATT_ERR_DEG].copy(),
             "rate_error": y[RATE_ERR].copy(),
-            "torque_B": y[TORQUE : TORQUE + 3].T.copy(),
+            "torque_B": y[TORQUE : TORQUE + 3].copy().T,
             "time": self._x[:, TIME].copy(),
             "reference_valid": y[REF_VALID] > 0.0,
             "guidance": self.guid,

@@ -47,24 +47,37 @@ def _uniform(base, j):
 
 
 @jit
+def _draw_base(key, counter, stream):
+    return _splitmix64(key ^ _splitmix64(np.uint64(counter) * _STREAMS + np.uint64(stream)))
+
+
+@jit
+def _box_muller(base, k, p):
+    """Pair ``k`` of a draw of ``2 p`` uniforms: ``sqrt(-2 ln u_k) (cos, sin)(2 pi u_{p+k})``."""
+    radius = math.sqrt(-2.0 * math.log(_uniform(base, k)))
+    angle = 2.0 * math.pi * _uniform(base, p + k)
+    return radius * math.cos(angle), radius * math.sin(angle)
+
+
+@jit
 def _normal(key, counter, stream, j, dim):
     """Standard normal number ``j`` of ``dim``, a pure function of ``(key, counter, stream)``.
 
     Box-Muller on uniform pairs ``(u_k, u_{p + k})``, ``p = ceil(dim / 2)``: number ``k < p``
-    is ``sqrt(-2 ln u_k) cos(2 pi u_{p+k})``, number ``p + k`` the matching sine.
+    is the cosine of pair ``k``, number ``p + k`` its sine.
     """
-    base = _splitmix64(key ^ _splitmix64(np.uint64(counter) * _STREAMS + np.uint64(stream)))
     p = (dim + 1) // 2
-    k = j if j < p else j - p
-    radius = math.sqrt(-2.0 * math.log(_uniform(base, k)))
-    angle = 2.0 * math.pi * _uniform(base, p + k)
-    return radius * math.cos(angle) if j < p else radius * math.sin(angle)
+    c, s = _box_muller(_draw_base(key, counter, stream), j if j < p else j - p, p)
+    return c if j < p else s
 
 
 @jit
 def _normal3(key, counter, stream):
-    """Three standard normal numbers as a tuple."""
-    return (_normal(key, counter, stream, 0, 3), _normal(key, counter, stream, 1, 3), _normal(key, counter, stream, 2, 3))
+    """The three standard normal numbers of ``_normal(..., j, 3)``, j = 0, 1, 2, from two pairs."""
+    base = _draw_base(key, counter, stream)
+    c0, s0 = _box_muller(base, 0, 2)
+    c1, _ = _box_muller(base, 1, 2)
+    return (c0, c1, s0)
 
 
 @jit

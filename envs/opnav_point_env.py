@@ -47,9 +47,9 @@ _NOISE_HEADING = 0  # noise stream id
 HELD_N, HELD_TIME = TASK, TASK + 3  # state columns: held heading in N [m], its time [s]
 HEADING_VALID = OUT_TASK  # output row: the camera measured the planet this step (1.0 / 0.0)
 # constants: camera axis h_c in B (3), 180 deg eigen-axis (3), small angle [rad], search rate [rad/s] (3),
-# spin rate [rad/s], min unit mag, time out [s], [CB] (9), camera axis in C (3), half FOV [rad], heading noise [rad], obs index
+# spin rate [rad/s], min unit mag, time out [s], [CB] (9), camera axis in C (3), cos(FOV / 2), heading noise [rad], obs index
 K_H_C, K_E_180, K_SMALL, K_SEARCH, K_SPIN, K_MIN_MAG, K_TIME_OUT = (CFG_TASK + k for k in (0, 3, 6, 7, 10, 11, 12))
-K_CB, K_AXIS_C, K_HALF_FOV, K_NOISE, K_OBS_FLAG = (CFG_TASK + k for k in (13, 22, 25, 26, 27))
+K_CB, K_AXIS_C, K_COS_HALF_FOV, K_NOISE, K_OBS_FLAG = (CFG_TASK + k for k in (13, 22, 25, 26, 27))
 
 
 @jit
@@ -68,7 +68,7 @@ def _measure_heading(x, n, cfg, key, step):
         u = (u[0] + sd * z[0], u[1] + sd * z[1], u[2] + sd * z[2])
         un = _norm(u)
         u = (u[0] / un, u[1] / un, u[2] / un)
-    in_view = math.acos(min(max(_dot(u, _const3(cfg, K_AXIS_C)), -1.0), 1.0)) <= cfg[K_HALF_FOV]
+    in_view = _dot(u, _const3(cfg, K_AXIS_C)) >= cfg[K_COS_HALF_FOV]  # angle <= half the field of view
     return _scale(dist, u), in_view, BN
 
 
@@ -235,7 +235,7 @@ class OpNavPointCore(AttitudeCore):
             nav.time_out,
             *nav.CB.ravel().tolist(),
             *self.camera_axis_C.tolist(),
-            self.half_fov,
+            -1.0 if self.half_fov >= np.pi else float(np.cos(self.half_fov)),
             self.heading_noise,
             float(self.obs_scaling.size),
         ]
