@@ -12,7 +12,7 @@ repetitions throughout; timed unit tests are flaky on shared machines, so figure
 3. Native vector env throughput [env-steps/s] at N = 1, 64, 1024, 16384 over windows of one episode
    (300 steps), so every sub-env's autoreset is included, and memory per env at N = 16384: the
    core's arrays, and the peak of numpy allocations of making, resetting and stepping the env
-   (tracemalloc) divided by N.
+   (tracemalloc, in a separate untimed pass) divided by N.
 4. Stable-Baselines3 PPO training throughput (fps) on our envs and on Pendulum-v1 with the same PPO
    settings, and the share of training time spent in the env (``bench/sb3_throughput.py``).
 5. Import and compile time: a fresh interpreter that imports ``envs``, makes both envs, resets and
@@ -78,9 +78,8 @@ def single_env(env_id: str, repeats: int = 7, inner: int = 3000) -> list[float]:
     return [step_s * 1e6, reset_s * 1e6]
 
 
-def vector_env(env_id: str, n: int, repeats: int) -> tuple[float, float, float]:
-    """(env-steps/s over one-episode windows, core array bytes per env, peak numpy bytes per env) with ``n`` sub-envs."""
-    tracemalloc.start()
+def vector_env(env_id: str, n: int, repeats: int) -> float:
+    """Env-steps/s of the native vector env with ``n`` sub-envs, over windows of one episode (autoresets included)."""
     venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point")
     venv.reset(seed=0)
     actions = np.full((n, 3), 0.3, dtype=np.float32)
@@ -91,12 +90,25 @@ def vector_env(env_id: str, n: int, repeats: int) -> tuple[float, float, float]:
         for _ in range(EPISODE):
             venv.step(actions)
         samples.append(n * EPISODE / (time.perf_counter() - t0))
+    venv.close()
+    return statistics.median(samples)
+
+
+def vector_env_memory(env_id: str, n: int) -> tuple[float, float]:
+    """(core array bytes per env, peak numpy bytes per env of making, resetting and stepping it 10 times)."""
+    gym.make_vec(env_id, num_envs=1, vectorization_mode="vector_entry_point").reset(seed=0)  # kernels loaded first
+    tracemalloc.start()
+    venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point")
+    venv.reset(seed=0)
+    actions = np.full((n, 3), 0.3, dtype=np.float32)
+    for _ in range(10):
+        venv.step(actions)
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
     core = venv.unwrapped.core
-    core_bytes = sum(a.nbytes for a in (core._x, core._p, core._keys, core._steps, core._obs))
+    core_bytes = sum(a.nbytes for a in (core._x, core._p, core._y, core._keys, core._steps, core._obs))
     venv.close()
-    return statistics.median(samples), core_bytes / n, peak / n
+    return core_bytes / n, peak / n
 
 
 _WARM_SCRIPT = """
@@ -162,12 +174,13 @@ def main(argv: list[str] | None = None) -> None:
             print(f"| {env_id} | {label} | {step_us:.1f} | {reset_us:.1f} | {bsk} | {ratio} |", flush=True)
 
     print("\n## 3. Native vector env, windows of one episode (autoresets included)\n")
-    print("| env | N | env-steps/s | core bytes/env | peak numpy bytes/env |")
-    print("|---|---|---|---|---|")
+    print("| env | N = 1 | N = 64 | N = 1024 | N = 16384 | bytes/env at 16384: core arrays, peak |")
+    print("|---|---|---|---|---|---|")
     for env_id in (SPIN, POINT):
-        for n in (1, 64, 1024, 16384):
-            rate, core_bytes, peak = vector_env(env_id, n, 3 if n >= 1024 or args.quick else repeats)
-            print(f"| {env_id} | {n} | {rate:,.0f} | {core_bytes:.0f} | {peak:.0f} |", flush=True)
+        rates = [vector_env(env_id, n, 3 if n >= 1024 or args.quick else repeats) for n in (1, 64, 1024, 16384)]
+        core_bytes, peak = vector_env_memory(env_id, 16384)
+        cells = " | ".join(f"{r:,.0f}" for r in rates)
+        print(f"| {env_id} | {cells} | {core_bytes:.0f}, {peak:.0f} |", flush=True)
 
     if not args.no_ppo:
         from bench.sb3_throughput import ppo_fps

@@ -81,16 +81,16 @@ _NOISE_DISTURBANCE = 1  # noise stream ids; tasks use 0 and >= 2
 
 # Columns of the state array x (N, .): what carries over from one step to the next.
 SIGMA, OMEGA, R, V = 0, 3, 6, 9  # sigma_BN, omega_BN_B [rad/s], r_BN_N [m], v_BN_N [m/s]: 3 columns each
-TIME = 12  # [s]
-TASK = 13  # first column of the task's own state
+TASK = 12  # first column of the task's own state
 
 # Rows of the output array y (., N), one row per quantity so that a batch's info entries are
-# contiguous copies: what the last step (or reset) produced.
+# contiguous copies: what the last step (or reset) produced, and the time.
 TORQUE, ACTION = 0, 3  # torque_B [N m], clipped action [-]: 3 rows each
 GUID = 6  # sigma_BR, omega_BR_B, omega_RN_B, domega_RN_B: 12 rows
 REWARD, R_ATT, R_RATE, R_CTRL = 18, 19, 20, 21  # reward and its three terms (positive costs)
 ATT_ERR_DEG, RATE_ERR, REF_VALID = 22, 23, 24  # principal angle of sigma_BR [deg], |omega_BR_B| [rad/s], 1.0 / 0.0
-OUT_TASK = 25  # first row of the task's own outputs
+TIME = 25  # time since reset [s]
+OUT_TASK = 26  # first row of the task's own outputs
 
 # Columns of the parameter array: inertia [kg m^2] row-major, its inverse, torque limits [N m],
 # gyroscopic coefficients (envs.dynamics._gyroscopic_coefficients).
@@ -190,7 +190,7 @@ def _advance_block(x, p, y, keys, steps, cfg, actions, start, stop):
         r, v = _kepler_propagate(_get3(x, n, R), _get3(x, n, V), cfg[C_MU], cfg[C_PERIOD])
         _set3(x, n, R, r)
         _set3(x, n, V, v)
-        x[n, TIME] = x[n, TIME] + cfg[C_PERIOD]
+        y[TIME, n] = y[TIME, n] + cfg[C_PERIOD]
 
 
 @jit
@@ -385,7 +385,7 @@ class AttitudeCore(ABC):
     )
     r_BN_N = property(lambda self: self._columns(R), lambda self, v: self._columns(R).__setitem__(..., v), doc="Positions [m], (N, 3).")
     v_BN_N = property(lambda self: self._columns(V), lambda self, v: self._columns(V).__setitem__(..., v), doc="Velocities [m/s], (N, 3).")
-    time = property(lambda self: self._x[:, TIME], doc="Time since reset [s], (N,).")
+    time = property(lambda self: self._y[TIME], doc="Time since reset [s], (N,).")
     torque_B = property(lambda self: self._y[TORQUE : TORQUE + 3].T, doc="Commanded torque of the last step [N m], (N, 3).")
     action = property(lambda self: self._y[ACTION : ACTION + 3].T, doc="Clipped action of the last step, (N, 3).")
     step_count = property(lambda self: self._steps, doc="Steps since reset, (N,) int64.")
@@ -488,7 +488,7 @@ class AttitudeCore(ABC):
                 "attitude_error_deg": v[ATT_ERR_DEG],
                 "rate_error": v[RATE_ERR],
                 "torque_B": np.array(v[TORQUE : TORQUE + 3]),
-                "time": self._x[index, TIME].item(),
+                "time": v[TIME],
                 "reference_valid": v[REF_VALID] > 0.0,
                 "guidance": AttGuidMsg._trusted(g[0:3], g[3:6], g[6:9], g[9:12]),
                 "reward_attitude": v[R_ATT],
@@ -499,7 +499,7 @@ class AttitudeCore(ABC):
             "attitude_error_deg": y[ATT_ERR_DEG].copy(),
             "rate_error": y[RATE_ERR].copy(),
             "torque_B": y[TORQUE : TORQUE + 3].copy().T,
-            "time": self._x[:, TIME].copy(),
+            "time": y[TIME].copy(),
             "reference_valid": y[REF_VALID] > 0.0,
             "guidance": self.guid,
             "reward_attitude": y[R_ATT].copy(),
@@ -569,7 +569,7 @@ class AttitudeCore(ABC):
             "rate_error": float(y[RATE_ERR]),
             "torque_B": y[TORQUE : TORQUE + 3].copy(),
             "max_torque": self._p[i, P_MAX_TORQUE : P_MAX_TORQUE + 3].copy(),
-            "time": float(x[TIME]),
+            "time": float(y[TIME]),
             "reference_valid": bool(y[REF_VALID] > 0.0),
         }
 
@@ -578,7 +578,7 @@ class AttitudeCore(ABC):
 @jit
 def _reset_common(x, y, steps, n):
     """Zero time, step count, torque and action of spacecraft ``n`` at reset."""
-    x[n, TIME] = 0.0
+    y[TIME, n] = 0.0
     steps[n] = 0
     for i in range(3):
         y[TORQUE + i, n] = 0.0

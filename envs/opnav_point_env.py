@@ -85,7 +85,7 @@ def _guidance(x, y, n, cfg, key, step):
     h_B = _matTvec(_camera_dcm(cfg), h_C)
     available = _heading_available(h_B, in_view, cfg[K_MIN_MAG])
     if cfg[K_TIME_OUT] > 0.0:
-        h_B, available, held_N, held_time = _hold(h_B, available, BN, x[n, TIME], _get3(x, n, HELD_N), x[n, HELD_TIME], cfg[K_TIME_OUT])
+        h_B, available, held_N, held_time = _hold(h_B, available, BN, y[TIME, n], _get3(x, n, HELD_N), x[n, HELD_TIME], cfg[K_TIME_OUT])
         _set3(x, n, HELD_N, held_N)
         x[n, HELD_TIME] = held_time
     g = _opnav_error(

@@ -74,7 +74,8 @@ def _kepler_propagate(r0, v0, mu, duration):
     lo = 0.0
     hi = 2.0 * math.pi / math.sqrt(alpha)
     tol = 1e-14 * hi  # round-off of F is ~1e-16 of the full-orbit anomaly
-    chi = min(max(sqmu * t / r0n, lo), hi)  # first-order exact in t, exact for a circular orbit
+    rdot = rv * sqmu / r0n  # d|r|/dt [m/s]
+    chi = min(max(sqmu * t / r0n * (1.0 - 0.5 * rdot * t / r0n), lo), hi)  # second order in t, exact for a circular orbit
     last_step = hi
     for _ in range(_MAX_ITER):
         z = alpha * chi * chi
