@@ -483,28 +483,30 @@ class AttitudeCore(ABC):
         y = self._y
         if index is not None:  # the single env's hot path: one list of floats, two small arrays
             v = y[:, index].tolist()
-            g = np.array(v[GUID : GUID + 12])
             return {
                 "attitude_error_deg": v[ATT_ERR_DEG],
                 "rate_error": v[RATE_ERR],
                 "torque_B": np.array(v[TORQUE : TORQUE + 3]),
                 "time": v[TIME],
                 "reference_valid": v[REF_VALID] > 0.0,
-                "guidance": AttGuidMsg._trusted(g[0:3], g[3:6], g[6:9], g[9:12]),
+                "guidance": AttGuidMsg._packed(np.array(v[GUID : GUID + 12])),
                 "reward_attitude": v[R_ATT],
                 "reward_rate": v[R_RATE],
                 "reward_control": v[R_CTRL],
             }
+        y = y.copy()  # one snapshot of every row (one allocation); the entries are views of it
         return {
-            "attitude_error_deg": y[ATT_ERR_DEG].copy(),
-            "rate_error": y[RATE_ERR].copy(),
-            "torque_B": y[TORQUE : TORQUE + 3].copy().T,
-            "time": y[TIME].copy(),
+            "attitude_error_deg": y[ATT_ERR_DEG],
+            "rate_error": y[RATE_ERR],
+            "torque_B": y[TORQUE : TORQUE + 3].T,
+            "time": y[TIME],
             "reference_valid": y[REF_VALID] > 0.0,
-            "guidance": self.guid,
-            "reward_attitude": y[R_ATT].copy(),
-            "reward_rate": y[R_RATE].copy(),
-            "reward_control": y[R_CTRL].copy(),
+            "guidance": AttGuidMsg._trusted(
+                y[GUID : GUID + 3].T, y[GUID + 3 : GUID + 6].T, y[GUID + 6 : GUID + 9].T, y[GUID + 9 : GUID + 12].T
+            ),
+            "reward_attitude": y[R_ATT],
+            "reward_rate": y[R_RATE],
+            "reward_control": y[R_CTRL],
         }
 
     @property

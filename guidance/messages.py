@@ -49,6 +49,26 @@ class _Message:
         msg.__dict__.update(zip(names, arrays, strict=True))
         return msg
 
+    @classmethod
+    def _packed(cls, values: Array):
+        """Build from one C-ordered float64 array of ``3 * (number of fields)`` values, unchecked.
+
+        The fields are views of it, made on first access (the single envs' info, a hot path).
+        """
+        msg = object.__new__(cls)
+        msg.__dict__["_values"] = values
+        return msg
+
+    def __getattr__(self, name: str):
+        values = self.__dict__.get("_values")
+        names = type(self).__dict__.get("_names") or tuple(f.name for f in fields(self))  # type: ignore[arg-type]
+        if values is None or name not in names:
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        k = names.index(name)
+        view = values[3 * k : 3 * k + 3]
+        self.__dict__[name] = view
+        return view
+
     @property
     def batch_size(self) -> int | None:
         """``N`` for a batched message, ``None`` for a single one."""

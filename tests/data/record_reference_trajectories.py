@@ -27,12 +27,12 @@ for name, (env_id, kw) in cases.items():
     env = gym.make(env_id, **kw)
     rng = np.random.default_rng(123)
     obs, info = env.reset(seed=42)
-    O, R, S, W, RV, G = [obs], [], [], [], [], []
+    OBS, R, S, W, RV, G = [obs], [], [], [], [], []
     for t in range(400):
         a = rng.uniform(-1.2, 1.2, 3) if t % 50 < 25 else np.zeros(3)
         obs, r, term, trunc, info = env.step(a)
         core = env.unwrapped.core
-        O.append(obs)
+        OBS.append(obs)
         R.append(r)
         S.append(core.sigma_BN[0].copy())
         W.append(core.omega_BN_B[0].copy())
@@ -41,8 +41,8 @@ for name, (env_id, kw) in cases.items():
         RV.append(np.concatenate([core.r_BN_N[0], core.v_BN_N[0]]))
         if term or trunc:
             obs, info = env.reset()
-            O.append(obs)
-    for k, v in (("obs", O), ("reward", R), ("sigma_BN", S), ("omega_BN_B", W), ("rv", RV), ("guidance", G)):
+            OBS.append(obs)
+    for k, v in (("obs", OBS), ("reward", R), ("sigma_BN", S), ("omega_BN_B", W), ("rv", RV), ("guidance", G)):
         out[f"{name}/{k}"] = np.array(v)
     out[f"{name}/kwargs"] = np.array(repr(kw))
     out[f"{name}/env_id"] = np.array(env_id)
