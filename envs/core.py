@@ -16,12 +16,15 @@ Speed: one env step is one call of a compiled kernel (``guidance._jit``) that ru
 for every spacecraft, the per-spacecraft kernels of the dynamics, the orbit, the
 task's guidance chain, the observation and the reward -- the same kernels that the
 public ``guidance`` functions and ``envs.dynamics.propagate`` run, so no formula is
-written twice. To keep the per-call overhead to a few arguments, the state of all
-spacecraft lives in one float64 array ``(N, STATE_SIZE)`` whose columns are named
-below (``sigma_BN`` and the other attributes are views into it), the spacecraft
-parameters in a second, and the constants of the configuration in a vector. From
-``PARALLEL_MIN_ENVS`` spacecraft on, the loop over spacecraft runs on all cores
-(``numba.prange``); a spacecraft computes the same bits either way.
+written twice. To keep the per-call overhead to a few arguments, all spacecraft live
+in three float64 arrays with named columns or rows (below): the state ``x`` (N, .)
+that carries over between steps (``sigma_BN`` and the other attributes are views of
+it), the parameters ``p`` (N, .) set at reset, and the outputs ``y`` (., N) of the
+last step, one row per quantity so that a batch's info entries are contiguous; the
+constants of the configuration are one vector. A step runs in blocks of ``BLOCK``
+spacecraft, phase by phase (dynamics with the RK4 in SIMD lanes, guidance,
+observation and reward). From ``PARALLEL_MIN_ENVS`` spacecraft on, the blocks run on
+all cores (``numba.prange``); a spacecraft computes the same bits either way.
 
 Reward (per step, dense, bounded in ``[-(w_att + w_rate + w_ctrl), 0]``)::
 

@@ -664,3 +664,38 @@ def test_render_rgb_array(env_id):
     env.reset(seed=0)
     frame = env.render()
     assert isinstance(frame, np.ndarray) and frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
+
+
+# ------------------------------------------- compiled step: parallel blocks, SIMD lanes, same bits
+@pytest.mark.parametrize("env_id", [SPIN, POINT])
+def test_parallel_vector_env_gives_single_env_bits(env_id):
+    # 300 sub-envs: the parallel kernel (>= PARALLEL_MIN_ENVS), four full SIMD blocks of 64 and a partial one
+    from envs.core import BLOCK, PARALLEL_MIN_ENVS
+
+    n = 300
+    assert n >= PARALLEL_MIN_ENVS and n % BLOCK
+    vec = _make_vec(env_id, n)
+    obs_v, _ = vec.reset(seed=7)
+    picks = (0, 63, 64, 299)
+    singles = [gym.make(env_id) for _ in picks]
+    for env, i in zip(singles, picks, strict=True):
+        np.testing.assert_array_equal(env.reset(seed=7 + i)[0], obs_v[i])
+    rng = np.random.default_rng(3)
+    for step in range(25):
+        actions = rng.uniform(-1.0, 1.0, (n, 3)).astype(np.float32)
+        obs_v, rew_v, _, _, info_v = vec.step(actions)
+        for env, i in zip(singles, picks, strict=True):
+            obs, rew, _, _, info = env.step(actions[i])
+            np.testing.assert_array_equal(obs, obs_v[i], err_msg=f"step {step}, sub-env {i}")
+            assert rew == rew_v[i]
+            np.testing.assert_array_equal(info["guidance"].sigma_BR, info_v["guidance"].sigma_BR[i])
+    np.testing.assert_array_equal(singles[-1].unwrapped.core.sigma_BN[0], vec.unwrapped.core.sigma_BN[299])
+
+
+def test_kernel_cache_is_keyed_by_the_kernel_sources():
+    import numba
+
+    from guidance import _jit
+
+    assert str(_jit.CACHE_DIR) == numba.config.CACHE_DIR
+    assert _jit._source_hash() in _jit.CACHE_DIR.name
