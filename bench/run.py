@@ -4,8 +4,8 @@ Run: ``python bench/run.py [--quick] [--no-basilisk] [--no-ppo]`` (``make bench`
 repetitions throughout; timed unit tests are flaky on shared machines, so figures live here.
 
 1. Single-env step cost [us] through the gymnasium API (``gym.make``, with its wrappers), default
-   settings (1 s control period, 10 RK4 steps of 0.1 s), and reset cost [us]; each in a fresh
-   subprocess pinned to CPU 0 and unpinned.
+   settings (1 s control period, 10 RK4 steps of 0.1 s), and reset cost [us]; each in fresh
+   subprocesses pinned to CPU 0 and unpinned.
 2. The same work done by Basilisk (``bench/basilisk_step.py``: Spacecraft + ExtForceTorque + SimpleNav
    + guidance + mrpFeedback, a torque written and the guidance read per 1 s step), pinned and
    unpinned, and its ratio to item 1 under the same pinning.
@@ -161,16 +161,23 @@ def main(argv: list[str] | None = None) -> None:
     print(f"medians over {repeats} repetitions; command: python bench/run.py{' --quick' if args.quick else ''}\n")
 
     print("## 1-2. Single env step (gym.make, wrappers included) and Basilisk doing the same work [us]\n")
+    rounds = 1 if args.quick else 3
+    print(f"Each figure: the median of {rounds} fresh subprocesses, env and Basilisk alternating (a slow spell hits both).\n")
     print("| env | pinning | step | reset | Basilisk step | Basilisk / env |")
     print("|---|---|---|---|---|---|")
     for env_id in (SPIN, POINT):
         for cpu, label in ((0, "CPU 0"), (None, "unpinned")):
-            step_us, reset_us = run_isolated("bench.run:single_env", [env_id, repeats, inner], cpu)
-            if args.no_basilisk:
-                bsk, ratio = "-", "-"
-            else:
-                b = run_isolated("bench.basilisk_step:basilisk_step_us", [BASILISK_TASK[env_id], 300, repeats], cpu)
+            ours, theirs = [], []
+            for _ in range(rounds):
+                ours.append(run_isolated("bench.run:single_env", [env_id, repeats, inner], cpu))
+                if not args.no_basilisk:
+                    theirs.append(run_isolated("bench.basilisk_step:basilisk_step_us", [BASILISK_TASK[env_id], 300, repeats], cpu))
+            step_us, reset_us = (statistics.median(o[k] for o in ours) for k in (0, 1))
+            if theirs:
+                b = statistics.median(theirs)
                 bsk, ratio = f"{b:.0f}", f"{b / step_us:.0f}x"
+            else:
+                bsk, ratio = "-", "-"
             print(f"| {env_id} | {label} | {step_us:.1f} | {reset_us:.1f} | {bsk} | {ratio} |", flush=True)
 
     print("\n## 3. Native vector env, windows of one episode (autoresets included)\n")

@@ -458,6 +458,7 @@ class AttitudeCore(ABC):
                 x[idx, column : column + 3] = value if value.ndim == 1 else value[idx]
         if idx.size:
             x[idx, SIGMA : SIGMA + 3] = mrp_shadow(x[idx, SIGMA : SIGMA + 3])
+        self._obs = self._obs.copy()  # copy on write: the last observation handed out stays as it was
         self.kernels[2](m, x, self._p, self._y, self._keys, self._steps, self._cfg, self._obs)
 
     def step(self, action: ArrayLike) -> tuple[Array, NDArray[np.bool_]]:
@@ -467,8 +468,10 @@ class AttitudeCore(ABC):
             raise ValueError(f"action must have shape ({self.num_envs}, 3), got {a.shape}.")
         if not a.flags.c_contiguous:
             a = np.ascontiguousarray(a)
-        if not self._step_kernel(self._x, self._p, self._y, self._keys, self._steps, self._cfg, a, self._obs):
+        obs = np.empty_like(self._obs)  # every row is written: a fresh array, never one handed out before
+        if not self._step_kernel(self._x, self._p, self._y, self._keys, self._steps, self._cfg, a, obs):
             raise ValueError("action contains NaN or infinite values; actions must be finite numbers in [-1, 1].")
+        self._obs = obs
         return self._y[REWARD].copy(), np.zeros(self.num_envs, dtype=bool)
 
     # ------------------------------------------------------------ observation etc.
@@ -478,8 +481,12 @@ class AttitudeCore(ABC):
         return self.obs_scaling.size + self.extra_obs
 
     def observation(self) -> NDArray[np.float32]:
-        """Scaled guidance message (and task entries), float32, shape (N, obs_dim), in [-1, 1]."""
-        return self._obs.copy()
+        """Scaled guidance message (and task entries), float32, shape (N, obs_dim), in [-1, 1].
+
+        The core never writes into an array it has returned (steps fill a fresh one, resets copy
+        first), so no copy is needed here: a kept observation never changes.
+        """
+        return self._obs
 
     def info(self, index: int | None = None) -> dict[str, Any]:
         """Per-spacecraft diagnostics: arrays with leading dimension N, or the values of spacecraft ``index``."""

@@ -699,3 +699,22 @@ def test_kernel_cache_is_keyed_by_the_kernel_sources():
 
     assert str(_jit.CACHE_DIR) == numba.config.CACHE_DIR
     assert _jit._source_hash() in _jit.CACHE_DIR.name
+
+
+@pytest.mark.parametrize("env_id", [SPIN, POINT])
+def test_returned_observations_never_change_afterwards(env_id):
+    env = gym.make(env_id, max_episode_steps=3)
+    vec = _make_vec(env_id, 4, max_episode_steps=3)
+    kept, kept_v = [env.reset(seed=0)[0]], [vec.reset(seed=0)[0]]
+    copies, copies_v = [kept[0].copy()], [kept_v[0].copy()]
+    for _ in range(8):  # across truncations and (auto)resets, which rewrite some rows
+        obs, _, terminated, truncated, _ = env.step(np.full(3, 0.5, dtype=np.float32))
+        kept.append(obs)
+        copies.append(obs.copy())
+        if terminated or truncated:
+            kept.append(env.reset()[0])
+            copies.append(kept[-1].copy())
+        kept_v.append(vec.step(np.full((4, 3), 0.5, dtype=np.float32))[0])
+        copies_v.append(kept_v[-1].copy())
+    for a, b in zip(kept + kept_v, copies + copies_v, strict=True):
+        np.testing.assert_array_equal(a, b)
