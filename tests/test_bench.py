@@ -1,0 +1,42 @@
+"""The benchmark scripts run (their figures are printed by ``python bench/run.py``, not asserted here)."""
+
+import math
+import os
+
+import pytest
+
+import envs
+from bench import run
+
+
+def test_single_env_and_vector_env_measurements_return_positive_figures():
+    step_us, reset_us = run.single_env(envs.ENV_IDS[0], repeats=1, inner=20)
+    assert 0.0 < step_us < 1e5 and 0.0 < reset_us < 1e6
+    assert run.vector_env(envs.ENV_IDS[1], 4, repeats=1) > 0.0
+    core_bytes, peak = run.vector_env_memory(envs.ENV_IDS[0], 8)
+    assert 100.0 < core_bytes < peak
+
+
+def affinity() -> list[int]:
+    """The CPUs this process may run on (called in the child of ``run_isolated``)."""
+    return sorted(os.sched_getaffinity(0))
+
+
+def test_isolated_runs_return_the_childs_result_and_honour_pinning():
+    from bench.basilisk_step import run_isolated
+
+    assert run_isolated("math:hypot", [3.0, 4.0], cpu=None) == 5.0
+    assert run_isolated("tests.test_bench:affinity", [], cpu=0) == [0]
+    with pytest.raises(ValueError, match="module:function"):
+        run_isolated("math.hypot", [3.0, 4.0])
+
+
+@pytest.mark.basilisk
+@pytest.mark.slow
+@pytest.mark.parametrize("task", ["orbit_axis_spin", "opnav_point"])
+def test_basilisk_step_harness_runs(task):
+    pytest.importorskip("Basilisk")
+    from bench.basilisk_step import basilisk_step_us
+
+    us = basilisk_step_us(task, steps=5, repeats=1)
+    assert math.isfinite(us) and us > 0.0
