@@ -105,7 +105,8 @@ C_DT, C_SUBSTEPS, C_PERIOD, C_MU, C_GG = 0, 1, 2, 3, 4
 C_DIST, C_DIST_STD = 5, 8  # constant disturbance [N m] (3), std of the random one [N m]
 C_W_ATT, C_W_RATE, C_W_CTRL, C_EXPONENT = 9, 10, 11, 12
 C_RATE_SCALE, C_ACCEL_SCALE, C_OBS_MODE = 13, 14, 15
-CFG_TASK = 16
+C_SHARED_INERTIA = 16  # 1.0: every spacecraft has the nominal inertia, read from row 0 of p (cache-resident)
+CFG_TASK = 17
 
 
 # ------------------------------------------------------------- per-spacecraft kernels
@@ -161,8 +162,10 @@ def _advance_block(x, p, y, keys, steps, cfg, actions, start, stop):
     """
     w = _new_lanes(stop - start)
     gg = cfg[C_GG] > 0.0
+    shared = cfg[C_SHARED_INERTIA] > 0.0
     for lane in range(stop - start):
         n = start + lane
+        q = 0 if shared else n  # the row of p holding this spacecraft's inertia
         for i in range(3):
             u = min(max(actions[n, i], -1.0), 1.0)
             y[ACTION + i, n] = u
@@ -173,11 +176,11 @@ def _advance_block(x, p, y, keys, steps, cfg, actions, start, stop):
             std = cfg[C_DIST_STD]
             total = (total[0] + std * z[0], total[1] + std * z[1], total[2] + std * z[2])
         G = (
-            *(p[n, P_GYRO], p[n, P_GYRO + 1], p[n, P_GYRO + 2], p[n, P_GYRO + 3], p[n, P_GYRO + 4], p[n, P_GYRO + 5]),
-            *(p[n, P_GYRO + 6], p[n, P_GYRO + 7], p[n, P_GYRO + 8], p[n, P_GYRO + 9], p[n, P_GYRO + 10], p[n, P_GYRO + 11]),
-            *(p[n, P_GYRO + 12], p[n, P_GYRO + 13], p[n, P_GYRO + 14], p[n, P_GYRO + 15], p[n, P_GYRO + 16], p[n, P_GYRO + 17]),
+            *(p[q, P_GYRO], p[q, P_GYRO + 1], p[q, P_GYRO + 2], p[q, P_GYRO + 3], p[q, P_GYRO + 4], p[q, P_GYRO + 5]),
+            *(p[q, P_GYRO + 6], p[q, P_GYRO + 7], p[q, P_GYRO + 8], p[q, P_GYRO + 9], p[q, P_GYRO + 10], p[q, P_GYRO + 11]),
+            *(p[q, P_GYRO + 12], p[q, P_GYRO + 13], p[q, P_GYRO + 14], p[q, P_GYRO + 15], p[q, P_GYRO + 16], p[q, P_GYRO + 17]),
         )
-        state = (_get3(x, n, SIGMA), _get3(x, n, OMEGA), total, _get33(p, n, P_INERTIA), _get33(p, n, P_INERTIA_INV), G)
+        state = (_get3(x, n, SIGMA), _get3(x, n, OMEGA), total, _get33(p, q, P_INERTIA), _get33(p, q, P_INERTIA_INV), G)
         if gg:
             _load_lane(w, lane, *state, _get3(x, n, R))
         else:
@@ -369,6 +372,7 @@ class AttitudeCore(ABC):
             self.disturbance_torque_std,
             *(self.attitude_weight, self.rate_weight, self.control_weight, self.attitude_exponent),
             *(self.obs_scaling.rate_scale, self.obs_scaling.accel_scale, float(self.obs_scaling.mode_index)),
+            1.0 if self.inertia_randomization == 0.0 else 0.0,
         ]
 
     # ------------------------------------------------------------------ task hooks
