@@ -11,7 +11,9 @@ from numpy.typing import NDArray
 
 from envs import noise
 from envs.base import AttitudeEnv, AttitudeVectorEnv
-from envs.core import (
+from envs.core import AttitudeCore
+from envs.orbit import OrbitSampler
+from envs.step import (
     BLOCK,
     CFG_TASK,
     OMEGA,
@@ -20,7 +22,6 @@ from envs.core import (
     SIGMA,
     TASK,
     TIME,
-    AttitudeCore,
     R,
     _actions_finite,
     _advance_block,
@@ -31,7 +32,6 @@ from envs.core import (
     _set3,
     _set_guidance,
 )
-from envs.orbit import OrbitSampler
 from guidance._jit import jit, jit_parallel
 from guidance._validation import as_nonnegative_scalar, as_vector3
 from guidance.kinematics import _dot, _matTvec, _matvec, _mrp_to_dcm, _norm, _scale

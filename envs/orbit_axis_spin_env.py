@@ -9,7 +9,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from envs.base import AttitudeEnv, AttitudeVectorEnv
-from envs.core import (
+from envs.core import AttitudeCore
+from envs.orbit import OrbitSampler
+from envs.step import (
     BLOCK,
     C_MU,
     C_PERIOD,
@@ -18,7 +20,6 @@ from envs.core import (
     REF_VALID,
     SIGMA,
     TASK,
-    AttitudeCore,
     R,
     V,
     _actions_finite,
@@ -28,7 +29,6 @@ from envs.core import (
     _reset_common,
     _set_guidance,
 )
-from envs.orbit import OrbitSampler
 from guidance._jit import jit, jit_parallel
 from guidance.kinematics import _dcm_to_mrp
 from guidance.orbit_axis_spin import OrbitAxisSpin, _initial_spin_angle, _spun_reference

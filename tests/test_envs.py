@@ -670,7 +670,7 @@ def test_render_rgb_array(env_id):
 @pytest.mark.parametrize("env_id", [SPIN, POINT])
 def test_parallel_vector_env_gives_single_env_bits(env_id):
     # 300 sub-envs: the parallel kernel (>= PARALLEL_MIN_ENVS), four full SIMD blocks of 64 and a partial one
-    from envs.core import BLOCK, PARALLEL_MIN_ENVS
+    from envs.step import BLOCK, PARALLEL_MIN_ENVS
 
     n = 300
     assert n >= PARALLEL_MIN_ENVS and n % BLOCK

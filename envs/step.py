@@ -1,0 +1,222 @@
+"""The compiled env step: the layout of the spacecraft arrays and the step phases both tasks share.
+
+``AttitudeCore`` (``envs.core``) keeps N spacecraft in three float64 arrays with the named
+columns or rows below and one vector of constants; each task (``envs.orbit_axis_spin_env``,
+``envs.opnav_point_env``) compiles its step from these phases and its own guidance phase:
+
+1. ``_advance_block``: clip the actions, hold the torques over the control period, the attitude
+   by RK4 (``envs.dynamics``, in SIMD lanes), the orbit by Kepler (``envs.orbit``), the time;
+2. the task's guidance, which stores the guidance message with ``_set_guidance``;
+3. ``_finish``: observation (``envs.observation``), reward and diagnostics.
+
+A step runs them block by block (``BLOCK`` spacecraft), phase by phase; from
+``PARALLEL_MIN_ENVS`` spacecraft on, blocks run on all cores. ``_initial_states`` turns the raw
+random numbers of a reset into initial states. Kernels read and write spacecraft n of a 2-D
+array by index, never through a row or column view: a view costs a reference count, an atomic
+operation that threads contend for.
+"""
+
+from __future__ import annotations
+
+import math
+
+from envs import noise
+from envs.dynamics import L_OMEGA, L_SIGMA, LANES, _lane3, _load_lane, _new_lanes, _rk4_lanes
+from envs.observation import _encode_into
+from envs.orbit import _kepler_propagate, _orbit_from_uniforms
+from guidance._jit import jit
+from guidance.kinematics import _dot, _mrp_principal_angle, _norm
+
+__all__ = ["BLOCK", "PARALLEL_MIN_ENVS"]
+
+#: From this many spacecraft on, a step runs on all cores.
+PARALLEL_MIN_ENVS = 256
+#: Spacecraft per block: a step runs each phase (dynamics, guidance, observation and reward) over a block.
+BLOCK = LANES
+
+_NOISE_DISTURBANCE = 1  # noise stream ids; tasks use 0 and >= 2
+
+# Columns of the state array x (N, .): what carries over from one step to the next.
+SIGMA, OMEGA, R, V = 0, 3, 6, 9  # sigma_BN, omega_BN_B [rad/s], r_BN_N [m], v_BN_N [m/s]: 3 columns each
+TASK = 12  # first column of the task's own state
+
+# Rows of the output array y (., N), one row per quantity so that a batch's info entries are
+# contiguous copies: what the last step (or reset) produced, and the time.
+TORQUE, ACTION = 0, 3  # torque_B [N m], clipped action [-]: 3 rows each
+GUID = 6  # sigma_BR, omega_BR_B, omega_RN_B, domega_RN_B: 12 rows
+REWARD, R_ATT, R_RATE, R_CTRL = 18, 19, 20, 21  # reward and its three terms (positive costs)
+ATT_ERR_DEG, RATE_ERR, REF_VALID = 22, 23, 24  # principal angle of sigma_BR [deg], |omega_BR_B| [rad/s], 1.0 / 0.0
+TIME = 25  # time since reset [s]
+OUT_TASK = 26  # first row of the task's own outputs
+
+# Columns of the parameter array: inertia [kg m^2] row-major, its inverse, torque limits [N m],
+# gyroscopic coefficients (envs.dynamics._gyroscopic_coefficients).
+P_INERTIA, P_INERTIA_INV, P_MAX_TORQUE, P_GYRO = 0, 9, 18, 21
+PARAM_SIZE = 39
+
+# Entries of the constant vector shared by both tasks; the tasks append theirs from CFG_TASK on.
+C_DT, C_SUBSTEPS, C_PERIOD, C_MU, C_GG = 0, 1, 2, 3, 4
+C_DIST, C_DIST_STD = 5, 8  # constant disturbance [N m] (3), std of the random one [N m]
+C_W_ATT, C_W_RATE, C_W_CTRL, C_EXPONENT = 9, 10, 11, 12
+C_RATE_SCALE, C_ACCEL_SCALE, C_OBS_MODE = 13, 14, 15
+C_SHARED_INERTIA = 16  # 1.0: every spacecraft has the nominal inertia, read from row 0 of p (cache-resident)
+CFG_TASK = 17
+
+
+# ------------------------------------------------------------- per-spacecraft kernels
+@jit
+def _get3(a, n, k):
+    """Columns ``k, k+1, k+2`` of row ``n`` as a tuple."""
+    return (a[n, k], a[n, k + 1], a[n, k + 2])
+
+
+@jit
+def _set3(a, n, k, v):
+    a[n, k], a[n, k + 1], a[n, k + 2] = v[0], v[1], v[2]
+
+
+@jit
+def _get33(a, n, k):
+    """Nine columns from ``k`` of row ``n`` as a matrix tuple, row-major."""
+    return (_get3(a, n, k), _get3(a, n, k + 3), _get3(a, n, k + 6))
+
+
+@jit
+def _get3_rows(y, k, n):
+    """Rows ``k, k+1, k+2`` of column ``n`` as a tuple."""
+    return (y[k, n], y[k + 1, n], y[k + 2, n])
+
+
+@jit
+def _set3_rows(y, k, n, v):
+    y[k, n], y[k + 1, n], y[k + 2, n] = v[0], v[1], v[2]
+
+
+@jit
+def _const3(cfg, k):
+    return (cfg[k], cfg[k + 1], cfg[k + 2])
+
+
+@jit
+def _actions_finite(actions):
+    for n in range(actions.shape[0]):
+        for i in range(3):
+            if not math.isfinite(actions[n, i]):
+                return False
+    return True
+
+
+@jit
+def _advance_block(x, p, y, keys, steps, cfg, actions, start, stop):
+    """One control period of spacecraft ``start..stop-1`` (at most ``LANES``).
+
+    Clips the actions and holds the torques: attitudes by RK4 (in lanes), orbits by Kepler, then the time.
+    """
+    w = _new_lanes(stop - start)
+    gg = cfg[C_GG] > 0.0
+    shared = cfg[C_SHARED_INERTIA] > 0.0
+    for lane in range(stop - start):
+        n = start + lane
+        q = 0 if shared else n  # the row of p holding this spacecraft's inertia
+        for i in range(3):
+            u = min(max(actions[n, i], -1.0), 1.0)
+            y[ACTION + i, n] = u
+            y[TORQUE + i, n] = u * p[n, P_MAX_TORQUE + i]
+        total = (y[TORQUE, n] + cfg[C_DIST], y[TORQUE + 1, n] + cfg[C_DIST + 1], y[TORQUE + 2, n] + cfg[C_DIST + 2])
+        if cfg[C_DIST_STD] > 0.0:
+            z = noise._normal3(keys[n], steps[n], _NOISE_DISTURBANCE)
+            std = cfg[C_DIST_STD]
+            total = (total[0] + std * z[0], total[1] + std * z[1], total[2] + std * z[2])
+        G = (
+            *(p[q, P_GYRO], p[q, P_GYRO + 1], p[q, P_GYRO + 2], p[q, P_GYRO + 3], p[q, P_GYRO + 4], p[q, P_GYRO + 5]),
+            *(p[q, P_GYRO + 6], p[q, P_GYRO + 7], p[q, P_GYRO + 8], p[q, P_GYRO + 9], p[q, P_GYRO + 10], p[q, P_GYRO + 11]),
+            *(p[q, P_GYRO + 12], p[q, P_GYRO + 13], p[q, P_GYRO + 14], p[q, P_GYRO + 15], p[q, P_GYRO + 16], p[q, P_GYRO + 17]),
+        )
+        state = (_get3(x, n, SIGMA), _get3(x, n, OMEGA), total, _get33(p, q, P_INERTIA), _get33(p, q, P_INERTIA_INV), G)
+        if gg:
+            _load_lane(w, lane, *state, _get3(x, n, R))
+        else:
+            _load_lane(w, lane, *state, None)
+    if gg:
+        _rk4_lanes(w, stop - start, int(cfg[C_SUBSTEPS]), cfg[C_DT], cfg[C_MU], True)
+    else:
+        _rk4_lanes(w, stop - start, int(cfg[C_SUBSTEPS]), cfg[C_DT], cfg[C_MU], None)
+    for lane in range(stop - start):
+        n = start + lane
+        _set3(x, n, SIGMA, _lane3(w, L_SIGMA, lane))
+        _set3(x, n, OMEGA, _lane3(w, L_OMEGA, lane))
+        r, v = _kepler_propagate(_get3(x, n, R), _get3(x, n, V), cfg[C_MU], cfg[C_PERIOD])
+        _set3(x, n, R, r)
+        _set3(x, n, V, v)
+        y[TIME, n] = y[TIME, n] + cfg[C_PERIOD]
+
+
+@jit
+def _set_guidance(y, n, g):
+    """Store the guidance message ``g`` (four 3-tuples) of spacecraft ``n``."""
+    for k in range(4):
+        _set3_rows(y, GUID + 3 * k, n, g[k])
+
+
+@jit
+def _finish(y, n, cfg, obs):
+    """Observation entries 0-17, reward and diagnostics from the guidance message in ``y``."""
+    sigma_BR, omega_BR_B = _get3_rows(y, GUID, n), _get3_rows(y, GUID + 3, n)
+    omega_RN_B, domega_RN_B = _get3_rows(y, GUID + 6, n), _get3_rows(y, GUID + 9, n)
+    _encode_into(obs, n, sigma_BR, omega_BR_B, omega_RN_B, domega_RN_B, cfg[C_RATE_SCALE], cfg[C_ACCEL_SCALE], int(cfg[C_OBS_MODE]))
+    angle = _mrp_principal_angle(sigma_BR)
+    rate = _norm(omega_BR_B)
+    phi = angle if y[REF_VALID, n] > 0.0 else math.pi
+    u = _get3_rows(y, ACTION, n)
+    y[R_ATT, n] = cfg[C_W_ATT] * (phi / math.pi) ** cfg[C_EXPONENT]
+    y[R_RATE, n] = cfg[C_W_RATE] * min(rate / cfg[C_RATE_SCALE], 1.0)
+    y[R_CTRL, n] = cfg[C_W_CTRL] * _dot(u, u) / 3.0
+    y[REWARD, n] = -(y[R_ATT, n] + y[R_RATE, n] + y[R_CTRL, n])
+    y[ATT_ERR_DEG, n] = angle * (180.0 / math.pi)
+    y[RATE_ERR, n] = rate
+
+
+# Random numbers of one reset, per spacecraft, in the order drawn from its generator:
+N_NORMALS = 7  # standard normal: 4 for the attitude quaternion, 3 for the direction of the rate
+N_UNIFORMS = 13  # uniform in [0, 1): rate magnitude, orbit (6), inertia factors (3), torque limit factors (3)
+U_RATE, U_ORBIT, U_INERTIA, U_TORQUE = 0, 1, 7, 10
+
+
+@jit
+def _uniform(low, high, u):
+    """``Generator.uniform(low, high)``'s arithmetic on a uniform number ``u`` in [0, 1)."""
+    return low + (high - low) * u
+
+
+@jit
+def _initial_states(mask, normals, uniforms, x, p, max_rate, orbit, max_torque, torque_spread):
+    """Initial attitude (uniform over SO(3)), rate (uniform in a ball), orbit and torque limits from the raw draws."""
+    for n in range(x.shape[0]):
+        if not mask[n]:
+            continue
+        q = (normals[n, 0], normals[n, 1], normals[n, 2], normals[n, 3])  # a uniform unit quaternion ...
+        qn = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+        sign = -1.0 if q[0] < 0.0 else 1.0  # ... with b0 >= 0, as an MRP with |sigma| <= 1
+        b0 = sign * q[0] / qn
+        _set3(x, n, SIGMA, (sign * q[1] / qn / (1.0 + b0), sign * q[2] / qn / (1.0 + b0), sign * q[3] / qn / (1.0 + b0)))
+        d = _get3(normals, n, 4)
+        dn = _norm(d)
+        scale = max_rate * uniforms[n, U_RATE] ** (1.0 / 3.0)
+        _set3(x, n, OMEGA, (d[0] / dn * scale, d[1] / dn * scale, d[2] / dn * scale))
+        r, v = _orbit_from_uniforms(uniforms[n], U_ORBIT, orbit[0], orbit[1], orbit[2], orbit[3], orbit[4])
+        _set3(x, n, R, r)
+        _set3(x, n, V, v)
+        for i in range(3):
+            f = _uniform(1.0 - torque_spread, 1.0 + torque_spread, uniforms[n, U_TORQUE + i])
+            p[n, P_MAX_TORQUE + i] = max_torque[i] * f
+
+
+# ---------------------------------------------------------- batch loops of the tasks
+@jit
+def _reset_common(x, y, steps, n):
+    """Zero time, step count, torque and action of spacecraft ``n`` at reset."""
+    y[TIME, n] = 0.0
+    steps[n] = 0
+    for i in range(3):
+        y[TORQUE + i, n] = 0.0
+        y[ACTION + i, n] = 0.0
