@@ -181,6 +181,7 @@ class AttitudeVectorEnv(_NominalSpacecraft, VectorEnv):
         if a.shape != (self.num_envs, 3):
             raise ValueError(f"actions must have shape ({self.num_envs}, 3), got {a.shape}.")
         reward, terminated = self.core.step(a)
+        reward = np.array(reward)  # the core's row is overwritten by the next step
         self._elapsed += 1
         truncated = np.zeros(self.num_envs, dtype=bool) if self.max_episode_steps is None else self._elapsed >= self.max_episode_steps
         if self.autoreset_mode is AutoresetMode.NEXT_STEP:

@@ -297,7 +297,10 @@ class AttitudeCore(ABC):
         self.kernels[2](m, x, self._p, self._y, self._keys, self._steps, self._cfg, self._obs)
 
     def step(self, action: ArrayLike) -> tuple[Array, NDArray[np.bool_]]:
-        """Apply normalised torques ``action`` (N, 3) for one control period; return (reward, terminated)."""
+        """Apply normalised torques ``action`` (N, 3) for one control period; return (reward, terminated).
+
+        ``reward`` is a view of the core's reward row, valid until the next step (copy it to keep it).
+        """
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (self.num_envs, 3):
             raise ValueError(f"action must have shape ({self.num_envs}, 3), got {a.shape}.")
@@ -307,7 +310,7 @@ class AttitudeCore(ABC):
         if not self._step_kernel(self._x, self._p, self._y, self._keys, self._steps, self._cfg, a, obs):
             raise ValueError("action contains NaN or infinite values; actions must be finite numbers in [-1, 1].")
         self._obs = obs
-        return self._y[REWARD].copy(), np.zeros(self.num_envs, dtype=bool)
+        return self._y[REWARD], np.zeros(self.num_envs, dtype=bool)
 
     # ------------------------------------------------------------ observation etc.
     @property
@@ -328,13 +331,14 @@ class AttitudeCore(ABC):
         y = self._y
         if index is not None:  # the single env's hot path: one list of floats, two small arrays
             v = y[:, index].tolist()
+            g = np.array(v[TORQUE : GUID + 12])  # torque and guidance message, adjacent rows
             return {
                 "attitude_error_deg": v[ATT_ERR_DEG],
                 "rate_error": v[RATE_ERR],
-                "torque_B": np.array(v[TORQUE : TORQUE + 3]),
+                "torque_B": g[0:3],
                 "time": v[TIME],
                 "reference_valid": v[REF_VALID] > 0.0,
-                "guidance": AttGuidMsg._packed(np.array(v[GUID : GUID + 12])),
+                "guidance": AttGuidMsg._packed(g[GUID - TORQUE :]),
                 "reward_attitude": v[R_ATT],
                 "reward_rate": v[R_RATE],
                 "reward_control": v[R_CTRL],

@@ -42,8 +42,9 @@ TASK = 12  # first column of the task's own state
 
 # Rows of the output array y (., N), one row per quantity so that a batch's info entries are
 # contiguous copies: what the last step (or reset) produced, and the time.
-TORQUE, ACTION = 0, 3  # torque_B [N m], clipped action [-]: 3 rows each
-GUID = 6  # sigma_BR, omega_BR_B, omega_RN_B, domega_RN_B: 12 rows
+TORQUE = 0  # torque_B [N m]: 3 rows
+GUID = 3  # sigma_BR, omega_BR_B, omega_RN_B, domega_RN_B: 12 rows, right after the torque (one info array)
+ACTION = 15  # clipped action [-]: 3 rows
 REWARD, R_ATT, R_RATE, R_CTRL = 18, 19, 20, 21  # reward and its three terms (positive costs)
 ATT_ERR_DEG, RATE_ERR, REF_VALID = 22, 23, 24  # principal angle of sigma_BR [deg], |omega_BR_B| [rad/s], 1.0 / 0.0
 TIME = 25  # time since reset [s]
