@@ -5,7 +5,7 @@ repetitions throughout; timed unit tests are flaky on shared machines, so figure
 
 1. Single-env step cost [us] through the gymnasium API (``gym.make``, with its wrappers), default
    settings (1 s control period, 10 RK4 steps of 0.1 s), and reset cost [us]; each in fresh
-   subprocesses pinned to CPU 0 and unpinned.
+   subprocesses pinned to one CPU (the first this process may use) and unpinned.
 2. The same work done by Basilisk (``bench/basilisk_step.py``: Spacecraft + ExtForceTorque + SimpleNav
    + guidance + mrpFeedback, a torque written and the guidance read per 1 s step), pinned and
    unpinned, and its ratio to item 1 under the same pinning.
@@ -166,7 +166,8 @@ def main(argv: list[str] | None = None) -> None:
     print("| env | pinning | step | reset | Basilisk step | Basilisk / env |")
     print("|---|---|---|---|---|---|")
     for env_id in (SPIN, POINT):
-        for cpu, label in ((0, "CPU 0"), (None, "unpinned")):
+        pin = min(os.sched_getaffinity(0))
+        for cpu, label in ((pin, f"CPU {pin}"), (None, "unpinned")):
             ours, theirs = [], []
             for _ in range(rounds):
                 ours.append(run_isolated("bench.run:single_env", [env_id, repeats, inner], cpu))

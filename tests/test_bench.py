@@ -26,7 +26,8 @@ def test_isolated_runs_return_the_childs_result_and_honour_pinning():
     from bench.basilisk_step import run_isolated
 
     assert run_isolated("math:hypot", [3.0, 4.0], cpu=None) == 5.0
-    assert run_isolated("tests.test_bench:affinity", [], cpu=0) == [0]
+    cpu = min(os.sched_getaffinity(0))
+    assert run_isolated("tests.test_bench:affinity", [], cpu=cpu) == [cpu]
     with pytest.raises(ValueError, match="module:function"):
         run_isolated("math.hypot", [3.0, 4.0])
 
