@@ -62,7 +62,6 @@ from envs.step import (
     P_INERTIA,
     P_MAX_TORQUE,
     PARALLEL_MIN_ENVS,
-    PARAM_SIZE,
     R_ATT,
     R_CTRL,
     R_RATE,
@@ -88,6 +87,24 @@ Array = NDArray[np.float64]
 
 #: Nominal inertia of a 50 kg class microsatellite [kg m^2], deliberately not diagonal.
 DEFAULT_INERTIA = np.array([[10.0, 0.2, -0.1], [0.2, 9.0, 0.15], [-0.1, 0.15, 7.0]])
+
+
+class _StateColumns:
+    """Three columns of the state array as an assignable (N, 3) view: ``core.sigma_BN[i] = ...`` or ``core.sigma_BN = ...``."""
+
+    def __init__(self, column: int, doc: str) -> None:
+        self.column, self.__doc__ = column, doc
+
+    def __get__(self, core: AttitudeCore | None, owner: type) -> Any:
+        return self if core is None else core._x[:, self.column : self.column + 3]
+
+    def __set__(self, core: AttitudeCore, value: ArrayLike) -> None:
+        core._x[:, self.column : self.column + 3] = value
+
+
+def _guidance_message(rows: Array, first: int) -> AttGuidMsg:
+    """The batch guidance message held in the 12 rows ``rows[first:first + 12]``, fields as (N, 3) views of them."""
+    return AttGuidMsg._trusted(*(rows[first + 3 * k : first + 3 * k + 3].T for k in range(4)))
 
 
 class AttitudeCore(ABC):
@@ -185,8 +202,7 @@ class AttitudeCore(ABC):
         n = self.num_envs
         self._x = np.zeros((n, TASK + self.task_state_size))
         self._y = np.zeros((OUT_TASK + self.task_output_size, n))
-        self._p = np.zeros((n, PARAM_SIZE))
-        self._p[:, :] = self._parameters(self.inertia_nominal, self.max_torque_nominal)
+        self._p = np.tile(self._parameters(self.inertia_nominal, self.max_torque_nominal), (n, 1))
         self._keys = np.zeros(n, dtype=np.uint64)
         self._steps = np.zeros(n, dtype=np.int64)
         self._obs = np.zeros((n, self.obs_dim), dtype=np.float32)
@@ -212,17 +228,10 @@ class AttitudeCore(ABC):
         """The task's constants, appended to the shared ones at ``CFG_TASK``."""
 
     # ----------------------------------------------------------------- state views
-    def _columns(self, start: int, width: int = 3) -> Array:
-        return self._x[:, start : start + width]
-
-    sigma_BN = property(
-        lambda self: self._columns(SIGMA), lambda self, v: self._columns(SIGMA).__setitem__(..., v), doc="MRPs [BN], (N, 3)."
-    )
-    omega_BN_B = property(
-        lambda self: self._columns(OMEGA), lambda self, v: self._columns(OMEGA).__setitem__(..., v), doc="Body rates [rad/s], (N, 3)."
-    )
-    r_BN_N = property(lambda self: self._columns(R), lambda self, v: self._columns(R).__setitem__(..., v), doc="Positions [m], (N, 3).")
-    v_BN_N = property(lambda self: self._columns(V), lambda self, v: self._columns(V).__setitem__(..., v), doc="Velocities [m/s], (N, 3).")
+    sigma_BN = _StateColumns(SIGMA, "MRPs [BN], (N, 3).")
+    omega_BN_B = _StateColumns(OMEGA, "Body rates [rad/s], (N, 3).")
+    r_BN_N = _StateColumns(R, "Positions [m], (N, 3).")
+    v_BN_N = _StateColumns(V, "Velocities [m/s], (N, 3).")
     time = property(lambda self: self._y[TIME], doc="Time since reset [s], (N,).")
     torque_B = property(lambda self: self._y[TORQUE : TORQUE + 3].T, doc="Commanded torque of the last step [N m], (N, 3).")
     action = property(lambda self: self._y[ACTION : ACTION + 3].T, doc="Clipped action of the last step, (N, 3).")
@@ -243,13 +252,7 @@ class AttitudeCore(ABC):
     @property
     def guid(self) -> AttGuidMsg:
         """The guidance message of the last step or reset (copies), fields (N, 3)."""
-        g = self._y[GUID : GUID + 12].copy()  # contiguous rows; the fields are (N, 3) views of them
-        return AttGuidMsg._trusted(g[0:3].T, g[3:6].T, g[6:9].T, g[9:12].T)
-
-    @property
-    def reward_terms(self) -> dict[str, Array]:
-        """The three (positive) cost terms of the last reward, (N,) each."""
-        return {"attitude": self._y[R_ATT].copy(), "rate": self._y[R_RATE].copy(), "control": self._y[R_CTRL].copy()}
+        return _guidance_message(self._y[GUID : GUID + 12].copy(), 0)
 
     # ------------------------------------------------------------------ reset/step
     def reset(self, mask: NDArray[np.bool_], rngs: Sequence[np.random.Generator], options: Mapping[str, Any] | None = None) -> None:
@@ -350,9 +353,7 @@ class AttitudeCore(ABC):
             "torque_B": y[TORQUE : TORQUE + 3].T,
             "time": y[TIME],
             "reference_valid": y[REF_VALID] > 0.0,
-            "guidance": AttGuidMsg._trusted(
-                y[GUID : GUID + 3].T, y[GUID + 3 : GUID + 6].T, y[GUID + 6 : GUID + 9].T, y[GUID + 9 : GUID + 12].T
-            ),
+            "guidance": _guidance_message(y, GUID),
             "reward_attitude": y[R_ATT],
             "reward_rate": y[R_RATE],
             "reward_control": y[R_CTRL],

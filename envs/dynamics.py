@@ -53,7 +53,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from guidance._jit import jit
 from guidance._validation import as_matrix33, as_positive_scalar, as_vector3
-from guidance.kinematics import _add, _cross, _dot, _mat, _matvec, _mrp_rate, _mrp_shadow, _mrp_to_dcm, _put, _scale, _sub, _vec
+from guidance.kinematics import _add, _cross, _dot, _mat, _matvec, _mrp_rate, _mrp_shadow, _mrp_to_dcm, _put, _scale, _sub, _unit, _vec
 
 __all__ = ["check_inertia", "propagate"]
 
@@ -77,7 +77,7 @@ def _gyroscopic_coefficients(J, J_inv):
     Returns 18 floats: for each component i, the coefficients of ``w0^2, w1^2, w2^2, w0 w1,
     w0 w2, w1 w2`` -- ``[I]^-1 (e_j x [I] e_j)`` and ``[I]^-1 (e_j x [I] e_k + e_k x [I] e_j)``.
     """
-    e = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+    e = (_unit(0), _unit(1), _unit(2))
     c00 = _matvec(J_inv, _cross(e[0], J[0]))  # [I] e_j is column j of [I] = row j (symmetric)
     c11 = _matvec(J_inv, _cross(e[1], J[1]))
     c22 = _matvec(J_inv, _cross(e[2], J[2]))

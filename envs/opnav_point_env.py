@@ -80,7 +80,7 @@ def _camera_dcm(cfg):
 
 @jit
 def _guidance(x, y, n, cfg, key, step):
-    """Camera measurement -> opNavPoint (with the heading hold when ``time_out > 0``), into ``x``."""
+    """Camera measurement -> opNavPoint (with the heading hold when ``time_out > 0``): held heading in ``x``, message in ``y``."""
     h_C, in_view, BN = _measure_heading(x, n, cfg, key, step)
     h_B = _matTvec(_camera_dcm(cfg), h_C)
     available = _heading_available(h_B, in_view, cfg[K_MIN_MAG])

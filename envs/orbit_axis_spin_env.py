@@ -54,7 +54,7 @@ def _orbit_reference(x, n, cfg):
 
 @jit
 def _guidance(x, y, n, cfg, dt):
-    """Orbit frame -> orbitAxisSpin (spin angle advanced by ``dt`` [s]) -> tracking error, into ``x``."""
+    """Orbit frame -> orbitAxisSpin (spin angle advanced by ``dt`` [s]) -> tracking error: spin angle in ``x``, message in ``y``."""
     sigma_R0N, omega_R0N_N, domega_R0N_N = _orbit_reference(x, n, cfg)
     x[n, PHI] = x[n, PHI] + cfg[K_OMEGA_SPIN] * dt
     ref = _spun_reference(sigma_R0N, omega_R0N_N, domega_R0N_N, x[n, PHI], int(cfg[K_O_SPIN]), int(cfg[K_B_SPIN]), cfg[K_OMEGA_SPIN])

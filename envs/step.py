@@ -53,7 +53,6 @@ OUT_TASK = 26  # first row of the task's own outputs
 # Columns of the parameter array: inertia [kg m^2] row-major, its inverse, torque limits [N m],
 # gyroscopic coefficients (envs.dynamics._gyroscopic_coefficients).
 P_INERTIA, P_INERTIA_INV, P_MAX_TORQUE, P_GYRO = 0, 9, 18, 21
-PARAM_SIZE = 39
 
 # Entries of the constant vector shared by both tasks; the tasks append theirs from CFG_TASK on.
 C_DT, C_SUBSTEPS, C_PERIOD, C_MU, C_GG = 0, 1, 2, 3, 4

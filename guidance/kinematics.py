@@ -128,6 +128,16 @@ def _matmul(A, B):
 
 
 @jit
+def _unit(axis):
+    """Base vector ``axis`` in {0, 1, 2}."""
+    if axis == 0:
+        return (1.0, 0.0, 0.0)
+    if axis == 1:
+        return (0.0, 1.0, 0.0)
+    return (0.0, 0.0, 1.0)
+
+
+@jit
 def _tilde(v):
     """Cross-product matrix ``[v~]``."""
     return ((0.0, -v[2], v[1]), (v[2], 0.0, -v[0]), (-v[1], v[0], 0.0))

@@ -75,10 +75,6 @@ __all__ = ["OpNavPoint"]
 Array = NDArray[np.float64]
 
 
-def _vec3(a: Array) -> tuple[float, float, float]:
-    return (float(a[0]), float(a[1]), float(a[2]))
-
-
 # |h_c x b_1| below this selects b_2 for the 180 deg eigen-axis (Basilisk's value).
 _E180_SWITCH = 0.1
 
@@ -149,7 +145,7 @@ def _batch_hold(h, available, sigma_BN, time, held_N, held_time, time_out):
 @jit
 def _batch_opnav_error(h, omega, available, h_c, e_180, small_angle, search_rate_B, spin_rate, out):
     for n in range(h.shape[0]):
-        g = _opnav_error(_vec(h[n]), _vec(omega[n]), available[n], h_c, e_180, small_angle, search_rate_B, spin_rate)
+        g = _opnav_error(_vec(h[n]), _vec(omega[n]), available[n], _vec(h_c), _vec(e_180), small_angle, _vec(search_rate_B), spin_rate)
         for k in range(4):
             _put(out[k, n], g[k])
 
@@ -254,10 +250,10 @@ class OpNavPoint:
             h_flat,
             np.ascontiguousarray(omega.reshape(-1, 3)),
             available,
-            _vec3(self.h_c_B),
-            _vec3(self.e_180_B),
+            self.h_c_B,
+            self.e_180_B,
             self.small_angle,
-            _vec3(self.omega_RN_B),
+            self.omega_RN_B,
             self.opnav_axis_spin_rate,
             out,
         )

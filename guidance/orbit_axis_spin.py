@@ -58,6 +58,7 @@ from guidance.kinematics import (
     _put,
     _rows,
     _scale,
+    _unit,
     _vec,
 )
 from guidance.messages import AttRefMsg
@@ -98,15 +99,6 @@ def _initial_spin_angle(sigma_BN, sigma_R0N, o_spin, b_spin):
     i, j = (o_spin + 1) % 3, (o_spin + 2) % 3
     Fi, Fj = FN[(b_spin + 1) % 3], FN[(b_spin + 2) % 3]
     return math.atan2(_dot(Fi, R0N[j]) - _dot(Fj, R0N[i]), _dot(Fi, R0N[i]) + _dot(Fj, R0N[j]))
-
-
-@jit
-def _unit(axis):
-    if axis == 0:
-        return (1.0, 0.0, 0.0)
-    if axis == 1:
-        return (0.0, 1.0, 0.0)
-    return (0.0, 0.0, 1.0)
 
 
 @jit
