@@ -34,9 +34,12 @@ import yaml
 import envs  # registers the AttitudeGym ids
 from agents import reporting
 from agents import run_folder as rf
+from agents.residual import ResidualConfig
 from agents.sb3_agents import ALGOS, HYPERPARAMS_DIR, build_model, load_hyperparams, make_training_env
 
 DEFAULT_ENV = "AttitudeGym/OrbitAxisSpin-v0"
+KINDS = ("residual", "pure")  # residual RL on the PD law (agents.residual) or pure RL (the network is the controller)
+DEFAULT_KIND = "residual"
 N_TUNING_SEEDS = 16  # training-side seeds of the PD gain search
 MAX_CALLBACK_EPISODES = 8  # EvalCallback episodes: min(eval_episodes, this)
 EXIT_CODES = {signal.SIGINT: 130, signal.SIGTERM: 143}
@@ -94,6 +97,14 @@ def _command(argv: list[str]) -> str:
 
 FLAGS: list[tuple[tuple[str, ...], dict[str, Any]]] = [
     (("--algo",), {"choices": sorted(ALGOS), "help": "RL algorithm (default ppo)"}),
+    (
+        ("--kind",),
+        {
+            "choices": KINDS,
+            "help": f"agent kind (default {DEFAULT_KIND}): 'residual' learns a correction on the tuned PD law "
+            "(settings: the YAML's residual key), 'pure' makes the network the whole controller",
+        },
+    ),
     (("--env",), {"help": f"env id (default {DEFAULT_ENV})"}),
     (("-n", "--n-timesteps"), {"type": _positive_int, "help": "total env steps (default: YAML n_timesteps)"}),
     (("--seed",), {"type": _seed, "default": 0, "help": "first training seed (default 0)"}),
@@ -114,7 +125,7 @@ FLAGS: list[tuple[tuple[str, ...], dict[str, Any]]] = [
     (("--num-threads",), {"type": _positive_int, "default": 1, "help": "torch threads (default 1; more contend on shared cores)"}),
 ]
 #: flags whose values come from the run folder's config with --resume and --eval-only
-FROM_CONFIG = ("algo", "env", "env_kwargs", "n_timesteps", "n_envs", "hyperparams")
+FROM_CONFIG = ("algo", "kind", "env", "env_kwargs", "n_timesteps", "n_envs", "hyperparams")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -141,7 +152,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         if not source.exists():
             parser.error(f"{source} does not exist.")
         return args
-    args.algo, args.env = args.algo or "ppo", args.env or DEFAULT_ENV
+    args.algo, args.env, args.kind = args.algo or "ppo", args.env or DEFAULT_ENV, args.kind or DEFAULT_KIND
     if args.env not in gym.registry:
         parser.error(f"unknown env id {args.env!r}; registered AttitudeGym ids: {list(envs.ENV_IDS)}")
     try:
@@ -169,10 +180,17 @@ def new_run(args: argparse.Namespace) -> tuple[Path, dict[str, Any]]:
     hp, source = resolve_hyperparams(args)
     n_held_out = args.eval_episodes or 20
     seeds = rf.RunSeeds.make(args.seed, hp["n_envs"], min(n_held_out, MAX_CALLBACK_EPISODES), N_TUNING_SEEDS, n_held_out)
+    if args.kind == "residual":
+        try:
+            residual = ResidualConfig.from_dict(hp.get("residual")).as_dict()
+        except (TypeError, ValueError) as exc:
+            raise SystemExit(f"error: bad residual settings in {source}: {exc}") from None
     run_dir = rf.new_run_folder(args.log_folder, args.algo, args.env)
     tb = str(run_dir / "tb") if args.tensorboard_log is None else (args.tensorboard_log or None)
     cfg = {
         "algo": args.algo,
+        "kind": args.kind,
+        **({"residual": residual} if args.kind == "residual" else {}),
         "env_id": args.env,
         "env_kwargs": args.env_kwargs_dict,
         "seed": args.seed,
@@ -245,8 +263,14 @@ def train(run_dir: Path, cfg: dict[str, Any], args: argparse.Namespace, signals:
     if resume and ckpt is None:
         print(f"{run_dir}: no complete checkpoint; starting the run from step 0.")
     stats = rf.vecnormalize_path_for(ckpt[0]) if ckpt and hp.get("normalize") else None
-    env = make_training_env(env_id, cfg["n_envs"], seeds.train[0], hp.get("normalize", False), kw, training=True, stats_path=stats)
-    eval_env = make_training_env(env_id, len(seeds.eval_callback), seeds.eval_callback[0], hp.get("normalize", False), kw, training=False)
+    residual = None
+    if cfg.get("kind", "pure") == "residual":
+        # the PD law under the residual: tuned now on the training-side seeds, then reused by the evaluation
+        base, _ = reporting.load_or_tune_pd(run_dir, run_dir, cfg, seeds)
+        residual = (base, ResidualConfig.from_dict(cfg["residual"]))
+    norm = hp.get("normalize", False)
+    env = make_training_env(env_id, cfg["n_envs"], seeds.train[0], norm, kw, training=True, stats_path=stats, residual=residual)
+    eval_env = make_training_env(env_id, len(seeds.eval_callback), seeds.eval_callback[0], norm, kw, training=False, residual=residual)
     if ckpt:
         model = ALGOS[algo].load(str(ckpt[0]), env=env, device="cpu", tensorboard_log=cfg["tensorboard_log"], verbose=args.verbose)
         last = run_dir / rf.CHECKPOINTS / "last.json"

@@ -14,6 +14,12 @@ reduces them to the metrics reported by ``train.py``:
 * ``final_rate_error``: mean ``|omega_BR_B|`` over the last 10 % [rad/s].
 * ``control_effort``: ``sum |torque_B| * control_period`` [N m s].
 * ``success``: final attitude error below ``tolerance_deg``.
+* ``steady_state_rms_error_deg``: RMS attitude error over the last ``STEADY_STATE_S`` (100 s)
+  of the episode [deg] (the whole episode if it is shorter).
+* ``chatter``: torque chatter, the mean per-step torque change ``|u_k - u_(k-1)|`` over the
+  second half of the episode, per axis, as a fraction of that axis' torque limit; the metric
+  is the largest of the three axes (``chatter_per_axis`` keeps all three, (S, 3)). A smooth
+  controller at steady state scores ~0; a bang-bang limit cycle between the limits scores up to 2.
 
 Where the guidance has no reference (opNav without a heading) the attitude error
 counts as 180 deg: a lost target is never a small error.
@@ -29,9 +35,30 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["METRICS", "NormalizedPolicy", "Rollout", "episode_metrics", "evaluate", "rollout", "summarize"]
+__all__ = [
+    "METRICS",
+    "STEADY_STATE_S",
+    "NormalizedPolicy",
+    "Rollout",
+    "chatter_per_axis",
+    "episode_metrics",
+    "evaluate",
+    "rollout",
+    "summarize",
+]
 
-METRICS = ("return", "final_attitude_error_deg", "settling_time_s", "final_rate_error", "control_effort", "success")
+METRICS = (
+    "return",
+    "final_attitude_error_deg",
+    "steady_state_rms_error_deg",
+    "settling_time_s",
+    "final_rate_error",
+    "control_effort",
+    "chatter",
+    "success",
+)
+#: length of the steady-state window of ``steady_state_rms_error_deg`` [s]
+STEADY_STATE_S = 100.0
 
 
 @dataclass(frozen=True)
@@ -45,6 +72,13 @@ class Rollout:
     rate_error: NDArray[np.float64]  # [rad/s]
     torque_B: NDArray[np.float64]  # [N m]
     control_period: float  # [s]
+    max_torque: NDArray[np.float64]  # (S, 3) [N m], each spacecraft's per-axis torque limit
+
+    @property
+    def torque_changes(self) -> NDArray[np.float64]:
+        """``|u_k - u_(k-1)|`` per axis as a fraction of the torque limit, (T, S, 3); the first step counts from zero torque."""
+        du = np.abs(np.diff(self.torque_B, axis=0, prepend=np.zeros_like(self.torque_B[:1])))
+        return du / self.max_torque
 
 
 class NormalizedPolicy:
@@ -77,6 +111,7 @@ def rollout(
         if steps is None:
             raise ValueError(f"{env_id} has no time limit; give max_episode_steps in env_kwargs.")
         obs, _ = env.reset(seed=list(seeds))
+        max_torque = core.max_torque.copy()
         rec: dict[str, list[NDArray[np.float64]]] = {k: [] for k in ("time", "reward", "att", "rate", "torque")}
         for _ in range(steps):
             action, _ = policy.predict(obs, deterministic=deterministic)
@@ -94,6 +129,7 @@ def rollout(
             rate_error=np.array(rec["rate"]),
             torque_B=np.array(rec["torque"]),
             control_period=core.control_period,
+            max_torque=max_torque,
         )
     finally:
         env.close()
@@ -110,14 +146,23 @@ def episode_metrics(ro: Rollout, tolerance_deg: float = 1.0) -> dict[str, NDArra
     duration = T * ro.control_period
     settling = np.where(last_above == T - 1, duration, (last_above + 1) * ro.control_period)
     final_err = err[tail].mean(axis=0)
+    steady = slice(max(0, T - max(1, round(STEADY_STATE_S / ro.control_period))), T)
     return {
         "return": ro.reward.sum(axis=0),
         "final_attitude_error_deg": final_err,
+        "steady_state_rms_error_deg": np.sqrt(np.mean(err[steady] ** 2, axis=0)),
         "settling_time_s": settling,
         "final_rate_error": ro.rate_error[tail].mean(axis=0),
         "control_effort": np.linalg.norm(ro.torque_B, axis=2).sum(axis=0) * ro.control_period,
+        "chatter": chatter_per_axis(ro).max(axis=1),
         "success": (final_err < tolerance_deg).astype(np.float64),
     }
+
+
+def chatter_per_axis(ro: Rollout) -> NDArray[np.float64]:
+    """Mean ``|u_k - u_(k-1)|`` over the second half of the episode, per axis, as a fraction of the limit, (S, 3)."""
+    du = ro.torque_changes
+    return du[du.shape[0] // 2 :].mean(axis=0)
 
 
 def summarize(metrics: dict[str, NDArray[np.float64]]) -> dict[str, dict[str, float]]:

@@ -26,8 +26,9 @@ import matplotlib
 import numpy as np
 from numpy.typing import NDArray
 
-from agents.evaluation import METRICS, Rollout, evaluate, rollout, summarize
+from agents.evaluation import METRICS, Rollout, chatter_per_axis, evaluate, rollout, summarize
 from agents.mrp_feedback import MRPFeedback
+from agents.residual import ResidualConfig, ResidualPolicy
 from agents.run_folder import RunSeeds, atomic_save, atomic_write_text, load_policy
 from agents.tuning import tune_pd_gains
 
@@ -40,11 +41,14 @@ __all__ = [
     "compare",
     "comparison_table",
     "evaluate_run",
+    "load_or_tune_pd",
     "metrics_document",
     "pd_baseline",
     "plot_attitude_error",
+    "plot_chatter",
     "plot_learning_curve",
     "plot_torques",
+    "targets",
     "verdict",
     "write_report",
 ]
@@ -53,10 +57,20 @@ __all__ = [
 METRIC_LABELS: dict[str, tuple[str, bool]] = {
     "return": ("return", True),
     "final_attitude_error_deg": ("final attitude error [deg]", False),
+    "steady_state_rms_error_deg": ("steady-state RMS attitude error, last 100 s [deg]", False),
     "settling_time_s": ("settling time [s]", False),
     "final_rate_error": ("final rate error [rad/s]", False),
     "control_effort": ("control effort [N m s]", False),
+    "chatter": ("chatter, mean per-step torque change / limit, 2nd half, worst axis", False),
     "success": ("success rate", True),
+}
+PERCENT_METRICS = ("success", "chatter")
+
+#: The quality targets of a learned controller, relative to PD where they say so (``targets``).
+TARGETS = {
+    "steady_state_rms_error_deg": 0.005,  # [deg], at most
+    "effort_ratio": 1.5,  # control effort / PD's, at most
+    "chatter": 0.01,  # fraction of the torque limit per step, at most
 }
 NAMES = {"agent": "agent", "pd": "PD"}
 
@@ -116,7 +130,10 @@ def metrics_document(cmp: Comparison, extra: dict[str, Any] | None = None) -> di
     doc: dict[str, Any] = {"env_id": cmp.env_id, "env_kwargs": cmp.env_kwargs, "seeds": list(cmp.seeds), "tolerance_deg": cmp.tolerance_deg}
     for name, m in cmp.metrics.items():
         doc[name] = {"per_seed": {k: [float(x) for x in v] for k, v in m.items()}, "summary": summarize(m)}
+        doc[name]["chatter_per_axis"] = chatter_per_axis(cmp.rollouts[name]).tolist() if name in cmp.rollouts else None
     doc["verdict"] = verdict(cmp)
+    if {"agent", "pd"} <= set(cmp.metrics):
+        doc["targets"] = targets(cmp)
     return {**doc, **(extra or {})}
 
 
@@ -153,10 +170,49 @@ def comparison_table(cmp: Comparison) -> str:
         cells = []
         for n in names:
             s = summarize({key: cmp.metrics[n][key]})[key]
-            cells.append(f"{_fmt(100 * s['mean'])} %" if key == "success" else f"{_fmt(s['mean'])} ± {_fmt(s['std'])}")
+            if key == "success":
+                cells.append(f"{_fmt(100 * s['mean'])} %")
+            elif key in PERCENT_METRICS:
+                cells.append(f"{_fmt(100 * s['mean'])} ± {_fmt(100 * s['std'])} %")
+            else:
+                cells.append(f"{_fmt(s['mean'])} ± {_fmt(s['std'])}")
         better = NAMES.get(v[key]["better"], v[key]["better"]) if v else ""
         rows.append(f"| {METRIC_LABELS[key][0]} | " + " | ".join(cells) + f" | {better} |")
     return "\n".join(rows)
+
+
+def targets(cmp: Comparison, a: str = "agent", b: str = "pd") -> dict[str, dict[str, Any]]:
+    """The four quality targets of controller ``a`` against ``b``, each with its value, threshold and whether it is met.
+
+    * ``return``: better than ``b``'s, the mean paired difference beyond two standard errors;
+    * ``steady_state_rms_error_deg``: mean over seeds <= 0.005 deg;
+    * ``effort_ratio``: mean control effort / ``b``'s mean <= 1.5;
+    * ``chatter``: mean over seeds <= 1 % of the torque limit per step.
+    """
+    ret = verdict(cmp, a, b)["return"]
+    m_a, m_b = cmp.metrics[a], cmp.metrics[b]
+    ratio = float(np.mean(m_a["control_effort"]) / np.mean(m_b["control_effort"]))
+    ss, chat = float(np.mean(m_a["steady_state_rms_error_deg"])), float(np.mean(m_a["chatter"]))
+    return {
+        "return": {"value": ret["mean_difference"], "standard_error": ret["standard_error"], "met": ret["better"] == a},
+        "steady_state_rms_error_deg": {"value": ss, "at_most": TARGETS["steady_state_rms_error_deg"], "met": ss <= 0.005},
+        "effort_ratio": {"value": ratio, "at_most": TARGETS["effort_ratio"], "met": ratio <= TARGETS["effort_ratio"]},
+        "chatter": {"value": chat, "at_most": TARGETS["chatter"], "met": chat <= TARGETS["chatter"]},
+    }
+
+
+def target_lines(cmp: Comparison) -> list[str]:
+    """One line per quality target: the measured value, the threshold, met or missed."""
+    t = targets(cmp)
+    mark = {True: "met", False: "**missed**"}
+    r = t["return"]
+    return [
+        f"- return better than PD's: paired difference {_fmt(r['value'])} (standard error {_fmt(r['standard_error'])}): {mark[r['met']]}",
+        f"- steady-state RMS attitude error {_fmt(t['steady_state_rms_error_deg']['value'])} deg <= 0.005 deg: "
+        f"{mark[t['steady_state_rms_error_deg']['met']]}",
+        f"- control effort {_fmt(t['effort_ratio']['value'])}x PD's <= 1.5x: {mark[t['effort_ratio']['met']]}",
+        f"- chatter {_fmt(100 * t['chatter']['value'])} % of the torque limit per step <= 1 %: {mark[t['chatter']['met']]}",
+    ]
 
 
 def verdict_lines(cmp: Comparison) -> list[str]:
@@ -183,6 +239,7 @@ def write_report(path: str | Path, cmp: Comparison, title: str, sections: dict[s
         f"Success: final attitude error < {cmp.tolerance_deg:g} deg."
     )
     text = [f"# {title}", "", intro, "", comparison_table(cmp), "", "## Verdict", "", *verdict_lines(cmp), ""]
+    text += ["## Quality targets", "", *target_lines(cmp), ""]
     for heading, lines in sections.items():
         text += [f"## {heading}", "", *lines, ""]
     if plots:
@@ -236,6 +293,29 @@ def plot_torques(path: str | Path, cmp: Comparison, index: int = 0) -> None:
     _save_figure(fig, path)
 
 
+def plot_chatter(path: str | Path, cmp: Comparison) -> None:
+    """Histogram of the per-step torque changes ``|u_k - u_(k-1)|`` / limit over the second half, every axis and seed."""
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    floor = 1e-7
+    bins = np.logspace(np.log10(floor), np.log10(2.0), 61)
+    for name, color in (("agent", "C0"), ("pd", "C1")):
+        du = cmp.rollouts[name].torque_changes
+        du = du[du.shape[0] // 2 :].ravel()
+        mean = float(du.mean())
+        ax.hist(np.clip(du, floor, 2.0), bins=bins, histtype="step", lw=1.5, color=color, label=f"{NAMES[name]}: mean {100 * mean:.3g} %")
+    ax.axvline(TARGETS["chatter"], color="grey", ls=":", label="1 % of the limit")
+    ax.set(
+        xscale="log",
+        xlabel=f"|u_k - u_(k-1)| / torque limit (values below {floor:g} in the first bin)",
+        ylabel="steps x axes x seeds",
+        title=f"Torque changes per step, second half of the episode, {cmp.env_id}",
+    )
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    _save_figure(fig, path)
+
+
 def plot_learning_curve(path: str | Path, evaluations: str | Path, pd_return: float | None, label: str = "PD baseline") -> bool:
     """EvalCallback mean return (± std) against env steps, with the PD mean return as a line; False if no data."""
     if not Path(evaluations).is_file():
@@ -263,6 +343,25 @@ def _span(seeds: Sequence[int]) -> str:
     return f"{s[0]} .. {s[-1]} ({len(s)} seeds)" if s else "none"
 
 
+def load_or_tune_pd(
+    src: Path, out: Path | None, cfg: dict[str, Any], seeds: RunSeeds, pd_mode: str | None = None
+) -> tuple[MRPFeedback, dict[str, Any]]:
+    """The run's PD baseline: the gains in ``src/pd_tuning.json`` if present (and ``pd_mode`` is None), else tuned.
+
+    Tuning uses ``pd_mode`` (default: the config's ``pd_tuning``) on the training-side seeds
+    ``seeds.pd_tuning``; the record is written to ``out/pd_tuning.json`` unless ``out`` is None.
+    """
+    rec_file = src / "pd_tuning.json"
+    record = json.loads(rec_file.read_text()) if rec_file.is_file() and pd_mode is None else None
+    mode = pd_mode or cfg.get("pd_tuning", "grid")
+    how = f"gains from {rec_file}" if record else f"{mode} (search on training seeds {_span(seeds.pd_tuning)})" if mode == "grid" else mode
+    print(f"PD baseline: {how}")
+    pd, record = pd_baseline(cfg["env_id"], cfg["env_kwargs"] or {}, mode, seeds.pd_tuning, record)
+    if out is not None:
+        write_json(out / "pd_tuning.json", record)
+    return pd, record
+
+
 def evaluate_run(
     src: Path,
     out: Path,
@@ -286,13 +385,11 @@ def evaluate_run(
     env_id, kw = cfg["env_id"], cfg["env_kwargs"] or {}
     seeds = RunSeeds.from_config(cfg["seeds"], n_held_out)
     model, agent = load_policy(cfg["algo"], model_path)
-    rec_file = src / "pd_tuning.json"
-    record = json.loads(rec_file.read_text()) if rec_file.is_file() and pd_mode is None else None
-    mode = pd_mode or cfg.get("pd_tuning", "grid")
-    how = f"gains from {rec_file}" if record else f"{mode} (search on training seeds {_span(seeds.pd_tuning)})" if mode == "grid" else mode
-    print(f"PD baseline: {how}")
-    pd, record = pd_baseline(env_id, kw, mode, seeds.pd_tuning, record)
-    write_json(out / "pd_tuning.json", record)
+    pd, record = load_or_tune_pd(src, out, cfg, seeds, pd_mode)
+    if cfg.get("kind", "pure") == "residual":
+        # the residual acts on the PD law it was trained with (the run's own gains), whatever --pd-tuning says
+        trained_on = pd if pd_mode is None else load_or_tune_pd(src, None, cfg, seeds)[0]
+        agent = ResidualPolicy(trained_on, agent, ResidualConfig.from_dict(cfg["residual"]))
     print(f"evaluating agent and PD on held-out seeds {_span(seeds.held_out)}")
     cmp = compare({"agent": agent, "pd": pd}, env_id, seeds.held_out, kw)
     pd_cb = float(rollout(pd, env_id, seeds.eval_callback, kw).reward.sum(axis=0).mean())
@@ -306,7 +403,8 @@ def evaluate_run(
     write_json(out / "metrics.json", metrics_document(cmp, extra))
     plot_attitude_error(out / "attitude_error.png", cmp)
     plot_torques(out / "torques.png", cmp)
-    plots = ["attitude_error.png", "torques.png"]
+    plot_chatter(out / "chatter.png", cmp)
+    plots = ["attitude_error.png", "torques.png", "chatter.png"]
     if plot_learning_curve(
         out / "learning_curve.png", src / "evaluations.npz", pd_cb, f"PD on the same {len(seeds.eval_callback)} episodes"
     ):
@@ -333,7 +431,8 @@ def evaluate_run(
         ],
         "PD baseline": [gains, f"- mean return on the EvalCallback episodes: {pd_cb:.4g} (the line in the learning curve)"],
     }
-    title = f"{cfg['algo'].upper()} vs MRP PD on {env_id}"
+    kind = cfg.get("kind", "pure")
+    title = f"{'residual ' if kind == 'residual' else ''}{cfg['algo'].upper()} vs MRP PD on {env_id}"
     write_report(out / "report.md", cmp, title, sections, plots)
     print(f"\n{title} ({len(cmp.seeds)} held-out seeds)\n\n{comparison_table(cmp)}\n")
     print("\n".join(verdict_lines(cmp)))

@@ -3,7 +3,9 @@
 Hyperparameters live in ``agents/hyperparams/{algo}.yml`` keyed by env id, in
 rl-baselines3-zoo's schema: ``n_envs``, ``n_timesteps``, ``policy``, ``normalize``
 (bool or a mapping of ``VecNormalize`` arguments), ``noise_type``/``noise_std`` for
-off-policy exploration, and the algorithm's own constructor arguments. One
+off-policy exploration, ``residual`` (the settings of a residual agent,
+``agents.residual.ResidualConfig``; used by ``train.py --kind residual``), and the
+algorithm's own constructor arguments. One
 deviation: ``policy_kwargs`` is a YAML mapping, never a Python string to evaluate;
 ``activation_fn`` is a name from :data:`ACTIVATIONS`. ``learning_rate`` and
 ``clip_range`` accept the zoo's ``lin_<value>`` linear schedules.
@@ -27,6 +29,8 @@ from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.vec_env import VecEnv, VecMonitor, VecNormalize
 from torch import nn
 
+from agents.mrp_feedback import MRPFeedback
+from agents.residual import ResidualConfig, ResidualVecEnv
 from envs.sb3 import make_sb3_vec_env
 
 __all__ = ["ACTIVATIONS", "ALGOS", "HYPERPARAMS_DIR", "LinearSchedule", "build_model", "load_hyperparams", "make_training_env"]
@@ -36,7 +40,7 @@ ACTIVATIONS: dict[str, type[nn.Module]] = {"tanh": nn.Tanh, "relu": nn.ReLU, "el
 HYPERPARAMS_DIR = Path(__file__).resolve().parent / "hyperparams"
 
 # Keys of the zoo schema that are not constructor arguments of the algorithm.
-_ZOO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "noise_type", "noise_std")
+_ZOO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "noise_type", "noise_std", "residual")
 
 
 def _check_algo(algo: str) -> str:
@@ -80,12 +84,17 @@ def make_training_env(
     env_kwargs: dict[str, Any] | None = None,
     training: bool = True,
     stats_path: str | Path | None = None,
+    residual: tuple[MRPFeedback, ResidualConfig] | None = None,
 ) -> VecEnv:
     """SB3 VecEnv of ``n_envs`` sub-envs (sub-env i seeded ``seed + i``), monitored and optionally normalised.
 
-    With ``stats_path`` the ``VecNormalize`` statistics are loaded from that file.
+    With ``stats_path`` the ``VecNormalize`` statistics are loaded from that file. With
+    ``residual = (pd, settings)`` the agent's actions are residuals on that PD law
+    (``agents.residual.ResidualVecEnv``, below the normalisation).
     """
     venv: VecEnv = VecMonitor(make_sb3_vec_env(env_id, n_envs, seed=seed, **(env_kwargs or {})))
+    if residual is not None:
+        venv = ResidualVecEnv(venv, *residual)
     if stats_path is not None:
         venv = VecNormalize.load(str(stats_path), venv)
         venv.training = training

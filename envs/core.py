@@ -26,16 +26,21 @@ spacecraft, phase by phase (dynamics with the RK4 in SIMD lanes, guidance,
 observation and reward). From ``PARALLEL_MIN_ENVS`` spacecraft on, the blocks run on
 all cores (``numba.prange``); a spacecraft computes the same bits either way.
 
-Reward (per step, dense, bounded in ``[-(w_att + w_rate + w_ctrl), 0]``)::
+Reward (per step, dense, bounded in ``[-(w_att + w_rate + w_ctrl + 2 w_du), 0]``)::
 
-    r = -(w_att * (Phi / pi)^p + w_rate * min(|omega_BR_B| / rate_scale, 1) + w_ctrl * |u|^2 / 3)
+    r = -(w_att * (Phi / pi)^p + w_rate * min(|omega_BR_B| / rate_scale, 1) + w_ctrl * |u|^2 / 3
+          + w_du * sum_i |u_i - u_prev_i| / 3)
 
 with ``Phi`` the principal angle of ``sigma_BR`` [rad] (taken as ``pi`` when the
 task has no valid reference, so that losing the target is never rewarded) and
 ``u`` the clipped action in [-1, 1]^3. The exponent ``p`` (default 0.5) makes the
 attitude term steep near zero error: with ``p = 1`` a 1 deg residual costs only
 0.006 per step and a learner has little reason to remove it; with ``p = 0.5`` it
-costs 0.075, and 0.1 deg still costs 0.024.
+costs 0.075, and 0.1 deg still costs 0.024. The last term (``action_rate_weight`` ``w_du``,
+default 0) prices torque changes: ``u_prev`` is the previous step's action (zero at reset), so a
+policy that chatters between the limits pays up to ``2 w_du`` per step. A policy can only
+avoid it knowingly if it sees ``u_prev``: ``observe_action=True`` appends it to the observation
+(3 entries in [-1, 1], after the task's entries).
 """
 
 from __future__ import annotations
@@ -64,6 +69,7 @@ from envs.step import (
     PARALLEL_MIN_ENVS,
     R_ATT,
     R_CTRL,
+    R_DU,
     R_RATE,
     RATE_ERR,
     REF_VALID,
@@ -127,6 +133,8 @@ class AttitudeCore(ABC):
         rate_scale: rates are divided by this in the observation and reward [rad/s], > 0.
         accel_scale: reference accelerations are divided by this in the observation [rad/s^2], > 0.
         observation_scaling: ``"hybrid"`` (default), ``"linear"`` or ``"sqrt"``, see ``envs.observation``.
+        action_rate_weight: reward weight ``w_du`` >= 0 of the torque changes (action-rate term).
+        observe_action: whether the observation ends with the previous action (3 entries).
     """
 
     #: gravitational parameter of the central body [m^3/s^2]; set by the task.
@@ -163,6 +171,8 @@ class AttitudeCore(ABC):
         rate_scale: float = 0.5,
         accel_scale: float = 0.01,
         observation_scaling: str = "hybrid",
+        action_rate_weight: float = 0.0,
+        observe_action: bool = False,
     ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}.")
@@ -198,6 +208,10 @@ class AttitudeCore(ABC):
         self.rate_weight = as_nonnegative_scalar(rate_weight, "rate_weight")
         self.control_weight = as_nonnegative_scalar(control_weight, "control_weight")
         self.obs_scaling = ObservationScaling(rate_scale, accel_scale, observation_scaling)
+        self.action_rate_weight = as_nonnegative_scalar(action_rate_weight, "action_rate_weight")
+        if not isinstance(observe_action, bool | np.bool_):
+            raise ValueError(f"observe_action must be True or False, got {observe_action!r}.")
+        self.observe_action = bool(observe_action)
 
         n = self.num_envs
         self._x = np.zeros((n, TASK + self.task_state_size))
@@ -220,6 +234,8 @@ class AttitudeCore(ABC):
             *(self.attitude_weight, self.rate_weight, self.control_weight, self.attitude_exponent),
             *(self.obs_scaling.rate_scale, self.obs_scaling.accel_scale, float(self.obs_scaling.mode_index)),
             1.0 if self.inertia_randomization == 0.0 else 0.0,
+            self.action_rate_weight,
+            float(self.obs_scaling.size + self.extra_obs) if self.observe_action else -1.0,
         ]
 
     # ------------------------------------------------------------------ task hooks
@@ -319,7 +335,7 @@ class AttitudeCore(ABC):
     @property
     def obs_dim(self) -> int:
         """Length of one observation."""
-        return self.obs_scaling.size + self.extra_obs
+        return self.obs_scaling.size + self.extra_obs + (3 if self.observe_action else 0)
 
     def observation(self) -> NDArray[np.float32]:
         """Scaled guidance message (and task entries), float32, shape (N, obs_dim), in [-1, 1].
@@ -345,6 +361,7 @@ class AttitudeCore(ABC):
                 "reward_attitude": v[R_ATT],
                 "reward_rate": v[R_RATE],
                 "reward_control": v[R_CTRL],
+                "reward_action_rate": v[R_DU],
             }
         y = y.copy()  # one snapshot of every row (one allocation); the entries are views of it
         return {
@@ -357,6 +374,7 @@ class AttitudeCore(ABC):
             "reward_attitude": y[R_ATT],
             "reward_rate": y[R_RATE],
             "reward_control": y[R_CTRL],
+            "reward_action_rate": y[R_DU],
         }
 
     @property
@@ -367,7 +385,7 @@ class AttitudeCore(ABC):
     @property
     def reward_range(self) -> tuple[float, float]:
         """Bounds of the per-step reward."""
-        return -(self.attitude_weight + self.rate_weight + self.control_weight), 0.0
+        return -(self.attitude_weight + self.rate_weight + self.control_weight + 2.0 * self.action_rate_weight), 0.0
 
     # --------------------------------------------------------------------- helpers
     @staticmethod

@@ -48,7 +48,8 @@ ACTION = 15  # clipped action [-]: 3 rows
 REWARD, R_ATT, R_RATE, R_CTRL = 18, 19, 20, 21  # reward and its three terms (positive costs)
 ATT_ERR_DEG, RATE_ERR, REF_VALID = 22, 23, 24  # principal angle of sigma_BR [deg], |omega_BR_B| [rad/s], 1.0 / 0.0
 TIME = 25  # time since reset [s]
-OUT_TASK = 26  # first row of the task's own outputs
+R_DU = 26  # action-rate cost of the last step (positive), w_du * sum_i |u_i - u_prev_i| / 3
+OUT_TASK = 27  # first row of the task's own outputs
 
 # Columns of the parameter array: inertia [kg m^2] row-major, its inverse, torque limits [N m],
 # gyroscopic coefficients (envs.dynamics._gyroscopic_coefficients).
@@ -60,7 +61,9 @@ C_DIST, C_DIST_STD = 5, 8  # constant disturbance [N m] (3), std of the random o
 C_W_ATT, C_W_RATE, C_W_CTRL, C_EXPONENT = 9, 10, 11, 12
 C_RATE_SCALE, C_ACCEL_SCALE, C_OBS_MODE = 13, 14, 15
 C_SHARED_INERTIA = 16  # 1.0: every spacecraft has the nominal inertia, read from row 0 of p (cache-resident)
-CFG_TASK = 17
+C_W_DU = 17  # action-rate weight w_du
+C_OBS_ACTION = 18  # first observation entry of the last action, or -1.0 when it is not observed
+CFG_TASK = 19
 
 
 # ------------------------------------------------------------- per-spacecraft kernels
@@ -118,10 +121,13 @@ def _advance_block(x, p, y, keys, steps, cfg, actions, start, stop):
     for lane in range(stop - start):
         n = start + lane
         q = 0 if shared else n  # the row of p holding this spacecraft's inertia
+        du = 0.0
         for i in range(3):
             u = min(max(actions[n, i], -1.0), 1.0)
+            du += abs(u - y[ACTION + i, n])
             y[ACTION + i, n] = u
             y[TORQUE + i, n] = u * p[n, P_MAX_TORQUE + i]
+        y[R_DU, n] = cfg[C_W_DU] * du / 3.0
         total = (y[TORQUE, n] + cfg[C_DIST], y[TORQUE + 1, n] + cfg[C_DIST + 1], y[TORQUE + 2, n] + cfg[C_DIST + 2])
         if cfg[C_DIST_STD] > 0.0:
             z = noise._normal3(keys[n], steps[n], _NOISE_DISTURBANCE)
@@ -160,7 +166,10 @@ def _set_guidance(y, n, g):
 
 @jit
 def _finish(y, n, cfg, obs):
-    """Observation entries 0-17, reward and diagnostics from the guidance message in ``y``."""
+    """Observation entries of the guidance (and the last action), reward and diagnostics from ``y``.
+
+    The action-rate cost ``y[R_DU]`` was set by ``_advance_block`` (0 at reset).
+    """
     sigma_BR, omega_BR_B = _get3_rows(y, GUID, n), _get3_rows(y, GUID + 3, n)
     omega_RN_B, domega_RN_B = _get3_rows(y, GUID + 6, n), _get3_rows(y, GUID + 9, n)
     _encode_into(obs, n, sigma_BR, omega_BR_B, omega_RN_B, domega_RN_B, cfg[C_RATE_SCALE], cfg[C_ACCEL_SCALE], int(cfg[C_OBS_MODE]))
@@ -171,7 +180,11 @@ def _finish(y, n, cfg, obs):
     y[R_ATT, n] = cfg[C_W_ATT] * (phi / math.pi) ** cfg[C_EXPONENT]
     y[R_RATE, n] = cfg[C_W_RATE] * min(rate / cfg[C_RATE_SCALE], 1.0)
     y[R_CTRL, n] = cfg[C_W_CTRL] * _dot(u, u) / 3.0
-    y[REWARD, n] = -(y[R_ATT, n] + y[R_RATE, n] + y[R_CTRL, n])
+    y[REWARD, n] = -(y[R_ATT, n] + y[R_RATE, n] + y[R_CTRL, n] + y[R_DU, n])
+    k = int(cfg[C_OBS_ACTION])
+    if k >= 0:
+        for i in range(3):
+            obs[n, k + i] = u[i]
     y[ATT_ERR_DEG, n] = angle * (180.0 / math.pi)
     y[RATE_ERR, n] = rate
 
@@ -216,6 +229,7 @@ def _initial_states(mask, normals, uniforms, x, p, max_rate, orbit, max_torque, 
 def _reset_common(x, y, steps, n):
     """Zero time, step count, torque and action of spacecraft ``n`` at reset."""
     y[TIME, n] = 0.0
+    y[R_DU, n] = 0.0
     steps[n] = 0
     for i in range(3):
         y[TORQUE + i, n] = 0.0

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import torch
 
-from agents.evaluation import NormalizedPolicy, evaluate
+from agents.evaluation import NormalizedPolicy, Rollout, chatter_per_axis, episode_metrics, evaluate
 from agents.mrp_feedback import MRPFeedback
 from agents.sb3_agents import ALGOS, build_model, load_hyperparams, make_training_env
 
@@ -120,3 +120,54 @@ def test_training_smoke_and_save_load_round_trip(algo: str, tmp_path: Path) -> N
     norm = NormalizedPolicy(loaded, env.obs_rms, clip_obs=env.clip_obs, epsilon=env.epsilon)
     np.testing.assert_allclose(norm.predict(obs)[0], model.predict(env.normalize_obs(obs), deterministic=True)[0], atol=1e-6)
     env.close()
+
+
+# ------------------------------------------------------------------------- metrics
+def _synthetic_rollout(torque: np.ndarray, error_deg: np.ndarray, max_torque: float = 0.05) -> Rollout:
+    T, S = error_deg.shape
+    return Rollout(
+        seeds=tuple(range(S)),
+        time=np.arange(1, T + 1, dtype=float),
+        reward=np.zeros((T, S)),
+        attitude_error_deg=error_deg,
+        rate_error=np.zeros((T, S)),
+        torque_B=torque,
+        control_period=1.0,
+        max_torque=np.full((S, 3), max_torque),
+    )
+
+
+def test_chatter_is_the_mean_torque_change_over_the_second_half_per_axis_worst_axis_reported() -> None:
+    T = 300
+    torque = np.zeros((T, 2, 3))
+    torque[:, 0, 0] = 0.05 * np.where(np.arange(T) % 2 == 0, 1.0, -1.0)  # bang-bang limit cycle on x: |du| = 2 limits
+    torque[:, 0, 1] = 0.01  # constant on y: no change after the first step
+    torque[:150, 1, :] = 0.05 * np.where(np.arange(150) % 2 == 0, 1.0, -1.0)[:, None]  # chatters only in the first half ...
+    torque[149, 1, :] = 0.0  # ... and comes to rest before the second
+    torque[150:, 1, 2] = np.linspace(0.0, 0.0149, 150)  # a slow ramp: 1e-4 N m per step = 0.2 % of the limit
+    ro = _synthetic_rollout(torque, np.ones((T, 2)))
+    per_axis = chatter_per_axis(ro)
+    np.testing.assert_allclose(per_axis[0], [2.0, 0.0, 0.0])
+    np.testing.assert_allclose(per_axis[1], [0.0, 0.0, 0.002 * 149 / 150], rtol=1e-9)  # the ramp's first step is from 0 to 0
+    m = episode_metrics(ro)
+    np.testing.assert_allclose(m["chatter"], [2.0, 0.002 * 149 / 150], rtol=1e-9)
+
+
+def test_steady_state_rms_error_uses_the_last_100_seconds() -> None:
+    T = 300
+    err = np.full((T, 1), 50.0)  # a slew that has not settled before t = 200 s ...
+    err[200:, 0] = np.where(np.arange(100) % 2 == 0, 0.003, 0.004)  # ... then a residual of 3 and 4 mdeg
+    m = episode_metrics(_synthetic_rollout(np.zeros((T, 1, 3)), err))
+    np.testing.assert_allclose(m["steady_state_rms_error_deg"], [np.sqrt((0.003**2 + 0.004**2) / 2)], rtol=1e-12)
+    short = episode_metrics(_synthetic_rollout(np.zeros((40, 1, 3)), np.full((40, 1), 2.0)))  # shorter than 100 s: all of it
+    np.testing.assert_allclose(short["steady_state_rms_error_deg"], [2.0])
+
+
+def test_pd_is_smooth_and_precise_by_the_new_metrics() -> None:
+    env = gym.make(ORBIT)
+    pd = MRPFeedback.from_env(env, settling_time=30.0)
+    env.close()
+    ro, m = evaluate(pd, ORBIT, range(10))
+    assert np.all(m["chatter"] < 1e-4)
+    assert np.all(m["steady_state_rms_error_deg"] < 1e-3)
+    assert ro.torque_changes.shape == ro.torque_B.shape and np.all(ro.torque_changes >= 0.0)

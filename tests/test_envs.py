@@ -368,6 +368,7 @@ def _expected_keys(env_id):
         "reward_attitude",
         "reward_rate",
         "reward_control",
+        "reward_action_rate",
     }
     return keys | {"heading_valid"} if env_id in OPNAV_IDS else keys
 
@@ -383,6 +384,9 @@ def _expected_keys(env_id):
         (SPIN, {"attitude_exponent": 1.0}),
         (POINT, {"attitude_exponent": 2.0}),
         (SEARCH, {"rate_scale": 0.05, "accel_scale": 1e-4}),
+        (SPIN, {"action_rate_weight": 0.3, "observe_action": True}),
+        (POINT, {"action_rate_weight": 0.05, "observe_action": True, "observation_scaling": "linear"}),
+        (SEARCH, {"observe_action": True}),
     ],
 )
 def test_info_keys_units_and_reward(env_id, kwargs):
@@ -393,8 +397,10 @@ def test_info_keys_units_and_reward(env_id, kwargs):
     assert info["time"] == 0.0
     np.testing.assert_array_equal(info["torque_B"], np.zeros(3))
     lo, hi = core.reward_range
-    assert (lo, hi) == (-(core.attitude_weight + core.rate_weight + core.control_weight), 0.0)
+    assert (lo, hi) == (-(core.attitude_weight + core.rate_weight + core.control_weight + 2.0 * core.action_rate_weight), 0.0)
+    assert obs.shape == (core.obs_scaling.size + (1 if env_id in OPNAV_IDS else 0) + (3 if kwargs.get("observe_action") else 0),)
     rng = np.random.default_rng(0)
+    u_prev = np.zeros(3)
     for k in range(1, 6):
         action = rng.uniform(-2.0, 2.0, 3).astype(np.float32)
         obs, reward, terminated, truncated, info = env.step(action)
@@ -416,9 +422,12 @@ def test_info_keys_units_and_reward(env_id, kwargs):
         np.testing.assert_array_equal(info["torque_B"], np.clip(action, -1.0, 1.0).astype(np.float64) * torque_limit)
         assert info["time"] == pytest.approx(k * core.control_period, rel=1e-15)
         assert isinstance(info["reference_valid"], np.bool_ | bool)
+        u = np.clip(action.astype(np.float64), -1.0, 1.0)
+        if kwargs.get("observe_action"):  # the last three entries: the action just applied, as float32
+            np.testing.assert_array_equal(obs[-3:], u.astype(np.float32))
         if env_id in OPNAV_IDS:
             assert isinstance(info["heading_valid"], np.bool_ | bool)
-            assert obs[-1] == float(info["reference_valid"])
+            assert obs[core.obs_scaling.size] == float(info["reference_valid"])
         # observation = the scaled guidance message, and it decodes back to the message
         n_guid = core.obs_scaling.size
         np.testing.assert_array_equal(obs[:n_guid], np.clip(core.obs_scaling.encode(g), -1.0, 1.0).astype(np.float32))
@@ -429,16 +438,18 @@ def test_info_keys_units_and_reward(env_id, kwargs):
             if np.linalg.norm(exact) / {"sigma_BR": 1.0, "domega_RN_B": core.obs_scaling.accel_scale}.get(name, core.rate_scale) < 1.0:
                 np.testing.assert_allclose(getattr(decoded, name), exact, atol=1e-6 * scale + 1e-30)
         # reward = the documented formula, inside its range
-        u = np.clip(action.astype(np.float64), -1.0, 1.0)
         phi = np.radians(info["attitude_error_deg"]) if info["reference_valid"] else np.pi
         expected = -(
             core.attitude_weight * (phi / np.pi) ** core.attitude_exponent
             + core.rate_weight * min(info["rate_error"] / core.rate_scale, 1.0)
             + core.control_weight * float(u @ u) / 3.0
+            + core.action_rate_weight * float(np.abs(u - u_prev).sum()) / 3.0
         )
         assert reward == pytest.approx(expected, abs=1e-14)
-        assert reward == pytest.approx(-(info["reward_attitude"] + info["reward_rate"] + info["reward_control"]), abs=1e-15)
+        terms = info["reward_attitude"] + info["reward_rate"] + info["reward_control"] + info["reward_action_rate"]
+        assert reward == pytest.approx(-terms, abs=1e-15)
         assert lo <= reward <= hi
+        u_prev = u
 
 
 @pytest.mark.parametrize("env_id", envs.ENV_IDS)

@@ -36,6 +36,7 @@ RUN_FILES = (
     "report.md",
     "attitude_error.png",
     "torques.png",
+    "chatter.png",
     "learning_curve.png",
 )
 
@@ -186,12 +187,34 @@ def test_tiny_run_writes_the_whole_run_folder(tiny_run: Path) -> None:
     assert metrics["seeds"] == [10_000_000, 10_000_001]
     report = (tiny_run / "report.md").read_text()
     assert "| final attitude error [deg] |" in report and "## Verdict" in report and "10000000" in report
+    # the default agent kind: a residual on the PD law, with the settings and the PD gains it was trained on recorded
+    assert cfg["kind"] == "residual" and cfg["residual"] == {"scale": 1.0, "gate_angle_deg": 1.0, "gate_rate": 0.002, "gate_floor": 0.0}
+    assert report.startswith("# residual PPO vs MRP PD") and "## Quality targets" in report
+    assert set(metrics["targets"]) == {"return", "steady_state_rms_error_deg", "effort_ratio", "chatter"}
+    assert len(metrics["agent"]["chatter_per_axis"]) == 2 and len(metrics["agent"]["chatter_per_axis"][0]) == 3
     with np.load(tiny_run / "evaluations.npz") as ev:
         assert list(ev["timesteps"]) == [256, 512] and ev["results"].shape == (2, 2)
     assert PPO.load(tiny_run / "model.zip", device="cpu").num_timesteps == 512
     ckpt = rf.latest_checkpoint(tiny_run)
     assert ckpt is not None and ckpt[1] == 512
     _load_checkpoint(ckpt[0])
+
+
+@pytest.mark.slow
+def test_pure_kind_trains_the_network_as_the_whole_controller(tmp_path: Path) -> None:
+    assert train.main([*TINY, "--kind", "pure", "-f", str(tmp_path)]) == 0
+    run = tmp_path / "ppo" / "OrbitAxisSpin-v0_1"
+    cfg = yaml.safe_load((run / "config.yml").read_text())
+    assert cfg["kind"] == "pure" and "residual" not in cfg
+    assert (run / "report.md").read_text().startswith("# PPO vs MRP PD")
+
+
+def test_bad_residual_settings_in_the_yaml_are_a_clear_error(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.yml"
+    bad.write_text("residual: {scale: 1.0, gain: 3}\n")
+    with pytest.raises(SystemExit, match=r"bad residual settings in .*bad.yml: unknown residual settings \['gain'\]"):
+        train.main([*TINY, "--hyperparams", str(bad), "-f", str(tmp_path)])
+    assert not (tmp_path / "ppo").exists()
 
 
 def _same_numbers(a: Path, b: Path) -> None:

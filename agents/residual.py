@@ -1,0 +1,169 @@
+"""Residual RL on the PD baseline: a learned correction added to Basilisk's mrpFeedback law.
+
+The env receives::
+
+    action = clip(a_PD(obs) + scale * g(obs) * a_res, -1, 1)
+
+where ``a_PD`` is :class:`agents.mrp_feedback.MRPFeedback`'s action (the tuned PD baseline,
+acting from the raw observation), ``a_res`` in [-1, 1]^3 is the learned policy's action
+(any SB3 algorithm; it sees the same, normalised observation as a pure agent) and ``g`` in
+[0, 1] is a gain schedule that fades the residual out near the reference::
+
+    e^2 = (Phi / gate_angle)^2 + (|omega_BR_B| / gate_rate)^2,    g = g_0 + (1 - g_0) min(1, e^2)
+
+with ``Phi`` the principal angle of ``sigma_BR`` [rad]. Why: near zero error a network's
+output has a bias and a gain that the learning signal barely constrains (a 1e-3 bias of
+the normalised torque is a 0.01 deg offset against PD's attitude gain), and an unbounded
+local gain under a 1 s zero-order hold makes a limit cycle (the chatter of the pure agents).
+With the schedule the closed loop at the reference is exactly the PD law, so it inherits
+PD's zero steady-state error and smooth torque, while the residual reshapes the large-angle
+slew, where PD (a linear law under saturation) is far from time-optimal. ``g`` is quadratic
+in the errors at zero, so the residual adds no gain there (no kink, no relay). What the schedule
+guarantees is that the reference stays an equilibrium of the closed loop; that the loop reaches
+it needs the residual at the schedule's edge to be weaker than PD's restoring torque there
+(``K tan(gate_angle / 4)``, 8 % of the limit with the default OrbitAxisSpin gains), which a
+trained residual is measured for (the steady-state error of the evaluation), not assumed to do. Exploration
+noise passes through ``g`` too: it vanishes at the reference. ``gate_angle_deg=None`` drops the
+schedule (``g = 1``), the plain residual of the ablation. The floor ``g_0`` (``gate_floor``,
+default 0) keeps a fraction of the residual at the reference: it lets the residual cancel a
+steady bias of the PD law (on OpNavPoint the memo's zero reference rate makes PD lag the
+turning heading by ``~4 P |omega| / K``) at the price of a local gain ``g_0`` times the network's.
+
+This is "residual RL", a different claim from "pure RL": the classical law supplies the
+structure and the precision; the learned part is measured by what it adds to it.
+
+Pieces: :func:`residual_action` is the one formula; :class:`ResidualVecEnv` applies it in
+training (an SB3 ``VecEnvWrapper`` below ``VecNormalize``, so the PD sees raw observations)
+and :class:`ResidualPolicy` in evaluation (the same ``predict`` signature as any policy).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
+from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
+
+from agents.mrp_feedback import MRPFeedback
+
+__all__ = ["ResidualConfig", "ResidualPolicy", "ResidualVecEnv", "residual_action"]
+
+
+@dataclass(frozen=True)
+class ResidualConfig:
+    """How the residual is added to the PD action.
+
+    Args:
+        scale: the residual's full range as a fraction of the torque limit, > 0 (1: it can
+            cancel a saturated PD command).
+        gate_angle_deg: attitude error [deg] at which the residual reaches full strength, > 0;
+            ``None``: no schedule (``g = 1`` everywhere).
+        gate_rate: rate error [rad/s] at which the residual reaches full strength, > 0.
+        gate_floor: the schedule's value at zero error ``g_0``, in [0, 1).
+    """
+
+    scale: float = 1.0
+    gate_angle_deg: float | None = 1.0
+    gate_rate: float = 0.002
+    gate_floor: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("scale", "gate_rate") + (("gate_angle_deg",) if self.gate_angle_deg is not None else ()):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value <= 0:
+                raise ValueError(f"residual {name} must be a positive finite number, got {value!r}.")
+        g0 = self.gate_floor
+        if isinstance(g0, bool) or not isinstance(g0, int | float) or not 0.0 <= g0 < 1.0:
+            raise ValueError(f"residual gate_floor must be a number in [0, 1), got {g0!r}.")
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any] | None) -> ResidualConfig:
+        """From a YAML/config mapping; unknown keys are an error that names the valid ones."""
+        d = dict(d or {})
+        unknown = set(d) - {"scale", "gate_angle_deg", "gate_rate", "gate_floor"}
+        if unknown:
+            raise ValueError(f"unknown residual settings {sorted(unknown)}; the settings are scale, gate_angle_deg, gate_rate, gate_floor.")
+        return cls(**d)
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON/YAML-friendly form."""
+        return asdict(self)
+
+
+def gain_schedule(obs: NDArray[Any], base: MRPFeedback, cfg: ResidualConfig) -> NDArray[np.float64]:
+    """``g`` in [0, 1] per observation row, (N,), from the guidance message in the raw observations."""
+    if cfg.gate_angle_deg is None:
+        return np.ones(np.asarray(obs).shape[0])
+    guid = base.observation_scaling.decode(obs)
+    phi = 4.0 * np.arctan(np.linalg.norm(guid.sigma_BR, axis=-1))
+    e2 = (phi / math.radians(cfg.gate_angle_deg)) ** 2 + (np.linalg.norm(guid.omega_BR_B, axis=-1) / cfg.gate_rate) ** 2
+    return cfg.gate_floor + (1.0 - cfg.gate_floor) * np.minimum(1.0, e2)
+
+
+def residual_action(obs: NDArray[Any], residual: NDArray[Any], base: MRPFeedback, cfg: ResidualConfig) -> NDArray[np.float32]:
+    """The action the env receives: ``clip(a_PD + scale g a_res, -1, 1)``, (N, 3), from raw observations (N, obs_dim)."""
+    obs = np.atleast_2d(np.asarray(obs, dtype=np.float64))
+    res = np.clip(np.asarray(residual, dtype=np.float64).reshape(obs.shape[0], 3), -1.0, 1.0)
+    a_pd, _ = base.predict(obs)
+    g = gain_schedule(obs, base, cfg)
+    return np.clip(a_pd + cfg.scale * g[:, None] * res, -1.0, 1.0).astype(np.float32)
+
+
+class ResidualVecEnv(VecEnvWrapper):
+    """Training wrapper: the agent's actions are residuals, the wrapped env receives :func:`residual_action`.
+
+    Put it directly on the env (below ``VecNormalize``): the PD needs raw observations.
+
+    Args:
+        venv: the SB3 VecEnv of an AttitudeGym env.
+        base: the PD law (``MRPFeedback.from_env`` with the tuned gains).
+        cfg: the residual settings.
+    """
+
+    def __init__(self, venv: VecEnv, base: MRPFeedback, cfg: ResidualConfig) -> None:
+        super().__init__(venv)
+        self.base, self.cfg = base, cfg
+        self._obs: NDArray[Any] | None = None
+
+    def reset(self) -> VecEnvObs:
+        """Reset and remember the observations the next residuals act on."""
+        self._obs = np.asarray(self.venv.reset())
+        return self._obs
+
+    def step_async(self, actions: NDArray[Any]) -> None:
+        """Compose the residuals with the PD action of the current observations."""
+        if self._obs is None:
+            raise RuntimeError("reset() must be called before step().")
+        self.venv.step_async(residual_action(self._obs, actions, self.base, self.cfg))
+
+    def step_wait(self) -> VecEnvStepReturn:
+        """Step and remember the observations (after an autoreset: the new episode's first one)."""
+        obs, rewards, dones, infos = self.venv.step_wait()
+        self._obs = np.asarray(obs)
+        return obs, rewards, dones, infos
+
+
+class ResidualPolicy:
+    """Evaluation policy: PD plus the learned residual, with SB3's ``predict`` signature.
+
+    Args:
+        base: the PD law the residual was trained on.
+        residual: the learned policy (e.g. ``agents.evaluation.NormalizedPolicy``), acting on raw observations.
+        cfg: the residual settings it was trained with.
+    """
+
+    def __init__(self, base: MRPFeedback, residual: Any, cfg: ResidualConfig) -> None:
+        self.base, self.residual, self.cfg = base, residual, cfg
+
+    def predict(
+        self, observation: NDArray[Any], state: Any = None, episode_start: Any = None, deterministic: bool = True
+    ) -> tuple[NDArray[np.float32], Any]:
+        """Actions in [-1, 1] for observations (obs_dim,) or (N, obs_dim)."""
+        obs = np.asarray(observation)
+        res, state = self.residual.predict(obs, state=state, episode_start=episode_start, deterministic=deterministic)
+        action = residual_action(obs, res, self.base, self.cfg)
+        return (action[0] if obs.ndim == 1 else action), state

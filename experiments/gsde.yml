@@ -1,0 +1,2 @@
+use_sde: true
+sde_sample_freq: 8
