@@ -38,6 +38,7 @@ import matplotlib.pyplot as plt
 __all__ = [
     "METRIC_LABELS",
     "Comparison",
+    "agent_policy",
     "compare",
     "comparison_table",
     "evaluate_run",
@@ -61,10 +62,12 @@ METRIC_LABELS: dict[str, tuple[str, bool]] = {
     "settling_time_s": ("settling time [s]", False),
     "final_rate_error": ("final rate error [rad/s]", False),
     "control_effort": ("control effort [N m s]", False),
-    "chatter": ("chatter, mean per-step torque change / limit, 2nd half, worst axis", False),
+    "chatter": ("chatter, mean torque change per step / limit [%]", False),
     "success": ("success rate", True),
 }
 PERCENT_METRICS = ("success", "chatter")
+#: relative difference of two means below which they count as equal (round-off, not a win)
+ROUND_OFF = 1e-6
 
 #: The quality targets of a learned controller, relative to PD where they say so (``targets``).
 TARGETS = {
@@ -140,9 +143,10 @@ def metrics_document(cmp: Comparison, extra: dict[str, Any] | None = None) -> di
 def verdict(cmp: Comparison, a: str = "agent", b: str = "pd") -> dict[str, dict[str, Any]]:
     """Which controller is better on each metric, from the paired per-seed differences ``a - b``.
 
-    ``better`` is ``a``, ``b`` or ``"tie"`` (equal means, or a mean difference within two
-    standard errors of the paired differences; one seed gives no error estimate and
-    only exact equality is a tie).
+    ``better`` is ``a``, ``b`` or ``"tie"`` (equal means, a mean difference within two
+    standard errors of the paired differences, or one below ``ROUND_OFF`` (1e-6) of the
+    metric's magnitude: a residual agent that is exactly PD near the reference differs from
+    it by round-off there, which is no win; one seed gives no error estimate).
     """
     out = {}
     for key in METRICS:
@@ -150,7 +154,9 @@ def verdict(cmp: Comparison, a: str = "agent", b: str = "pd") -> dict[str, dict[
         mean = float(d.mean())
         se = float(d.std(ddof=1) / math.sqrt(d.size)) if d.size > 1 else 0.0
         higher = METRIC_LABELS[key][1]
-        tie = mean == 0.0 or (d.size > 1 and abs(mean) <= 2.0 * se)
+        scale = max(abs(float(np.mean(cmp.metrics[a][key]))), abs(float(np.mean(cmp.metrics[b][key]))))
+        # within two standard errors, or within round-off of each other (identical closed loops near the reference)
+        tie = mean == 0.0 or (d.size > 1 and abs(mean) <= 2.0 * se) or abs(mean) <= ROUND_OFF * scale
         better = "tie" if tie else a if (mean > 0) == higher else b
         out[key] = {"better": better, "mean_difference": mean, "standard_error": se, "higher_is_better": higher}
     return out
@@ -173,7 +179,7 @@ def comparison_table(cmp: Comparison) -> str:
             if key == "success":
                 cells.append(f"{_fmt(100 * s['mean'])} %")
             elif key in PERCENT_METRICS:
-                cells.append(f"{_fmt(100 * s['mean'])} ± {_fmt(100 * s['std'])} %")
+                cells.append(f"{_fmt(100 * s['mean'])} ± {_fmt(100 * s['std'])}")
             else:
                 cells.append(f"{_fmt(s['mean'])} ± {_fmt(s['std'])}")
         better = NAMES.get(v[key]["better"], v[key]["better"]) if v else ""
@@ -236,7 +242,8 @@ def write_report(path: str | Path, cmp: Comparison, title: str, sections: dict[s
     intro = (
         f"Held-out comparison on {cmp.env_id} with env kwargs {cmp.env_kwargs or '{}'}: one deterministic episode per seed, "
         f"{n} seeds ({cmp.seeds[0]} .. {cmp.seeds[-1]}), the same initial conditions for both controllers. "
-        f"Success: final attitude error < {cmp.tolerance_deg:g} deg."
+        f"Success: final attitude error < {cmp.tolerance_deg:g} deg. Chatter: the mean per-step torque change over the "
+        "second half of the episode as a fraction of the torque limit, on the worst axis (`chatter.png` shows them all)."
     )
     text = [f"# {title}", "", intro, "", comparison_table(cmp), "", "## Verdict", "", *verdict_lines(cmp), ""]
     text += ["## Quality targets", "", *target_lines(cmp), ""]
@@ -362,6 +369,21 @@ def load_or_tune_pd(
     return pd, record
 
 
+def agent_policy(
+    src: Path, cfg: dict[str, Any], model_path: Path, seeds: RunSeeds, trained_pd: MRPFeedback | None = None
+) -> tuple[Any, Any]:
+    """The saved model and the policy it makes: normalised, and on the PD law it was trained with if it is a residual.
+
+    A residual always acts on the run's own PD gains (``src/pd_tuning.json``, or ``trained_pd``
+    when the caller has them), whatever baseline it is compared with.
+    """
+    model, agent = load_policy(cfg["algo"], model_path)
+    if cfg.get("kind", "pure") == "residual":
+        base = trained_pd if trained_pd is not None else load_or_tune_pd(src, None, cfg, seeds)[0]
+        agent = ResidualPolicy(base, agent, ResidualConfig.from_dict(cfg["residual"]))
+    return model, agent
+
+
 def evaluate_run(
     src: Path,
     out: Path,
@@ -384,12 +406,8 @@ def evaluate_run(
     """
     env_id, kw = cfg["env_id"], cfg["env_kwargs"] or {}
     seeds = RunSeeds.from_config(cfg["seeds"], n_held_out)
-    model, agent = load_policy(cfg["algo"], model_path)
     pd, record = load_or_tune_pd(src, out, cfg, seeds, pd_mode)
-    if cfg.get("kind", "pure") == "residual":
-        # the residual acts on the PD law it was trained with (the run's own gains), whatever --pd-tuning says
-        trained_on = pd if pd_mode is None else load_or_tune_pd(src, None, cfg, seeds)[0]
-        agent = ResidualPolicy(trained_on, agent, ResidualConfig.from_dict(cfg["residual"]))
+    model, agent = agent_policy(src, cfg, model_path, seeds, pd if pd_mode is None else None)
     print(f"evaluating agent and PD on held-out seeds {_span(seeds.held_out)}")
     cmp = compare({"agent": agent, "pd": pd}, env_id, seeds.held_out, kw)
     pd_cb = float(rollout(pd, env_id, seeds.eval_callback, kw).reward.sum(axis=0).mean())

@@ -294,13 +294,15 @@ class OpNavPointEnv(AttitudeEnv):
     | 6-8   | omega_RN_B      | rad/s   | ``rate_scale`` (0.5)      |
     | 9-11  | domega_RN_B     | rad/s^2 | ``accel_scale`` (0.01)    |
     | 12-17 | sqrt maps of sigma_BR, omega_BR_B | | as in ``OrbitAxisSpin-v0`` |
-    | 18    | heading available | -     | 1 if the guidance has a heading, else 0 (last entry) |
+    | 18    | heading available | -     | 1 if the guidance has a heading, else 0 |
+    | 19-21 | previous action | -       | only with ``observe_action=True`` (22 entries) |
 
     ## Rewards
 
     As ``OrbitAxisSpin-v0``: ``-(w_att (Phi/pi)^p + w_rate min(|omega_BR_B|/rate_scale, 1) +
-    w_ctrl |action|^2/3)``, where ``Phi`` is the pointing error; while no heading is
-    available ``Phi`` counts as ``pi``, so looking away from the planet is never rewarded.
+    w_ctrl |action|^2/3 + w_du sum|action - previous action|/3)``, where ``Phi`` is the pointing
+    error; while no heading is available ``Phi`` counts as ``pi``, so looking away from the planet
+    is never rewarded. ``action_rate_weight`` ``w_du`` (default 0) prices torque changes.
 
     ## Starting State
 

@@ -194,6 +194,7 @@ class OrbitAxisSpinEnv(AttitudeEnv):
     | 9-11  | domega_RN_B | rad/s^2  | ``accel_scale`` (0.01) |
     | 12-14 | sqrt map of sigma_BR   | - | 1             |
     | 15-17 | sqrt map of omega_BR_B | rad/s | ``rate_scale`` |
+    | 18-20 | previous action | - | only with ``observe_action=True`` (21 entries) |
 
     ``ObservationScaling.decode`` inverts the map, and ``omega_BN_B = omega_BR_B + omega_RN_B``,
     so a PD law acts from the observation alone.
@@ -203,8 +204,10 @@ class OrbitAxisSpinEnv(AttitudeEnv):
     ``r = -(w_att (Phi/pi)^p + w_rate min(|omega_BR_B|/rate_scale, 1) + w_ctrl |action|^2/3)``,
     ``Phi`` the principal angle of ``sigma_BR``, ``p`` = ``attitude_exponent`` (0.5, steep near
     zero error so that residual errors matter); weights ``attitude_weight`` (1),
-    ``rate_weight`` (0.1), ``control_weight`` (0.01). Per step it lies in
-    ``[-(w_att + w_rate + w_ctrl), 0]``.
+    ``rate_weight`` (0.1), ``control_weight`` (0.01). ``action_rate_weight`` ``w_du`` (default 0)
+    adds ``w_du sum_i |a_i - a_prev_i| / 3``, a price on torque changes (``a_prev`` is the previous
+    action, 0 at reset; a policy can only avoid the price knowingly with ``observe_action=True``).
+    Per step the reward lies in ``[-(w_att + w_rate + w_ctrl + 2 w_du), 0]``.
 
     ## Starting State
 
@@ -228,7 +231,8 @@ class OrbitAxisSpinEnv(AttitudeEnv):
     ``envs.core.AttitudeCore``: ``inertia``, ``max_torque``, ``dt``, ``control_period``,
     ``max_initial_rate``, ``inertia_randomization``, ``max_torque_randomization``,
     ``disturbance_torque``, ``disturbance_torque_std``, ``gravity_gradient``, reward
-    weights, ``rate_scale``, ``accel_scale``, ``observation_scaling``; ``render_mode`` ("human", "rgb_array").
+    weights, ``action_rate_weight``, ``rate_scale``, ``accel_scale``, ``observation_scaling``,
+    ``observe_action``; ``render_mode`` ("human", "rgb_array").
 
     ## Version History
 

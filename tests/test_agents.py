@@ -171,3 +171,43 @@ def test_pd_is_smooth_and_precise_by_the_new_metrics() -> None:
     assert np.all(m["chatter"] < 1e-4)
     assert np.all(m["steady_state_rms_error_deg"] < 1e-3)
     assert ro.torque_changes.shape == ro.torque_B.shape and np.all(ro.torque_changes >= 0.0)
+
+
+def _comparison(agent: dict[str, np.ndarray], pd: dict[str, np.ndarray]):
+    from agents.evaluation import METRICS
+    from agents.reporting import Comparison
+
+    base = {k: np.ones(len(next(iter(agent.values())))) for k in METRICS}
+    cmp = Comparison("x", {}, tuple(range(len(base["return"]))), 1.0)
+    cmp.metrics = {"agent": {**base, **agent}, "pd": {**base, **pd}}
+    return cmp
+
+
+def test_verdict_counts_round_off_and_noise_as_ties_and_real_differences_as_wins() -> None:
+    from agents.reporting import targets, verdict
+
+    rng = np.random.default_rng(0)
+    noise = rng.normal(0.0, 1.0, 20)
+    pd_err = 7e-5 + 1e-6 * rng.normal(size=20)
+    v = verdict(
+        _comparison(
+            {"return": -17.0 + noise, "final_attitude_error_deg": pd_err * (1 + 1e-9), "control_effort": 2.0 + 0.01 * noise},
+            {
+                "return": -18.8 + noise + 0.1 * rng.normal(size=20),
+                "final_attitude_error_deg": pd_err,
+                "control_effort": 2.0 + 0.01 * noise[::-1],
+            },
+        )
+    )
+    assert v["return"]["better"] == "agent"  # +1.8 with a paired standard error of 0.02
+    assert v["final_attitude_error_deg"]["better"] == "tie"  # 1e-9 relative: round-off, although far beyond two standard errors
+    assert v["control_effort"]["better"] == "tie"  # within noise
+    t = targets(
+        _comparison(
+            {"return": np.full(20, -17.0) + noise, "control_effort": np.full(20, 3.1), "steady_state_rms_error_deg": np.full(20, 0.004),
+             "chatter": np.full(20, 0.02)},
+            {"return": np.full(20, -18.0) + noise, "control_effort": np.full(20, 2.0)},
+        )
+    )  # fmt: skip
+    assert [t[k]["met"] for k in ("return", "steady_state_rms_error_deg", "effort_ratio", "chatter")] == [True, True, False, False]
+    assert t["effort_ratio"]["value"] == pytest.approx(1.55)
