@@ -11,9 +11,9 @@ Runs that finished (their ``metrics.json`` exists) are skipped, so an interrupte
 continues where it stopped. The table (``table.md``) gives per row the mean over training
 seeds of the paired return difference agent - PD (and the worst seed's), and the means of
 the steady-state RMS error, effort ratio and chatter, with the worst seed in brackets.
-Run folders go to ``experiments/ablation/{env short}/{row}/seed{k}/``; the models and
-checkpoints are deleted afterwards unless ``--keep-models``, the rest (config, metrics,
-report, plots) is kept.
+Run folders go to ``experiments/ablation/{env short}/{row}/seed{k}/``; the models, checkpoints
+and plots are deleted afterwards unless ``--keep-models`` (the repository keeps only what the
+table is made of: config, metrics, report, PD tuning, training and evaluation records).
 """
 
 from __future__ import annotations
@@ -48,6 +48,14 @@ ROWS: dict[str, tuple[list[str], str]] = {
         "residual PPO on PD, no gain schedule, action-rate reward 0.1 + previous action observed",
     ),
     "residual": (["--kind", "residual"], "residual PPO on PD with the gain schedule (the new default)"),
+    "residual_floor": (
+        ["--kind", "residual", "--hyperparams", "experiments/floor.yml"],
+        "residual PPO on PD, gain schedule with a floor of 0.1 at the reference",
+    ),
+    "residual_floor_du": (
+        ["--kind", "residual", "--hyperparams", "experiments/floor.yml", "--env-kwargs", *DU],
+        "residual PPO on PD, schedule floor 0.1, action-rate reward 0.1 + previous action observed",
+    ),
 }
 
 
@@ -66,10 +74,12 @@ def run_one(env: str, row: str, seed: int, n: int, keep: bool) -> Path:
     with log.open("w") as f:
         subprocess.run(cmd, cwd=ROOT, stdout=f, stderr=subprocess.STDOUT, check=True)
     run = next(folder.rglob("metrics.json")).parent
-    if not keep:
+    if not keep:  # what the table needs stays: config, metrics, report, PD tuning, training and evaluation records
         for name in ("model.zip", "best_model.zip", "vecnormalize.pkl", "best_vecnormalize.pkl", "checkpoints"):
             p = run / name
             shutil.rmtree(p) if p.is_dir() else p.unlink(missing_ok=True)
+        for png in run.glob("*.png"):
+            png.unlink()
     return run
 
 
