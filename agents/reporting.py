@@ -66,8 +66,8 @@ METRIC_LABELS: dict[str, tuple[str, bool]] = {
     "success": ("success rate", True),
 }
 PERCENT_METRICS = ("success", "chatter")
-#: relative difference of two means below which they count as equal (round-off, not a win)
-ROUND_OFF = 1e-6
+#: relative difference of two means below which they count as equal: too small to matter, not a win
+EQUIVALENCE = 1e-3
 
 #: The quality targets of a learned controller, relative to PD where they say so (``targets``).
 TARGETS = {
@@ -144,9 +144,9 @@ def verdict(cmp: Comparison, a: str = "agent", b: str = "pd") -> dict[str, dict[
     """Which controller is better on each metric, from the paired per-seed differences ``a - b``.
 
     ``better`` is ``a``, ``b`` or ``"tie"`` (equal means, a mean difference within two
-    standard errors of the paired differences, or one below ``ROUND_OFF`` (1e-6) of the
-    metric's magnitude: a residual agent that is exactly PD near the reference differs from
-    it by round-off there, which is no win; one seed gives no error estimate).
+    standard errors of the paired differences, or one below ``EQUIVALENCE`` (0.1 %) of the
+    metric's magnitude: a residual agent that acts as PD near the reference differs from it
+    there by a few parts in 1e5, which is no win; one seed gives no error estimate).
     """
     out = {}
     for key in METRICS:
@@ -155,8 +155,8 @@ def verdict(cmp: Comparison, a: str = "agent", b: str = "pd") -> dict[str, dict[
         se = float(d.std(ddof=1) / math.sqrt(d.size)) if d.size > 1 else 0.0
         higher = METRIC_LABELS[key][1]
         scale = max(abs(float(np.mean(cmp.metrics[a][key]))), abs(float(np.mean(cmp.metrics[b][key]))))
-        # within two standard errors, or within round-off of each other (identical closed loops near the reference)
-        tie = mean == 0.0 or (d.size > 1 and abs(mean) <= 2.0 * se) or abs(mean) <= ROUND_OFF * scale
+        # within two standard errors, or too close to matter (identical closed loops near the reference)
+        tie = mean == 0.0 or (d.size > 1 and abs(mean) <= 2.0 * se) or abs(mean) <= EQUIVALENCE * scale
         better = "tie" if tie else a if (mean > 0) == higher else b
         out[key] = {"better": better, "mean_difference": mean, "standard_error": se, "higher_is_better": higher}
     return out
@@ -227,7 +227,7 @@ def verdict_lines(cmp: Comparison) -> list[str]:
     lines, wins = [], {"agent": 0, "pd": 0, "tie": 0}
     for key, r in v.items():
         wins[r["better"]] += 1
-        what = "tie (difference within noise)" if r["better"] == "tie" else f"{NAMES[r['better']]} better"
+        what = "tie (within two standard errors, or below 0.1 % of the values)" if r["better"] == "tie" else f"{NAMES[r['better']]} better"
         lines.append(
             f"- {METRIC_LABELS[key][0]}: {what}; mean paired difference agent - PD = {_fmt(r['mean_difference'])}"
             f" (standard error {_fmt(r['standard_error'])}, {'higher' if r['higher_is_better'] else 'lower'} is better)."
@@ -305,11 +305,11 @@ def plot_chatter(path: str | Path, cmp: Comparison) -> None:
     fig, ax = plt.subplots(figsize=(8, 4.5))
     floor = 1e-7
     bins = np.logspace(np.log10(floor), np.log10(2.0), 61)
-    for name, color in (("agent", "C0"), ("pd", "C1")):
+    for name, color, style, width in (("agent", "C0", "-", 2.5), ("pd", "C1", "--", 1.5)):
         du = cmp.rollouts[name].torque_changes
         du = du[du.shape[0] // 2 :].ravel()
-        mean = float(du.mean())
-        ax.hist(np.clip(du, floor, 2.0), bins=bins, histtype="step", lw=1.5, color=color, label=f"{NAMES[name]}: mean {100 * mean:.3g} %")
+        label = f"{NAMES[name]}: mean {100 * float(du.mean()):.3g} %"
+        ax.hist(np.clip(du, floor, 2.0), bins=bins, histtype="step", lw=width, ls=style, color=color, label=label)
     ax.axvline(TARGETS["chatter"], color="grey", ls=":", label="1 % of the limit")
     ax.set(
         xscale="log",

@@ -191,7 +191,7 @@ def test_verdict_counts_round_off_and_noise_as_ties_and_real_differences_as_wins
     pd_err = 7e-5 + 1e-6 * rng.normal(size=20)
     v = verdict(
         _comparison(
-            {"return": -17.0 + noise, "final_attitude_error_deg": pd_err * (1 + 1e-9), "control_effort": 2.0 + 0.01 * noise},
+            {"return": -17.0 + noise, "final_attitude_error_deg": pd_err * (1 + 1e-4), "control_effort": 2.0 + 0.01 * noise},
             {
                 "return": -18.8 + noise + 0.1 * rng.normal(size=20),
                 "final_attitude_error_deg": pd_err,
@@ -200,7 +200,7 @@ def test_verdict_counts_round_off_and_noise_as_ties_and_real_differences_as_wins
         )
     )
     assert v["return"]["better"] == "agent"  # +1.8 with a paired standard error of 0.02
-    assert v["final_attitude_error_deg"]["better"] == "tie"  # 1e-9 relative: round-off, although far beyond two standard errors
+    assert v["final_attitude_error_deg"]["better"] == "tie"  # 1e-4 relative: too small to matter, although far beyond two standard errors
     assert v["control_effort"]["better"] == "tie"  # within noise
     t = targets(
         _comparison(

@@ -26,6 +26,15 @@ def test_pretrained_folder_is_complete_and_small(folder):
     assert (folder / "model.zip").stat().st_size <= 2 * 1024 * 1024
 
 
+@pytest.mark.parametrize("folder", PRETRAINED, ids=lambda p: p.name)
+def test_committed_policies_meet_the_quality_targets(folder):
+    """What the README claims for each committed policy, from the numbers it was published with (the test above re-runs them)."""
+    metrics = json.loads((folder / "metrics.json").read_text())
+    assert metrics["seeds"] == list(range(10_000_000, 10_000_020))
+    missed = {k: v for k, v in metrics["targets"].items() if not v["met"]}
+    assert not missed, f"{folder.name} misses {missed}"
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("folder", PRETRAINED, ids=lambda p: p.name)
 def test_eval_only_reproduces_the_published_metrics(folder, tmp_path):
@@ -33,10 +42,9 @@ def test_eval_only_reproduces_the_published_metrics(folder, tmp_path):
     new = json.loads(next((tmp_path / "eval").rglob("metrics.json")).read_text())
     ref = json.loads((folder / "metrics.json").read_text())
     assert new["seeds"] == ref["seeds"]
-    # The metrics were written by the numpy kernels; the compiled ones round differently (they
-    # agree to 1e-12 per step, tests/test_reference_trajectories.py), and 300 closed-loop steps
-    # through a float32 policy amplify that round-off: measured up to 4e-9 relative on OpNavPoint
-    # returns and 4e-7 relative (6e-9 deg) on the agent's chattering final attitude error.
+    # The metrics were written by these kernels on this project's machine; another CPU or BLAS may
+    # round differently in the float32 network, which 300 closed-loop steps amplify (measured up to
+    # 4e-7 relative when the kernels changed from numpy to numba): hence the tolerance.
     for who in ("agent", "pd"):
         for metric in METRICS:
             np.testing.assert_allclose(

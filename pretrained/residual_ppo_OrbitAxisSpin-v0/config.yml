@@ -1,12 +1,18 @@
 algo: ppo
+kind: residual
+residual:
+  scale: 1.0
+  gate_angle_deg: 1.0
+  gate_rate: 0.002
+  gate_floor: 0.0
 env_id: AttitudeGym/OrbitAxisSpin-v0
 env_kwargs: {}
 seed: 0
-n_timesteps: 2500000
+n_timesteps: 1000000
 n_envs: 16
 hyperparams:
   n_envs: 16
-  n_timesteps: 2500000
+  n_timesteps: 1000000
   policy: MlpPolicy
   normalize:
     norm_obs: true
@@ -20,6 +26,10 @@ hyperparams:
   clip_range: 0.2
   ent_coef: 0.0
   max_grad_norm: 0.5
+  residual:
+    scale: 1.0
+    gate_angle_deg: 1.0
+    gate_rate: 0.002
   policy_kwargs:
     net_arch:
     - 128
@@ -32,7 +42,7 @@ eval_episodes: 20
 eval_callback_episodes: 8
 save_freq: 100000
 pd_tuning: grid
-tensorboard_log: logs/ppo/OrbitAxisSpin-v0_2/tb
+tensorboard_log: /tmp/pre/orbit/ppo/OrbitAxisSpin-v0_1/tb
 seeds:
   train:
   - 0
@@ -98,6 +108,6 @@ seeds:
   - 10000017
   - 10000018
   - 10000019
-command: python train.py --env AttitudeGym/OrbitAxisSpin-v0 -n 2500000 --no-progress
-run_folder: logs/ppo/OrbitAxisSpin-v0_2
-created: '2026-12-12T19:54:48+00:00'
+command: python train.py --env AttitudeGym/OrbitAxisSpin-v0 --no-progress -f /tmp/pre/orbit
+run_folder: /tmp/pre/orbit/ppo/OrbitAxisSpin-v0_1
+created: '2026-12-15T13:45:16+00:00'
