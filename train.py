@@ -35,7 +35,7 @@ import envs  # registers the AttitudeGym ids
 from agents import reporting
 from agents import run_folder as rf
 from agents.residual import ResidualConfig
-from agents.sb3_agents import ALGOS, HYPERPARAMS_DIR, build_model, load_hyperparams, make_training_env
+from agents.sb3_agents import ALGOS, HYPERPARAMS_DIR, build_model, load_hyperparams, load_residual_settings, make_training_env
 
 DEFAULT_ENV = "AttitudeGym/OrbitAxisSpin-v0"
 KINDS = ("residual", "pure")  # residual RL on the PD law (agents.residual) or pure RL (the network is the controller)
@@ -102,7 +102,7 @@ FLAGS: list[tuple[tuple[str, ...], dict[str, Any]]] = [
         {
             "choices": KINDS,
             "help": f"agent kind (default {DEFAULT_KIND}): 'residual' learns a correction on the tuned PD law "
-            "(settings: the YAML's residual key), 'pure' makes the network the whole controller",
+            "(settings: agents/hyperparams/residual.yml), 'pure' makes the network the whole controller",
         },
     ),
     (("--env",), {"help": f"env id (default {DEFAULT_ENV})"}),
@@ -182,7 +182,7 @@ def new_run(args: argparse.Namespace) -> tuple[Path, dict[str, Any]]:
     seeds = rf.RunSeeds.make(args.seed, hp["n_envs"], min(n_held_out, MAX_CALLBACK_EPISODES), N_TUNING_SEEDS, n_held_out)
     if args.kind == "residual":
         try:
-            residual = ResidualConfig.from_dict(hp.get("residual")).as_dict()
+            residual = ResidualConfig.from_dict(hp.get("residual", load_residual_settings(args.env))).as_dict()
         except (TypeError, ValueError) as exc:
             raise SystemExit(f"error: bad residual settings in {source}: {exc}") from None
     run_dir = rf.new_run_folder(args.log_folder, args.algo, args.env)

@@ -3,9 +3,10 @@
 Hyperparameters live in ``agents/hyperparams/{algo}.yml`` keyed by env id, in
 rl-baselines3-zoo's schema: ``n_envs``, ``n_timesteps``, ``policy``, ``normalize``
 (bool or a mapping of ``VecNormalize`` arguments), ``noise_type``/``noise_std`` for
-off-policy exploration, ``residual`` (the settings of a residual agent,
-``agents.residual.ResidualConfig``; used by ``train.py --kind residual``), and the
-algorithm's own constructor arguments. One
+off-policy exploration, and the algorithm's own constructor arguments. The settings of a
+residual agent (``agents.residual.ResidualConfig``) are no algorithm's hyperparameters: they
+live in ``agents/hyperparams/residual.yml``, keyed by env id (:func:`load_residual_settings`);
+an override file may carry them as a ``residual`` mapping, which is never passed to the algorithm. One
 deviation: ``policy_kwargs`` is a YAML mapping, never a Python string to evaluate;
 ``activation_fn`` is a name from :data:`ACTIVATIONS`. ``learning_rate`` and
 ``clip_range`` accept the zoo's ``lin_<value>`` linear schedules.
@@ -33,7 +34,16 @@ from agents.mrp_feedback import MRPFeedback
 from agents.residual import ResidualConfig, ResidualVecEnv
 from envs.sb3 import make_sb3_vec_env
 
-__all__ = ["ACTIVATIONS", "ALGOS", "HYPERPARAMS_DIR", "LinearSchedule", "build_model", "load_hyperparams", "make_training_env"]
+__all__ = [
+    "ACTIVATIONS",
+    "ALGOS",
+    "HYPERPARAMS_DIR",
+    "LinearSchedule",
+    "build_model",
+    "load_hyperparams",
+    "load_residual_settings",
+    "make_training_env",
+]
 
 ALGOS: dict[str, type[BaseAlgorithm]] = {"ppo": PPO, "sac": SAC, "td3": TD3, "a2c": A2C}
 ACTIVATIONS: dict[str, type[nn.Module]] = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU, "leaky_relu": nn.LeakyReLU}
@@ -64,6 +74,15 @@ def load_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> 
             raise ValueError(f"{file}: entry {env_id!r} lacks the required key {key!r}.")
     hp["n_envs"], hp["n_timesteps"] = int(hp["n_envs"]), int(hp["n_timesteps"])
     return hp
+
+
+def load_residual_settings(env_id: str, path: str | Path | None = None) -> dict[str, Any]:
+    """The residual settings for ``env_id`` from ``path`` (default ``agents/hyperparams/residual.yml``)."""
+    file = Path(path) if path is not None else HYPERPARAMS_DIR / "residual.yml"
+    table = yaml.safe_load(file.read_text()) or {}
+    if env_id not in table:
+        raise ValueError(f"{file} has no residual settings for {env_id!r}; it has {sorted(table)}.")
+    return dict(table[env_id] or {})
 
 
 def _normalize_kwargs(normalize: Any) -> dict[str, Any] | None:

@@ -9,7 +9,6 @@ AttitudeGym/OrbitAxisSpin-v0: &attitude
   gae_lambda: 0.95
   learning_rate: !!float 7e-4
   ent_coef: 0.0
-  residual: {scale: 1.0, gate_angle_deg: 1.0, gate_rate: 0.002}  # train.py --kind residual (agents.residual)
   policy_kwargs:
     net_arch: [128, 128]
     activation_fn: tanh

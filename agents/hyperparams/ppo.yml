@@ -15,7 +15,6 @@ AttitudeGym/OrbitAxisSpin-v0: &attitude
   clip_range: 0.2
   ent_coef: 0.0
   max_grad_norm: 0.5
-  residual: {scale: 1.0, gate_angle_deg: 1.0, gate_rate: 0.002}  # train.py --kind residual (agents.residual)
   policy_kwargs:
     net_arch: [128, 128]
     activation_fn: tanh

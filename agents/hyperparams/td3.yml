@@ -13,7 +13,6 @@ AttitudeGym/OrbitAxisSpin-v0: &attitude
   gamma: 0.99
   noise_type: normal
   noise_std: 0.1
-  residual: {scale: 1.0, gate_angle_deg: 1.0, gate_rate: 0.002}  # train.py --kind residual (agents.residual)
   policy_kwargs:
     net_arch: [256, 256]
     activation_fn: relu
