@@ -54,6 +54,10 @@ CONFIGS = [
     ),
     pytest.param(POINT, {"control_period": 2.0, "dt": 0.5, "disturbance_torque_std": 5e-3}, id="opnav-control-period-2s-disturbed"),
     pytest.param(SEARCH, {"time_out": 5.0, "sigma_CB": (0.0, 0.2, 0.0), "search_rate_B": (0.0, 0.03, 0.01)}, id="search-timeout-camera"),
+    pytest.param(
+        SPIN, {"action_rate_weight": 0.2, "observe_action": True, "observation_scaling": "linear"}, id="spin-action-rate-observed"
+    ),
+    pytest.param(POINT, {"action_rate_weight": 0.1, "observe_action": True, "fov_deg": 60.0}, id="opnav-action-rate-observed"),
 ]
 
 
@@ -169,6 +173,9 @@ BAD_KWARGS = [
     (envs.ENV_IDS, {"attitude_exponent": 0.0}, r"attitude_exponent"),
     (envs.ENV_IDS, {"attitude_exponent": 2.5}, r"attitude_exponent"),
     (envs.ENV_IDS, {"render_mode": "ascii"}, r"render_mode"),
+    (envs.ENV_IDS, {"action_rate_weight": -0.1}, r"action_rate_weight"),
+    (envs.ENV_IDS, {"action_rate_weight": np.inf}, r"action_rate_weight"),
+    (envs.ENV_IDS, {"observe_action": "yes"}, r"observe_action must be True or False"),
     ((SPIN,), {"o_spin": 3}, r"o_spin"),
     ((SPIN,), {"o_spin": -1}, r"o_spin"),
     ((SPIN,), {"o_spin": 1.5}, r"o_spin"),
