@@ -20,8 +20,11 @@ $(STAMP): pyproject.toml
 run: setup
 	$(BIN)/python train.py $(ARGS)
 
+# The shape tests run a second time with numba's bounds checks on (into a fresh kernel cache, as
+# the checks are compiled in): a kernel that reads past an array raises IndexError there.
 test: setup
 	$(BIN)/python -m pytest
+	NUMBA_BOUNDSCHECK=1 NUMBA_CACHE_DIR="$$(mktemp -d)" $(BIN)/python -m pytest -q -p no:cacheprovider tests/test_shapes.py
 
 test-fast: setup
 	$(BIN)/python -m pytest -m "not slow"

@@ -50,15 +50,24 @@ _PARALLEL_TOL = 1e-10
 
 
 def _relative_state(r_BN_N: ArrayLike, v_BN_N: ArrayLike, r_PN_N: ArrayLike | None, v_PN_N: ArrayLike | None) -> tuple[Array, Array]:
-    """Checked position and velocity of the spacecraft relative to the celestial body."""
+    """Checked position and velocity of the spacecraft relative to the celestial body, of one common shape.
+
+    ``r_BN_N`` and ``v_BN_N`` have the same shape; the body's state may be ``(3,)`` (one body for
+    all) or ``(N, 3)`` (one per spacecraft), and a batch anywhere makes the result a batch of N.
+    """
     r = as_vector3(r_BN_N, "r_BN_N")
     v = as_vector3(v_BN_N, "v_BN_N")
     if r.shape != v.shape:
         raise ValueError(f"r_BN_N has shape {r.shape} but v_BN_N has shape {v.shape}; they must match.")
-    if r_PN_N is not None:
-        r = r - as_vector3(r_PN_N, "r_PN_N")
-    if v_PN_N is not None:
-        v = v - as_vector3(v_PN_N, "v_PN_N")
+    body = {name: as_vector3(x, name) for name, x in (("r_PN_N", r_PN_N), ("v_PN_N", v_PN_N)) if x is not None}
+    batches = {name: a.shape[0] for name, a in (("r_BN_N", r), *body.items()) if a.ndim == 2}
+    if len(set(batches.values())) > 1:
+        raise ValueError(f"batch sizes differ: {batches}; give (3,) or the same (N, 3) for every state.")
+    if "r_PN_N" in body:
+        r = r - body["r_PN_N"]
+    if "v_PN_N" in body:
+        v = v - body["v_PN_N"]
+    r, v = (np.ascontiguousarray(a) for a in np.broadcast_arrays(r, v))
     rn = np.linalg.norm(r, axis=-1)
     hn = np.linalg.norm(np.cross(r, v), axis=-1)
     vn = np.linalg.norm(v, axis=-1)
@@ -131,7 +140,9 @@ def _batch_orbit_frame(velocity, r, v, mu, dcm, omega, domega):
 
 
 def orbit_frame_arrays(velocity: bool, r: Array, v: Array, mu: float = 0.0) -> tuple[Array, Array, Array]:
-    """``([FN], omega_FN_N, domega_FN_N)`` of the Hill or velocity frame from checked relative r, v of shape (..., 3)."""
+    """``([FN], omega_FN_N, domega_FN_N)`` of the Hill or velocity frame from checked relative r, v of one shape (..., 3)."""
+    if r.shape != v.shape or r.shape[-1:] != (3,):
+        raise ValueError(f"r and v must have the same shape (..., 3), got {r.shape} and {v.shape}.")
     lead = r.shape[:-1]
     rf, vf = np.ascontiguousarray(r.reshape(-1, 3)), np.ascontiguousarray(v.reshape(-1, 3))
     dcm, omega, domega = np.empty((rf.shape[0], 3, 3)), np.empty_like(rf), np.empty_like(rf)
@@ -150,8 +161,8 @@ def hill_point(
     Args:
         r_BN_N: spacecraft inertial position [m], ``(3,)`` or ``(N, 3)``.
         v_BN_N: spacecraft inertial velocity [m/s], same shape.
-        r_PN_N: celestial body inertial position [m]; ``None`` for the origin.
-        v_PN_N: celestial body inertial velocity [m/s]; ``None`` for zero.
+        r_PN_N: celestial body inertial position [m], ``(3,)`` or ``(N, 3)``; ``None`` for the origin.
+        v_PN_N: celestial body inertial velocity [m/s], ``(3,)`` or ``(N, 3)``; ``None`` for zero.
 
     Returns:
         ``AttRefMsg(sigma_RN, omega_RN_N, domega_RN_N)`` with R = H.
@@ -173,8 +184,8 @@ def velocity_point(
         r_BN_N: spacecraft inertial position [m], ``(3,)`` or ``(N, 3)``.
         v_BN_N: spacecraft inertial velocity [m/s], same shape.
         mu: gravitational parameter of the celestial body [m^3/s^2], > 0.
-        r_PN_N: celestial body inertial position [m]; ``None`` for the origin.
-        v_PN_N: celestial body inertial velocity [m/s]; ``None`` for zero.
+        r_PN_N: celestial body inertial position [m], ``(3,)`` or ``(N, 3)``; ``None`` for the origin.
+        v_PN_N: celestial body inertial velocity [m/s], ``(3,)`` or ``(N, 3)``; ``None`` for zero.
 
     Returns:
         ``AttRefMsg(sigma_RN, omega_RN_N, domega_RN_N)`` with R = V.
