@@ -8,7 +8,8 @@ seeds and compared. A residual agent's PD is tuned before training, on the train
 Flags follow rl-baselines3-zoo; see ``python train.py --help``. Everything goes to
 the run folder ``{log folder}/{algo}/{env short}_{run}/`` (see ``agents.run_folder``).
 
-Ctrl-C or SIGTERM during training saves the model, its statistics and a checkpoint,
+Ctrl-C or SIGTERM during training keeps the newest complete checkpoint as the run's model and
+statistics (never the model in memory, which may be half-way through a gradient step),
 notes the interruption in the run folder and exits with 130 or 143; continue with
 ``python train.py --resume <run folder>``. ``--eval-only <run folder or model.zip>``
 re-evaluates a saved model (also a committed ``pretrained/{algo}_{env short}/`` folder).
@@ -20,6 +21,7 @@ import argparse
 import ast
 import contextlib
 import json
+import math
 import shlex
 import signal
 import sys
@@ -48,13 +50,17 @@ EXIT_CODES = {signal.SIGINT: 130, signal.SIGTERM: 143}
 ROOT = Path(__file__).resolve().parent
 
 
+#: the largest count a flag accepts (env steps, envs, episodes, threads): far above any run, far below overflow
+MAX_COUNT = 10**12
+
+
 def _positive_int(text: str) -> int:
     try:
         value = float(text) if "e" in text.lower() else int(text)  # 1e6 as in the zoo's YAML
     except ValueError:
         value = 0
-    if value < 1 or value != int(value):
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    if not math.isfinite(value) or value < 1 or value != int(value) or value > MAX_COUNT:
+        raise argparse.ArgumentTypeError(f"expected a positive integer up to {MAX_COUNT:.0e}, got {text!r}")
     return int(value)
 
 
@@ -147,6 +153,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     args = parser.parse_args(argv)
     args.argv = list(sys.argv[1:] if argv is None else argv)
     args.env_kwargs_dict = dict(args.env_kwargs or [])
+    if args.hyperparams is not None and not args.hyperparams.is_file():
+        parser.error(f"--hyperparams {args.hyperparams}: no such file; give a YAML file (zoo schema or a flat mapping).")
     source = args.eval_only or args.resume
     if source is not None:
         if clash := [f"--{k.replace('_', '-')}" for k in FROM_CONFIG if getattr(args, k) is not None]:
@@ -178,8 +186,20 @@ def resolve_hyperparams(args: argparse.Namespace) -> tuple[dict[str, Any], str]:
 
 
 def new_run(args: argparse.Namespace) -> tuple[Path, dict[str, Any]]:
-    """Create the run folder and write ``config.yml`` and ``versions.json``."""
-    hp, source = resolve_hyperparams(args)
+    """Check the settings, then create the run folder and write ``config.yml`` and ``versions.json``.
+
+    Everything that can be wrong with the hyperparameters is found before the folder exists (the
+    model is built once on a one-env copy of the training env), so a bad file leaves no orphan folder.
+    """
+    try:
+        hp, source = resolve_hyperparams(args)
+        probe = make_training_env(args.env, hp["n_envs"], 0, hp.get("normalize", False), args.env_kwargs_dict)
+        try:
+            build_model(args.algo, probe, hp, args.seed)
+        finally:
+            probe.close()
+    except (ValueError, TypeError, KeyError, yaml.YAMLError) as exc:
+        raise SystemExit(f"error: bad hyperparameters for {args.algo} on {args.env}: {exc}") from None
     n_held_out = args.eval_episodes or 20
     seeds = rf.RunSeeds.make(args.seed, hp["n_envs"], min(n_held_out, MAX_CALLBACK_EPISODES), N_TUNING_SEEDS, n_held_out)
     if args.kind == "residual":
@@ -188,7 +208,12 @@ def new_run(args: argparse.Namespace) -> tuple[Path, dict[str, Any]]:
         except (TypeError, ValueError) as exc:
             raise SystemExit(f"error: bad residual settings in {source}: {exc}") from None
     run_dir = rf.new_run_folder(args.log_folder, args.algo, args.env)
-    tb = str(run_dir / "tb") if args.tensorboard_log is None else (args.tensorboard_log or None)
+    # absolute, so that resuming from another working directory writes the events to the same place
+    tb = (
+        str(run_dir.resolve() / "tb")
+        if args.tensorboard_log is None
+        else (str(Path(args.tensorboard_log).resolve()) if args.tensorboard_log else None)
+    )
     cfg = {
         "algo": args.algo,
         "kind": args.kind,
@@ -208,7 +233,7 @@ def new_run(args: argparse.Namespace) -> tuple[Path, dict[str, Any]]:
         "tensorboard_log": tb,
         "seeds": seeds.as_dict(),
         "command": _command(args.argv),
-        "run_folder": str(run_dir),
+        "run_folder": str(run_dir.resolve()),
         "created": datetime.now(UTC).isoformat(timespec="seconds"),
     }
     rf.atomic_write_text(run_dir / "config.yml", yaml.safe_dump(cfg, sort_keys=False))
@@ -280,6 +305,8 @@ def train(run_dir: Path, cfg: dict[str, Any], args: argparse.Namespace, signals:
         if buffer.is_file() and last.is_file() and json.loads(last.read_text()).get("replay_buffer_steps") == ckpt[1]:
             model.load_replay_buffer(str(buffer))  # type: ignore[attr-defined]
         print(f"resuming {run_dir} from step {model.num_timesteps} of {cfg['n_timesteps']} ({ckpt[0].name})")
+        if (logged := rf.logged_steps(run_dir)) < ckpt[1]:  # a process that was killed: no handler logged its segment
+            rf.log_training_segment(run_dir, logged, ckpt[1], None, "ended without a handler (killed); kept to its last checkpoint")
     else:
         model = build_model(algo, env, hp, cfg["seed"], cfg["tensorboard_log"], args.verbose)
     checkpoint = rf.RolloutCheckpoint(run_dir, cfg["save_freq"], verbose=args.verbose)
@@ -294,14 +321,15 @@ def train(run_dir: Path, cfg: dict[str, Any], args: argparse.Namespace, signals:
     except KeyboardInterrupt:
         status = f"interrupted by {signal.Signals(signals.received).name}"
         with signals.ignored():
-            model.num_timesteps = min(model.num_timesteps, max(checkpoint.trained_steps, start_steps))  # drop the partial rollout
-            rf.save_final(model, run_dir, checkpoint)
+            # only a state training reached is kept: the newest complete checkpoint, not the model in memory
+            saved = rf.restore_last_checkpoint(run_dir)
+            kept = f"step {saved}" if saved is not None else "no checkpoint yet (resuming starts from step 0)"
             note = (
                 f"Run interrupted by {signal.Signals(signals.received).name} at step {model.num_timesteps} of {cfg['n_timesteps']} "
-                f"({datetime.now(UTC).isoformat(timespec='seconds')}).\nResume with: python train.py --resume {run_dir}\n"
+                f"({datetime.now(UTC).isoformat(timespec='seconds')}); kept: {kept}.\nResume with: python train.py --resume {run_dir}\n"
             )
             rf.atomic_write_text(run_dir / "INTERRUPTED.txt", note)
-            rf.log_training_segment(run_dir, start_steps, model.num_timesteps, time.perf_counter() - t0, status)
+            rf.log_training_segment(run_dir, start_steps, saved if saved is not None else start_steps, time.perf_counter() - t0, status)
         print(f"\n{note}", end="")
         return signals.exit_code
     finally:
@@ -324,7 +352,12 @@ def eval_only(args: argparse.Namespace) -> int:
     if src is None or not model_path.is_file():
         print(f"error: {args.eval_only} is not a run folder with model.zip and config.yml, nor a model inside one.", file=sys.stderr)
         return 2
-    cfg = rf.read_config(src)
+    try:  # everything is loaded once before the output folder exists, so a bad source leaves none behind
+        cfg = rf.read_config(src)
+        rf.load_policy(cfg["algo"], model_path)
+    except Exception as exc:  # a corrupt file can fail in zipfile, pickle, torch or yaml
+        print(f"error: cannot load the run in {src} ({model_path.name}): {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 2
     out = rf.new_run_folder(Path(args.log_folder) / "eval", cfg["algo"], cfg["env_id"])
     print(f"evaluating {model_path} -> {out}")
     rf.atomic_write_text(

@@ -66,6 +66,8 @@ METRIC_LABELS: dict[str, tuple[str, bool]] = {
     "success": ("success rate", True),
 }
 PERCENT_METRICS = ("success", "chatter")
+#: settling time [s] of the ``--pd-tuning rule`` gains (``agents.mrp_feedback.gains_from_settling_time``, damping 0.9)
+RULE_SETTLING_TIME = 20.0
 #: relative difference of two means below which they count as equal: too small to matter, not a win
 EQUIVALENCE = 1e-3
 
@@ -121,8 +123,8 @@ def pd_baseline(
             tuning = tune_pd_gains(env_id, list(tuning_seeds), env_kwargs)
             return tuning.controller(env), {"mode": "grid", "seeds": list(tuning_seeds), **tuning.as_dict()}
         if mode == "rule":
-            pd = MRPFeedback.from_env(env)
-            return pd, {"mode": "rule", "K": pd.K, "P": pd.P, "settling_time": 60.0, "damping_ratio": 0.9}
+            pd = MRPFeedback.from_env(env, settling_time=RULE_SETTLING_TIME)
+            return pd, {"mode": "rule", "K": pd.K, "P": pd.P, "settling_time": RULE_SETTLING_TIME, "damping_ratio": 0.9}
         raise ValueError(f"pd tuning mode must be 'grid' or 'rule', got {mode!r}.")
     finally:
         env.close()
@@ -438,6 +440,8 @@ def evaluate_run(
             f"- model: `{model_path}` ({cfg['algo']}, {model.num_timesteps} env steps of {cfg.get('n_timesteps', '?')} planned)",
             *(
                 f"- training: steps {s['start_steps']} -> {s['end_steps']} in {s['wall_time_s']} s ({s['fps']} steps/s), {s['status']}"
+                if s["wall_time_s"] is not None
+                else f"- training: steps {s['start_steps']} -> {s['end_steps']} (wall time unknown), {s['status']}"
                 for s in segments
             ),
         ],

@@ -290,12 +290,40 @@ def save_final(model: BaseAlgorithm, run_dir: str | Path, checkpoint: RolloutChe
         checkpoint.save()
 
 
-def log_training_segment(run_dir: str | Path, start: int, end: int, seconds: float, status: str) -> None:
-    """Append one training segment (steps, wall time, steps/s, status) to ``training.json``."""
+def restore_last_checkpoint(run_dir: str | Path) -> int | None:
+    """After an interruption: make ``model.zip`` and ``vecnormalize.pkl`` the newest complete checkpoint; its steps.
+
+    The model in memory may be half-way through a gradient phase (weights partly updated) and its
+    normalisation statistics part-way through a rollout, so neither is saved: the run folder only
+    ever holds a state that training actually reached. ``None`` (and nothing written) when no
+    checkpoint exists yet.
+    """
+    latest = latest_checkpoint(run_dir)
+    if latest is None:
+        return None
+    path, steps = latest
+    run_dir = Path(run_dir)
+    atomic_save(run_dir / "model.zip", lambda tmp: tmp.write_bytes(path.read_bytes()), suffix=".zip")
+    stats = vecnormalize_path_for(path)
+    if stats.is_file():
+        atomic_save(run_dir / "vecnormalize.pkl", lambda tmp: tmp.write_bytes(stats.read_bytes()), suffix=".pkl")
+    return steps
+
+
+def logged_steps(run_dir: str | Path) -> int:
+    """The step count at the end of the last segment in ``training.json`` (0 if none)."""
     file = Path(run_dir) / "training.json"
     segments = json.loads(file.read_text())["segments"] if file.is_file() else []
-    fps = round((end - start) / max(seconds, 1e-9), 1)
-    segments.append({"start_steps": start, "end_steps": end, "wall_time_s": round(seconds, 2), "fps": fps, "status": status})
+    return int(segments[-1]["end_steps"]) if segments else 0
+
+
+def log_training_segment(run_dir: str | Path, start: int, end: int, seconds: float | None, status: str) -> None:
+    """Append one training segment (steps, wall time, steps/s, status) to ``training.json``; ``seconds=None``: unknown."""
+    file = Path(run_dir) / "training.json"
+    segments = json.loads(file.read_text())["segments"] if file.is_file() else []
+    fps = None if seconds is None else round((end - start) / max(seconds, 1e-9), 1)
+    wall = None if seconds is None else round(seconds, 2)
+    segments.append({"start_steps": start, "end_steps": end, "wall_time_s": wall, "fps": fps, "status": status})
     atomic_write_text(file, json.dumps({"segments": segments}, indent=2) + "\n")
 
 

@@ -19,6 +19,7 @@ statistics are saved beside the model.
 from __future__ import annotations
 
 import copy
+import math
 from pathlib import Path
 from typing import Any
 
@@ -144,13 +145,46 @@ def _schedule(key: str, value: Any) -> Any:
         if not value.startswith("lin_"):
             raise ValueError(f"{key} must be a number or 'lin_<number>', got {value!r}.")
         try:
-            return LinearSchedule(float(value[4:]))
+            initial = float(value[4:])
         except ValueError:
             raise ValueError(f"{key} must be a number or 'lin_<number>', got {value!r}.") from None
+        if not math.isfinite(initial) or initial <= 0.0:
+            raise ValueError(f"{key}: the initial value of {value!r} must be a positive finite number.")
+        return LinearSchedule(initial)
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value <= 0.0:
+        raise ValueError(f"{key} must be a positive finite number or 'lin_<number>', got {value!r}.")
     return value
 
 
+# Constructor arguments of the algorithms that are counts (positive integers) or real numbers, checked by type and range.
+_COUNTS = ("n_steps", "batch_size", "n_epochs", "buffer_size", "learning_starts", "gradient_steps", "policy_delay")
+_REALS = ("gamma", "gae_lambda", "vf_coef", "max_grad_norm", "tau", "target_policy_noise", "target_noise_clip")
+
+
+def _check_numbers(algo: str, hp: dict[str, Any]) -> None:
+    ent = hp.get("ent_coef", 0.0)
+    if isinstance(ent, str):
+        if algo != "sac" or not ent.startswith("auto"):
+            raise ValueError(f"ent_coef {ent!r}: only SAC learns its entropy coefficient ('auto'); give a number >= 0 for {algo}.")
+    elif isinstance(ent, bool) or not isinstance(ent, int | float) or not math.isfinite(ent) or ent < 0:
+        raise ValueError(f"ent_coef must be a finite number >= 0, got {ent!r}.")
+    for key in _COUNTS:
+        if key in hp:
+            v = hp[key]
+            if isinstance(v, bool) or not isinstance(v, int) or v < (0 if key == "learning_starts" else 1):
+                raise ValueError(f"{key} must be a positive integer, got {v!r}.")
+    for key in _REALS:
+        if key in hp:
+            v = hp[key]
+            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v < 0:
+                raise ValueError(f"{key} must be a finite non-negative number, got {v!r}.")
+    for key in ("gamma", "gae_lambda", "tau"):
+        if key in hp and not 0.0 <= hp[key] <= 1.0:
+            raise ValueError(f"{key} must be in [0, 1], got {hp[key]!r}.")
+
+
 def _algo_kwargs(algo: str, hp: dict[str, Any], n_actions: int) -> dict[str, Any]:
+    _check_numbers(algo, hp)
     kwargs = {k: v for k, v in hp.items() if k not in _ZOO_KEYS}
     for key in ("learning_rate", "clip_range"):
         if key in kwargs:
@@ -184,5 +218,5 @@ def build_model(
     kwargs = _algo_kwargs(algo, hyperparams, env.action_space.shape[0])
     try:
         return cls(hyperparams["policy"], env, seed=seed, tensorboard_log=tensorboard_log, verbose=verbose, device="cpu", **kwargs)
-    except TypeError as exc:
+    except (TypeError, AssertionError) as exc:  # SB3 asserts some of its constraints (n_steps * n_envs > 1, ...)
         raise ValueError(f"bad hyperparameter for {algo}: {exc}") from exc

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import pickle
 import shutil
 import signal
 import subprocess
@@ -13,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 import yaml
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecNormalize
@@ -91,22 +93,78 @@ def test_env_kwargs_the_env_rejects_are_argparse_errors(capsys: pytest.CaptureFi
 
 
 @pytest.mark.parametrize(
-    "argv",
-    [["--eval-episodes", "0"], ["--algo", "dqn"], ["--seed", "-1"], ["--seed", "10000000"], ["--env", "AttitudeGym/Nope-v0"], ["-n", "x"]],
+    ("argv", "message"),
+    [
+        (["--eval-episodes", "0"], "--eval-episodes: expected a positive integer"),
+        (["--algo", "dqn"], "--algo: invalid choice: 'dqn'"),
+        (["--kind", "hybrid"], "--kind: invalid choice: 'hybrid'"),
+        (["--seed", "-1"], "--seed: seed must be in [0, 9900000)"),
+        (["--seed", "10000000"], "seeds >= 10000000 are held out"),
+        (["--env", "AttitudeGym/Nope-v0"], "unknown env id 'AttitudeGym/Nope-v0'"),
+        (["-n", "x"], "-n/--n-timesteps: expected a positive integer"),
+        (["-n", "1e999"], "-n/--n-timesteps: expected a positive integer up to 1e+12, got '1e999'"),
+        (["--num-threads", "1e999"], "--num-threads: expected a positive integer up to 1e+12"),
+        (["--hyperparams", "/no/such/file.yml"], "--hyperparams /no/such/file.yml: no such file"),
+    ],
 )
-def test_bad_flags_are_argparse_errors(argv: list[str]) -> None:
+def test_bad_flags_are_argparse_errors(argv: list[str], message: str, capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit) as exc:
         train.parse_args(argv)
     assert exc.value.code == 2
+    assert message in capsys.readouterr().err
 
 
-def test_resume_and_eval_only_take_settings_from_the_run(tmp_path: Path) -> None:
-    with pytest.raises(SystemExit):
-        train.parse_args(["--resume", str(tmp_path), "--algo", "sac"])
-    with pytest.raises(SystemExit):
-        train.parse_args(["--eval-only", str(tmp_path), "--env-kwargs", "max_torque:0.1"])
-    with pytest.raises(SystemExit):
-        train.parse_args(["--eval-only", str(tmp_path / "missing")])
+def test_resume_and_eval_only_take_settings_from_the_run(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    for argv, message in (
+        (["--resume", str(tmp_path), "--algo", "sac"], "--algo: with --eval-only/--resume these come from the run folder's config"),
+        (["--eval-only", str(tmp_path), "--env-kwargs", "max_torque:0.1"], "--env-kwargs: with --eval-only/--resume"),
+        (["--eval-only", str(tmp_path / "missing")], "missing does not exist"),
+    ):
+        with pytest.raises(SystemExit) as exc:
+            train.parse_args(argv)
+        assert exc.value.code == 2 and message in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("yaml_text", "message"),
+    [
+        ("n_steps: -5\n", "n_steps must be a positive integer"),
+        ("batch_size: 0\n", "batch_size must be a positive integer"),
+        ("clip_range: lin_nan\n", "clip_range: the initial value of 'lin_nan' must be a positive finite number"),
+        ("learning_rate: .nan\n", "learning_rate must be a positive finite number"),
+        ("gamma: x\n", "gamma must be a finite non-negative number"),
+        ("ent_coef: auto\n", "only SAC learns its entropy coefficient"),
+        ("no_such_argument: 1\n", "unexpected keyword argument 'no_such_argument'"),
+        ("normalize: maybe\n", "normalize must be a bool or a mapping"),
+        (": : :\n", "while parsing a block mapping"),
+    ],
+)
+def test_bad_hyperparameters_are_clear_errors_and_leave_no_run_folder(tmp_path: Path, yaml_text: str, message: str) -> None:
+    bad = tmp_path / "bad.yml"
+    bad.write_text(yaml_text)
+    with pytest.raises(SystemExit) as exc:
+        train.main(["-n", "512", "--n-envs", "2", "--hyperparams", str(bad), "-f", str(tmp_path / "logs")])
+    assert message in str(exc.value)
+    assert not (tmp_path / "logs").exists()
+
+
+def test_eval_only_of_a_corrupt_model_is_a_clear_error_and_leaves_no_folder(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    src = tmp_path / "run"
+    src.mkdir()
+    shutil.copy(ROOT / "pretrained" / "residual_ppo_OrbitAxisSpin-v0" / "config.yml", src / "config.yml")
+    (src / "model.zip").write_bytes(b"not a zip file")
+    assert train.main(["--eval-only", str(src), "-f", str(tmp_path / "logs")]) == 2
+    assert "error: cannot load the run" in capsys.readouterr().err
+    assert not (tmp_path / "logs").exists()
+
+
+def test_rule_gains_are_recorded_with_the_settling_time_they_come_from() -> None:
+    from agents.mrp_feedback import gains_from_settling_time
+    from agents.reporting import pd_baseline
+
+    pd, record = pd_baseline(ENV, {}, "rule", ())
+    K, P = gains_from_settling_time(pd.inertia, record["settling_time"], record["damping_ratio"])
+    assert (pd.K, pd.P) == (record["K"], record["P"]) == (K, P)
 
 
 # ------------------------------------------------------------------ seeds and run folder
@@ -177,6 +235,7 @@ def test_tiny_run_writes_the_whole_run_folder(tiny_run: Path) -> None:
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     cfg = yaml.safe_load((tiny_run / "config.yml").read_text())
     assert cfg["n_timesteps"] == 512 and cfg["hyperparams"]["n_envs"] == 2 and cfg["command"].startswith("python train.py -n 512")
+    assert Path(cfg["tensorboard_log"]).is_absolute() and Path(cfg["run_folder"]).is_absolute()  # resumable from anywhere
     seeds = rf.RunSeeds.from_config(cfg["seeds"])  # asserts disjointness
     assert seeds.train == (0, 1) and seeds.held_out == (10_000_000, 10_000_001)
     assert set(json.loads((tiny_run / "versions.json").read_text())) >= {"python", "numpy", "gymnasium", "stable-baselines3", "torch"}
@@ -273,7 +332,15 @@ def test_sigterm_saves_a_checkpoint_and_resume_reaches_the_total(tmp_path: Path)
     ckpt = rf.latest_checkpoint(run_dir)
     assert ckpt is not None and 1024 <= ckpt[1] < 4096
     assert _load_checkpoint(ckpt[0]).num_timesteps == ckpt[1]
-    assert PPO.load(run_dir / "model.zip", device="cpu").num_timesteps == ckpt[1]
+    # what the run folder keeps is a state training reached: the checkpoint's weights and statistics, bit for bit
+    model, saved = PPO.load(run_dir / "model.zip", device="cpu"), PPO.load(ckpt[0], device="cpu")
+    assert model.num_timesteps == ckpt[1]
+    for (name, a), (_, b) in zip(model.policy.state_dict().items(), saved.policy.state_dict().items(), strict=True):
+        assert torch.equal(a, b), name
+    stats = [pickle.loads(p.read_bytes()).obs_rms for p in (run_dir / "vecnormalize.pkl", rf.vecnormalize_path_for(ckpt[0]))]
+    np.testing.assert_array_equal(stats[0].mean, stats[1].mean)
+    np.testing.assert_array_equal(stats[0].var, stats[1].var)
+    assert f"kept: step {ckpt[1]}" in note
 
     resume = [sys.executable, "train.py", "--resume", str(run_dir), "--no-progress"]
     done = subprocess.run(resume, cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)}, capture_output=True, text=True, timeout=600)
@@ -298,5 +365,18 @@ def test_a_killed_run_leaves_a_loadable_checkpoint(tmp_path: Path) -> None:
     proc.communicate(timeout=60)
     ckpt = rf.latest_checkpoint(run_dir)
     assert ckpt is not None and ckpt[1] >= 2048
-    for path in (run_dir / "checkpoints").glob("rl_model_*_steps.zip"):  # every visible checkpoint is complete
-        _load_checkpoint(path)
+    visible = sorted((run_dir / "checkpoints").glob("rl_model_*_steps.zip"))
+    assert visible
+    for path in visible:  # every visible checkpoint is complete: it loads, with its statistics, at the step its name says
+        assert _load_checkpoint(path).num_timesteps == int(path.name.split("_")[2])
+    # resuming reaches the total, and the report accounts for the killed segment's steps
+    total = ckpt[1] + 1024
+    cfg_file = run_dir / "config.yml"
+    cfg_file.write_text(cfg_file.read_text().replace("n_timesteps: 1000000", f"n_timesteps: {total}"))
+    resume = [sys.executable, "train.py", "--resume", str(run_dir), "--no-progress"]
+    done = subprocess.run(resume, cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)}, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stdout + done.stderr
+    segments = json.loads((run_dir / "training.json").read_text())["segments"]
+    assert [(s["start_steps"], s["end_steps"]) for s in segments] == [(0, ckpt[1]), (ckpt[1], total)]
+    assert "killed" in segments[0]["status"] and segments[0]["wall_time_s"] is None
+    assert f"steps 0 -> {ckpt[1]} (wall time unknown)" in (run_dir / "report.md").read_text()
