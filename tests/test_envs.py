@@ -677,7 +677,8 @@ def test_vector_matches_single_with_staggered_terminations(register_env, task, m
 # ========================================================================== render
 @pytest.mark.parametrize("env_id", envs.ENV_IDS)
 def test_render_rgb_array(env_id):
-    pytest.importorskip("envs.rendering", reason="envs/rendering.py does not exist (yet); render() imports it")
+    import envs.rendering  # noqa: F401  (render() imports it: a failure here is a failure, not a skip)
+
     env = gym.make(env_id, render_mode="rgb_array")
     env.reset(seed=0)
     frame = env.render()
@@ -717,6 +718,27 @@ def test_kernel_cache_is_keyed_by_the_kernel_sources():
 
     assert str(_jit.CACHE_DIR) == numba.config.CACHE_DIR
     assert _jit._source_hash() in _jit.CACHE_DIR.name
+
+
+def test_the_cache_hash_changes_with_any_kernel_source(tmp_path, monkeypatch):
+    """An edit anywhere in the compiled packages (a callee numba would not see) gives a new cache directory."""
+    import shutil
+
+    from guidance import _jit
+
+    copies = []
+    for package in _jit._PACKAGES:
+        copy = tmp_path / package.name
+        shutil.copytree(package, copy, ignore=shutil.ignore_patterns("__pycache__"))
+        copies.append(copy)
+    monkeypatch.setattr(_jit, "_PACKAGES", copies)
+    before = _jit._source_hash()
+    assert before == _jit._source_hash()
+    callee = copies[0] / "kinematics.py"
+    callee.write_text(callee.read_text() + "\n# an edit\n")
+    assert _jit._source_hash() != before
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "cache"))
+    assert _jit._cache_dir() == tmp_path / "cache" / f"attitude-gym-{_jit._source_hash()}"
 
 
 @pytest.mark.parametrize("env_id", [SPIN, POINT])
