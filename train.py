@@ -282,11 +282,22 @@ class Signals:
         return EXIT_CODES.get(self.received, 130)
 
 
+def _readable_checkpoint(run_dir: Path, algo: str) -> tuple[Path, int] | None:
+    """The newest checkpoint whose model and statistics load; an unreadable one is reported and skipped."""
+    for path, steps in rf.complete_checkpoints(run_dir):
+        try:
+            rf.load_policy(algo, path)
+            return path, steps
+        except Exception as exc:  # a corrupt file can fail in zipfile, pickle or torch
+            print(f"warning: checkpoint {path.name} cannot be loaded ({type(exc).__name__}: {exc}); trying the previous one.")
+    return None
+
+
 def train(run_dir: Path, cfg: dict[str, Any], args: argparse.Namespace, signals: Signals, resume: bool) -> int:
     """Train (or continue training) to ``cfg["n_timesteps"]``; 0 when done, 130/143 when interrupted."""
     algo, env_id, hp, kw = cfg["algo"], cfg["env_id"], cfg["hyperparams"], cfg["env_kwargs"]
     seeds = rf.RunSeeds.from_config(cfg["seeds"])
-    ckpt = rf.latest_checkpoint(run_dir) if resume else None
+    ckpt = _readable_checkpoint(run_dir, algo) if resume else None
     if resume and ckpt is None:
         print(f"{run_dir}: no complete checkpoint; starting the run from step 0.")
     stats = rf.vecnormalize_path_for(ckpt[0]) if ckpt and hp.get("normalize") else None
@@ -375,14 +386,20 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(args.num_threads)
     if args.eval_only is not None:
         return eval_only(args)
-    with Signals() as signals:
+    with Signals() as signals, contextlib.ExitStack() as held:
         run_dir: Path | None = None
         try:
             if args.resume is not None:
                 run_dir = args.resume.resolve()
+                try:
+                    held.enter_context(rf.RunLock(run_dir))  # one process per run folder
+                except rf.RunFolderBusy as exc:
+                    print(f"error: {exc}", file=sys.stderr)
+                    return 2
                 cfg = rf.read_config(run_dir)
             else:
                 run_dir, cfg = new_run(args)
+                held.enter_context(rf.RunLock(run_dir))
             print(f"run folder: {run_dir}\ntraining {cfg['algo']} on {cfg['env_id']} for {cfg['n_timesteps']} steps ({cfg['n_envs']} envs)")
             code = train(run_dir, cfg, args, signals, resume=args.resume is not None)
             if code:

@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 from agents.evaluation import METRICS, Rollout, chatter_per_axis, evaluate, rollout, summarize
 from agents.mrp_feedback import MRPFeedback
 from agents.residual import ResidualConfig, ResidualPolicy
-from agents.run_folder import RunSeeds, atomic_save, atomic_write_text, load_policy
+from agents.run_folder import RunSeeds, atomic_save, atomic_write_text, load_policy, training_segments
 from agents.tuning import tune_pd_gains
 
 matplotlib.use("Agg")
@@ -429,7 +429,7 @@ def evaluate_run(
         out / "learning_curve.png", src / "evaluations.npz", pd_cb, f"PD on the same {len(seeds.eval_callback)} episodes"
     ):
         plots.append("learning_curve.png")
-    segments = json.loads((src / "training.json").read_text())["segments"] if (src / "training.json").is_file() else []
+    segments = training_segments(src)
     gains = f"- {record.get('mode', 'given')} gains: K = {pd.K:.6g} N m, P = {pd.P:.6g} N m s"
     if "settling_time" in record:
         gains += f" (settling time {record['settling_time']:g} s, damping ratio {record['damping_ratio']:g})"

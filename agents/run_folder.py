@@ -13,12 +13,17 @@ asserts that the sets are disjoint.
 
 Checkpoints are taken at rollout boundaries (:class:`RolloutCheckpoint`), where the
 model has been trained on exactly ``num_timesteps`` steps, so a resumed run collects
-the same number of steps as an uninterrupted one.
+the same number of steps as an uninterrupted one. A resume that finds the newest checkpoint
+unreadable falls back to the previous one (:func:`complete_checkpoints`).
+
+While ``train.py`` trains and reports in a folder it holds ``train.lock`` (:class:`RunLock`), so
+a second ``--resume`` of the same folder is refused instead of training a second copy into it.
 """
 
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import importlib.metadata
 import json
 import os
@@ -226,15 +231,56 @@ class RunSeeds:
         return {k: list(v) for k, v in asdict(self).items()}
 
 
-def latest_checkpoint(run_dir: str | Path) -> tuple[Path, int] | None:
-    """The newest complete checkpoint (model and, if the run normalises, its statistics) and its step count."""
+class RunFolderBusy(RuntimeError):
+    """Another process is training in this run folder."""
+
+
+class RunLock:
+    """An exclusive lock on a run folder while one ``train.py`` trains and reports in it (``train.lock``, ``flock``).
+
+    The operating system releases it when the process ends, however it ends, so a killed run
+    leaves no stale lock. Entering raises :class:`RunFolderBusy`, naming the holder's pid, if
+    another process holds it.
+    """
+
+    def __init__(self, run_dir: str | Path) -> None:
+        self.path = Path(run_dir) / "train.lock"
+        self._fd: int | None = None
+
+    def __enter__(self) -> RunLock:
+        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.read(fd, 200).decode(errors="replace").strip() or "unknown"
+            os.close(fd)
+            raise RunFolderBusy(
+                f"{self.path.parent} is in use by another train.py ({holder}); wait for it to end, or stop it "
+                "(Ctrl-C or SIGTERM keeps a consistent checkpoint) before --resume."
+            ) from None
+        os.ftruncate(fd, 0)
+        os.write(fd, f"pid {os.getpid()} on {platform.node()}".encode())
+        self._fd = fd
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._fd is not None:
+            os.close(self._fd)  # releases the lock
+            self._fd = None
+
+
+def complete_checkpoints(run_dir: str | Path) -> list[tuple[Path, int]]:
+    """Every complete checkpoint (model and, if the run normalises, its statistics), newest first, with its step count."""
     ckpt = Path(run_dir) / CHECKPOINTS
     normalised = (Path(run_dir) / "config.yml").is_file() and bool(read_config(run_dir).get("hyperparams", {}).get("normalize"))
     found = sorted(((int(m.group(1)), p) for p in ckpt.glob("rl_model_*_steps.zip") if (m := _CKPT_RE.match(p.name))), reverse=True)
-    for steps, path in found:
-        if not normalised or vecnormalize_path_for(path).is_file():
-            return path, steps
-    return None
+    return [(path, steps) for steps, path in found if not normalised or vecnormalize_path_for(path).is_file()]
+
+
+def latest_checkpoint(run_dir: str | Path) -> tuple[Path, int] | None:
+    """The newest complete checkpoint and its step count, or None."""
+    found = complete_checkpoints(run_dir)
+    return found[0] if found else None
 
 
 class RolloutCheckpoint(BaseCallback):
@@ -310,17 +356,33 @@ def restore_last_checkpoint(run_dir: str | Path) -> int | None:
     return steps
 
 
+def training_segments(run_dir: str | Path) -> list[dict[str, Any]]:
+    """The segments of ``training.json`` ([] if none); an unreadable file is kept as ``training.json.corrupt`` and reported."""
+    file = Path(run_dir) / "training.json"
+    if not file.is_file():
+        return []
+    try:
+        segments = json.loads(file.read_text())["segments"]
+        if not isinstance(segments, list) or not all(isinstance(s, dict) and "end_steps" in s for s in segments):
+            raise ValueError("not a list of segments")
+        return segments
+    except (ValueError, KeyError, TypeError, UnicodeDecodeError) as exc:
+        keep = file.with_name("training.json.corrupt")
+        os.replace(file, keep)
+        print(f"warning: {file} is unreadable ({type(exc).__name__}: {exc}); kept as {keep.name}, starting a new record.")
+        return []
+
+
 def logged_steps(run_dir: str | Path) -> int:
     """The step count at the end of the last segment in ``training.json`` (0 if none)."""
-    file = Path(run_dir) / "training.json"
-    segments = json.loads(file.read_text())["segments"] if file.is_file() else []
+    segments = training_segments(run_dir)
     return int(segments[-1]["end_steps"]) if segments else 0
 
 
 def log_training_segment(run_dir: str | Path, start: int, end: int, seconds: float | None, status: str) -> None:
     """Append one training segment (steps, wall time, steps/s, status) to ``training.json``; ``seconds=None``: unknown."""
     file = Path(run_dir) / "training.json"
-    segments = json.loads(file.read_text())["segments"] if file.is_file() else []
+    segments = training_segments(run_dir)
     fps = None if seconds is None else round((end - start) / max(seconds, 1e-9), 1)
     wall = None if seconds is None else round(seconds, 2)
     segments.append({"start_steps": start, "end_steps": end, "wall_time_s": wall, "fps": fps, "status": status})

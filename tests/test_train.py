@@ -276,6 +276,29 @@ def test_bad_residual_settings_in_the_yaml_are_a_clear_error(tmp_path: Path) -> 
     assert not (tmp_path / "ppo").exists()
 
 
+@pytest.mark.slow
+def test_an_unreadable_newest_checkpoint_falls_back_to_the_previous_one(tiny_run: Path, tmp_path: Path, capsys) -> None:
+    run = tmp_path / "run"
+    shutil.copytree(tiny_run, run)
+    good = rf.latest_checkpoint(run)
+    assert good is not None
+    bad = run / "checkpoints" / "rl_model_99999_steps.zip"
+    bad.write_bytes(b"truncated")
+    rf.vecnormalize_path_for(bad).write_bytes(b"truncated")
+    assert rf.latest_checkpoint(run)[0] == bad  # complete by its files ...
+    assert train._readable_checkpoint(run, "ppo") == good  # ... but unreadable: the previous one is used
+    assert "rl_model_99999_steps.zip cannot be loaded" in capsys.readouterr().out
+
+
+def test_an_unreadable_training_record_is_kept_aside_and_a_new_one_started(tmp_path: Path, capsys) -> None:
+    (tmp_path / "training.json").write_text('{"segments": [{"start_steps": 0, "end_')
+    assert rf.logged_steps(tmp_path) == 0
+    rf.log_training_segment(tmp_path, 0, 512, 1.0, "completed")
+    assert (tmp_path / "training.json.corrupt").read_text().startswith('{"segments"')  # nothing the user had is lost
+    assert [s["end_steps"] for s in rf.training_segments(tmp_path)] == [512]
+    assert "unreadable" in capsys.readouterr().out
+
+
 def _same_numbers(a: Path, b: Path) -> None:
     ma, mb = json.loads(a.read_text()), json.loads(b.read_text())
     for key in ("agent", "pd", "verdict", "seeds", "pd_eval_callback_return"):
@@ -355,6 +378,24 @@ def test_sigterm_saves_a_checkpoint_and_resume_reaches_the_total(tmp_path: Path)
     assert segments[1]["start_steps"] == ckpt[1] and segments[1]["end_steps"] == 4096
     for name in RUN_FILES:
         assert (run_dir / name).is_file(), name
+
+
+@pytest.mark.slow
+def test_resume_refuses_a_run_folder_that_is_still_training(tmp_path: Path) -> None:
+    proc, run_dir = _start(tmp_path, 1_000_000)
+    try:
+        _wait_for_checkpoint(proc, run_dir, 1024)
+        resume = [sys.executable, "train.py", "--resume", str(run_dir), "--no-progress"]
+        second = subprocess.run(resume, cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)}, capture_output=True, text=True, timeout=120)
+        assert second.returncode == 2, second.stdout + second.stderr
+        assert f"is in use by another train.py (pid {proc.pid} on" in second.stderr
+        segments_before = (run_dir / "training.json").exists()
+    finally:
+        proc.kill()
+        proc.communicate(timeout=60)
+    assert not segments_before  # the refused process wrote nothing
+    with rf.RunLock(run_dir):  # the killed holder's lock went with it
+        pass
 
 
 @pytest.mark.slow
