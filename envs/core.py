@@ -135,6 +135,13 @@ class AttitudeCore(ABC):
         observation_scaling: ``"hybrid"`` (default), ``"linear"`` or ``"sqrt"``, see ``envs.observation``.
         action_rate_weight: reward weight ``w_du`` >= 0 of the torque changes (action-rate term).
         observe_action: whether the observation ends with the previous action (3 entries).
+        observe_error_integral: whether the observation ends with the conditional integral of
+            ``sigma_BR`` (3 entries, after the previous action if observed): ``z += sigma_BR dt`` while the
+            attitude error is below ``integral_gate_deg`` and the reference valid, ``z = 0`` otherwise,
+            observed as ``clip(z / (integral_time tan(gate / 4)), -1, 1)``. It lets a policy remove a steady
+            bias the way integral action does, without winding up in a slew.
+        integral_gate_deg: attitude error [deg] below which the integral runs, in (0, 180].
+        integral_time: time scale of the integral's observation [s], > 0.
     """
 
     #: gravitational parameter of the central body [m^3/s^2]; set by the task.
@@ -173,6 +180,9 @@ class AttitudeCore(ABC):
         observation_scaling: str = "hybrid",
         action_rate_weight: float = 0.0,
         observe_action: bool = False,
+        observe_error_integral: bool = False,
+        integral_gate_deg: float = 2.0,
+        integral_time: float = 100.0,
     ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}.")
@@ -212,6 +222,13 @@ class AttitudeCore(ABC):
         if not isinstance(observe_action, bool | np.bool_):
             raise ValueError(f"observe_action must be True or False, got {observe_action!r}.")
         self.observe_action = bool(observe_action)
+        if not isinstance(observe_error_integral, bool | np.bool_):
+            raise ValueError(f"observe_error_integral must be True or False, got {observe_error_integral!r}.")
+        self.observe_error_integral = bool(observe_error_integral)
+        self.integral_gate = np.deg2rad(as_positive_scalar(integral_gate_deg, "integral_gate_deg"))
+        if self.integral_gate > np.pi:
+            raise ValueError(f"integral_gate_deg must be in (0, 180], got {integral_gate_deg!r}.")
+        self.integral_time = as_positive_scalar(integral_time, "integral_time")
 
         n = self.num_envs
         self._x = np.zeros((n, TASK + self.task_state_size))
@@ -236,6 +253,9 @@ class AttitudeCore(ABC):
             1.0 if self.inertia_randomization == 0.0 else 0.0,
             self.action_rate_weight,
             float(self.obs_scaling.size + self.extra_obs) if self.observe_action else -1.0,
+            float(self.obs_dim - 3) if self.observe_error_integral else -1.0,
+            float(self.integral_gate),
+            self.integral_time * float(np.tan(self.integral_gate / 4.0)),
         ]
 
     # ------------------------------------------------------------------ task hooks
@@ -335,7 +355,7 @@ class AttitudeCore(ABC):
     @property
     def obs_dim(self) -> int:
         """Length of one observation."""
-        return self.obs_scaling.size + self.extra_obs + (3 if self.observe_action else 0)
+        return self.obs_scaling.size + self.extra_obs + (3 if self.observe_action else 0) + (3 if self.observe_error_integral else 0)
 
     def observation(self) -> NDArray[np.float32]:
         """Scaled guidance message (and task entries), float32, shape (N, obs_dim), in [-1, 1].

@@ -295,7 +295,8 @@ class OpNavPointEnv(AttitudeEnv):
     | 9-11  | domega_RN_B     | rad/s^2 | ``accel_scale`` (0.01)    |
     | 12-17 | sqrt maps of sigma_BR, omega_BR_B | | as in ``OrbitAxisSpin-v0`` |
     | 18    | heading available | -     | 1 if the guidance has a heading, else 0 |
-    | 19-21 | previous action | -       | only with ``observe_action=True`` (22 entries) |
+    | 19-21 | previous action | -       | only with ``observe_action=True`` |
+    | last 3 | integral of sigma_BR | s | only with ``observe_error_integral=True`` (see ``envs.core``) |
 
     ## Rewards
 

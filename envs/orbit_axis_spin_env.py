@@ -194,7 +194,8 @@ class OrbitAxisSpinEnv(AttitudeEnv):
     | 9-11  | domega_RN_B | rad/s^2  | ``accel_scale`` (0.01) |
     | 12-14 | sqrt map of sigma_BR   | - | 1             |
     | 15-17 | sqrt map of omega_BR_B | rad/s | ``rate_scale`` |
-    | 18-20 | previous action | - | only with ``observe_action=True`` (21 entries) |
+    | 18-20 | previous action | - | only with ``observe_action=True`` |
+    | last 3 | integral of sigma_BR | s | only with ``observe_error_integral=True`` (see ``envs.core``) |
 
     ``ObservationScaling.decode`` inverts the map, and ``omega_BN_B = omega_BR_B + omega_RN_B``,
     so a PD law acts from the observation alone.
@@ -232,7 +233,8 @@ class OrbitAxisSpinEnv(AttitudeEnv):
     ``max_initial_rate``, ``inertia_randomization``, ``max_torque_randomization``,
     ``disturbance_torque``, ``disturbance_torque_std``, ``gravity_gradient``, reward
     weights, ``action_rate_weight``, ``rate_scale``, ``accel_scale``, ``observation_scaling``,
-    ``observe_action``; ``render_mode`` ("human", "rgb_array").
+    ``observe_action``, ``observe_error_integral``, ``integral_gate_deg``, ``integral_time``;
+    ``render_mode`` ("human", "rgb_array").
 
     ## Version History
 

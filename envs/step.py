@@ -49,7 +49,8 @@ REWARD, R_ATT, R_RATE, R_CTRL = 18, 19, 20, 21  # reward and its three terms (po
 ATT_ERR_DEG, RATE_ERR, REF_VALID = 22, 23, 24  # principal angle of sigma_BR [deg], |omega_BR_B| [rad/s], 1.0 / 0.0
 TIME = 25  # time since reset [s]
 R_DU = 26  # action-rate cost of the last step (positive), w_du * sum_i |u_i - u_prev_i| / 3
-OUT_TASK = 27  # first row of the task's own outputs
+INTEGRAL = 27  # conditional integral of sigma_BR [s], 3 rows (see _finish); kept from step to step
+OUT_TASK = 30  # first row of the task's own outputs
 
 # Columns of the parameter array: inertia [kg m^2] row-major, its inverse, torque limits [N m],
 # gyroscopic coefficients (envs.dynamics._gyroscopic_coefficients).
@@ -63,7 +64,8 @@ C_RATE_SCALE, C_ACCEL_SCALE, C_OBS_MODE = 13, 14, 15
 C_SHARED_INERTIA = 16  # 1.0: every spacecraft has the nominal inertia, read from row 0 of p (cache-resident)
 C_W_DU = 17  # action-rate weight w_du
 C_OBS_ACTION = 18  # first observation entry of the last action, or -1.0 when it is not observed
-CFG_TASK = 19
+C_OBS_INTEGRAL, C_INTEGRAL_GATE, C_INTEGRAL_SCALE = 19, 20, 21  # first entry or -1.0; gate [rad]; scale [s]
+CFG_TASK = 22
 
 
 # ------------------------------------------------------------- per-spacecraft kernels
@@ -185,6 +187,17 @@ def _finish(y, n, cfg, obs):
     if k >= 0:
         for i in range(3):
             obs[n, k + i] = u[i]
+    k = int(cfg[C_OBS_INTEGRAL])
+    if k >= 0:
+        # conditional integration: sigma_BR accumulates while the error is inside the gate (and the
+        # reference valid), and the integral restarts from zero outside it, so a slew never winds it up
+        inside = y[REF_VALID, n] > 0.0 and angle < cfg[C_INTEGRAL_GATE]
+        for i in range(3):
+            if not inside:
+                y[INTEGRAL + i, n] = 0.0
+            elif y[TIME, n] > 0.0:  # at reset the integral is zero
+                y[INTEGRAL + i, n] += sigma_BR[i] * cfg[C_PERIOD]
+            obs[n, k + i] = min(max(y[INTEGRAL + i, n] / cfg[C_INTEGRAL_SCALE], -1.0), 1.0)
     y[ATT_ERR_DEG, n] = angle * (180.0 / math.pi)
     y[RATE_ERR, n] = rate
 
@@ -230,6 +243,8 @@ def _reset_common(x, y, steps, n):
     """Zero time, step count, torque and action of spacecraft ``n`` at reset."""
     y[TIME, n] = 0.0
     y[R_DU, n] = 0.0
+    for i in range(3):
+        y[INTEGRAL + i, n] = 0.0
     steps[n] = 0
     for i in range(3):
         y[TORQUE + i, n] = 0.0

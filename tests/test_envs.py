@@ -58,6 +58,8 @@ CONFIGS = [
         SPIN, {"action_rate_weight": 0.2, "observe_action": True, "observation_scaling": "linear"}, id="spin-action-rate-observed"
     ),
     pytest.param(POINT, {"action_rate_weight": 0.1, "observe_action": True, "fov_deg": 60.0}, id="opnav-action-rate-observed"),
+    pytest.param(POINT, {"observe_error_integral": True, "integral_gate_deg": 30.0, "fov_deg": 60.0}, id="opnav-integral-observed"),
+    pytest.param(SPIN, {"observe_error_integral": True, "observe_action": True, "integral_time": 5.0}, id="spin-integral-and-action"),
 ]
 
 
@@ -176,6 +178,10 @@ BAD_KWARGS = [
     (envs.ENV_IDS, {"action_rate_weight": -0.1}, r"action_rate_weight"),
     (envs.ENV_IDS, {"action_rate_weight": np.inf}, r"action_rate_weight"),
     (envs.ENV_IDS, {"observe_action": "yes"}, r"observe_action must be True or False"),
+    (envs.ENV_IDS, {"observe_error_integral": 1}, r"observe_error_integral must be True or False"),
+    (envs.ENV_IDS, {"integral_gate_deg": 0.0}, r"integral_gate_deg"),
+    (envs.ENV_IDS, {"integral_gate_deg": 200.0}, r"integral_gate_deg must be in \(0, 180\]"),
+    (envs.ENV_IDS, {"integral_time": -1.0}, r"integral_time"),
     ((SPIN,), {"o_spin": 3}, r"o_spin"),
     ((SPIN,), {"o_spin": -1}, r"o_spin"),
     ((SPIN,), {"o_spin": 1.5}, r"o_spin"),
@@ -406,6 +412,7 @@ def test_info_keys_units_and_reward(env_id, kwargs):
     lo, hi = core.reward_range
     assert (lo, hi) == (-(core.attitude_weight + core.rate_weight + core.control_weight + 2.0 * core.action_rate_weight), 0.0)
     assert obs.shape == (core.obs_scaling.size + (1 if env_id in OPNAV_IDS else 0) + (3 if kwargs.get("observe_action") else 0),)
+    assert core.obs_dim == obs.shape[0]
     rng = np.random.default_rng(0)
     u_prev = np.zeros(3)
     for k in range(1, 6):
@@ -758,3 +765,27 @@ def test_returned_observations_never_change_afterwards(env_id):
         copies_v.append(kept_v[-1].copy())
     for a, b in zip(kept + kept_v, copies + copies_v, strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("env_id", [SPIN, POINT])
+def test_error_integral_runs_inside_its_gate_and_restarts_outside(env_id):
+    """z += sigma_BR dt while Phi < gate (none at reset), z = 0 outside it; observed as clip(z / scale, -1, 1), last entries."""
+    gate_deg, T = 5.0, 50.0
+    env = gym.make(env_id, observe_error_integral=True, integral_gate_deg=gate_deg, integral_time=T)
+    core = env.unwrapped.core
+    scale = T * np.tan(np.radians(gate_deg) / 4.0)
+    from agents.mrp_feedback import MRPFeedback
+
+    pd = MRPFeedback.from_env(env)
+    obs, info = env.reset(seed=1)
+    np.testing.assert_array_equal(obs[-3:], np.zeros(3))
+    z, seen = np.zeros(3), set()
+    for k in range(140):
+        # PD into the gate and along the reference, then a push that leaves the gate
+        action = pd.predict(obs)[0] if k < 120 else np.full(3, -1.0, dtype=np.float32)
+        obs, _, _, _, info = env.step(action)
+        inside = info["reference_valid"] and info["attitude_error_deg"] < gate_deg
+        z = z + info["guidance"].sigma_BR * core.control_period if inside else np.zeros(3)
+        seen.add("accumulating" if inside and np.any(z) else "restarted" if not inside and "accumulating" in seen else "other")
+        np.testing.assert_allclose(obs[-3:], np.clip(z / scale, -1, 1).astype(np.float32), rtol=1e-6, atol=1e-9)
+    assert {"accumulating", "restarted"} <= seen
