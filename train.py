@@ -396,7 +396,11 @@ def main(argv: list[str] | None = None) -> int:
                 except rf.RunFolderBusy as exc:
                     print(f"error: {exc}", file=sys.stderr)
                     return 2
-                cfg = rf.read_config(run_dir)
+                try:
+                    cfg = rf.read_config(run_dir)
+                except Exception as exc:  # a missing or corrupt config.yml: yaml, OS or key errors
+                    print(f"error: cannot resume {run_dir}: its config.yml is unreadable ({type(exc).__name__}: {exc}).", file=sys.stderr)
+                    return 2
             else:
                 run_dir, cfg = new_run(args)
                 held.enter_context(rf.RunLock(run_dir))

@@ -290,6 +290,12 @@ def test_an_unreadable_newest_checkpoint_falls_back_to_the_previous_one(tiny_run
     assert "rl_model_99999_steps.zip cannot be loaded" in capsys.readouterr().out
 
 
+def test_resume_of_a_folder_with_an_unreadable_config_is_a_clear_error(tmp_path: Path, capsys) -> None:
+    (tmp_path / "config.yml").write_text("algo: [ppo\n")
+    assert train.main(["--resume", str(tmp_path)]) == 2
+    assert "its config.yml is unreadable" in capsys.readouterr().err
+
+
 def test_an_unreadable_training_record_is_kept_aside_and_a_new_one_started(tmp_path: Path, capsys) -> None:
     (tmp_path / "training.json").write_text('{"segments": [{"start_steps": 0, "end_')
     assert rf.logged_steps(tmp_path) == 0
