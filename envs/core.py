@@ -83,13 +83,28 @@ from envs.step import (
     V,
     _initial_states,
 )
-from guidance._validation import as_nonnegative_scalar, as_positive_scalar, as_vector3
+from guidance._validation import as_bounded_scalar, as_nonnegative_scalar, as_positive_scalar, as_vector3, check_magnitude
 from guidance.kinematics import mrp_shadow, mrp_to_dcm
 from guidance.messages import AttGuidMsg
 
 __all__ = ["DEFAULT_INERTIA", "AttitudeCore"]
 
 Array = NDArray[np.float64]
+
+#: The accepted ranges of the spacecraft arguments (beyond them a step would be inaccurate, overflow or take minutes):
+#: principal moments of inertia [kg m^2]; torque limit and disturbance torques [N m]; RK4 step dt [s]; control period [s];
+#: integration steps per env step; max_initial_rate * dt [rad] (the RK4's accurate range for the initial tumble);
+#: reward weights; integral time scale [s].
+LIMITS: dict[str, Any] = {
+    "inertia": (1e-4, 1e5),
+    "max_torque": 100.0,
+    "dt": (1e-4, 10.0),
+    "control_period": 3600.0,
+    "substeps": 10_000,
+    "rate_dt": 0.5,
+    "weight": 1e3,
+    "integral_time": 1e6,
+}
 
 #: Nominal inertia of a 50 kg class microsatellite [kg m^2], deliberately not diagonal.
 DEFAULT_INERTIA = np.array([[10.0, 0.2, -0.1], [0.2, 9.0, 0.15], [-0.1, 0.15, 7.0]])
@@ -116,24 +131,27 @@ def _guidance_message(rows: Array, first: int) -> AttGuidMsg:
 class AttitudeCore(ABC):
     """N spacecraft under commanded body torque, with a guidance chain that produces the observation.
 
-    Args:
+    Args (ranges in ``LIMITS``; a value outside is a ``ValueError`` naming the argument and its range):
         num_envs: number of spacecraft N, >= 1.
-        inertia: nominal inertia tensor [kg m^2], symmetric, positive definite, physical.
-        max_torque: per-axis torque limit [N m], scalar or (3,), > 0; action 1 maps to it.
-        dt: RK4 integration step [s], > 0.
-        control_period: env step, torque held constant over it [s]; a whole number of ``dt``.
-        max_initial_rate: initial body rates are uniform in the ball of this radius [rad/s].
+        inertia: nominal inertia tensor [kg m^2], symmetric, positive definite, physical, principal
+            moments in [1e-4, 1e5].
+        max_torque: per-axis torque limit [N m], scalar or (3,), in (0, 100]; action 1 maps to it.
+        dt: RK4 integration step [s], in [1e-4, 10].
+        control_period: env step, torque held constant over it [s]; a whole number (at most 10,000) of ``dt``,
+            at most 3600 s.
+        max_initial_rate: initial body rates are uniform in the ball of this radius [rad/s], in
+            [0, 0.5 / dt] (the RK4's accurate range).
         inertia_randomization: each principal moment is scaled by U(1 - a, 1 + a) at reset, a in [0, 1).
         max_torque_randomization: each axis' torque limit is scaled by U(1 - b, 1 + b) at reset.
-        disturbance_torque: constant body disturbance torque [N m], (3,).
-        disturbance_torque_std: standard deviation of a random body torque drawn each step [N m].
+        disturbance_torque: constant body disturbance torque [N m], (3,), entries within +-100.
+        disturbance_torque_std: standard deviation of a random body torque drawn each step [N m], in [0, 100].
         gravity_gradient: whether to apply the gravity-gradient torque.
-        attitude_weight, rate_weight, control_weight: reward weights ``w_att, w_rate, w_ctrl`` >= 0.
+        attitude_weight, rate_weight, control_weight: reward weights ``w_att, w_rate, w_ctrl`` in [0, 1000].
         attitude_exponent: exponent ``p`` of the attitude term, in (0, 2].
         rate_scale: rates are divided by this in the observation and reward [rad/s], > 0.
         accel_scale: reference accelerations are divided by this in the observation [rad/s^2], > 0.
         observation_scaling: ``"hybrid"`` (default), ``"linear"`` or ``"sqrt"``, see ``envs.observation``.
-        action_rate_weight: reward weight ``w_du`` >= 0 of the torque changes (action-rate term).
+        action_rate_weight: reward weight ``w_du`` in [0, 1000] of the torque changes (action-rate term).
         observe_action: whether the observation ends with the previous action (3 entries).
         observe_error_integral: whether the observation ends with the conditional integral of
             ``sigma_BR`` (3 entries, after the previous action if observed): ``z += sigma_BR dt`` while the
@@ -141,7 +159,7 @@ class AttitudeCore(ABC):
             observed as ``clip(z / (integral_time tan(gate / 4)), -1, 1)``. It lets a policy remove a steady
             bias the way integral action does, without winding up in a slew.
         integral_gate_deg: attitude error [deg] below which the integral runs, in (0, 180].
-        integral_time: time scale of the integral's observation [s], > 0.
+        integral_time: time scale of the integral's observation [s], in (0, 1e6].
     """
 
     #: gravitational parameter of the central body [m^3/s^2]; set by the task.
@@ -190,35 +208,48 @@ class AttitudeCore(ABC):
         self.inertia_nominal = check_inertia(inertia, "inertia")
         if self.inertia_nominal.shape != (3, 3):
             raise ValueError(f"inertia must have shape (3, 3), got {self.inertia_nominal.shape}.")
+        moments = np.linalg.eigvalsh(self.inertia_nominal)
+        if moments[0] < LIMITS["inertia"][0] or moments[-1] > LIMITS["inertia"][1]:
+            lo, hi = LIMITS["inertia"]
+            raise ValueError(f"inertia: principal moments must be in [{lo:g}, {hi:g}] kg m^2, got {moments.tolist()}.")
+        if isinstance(max_torque, str | bytes) or (isinstance(max_torque, list | tuple) and any(isinstance(t, str) for t in max_torque)):
+            raise ValueError(f"max_torque must be a number or 3 numbers [N m], got {max_torque!r}.")
         torque = np.broadcast_to(np.asarray(max_torque, dtype=np.float64), (3,)) if np.ndim(max_torque) == 0 else max_torque
         self.max_torque_nominal = as_vector3(torque, "max_torque", batch=False).copy()
-        if np.any(self.max_torque_nominal <= 0.0):
-            raise ValueError(f"max_torque must be positive on every axis [N m], got {self.max_torque_nominal}.")
-        self.dt = as_positive_scalar(dt, "dt")
-        self.control_period = as_positive_scalar(control_period, "control_period")
+        if np.any(self.max_torque_nominal <= 0.0) or np.any(self.max_torque_nominal > LIMITS["max_torque"]):
+            raise ValueError(f"max_torque must be in (0, {LIMITS['max_torque']:g}] N m on every axis, got {self.max_torque_nominal}.")
+        self.dt = as_bounded_scalar(dt, "dt", *LIMITS["dt"], "s")
+        self.control_period = as_bounded_scalar(control_period, "control_period", 0.0, LIMITS["control_period"], "s", open_low=True)
         try:
             self.n_substeps = _whole_steps(self.control_period, self.dt)
         except ValueError:
             raise ValueError(
                 f"control_period ({self.control_period} s) must be a whole number (>= 1) of integration steps dt ({self.dt} s)."
             ) from None
-        self.max_initial_rate = as_nonnegative_scalar(max_initial_rate, "max_initial_rate")
+        if self.n_substeps > LIMITS["substeps"]:
+            raise ValueError(
+                f"control_period / dt = {self.n_substeps} integration steps per env step; at most {LIMITS['substeps']} are "
+                "allowed (each env step would take too long): use a larger dt."
+            )
+        self.max_initial_rate = as_bounded_scalar(max_initial_rate, "max_initial_rate", 0.0, LIMITS["rate_dt"] / self.dt, "rad/s")
         self.inertia_randomization = self._fraction(inertia_randomization, "inertia_randomization")
         self.max_torque_randomization = self._fraction(max_torque_randomization, "max_torque_randomization")
         self._check_randomized_inertia_is_physical()
-        self.disturbance_torque = as_vector3(disturbance_torque, "disturbance_torque", batch=False).copy()
-        self.disturbance_torque_std = as_nonnegative_scalar(disturbance_torque_std, "disturbance_torque_std")
+        self.disturbance_torque = check_magnitude(
+            as_vector3(disturbance_torque, "disturbance_torque", batch=False).copy(), "disturbance_torque", LIMITS["max_torque"], "N m"
+        )
+        self.disturbance_torque_std = as_bounded_scalar(disturbance_torque_std, "disturbance_torque_std", 0.0, LIMITS["max_torque"], "N m")
         if not isinstance(gravity_gradient, bool | np.bool_):
             raise ValueError(f"gravity_gradient must be True or False, got {gravity_gradient!r}.")
         self.gravity_gradient = bool(gravity_gradient)
-        self.attitude_weight = as_nonnegative_scalar(attitude_weight, "attitude_weight")
+        self.attitude_weight = as_bounded_scalar(attitude_weight, "attitude_weight", 0.0, LIMITS["weight"])
         self.attitude_exponent = as_positive_scalar(attitude_exponent, "attitude_exponent")
         if self.attitude_exponent > 2.0:
             raise ValueError(f"attitude_exponent must be in (0, 2], got {self.attitude_exponent}.")
-        self.rate_weight = as_nonnegative_scalar(rate_weight, "rate_weight")
-        self.control_weight = as_nonnegative_scalar(control_weight, "control_weight")
+        self.rate_weight = as_bounded_scalar(rate_weight, "rate_weight", 0.0, LIMITS["weight"])
+        self.control_weight = as_bounded_scalar(control_weight, "control_weight", 0.0, LIMITS["weight"])
         self.obs_scaling = ObservationScaling(rate_scale, accel_scale, observation_scaling)
-        self.action_rate_weight = as_nonnegative_scalar(action_rate_weight, "action_rate_weight")
+        self.action_rate_weight = as_bounded_scalar(action_rate_weight, "action_rate_weight", 0.0, LIMITS["weight"])
         if not isinstance(observe_action, bool | np.bool_):
             raise ValueError(f"observe_action must be True or False, got {observe_action!r}.")
         self.observe_action = bool(observe_action)
@@ -228,7 +259,7 @@ class AttitudeCore(ABC):
         self.integral_gate = np.deg2rad(as_positive_scalar(integral_gate_deg, "integral_gate_deg"))
         if self.integral_gate > np.pi:
             raise ValueError(f"integral_gate_deg must be in (0, 180], got {integral_gate_deg!r}.")
-        self.integral_time = as_positive_scalar(integral_time, "integral_time")
+        self.integral_time = as_bounded_scalar(integral_time, "integral_time", 0.0, LIMITS["integral_time"], "s", open_low=True)
 
         n = self.num_envs
         self._x = np.zeros((n, TASK + self.task_state_size))

@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 
 from envs import noise
 from envs.base import AttitudeEnv, AttitudeVectorEnv
-from envs.core import AttitudeCore
+from envs.core import LIMITS, AttitudeCore
 from envs.orbit import OrbitSampler
 from envs.step import (
     BLOCK,
@@ -33,7 +33,7 @@ from envs.step import (
     _set_guidance,
 )
 from guidance._jit import jit, jit_parallel
-from guidance._validation import as_nonnegative_scalar, as_vector3
+from guidance._validation import as_bounded_scalar, as_nonnegative_scalar, as_vector3
 from guidance.kinematics import _dot, _matTvec, _matvec, _mrp_to_dcm, _norm, _scale
 from guidance.opnav_point import OpNavPoint, _heading_available, _hold, _opnav_error
 
@@ -212,7 +212,14 @@ class OpNavPointCore(AttitudeCore):
             time_out=time_out,
         )
         self.camera_axis_C = self.nav.CB @ self.nav.h_c_B
-        self.heading_noise = np.deg2rad(as_nonnegative_scalar(heading_noise_deg, "heading_noise_deg"))
+        self.heading_noise = np.deg2rad(as_bounded_scalar(heading_noise_deg, "heading_noise_deg", 0.0, 180.0, "deg"))
+        dt = float(kwargs.get("dt", 0.1)) if isinstance(kwargs.get("dt", 0.1), int | float) else 0.1
+        for name, rate in (
+            ("search_rate_B", np.linalg.norm(self.nav.omega_RN_B)),
+            ("opnav_axis_spin_rate", abs(self.nav.opnav_axis_spin_rate)),
+        ):
+            if rate * dt > LIMITS["rate_dt"]:
+                raise ValueError(f"{name} must be at most {LIMITS['rate_dt'] / dt:g} rad/s in magnitude (0.5 / dt), got {rate:g}.")
         if fov_deg is None:
             self.half_fov = np.pi
         else:

@@ -237,6 +237,10 @@ def elements_to_rv(
     return r.reshape((*a_.shape, 3)), v.reshape((*a_.shape, 3))
 
 
+#: highest accepted orbit altitude [m] (a million km: beyond it a body's gravity no longer dominates)
+MAX_ALTITUDE = 1e9
+
+
 class OrbitSampler:
     """Random elliptic orbits about a spherical body, for env resets.
 
@@ -247,7 +251,7 @@ class OrbitSampler:
     Args:
         mu: gravitational parameter [m^3/s^2] > 0.
         body_radius: radius of the body [m] > 0.
-        altitude_range: ``(low, high)`` altitude of the semi-major axis above the surface [m].
+        altitude_range: ``(low, high)`` altitude of the semi-major axis above the surface [m], ``0 < low <= high <= 1e9``.
         max_eccentricity: largest eccentricity, in [0, 1).
     """
 
@@ -260,8 +264,8 @@ class OrbitSampler:
             lo, hi = (float(x) for x in altitude_range)
         except (TypeError, ValueError):
             raise ValueError(f"altitude_range must be a pair (low, high) of altitudes [m], got {altitude_range!r}.") from None
-        if not (np.isfinite(lo) and np.isfinite(hi) and 0.0 < lo <= hi):
-            raise ValueError(f"altitude_range must satisfy 0 < low <= high [m], got {altitude_range!r}.")
+        if not (np.isfinite(lo) and np.isfinite(hi) and 0.0 < lo <= hi <= MAX_ALTITUDE):
+            raise ValueError(f"altitude_range must satisfy 0 < low <= high <= {MAX_ALTITUDE:g} m, got {altitude_range!r}.")
         e_max = as_finite_scalar(max_eccentricity, "max_eccentricity")
         if not 0.0 <= e_max < 1.0:
             raise ValueError(f"max_eccentricity must be in [0, 1), got {e_max}.")

@@ -14,11 +14,13 @@ from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
     "as_axis_index",
+    "as_bounded_scalar",
     "as_finite_scalar",
     "as_matrix33",
     "as_nonnegative_scalar",
     "as_positive_scalar",
     "as_vector3",
+    "check_magnitude",
 ]
 
 
@@ -96,3 +98,19 @@ def as_nonnegative_scalar(x: object, name: str) -> float:
     if value < 0.0:
         raise ValueError(f"{name} must be non-negative, got {value}.")
     return value
+
+
+def as_bounded_scalar(x: object, name: str, low: float, high: float, unit: str = "", *, open_low: bool = False) -> float:
+    """Return ``x`` as a float in ``[low, high]`` (``(low, high]`` if ``open_low``); the message gives the range and unit."""
+    value = as_finite_scalar(x, name)
+    if value > high or value < low or (open_low and value == low):
+        bracket = "(" if open_low else "["
+        raise ValueError(f"{name} must be in {bracket}{low:g}, {high:g}]{' ' + unit if unit else ''}, got {value:g}.")
+    return value
+
+
+def check_magnitude(arr: NDArray[np.float64], name: str, high: float, unit: str = "") -> NDArray[np.float64]:
+    """Raise unless every entry of ``arr`` has ``|entry| <= high``; return ``arr``."""
+    if np.any(np.abs(arr) > high):
+        raise ValueError(f"{name} must have entries of at most {high:g}{' ' + unit if unit else ''} in magnitude, got {arr.tolist()}.")
+    return arr

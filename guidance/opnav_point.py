@@ -79,6 +79,15 @@ Array = NDArray[np.float64]
 _E180_SWITCH = 0.1
 
 
+def _short_mrp(sigma: Array) -> Array:
+    """The same attitude on the set ``|sigma| <= 1`` (shadow set ``-sigma / |sigma|^2``), without overflow for any finite input."""
+    m = float(np.max(np.abs(sigma)))
+    if m == 0.0:
+        return sigma
+    n = m * float(np.linalg.norm(sigma / m))
+    return sigma if n <= 1.0 else -(sigma / n) / n
+
+
 def _eigen_axis_180(h_c: Array) -> Array:
     """Eigen-axis for a 180 deg pointing error, orthogonal to ``h_c`` (memo eqs. 8, 9)."""
     e = np.cross(h_c, np.array([1.0, 0.0, 0.0]))
@@ -177,10 +186,12 @@ class OpNavPoint:
         time_out: float = 0.0,
     ) -> None:
         h_c = as_vector3(opnav_heading, "opnav_heading", batch=False)
-        norm = np.linalg.norm(h_c)
-        if norm == 0.0:
+        if not np.any(h_c):
             raise ValueError("opnav_heading must be a non-zero vector (the camera axis to point at the target).")
-        self.CB: Array = np.eye(3) if sigma_CB is None else mrp_to_dcm(as_vector3(sigma_CB, "sigma_CB", batch=False))
+        if not 1e-150 < np.max(np.abs(h_c)) < 1e150:  # scaled first: any finite length normalises without overflow or underflow
+            h_c = h_c / np.max(np.abs(h_c))
+        norm = np.linalg.norm(h_c)
+        self.CB: Array = np.eye(3) if sigma_CB is None else mrp_to_dcm(_short_mrp(as_vector3(sigma_CB, "sigma_CB", batch=False)))
         self.h_c_B: Array = self.CB.T @ (h_c / norm)
         self.e_180_B: Array = _eigen_axis_180(self.h_c_B)
         self.min_unit_mag = as_nonnegative_scalar(min_unit_mag, "min_unit_mag")

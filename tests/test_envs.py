@@ -157,12 +157,12 @@ BAD_KWARGS = [
     (envs.ENV_IDS, {"max_torque": -0.05}, r"max_torque"),
     (envs.ENV_IDS, {"max_torque": (0.05, 0.0, 0.05)}, r"max_torque"),
     (envs.ENV_IDS, {"max_torque": np.inf}, r"max_torque"),
-    (envs.ENV_IDS, {"dt": 0.0}, r"dt must be positive"),
-    (envs.ENV_IDS, {"dt": -0.1}, r"dt must be positive"),
+    (envs.ENV_IDS, {"dt": 0.0}, r"dt must be in \[0.0001, 10\] s"),
+    (envs.ENV_IDS, {"dt": -0.1}, r"dt must be in \[0.0001, 10\] s"),
     (envs.ENV_IDS, {"dt": np.nan}, r"dt must be finite"),
     (envs.ENV_IDS, {"control_period": 1.0, "dt": 0.3}, r"control_period .* whole number"),
     (envs.ENV_IDS, {"control_period": 0.05}, r"control_period .* whole number"),
-    (envs.ENV_IDS, {"control_period": 0.0}, r"control_period must be positive"),
+    (envs.ENV_IDS, {"control_period": 0.0}, r"control_period must be in \(0, 3600\] s"),
     (envs.ENV_IDS, {"max_initial_rate": -0.1}, r"max_initial_rate"),
     (envs.ENV_IDS, {"inertia_randomization": 1.0}, r"inertia_randomization"),
     (envs.ENV_IDS, {"inertia_randomization": 0.5}, r"inertia_randomization"),  # can break I1 + I2 >= I3
@@ -179,6 +179,23 @@ BAD_KWARGS = [
     (envs.ENV_IDS, {"action_rate_weight": np.inf}, r"action_rate_weight"),
     (envs.ENV_IDS, {"observe_action": "yes"}, r"observe_action must be True or False"),
     (envs.ENV_IDS, {"observe_error_integral": 1}, r"observe_error_integral must be True or False"),
+    # huge but finite values (each gave NaN, garbage or minute-long steps before it had a range)
+    (envs.ENV_IDS, {"max_torque": 1e300}, r"max_torque must be in \(0, 100\] N m"),
+    (envs.ENV_IDS, {"max_torque": "0.05"}, r"max_torque must be a number or 3 numbers"),
+    (envs.ENV_IDS, {"max_torque": ["0.05", 0.05, 0.05]}, r"max_torque must be a number or 3 numbers"),
+    (envs.ENV_IDS, {"max_initial_rate": 1e6}, r"max_initial_rate must be in \[0, 5\] rad/s"),
+    (envs.ENV_IDS, {"dt": 1e-9}, r"dt must be in \[0.0001, 10\] s"),
+    (envs.ENV_IDS, {"dt": 1e-4, "control_period": 10.0}, r"at most 10000 are allowed"),
+    (envs.ENV_IDS, {"inertia": np.diag([1e-6, 1e-6, 1e-6])}, r"principal moments must be in \[0.0001, 100000\]"),
+    (envs.ENV_IDS, {"disturbance_torque": (1e200, 0.0, 0.0)}, r"disturbance_torque must have entries of at most 100"),
+    (envs.ENV_IDS, {"disturbance_torque_std": 1e200}, r"disturbance_torque_std must be in \[0, 100\]"),
+    (envs.ENV_IDS, {"attitude_weight": 1e200}, r"attitude_weight must be in \[0, 1000\]"),
+    (envs.ENV_IDS, {"control_period": 1e6, "dt": 10.0}, r"control_period must be in \(0, 3600\]"),
+    ((SPIN,), {"altitude_range": (1e300, 1e300)}, r"altitude_range must satisfy 0 < low <= high <= 1e\+09 m"),
+    ((SPIN,), {"omega_spin": 100.0}, r"omega_spin must be at most 5 rad/s"),
+    (OPNAV_IDS, {"altitude_range": (1e300, 1e300)}, r"altitude_range must satisfy"),
+    (OPNAV_IDS, {"heading_noise_deg": 1e9}, r"heading_noise_deg must be in \[0, 180\] deg"),
+    (OPNAV_IDS, {"search_rate_B": (1e3, 0.0, 0.0)}, r"search_rate_B must be at most 5 rad/s"),
     (envs.ENV_IDS, {"integral_gate_deg": 0.0}, r"integral_gate_deg"),
     (envs.ENV_IDS, {"integral_gate_deg": 200.0}, r"integral_gate_deg must be in \(0, 180\]"),
     (envs.ENV_IDS, {"integral_time": -1.0}, r"integral_time"),
@@ -789,3 +806,18 @@ def test_error_integral_runs_inside_its_gate_and_restarts_outside(env_id):
         seen.add("accumulating" if inside and np.any(z) else "restarted" if not inside and "accumulating" in seen else "other")
         np.testing.assert_allclose(obs[-3:], np.clip(z / scale, -1, 1).astype(np.float32), rtol=1e-6, atol=1e-9)
     assert {"accumulating", "restarted"} <= seen
+
+
+@pytest.mark.parametrize("env_id", OPNAV_IDS)
+def test_huge_but_finite_camera_frame_and_axis_are_the_attitudes_they_mean(env_id):
+    """An MRP of any finite size is a valid attitude (|sigma| -> inf is the identity), a camera axis of any length a direction."""
+    env = gym.make(env_id, sigma_CB=(1e200, 0.0, 0.0), camera_axis_C=(1e200, 1e200, 0.0))
+    core = env.unwrapped.core
+    np.testing.assert_allclose(core.nav.CB, np.eye(3), atol=1e-15)
+    np.testing.assert_allclose(core.camera_axis_C, [2**-0.5, 2**-0.5, 0.0], rtol=1e-15)
+    obs, _ = env.reset(seed=0)
+    for _ in range(20):
+        obs, reward, *_ = env.step(np.ones(3, dtype=np.float32))
+        assert np.all(np.isfinite(obs)) and np.isfinite(reward)
+    shadow = gym.make(env_id, sigma_CB=(3.0, -2.0, 1.0)).unwrapped.core.nav.CB  # the shadow set of a large MRP: the same frame
+    np.testing.assert_allclose(shadow, mrp_to_dcm(np.array([3.0, -2.0, 1.0])), atol=1e-15)
