@@ -189,7 +189,7 @@ def new_run(args: argparse.Namespace) -> tuple[Path, dict[str, Any]]:
     """Check the settings, then create the run folder and write ``config.yml`` and ``versions.json``.
 
     Everything that can be wrong with the hyperparameters is found before the folder exists (the
-    model is built once on a one-env copy of the training env), so a bad file leaves no orphan folder.
+    model is built once on a copy of the training env), so a bad file leaves no orphan folder.
     """
     try:
         hp, source = resolve_hyperparams(args)

@@ -140,9 +140,13 @@ class MRPFeedback:
         obs = np.asarray(observation, dtype=np.float64)
         if obs.shape[-1] < 12 or obs.ndim > 2:
             raise ValueError(f"observation must have shape (obs_dim,) or (N, obs_dim) with obs_dim >= 12, got {obs.shape}.")
-        guid = self.observation_scaling.decode(obs)
-        action = np.clip(self.unsaturated_torque(guid) / self.max_torque, -1.0, 1.0)
-        return action.astype(np.float32), None
+        return self.action(self.observation_scaling.decode(obs)), None
+
+    def action(self, guid: AttGuidMsg) -> NDArray[np.float32]:
+        """The normalised action in [-1, 1] (float32) for a guidance message: ``-L_r / max_torque``, clipped."""
+        if self.max_torque is None:
+            raise ValueError("action() needs max_torque (the torque that action 1 maps to); build with MRPFeedback.from_env(env).")
+        return np.clip(self.unsaturated_torque(guid) / self.max_torque, -1.0, 1.0).astype(np.float32)
 
     def __repr__(self) -> str:
         return f"MRPFeedback(K={self.K:.6g}, P={self.P:.6g})"

@@ -203,7 +203,11 @@ def targets(cmp: Comparison, a: str = "agent", b: str = "pd") -> dict[str, dict[
     ss, chat = float(np.mean(m_a["steady_state_rms_error_deg"])), float(np.mean(m_a["chatter"]))
     return {
         "return": {"value": ret["mean_difference"], "standard_error": ret["standard_error"], "met": ret["better"] == a},
-        "steady_state_rms_error_deg": {"value": ss, "at_most": TARGETS["steady_state_rms_error_deg"], "met": ss <= 0.005},
+        "steady_state_rms_error_deg": {
+            "value": ss,
+            "at_most": TARGETS["steady_state_rms_error_deg"],
+            "met": ss <= TARGETS["steady_state_rms_error_deg"],
+        },
         "effort_ratio": {"value": ratio, "at_most": TARGETS["effort_ratio"], "met": ratio <= TARGETS["effort_ratio"]},
         "chatter": {"value": chat, "at_most": TARGETS["chatter"], "met": chat <= TARGETS["chatter"]},
     }
@@ -216,10 +220,11 @@ def target_lines(cmp: Comparison) -> list[str]:
     r = t["return"]
     return [
         f"- return better than PD's: paired difference {_fmt(r['value'])} (standard error {_fmt(r['standard_error'])}): {mark[r['met']]}",
-        f"- steady-state RMS attitude error {_fmt(t['steady_state_rms_error_deg']['value'])} deg <= 0.005 deg: "
-        f"{mark[t['steady_state_rms_error_deg']['met']]}",
-        f"- control effort {_fmt(t['effort_ratio']['value'])}x PD's <= 1.5x: {mark[t['effort_ratio']['met']]}",
-        f"- chatter {_fmt(100 * t['chatter']['value'])} % of the torque limit per step <= 1 %: {mark[t['chatter']['met']]}",
+        f"- steady-state RMS attitude error {_fmt(t['steady_state_rms_error_deg']['value'])} deg "
+        f"<= {_fmt(TARGETS['steady_state_rms_error_deg'])} deg: {mark[t['steady_state_rms_error_deg']['met']]}",
+        f"- control effort {_fmt(t['effort_ratio']['value'])}x PD's <= {_fmt(TARGETS['effort_ratio'])}x: {mark[t['effort_ratio']['met']]}",
+        f"- chatter {_fmt(100 * t['chatter']['value'])} % of the torque limit per step <= {_fmt(100 * TARGETS['chatter'])} %: "
+        f"{mark[t['chatter']['met']]}",
     ]
 
 
@@ -312,7 +317,7 @@ def plot_chatter(path: str | Path, cmp: Comparison) -> None:
         du = du[du.shape[0] // 2 :].ravel()
         label = f"{NAMES[name]}: mean {100 * float(du.mean()):.3g} %"
         ax.hist(np.clip(du, floor, 2.0), bins=bins, histtype="step", lw=width, ls=style, color=color, label=label)
-    ax.axvline(TARGETS["chatter"], color="grey", ls=":", label="1 % of the limit")
+    ax.axvline(TARGETS["chatter"], color="grey", ls=":", label=f"{100 * TARGETS['chatter']:g} % of the limit")
     ax.set(
         xscale="log",
         xlabel=f"|u_k - u_(k-1)| / torque limit (values below {floor:g} in the first bin)",

@@ -49,6 +49,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
 
 from agents.mrp_feedback import MRPFeedback
+from guidance.messages import AttGuidMsg
 
 __all__ = ["ResidualConfig", "ResidualPolicy", "ResidualVecEnv", "residual_action"]
 
@@ -96,9 +97,13 @@ class ResidualConfig:
 
 def gain_schedule(obs: NDArray[Any], base: MRPFeedback, cfg: ResidualConfig) -> NDArray[np.float64]:
     """``g`` in [0, 1] per observation row, (N,), from the guidance message in the raw observations."""
+    return _schedule(base.observation_scaling.decode(np.atleast_2d(obs)), cfg)
+
+
+def _schedule(guid: AttGuidMsg, cfg: ResidualConfig) -> NDArray[np.float64]:
+    """``g`` of each spacecraft of a batch guidance message, (N,)."""
     if cfg.gate_angle_deg is None:
-        return np.ones(np.asarray(obs).shape[0])
-    guid = base.observation_scaling.decode(obs)
+        return np.ones(guid.sigma_BR.shape[0])
     phi = 4.0 * np.arctan(np.linalg.norm(guid.sigma_BR, axis=-1))
     e2 = (phi / math.radians(cfg.gate_angle_deg)) ** 2 + (np.linalg.norm(guid.omega_BR_B, axis=-1) / cfg.gate_rate) ** 2
     return cfg.gate_floor + (1.0 - cfg.gate_floor) * np.minimum(1.0, e2)
@@ -108,8 +113,8 @@ def residual_action(obs: NDArray[Any], residual: NDArray[Any], base: MRPFeedback
     """The action the env receives: ``clip(a_PD + scale g a_res, -1, 1)``, (N, 3), from raw observations (N, obs_dim)."""
     obs = np.atleast_2d(np.asarray(obs, dtype=np.float64))
     res = np.clip(np.asarray(residual, dtype=np.float64).reshape(obs.shape[0], 3), -1.0, 1.0)
-    a_pd, _ = base.predict(obs)
-    g = gain_schedule(obs, base, cfg)
+    guid = base.observation_scaling.decode(obs)  # once, for the PD action and the schedule
+    a_pd, g = base.action(guid), _schedule(guid, cfg)
     return np.clip(a_pd + cfg.scale * g[:, None] * res, -1.0, 1.0).astype(np.float32)
 
 

@@ -83,7 +83,7 @@ from envs.step import (
     V,
     _initial_states,
 )
-from guidance._validation import as_bounded_scalar, as_nonnegative_scalar, as_positive_scalar, as_vector3, check_magnitude
+from guidance._validation import as_bounded_scalar, as_finite_scalar, as_nonnegative_scalar, as_positive_scalar, as_vector3, check_magnitude
 from guidance.kinematics import mrp_shadow, mrp_to_dcm
 from guidance.messages import AttGuidMsg
 
@@ -212,9 +212,7 @@ class AttitudeCore(ABC):
         if moments[0] < LIMITS["inertia"][0] or moments[-1] > LIMITS["inertia"][1]:
             lo, hi = LIMITS["inertia"]
             raise ValueError(f"inertia: principal moments must be in [{lo:g}, {hi:g}] kg m^2, got {moments.tolist()}.")
-        if isinstance(max_torque, str | bytes) or (isinstance(max_torque, list | tuple) and any(isinstance(t, str) for t in max_torque)):
-            raise ValueError(f"max_torque must be a number or 3 numbers [N m], got {max_torque!r}.")
-        torque = np.broadcast_to(np.asarray(max_torque, dtype=np.float64), (3,)) if np.ndim(max_torque) == 0 else max_torque
+        torque = np.full(3, as_finite_scalar(max_torque, "max_torque")) if np.ndim(max_torque) == 0 else max_torque
         self.max_torque_nominal = as_vector3(torque, "max_torque", batch=False).copy()
         if np.any(self.max_torque_nominal <= 0.0) or np.any(self.max_torque_nominal > LIMITS["max_torque"]):
             raise ValueError(f"max_torque must be in (0, {LIMITS['max_torque']:g}] N m on every axis, got {self.max_torque_nominal}.")
@@ -439,6 +437,11 @@ class AttitudeCore(ABC):
         return -(self.attitude_weight + self.rate_weight + self.control_weight + 2.0 * self.action_rate_weight), 0.0
 
     # --------------------------------------------------------------------- helpers
+    def _check_rate(self, name: str, rate: float) -> None:
+        """Refuse a commanded rate [rad/s] beyond the RK4's accurate range, ``|rate| dt <= LIMITS["rate_dt"]``."""
+        if abs(rate) * self.dt > LIMITS["rate_dt"]:
+            raise ValueError(f"{name} must be at most {LIMITS['rate_dt'] / self.dt:g} rad/s in magnitude (0.5 / dt), got {rate:g}.")
+
     @staticmethod
     def _fraction(x: float, name: str) -> float:
         value = as_nonnegative_scalar(x, name)

@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 
 from envs import noise
 from envs.base import AttitudeEnv, AttitudeVectorEnv
-from envs.core import LIMITS, AttitudeCore
+from envs.core import AttitudeCore
 from envs.orbit import OrbitSampler
 from envs.step import (
     BLOCK,
@@ -213,13 +213,6 @@ class OpNavPointCore(AttitudeCore):
         )
         self.camera_axis_C = self.nav.CB @ self.nav.h_c_B
         self.heading_noise = np.deg2rad(as_bounded_scalar(heading_noise_deg, "heading_noise_deg", 0.0, 180.0, "deg"))
-        dt = float(kwargs.get("dt", 0.1)) if isinstance(kwargs.get("dt", 0.1), int | float) else 0.1
-        for name, rate in (
-            ("search_rate_B", np.linalg.norm(self.nav.omega_RN_B)),
-            ("opnav_axis_spin_rate", abs(self.nav.opnav_axis_spin_rate)),
-        ):
-            if rate * dt > LIMITS["rate_dt"]:
-                raise ValueError(f"{name} must be at most {LIMITS['rate_dt'] / dt:g} rad/s in magnitude (0.5 / dt), got {rate:g}.")
         if fov_deg is None:
             self.half_fov = np.pi
         else:
@@ -229,6 +222,8 @@ class OpNavPointCore(AttitudeCore):
             self.half_fov = np.deg2rad(fov) / 2.0
         self.orbits = OrbitSampler(self.mu, R_MARS, altitude_range, max_eccentricity)
         super().__init__(num_envs, **kwargs)
+        self._check_rate("search_rate_B", float(np.linalg.norm(self.nav.omega_RN_B)))
+        self._check_rate("opnav_axis_spin_rate", self.nav.opnav_axis_spin_rate)
 
     def _task_config(self) -> list[float]:
         nav = self.nav

@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from envs.base import AttitudeEnv, AttitudeVectorEnv
-from envs.core import LIMITS, AttitudeCore
+from envs.core import AttitudeCore
 from envs.orbit import OrbitSampler
 from envs.step import (
     BLOCK,
@@ -138,11 +138,9 @@ class OrbitAxisSpinCore(AttitudeCore):
             raise ValueError(f"orbit_frame must be 'hill' or 'velocity', got {orbit_frame!r}.")
         self.orbit_frame = orbit_frame
         self.spin = OrbitAxisSpin(o_spin, b_spin, omega_spin)
-        dt = float(kwargs.get("dt", 0.1)) if isinstance(kwargs.get("dt", 0.1), int | float) else 0.1
-        if abs(self.spin.omega_spin) * dt > LIMITS["rate_dt"]:
-            raise ValueError(f"omega_spin must be at most {LIMITS['rate_dt'] / dt:g} rad/s in magnitude (0.5 / dt), got {omega_spin!r}.")
         self.orbits = OrbitSampler(self.mu, R_EARTH, altitude_range, max_eccentricity)
         super().__init__(num_envs, **kwargs)
+        self._check_rate("omega_spin", self.spin.omega_spin)
 
     def _task_config(self) -> list[float]:
         velocity = 1.0 if self.orbit_frame == "velocity" else 0.0

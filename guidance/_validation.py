@@ -31,11 +31,20 @@ def _finite_or_raise(arr: NDArray[np.float64], name: str) -> None:
         raise ValueError(f"{name} must be finite, got a NaN or infinite value{where}.")
 
 
+def _no_strings(x: object, name: str, what: str) -> None:
+    """Refuse text where numbers are expected (numpy would silently parse ``"0.05"``)."""
+    if isinstance(x, np.ndarray) and x.dtype.kind in "biuf":
+        return  # the common case, at no cost
+    if isinstance(x, str | bytes) or np.asarray(x).dtype.kind in "US":
+        raise ValueError(f"{name} must be {what} of numbers, not text, got {x!r}.")
+
+
 def as_vector3(x: ArrayLike, name: str, *, batch: bool = True) -> NDArray[np.float64]:
     """Return ``x`` as a float64 array of shape ``(3,)`` or, if ``batch``, ``(N, 3)``.
 
-    Raises ``ValueError`` naming ``name`` on a wrong shape or a non-finite entry.
+    Raises ``ValueError`` naming ``name`` on a wrong shape, text, or a non-finite entry.
     """
+    _no_strings(x, name, "an array")
     try:
         arr = np.asarray(x, dtype=np.float64)
     except (TypeError, ValueError) as exc:
@@ -50,6 +59,7 @@ def as_vector3(x: ArrayLike, name: str, *, batch: bool = True) -> NDArray[np.flo
 
 def as_matrix33(x: ArrayLike, name: str, *, batch: bool = True) -> NDArray[np.float64]:
     """Return ``x`` as a float64 array of shape ``(3, 3)`` or, if ``batch``, ``(N, 3, 3)``."""
+    _no_strings(x, name, "a 3x3 array")
     try:
         arr = np.asarray(x, dtype=np.float64)
     except (TypeError, ValueError) as exc:

@@ -67,7 +67,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from guidance._jit import jit
 from guidance._validation import as_finite_scalar, as_nonnegative_scalar, as_vector3
-from guidance.kinematics import _cross, _dot, _matTvec, _matvec, _mrp_to_dcm, _norm, _put, _scale, _sub, _vec, mrp_to_dcm
+from guidance.kinematics import _cross, _dot, _matTvec, _matvec, _mrp_to_dcm, _norm, _put, _scale, _sub, _vec, mrp_shadow, mrp_to_dcm
 from guidance.messages import AttGuidMsg
 
 __all__ = ["OpNavPoint"]
@@ -77,15 +77,6 @@ Array = NDArray[np.float64]
 
 # |h_c x b_1| below this selects b_2 for the 180 deg eigen-axis (Basilisk's value).
 _E180_SWITCH = 0.1
-
-
-def _short_mrp(sigma: Array) -> Array:
-    """The same attitude on the set ``|sigma| <= 1`` (shadow set ``-sigma / |sigma|^2``), without overflow for any finite input."""
-    m = float(np.max(np.abs(sigma)))
-    if m == 0.0:
-        return sigma
-    n = m * float(np.linalg.norm(sigma / m))
-    return sigma if n <= 1.0 else -(sigma / n) / n
 
 
 def _eigen_axis_180(h_c: Array) -> Array:
@@ -191,7 +182,7 @@ class OpNavPoint:
         if not 1e-150 < np.max(np.abs(h_c)) < 1e150:  # scaled first: any finite length normalises without overflow or underflow
             h_c = h_c / np.max(np.abs(h_c))
         norm = np.linalg.norm(h_c)
-        self.CB: Array = np.eye(3) if sigma_CB is None else mrp_to_dcm(_short_mrp(as_vector3(sigma_CB, "sigma_CB", batch=False)))
+        self.CB: Array = np.eye(3) if sigma_CB is None else mrp_to_dcm(mrp_shadow(as_vector3(sigma_CB, "sigma_CB", batch=False)))
         self.h_c_B: Array = self.CB.T @ (h_c / norm)
         self.e_180_B: Array = _eigen_axis_180(self.h_c_B)
         self.min_unit_mag = as_nonnegative_scalar(min_unit_mag, "min_unit_mag")

@@ -211,3 +211,15 @@ def test_verdict_counts_round_off_and_noise_as_ties_and_real_differences_as_wins
     )  # fmt: skip
     assert [t[k]["met"] for k in ("return", "steady_state_rms_error_deg", "effort_ratio", "chatter")] == [True, True, False, False]
     assert t["effort_ratio"]["value"] == pytest.approx(1.55)
+
+
+def test_pd_without_a_torque_limit_says_what_predict_and_action_need() -> None:
+    env = gym.make(ORBIT)
+    obs, info = env.reset(seed=0)
+    pd = MRPFeedback(1.0, 3.0, env.unwrapped.inertia)  # no max_torque: torques only
+    env.close()
+    with pytest.raises(ValueError, match=r"predict\(\) needs max_torque .* MRPFeedback.from_env"):
+        pd.predict(obs)
+    with pytest.raises(ValueError, match=r"action\(\) needs max_torque"):
+        pd.action(info["guidance"])
+    np.testing.assert_array_equal(pd.torque(info["guidance"]), pd.unsaturated_torque(info["guidance"]))

@@ -181,8 +181,10 @@ BAD_KWARGS = [
     (envs.ENV_IDS, {"observe_error_integral": 1}, r"observe_error_integral must be True or False"),
     # huge but finite values (each gave NaN, garbage or minute-long steps before it had a range)
     (envs.ENV_IDS, {"max_torque": 1e300}, r"max_torque must be in \(0, 100\] N m"),
-    (envs.ENV_IDS, {"max_torque": "0.05"}, r"max_torque must be a number or 3 numbers"),
-    (envs.ENV_IDS, {"max_torque": ["0.05", 0.05, 0.05]}, r"max_torque must be a number or 3 numbers"),
+    (envs.ENV_IDS, {"max_torque": "0.05"}, r"max_torque must be a real number, got '0.05'"),
+    (envs.ENV_IDS, {"max_torque": ["0.05", 0.05, 0.05]}, r"max_torque must be an array of numbers, not text"),
+    (envs.ENV_IDS, {"disturbance_torque": ["0", "0", "1e-3"]}, r"disturbance_torque must be an array of numbers, not text"),
+    (envs.ENV_IDS, {"inertia": [["10", 0, 0], [0, 9, 0], [0, 0, 7]]}, r"inertia must be a 3x3 array of numbers, not text"),
     (envs.ENV_IDS, {"max_initial_rate": 1e6}, r"max_initial_rate must be in \[0, 5\] rad/s"),
     (envs.ENV_IDS, {"dt": 1e-9}, r"dt must be in \[0.0001, 10\] s"),
     (envs.ENV_IDS, {"dt": 1e-4, "control_period": 10.0}, r"at most 10000 are allowed"),
