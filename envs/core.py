@@ -53,7 +53,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from envs import noise
-from envs.dynamics import _gyroscopic_coefficients, _whole_steps, check_inertia
+from envs.dynamics import MAX_RATE_DT, _gyroscopic_coefficients, _whole_steps, check_inertia
 from envs.observation import ObservationScaling
 from envs.orbit import OrbitSampler
 from envs.step import (
@@ -63,6 +63,7 @@ from envs.step import (
     N_NORMALS,
     N_UNIFORMS,
     OMEGA,
+    OUT_OF_RANGE,
     OUT_TASK,
     P_INERTIA,
     P_MAX_TORQUE,
@@ -87,24 +88,30 @@ from guidance._validation import as_bounded_scalar, as_finite_scalar, as_nonnega
 from guidance.kinematics import mrp_shadow, mrp_to_dcm
 from guidance.messages import AttGuidMsg
 
-__all__ = ["DEFAULT_INERTIA", "AttitudeCore"]
+__all__ = ["DEFAULT_INERTIA", "LIMITS", "TERMINATION_HORIZON", "AttitudeCore"]
 
 Array = NDArray[np.float64]
 
 #: The accepted ranges of the spacecraft arguments (beyond them a step would be inaccurate, overflow or take minutes):
 #: principal moments of inertia [kg m^2]; torque limit and disturbance torques [N m]; RK4 step dt [s]; control period [s];
-#: integration steps per env step; max_initial_rate * dt [rad] (the RK4's accurate range for the initial tumble);
-#: reward weights; integral time scale [s].
+#: integration steps per env step; |omega_BN_B| dt [rad] of a reset state and of every RK4 step (the RK4's accurate
+#: range, ``envs.dynamics.MAX_RATE_DT``: beyond it an episode ends); |rate| dt [rad] of the commanded rates and of
+#: max_initial_rate (half the accurate range, so a body that follows them has room for transients); reward weights;
+#: integral time scale [s].
 LIMITS: dict[str, Any] = {
     "inertia": (1e-4, 1e5),
     "max_torque": 100.0,
     "dt": (1e-4, 10.0),
     "control_period": 3600.0,
     "substeps": 10_000,
-    "rate_dt": 0.5,
+    "rate_dt": MAX_RATE_DT,
+    "commanded_rate_dt": MAX_RATE_DT / 2.0,
     "weight": 1e3,
     "integral_time": 1e6,
 }
+
+#: Steps of worst-case reward that the terminating step of an episode costs (see the module docstring).
+TERMINATION_HORIZON = 10_000
 
 #: Nominal inertia of a 50 kg class microsatellite [kg m^2], deliberately not diagonal.
 DEFAULT_INERTIA = np.array([[10.0, 0.2, -0.1], [0.2, 9.0, 0.15], [-0.1, 0.15, 7.0]])
@@ -140,7 +147,7 @@ class AttitudeCore(ABC):
         control_period: env step, torque held constant over it [s]; a whole number (at most 10,000) of ``dt``,
             at most 3600 s.
         max_initial_rate: initial body rates are uniform in the ball of this radius [rad/s], in
-            [0, 0.5 / dt] (the RK4's accurate range).
+            [0, 0.25 / dt] (half the RK4's accurate range).
         inertia_randomization: each principal moment is scaled by U(1 - a, 1 + a) at reset, a in [0, 1).
         max_torque_randomization: each axis' torque limit is scaled by U(1 - b, 1 + b) at reset.
         disturbance_torque: constant body disturbance torque [N m], (3,), entries within +-100.
@@ -229,7 +236,7 @@ class AttitudeCore(ABC):
                 f"control_period / dt = {self.n_substeps} integration steps per env step; at most {LIMITS['substeps']} are "
                 "allowed (each env step would take too long): use a larger dt."
             )
-        self.max_initial_rate = as_bounded_scalar(max_initial_rate, "max_initial_rate", 0.0, LIMITS["rate_dt"] / self.dt, "rad/s")
+        self.max_initial_rate = as_bounded_scalar(max_initial_rate, "max_initial_rate", 0.0, LIMITS["commanded_rate_dt"] / self.dt, "rad/s")
         self.inertia_randomization = self._fraction(inertia_randomization, "inertia_randomization")
         self.max_torque_randomization = self._fraction(max_torque_randomization, "max_torque_randomization")
         self._check_randomized_inertia_is_physical()
@@ -285,6 +292,7 @@ class AttitudeCore(ABC):
             float(self.obs_dim - 3) if self.observe_error_integral else -1.0,
             float(self.integral_gate),
             self.integral_time * float(np.tan(self.integral_gate / 4.0)),
+            self.terminal_reward,
         ]
 
     # ------------------------------------------------------------------ task hooks
@@ -301,6 +309,9 @@ class AttitudeCore(ABC):
     torque_B = property(lambda self: self._y[TORQUE : TORQUE + 3].T, doc="Commanded torque of the last step [N m], (N, 3).")
     action = property(lambda self: self._y[ACTION : ACTION + 3].T, doc="Clipped action of the last step, (N, 3).")
     step_count = property(lambda self: self._steps, doc="Steps since reset, (N,) int64.")
+    out_of_range = property(
+        lambda self: self._y[OUT_OF_RANGE] > 0.0, doc="Where the last step's rate left the RK4's accurate range (it terminated), (N,) bool."
+    )
     noise_keys = property(lambda self: self._keys, doc="Per-spacecraft noise stream keys, (N,) uint64.")
     max_torque = property(lambda self: self._p[:, P_MAX_TORQUE : P_MAX_TORQUE + 3], doc="Per-axis torque limits [N m], (N, 3).")
 
@@ -325,11 +336,27 @@ class AttitudeCore(ABC):
 
         ``options`` may hold ``"sigma_BN"`` and ``"omega_BN_B"``, (3,) for all masked
         spacecraft or (N, 3), which then replace the sampled values exactly (an MRP
-        with ``|sigma| > 1`` is stored as its shadow set, the same attitude).
+        with ``|sigma| > 1`` is stored as its shadow set, the same attitude). A rate must be
+        finite and inside the RK4's accurate range, ``|omega_BN_B| <= LIMITS["rate_dt"] / dt``;
+        beyond it reset raises ``ValueError`` and changes nothing.
         """
         unknown = set(options or {}) - {"sigma_BN", "omega_BN_B"}
         if unknown:
             raise ValueError(f"unknown reset options {sorted(unknown)}; the options are 'sigma_BN' and 'omega_BN_B'.")
+        given = {}
+        for key in ("sigma_BN", "omega_BN_B"):
+            if options and options.get(key) is not None:
+                value = as_vector3(options[key], f"options['{key}']")
+                if value.ndim == 2 and value.shape[0] != self.num_envs:
+                    raise ValueError(f"options['{key}'] has shape {value.shape}; give (3,) or ({self.num_envs}, 3).")
+                given[key] = value
+        if "omega_BN_B" in given:
+            rates = np.linalg.norm(given["omega_BN_B"].reshape(-1, 3), axis=1)
+            if np.any(rates * self.dt > LIMITS["rate_dt"] * (1.0 + 1e-12)):  # a rate built as edge * unit vector passes
+                raise ValueError(
+                    f"options['omega_BN_B'] has magnitude {float(rates.max()):.6g} rad/s, beyond the RK4's accurate range "
+                    f"{LIMITS['rate_dt'] / self.dt:.6g} rad/s ({LIMITS['rate_dt']} / dt): give a smaller rate, or a smaller dt."
+                )
         idx = np.flatnonzero(mask)
         x = self._x
         normals, uniforms = np.zeros((self.num_envs, N_NORMALS)), np.zeros((self.num_envs, N_UNIFORMS))
@@ -354,10 +381,8 @@ class AttitudeCore(ABC):
             for i in idx:
                 self._randomize_inertia(i, uniforms[i, U_INERTIA : U_INERTIA + 3])
         for key, column in (("sigma_BN", SIGMA), ("omega_BN_B", OMEGA)):
-            if options and options.get(key) is not None:
-                value = as_vector3(options[key], f"options['{key}']")
-                if value.ndim == 2 and value.shape[0] != self.num_envs:
-                    raise ValueError(f"options['{key}'] has shape {value.shape}; give (3,) or ({self.num_envs}, 3).")
+            if key in given:
+                value = given[key]
                 x[idx, column : column + 3] = value if value.ndim == 1 else value[idx]
         if idx.size:
             x[idx, SIGMA : SIGMA + 3] = mrp_shadow(x[idx, SIGMA : SIGMA + 3])
@@ -368,6 +393,7 @@ class AttitudeCore(ABC):
         """Apply normalised torques ``action`` (N, 3) for one control period; return (reward, terminated).
 
         ``reward`` is a view of the core's reward row, valid until the next step (copy it to keep it).
+        ``terminated`` is True where the rate left the RK4's accurate range (see the module docstring).
         """
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (self.num_envs, 3):
@@ -375,10 +401,12 @@ class AttitudeCore(ABC):
         if not a.flags.c_contiguous:
             a = np.ascontiguousarray(a)
         obs = np.empty_like(self._obs)  # every row is written: a fresh array, never one handed out before
-        if not self._step_kernel(self._x, self._p, self._y, self._keys, self._steps, self._cfg, a, obs):
+        out_of_range = self._step_kernel(self._x, self._p, self._y, self._keys, self._steps, self._cfg, a, obs)
+        if out_of_range < 0:
             raise ValueError("action contains NaN or infinite values; actions must be finite numbers in [-1, 1].")
         self._obs = obs
-        return self._y[REWARD], np.zeros(self.num_envs, dtype=bool)
+        terminated = self._y[OUT_OF_RANGE] > 0.0 if out_of_range else np.zeros(self.num_envs, dtype=bool)
+        return self._y[REWARD], terminated
 
     # ------------------------------------------------------------ observation etc.
     @property
@@ -433,14 +461,23 @@ class AttitudeCore(ABC):
 
     @property
     def reward_range(self) -> tuple[float, float]:
-        """Bounds of the per-step reward."""
+        """Bounds of the per-step reward of every step but a terminating one (which gets ``terminal_reward``)."""
         return -(self.attitude_weight + self.rate_weight + self.control_weight + 2.0 * self.action_rate_weight), 0.0
+
+    @property
+    def terminal_reward(self) -> float:
+        """Reward of the step that ends an episode (rate out of the accurate range): ``TERMINATION_HORIZON`` worst steps."""
+        return self.reward_range[0] * TERMINATION_HORIZON
 
     # --------------------------------------------------------------------- helpers
     def _check_rate(self, name: str, rate: float) -> None:
-        """Refuse a commanded rate [rad/s] beyond the RK4's accurate range, ``|rate| dt <= LIMITS["rate_dt"]``."""
-        if abs(rate) * self.dt > LIMITS["rate_dt"]:
-            raise ValueError(f"{name} must be at most {LIMITS['rate_dt'] / self.dt:g} rad/s in magnitude (0.5 / dt), got {rate:g}.")
+        """Refuse a commanded rate [rad/s] beyond half the RK4's accurate range, ``|rate| dt <= LIMITS["commanded_rate_dt"]``."""
+        bound = LIMITS["commanded_rate_dt"]
+        if abs(rate) * self.dt > bound:
+            raise ValueError(
+                f"{name} must be at most {bound / self.dt:g} rad/s in magnitude ({bound} / dt, half the RK4's accurate range), "
+                f"got {rate:g}: give a smaller rate, or a smaller dt."
+            )
 
     @staticmethod
     def _fraction(x: float, name: str) -> float:

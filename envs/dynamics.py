@@ -55,7 +55,7 @@ from guidance._jit import jit
 from guidance._validation import as_matrix33, as_positive_scalar, as_vector3
 from guidance.kinematics import _add, _cross, _dot, _mat, _matvec, _mrp_rate, _mrp_shadow, _mrp_to_dcm, _put, _scale, _sub, _unit, _vec
 
-__all__ = ["check_inertia", "propagate"]
+__all__ = ["MAX_RATE_DT", "check_inertia", "propagate"]
 
 Array = NDArray[np.float64]
 
@@ -67,6 +67,14 @@ _TRIANGLE_TOL = 1e-9
 # |duration/dt - round(duration/dt)| allowed, relative to the number of steps
 # (1.0/0.1 = 9.999999999999998 must count as 10 steps).
 _STEP_COUNT_TOL = 1e-9
+
+#: The RK4's accurate range [rad]: the rotation per step, ``|omega_BN_B| dt``, at most this. At the bound,
+#: one control period of 10 RK4 steps is off a 128-times finer reference by at most 0.15 deg in attitude
+#: and 7e-4 in relative rate (a relative error of 5e-4 of the 286 deg turned), over rigid bodies from
+#: 10:9:7 to the thinnest rod the accepted inertias allow; the errors shrink as (|omega| dt)^4
+#: (``tests/test_reliability.py`` measures them). Beyond the bound they grow fast: 7 deg at 1 rad, 24 deg
+#: at 3 rad, and NaN soon after.
+MAX_RATE_DT = 0.5
 
 
 # --------------------------------------------------------------------------- kernels
@@ -136,7 +144,8 @@ def _rk4_combine(x, h, k1, k2, k3, k4):
 LANES = 64
 L_SIGMA, L_OMEGA, L_ACCEL, L_GYRO, L_K = 0, 3, 6, 9, 27  # rows; L_K: the four stages' (k_sigma, k_omega)
 L_J, L_J_INV, L_R = 51, 60, 69  # inertia, its inverse and position: gravity gradient only
-LANE_ROWS = 72
+L_IN_RANGE = 72  # 1.0 while every RK4 step of the call ended with |omega| dt <= MAX_RATE_DT, else 0.0
+LANE_ROWS = 73
 
 
 @jit
@@ -190,6 +199,7 @@ def _load_lane(w, lane, sigma, omega, torque, J, J_inv, G, r_BN_N):
             _set_lane3(w, L_J + 3 * i, lane, J[i])
             _set_lane3(w, L_J_INV + 3 * i, lane, J_inv[i])
         _set_lane3(w, L_R, lane, r_BN_N)
+    w[L_IN_RANGE * LANES + lane] = 1.0
 
 
 # Lane counts as tuple types: ``range(len(lanes))`` is then a loop bound known at compile time,
@@ -221,8 +231,13 @@ def _rk4_stage(w, stage, h, mu, gravity_gradient, lanes):
 
 
 @jit
-def _rk4_update(w, h6, lanes):
-    """``x + h/6 (k1 + 2 k2 + 2 k3 + k4)`` of every lane, then the MRP switch."""
+def _rk4_update(w, h6, max_rate2, lanes):
+    """``x + h/6 (k1 + 2 k2 + 2 k3 + k4)`` of every lane, then the MRP switch.
+
+    A lane whose new rate has ``|omega|^2 > max_rate2`` (or is NaN) is marked out of the accurate
+    range for the rest of the call (``L_IN_RANGE`` = 0); it goes on integrating, but its result is
+    not to be used (only a flag, no branch: the lanes stay in SIMD).
+    """
     k = L_K
     for lane in range(len(lanes)):
         sigma = _rk4_combine(
@@ -233,18 +248,22 @@ def _rk4_update(w, h6, lanes):
         )
         _set_lane3(w, L_SIGMA, lane, _mrp_shadow(sigma))
         _set_lane3(w, L_OMEGA, lane, omega)
+        f = L_IN_RANGE * LANES + lane
+        w[f] = w[f] if _dot(omega, omega) <= max_rate2 else 0.0
 
 
 @jit
 def _rk4_steps(w, n_steps, dt, mu, gravity_gradient, lanes):
     h2 = 0.5 * dt
     h6 = dt / 6.0
+    max_rate = MAX_RATE_DT / dt
+    max_rate2 = max_rate * max_rate
     for _ in range(n_steps):
         _rk4_stage(w, 0, 0.0, mu, gravity_gradient, lanes)
         _rk4_stage(w, 1, h2, mu, gravity_gradient, lanes)
         _rk4_stage(w, 2, h2, mu, gravity_gradient, lanes)
         _rk4_stage(w, 3, dt, mu, gravity_gradient, lanes)
-        _rk4_update(w, h6, lanes)
+        _rk4_update(w, h6, max_rate2, lanes)
 
 
 @jit
@@ -254,7 +273,8 @@ def _rk4_lanes(w, m, n_steps, dt, mu, gravity_gradient):
     The torque is held constant (zero-order hold); ``gravity_gradient`` is None or True
     (then the lanes hold J, J^-1 and the position, and ``mu`` [m^3/s^2] is used). The
     sweep covers 1, 8 or all LANES lanes, so lanes ``m`` and above must hold finite
-    values (zeros do); their results are ignored.
+    values (zeros do); their results are ignored. A lane whose rate left the accurate range
+    ``|omega| dt <= MAX_RATE_DT`` after any step has ``L_IN_RANGE`` 0 (``_in_range``): discard its state.
     """
     if m == 1:
         _rk4_steps(w, n_steps, dt, mu, gravity_gradient, LANES_1)
@@ -265,8 +285,18 @@ def _rk4_lanes(w, m, n_steps, dt, mu, gravity_gradient):
 
 
 @jit
+def _in_range(w, lane):
+    """Whether lane ``lane`` stayed in the RK4's accurate range through the last ``_rk4_lanes`` call."""
+    return w[L_IN_RANGE * LANES + lane] > 0.0
+
+
+@jit
 def _batch_rk4_attitude(sigma, omega, torque, J, J_inv, n_steps, dt, r_BN_N, mu, gravity_gradient):
-    """RK4 over (N, 3) / (N, 3, 3) arrays, LANES spacecraft at a time, in place on ``sigma`` and ``omega``."""
+    """RK4 over (N, 3) / (N, 3, 3) arrays, LANES spacecraft at a time, in place on ``sigma`` and ``omega``.
+
+    Returns the index of the first spacecraft that left the accurate range, or -1.
+    """
+    first_out = -1
     for start in range(0, sigma.shape[0], LANES):
         m = min(LANES, sigma.shape[0] - start)
         w = _new_lanes(m)
@@ -286,6 +316,9 @@ def _batch_rk4_attitude(sigma, omega, torque, J, J_inv, n_steps, dt, r_BN_N, mu,
         for lane in range(m):
             _put(sigma[start + lane], _lane3(w, L_SIGMA, lane))
             _put(omega[start + lane], _lane3(w, L_OMEGA, lane))
+            if first_out < 0 and not _in_range(w, lane):
+                first_out = start + lane
+    return first_out
 
 
 def _whole_steps(duration: float, dt: float) -> int:
@@ -386,7 +419,8 @@ def propagate(
         with ``|sigma_BN| <= 1``.
 
     Raises:
-        ValueError: naming the offending argument.
+        ValueError: naming the offending argument; also when a rate is, or becomes during the
+            propagation, larger than ``MAX_RATE_DT / dt`` (the RK4's accurate range): use a smaller ``dt``.
     """
     sigma = as_vector3(sigma_BN, "sigma_BN")
     omega = as_vector3(omega_BN_B, "omega_BN_B")
@@ -417,11 +451,18 @@ def propagate(
         mu_value = as_positive_scalar(mu, "mu")
     m = 1 if n is None else n
     sigma_out, omega_out = np.array(sigma.reshape(-1, 3)), np.array(omega.reshape(-1, 3))
+    rates = np.linalg.norm(omega_out, axis=1)
+    if np.any(rates * dt > MAX_RATE_DT):
+        k = int(np.argmax(rates * dt > MAX_RATE_DT))
+        raise ValueError(
+            f"omega_BN_B{'' if n is None else f'[{k}]'} has magnitude {rates[k]:.6g} rad/s, beyond the RK4's accurate range "
+            f"|omega| dt <= {MAX_RATE_DT} ({MAX_RATE_DT / dt:.6g} rad/s for dt = {dt} s): use a smaller dt."
+        )
 
     def per_spacecraft(x: Array, shape: tuple[int, ...]) -> Array:
         return np.ascontiguousarray(np.broadcast_to(x, (m, *shape)))
 
-    _batch_rk4_attitude(
+    first_out = _batch_rk4_attitude(
         sigma_out,
         omega_out,
         per_spacecraft(torque, (3,)),
@@ -433,4 +474,10 @@ def propagate(
         mu_value,
         r is not None,
     )
+    if first_out >= 0:
+        raise ValueError(
+            f"the rate{'' if n is None else f' of spacecraft {first_out}'} grew beyond {MAX_RATE_DT / dt:.6g} rad/s during the "
+            f"propagation, out of the RK4's accurate range |omega| dt <= {MAX_RATE_DT} for dt = {dt} s: use a smaller dt "
+            "(or a shorter duration, or a smaller torque)."
+        )
     return sigma_out.reshape(sigma.shape), omega_out.reshape(omega.shape)

@@ -111,34 +111,37 @@ def _finish_opnav(y, n, cfg, obs):
 
 @jit
 def _step_block(x, p, y, keys, steps, cfg, actions, obs, start, stop):
-    """Spacecraft ``start`` to ``stop - 1``, one phase at a time (smaller compiled loops run faster)."""
-    _advance_block(x, p, y, keys, steps, cfg, actions, start, stop)
+    """Spacecraft ``start`` to ``stop - 1``, one phase at a time (smaller compiled loops run faster); how many left the RK4's range."""
+    out = _advance_block(x, p, y, keys, steps, cfg, actions, start, stop)
     for n in range(start, stop):
         steps[n] += 1
         _guidance(x, y, n, cfg, keys[n], steps[n])
     for n in range(start, stop):
         _finish_opnav(y, n, cfg, obs)
+    return out
 
 
 @jit
 def _step_serial(x, p, y, keys, steps, cfg, actions, obs):
-    """One env step of every spacecraft; False (and nothing done) if an action is not finite."""
+    """One env step of every spacecraft; how many left the accurate range, or -1 (and nothing done) if an action is not finite."""
     if not _actions_finite(actions):
-        return False
+        return -1
+    out = 0
     for start in range(0, x.shape[0], BLOCK):
-        _step_block(x, p, y, keys, steps, cfg, actions, obs, start, min(start + BLOCK, x.shape[0]))
-    return True
+        out += _step_block(x, p, y, keys, steps, cfg, actions, obs, start, min(start + BLOCK, x.shape[0]))
+    return out
 
 
 @jit_parallel
 def _step_parallel(x, p, y, keys, steps, cfg, actions, obs):
     """``_step_serial`` on all cores, a block of spacecraft at a time."""
     if not _actions_finite(actions):
-        return False
+        return -1
     n_blocks = (x.shape[0] + BLOCK - 1) // BLOCK
+    out = 0
     for b in numba.prange(n_blocks):
-        _step_block(x, p, y, keys, steps, cfg, actions, obs, b * BLOCK, min((b + 1) * BLOCK, x.shape[0]))
-    return True
+        out += _step_block(x, p, y, keys, steps, cfg, actions, obs, b * BLOCK, min((b + 1) * BLOCK, x.shape[0]))
+    return out
 
 
 @jit

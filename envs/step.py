@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 
 from envs import noise
-from envs.dynamics import L_OMEGA, L_SIGMA, LANES, _lane3, _load_lane, _new_lanes, _rk4_lanes
+from envs.dynamics import L_OMEGA, L_SIGMA, LANES, _in_range, _lane3, _load_lane, _new_lanes, _rk4_lanes
 from envs.observation import _encode_into
 from envs.orbit import _kepler_propagate, _orbit_from_uniforms
 from guidance._jit import jit
@@ -50,7 +50,8 @@ ATT_ERR_DEG, RATE_ERR, REF_VALID = 22, 23, 24  # principal angle of sigma_BR [de
 TIME = 25  # time since reset [s]
 R_DU = 26  # action-rate cost of the last step (positive), w_du * sum_i |u_i - u_prev_i| / 3
 INTEGRAL = 27  # conditional integral of sigma_BR [s], 3 rows (see _finish); kept from step to step
-OUT_TASK = 30  # first row of the task's own outputs
+OUT_OF_RANGE = 30  # 1.0: the last step's rate left the RK4's accurate range and the episode ends (terminated)
+OUT_TASK = 31  # first row of the task's own outputs
 
 # Columns of the parameter array: inertia [kg m^2] row-major, its inverse, torque limits [N m],
 # gyroscopic coefficients (envs.dynamics._gyroscopic_coefficients).
@@ -65,7 +66,8 @@ C_SHARED_INERTIA = 16  # 1.0: every spacecraft has the nominal inertia, read fro
 C_W_DU = 17  # action-rate weight w_du
 C_OBS_ACTION = 18  # first observation entry of the last action, or -1.0 when it is not observed
 C_OBS_INTEGRAL, C_INTEGRAL_GATE, C_INTEGRAL_SCALE = 19, 20, 21  # first entry or -1.0; gate [rad]; scale [s]
-CFG_TASK = 22
+C_TERMINAL_REWARD = 22  # reward of a step that left the accurate range (see envs.core)
+CFG_TASK = 23
 
 
 # ------------------------------------------------------------- per-spacecraft kernels
@@ -113,9 +115,11 @@ def _actions_finite(actions):
 
 @jit
 def _advance_block(x, p, y, keys, steps, cfg, actions, start, stop):
-    """One control period of spacecraft ``start..stop-1`` (at most ``LANES``).
+    """One control period of spacecraft ``start..stop-1`` (at most ``LANES``); returns how many left the accurate range.
 
     Clips the actions and holds the torques: attitudes by RK4 (in lanes), orbits by Kepler, then the time.
+    A spacecraft whose rate left the RK4's accurate range in any RK4 step keeps the attitude and rate
+    it started the step from and is flagged in ``y[OUT_OF_RANGE]`` (its episode ends).
     """
     w = _new_lanes(stop - start)
     gg = cfg[C_GG] > 0.0
@@ -149,14 +153,21 @@ def _advance_block(x, p, y, keys, steps, cfg, actions, start, stop):
         _rk4_lanes(w, stop - start, int(cfg[C_SUBSTEPS]), cfg[C_DT], cfg[C_MU], True)
     else:
         _rk4_lanes(w, stop - start, int(cfg[C_SUBSTEPS]), cfg[C_DT], cfg[C_MU], None)
+    out = 0
     for lane in range(stop - start):
         n = start + lane
-        _set3(x, n, SIGMA, _lane3(w, L_SIGMA, lane))
-        _set3(x, n, OMEGA, _lane3(w, L_OMEGA, lane))
+        if _in_range(w, lane):
+            _set3(x, n, SIGMA, _lane3(w, L_SIGMA, lane))
+            _set3(x, n, OMEGA, _lane3(w, L_OMEGA, lane))
+            y[OUT_OF_RANGE, n] = 0.0
+        else:  # keep the attitude and rate the step started from, the last ones inside the accurate range
+            y[OUT_OF_RANGE, n] = 1.0
+            out += 1
         r, v = _kepler_propagate(_get3(x, n, R), _get3(x, n, V), cfg[C_MU], cfg[C_PERIOD])
         _set3(x, n, R, r)
         _set3(x, n, V, v)
         y[TIME, n] = y[TIME, n] + cfg[C_PERIOD]
+    return out
 
 
 @jit
@@ -170,7 +181,8 @@ def _set_guidance(y, n, g):
 def _finish(y, n, cfg, obs):
     """Observation entries of the guidance (and the last action), reward and diagnostics from ``y``.
 
-    The action-rate cost ``y[R_DU]`` was set by ``_advance_block`` (0 at reset).
+    The action-rate cost ``y[R_DU]`` and the out-of-range flag were set by ``_advance_block`` (0 at reset);
+    a step that left the accurate range is rewarded ``cfg[C_TERMINAL_REWARD]``.
     """
     sigma_BR, omega_BR_B = _get3_rows(y, GUID, n), _get3_rows(y, GUID + 3, n)
     omega_RN_B, domega_RN_B = _get3_rows(y, GUID + 6, n), _get3_rows(y, GUID + 9, n)
@@ -182,7 +194,7 @@ def _finish(y, n, cfg, obs):
     y[R_ATT, n] = cfg[C_W_ATT] * (phi / math.pi) ** cfg[C_EXPONENT]
     y[R_RATE, n] = cfg[C_W_RATE] * min(rate / cfg[C_RATE_SCALE], 1.0)
     y[R_CTRL, n] = cfg[C_W_CTRL] * _dot(u, u) / 3.0
-    y[REWARD, n] = -(y[R_ATT, n] + y[R_RATE, n] + y[R_CTRL, n] + y[R_DU, n])
+    y[REWARD, n] = cfg[C_TERMINAL_REWARD] if y[OUT_OF_RANGE, n] > 0.0 else -(y[R_ATT, n] + y[R_RATE, n] + y[R_CTRL, n] + y[R_DU, n])
     k = int(cfg[C_OBS_ACTION])
     if k >= 0:
         for i in range(3):
@@ -243,6 +255,7 @@ def _reset_common(x, y, steps, n):
     """Zero time, step count, torque and action of spacecraft ``n`` at reset."""
     y[TIME, n] = 0.0
     y[R_DU, n] = 0.0
+    y[OUT_OF_RANGE, n] = 0.0
     for i in range(3):
         y[INTEGRAL + i, n] = 0.0
     steps[n] = 0

@@ -19,8 +19,9 @@ id? Check that it is still a valid Gymnasium env with one line of pytest::
   acts as the clipped one) and :func:`check_nonfinite_actions_rejected` (NaN or
   infinite actions raise ``ValueError`` and leave the env untouched).
 * :func:`check_bounds`: long rollouts with random, saturated and out-of-range
-  actions from tumbling starts; observations, attitude, rewards, torques and info
-  stay finite and inside their bounds.
+  actions from tumbling starts up to the edges of the accepted rates; observations,
+  attitude, rates, rewards, torques and info stay finite and inside their bounds, and an
+  episode whose rate leaves the RK4's accurate range ends with ``core.terminal_reward``.
 * :func:`check_vector_matches_single`: the native vector env equals N single envs
   across autoresets, in either autoreset mode.
 
@@ -51,6 +52,8 @@ from gymnasium.utils.env_checker import check_env as gym_check_env
 from gymnasium.vector import AutoresetMode, VectorEnv
 from numpy.typing import NDArray
 
+from envs.core import LIMITS
+
 __all__ = [
     "DEFAULT_ALLOWED_WARNINGS",
     "EnvValidationError",
@@ -71,7 +74,8 @@ __all__ = [
 #: so any warning is a regression. Extend it per call with ``allowed_warnings``.
 DEFAULT_ALLOWED_WARNINGS: tuple[str, ...] = ()
 
-#: Initial body rate of the tumbling starts [rad/s] (25x the default ``max_initial_rate``).
+#: Initial body rate of the typical tumbling starts [rad/s] (25x the default ``max_initial_rate``); the
+#: bounds check also starts tumbles at the edges of the accepted rates.
 TUMBLE_RATE = 0.5
 
 # Slack of the bound checks, relative to the bound: the MRP shadow switch keeps
@@ -504,17 +508,23 @@ def check_action_handling(env_id: str, *, seed: int = 0, **env_kwargs: Any) -> N
 
 
 # ------------------------------------------------------------------------ bounds
+def _rate_edges(core: Any) -> tuple[float, float]:
+    """(edge of the reset rates, edge of ``max_initial_rate``) [rad/s] of ``core``'s ``dt`` (``envs.core.LIMITS``)."""
+    return LIMITS["rate_dt"] / core.dt, LIMITS["commanded_rate_dt"] / core.dt
+
+
 def _check_step_bounds(
     env_id: str,
     step: int,
     obs: NDArray[Any],
     reward: NDArray[Any] | None,
+    terminated: NDArray[Any] | None,
     info: Mapping[str, Any],
     observation_space: gym.spaces.Box,
     core: Any,
     reward_range: tuple[float, float],
 ) -> None:
-    """Bounds of one batched step: obs ``(N, d)``, reward ``(N,)`` (``None`` at reset), info of ``(N, ...)`` arrays."""
+    """Bounds of one batched step: obs ``(N, d)``, reward and terminated ``(N,)`` (``None`` at reset), info of ``(N, ...)`` arrays."""
     n = obs.shape[0]
 
     def fail(prop: str, bad: NDArray[np.bool_], what: NDArray[Any]) -> None:
@@ -537,14 +547,26 @@ def _check_step_bounds(
     sigma_norm = np.linalg.norm(core.sigma_BN, axis=1)
     if not np.all(sigma_norm <= 1.0 + _REL_TOL):  # also catches NaN
         fail("attitude |core.sigma_BN| <= 1 (shadow set switch)", ~(sigma_norm <= 1.0 + _REL_TOL), core.sigma_BN)
+    inside = np.linalg.norm(core.omega_BN_B, axis=1) * core.dt <= LIMITS["rate_dt"] * (1.0 + _REL_TOL)  # False for NaN
+    if not np.all(inside):
+        fail(f"rate in the RK4's accurate range |core.omega_BN_B| dt <= {LIMITS['rate_dt']}", ~inside, core.omega_BN_B)
     if reward is not None:
         lo, hi = reward_range
         tol = _REL_TOL * max(1.0, abs(lo), abs(hi))
         r = np.asarray(reward, dtype=np.float64)
+        ended = np.asarray(terminated, dtype=bool).reshape(n)
         if not np.all(np.isfinite(r)):
             fail("reward finite", ~np.isfinite(r), r)
-        if np.any(r < lo - tol) or np.any(r > hi + tol):
-            fail(f"reward in core.reward_range {reward_range}", (r < lo - tol) | (r > hi + tol), r)
+        out_of_range = np.asarray(core.out_of_range).reshape(n)
+        if np.any(out_of_range & ~ended):
+            fail("terminated where the rate left the accurate range (core.out_of_range)", out_of_range & ~ended, r)
+        terminal = ended & (r == core.terminal_reward)
+        if np.any(out_of_range & ~terminal):
+            prop = f"reward core.terminal_reward ({core.terminal_reward:g}) where the rate left the accurate range"
+            fail(prop, out_of_range & ~terminal, r)
+        outside = ((r < lo - tol) | (r > hi + tol)) & ~terminal
+        if np.any(outside):
+            fail(f"reward in core.reward_range {reward_range}", outside, r)
     for key, value in _numeric_leaves(info):
         if value.dtype.kind in "fc" and not np.all(np.isfinite(value)):
             if value.shape[:1] != (n,):
@@ -564,23 +586,26 @@ def _vector_bounds_rollout(
     seed: int,
     reward_range: tuple[float, float] | None,
     max_episode_steps: int | None = None,
-    reset_options: Mapping[str, Any] | None = None,
+    reset_rates: Callable[[Any], NDArray[np.float64]] | None = None,
 ) -> None:
-    """``n_steps`` steps of ``num_envs`` sub-envs under :func:`_stress_actions`, each checked by :func:`_check_step_bounds`."""
+    """``n_steps`` steps of ``num_envs`` sub-envs under :func:`_stress_actions`, each checked by :func:`_check_step_bounds`.
+
+    ``reset_rates(core)``, if given, gives the initial rates ``(num_envs, 3)`` of the first reset.
+    """
     rng = np.random.default_rng(seed)
     vec = _make_vector(env_id, num_envs, env_kwargs, max_episode_steps)
     try:
         core = _core(vec)
         bounds = core.reward_range if reward_range is None else reward_range
-        obs, info = vec.reset(seed=seed, options=dict(reset_options) if reset_options else None)
-        _check_step_bounds(env_id, 0, obs, None, info, vec.single_observation_space, core, bounds)
+        obs, info = vec.reset(seed=seed, options=None if reset_rates is None else {"omega_BN_B": reset_rates(core)})
+        _check_step_bounds(env_id, 0, obs, None, None, info, vec.single_observation_space, core, bounds)
         for t in range(1, n_steps + 1):
             obs, reward, terminated, truncated, info = vec.step(_stress_actions(rng, num_envs))
             if np.asarray(terminated).dtype != np.bool_ or np.asarray(truncated).dtype != np.bool_:
                 raise EnvValidationError(
                     "terminated and truncated are bool arrays", env_id, step=t, detail=f"{terminated!r}, {truncated!r}"
                 )
-            _check_step_bounds(env_id, t, obs, reward, info, vec.single_observation_space, core, bounds)
+            _check_step_bounds(env_id, t, obs, reward, terminated, info, vec.single_observation_space, core, bounds)
     finally:
         vec.close()
 
@@ -588,15 +613,25 @@ def _vector_bounds_rollout(
 def _single_bounds_rollout(
     env_id: str, env_kwargs: Mapping[str, Any], n_steps: int, seed: int, reward_range: tuple[float, float] | None, tumble_rate: float
 ) -> None:
-    """A tumbling, 180 deg off start (``|sigma_BN| = 1``) under bang-bang +-5 actions, through ``gymnasium.make``'s wrappers."""
+    """180 deg off starts (``|sigma_BN| = 1``) under bang-bang +-5 actions, through ``gymnasium.make``'s wrappers.
+
+    The episodes start tumbling in turn at the edge of the accurate range and at ``tumble_rate`` (at most that edge).
+    """
     rng = np.random.default_rng(seed)
     env = _make_single(env_id, env_kwargs)
     try:
         core = _core(env)
         bounds = core.reward_range if reward_range is None else reward_range
-        options = {"sigma_BN": np.array([0.0, 1.0, 0.0]), "omega_BN_B": _tumbling_rates(rng, 1, tumble_rate)[0]}
-        obs, info = env.reset(seed=seed, options=options)
-        _check_step_bounds(env_id, 0, np.asarray(obs)[None], None, _as_batch(info), env.observation_space, core, bounds)
+        edge = _rate_edges(core)[0]
+        episode = 0
+
+        def reset(t: int, **kwargs: Any) -> None:
+            rate = edge if episode % 2 == 0 else min(tumble_rate, edge)
+            options = {"sigma_BN": np.array([0.0, 1.0, 0.0]), "omega_BN_B": _tumbling_rates(rng, 1, rate)[0]}
+            obs, info = env.reset(options=options, **kwargs)
+            _check_step_bounds(env_id, t, np.asarray(obs)[None], None, None, _as_batch(info), env.observation_space, core, bounds)
+
+        reset(0, seed=seed)
         for t in range(1, n_steps + 1):
             obs, reward, terminated, truncated, info = env.step(np.where(rng.uniform(size=3) < 0.5, -5.0, 5.0).astype(np.float32))
             if not isinstance(reward, float) or not isinstance(terminated, bool) or not isinstance(truncated, bool):
@@ -607,10 +642,11 @@ def _single_bounds_rollout(
                     sub_env=0,
                     detail=f"{type(reward).__name__}, {type(terminated).__name__}, {type(truncated).__name__}",
                 )
-            _check_step_bounds(env_id, t, np.asarray(obs)[None], np.array([reward]), _as_batch(info), env.observation_space, core, bounds)
+            batch = (np.asarray(obs)[None], np.array([reward]), np.array([terminated]), _as_batch(info))
+            _check_step_bounds(env_id, t, *batch, env.observation_space, core, bounds)
             if terminated or truncated:
-                obs, info = env.reset()
-                _check_step_bounds(env_id, t, np.asarray(obs)[None], None, _as_batch(info), env.observation_space, core, bounds)
+                episode += 1
+                reset(t)
     finally:
         env.close()
 
@@ -626,55 +662,76 @@ def check_bounds(
     reward_range: tuple[float, float] | None = None,
     **env_kwargs: Any,
 ) -> None:
-    """Long rollouts under random, saturated and out-of-range actions from tumbling starts stay in bounds.
+    """Long rollouts under random, saturated and out-of-range actions from tumbles up to the edges of the accepted rates.
 
+    The edges (``envs.core.LIMITS``, for the env's ``dt``): a reset rate may reach the RK4's accurate
+    range ``0.5 / dt``, beyond which an episode ends; ``max_initial_rate`` may reach ``0.25 / dt``.
     To stay fast, the ``n_steps`` env steps are taken on the native vector env
     (one step of ``num_envs`` sub-envs costs about what one single-env step costs):
     two rollouts of ``num_envs`` sub-envs x ``ceil(n_steps / (2 num_envs))`` steps
     (16 x 313 for the defaults), plus a short single-env rollout through
     ``gymnasium.make``'s wrappers:
 
-    1. the env as configured, every sub-env starting to tumble at ``tumble_rate``
-       [rad/s] about a random axis (``reset(options={"omega_BN_B": ...})``), with the
-       registered episode length (later episodes start from the env's own sampling);
-    2. the env with ``max_initial_rate=tumble_rate`` (every start, autoresets
-       included, tumbles) and episodes a third of the rollout long, so that it
-       crosses at least two autoresets;
+    1. the env as configured, its sub-envs starting to tumble about random axes
+       (``reset(options={"omega_BN_B": ...})``): the even ones at ``tumble_rate`` [rad/s] (at most
+       the edge), the odd ones at rates spread evenly up to the edge ``0.5 / dt``, the last odd one
+       on it; registered episode length (later episodes start from the env's own sampling);
+    2. the env with ``max_initial_rate`` at its edge ``0.25 / dt`` (every start, autoresets
+       included, tumbles) and episodes a third of the rollout long, so that it crosses at
+       least two autoresets;
     3. ``single_env_steps`` steps of a single env started 180 deg off
-       (``sigma_BN = (0, 1, 0)``, on the shadow-set boundary) and tumbling, under
-       random-sign actions of magnitude 5.
+       (``sigma_BN = (0, 1, 0)``, on the shadow-set boundary), tumbling at the edge ``0.5 / dt``
+       and at ``tumble_rate`` in turn, under random-sign actions of magnitude 5.
 
     Sub-env i of the vector rollouts follows action pattern ``i % 6``: uniform in
     [-1, 1], uniform in [-5, 5], random signs +-1, random signs +-5, constant +1,
-    constant -5 (the constant ones spin the spacecraft up for the whole episode).
+    constant -5 (the constant ones spin the spacecraft up for the whole episode, until
+    its rate leaves the accurate range and the episode ends).
 
     After every reset and step: the observation has the space's dtype and shape, is
-    finite and inside ``observation_space``; ``|core.sigma_BN| <= 1``; the reward is
-    finite and inside ``core.reward_range``; every numeric info entry is finite;
-    ``|info["torque_B"]| <= core.max_torque``; ``terminated``/``truncated`` are bools.
-    The attitude and reward bounds allow a relative round-off of 1e-12.
+    finite and inside ``observation_space``; ``|core.sigma_BN| <= 1``; the rate is inside the
+    accurate range, ``|core.omega_BN_B| dt <= 0.5``; the reward is finite and inside
+    ``core.reward_range``, except on a terminating step, whose reward may be (and where the rate
+    left the accurate range, ``core.out_of_range``, must be, with ``terminated``)
+    ``core.terminal_reward``; every numeric info entry is finite; ``|info["torque_B"]| <=
+    core.max_torque``; ``terminated``/``truncated`` are bools. The bounds allow a relative
+    round-off of 1e-12.
 
     Args:
         env_id: registered environment id.
         n_steps: total env steps of the two vector rollouts.
-        num_envs: sub-envs of the vector rollouts.
+        num_envs: sub-envs of the vector rollouts, >= 2.
         single_env_steps: steps of the single-env rollout (0 to skip it).
-        tumble_rate: initial body rate of the tumbling starts [rad/s].
+        tumble_rate: initial body rate of the typical tumbling starts [rad/s]; above the edge
+            ``0.5 / dt`` it is taken at the edge.
         seed: seed of the resets and of the actions.
         reward_range: expected reward bounds; ``None`` reads ``core.reward_range``.
         **env_kwargs: env constructor arguments (and ``max_episode_steps``, which rollout 1 uses).
 
     Raises:
         EnvValidationError: a bound was violated.
-        ValueError: ``n_steps`` too small for two rollouts of 3 steps.
+        ValueError: ``n_steps`` too small for two rollouts of 3 steps, or ``num_envs`` < 2.
     """
     steps = -(-n_steps // (2 * num_envs))
+    if num_envs < 2:
+        raise ValueError(f"num_envs must be at least 2 (typical and edge tumbles), got {num_envs}.")
     if steps < 3:
         raise ValueError(f"n_steps ({n_steps}) must be at least 6 * num_envs ({6 * num_envs}).")
-    rates = _tumbling_rates(np.random.default_rng([seed, 1]), num_envs, tumble_rate)
-    _vector_bounds_rollout(env_id, env_kwargs, num_envs, steps, seed, reward_range, reset_options={"omega_BN_B": rates})
+    directions = _tumbling_rates(np.random.default_rng([seed, 1]), num_envs, 1.0)
+
+    def reset_rates(core: Any) -> NDArray[np.float64]:
+        edge = _rate_edges(core)[0]
+        n_odd = num_envs // 2
+        rates = np.array([min(tumble_rate, edge) if i % 2 == 0 else edge * (i // 2 + 1) / n_odd for i in range(num_envs)])
+        return directions * rates[:, None]
+
+    _vector_bounds_rollout(env_id, env_kwargs, num_envs, steps, seed, reward_range, reset_rates=reset_rates)
     _, kwargs = _split_episode_steps(env_kwargs)
-    kwargs["max_initial_rate"] = tumble_rate
+    probe = _make_vector(env_id, 1, kwargs)
+    try:
+        kwargs["max_initial_rate"] = _rate_edges(_core(probe))[1]
+    finally:
+        probe.close()
     _vector_bounds_rollout(env_id, kwargs, num_envs, steps, seed + 1, reward_range, max_episode_steps=max(1, steps // 3))
     if single_env_steps > 0:
         _single_bounds_rollout(env_id, env_kwargs, single_env_steps, seed, reward_range, tumble_rate)

@@ -185,7 +185,7 @@ BAD_KWARGS = [
     (envs.ENV_IDS, {"max_torque": ["0.05", 0.05, 0.05]}, r"max_torque must be an array of numbers, not text"),
     (envs.ENV_IDS, {"disturbance_torque": ["0", "0", "1e-3"]}, r"disturbance_torque must be an array of numbers, not text"),
     (envs.ENV_IDS, {"inertia": [["10", 0, 0], [0, 9, 0], [0, 0, 7]]}, r"inertia must be a 3x3 array of numbers, not text"),
-    (envs.ENV_IDS, {"max_initial_rate": 1e6}, r"max_initial_rate must be in \[0, 5\] rad/s"),
+    (envs.ENV_IDS, {"max_initial_rate": 1e6}, r"max_initial_rate must be in \[0, 2.5\] rad/s"),
     (envs.ENV_IDS, {"dt": 1e-9}, r"dt must be in \[0.0001, 10\] s"),
     (envs.ENV_IDS, {"dt": 1e-4, "control_period": 10.0}, r"at most 10000 are allowed"),
     (envs.ENV_IDS, {"inertia": np.diag([1e-6, 1e-6, 1e-6])}, r"principal moments must be in \[0.0001, 100000\]"),
@@ -194,10 +194,10 @@ BAD_KWARGS = [
     (envs.ENV_IDS, {"attitude_weight": 1e200}, r"attitude_weight must be in \[0, 1000\]"),
     (envs.ENV_IDS, {"control_period": 1e6, "dt": 10.0}, r"control_period must be in \(0, 3600\]"),
     ((SPIN,), {"altitude_range": (1e300, 1e300)}, r"altitude_range must satisfy 0 < low <= high <= 1e\+09 m"),
-    ((SPIN,), {"omega_spin": 100.0}, r"omega_spin must be at most 5 rad/s"),
+    ((SPIN,), {"omega_spin": 100.0}, r"omega_spin must be at most 2.5 rad/s.*half the RK4.s accurate range"),
     (OPNAV_IDS, {"altitude_range": (1e300, 1e300)}, r"altitude_range must satisfy"),
     (OPNAV_IDS, {"heading_noise_deg": 1e9}, r"heading_noise_deg must be in \[0, 180\] deg"),
-    (OPNAV_IDS, {"search_rate_B": (1e3, 0.0, 0.0)}, r"search_rate_B must be at most 5 rad/s"),
+    (OPNAV_IDS, {"search_rate_B": (1e3, 0.0, 0.0)}, r"search_rate_B must be at most 2.5 rad/s"),
     (envs.ENV_IDS, {"integral_gate_deg": 0.0}, r"integral_gate_deg"),
     (envs.ENV_IDS, {"integral_gate_deg": 200.0}, r"integral_gate_deg must be in \(0, 180\]"),
     (envs.ENV_IDS, {"integral_time": -1.0}, r"integral_time"),
@@ -620,7 +620,8 @@ def test_check_bounds_catches_a_reward_outside_its_range(register_env):
     env, vec = _spin_variant("BigReward", step=step)
     env_id = register_env("AttitudeGymTest/BigReward-v0", env, vec, max_episode_steps=50)
     with pytest.raises(
-        EnvValidationError, match=r"^\[AttitudeGymTest/BigReward-v0\] reward in core.reward_range .* violated at step \d+, sub-env \d+"
+        EnvValidationError,
+        match=r"^\[AttitudeGymTest/BigReward-v0\] reward (in core.reward_range|core.terminal_reward) .* violated at step \d+, sub-env \d+",
     ):
         validation.check_bounds(env_id, n_steps=6 * 16)
 
