@@ -41,6 +41,24 @@ default 0) prices torque changes: ``u_prev`` is the previous step's action (zero
 policy that chatters between the limits pays up to ``2 w_du`` per step. A policy can only
 avoid it knowingly if it sees ``u_prev``: ``observe_action=True`` appends it to the observation
 (3 entries in [-1, 1], after the task's entries).
+
+Accurate range and termination: the RK4 is accurate while every step turns the body by at most
+``|omega_BN_B| dt <= 0.5`` rad (``envs.dynamics.MAX_RATE_DT``, with measured errors). The env never leaves
+it silently. A step in which any RK4 step's rate ends beyond it (a body spun up by saturated torque, a
+tumble of a small inertia, or NaN) is not applied: the spacecraft keeps the attitude and rate it started
+the step from (the orbit and the time advance), the episode ends (``terminated=True``, ``out_of_range``)
+and the step's reward is ``terminal_reward = reward_range[0] * TERMINATION_HORIZON`` (10,000 steps of the
+worst reward; -11,100 with the default weights). Since no step rewards better than 0, that is no better
+than the worst return of the up to 10,000 steps that ending the episode skips, so ending early never pays
+in an episode of up to 10,000 steps (the registered ones have 300 and 600) or, without a time limit, in a
+return discounted with gamma <= 0.9999. Stepping on after the end stays finite (it terminates again
+while the torque holds). Initial states stay inside with room to spare: ``reset`` refuses a rate beyond
+``0.5 / dt`` (``ValueError``), and ``max_initial_rate`` and the tasks' commanded rates may reach half of it,
+so that a body that tracks them has room for transients. Which configurations terminate: the rate can
+grow by ``max_torque / I_min`` [rad/s^2] per second of saturated torque, so with the default ``dt`` of
+0.1 s (bound 5 rad/s) the default body (I_min = 7 kg m^2) at 0.05 N m needs about 700 s of full torque
+(741 steps), a CubeSat of 0.008 kg m^2 at the same torque less than one; give such a body a torque limit
+of its size, or a smaller ``dt``.
 """
 
 from __future__ import annotations

@@ -31,6 +31,11 @@ Decisions:
   frozen: in LEO the radius direction turns by ``n dt ~ 1e-3`` rad per 1 s period,
   which changes ``L_gg`` by the same relative amount. Propagate the orbit
   (``envs.orbit``) between calls to refresh ``r_BN_N``.
+* Accurate range: every RK4 step must keep ``|omega_BN_B| dt <= MAX_RATE_DT`` (0.5 rad, measured
+  below). The kernel flags a spacecraft whose rate ends any step beyond it (or is NaN) with a select,
+  not a branch, so the SIMD lanes are kept; ``propagate`` then raises ``ValueError`` (so does a start
+  beyond it), and the envs end the episode (``envs.core``). Subdividing the step instead would make the
+  cost of a step unbounded (a body under constant torque spins up without limit).
 * ``propagate`` checks everything and then runs the compiled kernel ``_rk4_attitude``
   (one spacecraft, tuples, no checks; ``guidance._jit``) over the batch. The envs
   call the same kernel from their fused step. ``propagate`` inverts the inertia once
@@ -68,12 +73,13 @@ _TRIANGLE_TOL = 1e-9
 # (1.0/0.1 = 9.999999999999998 must count as 10 steps).
 _STEP_COUNT_TOL = 1e-9
 
-#: The RK4's accurate range [rad]: the rotation per step, ``|omega_BN_B| dt``, at most this. At the bound,
-#: one control period of 10 RK4 steps is off a 128-times finer reference by at most 0.15 deg in attitude
-#: and 7e-4 in relative rate (a relative error of 5e-4 of the 286 deg turned), over rigid bodies from
-#: 10:9:7 to the thinnest rod the accepted inertias allow; the errors shrink as (|omega| dt)^4
-#: (``tests/test_reliability.py`` measures them). Beyond the bound they grow fast: 7 deg at 1 rad, 24 deg
-#: at 3 rad, and NaN soon after.
+#: The RK4's accurate range [rad]: the rotation per step, ``|omega_BN_B| dt``, at most this. Measured at the
+#: bound against 128 times finer steps, over 2000 random states for each of the inertias 10:9:7, 2:1.5:1,
+#: 1:1:2 (a flat plate), 1:1000:999.5 and 1e-4:1e5:1e5 (the thinnest rod the accepted moments allow), torque-free
+#: and braking: one RK4 step is off by at most 0.014 deg in attitude and 8e-5 in relative rate; ten steps (one
+#: default control period, 286 deg turned) by at most 0.17 deg and 7e-4. The errors shrink as (|omega| dt)^4 (at
+#: 0.25 rad: 0.005 deg per ten steps) and grow as fast beyond: at 1 rad ten steps are off by up to 7.6 deg, at
+#: 3 rad by up to 180 deg, or NaN (``tests/test_reliability.py`` checks the figures at the bound).
 MAX_RATE_DT = 0.5
 
 

@@ -173,8 +173,8 @@ class OpNavPointCore(AttitudeCore):
         fov_deg: full cone angle of the camera field of view [deg]; ``None`` (default)
             measures the planet in every attitude, a value in (0, 360) leaves it
             unmeasured outside ``fov_deg / 2`` from the boresight (search mode).
-        search_rate_B: body-fixed search rate used while no heading is available [rad/s].
-        opnav_axis_spin_rate: spin rate about the heading while one is available [rad/s].
+        search_rate_B: body-fixed search rate used while no heading is available [rad/s], at most 0.25 / dt.
+        opnav_axis_spin_rate: spin rate about the heading while one is available [rad/s], at most 0.25 / dt.
         small_angle: collinearity angle of ``OpNavPoint`` [rad].
         time_out: how long the last heading is held in the inertial frame [s].
         altitude_range: range of the semi-major axis' altitude above the surface [m].
@@ -314,11 +314,14 @@ class OpNavPointEnv(AttitudeEnv):
 
     Attitude uniform over SO(3), rate uniform in a ball of ``max_initial_rate``; orbit
     altitude U(10000, 20000) km, eccentricity U(0, 0.05), orbit normal uniform on the
-    sphere, angles U(0, 2 pi). ``reset(options={"sigma_BN": ..., "omega_BN_B": ...})``.
+    sphere, angles U(0, 2 pi). ``reset(options={"sigma_BN": ..., "omega_BN_B": ...})`` (a rate of at
+    most ``0.5 / dt``).
 
     ## Episode End
 
-    Truncation after 300 steps (OpNavSearch-v0: 600). No termination.
+    Truncation after 300 steps (OpNavSearch-v0: 600). Termination only when the body's rate
+    leaves the RK4's accurate range (``|omega_BN_B| dt > 0.5``), with ``core.terminal_reward``, as in
+    ``OrbitAxisSpin-v0``.
 
     ## Arguments
 

@@ -116,7 +116,7 @@ class OrbitAxisSpinCore(AttitudeCore):
         orbit_frame: ``"hill"`` or ``"velocity"``, the orbit frame R0.
         o_spin: orbit axis index to spin about (0, 1, 2).
         b_spin: body axis index to put on it (0, 1, 2).
-        omega_spin: spin rate [rad/s], at most 0.5 / dt in magnitude.
+        omega_spin: spin rate [rad/s], at most 0.25 / dt in magnitude (half the RK4's accurate range).
         altitude_range: circular-orbit altitude range [m] for the semi-major axis.
         max_eccentricity: eccentricity drawn from U(0, max); the periapsis must stay 100 km up.
     """
@@ -219,15 +219,19 @@ class OrbitAxisSpinEnv(AttitudeEnv):
     Attitude uniform over SO(3); body rate uniform in a ball of ``max_initial_rate``
     (0.02 rad/s); orbit: altitude U(400, 800) km, eccentricity U(0, 0.01), orbit normal
     uniform on the sphere, node, periapsis and true anomaly U(0, 2 pi).
-    ``reset(options={"sigma_BN": ..., "omega_BN_B": ...})`` sets attitude and rate exactly.
+    ``reset(options={"sigma_BN": ..., "omega_BN_B": ...})`` sets attitude and rate exactly
+    (a rate of at most ``0.5 / dt``, else ``ValueError``).
     Inertia and torque limit can be randomised (``inertia_randomization``,
     ``max_torque_randomization``).
 
     ## Episode End
 
     Truncation after ``max_episode_steps`` = 300 steps (300 s, enough for a 180 deg slew
-    and settling at the default torque limit). No termination: the task has no failure
-    state in this model, and ending an episode early would cut the (negative) reward.
+    and settling at the default torque limit). Termination only when the body's rate leaves
+    the RK4's accurate range, ``|omega_BN_B| dt > 0.5`` rad in an integration step (a spin-up by
+    saturated torque): that step keeps the state it started from and is rewarded
+    ``core.terminal_reward`` (10,000 steps of the worst reward), so ending early never pays
+    (see ``envs.core``). The task has no other failure state.
 
     ## Arguments
 
