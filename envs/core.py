@@ -234,7 +234,7 @@ class AttitudeCore(ABC):
         if self.inertia_nominal.shape != (3, 3):
             raise ValueError(f"inertia must have shape (3, 3), got {self.inertia_nominal.shape}.")
         moments = np.linalg.eigvalsh(self.inertia_nominal)
-        if moments[0] < LIMITS["inertia"][0] or moments[-1] > LIMITS["inertia"][1]:
+        if moments[0] < LIMITS["inertia"][0] * (1.0 - 1e-9) or moments[-1] > LIMITS["inertia"][1] * (1.0 + 1e-9):  # round-off passes
             lo, hi = LIMITS["inertia"]
             raise ValueError(f"inertia: principal moments must be in [{lo:g}, {hi:g}] kg m^2, got {moments.tolist()}.")
         torque = np.full(3, as_finite_scalar(max_torque, "max_torque")) if np.ndim(max_torque) == 0 else max_torque

@@ -212,7 +212,8 @@ class OrbitAxisSpinEnv(AttitudeEnv):
     ``rate_weight`` (0.1), ``control_weight`` (0.01). ``action_rate_weight`` ``w_du`` (default 0)
     adds ``w_du sum_i |a_i - a_prev_i| / 3``, a price on torque changes (``a_prev`` is the previous
     action, 0 at reset; a policy can only avoid the price knowingly with ``observe_action=True``).
-    Per step the reward lies in ``[-(w_att + w_rate + w_ctrl + 2 w_du), 0]``.
+    Per step the reward lies in ``[-(w_att + w_rate + w_ctrl + 2 w_du), 0]`` (``core.reward_range``), but for
+    a terminating step (see Episode End).
 
     ## Starting State
 

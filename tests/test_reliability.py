@@ -1,0 +1,375 @@
+"""Reliability (issue 11): no non-finite or silently inaccurate output for any accepted input.
+
+The RK4's accurate range ``|omega_BN_B| dt <= 0.5`` (``envs.dynamics.MAX_RATE_DT``): its measured
+accuracy, the termination when a step leaves it (state kept, ``terminal_reward``, never a loophole),
+the refused reset rates, a saturated-tumble fuzz over extreme inertia/torque ratios, and a fuzz over
+every construction argument and reset option of every env id, single and vector.
+"""
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode
+from hypothesis import HealthCheck, event, given, settings
+from hypothesis import strategies as st
+
+import envs
+from envs import validation
+from envs.core import LIMITS, TERMINATION_HORIZON
+from envs.dynamics import MAX_RATE_DT, _batch_rk4_attitude, propagate
+from envs.orbit_axis_spin_env import OrbitAxisSpinCore, OrbitAxisSpinEnv, OrbitAxisSpinVectorEnv
+from envs.validation import EnvValidationError
+from guidance.kinematics import mrp_to_dcm
+
+SPIN, POINT, SEARCH = envs.ENV_IDS
+CUBESAT = np.diag([0.01, 0.009, 0.008])  # [kg m^2]: with the default 0.05 N m it spins up by ~6 rad/s per second
+
+
+def _make_vec(env_id, num_envs, **kwargs):
+    return gym.make_vec(env_id, num_envs=num_envs, vectorization_mode="vector_entry_point", **kwargs)
+
+
+def _angle_deg(sigma_a, sigma_b):
+    """Principal angle [deg] between the attitudes of two MRP batches (N, 3)."""
+    C = np.einsum("nij,nkj->nik", mrp_to_dcm(sigma_a), mrp_to_dcm(sigma_b))
+    return np.degrees(np.arccos(np.clip((np.trace(C, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)))
+
+
+def _rotated(moments, rng):
+    q = rng.standard_normal(4)
+    q /= np.linalg.norm(q)
+    a, b, c, d = q
+    R = np.array(
+        [
+            [a * a + b * b - c * c - d * d, 2 * (b * c - a * d), 2 * (b * d + a * c)],
+            [2 * (b * c + a * d), a * a - b * b + c * c - d * d, 2 * (c * d - a * b)],
+            [2 * (b * d - a * c), 2 * (c * d + a * b), a * a - b * b - c * c + d * d],
+        ]
+    )
+    J = R @ np.diag(moments) @ R.T
+    return 0.5 * (J + J.T)
+
+
+def _rk4(sigma, omega, torque, J, n_steps, dt):
+    """The env's RK4 kernel on (N, 3) states with one inertia, no checks; also whether each stayed in range."""
+    sigma, omega = sigma.copy(), omega.copy()
+    n = sigma.shape[0]
+    Jb = np.ascontiguousarray(np.broadcast_to(J, (n, 3, 3)))
+    _batch_rk4_attitude(sigma, omega, np.ascontiguousarray(torque), Jb, np.linalg.inv(Jb), n_steps, dt, np.zeros((n, 3)), 0.0, False)
+    return sigma, omega
+
+
+# ============================================================ the accurate range, measured
+# 10:9:7, a flat plate, a thin rod at the edges of the accepted moments, and a near-rod
+EXTREME_MOMENTS = [(10.0, 9.0, 7.0), (1.0, 1.0, 2.0), (1e-4, 1e5, 1e5), (1.0, 1000.0, 999.5), (2.0, 1.5, 1.0)]
+
+
+@pytest.mark.parametrize("moments", EXTREME_MOMENTS, ids=lambda m: ":".join(f"{x:g}" for x in m))
+def test_rk4_accuracy_at_the_bound_is_as_documented(moments):
+    """At |omega| dt = MAX_RATE_DT, one step and ten steps against 128-times finer steps (MAX_RATE_DT's docstring)."""
+    rng = np.random.default_rng(0)
+    n, dt = 500, 0.1
+    J = _rotated(moments, rng)
+    omega = rng.standard_normal((n, 3))
+    omega *= MAX_RATE_DT / dt / np.linalg.norm(omega, axis=1, keepdims=True)
+    sigma = rng.standard_normal((n, 3))
+    sigma *= rng.random((n, 1)) / np.linalg.norm(sigma, axis=1, keepdims=True)
+    zero = np.zeros((n, 3))
+    for steps, max_deg, max_rel in ((1, 0.014, 8e-5), (10, 0.17, 7.5e-4)):
+        s1, w1 = _rk4(sigma, omega, zero, J, steps, dt)
+        s2, w2 = _rk4(sigma, omega, zero, J, 128 * steps, dt / 128)
+        assert _angle_deg(s1, s2).max() <= max_deg
+        assert (np.linalg.norm(w1 - w2, axis=1) / np.linalg.norm(w2, axis=1)).max() <= max_rel
+
+
+def test_rk4_is_inaccurate_beyond_the_bound():
+    """Why the bound: at 3 rad per step (30 rad/s at dt = 0.1 s, the issue's case) a control period is tens of degrees off."""
+    rng = np.random.default_rng(1)
+    J = _rotated((10.0, 9.0, 7.0), rng)
+    omega = rng.standard_normal((200, 3))
+    omega *= 30.0 / np.linalg.norm(omega, axis=1, keepdims=True)
+    sigma = np.zeros((200, 3))
+    s1, _ = _rk4(sigma, omega, np.zeros((200, 3)), J, 10, 0.1)
+    s2, _ = _rk4(sigma, omega, np.zeros((200, 3)), J, 1280, 0.1 / 128)
+    assert np.nanmax(_angle_deg(s1, s2)) > 20.0
+
+
+def test_propagate_refuses_rates_beyond_the_accurate_range():
+    with pytest.raises(ValueError, match=r"omega_BN_B has magnitude 30 rad/s, beyond the RK4's accurate range .* use a smaller dt"):
+        propagate(np.zeros(3), [30.0, 0.0, 0.0], np.zeros(3), CUBESAT, 1.0, 0.1)
+    with pytest.raises(ValueError, match=r"omega_BN_B\[1\] has magnitude"):
+        propagate(np.zeros((2, 3)), [[0.0, 0.0, 0.0], [0.0, 6.0, 0.0]], np.zeros((2, 3)), CUBESAT, 1.0, 0.1)
+    with pytest.raises(ValueError, match=r"rate grew beyond 5 rad/s during the propagation"):
+        propagate(np.zeros(3), np.zeros(3), [0.05, 0.05, 0.05], CUBESAT, 2.0, 0.1)  # spun up by the torque
+    with pytest.raises(ValueError, match=r"rate of spacecraft 1 grew beyond"):
+        propagate(np.zeros((2, 3)), np.zeros((2, 3)), [[0.0, 0.0, 0.0], [0.05, 0.0, 0.0]], CUBESAT, 2.0, 0.1)
+    s, w = propagate(np.zeros(3), [0.0, 0.0, 4.9], np.zeros(3), np.diag([1.0, 1.0, 1.5]), 1.0, 0.1)  # inside: fine
+    assert np.all(np.isfinite(s)) and abs(np.linalg.norm(w) - 4.9) < 1e-12
+
+
+# =========================================================== the issue's reproductions
+def _assert_step_ok(core, obs, space, reward, terminated):
+    assert np.all(np.isfinite(obs)) and space.contains(np.asarray(obs, dtype=np.float32))
+    assert math.isfinite(reward)
+    assert np.all(np.linalg.norm(core.omega_BN_B, axis=1) * core.dt <= MAX_RATE_DT)
+    lo, hi = core.reward_range
+    assert (lo <= reward <= hi) or (terminated and reward == core.terminal_reward)
+
+
+@pytest.mark.parametrize("env_id", envs.ENV_IDS)
+def test_cubesat_inertia_under_full_torque_ends_the_episode_without_nan(env_id):
+    """Issue 11: a CubeSat inertia with the default torque gave NaN at step 38 under full torque."""
+    env = gym.make(env_id, inertia=CUBESAT)
+    obs, _ = env.reset(seed=0)
+    core = env.unwrapped.core
+    for _ in range(300):
+        before = core.sigma_BN.copy(), core.omega_BN_B.copy()
+        obs, reward, terminated, _, _ = env.step(np.ones(3, dtype=np.float32))
+        _assert_step_ok(core, obs, env.observation_space, reward, terminated)
+        if terminated:
+            assert reward == core.terminal_reward == core.reward_range[0] * TERMINATION_HORIZON
+            assert core.out_of_range[0]
+            # the step was not applied: the state is the one it started from, inside the accurate range
+            np.testing.assert_array_equal(core.sigma_BN, before[0])
+            np.testing.assert_array_equal(core.omega_BN_B, before[1])
+            break
+    else:
+        pytest.fail("a CubeSat at 0.05 N m of full torque must leave the accurate range (5 rad/s) within 300 s")
+    # stepping on without a reset stays finite (and terminates again while the torque holds)
+    for _ in range(5):
+        obs, reward, terminated, _, _ = env.step(np.ones(3, dtype=np.float32))
+        _assert_step_ok(core, obs, env.observation_space, reward, terminated)
+        assert terminated
+
+
+def test_raw_env_without_time_limit_under_constant_torque_ends_before_nan():
+    """Issue 11: the raw env class (no TimeLimit) under constant full torque gave NaN at step 16,031."""
+    env = OrbitAxisSpinEnv()
+    env.reset(seed=0)
+    for t in range(1, 20_001):  # noqa: B007 (t is read after the loop)
+        obs, reward, terminated, truncated, _ = env.step(np.ones(3, dtype=np.float32))
+        assert np.all(np.isfinite(obs)) and math.isfinite(reward) and not truncated
+        if terminated:
+            break
+    assert terminated and reward == env.core.terminal_reward
+    assert t < 1000  # the default body (I_min 7 kg m^2) reaches 5 rad/s after about 700 s of 0.05 N m
+    assert np.linalg.norm(env.core.omega_BN_B[0]) <= 5.0
+
+
+@pytest.mark.parametrize("rate", [30.0, 100.0, 5.1, np.inf])
+@pytest.mark.parametrize("env_id", envs.ENV_IDS)
+def test_reset_refuses_rates_beyond_the_accurate_range(env_id, rate):
+    """Issue 11: a reset at 100 rad/s gave NaN at the first step; at 30 rad/s one step was 24 deg off."""
+    env = gym.make(env_id)
+    env.reset(seed=0)
+    core = env.unwrapped.core
+    state = core.sigma_BN.copy(), core.omega_BN_B.copy()
+    match = r"options\['omega_BN_B'\] (has magnitude .* beyond the RK4's accurate range 5 rad/s|must be finite)"
+    with pytest.raises(ValueError, match=match):
+        env.reset(seed=1, options={"omega_BN_B": [0.0, rate, 0.0]})
+    np.testing.assert_array_equal(core.sigma_BN, state[0])  # nothing changed
+    np.testing.assert_array_equal(core.omega_BN_B, state[1])
+    vec = _make_vec(env_id, 3)
+    with pytest.raises(ValueError, match=match):
+        vec.reset(seed=0, options={"omega_BN_B": [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [rate, 0.0, 0.0]]})
+
+
+@pytest.mark.parametrize("moments", EXTREME_MOMENTS, ids=lambda m: ":".join(f"{x:g}" for x in m))
+def test_an_env_step_at_the_edge_of_the_reset_rates_is_accurate(moments):
+    """A reset at the largest accepted rate (0.5 / dt), torque-free: the env's step against a 128-times finer RK4."""
+    rng = np.random.default_rng(2)
+    J = _rotated(moments, rng)
+    env = gym.make(SPIN, inertia=J, max_torque=1e-6)
+    core = env.unwrapped.core
+    for k in range(20):
+        w = rng.standard_normal(3)
+        env.reset(seed=k, options={"omega_BN_B": 5.0 * w / np.linalg.norm(w)})  # exactly at the edge
+        sigma0, omega0 = core.sigma_BN.copy(), core.omega_BN_B.copy()
+        _, _, terminated, _, _ = env.step(np.zeros(3, dtype=np.float32))
+        if terminated:  # the torque-free motion itself may leave the range (polhode); then nothing was applied
+            np.testing.assert_array_equal(core.omega_BN_B, omega0)
+            continue
+        s_ref, w_ref = _rk4(sigma0, omega0, np.zeros((1, 3)), J, 1280, 0.1 / 128)
+        assert _angle_deg(core.sigma_BN, s_ref)[0] <= 0.17
+        assert np.linalg.norm(core.omega_BN_B - w_ref) <= 7.5e-4 * np.linalg.norm(w_ref)
+
+
+def test_commanded_and_initial_rates_have_room_below_the_bound():
+    with pytest.raises(ValueError, match=r"omega_spin must be at most 2.5 rad/s in magnitude \(0.25 / dt"):
+        gym.make(SPIN, omega_spin=3.0)
+    with pytest.raises(ValueError, match=r"max_initial_rate must be in \[0, 0.25\] rad/s"):
+        gym.make(SPIN, dt=1.0, max_initial_rate=0.3)
+    with pytest.raises(ValueError, match=r"search_rate_B must be at most 0.025 rad/s"):
+        gym.make(POINT, dt=10.0, control_period=10.0, search_rate_B=(0.03, 0.0, 0.0))
+    assert LIMITS["commanded_rate_dt"] == MAX_RATE_DT / 2
+    # a body spinning torque-free at the largest commanded rate (about its major axis) stays inside for a whole episode
+    env = gym.make(SPIN, omega_spin=2.5, max_torque=1e-6)
+    env.reset(seed=0, options={"omega_BN_B": [0.0, 0.0, 2.5]})
+    for _ in range(300):
+        assert not env.step(np.zeros(3, dtype=np.float32))[2]
+
+
+# ================================================== the termination: reward and autoreset
+@pytest.mark.parametrize("env_id", envs.ENV_IDS)
+def test_ending_early_is_never_a_loophole(env_id):
+    """A terminated episode's return is at most the worst return of any episode of the registered length."""
+    kwargs = {"inertia": CUBESAT, "action_rate_weight": 0.3, "rate_weight": 2.0}
+    env = gym.make(env_id, **kwargs)
+    core = env.unwrapped.core
+    horizon = gym.spec(env_id).max_episode_steps
+    assert core.terminal_reward <= core.reward_range[0] * horizon
+    env.reset(seed=0)
+    total = 0.0
+    for _ in range(horizon):
+        _, reward, terminated, truncated, _ = env.step(np.ones(3, dtype=np.float32))
+        total += reward
+        if terminated or truncated:
+            break
+    assert terminated
+    assert total <= core.reward_range[0] * horizon
+
+
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP], ids=["next-step", "same-step"])
+@pytest.mark.parametrize("env_id", [SPIN, POINT])
+def test_vector_env_matches_single_envs_across_range_terminations(env_id, mode):
+    """Sub-envs leave the accurate range at different steps; each matches its single env, autoresets included."""
+    kwargs = {"inertia": CUBESAT, "max_torque": 4e-3, "dt": 0.5, "control_period": 1.0}  # 1 rad/s bound, 0.5 rad/s^2
+    validation.check_vector_matches_single(env_id, num_envs=4, n_steps=25, autoreset_mode=mode, **kwargs)
+    vec = _make_vec(env_id, 4, **kwargs)
+    vec.reset(seed=0)
+    ends = np.zeros(4, dtype=int)
+    rng = np.random.default_rng(0)
+    for _ in range(25):
+        _, _, terminated, _, _ = vec.step(rng.uniform(-2, 2, (4, 3)).astype(np.float32))
+        ends += terminated
+    assert ends.sum() >= 2  # the comparison above crossed range terminations, not only truncations
+
+
+def test_parallel_kernel_flags_the_same_terminations_as_the_serial_one():
+    """From PARALLEL_MIN_ENVS sub-envs on, the step runs on all cores and counts terminations by a reduction."""
+    kwargs = {"inertia": CUBESAT, "max_torque": 4e-3, "dt": 0.5, "control_period": 1.0}
+    big = _make_vec(SPIN, 300, **kwargs)  # parallel kernel
+    small = [_make_vec(SPIN, 100, **kwargs) for _ in range(3)]  # serial kernels
+    big.reset(seed=0)
+    for k, vec in enumerate(small):
+        vec.reset(seed=100 * k)
+    rng = np.random.default_rng(0)
+    n_terminated = 0
+    for _ in range(12):
+        actions = rng.uniform(-2, 2, (300, 3)).astype(np.float32)
+        obs, reward, terminated, _, _ = big.step(actions)
+        parts = [vec.step(actions[100 * k : 100 * (k + 1)]) for k, vec in enumerate(small)]
+        np.testing.assert_array_equal(obs, np.concatenate([p[0] for p in parts]))
+        np.testing.assert_array_equal(reward, np.concatenate([p[1] for p in parts]))
+        np.testing.assert_array_equal(terminated, np.concatenate([p[2] for p in parts]))
+        n_terminated += terminated.sum()
+    assert n_terminated > 0
+
+
+# ============================================== saturated-tumble fuzz over the accepted ranges
+@st.composite
+def _inertia(draw):
+    """A physical inertia with principal moments anywhere in the accepted [1e-4, 1e5] kg m^2, randomly rotated."""
+    lo, hi = LIMITS["inertia"]
+    a = 10.0 ** draw(st.floats(math.log10(lo), math.log10(hi)))
+    b = 10.0 ** draw(st.floats(math.log10(lo), math.log10(hi)))
+    c_lo, c_hi = max(abs(a - b), lo), min(a + b, hi)  # triangle inequality
+    c = c_lo + (c_hi - c_lo) * draw(st.floats(0.0, 1.0))
+    seed = draw(st.integers(0, 2**32 - 1))
+    return _rotated((a, b, c), np.random.default_rng(seed))
+
+
+@st.composite
+def _dt_and_period(draw):
+    dt = 10.0 ** draw(st.floats(math.log10(LIMITS["dt"][0]), math.log10(LIMITS["dt"][1])))
+    steps = draw(st.integers(1, min(20, int(LIMITS["control_period"] / dt))))
+    return dt, steps * dt
+
+
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    env_id=st.sampled_from(envs.ENV_IDS),
+    inertia=_inertia(),
+    log_torque=st.floats(-6.0, math.log10(LIMITS["max_torque"])),
+    timing=_dt_and_period(),
+    gravity_gradient=st.booleans(),
+    rate_fraction=st.floats(0.0, 1.0),
+    seed=st.integers(0, 2**16),
+)
+def test_saturated_tumble_fuzz_over_extreme_inertia_and_torque(env_id, inertia, log_torque, timing, gravity_gradient, rate_fraction, seed):
+    """Any accepted inertia/torque ratio and step, tumbling up to the edge under saturated torque: finite, in bounds, accurate range."""
+    dt, period = timing
+    kwargs = {
+        "inertia": inertia,
+        "max_torque": 10.0**log_torque,
+        "dt": dt,
+        "control_period": period,
+        "gravity_gradient": gravity_gradient,
+        "max_initial_rate": LIMITS["commanded_rate_dt"] / dt,
+    }
+    n = 6
+    vec = _make_vec(env_id, n, max_episode_steps=15, **kwargs)
+    core = vec.unwrapped.core
+    rng = np.random.default_rng(seed)
+    w = rng.standard_normal((n, 3))
+    rates = rate_fraction * LIMITS["rate_dt"] / dt * w / np.linalg.norm(w, axis=1, keepdims=True)
+    obs, _ = vec.reset(seed=seed, options={"omega_BN_B": rates})
+    signs = np.where(rng.random((n, 3)) < 0.5, -1.0, 1.0)
+    lo, hi = core.reward_range
+    for t in range(30):
+        actions = signs * (5.0 if t % 2 else 1.0) if t < 20 else np.where(rng.random((n, 3)) < 0.5, -1.0, 1.0)
+        obs, reward, terminated, _, info = vec.step(actions.astype(np.float32))
+        assert np.all(np.isfinite(obs)) and np.all(np.abs(obs) <= 1.0)
+        assert np.all(np.isfinite(reward))
+        assert np.all(((reward >= lo) & (reward <= hi)) | (terminated & (reward == core.terminal_reward)))
+        assert np.all(terminated >= core.out_of_range)
+        assert np.all(np.linalg.norm(core.omega_BN_B, axis=1) * dt <= MAX_RATE_DT * (1.0 + 1e-12))
+        assert np.all(np.linalg.norm(core.sigma_BN, axis=1) <= 1.0 + 1e-12)
+        for key in ("attitude_error_deg", "rate_error", "torque_B", "time"):
+            assert np.all(np.isfinite(info[key])), key
+        if terminated.any():
+            event("a sub-env left the accurate range")
+
+
+# =================================================== the validation suite at the edges
+EDGE_CONFIGS = [
+    pytest.param(SPIN, {"inertia": CUBESAT}, id="spin-cubesat-default-torque"),
+    pytest.param(POINT, {"inertia": np.diag([1e-4, 1e5, 1e5]), "max_torque": 100.0}, id="opnav-rod-max-torque"),
+    pytest.param(SPIN, {"dt": 10.0, "control_period": 20.0, "max_torque": 1.0}, id="spin-dt-10"),
+    pytest.param(SEARCH, {"dt": 1e-4, "control_period": 1e-3, "inertia": CUBESAT}, id="search-dt-1e-4"),
+]
+
+
+@pytest.mark.parametrize(("env_id", "kwargs"), EDGE_CONFIGS)
+def test_check_bounds_at_the_edges_of_the_accepted_ranges(env_id, kwargs):
+    validation.check_bounds(env_id, n_steps=3_000, **kwargs)
+
+
+def test_check_bounds_reaches_the_edge_of_the_reset_rates(register_env):
+    """A core that breaks only near the edge (|omega| dt > 0.4) is caught; the former 0.5 rad/s tumbles never got there."""
+
+    def observation(self):
+        obs = OrbitAxisSpinCore.observation(self).copy()
+        fast = np.linalg.norm(self.omega_BN_B, axis=1) * self.dt > 0.4
+        obs[fast] = np.nan
+        return obs
+
+    env = type("EdgeNanEnv", (OrbitAxisSpinEnv,), {"core_class": type("EdgeNanCore", (OrbitAxisSpinCore,), {"observation": observation})})
+    vec = type("EdgeNanVectorEnv", (OrbitAxisSpinVectorEnv,), {"core_class": env.core_class})
+    env_id = register_env("AttitudeGymTest/EdgeNan-v0", env, vec, max_episode_steps=50)
+    with pytest.raises(EnvValidationError, match=r"observation finite violated at step 0"):
+        validation.check_bounds(env_id, n_steps=6 * 16)
+
+
+def test_check_bounds_catches_a_range_exit_that_does_not_terminate(register_env):
+    def step(self, action):
+        reward, _ = OrbitAxisSpinCore.step(self, action)
+        return reward, np.zeros(self.num_envs, dtype=bool)
+
+    env = type("NoEndEnv", (OrbitAxisSpinEnv,), {"core_class": type("NoEndCore", (OrbitAxisSpinCore,), {"step": step})})
+    vec = type("NoEndVectorEnv", (OrbitAxisSpinVectorEnv,), {"core_class": env.core_class})
+    env_id = register_env("AttitudeGymTest/NoEnd-v0", env, vec, max_episode_steps=50, inertia=CUBESAT)
+    with pytest.raises(EnvValidationError, match=r"terminated where the rate left the accurate range"):
+        validation.check_bounds(env_id, n_steps=6 * 16)
