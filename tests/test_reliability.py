@@ -114,8 +114,7 @@ def _assert_step_ok(core, obs, space, reward, terminated):
     assert np.all(np.isfinite(obs)) and space.contains(np.asarray(obs, dtype=np.float32))
     assert math.isfinite(reward)
     assert np.all(np.linalg.norm(core.omega_BN_B, axis=1) * core.dt <= MAX_RATE_DT)
-    lo, hi = core.reward_range
-    assert (lo <= reward <= hi) or (terminated and reward == core.terminal_reward)
+    assert _in_reward_range(core, np.array([reward]), np.array([terminated]))
 
 
 @pytest.mark.parametrize("env_id", envs.ENV_IDS)
@@ -317,13 +316,12 @@ def test_saturated_tumble_fuzz_over_extreme_inertia_and_torque(env_id, inertia, 
     rates = rate_fraction * LIMITS["rate_dt"] / dt * w / np.linalg.norm(w, axis=1, keepdims=True)
     obs, _ = vec.reset(seed=seed, options={"omega_BN_B": rates})
     signs = np.where(rng.random((n, 3)) < 0.5, -1.0, 1.0)
-    lo, hi = core.reward_range
     for t in range(30):
         actions = signs * (5.0 if t % 2 else 1.0) if t < 20 else np.where(rng.random((n, 3)) < 0.5, -1.0, 1.0)
         obs, reward, terminated, _, info = vec.step(actions.astype(np.float32))
         assert np.all(np.isfinite(obs)) and np.all(np.abs(obs) <= 1.0)
         assert np.all(np.isfinite(reward))
-        assert np.all(((reward >= lo) & (reward <= hi)) | (terminated & (reward == core.terminal_reward)))
+        assert _in_reward_range(core, reward, terminated)
         assert np.all(terminated >= core.out_of_range)
         assert np.all(np.linalg.norm(core.omega_BN_B, axis=1) * dt <= MAX_RATE_DT * (1.0 + 1e-12))
         assert np.all(np.linalg.norm(core.sigma_BN, axis=1) <= 1.0 + 1e-12)
@@ -373,3 +371,161 @@ def test_check_bounds_catches_a_range_exit_that_does_not_terminate(register_env)
     env_id = register_env("AttitudeGymTest/NoEnd-v0", env, vec, max_episode_steps=50, inertia=CUBESAT)
     with pytest.raises(EnvValidationError, match=r"terminated where the rate left the accurate range"):
         validation.check_bounds(env_id, n_steps=6 * 16)
+
+
+# ======================================= construction kwargs and reset options fuzz (all ids)
+def _log_uniform(lo, hi):
+    return st.floats(math.log10(lo), math.log10(hi)).map(lambda e: 10.0**e)
+
+
+def _vec3(bound):
+    return st.lists(st.floats(-bound, bound), min_size=3, max_size=3)
+
+
+#: values no argument accepts, or accepts only by accident: non-finite, huge, text, None, wrong shapes and types
+_JUNK = st.sampled_from(
+    [
+        *(np.nan, np.inf, -np.inf, -1.0, 0.0, 1e300, -1e300, "0.1", "", None, True, [1.0, 2.0], [], {}, 1j, b"1"),
+        *((np.nan, 0.0, 0.0), ((1.0, 2.0), (3.0, 4.0)), [[1.0] * 3] * 3),
+    ]
+)
+
+
+#: plausible values of each argument, inside and outside its range (junk is drawn separately)
+_SPACECRAFT_KWARGS = {
+    "inertia": _inertia(),
+    "max_torque": st.one_of(_log_uniform(1e-7, 120.0), st.lists(_log_uniform(1e-7, 120.0), min_size=3, max_size=3)),
+    "max_initial_rate": st.one_of(st.just(0.0), _log_uniform(1e-6, 100.0)),
+    "inertia_randomization": st.floats(0.0, 0.5),
+    "max_torque_randomization": st.floats(0.0, 1.0),
+    "disturbance_torque": _vec3(110.0),
+    "disturbance_torque_std": st.floats(0.0, 110.0),
+    "gravity_gradient": st.booleans(),
+    "attitude_weight": st.floats(0.0, 1100.0),
+    "rate_weight": st.floats(0.0, 1100.0),
+    "control_weight": st.floats(0.0, 1100.0),
+    "action_rate_weight": st.floats(0.0, 1100.0),
+    "attitude_exponent": st.floats(0.0, 2.2),
+    "rate_scale": _log_uniform(1e-8, 1e8),
+    "accel_scale": _log_uniform(1e-8, 1e8),
+    "observation_scaling": st.sampled_from(["hybrid", "linear", "sqrt", "log"]),
+    "observe_action": st.booleans(),
+    "observe_error_integral": st.booleans(),
+    "integral_gate_deg": st.floats(0.0, 360.0),
+    "integral_time": _log_uniform(1e-6, 1e7),
+}
+#: dt and control_period: the default, a consistent pair in range, or either alone (any value, in range or not)
+_TIMING = st.one_of(
+    st.just({}),
+    _dt_and_period().map(lambda t: {"dt": t[0], "control_period": t[1]}),
+    st.sampled_from([1e-4, 0.01, 0.1, 0.25, 0.5, 1.0, 10.0, 20.0, 1e-5]).map(lambda dt: {"dt": dt}),
+    _log_uniform(1e-5, 5000.0).map(lambda period: {"control_period": period}),
+)
+_ORBIT_KWARGS = {
+    "altitude_range": st.one_of(
+        st.tuples(_log_uniform(1e5, 1.1e9), _log_uniform(1e5, 1.1e9)).map(sorted).map(tuple),
+        st.tuples(_log_uniform(1e3, 2e9), _log_uniform(1e3, 2e9)),
+    ),
+    "max_eccentricity": st.floats(0.0, 0.3),
+}
+_TASK_KWARGS = {
+    SPIN: {
+        "orbit_frame": st.sampled_from(["hill", "velocity", "hill", "velocity", "lvlh"]),
+        "o_spin": st.integers(-1, 3),
+        "b_spin": st.integers(-1, 3),
+        "omega_spin": st.floats(-3.0, 3.0),
+        **_ORBIT_KWARGS,
+    },
+    POINT: {
+        "camera_axis_C": _vec3(1e200),
+        "sigma_CB": _vec3(1e200),
+        "heading_noise_deg": st.floats(0.0, 190.0),
+        "fov_deg": st.one_of(st.none(), st.floats(0.0, 370.0)),
+        "search_rate_B": _vec3(3.0),
+        "opnav_axis_spin_rate": st.floats(-3.0, 3.0),
+        "small_angle": st.floats(0.0, 4.0),
+        "time_out": st.floats(0.0, 1e4),
+        **_ORBIT_KWARGS,
+    },
+}
+_TASK_KWARGS[SEARCH] = _TASK_KWARGS[POINT]
+
+
+def _options(num_envs):
+    rates = st.floats(0.0, 60.0).flatmap(lambda r: _vec3(1.0).map(lambda v: (r * np.asarray(v) / max(np.linalg.norm(v), 1e-300)).tolist()))
+    per_env = st.lists(_vec3(1e3), min_size=num_envs, max_size=num_envs)
+    return st.fixed_dictionaries(
+        {},
+        optional={
+            "sigma_BN": st.one_of(_vec3(1e200), _vec3(2.0), per_env, _JUNK),
+            "omega_BN_B": st.one_of(rates, st.lists(rates, min_size=num_envs, max_size=num_envs), _JUNK),
+            "omega_BN_N": st.just([0.0, 0.0, 0.0]),  # not an option
+        },
+    )
+
+
+def _assert_clear(exc, names):
+    """A refusal names what was wrong: one of the arguments (or options) given."""
+    assert isinstance(exc, ValueError | TypeError), f"{type(exc).__name__}: {exc}"
+    assert any(name in str(exc) for name in names), f"the message names none of {sorted(names)}: {exc}"
+
+
+def _in_reward_range(core, reward, terminated):
+    """Reward inside ``core.reward_range`` (to a relative round-off of 1e-12, as ``envs.validation``), or the terminal reward."""
+    lo, hi = core.reward_range
+    tol = 1e-12 * max(1.0, abs(lo))
+    return np.all(((reward >= lo - tol) & (reward <= hi)) | (terminated & (reward == core.terminal_reward)))
+
+
+def _assert_batch_ok(core, obs, reward, terminated):
+    assert obs.dtype == np.float32 and np.all(np.isfinite(obs)) and np.all(np.abs(obs) <= 1.0)
+    assert np.all(np.linalg.norm(core.sigma_BN, axis=1) <= 1.0 + 1e-12)
+    assert np.all(np.linalg.norm(core.omega_BN_B, axis=1) * core.dt <= MAX_RATE_DT * (1.0 + 1e-12))
+    if reward is not None:
+        assert np.all(np.isfinite(reward))
+        assert _in_reward_range(core, reward, terminated)
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(data=st.data())
+def test_construction_and_reset_fuzz(data):
+    """Any construction kwargs and reset options: a clear ValueError/TypeError, or finite in-space results for 20 steps."""
+    env_id = data.draw(st.sampled_from(envs.ENV_IDS), label="env_id")
+    names = {**_SPACECRAFT_KWARGS, **_TASK_KWARGS[env_id]}
+    chosen = data.draw(st.lists(st.sampled_from(sorted(names)), max_size=8, unique=True), label="kwargs")
+    kwargs = {name: data.draw(names[name], label=name) for name in chosen}
+    kwargs.update(data.draw(_TIMING, label="dt, control_period"))
+    junk = data.draw(st.lists(st.sampled_from(sorted(names)), max_size=2, unique=True), label="junk kwargs")
+    kwargs.update({name: data.draw(_JUNK, label=name) for name in junk})
+    vector = data.draw(st.booleans(), label="vector")
+    if vector:
+        kwargs.update(data.draw(st.fixed_dictionaries({}, optional={"autoreset_mode": st.sampled_from(["NextStep", "SameStep"])})))
+        num_envs = data.draw(st.integers(1, 4), label="num_envs")
+    else:
+        num_envs = 1
+    try:
+        env = _make_vec(env_id, num_envs, max_episode_steps=8, **kwargs) if vector else gym.make(env_id, max_episode_steps=8, **kwargs)
+    except Exception as exc:  # the assertion names any other exception
+        _assert_clear(exc, set(kwargs))
+        event("refused at construction")
+        return
+    core = env.unwrapped.core
+    options = data.draw(_options(num_envs), label="options")
+    try:
+        obs, _ = env.reset(seed=0, options=options or None)
+    except Exception as exc:
+        _assert_clear(exc, {f"options['{k}']" for k in options} | {"reset options"})
+        event("refused at reset")
+        return
+    event("stepped")
+    _assert_batch_ok(core, np.asarray(obs).reshape(num_envs, -1), None, None)
+    saturated = data.draw(st.booleans(), label="saturated")
+    rng = np.random.default_rng(data.draw(st.integers(0, 2**16), label="seed"))
+    for _ in range(20):
+        shape = (num_envs, 3) if vector else (3,)
+        action = np.where(rng.random(shape) < 0.5, -5.0, 5.0) if saturated else rng.uniform(-2.0, 2.0, shape)
+        obs, reward, terminated, truncated, _ = env.step(action.astype(np.float32))
+        batch = np.asarray(obs).reshape(num_envs, -1), np.atleast_1d(reward), np.atleast_1d(terminated)
+        _assert_batch_ok(core, *batch)
+        if not vector and (terminated or truncated):
+            env.reset()
