@@ -88,8 +88,9 @@ def test_env_kwargs_the_env_rejects_are_argparse_errors(capsys: pytest.CaptureFi
     with pytest.raises(SystemExit) as exc:
         train.parse_args(["--env-kwargs", "max_torque:-1.0"])
     assert exc.value.code == 2 and "bad --env-kwargs" in capsys.readouterr().err
-    with pytest.raises(SystemExit):
+    with pytest.raises(SystemExit) as exc:
         train.parse_args(["--env-kwargs", "no_such_argument:1"])
+    assert exc.value.code == 2 and "unexpected keyword argument 'no_such_argument'" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize(
@@ -153,6 +154,17 @@ def test_eval_only_of_a_corrupt_model_is_a_clear_error_and_leaves_no_folder(tmp_
     src.mkdir()
     shutil.copy(ROOT / "pretrained" / "residual_ppo_OrbitAxisSpin-v0" / "config.yml", src / "config.yml")
     (src / "model.zip").write_bytes(b"not a zip file")
+    assert train.main(["--eval-only", str(src), "-f", str(tmp_path / "logs")]) == 2
+    assert "error: cannot load the run" in capsys.readouterr().err
+    assert not (tmp_path / "logs").exists()
+
+
+def test_eval_only_with_corrupt_statistics_is_a_clear_error_and_leaves_no_folder(tmp_path: Path, capsys) -> None:
+    src = tmp_path / "run"
+    src.mkdir()
+    for name in ("config.yml", "model.zip"):
+        shutil.copy(ROOT / "pretrained" / "residual_ppo_OrbitAxisSpin-v0" / name, src / name)
+    (src / "vecnormalize.pkl").write_bytes(b"\x80\x04truncated")
     assert train.main(["--eval-only", str(src), "-f", str(tmp_path / "logs")]) == 2
     assert "error: cannot load the run" in capsys.readouterr().err
     assert not (tmp_path / "logs").exists()
