@@ -193,6 +193,21 @@ def new_run(args: argparse.Namespace) -> tuple[Path, dict[str, Any]]:
     """
     try:
         hp, source = resolve_hyperparams(args)
+    except (ValueError, TypeError, KeyError, yaml.YAMLError) as exc:
+        raise SystemExit(f"error: bad hyperparameters for {args.algo} on {args.env}: {exc}") from None
+    if args.kind == "residual":
+        try:
+            residual = ResidualConfig.from_dict(hp.get("residual", load_residual_settings(args.env)))
+        except (TypeError, ValueError) as exc:
+            raise SystemExit(f"error: bad residual settings in {source}: {exc}") from None
+        if residual.integral_gain > 0.0:  # the integral term reads the env's error integral
+            if args.env_kwargs_dict.get("observe_error_integral", True) is not True:
+                raise SystemExit(
+                    f"error: the residual settings of {args.env} have integral_gain {residual.integral_gain} > 0, which needs "
+                    "observe_error_integral=True; drop -e observe_error_integral=False or set integral_gain: 0."
+                )
+            args.env_kwargs_dict["observe_error_integral"] = True
+    try:
         probe = make_training_env(args.env, hp["n_envs"], 0, hp.get("normalize", False), args.env_kwargs_dict)
         try:
             build_model(args.algo, probe, hp, args.seed)
@@ -202,11 +217,6 @@ def new_run(args: argparse.Namespace) -> tuple[Path, dict[str, Any]]:
         raise SystemExit(f"error: bad hyperparameters for {args.algo} on {args.env}: {exc}") from None
     n_held_out = args.eval_episodes or 20
     seeds = rf.RunSeeds.make(args.seed, hp["n_envs"], min(n_held_out, MAX_CALLBACK_EPISODES), N_TUNING_SEEDS, n_held_out)
-    if args.kind == "residual":
-        try:
-            residual = ResidualConfig.from_dict(hp.get("residual", load_residual_settings(args.env))).as_dict()
-        except (TypeError, ValueError) as exc:
-            raise SystemExit(f"error: bad residual settings in {source}: {exc}") from None
     run_dir = rf.new_run_folder(args.log_folder, args.algo, args.env)
     # absolute, so that resuming from another working directory writes the events to the same place
     tb = (
@@ -217,7 +227,7 @@ def new_run(args: argparse.Namespace) -> tuple[Path, dict[str, Any]]:
     cfg = {
         "algo": args.algo,
         "kind": args.kind,
-        **({"residual": residual} if args.kind == "residual" else {}),
+        **({"residual": residual.as_dict()} if args.kind == "residual" else {}),
         "env_id": args.env,
         "env_kwargs": args.env_kwargs_dict,
         "seed": args.seed,

@@ -13,7 +13,8 @@ reduces them to the metrics reported by ``train.py``:
   end [s]; an episode that never settles counts as the episode duration.
 * ``final_rate_error``: mean ``|omega_BR_B|`` over the last 10 % [rad/s].
 * ``control_effort``: ``sum |torque_B| * control_period`` [N m s].
-* ``success``: final attitude error below ``tolerance_deg``.
+* ``success``: the attitude error stays below ``tolerance_deg`` over the last ``SUCCESS_HOLD_S``
+  (30 s) of the episode (with a reference throughout: a lost target counts as 180 deg).
 * ``steady_state_rms_error_deg``: RMS attitude error over the last ``STEADY_STATE_S`` (100 s)
   of the episode [deg] (the whole episode if it is shorter).
 * ``chatter``: torque chatter, the mean per-step torque change ``|u_k - u_(k-1)|`` over the
@@ -21,7 +22,11 @@ reduces them to the metrics reported by ``train.py``:
   is the largest of the three axes (``chatter_per_axis`` keeps all three, (S, 3)). A smooth
   controller at steady state scores ~0; a bang-bang limit cycle between the limits scores up to 2.
 
-Where the guidance has no reference (opNav without a heading) the attitude error
+The attitude error is the true one: where the env reports ``pointing_error_deg`` (the opNav
+envs: the angle between the camera axis and the real planet direction) that is the error, so
+the metrics judge the control and not the camera's noise (the guidance's own error, from the
+noisy heading, never falls below ``~sqrt(2) heading_noise_deg`` however good the control is).
+Elsewhere it is the guidance's attitude error, and where the guidance has no reference it
 counts as 180 deg: a lost target is never a small error.
 """
 
@@ -38,6 +43,7 @@ from numpy.typing import NDArray
 __all__ = [
     "METRICS",
     "STEADY_STATE_S",
+    "SUCCESS_HOLD_S",
     "NormalizedPolicy",
     "Rollout",
     "chatter_per_axis",
@@ -59,6 +65,7 @@ METRICS = (
 )
 #: length of the steady-state window of ``steady_state_rms_error_deg`` [s]
 STEADY_STATE_S = 100.0
+SUCCESS_HOLD_S = 30.0  # [s] success: the error stays below tolerance over the last 30 s
 
 
 @dataclass(frozen=True)
@@ -118,7 +125,9 @@ def rollout(
             obs, reward, _, _, info = env.step(action)
             rec["time"].append(info["time"][0:1])
             rec["reward"].append(reward)
-            rec["att"].append(np.where(info["reference_valid"], info["attitude_error_deg"], 180.0))
+            # the true pointing error where the env has one (OpNav: against the real planet, not the noisy measurement)
+            error = info.get("pointing_error_deg", info["attitude_error_deg"])
+            rec["att"].append(np.where(info["reference_valid"], error, 180.0))
             rec["rate"].append(info["rate_error"])
             rec["torque"].append(info["torque_B"])
         return Rollout(
@@ -147,6 +156,7 @@ def episode_metrics(ro: Rollout, tolerance_deg: float = 1.0) -> dict[str, NDArra
     settling = np.where(last_above == T - 1, duration, (last_above + 1) * ro.control_period)
     final_err = err[tail].mean(axis=0)
     steady = slice(max(0, T - max(1, round(STEADY_STATE_S / ro.control_period))), T)
+    hold = slice(max(0, T - max(1, round(SUCCESS_HOLD_S / ro.control_period))), T)
     return {
         "return": ro.reward.sum(axis=0),
         "final_attitude_error_deg": final_err,
@@ -155,7 +165,7 @@ def episode_metrics(ro: Rollout, tolerance_deg: float = 1.0) -> dict[str, NDArra
         "final_rate_error": ro.rate_error[tail].mean(axis=0),
         "control_effort": np.linalg.norm(ro.torque_B, axis=2).sum(axis=0) * ro.control_period,
         "chatter": chatter_per_axis(ro).max(axis=1),
-        "success": (final_err < tolerance_deg).astype(np.float64),
+        "success": (err[hold] < tolerance_deg).all(axis=0).astype(np.float64),
     }
 
 

@@ -28,6 +28,9 @@ schedule (``g = 1``), the plain residual of the ablation. The floor ``g_0`` (``g
 default 0) keeps a fraction of the residual at the reference: it lets the residual cancel a
 steady bias of the PD law (on OpNavPoint the memo's zero reference rate makes PD lag the
 turning heading by ``~4 P |omega| / K``) at the price of a local gain ``g_0`` times the network's.
+The better remedy for that lag is classical: ``integral_gain`` (``Ki`` [1/s]) gives the law under the
+residual mrpFeedback's integral term, on the env's gated error integral (``observe_error_integral``),
+which removes the lag while the residual stays exactly zero at the reference.
 
 This is "residual RL", a different claim from "pure RL": the classical law supplies the
 structure and the precision; the learned part is measured by what it adds to it.
@@ -65,12 +68,16 @@ class ResidualConfig:
             ``None``: no schedule (``g = 1`` everywhere).
         gate_rate: rate error [rad/s] at which the residual reaches full strength, > 0.
         gate_floor: the schedule's value at zero error ``g_0``, in [0, 1).
+        integral_gain: the integral gain ``Ki`` [1/s] of the classical law under the residual, >= 0
+            (0: the PD law; > 0: mrpFeedback's integral term on the env's error integral, which
+            ``train.py`` then turns on with ``observe_error_integral=True``).
     """
 
     scale: float = 1.0
     gate_angle_deg: float | None = 1.0
     gate_rate: float = 0.002
     gate_floor: float = 0.0
+    integral_gain: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("scale", "gate_rate") + (("gate_angle_deg",) if self.gate_angle_deg is not None else ()):
@@ -80,14 +87,22 @@ class ResidualConfig:
         g0 = self.gate_floor
         if isinstance(g0, bool) or not isinstance(g0, int | float) or not 0.0 <= g0 < 1.0:
             raise ValueError(f"residual gate_floor must be a number in [0, 1), got {g0!r}.")
+        ki = self.integral_gain
+        if isinstance(ki, bool) or not isinstance(ki, int | float) or not math.isfinite(ki) or ki < 0.0:
+            raise ValueError(f"residual integral_gain must be a finite number >= 0 [1/s], got {ki!r}.")
+
+    def base_law(self, pd: MRPFeedback) -> MRPFeedback:
+        """The classical law the residual is added to: ``pd`` with this config's integral gain."""
+        return pd.with_integral_gain(self.integral_gain) if self.integral_gain > 0.0 else pd
 
     @classmethod
     def from_dict(cls, d: dict[str, Any] | None) -> ResidualConfig:
         """From a YAML/config mapping; unknown keys are an error that names the valid ones."""
         d = dict(d or {})
-        unknown = set(d) - {"scale", "gate_angle_deg", "gate_rate", "gate_floor"}
+        names = ("scale", "gate_angle_deg", "gate_rate", "gate_floor", "integral_gain")
+        unknown = set(d) - set(names)
         if unknown:
-            raise ValueError(f"unknown residual settings {sorted(unknown)}; the settings are scale, gate_angle_deg, gate_rate, gate_floor.")
+            raise ValueError(f"unknown residual settings {sorted(unknown)}; the settings are {', '.join(names)}.")
         return cls(**d)
 
     def as_dict(self) -> dict[str, Any]:
@@ -110,11 +125,14 @@ def _schedule(guid: AttGuidMsg, cfg: ResidualConfig) -> NDArray[np.float64]:
 
 
 def residual_action(obs: NDArray[Any], residual: NDArray[Any], base: MRPFeedback, cfg: ResidualConfig) -> NDArray[np.float32]:
-    """The action the env receives: ``clip(a_PD + scale g a_res, -1, 1)``, (N, 3), from raw observations (N, obs_dim)."""
+    """The action the env receives: ``clip(a_PD + scale g a_res, -1, 1)``, (N, 3), from raw observations (N, obs_dim).
+
+    ``base`` is the classical law itself (``cfg.base_law(pd)``, with its integral gain).
+    """
     obs = np.atleast_2d(np.asarray(obs, dtype=np.float64))
     res = np.clip(np.asarray(residual, dtype=np.float64).reshape(obs.shape[0], 3), -1.0, 1.0)
     guid = base.observation_scaling.decode(obs)  # once, for the PD action and the schedule
-    a_pd, g = base.action(guid), _schedule(guid, cfg)
+    a_pd, g = base.action(guid, base.integral_from_observation(obs)), _schedule(guid, cfg)
     return np.clip(a_pd + cfg.scale * g[:, None] * res, -1.0, 1.0).astype(np.float32)
 
 
@@ -125,13 +143,14 @@ class ResidualVecEnv(VecEnvWrapper):
 
     Args:
         venv: the SB3 VecEnv of an AttitudeGym env.
-        base: the PD law (``MRPFeedback.from_env`` with the tuned gains).
+        base: the PD law (``MRPFeedback.from_env`` with the tuned gains); the residual is added to
+            ``cfg.base_law(base)`` (with the integral gain of ``cfg``).
         cfg: the residual settings.
     """
 
     def __init__(self, venv: VecEnv, base: MRPFeedback, cfg: ResidualConfig) -> None:
         super().__init__(venv)
-        self.base, self.cfg = base, cfg
+        self.base, self.cfg = cfg.base_law(base), cfg
         self._obs: NDArray[Any] | None = None
 
     def reset(self) -> VecEnvObs:
@@ -156,13 +175,13 @@ class ResidualPolicy:
     """Evaluation policy: PD plus the learned residual, with SB3's ``predict`` signature.
 
     Args:
-        base: the PD law the residual was trained on.
+        base: the PD law the residual was trained on (``cfg.base_law`` adds the integral gain).
         residual: the learned policy (e.g. ``agents.evaluation.NormalizedPolicy``), acting on raw observations.
         cfg: the residual settings it was trained with.
     """
 
     def __init__(self, base: MRPFeedback, residual: Any, cfg: ResidualConfig) -> None:
-        self.base, self.residual, self.cfg = base, residual, cfg
+        self.base, self.residual, self.cfg = cfg.base_law(base), residual, cfg
 
     def predict(
         self, observation: NDArray[Any], state: Any = None, episode_start: Any = None, deterministic: bool = True

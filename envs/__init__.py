@@ -22,7 +22,7 @@ ENV_IDS = ("AttitudeGym/OrbitAxisSpin-v0", "AttitudeGym/OpNavPoint-v0", "Attitud
 _SPECS = {
     "AttitudeGym/OrbitAxisSpin-v0": ("envs:OrbitAxisSpinEnv", "envs:OrbitAxisSpinVectorEnv", 300, {}),
     "AttitudeGym/OpNavPoint-v0": ("envs:OpNavPointEnv", "envs:OpNavPointVectorEnv", 300, {}),
-    "AttitudeGym/OpNavSearch-v0": ("envs:OpNavPointEnv", "envs:OpNavPointVectorEnv", 600, {"fov_deg": 40.0}),
+    "AttitudeGym/OpNavSearch-v0": ("envs:OpNavPointEnv", "envs:OpNavPointVectorEnv", 600, {"fov_deg": 40.0, "search_pattern": "spiral"}),
 }
 
 for _id, (_entry, _vector_entry, _steps, _kwargs) in _SPECS.items():

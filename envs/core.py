@@ -284,7 +284,7 @@ class AttitudeCore(ABC):
             float(self.obs_scaling.size + self.extra_obs) if self.observe_action else -1.0,
             float(self.obs_dim - 3) if self.observe_error_integral else -1.0,
             float(self.integral_gate),
-            self.integral_time * float(np.tan(self.integral_gate / 4.0)),
+            self.integral_scale,
         ]
 
     # ------------------------------------------------------------------ task hooks
@@ -385,6 +385,11 @@ class AttitudeCore(ABC):
     def obs_dim(self) -> int:
         """Length of one observation."""
         return self.obs_scaling.size + self.extra_obs + (3 if self.observe_action else 0) + (3 if self.observe_error_integral else 0)
+
+    @property
+    def integral_scale(self) -> float:
+        """The error integral's observation scale [s]: an entry is ``clip(int(sigma_BR dt) / integral_scale, -1, 1)``."""
+        return self.integral_time * float(np.tan(self.integral_gate / 4.0))
 
     def observation(self) -> NDArray[np.float32]:
         """Scaled guidance message (and task entries), float32, shape (N, obs_dim), in [-1, 1].

@@ -34,22 +34,29 @@ from envs.step import (
 )
 from guidance._jit import jit, jit_parallel
 from guidance._validation import as_bounded_scalar, as_nonnegative_scalar, as_vector3
-from guidance.kinematics import _dot, _matTvec, _matvec, _mrp_to_dcm, _norm, _scale
+from guidance.kinematics import _cross, _dot, _matTvec, _matvec, _mrp_to_dcm, _norm, _scale
 from guidance.opnav_point import OpNavPoint, _heading_available, _hold, _opnav_error
+from guidance.search_scan import TABLE_SIZE, SpiralScan, _spiral_rate
 
 __all__ = ["OpNavPointEnv", "OpNavPointVectorEnv"]
 
 MU_MARS = 4.282837e13  # [m^3/s^2]
+SEARCH_PATTERNS = ("body_fixed", "spiral")
 R_MARS = 3396.19e3  # [m]
 _NOISE_HEADING = 0  # noise stream id
 
 
-HELD_N, HELD_TIME = TASK, TASK + 3  # state columns: held heading in N [m], its time [s]
+HELD_N, HELD_TIME, SEARCH_FROM = TASK, TASK + 3, TASK + 4  # state: held heading in N [m], its time [s], last heading time [s]
 HEADING_VALID = OUT_TASK  # output row: the camera measured the planet this step (1.0 / 0.0)
+POINTING_ERR_DEG = OUT_TASK + 1  # output row: angle between the camera axis and the TRUE planet direction [deg]
+SCAN_PHASE = OUT_TASK + 2  # output row: the spiral scan's phase tau / T in [0, 1) (0 while a heading is available)
 # constants: camera axis h_c in B (3), 180 deg eigen-axis (3), small angle [rad], search rate [rad/s] (3),
 # spin rate [rad/s], min unit mag, time out [s], [CB] (9), camera axis in C (3), cos(FOV / 2), heading noise [rad], obs index
 K_H_C, K_E_180, K_SMALL, K_SEARCH, K_SPIN, K_MIN_MAG, K_TIME_OUT = (CFG_TASK + k for k in (0, 3, 6, 7, 10, 11, 12))
 K_CB, K_AXIS_C, K_COS_HALF_FOV, K_NOISE, K_OBS_FLAG = (CFG_TASK + k for k in (13, 22, 25, 26, 27))
+# spiral scan: on (1/0), obs index of its phase or -1, then SpiralScan.constants(): speed, T, e_1 (3), b (3), the two tables
+K_SCAN, K_OBS_PHASE, K_SCAN_SPEED, K_SCAN_T, K_SCAN_E1, K_SCAN_B, K_SCAN_KAPPA = (CFG_TASK + k for k in (28, 29, 30, 31, 32, 35, 38))
+K_SCAN_DKAPPA = K_SCAN_KAPPA + TABLE_SIZE + 1
 
 
 @jit
@@ -88,6 +95,18 @@ def _guidance(x, y, n, cfg, key, step):
         h_B, available, held_N, held_time = _hold(h_B, available, BN, y[TIME, n], _get3(x, n, HELD_N), x[n, HELD_TIME], cfg[K_TIME_OUT])
         _set3(x, n, HELD_N, held_N)
         x[n, HELD_TIME] = held_time
+    search_rate, search_accel, phase = _const3(cfg, K_SEARCH), (0.0, 0.0, 0.0), 0.0
+    if cfg[K_SCAN] > 0.0:  # the spiral scan: the search's reference rate turns with the time since the last heading
+        if available:
+            x[n, SEARCH_FROM] = y[TIME, n]
+        tau = y[TIME, n] - x[n, SEARCH_FROM]
+        period = cfg[K_SCAN_T]
+        kappa = cfg[K_SCAN_KAPPA : K_SCAN_KAPPA + TABLE_SIZE + 1]
+        dkappa = cfg[K_SCAN_DKAPPA : K_SCAN_DKAPPA + TABLE_SIZE + 1]
+        search_rate, search_accel = _spiral_rate(
+            tau, cfg[K_SCAN_SPEED], period, _const3(cfg, K_SCAN_E1), _const3(cfg, K_SCAN_B), kappa, dkappa
+        )
+        phase = (tau % period) / period
     g = _opnav_error(
         h_B,
         _get3(x, n, OMEGA),
@@ -95,18 +114,28 @@ def _guidance(x, y, n, cfg, key, step):
         _const3(cfg, K_H_C),
         _const3(cfg, K_E_180),
         cfg[K_SMALL],
-        _const3(cfg, K_SEARCH),
+        search_rate,
         cfg[K_SPIN],
     )
+    if not available:
+        g = (g[0], g[1], g[2], search_accel)
     _set_guidance(y, n, g)
+    y[SCAN_PHASE, n] = phase
     y[REF_VALID, n] = 1.0 if available else 0.0
     y[HEADING_VALID, n] = 1.0 if in_view else 0.0
+    # the pointing error a control engineer judges: against the true planet direction, not the noisy measurement
+    h_c = _const3(cfg, K_H_C)
+    true_B = _matvec(BN, (-x[n, R], -x[n, R + 1], -x[n, R + 2]))
+    y[POINTING_ERR_DEG, n] = math.degrees(math.atan2(_norm(_cross(h_c, true_B)), _dot(h_c, true_B)))
 
 
 @jit
 def _finish_opnav(y, n, cfg, obs):
     _finish(y, n, cfg, obs)
     obs[n, int(cfg[K_OBS_FLAG])] = y[REF_VALID, n]
+    k = int(cfg[K_OBS_PHASE])
+    if k >= 0:
+        obs[n, k] = y[SCAN_PHASE, n]
 
 
 @jit
@@ -148,6 +177,7 @@ def _reset(mask, x, p, y, keys, steps, cfg, obs):
         if mask[n]:
             _reset_common(x, y, steps, n)
             x[n, HELD_TIME] = -math.inf
+            x[n, SEARCH_FROM] = 0.0
             _guidance(x, y, n, cfg, keys[n], 0)
             _finish_opnav(y, n, cfg, obs)
 
@@ -170,7 +200,14 @@ class OpNavPointCore(AttitudeCore):
         fov_deg: full cone angle of the camera field of view [deg]; ``None`` (default)
             measures the planet in every attitude, a value in (0, 360) leaves it
             unmeasured outside ``fov_deg / 2`` from the boresight (search mode).
-        search_rate_B: body-fixed search rate used while no heading is available [rad/s].
+        search_rate_B: body-fixed search rate used while no heading is available [rad/s]
+            (``search_pattern="body_fixed"``, the memo's); with the spiral, the direction of its sweep.
+        search_pattern: ``"body_fixed"`` (the memo's constant search rate) or ``"spiral"``
+            (``guidance.search_scan.SpiralScan``: a reference rate whose boresight path covers the
+            sphere, restarted whenever the heading is lost; its phase is then one more observation entry).
+        scan_speed: the spiral's boresight speed over the sky [rad/s], > 0.
+        scan_spacing_deg: the angle between the spiral's turns [deg], in (0, 180); ``None``: 0.8 of
+            ``fov_deg`` (32 deg without a field of view).
         opnav_axis_spin_rate: spin rate about the heading while one is available [rad/s].
         small_angle: collinearity angle of ``OpNavPoint`` [rad].
         time_out: how long the last heading is held in the inertial frame [s].
@@ -180,8 +217,8 @@ class OpNavPointCore(AttitudeCore):
 
     mu = MU_MARS
     extra_obs = 1
-    task_state_size = 4
-    task_output_size = 1
+    task_state_size = 5
+    task_output_size = 3
     kernels = (_step_serial, _step_parallel, _reset)
 
     def __init__(
@@ -193,6 +230,9 @@ class OpNavPointCore(AttitudeCore):
         heading_noise_deg: float = 0.01,
         fov_deg: float | None = None,
         search_rate_B: Any = (0.02, 0.0, 0.0),
+        search_pattern: str = "body_fixed",
+        scan_speed: float = 0.05,
+        scan_spacing_deg: float | None = None,
         opnav_axis_spin_rate: float = 0.0,
         small_angle: float = float(np.deg2rad(0.01)),
         time_out: float = 0.0,
@@ -220,9 +260,19 @@ class OpNavPointCore(AttitudeCore):
             if not 0.0 < fov < 360.0:
                 raise ValueError(f"fov_deg must be in (0, 360) degrees or None (always measured), got {fov_deg!r}.")
             self.half_fov = np.deg2rad(fov) / 2.0
+        if search_pattern not in SEARCH_PATTERNS:
+            raise ValueError(f"search_pattern must be one of {SEARCH_PATTERNS}, got {search_pattern!r}.")
+        self.search_pattern = search_pattern
+        self.scan: SpiralScan | None = None
+        if search_pattern == "spiral":
+            spacing = (0.8 * (fov_deg if fov_deg is not None else 40.0)) if scan_spacing_deg is None else scan_spacing_deg
+            self.scan = SpiralScan(self.nav.h_c_B, scan_speed, spacing, sweep_axis_B=self.nav.omega_RN_B)
+        self.extra_obs = 1 if self.scan is None else 2  # heading flag (and the scan phase)
         self.orbits = OrbitSampler(self.mu, R_MARS, altitude_range, max_eccentricity)
         super().__init__(num_envs, **kwargs)
         self._check_rate("search_rate_B", float(np.linalg.norm(self.nav.omega_RN_B)))
+        if self.scan is not None:
+            self._check_rate("the spiral scan's largest rate (scan_speed / sin(scan_spacing_deg / 2))", self.scan.max_rate)
         self._check_rate("opnav_axis_spin_rate", self.nav.opnav_axis_spin_rate)
 
     def _task_config(self) -> list[float]:
@@ -240,6 +290,9 @@ class OpNavPointCore(AttitudeCore):
             -1.0 if self.half_fov >= np.pi else float(np.cos(self.half_fov)),
             self.heading_noise,
             float(self.obs_scaling.size),
+            0.0 if self.scan is None else 1.0,
+            -1.0 if self.scan is None else float(self.obs_scaling.size + 1),
+            *(self.scan.constants() if self.scan is not None else [0.0, 1.0, *([0.0] * (6 + 2 * (TABLE_SIZE + 1)))]),
         ]
 
     @property
@@ -254,9 +307,15 @@ class OpNavPointCore(AttitudeCore):
         return h_C, in_view
 
     def info(self, index: int | None = None) -> dict[str, Any]:
-        """Core diagnostics plus ``heading_valid`` (the planet was measured this step)."""
+        """Core diagnostics plus ``heading_valid`` (the planet was measured this step) and ``pointing_error_deg``.
+
+        ``pointing_error_deg``: the angle between the camera axis and the true planet direction [deg].
+        ``attitude_error_deg`` is the guidance's error, from the noisy heading measurement; its floor at
+        rest is the noise itself (``~sqrt(2) heading_noise_deg``), which says nothing of the control.
+        """
         info = super().info(index)
         info["heading_valid"] = self.heading_valid if index is None else bool(self._y[HEADING_VALID, index] > 0.0)
+        info["pointing_error_deg"] = self._y[POINTING_ERR_DEG].copy() if index is None else float(self._y[POINTING_ERR_DEG, index])
         return info
 
     def _pointing(self, i: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

@@ -223,3 +223,55 @@ def test_pd_without_a_torque_limit_says_what_predict_and_action_need() -> None:
     with pytest.raises(ValueError, match=r"action\(\) needs max_torque"):
         pd.action(info["guidance"])
     np.testing.assert_array_equal(pd.torque(info["guidance"]), pd.unsaturated_torque(info["guidance"]))
+
+
+# ------------------------------------------------------------------ PD with the integral term
+def test_pid_predict_reads_the_env_error_integral() -> None:
+    """With Ki > 0, predict uses K * scale * (the observed integral) as Basilisk's int_sigma."""
+    env = gym.make(OPNAV, observe_error_integral=True, integral_gate_deg=180.0)
+    pid = MRPFeedback.from_env(env, Ki=0.05)
+    scale, index = env.unwrapped.core.integral_scale, env.unwrapped.core.obs_dim - 3
+    assert pid.integral_observation == (index, scale)
+    obs, info = env.reset(seed=3)
+    saw_integral = False
+    for _ in range(40):
+        action, _ = pid.predict(obs)
+        int_sigma = pid.K * scale * obs[index : index + 3].astype(np.float64)
+        saw_integral |= bool(np.abs(int_sigma).max() > 1e-6)
+        np.testing.assert_allclose(action, np.clip(pid.torque(info["guidance"], int_sigma) / env.unwrapped.max_torque, -1, 1), atol=2e-5)
+        obs, _, _, _, info = env.step(action)
+    assert saw_integral
+    env.close()
+
+
+def test_pid_needs_the_integral_in_the_observation_and_a_sane_gain() -> None:
+    env = gym.make(OPNAV)
+    with pytest.raises(ValueError, match="observe_error_integral=True"):
+        MRPFeedback.from_env(env, Ki=0.01)
+    with pytest.raises(ValueError, match="observe_error_integral=True"):
+        MRPFeedback.from_env(env).with_integral_gain(0.01)
+    for bad in (-0.1, float("nan"), "0.1", True):
+        with pytest.raises(ValueError, match="Ki must be a finite number >= 0"):
+            MRPFeedback(1.0, 1.0, np.eye(3), Ki=bad)
+    guid = env.unwrapped.core.info(0)["guidance"]
+    with pytest.raises(ValueError, match="pass int_sigma"):
+        MRPFeedback(1.0, 1.0, np.eye(3), Ki=0.1).torque(guid)
+    env.close()
+
+
+def test_integral_term_removes_the_opnav_lag_that_pd_leaves() -> None:
+    """The memo's zero reference rate makes PD lag the turning heading; mrpFeedback's Ki removes the lag.
+
+    Judged on the true pointing error (the camera's noise is not the controller's error).
+    """
+    kw = {"observe_error_integral": True}
+    env = gym.make(OPNAV, **kw)
+    pd = MRPFeedback.from_env(env)
+    pid = pd.with_integral_gain(0.01)
+    env.close()
+    seeds = range(500, 506)
+    _, m_pd = evaluate(pd, OPNAV, seeds, kw)
+    _, m_pid = evaluate(pid, OPNAV, seeds, kw)
+    assert np.all(m_pd["steady_state_rms_error_deg"] > 0.02), m_pd["steady_state_rms_error_deg"]
+    assert np.all(m_pid["steady_state_rms_error_deg"] < 0.3 * m_pd["steady_state_rms_error_deg"]), m_pid["steady_state_rms_error_deg"]
+    assert np.all(m_pid["success"] == 1.0)

@@ -120,14 +120,14 @@ def test_registered_ids():
     assert gym.spec(SPIN).max_episode_steps == 300
     assert gym.spec(POINT).max_episode_steps == 300
     assert gym.spec(SEARCH).max_episode_steps == 600
-    assert gym.spec(SEARCH).kwargs == {"fov_deg": 40.0}
+    assert gym.spec(SEARCH).kwargs == {"fov_deg": 40.0, "search_pattern": "spiral"}
     assert gym.make(SEARCH).unwrapped.core.half_fov == pytest.approx(np.deg2rad(20.0))
 
 
 @pytest.mark.parametrize(("env_id", "cls", "vec_cls", "obs_dim"), [
     (SPIN, OrbitAxisSpinEnv, OrbitAxisSpinVectorEnv, 18),
     (POINT, OpNavPointEnv, OpNavPointVectorEnv, 19),
-    (SEARCH, OpNavPointEnv, OpNavPointVectorEnv, 19),
+    (SEARCH, OpNavPointEnv, OpNavPointVectorEnv, 20),  # + the spiral scan's phase
 ])  # fmt: skip
 def test_spaces_and_classes(env_id, cls, vec_cls, obs_dim):
     env = gym.make(env_id)
@@ -430,7 +430,8 @@ def test_info_keys_units_and_reward(env_id, kwargs):
     np.testing.assert_array_equal(info["torque_B"], np.zeros(3))
     lo, hi = core.reward_range
     assert (lo, hi) == (-(core.attitude_weight + core.rate_weight + core.control_weight + 2.0 * core.action_rate_weight), 0.0)
-    assert obs.shape == (core.obs_scaling.size + (1 if env_id in OPNAV_IDS else 0) + (3 if kwargs.get("observe_action") else 0),)
+    task_entries = {SPIN: 0, POINT: 1, SEARCH: 2}[env_id]  # heading flag, and the spiral scan's phase
+    assert obs.shape == (core.obs_scaling.size + task_entries + (3 if kwargs.get("observe_action") else 0),)
     assert core.obs_dim == obs.shape[0]
     rng = np.random.default_rng(0)
     u_prev = np.zeros(3)
@@ -823,3 +824,32 @@ def test_huge_but_finite_camera_frame_and_axis_are_the_attitudes_they_mean(env_i
         assert np.all(np.isfinite(obs)) and np.isfinite(reward)
     shadow = gym.make(env_id, sigma_CB=(3.0, -2.0, 1.0)).unwrapped.core.nav.CB  # the shadow set of a large MRP: the same frame
     np.testing.assert_allclose(shadow, mrp_to_dcm(np.array([3.0, -2.0, 1.0])), atol=1e-15)
+
+
+# ------------------------------------------------------------------ true pointing error (opNav)
+@pytest.mark.parametrize("env_id", OPNAV_IDS)
+def test_pointing_error_is_the_true_camera_to_planet_angle(env_id: str) -> None:
+    """Without noise it equals the guidance's attitude error; with noise it is the error the noise hides."""
+    clean = gym.make(env_id, heading_noise_deg=0.0)
+    clean.reset(seed=11)
+    rng = np.random.default_rng(0)
+    for _ in range(60):
+        _, _, _, _, info = clean.step(rng.uniform(-1, 1, 3).astype(np.float32))
+        core = clean.unwrapped.core
+        h_B = mrp_to_dcm(core.sigma_BN[0]) @ -core.r_BN_N[0]
+        h_c = core.nav.h_c_B
+        expected = np.degrees(np.arccos(np.clip(h_B @ h_c / np.linalg.norm(h_B) / np.linalg.norm(h_c), -1, 1)))
+        assert 0.0 <= info["pointing_error_deg"] <= 180.0
+        np.testing.assert_allclose(info["pointing_error_deg"], expected, atol=1e-6)
+        if info["reference_valid"]:
+            np.testing.assert_allclose(info["pointing_error_deg"], info["attitude_error_deg"], atol=1e-9)
+    clean.close()
+    noisy = gym.make(env_id, heading_noise_deg=1.0, fov_deg=None)
+    noisy.reset(seed=11)
+    diffs = [abs(i["pointing_error_deg"] - i["attitude_error_deg"]) for i in (noisy.step(np.zeros(3, np.float32))[4] for _ in range(20))]
+    assert max(diffs) > 0.05
+    noisy.close()
+    venv = gym.make_vec(env_id, num_envs=3, vectorization_mode="vector_entry_point")
+    _, vinfo = venv.reset(seed=[1, 2, 3])
+    assert vinfo["pointing_error_deg"].shape == (3,)
+    venv.close()

@@ -140,3 +140,20 @@ def test_training_wrapper_needs_a_reset() -> None:
     with pytest.raises(RuntimeError, match="reset"):
         wrapped.step_async(np.zeros((2, 3)))
     wrapped.close()
+
+
+def test_the_integral_gain_makes_the_base_law_a_pid_on_the_env_integral() -> None:
+    env = gym.make(OPNAV, observe_error_integral=True)
+    pd = MRPFeedback.from_env(env)
+    cfg = ResidualConfig(integral_gain=0.02)
+    base = cfg.base_law(pd)
+    assert base.Ki == 0.02 and ResidualConfig().base_law(pd) is pd
+    obs, _ = env.reset(seed=0)
+    for _ in range(30):  # with a zero residual the composed action is the PID's, in closed loop
+        action = residual_action(obs, np.zeros(3), base, cfg)[0]
+        np.testing.assert_array_equal(action, base.predict(obs)[0])
+        obs, *_ = env.step(action)
+    assert ResidualPolicy(pd, ConstantPolicy(np.zeros(3)), cfg).base.Ki == 0.02
+    with pytest.raises(ValueError, match="integral_gain must be a finite number >= 0"):
+        ResidualConfig(integral_gain=-1.0)
+    env.close()

@@ -427,3 +427,15 @@ def test_a_killed_run_leaves_a_loadable_checkpoint(tmp_path: Path) -> None:
     assert [(s["start_steps"], s["end_steps"]) for s in segments] == [(0, ckpt[1]), (ckpt[1], total)]
     assert "killed" in segments[0]["status"] and segments[0]["wall_time_s"] is None
     assert f"steps 0 -> {ckpt[1]} (wall time unknown)" in (run_dir / "report.md").read_text()
+
+
+def test_an_integral_residual_turns_on_the_error_integral_and_refuses_it_off(tmp_path: Path) -> None:
+    opnav = "AttitudeGym/OpNavPoint-v0"
+    with pytest.raises(SystemExit, match=r"integral_gain 0.01 > 0, which needs observe_error_integral=True"):
+        train.main([*TINY, "--env", opnav, "--env-kwargs", "observe_error_integral:False", "-f", str(tmp_path)])
+    assert not (tmp_path / "ppo").exists()
+    assert train.main([*TINY, "--env", opnav, "-f", str(tmp_path)]) == 0
+    (run,) = (tmp_path / "ppo").iterdir()
+    cfg = yaml.safe_load((run / "config.yml").read_text())
+    assert cfg["env_kwargs"] == {"observe_error_integral": True} and cfg["residual"]["integral_gain"] == 0.01
+    assert json.loads((run / "metrics.json").read_text())["agent"]["summary"]["return"]["n"] == 2
