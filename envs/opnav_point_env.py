@@ -269,13 +269,17 @@ class OpNavPointCore(AttitudeCore):
         self.scan: SpiralScan | None = None
         if search_pattern == "spiral":
             spacing = (0.8 * (fov_deg if fov_deg is not None else 40.0)) if scan_spacing_deg is None else scan_spacing_deg
-            self.scan = SpiralScan(self.nav.h_c_B, scan_speed, spacing, sweep_axis_B=self.nav.omega_RN_B)
+            try:
+                self.scan = SpiralScan(self.nav.h_c_B, scan_speed, spacing, sweep_axis_B=self.nav.omega_RN_B)
+            except ValueError as exc:  # SpiralScan names its own arguments (speed, spacing_deg)
+                raise ValueError(f"scan_speed, scan_spacing_deg (0.8 fov_deg by default): {exc}") from None
         self.extra_obs = 1 if self.scan is None else 2  # heading flag (and the scan phase)
         self.orbits = OrbitSampler(self.mu, R_MARS, altitude_range, max_eccentricity)
         super().__init__(num_envs, **kwargs)
         self._check_rate("search_rate_B", float(np.linalg.norm(self.nav.omega_RN_B)))
         if self.scan is not None:
-            self._check_rate("the spiral scan's largest rate (scan_speed / sin(scan_spacing_deg / 2))", self.scan.max_rate)
+            name = "the spiral scan's largest rate (scan_speed / sin(scan_spacing_deg / 2), spacing 0.8 fov_deg by default)"
+            self._check_rate(name, self.scan.max_rate)
         self._check_rate("opnav_axis_spin_rate", self.nav.opnav_axis_spin_rate)
 
     def _task_config(self) -> list[float]:

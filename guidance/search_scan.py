@@ -50,6 +50,8 @@ __all__ = ["TABLE_SIZE", "SpiralScan"]
 
 
 TABLE_SIZE = 512  # intervals of the tabulated curvature
+#: The finest turn spacing [deg]: 1800 turns, still 100 of _spiral_tables' samples per turn (finer ones divide by zero).
+MIN_SPACING_DEG = 0.1
 
 
 @jit
@@ -96,7 +98,7 @@ class SpiralScan:
     Args:
         boresight_B: the camera boresight ``b`` in body components (normalised here).
         speed: the boresight's speed over the sky ``v`` [rad/s], > 0.
-        spacing_deg: the angle ``s`` between successive turns [deg], in (0, 180).
+        spacing_deg: the angle ``s`` between successive turns [deg], in [0.1, 180).
         sweep_axis_B: a body direction; ``e_1`` is its part normal to ``b`` (normalised). ``None``,
             or a direction along ``b``: the body axis least aligned with ``b``, made normal to it.
     """
@@ -108,8 +110,8 @@ class SpiralScan:
         self.b = b / np.linalg.norm(b)
         self.speed = as_positive_scalar(speed, "scan speed")
         spacing = as_positive_scalar(spacing_deg, "scan spacing_deg")
-        if spacing >= 180.0:
-            raise ValueError(f"scan spacing_deg must be in (0, 180) degrees, got {spacing_deg!r}.")
+        if not MIN_SPACING_DEG <= spacing < 180.0:
+            raise ValueError(f"scan spacing_deg must be in [{MIN_SPACING_DEG:g}, 180) degrees, got {spacing_deg!r}.")
         self.spacing = math.radians(spacing)
         e = np.zeros(3) if sweep_axis_B is None else as_vector3(sweep_axis_B, "sweep_axis_B", batch=False)
         norm = float(np.linalg.norm(e))

@@ -308,6 +308,8 @@ def test_saturated_tumble_fuzz_over_extreme_inertia_and_torque(env_id, inertia, 
         "gravity_gradient": gravity_gradient,
         "max_initial_rate": LIMITS["commanded_rate_dt"] / dt,
     }
+    if env_id == SEARCH:  # the spiral's default speed (0.05 rad/s) scaled to the step, inside the commanded rates
+        kwargs["scan_speed"] = 0.05 * min(1.0, 0.1 / dt)
     n = 6
     vec = _make_vec(env_id, n, max_episode_steps=15, **kwargs)
     core = vec.unwrapped.core
@@ -443,6 +445,9 @@ _TASK_KWARGS = {
         "fov_deg": st.one_of(st.none(), st.floats(0.0, 370.0)),
         "search_rate_B": _vec3(3.0),
         "opnav_axis_spin_rate": st.floats(-3.0, 3.0),
+        "search_pattern": st.sampled_from(["body_fixed", "spiral", "spiral", "raster"]),
+        "scan_speed": _log_uniform(1e-4, 10.0),
+        "scan_spacing_deg": st.one_of(st.none(), st.floats(0.0, 200.0)),
         "small_angle": st.floats(0.0, 4.0),
         "time_out": st.floats(0.0, 1e4),
         **_ORBIT_KWARGS,

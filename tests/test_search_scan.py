@@ -73,7 +73,8 @@ def test_coverage_time_and_rates_follow_the_formulas() -> None:
     ("kwargs", "match"),
     [
         ({"speed": 0.0}, "scan speed"),
-        ({"spacing_deg": 180.0}, r"spacing_deg must be in \(0, 180\)"),
+        ({"spacing_deg": 180.0}, r"spacing_deg must be in \[0.1, 180\)"),
+        ({"spacing_deg": 1e-150}, r"spacing_deg must be in \[0.1, 180\)"),  # divided by zero (found by the reliability fuzz)
         ({"spacing_deg": float("nan")}, "spacing_deg"),
         ({"boresight_B": (0, 0, 0)}, "non-zero"),
     ],
