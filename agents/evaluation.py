@@ -4,7 +4,11 @@ A policy is any object with SB3's ``predict(observation, state=None,
 episode_start=None, deterministic=True) -> (actions, state)`` that accepts a batch
 of observations. :func:`rollout` runs one full episode per seed at once on the
 native vector env (sub-env i reset with ``seeds[i]``, exactly like a single env
-reset with that seed) and records the per-step diagnostics; :func:`episode_metrics`
+reset with that seed) and records the per-step diagnostics. It threads the policy's
+state through the calls as SB3's ``evaluate_policy`` does: the state a call returns goes
+into the next call, with ``episode_start`` True on each env's first step (so a controller
+with memory, such as ``agents.MRPSteering``'s rate-error integral or sb3-contrib's
+``RecurrentPPO``, is scored like a stateless one); :func:`episode_metrics`
 reduces them to the metrics reported by ``train.py``:
 
 * ``return``: sum of rewards.
@@ -113,9 +117,11 @@ def rollout(
         obs, _ = env.reset(seed=list(seeds))
         max_torque = core.max_torque.copy()
         rec: dict[str, list[NDArray[np.float64]]] = {k: [] for k in ("time", "reward", "att", "rate", "torque")}
+        state, episode_start = None, np.ones(len(seeds), dtype=bool)
         for _ in range(steps):
-            action, _ = policy.predict(obs, deterministic=deterministic)
-            obs, reward, _, _, info = env.step(action)
+            action, state = policy.predict(obs, state=state, episode_start=episode_start, deterministic=deterministic)
+            obs, reward, terminated, truncated, info = env.step(action)
+            episode_start = np.logical_or(terminated, truncated)
             rec["time"].append(info["time"][0:1])
             rec["reward"].append(reward)
             rec["att"].append(np.where(info["reference_valid"], info["attitude_error_deg"], 180.0))

@@ -70,6 +70,27 @@ def test_pd_predict_is_batched() -> None:
     venv.close()
 
 
+def test_rollout_threads_the_policy_state_and_episode_starts_like_sb3() -> None:
+    """A policy with memory gets back the state it returned, and episode_start True on the first step only."""
+    env = gym.make(ORBIT)
+    pd = MRPFeedback.from_env(env)
+    env.close()
+    calls: list[tuple[object, np.ndarray]] = []
+
+    class Counting:
+        def predict(self, obs, state=None, episode_start=None, deterministic=True):
+            calls.append((None if state is None else state.copy(), np.array(episode_start, dtype=bool)))
+            steps = np.zeros(len(obs), dtype=int) if state is None else state
+            return pd.predict(obs)[0], np.where(episode_start, 1, steps + 1)
+
+    ro = evaluate(Counting(), ORBIT, [3, 4, 5])[0]
+    assert len(calls) == ro.reward.shape[0] == 300
+    assert calls[0][0] is None and calls[0][1].tolist() == [True, True, True]
+    for k, (state, start) in enumerate(calls[1:], start=1):
+        assert start.tolist() == [False, False, False]
+        np.testing.assert_array_equal(state, k)
+
+
 # ----------------------------------------------------------------------- hyperparameters
 def test_load_hyperparams_defaults() -> None:
     for algo in ALGOS:
