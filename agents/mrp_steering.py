@@ -108,6 +108,12 @@ def steering_gains_from_settling_time(inertia: ArrayLike, settling_time: float, 
     return K / P, P
 
 
+def _cross(a: Array, b: Array) -> Array:
+    """``a x b`` along the last axis (``np.cross`` costs twice as much on small batches)."""
+    a0, a1, a2, b0, b1, b2 = a[..., 0], a[..., 1], a[..., 2], b[..., 0], b[..., 1], b[..., 2]
+    return np.stack((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0), axis=-1)
+
+
 def _torque_limit(max_torque: float | ArrayLike | None) -> Array | None:
     if max_torque is None:
         return None
@@ -228,8 +234,8 @@ class MRPSteering:
         L_r = (
             self.P * delta_omega
             + self.Ki * z_new
-            - np.cross(omega_BastN_B, omega_BN_B @ I.T)
-            - (omegap_BastR_B + guid.domega_RN_B - np.cross(omega_BN_B, guid.omega_RN_B)) @ I.T
+            - _cross(omega_BastN_B, omega_BN_B @ I.T)
+            - (omegap_BastR_B + guid.domega_RN_B - _cross(omega_BN_B, guid.omega_RN_B)) @ I.T
             + self.known_torque_B
         )
         return -L_r, z_new

@@ -1,14 +1,21 @@
-"""Agent-versus-PD comparison on held-out seeds: the PD baseline, ``metrics.json``, ``report.md`` and plots.
+"""Agent against the classical baselines on held-out seeds: the baselines, ``metrics.json``, ``report.md`` and plots.
 
-Both controllers run from the same initial conditions (one episode per held-out seed,
+Two classical baselines, each tuned by the same grid protocol on the training-side seeds
+(:mod:`agents.tuning`): the MRP PD law (``"pd"``, Basilisk mrpFeedback) and MRP steering on a
+rate servo (``"steering"``, Basilisk mrpSteering + rateServoFullNonlinear). Every controller
+runs from the same initial conditions (one episode per held-out seed,
 :func:`agents.evaluation.evaluate`). The verdict of each metric compares the means
 with the paired per-seed differences: a difference within two standard errors of
 the mean paired difference is reported as a tie, never as a win.
 
+A run folder keeps each baseline's tuning (``pd_tuning.json``, ``steering_tuning.json``) and
+reuses it on ``--eval-only`` and ``--resume``; a folder from before the steering baseline has
+no ``steering_tuning.json``, and its steering baseline is tuned then (and said so).
+
 Plots are PNG files drawn with matplotlib's Agg backend: the attitude error against
-time (log scale) for a few seeds, the torque histories of one seed, and the
-learning curve (``EvalCallback`` mean return against env steps) with the PD
-baseline's mean return on the same episodes as a horizontal line.
+time (log scale) for a few seeds, the torque histories of one seed, the torque changes, and
+the learning curve (``EvalCallback`` mean return against env steps) with the baselines'
+mean returns on the same episodes as horizontal lines.
 """
 
 from __future__ import annotations
@@ -30,7 +37,7 @@ from agents.evaluation import METRICS, Rollout, chatter_per_axis, evaluate, roll
 from agents.mrp_feedback import MRPFeedback
 from agents.residual import ResidualConfig, ResidualPolicy
 from agents.run_folder import RunSeeds, atomic_save, atomic_write_text, load_policy, training_segments
-from agents.tuning import tune_pd_gains
+from agents.tuning import PD, STEERING, ControllerFamily, grid_search
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
@@ -39,9 +46,11 @@ __all__ = [
     "METRIC_LABELS",
     "Comparison",
     "agent_policy",
+    "classical_baseline",
     "compare",
     "comparison_table",
     "evaluate_run",
+    "load_or_tune",
     "load_or_tune_pd",
     "metrics_document",
     "pd_baseline",
@@ -67,7 +76,7 @@ METRIC_LABELS: dict[str, tuple[str, bool]] = {
 }
 PERCENT_METRICS = ("success", "chatter")
 #: settling time [s] of the ``--pd-tuning rule`` gains (``agents.mrp_feedback.gains_from_settling_time``, damping 0.9)
-RULE_SETTLING_TIME = 20.0
+RULE_SETTLING_TIME = PD.rule["settling_time"]
 #: relative difference of two means below which they count as equal: too small to matter, not a win
 EQUIVALENCE = 1e-3
 
@@ -77,12 +86,16 @@ TARGETS = {
     "effort_ratio": 1.5,  # control effort / PD's, at most
     "chatter": 0.01,  # fraction of the torque limit per step, at most
 }
-NAMES = {"agent": "agent", "pd": "PD"}
+NAMES = {"agent": "agent", "pd": "PD", "steering": "steering"}
+#: the classical baselines every run is compared with, in report order
+BASELINES: tuple[ControllerFamily, ...] = (PD, STEERING)
+#: line styles of the controllers in the plots
+STYLES = {"agent": ("-", "C0", 2.5), "pd": ("--", "C1", 1.5), "steering": (":", "C2", 1.5)}
 
 
 @dataclass
 class Comparison:
-    """Rollouts and per-seed metrics of each controller (``"agent"``, ``"pd"``) on the same seeds."""
+    """Rollouts and per-seed metrics of each controller (``"agent"``, ``"pd"``, ``"steering"``) on the same seeds."""
 
     env_id: str
     env_kwargs: dict[str, Any]
@@ -102,32 +115,45 @@ def compare(
     return cmp
 
 
-def pd_baseline(
-    env_id: str, env_kwargs: dict[str, Any], mode: str, tuning_seeds: Sequence[int], record: dict[str, Any] | None = None
-) -> tuple[MRPFeedback, dict[str, Any]]:
-    """The PD baseline and its ``pd_tuning.json`` record.
+def classical_baseline(
+    family: ControllerFamily,
+    env_id: str,
+    env_kwargs: dict[str, Any],
+    mode: str,
+    tuning_seeds: Sequence[int],
+    record: dict[str, Any] | None = None,
+) -> tuple[Any, dict[str, Any]]:
+    """A classical baseline and its ``{family}_tuning.json`` record.
 
     Args:
+        family: the controller family (``agents.tuning.PD`` or ``agents.tuning.STEERING``).
         env_id: registered env id.
         env_kwargs: env arguments.
-        mode: ``"grid"`` (:func:`agents.tuning.tune_pd_gains` on ``tuning_seeds``, training
-            seeds only) or ``"rule"`` (``MRPFeedback.from_env`` default gains).
+        mode: ``"grid"`` (:func:`agents.tuning.grid_search` on ``tuning_seeds``, training
+            seeds only) or ``"rule"`` (the family's rule design point, no search).
         tuning_seeds: training-side seeds for the grid search.
-        record: a previous record (``K``, ``P``); its gains are reused without searching.
+        record: a previous record (its gains); reused without searching.
     """
     env = gym.make(env_id, **env_kwargs)
     try:
         if record is not None:
-            return MRPFeedback.from_env(env, K=float(record["K"]), P=float(record["P"])), dict(record)
+            return family.build(env, record), dict(record)
         if mode == "grid":
-            tuning = tune_pd_gains(env_id, list(tuning_seeds), env_kwargs)
+            tuning = grid_search(family, env_id, list(tuning_seeds), env_kwargs)
             return tuning.controller(env), {"mode": "grid", "seeds": list(tuning_seeds), **tuning.as_dict()}
         if mode == "rule":
-            pd = MRPFeedback.from_env(env, settling_time=RULE_SETTLING_TIME)
-            return pd, {"mode": "rule", "K": pd.K, "P": pd.P, "settling_time": RULE_SETTLING_TIME, "damping_ratio": 0.9}
-        raise ValueError(f"pd tuning mode must be 'grid' or 'rule', got {mode!r}.")
+            gains = family.gains(env.unwrapped.core, dict(family.rule))
+            return family.build(env, gains), {"mode": "rule", **gains, **family.rule}
+        raise ValueError(f"{family.name} tuning mode must be 'grid' or 'rule', got {mode!r}.")
     finally:
         env.close()
+
+
+def pd_baseline(
+    env_id: str, env_kwargs: dict[str, Any], mode: str, tuning_seeds: Sequence[int], record: dict[str, Any] | None = None
+) -> tuple[MRPFeedback, dict[str, Any]]:
+    """The PD baseline and its ``pd_tuning.json`` record: :func:`classical_baseline` of ``agents.tuning.PD``."""
+    return classical_baseline(PD, env_id, env_kwargs, mode, tuning_seeds, record)
 
 
 def metrics_document(cmp: Comparison, extra: dict[str, Any] | None = None) -> dict[str, Any]:
@@ -136,20 +162,35 @@ def metrics_document(cmp: Comparison, extra: dict[str, Any] | None = None) -> di
     for name, m in cmp.metrics.items():
         doc[name] = {"per_seed": {k: [float(x) for x in v] for k, v in m.items()}, "summary": summarize(m)}
         doc[name]["chatter_per_axis"] = chatter_per_axis(cmp.rollouts[name]).tolist() if name in cmp.rollouts else None
-    doc["verdict"] = verdict(cmp)
-    if {"agent", "pd"} <= set(cmp.metrics):
-        doc["targets"] = targets(cmp)
+    doc["verdict"] = verdict(cmp)  # agent vs PD (the first pair), as before the steering baseline
+    names = list(cmp.metrics)
+    for i, a in enumerate(names):  # every other pair: agent vs steering, PD vs steering
+        for b in names[i + 1 :]:
+            if (a, b) != tuple(names[:2]):
+                doc[f"verdict_{a}_vs_{b}"] = verdict(cmp, a, b)
+    if "agent" in cmp.metrics:
+        for b in (n for n in cmp.metrics if n != "agent"):
+            doc["targets" if b == "pd" else f"targets_vs_{b}"] = targets(cmp, "agent", b)
     return {**doc, **(extra or {})}
 
 
-def verdict(cmp: Comparison, a: str = "agent", b: str = "pd") -> dict[str, dict[str, Any]]:
+def comparison_pairs(cmp: Comparison) -> list[tuple[str, str]]:
+    """The pairs a report compares: the first controller (the agent) against each of the others."""
+    names = list(cmp.metrics)
+    return [(names[0], b) for b in names[1:]]
+
+
+def verdict(cmp: Comparison, a: str | None = None, b: str | None = None) -> dict[str, dict[str, Any]]:
     """Which controller is better on each metric, from the paired per-seed differences ``a - b``.
 
     ``better`` is ``a``, ``b`` or ``"tie"`` (equal means, a mean difference within two
     standard errors of the paired differences, or one below ``EQUIVALENCE`` (0.1 %) of the
     metric's magnitude: a residual agent that acts as PD near the reference differs from it
     there by a few parts in 1e5, which is no win; one seed gives no error estimate).
+    Default pair: the first two controllers of ``cmp`` (agent and PD).
     """
+    names = list(cmp.metrics)
+    a, b = a or names[0], b or names[1]
     out = {}
     for key in METRICS:
         d = np.asarray(cmp.metrics[a][key]) - np.asarray(cmp.metrics[b][key])
@@ -169,11 +210,13 @@ def _fmt(x: float) -> str:
 
 
 def comparison_table(cmp: Comparison) -> str:
-    """Markdown table: metric, mean ± std of each controller over the seeds, and the better one."""
+    """Markdown table: metric, mean ± std of each controller over the seeds, and the better one of each compared pair."""
     names = list(cmp.metrics)
-    head = "| metric | " + " | ".join(f"{NAMES.get(n, n)} (mean ± std)" for n in names) + " | better |"
-    rows = [head, "|" + "---|" * (len(names) + 2)]
-    v = verdict(cmp) if {"agent", "pd"} <= set(names) else {}
+    pairs = comparison_pairs(cmp)
+    verdicts = {pair: verdict(cmp, *pair) for pair in pairs}
+    head = "| metric | " + " | ".join(f"{NAMES.get(n, n)} (mean ± std)" for n in names)
+    head += "".join(f" | better: {NAMES.get(a, a)} or {NAMES.get(b, b)}" for a, b in pairs) + " |"
+    rows = [head, "|" + "---|" * (len(names) + len(pairs) + 1)]
     for key in METRICS:
         cells = []
         for n in names:
@@ -184,8 +227,8 @@ def comparison_table(cmp: Comparison) -> str:
                 cells.append(f"{_fmt(100 * s['mean'])} ± {_fmt(100 * s['std'])}")
             else:
                 cells.append(f"{_fmt(s['mean'])} ± {_fmt(s['std'])}")
-        better = NAMES.get(v[key]["better"], v[key]["better"]) if v else ""
-        rows.append(f"| {METRIC_LABELS[key][0]} | " + " | ".join(cells) + f" | {better} |")
+        cells += [NAMES.get(v[key]["better"], v[key]["better"]) for v in verdicts.values()]
+        rows.append(f"| {METRIC_LABELS[key][0]} | " + " | ".join(cells) + " |")
     return "\n".join(rows)
 
 
@@ -214,33 +257,50 @@ def targets(cmp: Comparison, a: str = "agent", b: str = "pd") -> dict[str, dict[
 
 
 def target_lines(cmp: Comparison) -> list[str]:
-    """One line per quality target: the measured value, the threshold, met or missed."""
-    t = targets(cmp)
+    """One line per quality target: the measured value, the threshold, met or missed; the relative ones per baseline."""
     mark = {True: "met", False: "**missed**"}
-    r = t["return"]
-    return [
-        f"- return better than PD's: paired difference {_fmt(r['value'])} (standard error {_fmt(r['standard_error'])}): {mark[r['met']]}",
-        f"- steady-state RMS attitude error {_fmt(t['steady_state_rms_error_deg']['value'])} deg "
-        f"<= {_fmt(TARGETS['steady_state_rms_error_deg'])} deg: {mark[t['steady_state_rms_error_deg']['met']]}",
-        f"- control effort {_fmt(t['effort_ratio']['value'])}x PD's <= {_fmt(TARGETS['effort_ratio'])}x: {mark[t['effort_ratio']['met']]}",
-        f"- chatter {_fmt(100 * t['chatter']['value'])} % of the torque limit per step <= {_fmt(100 * TARGETS['chatter'])} %: "
-        f"{mark[t['chatter']['met']]}",
+    baselines = [b for b in cmp.metrics if b != "agent"]
+    per = {b: targets(cmp, "agent", b) for b in baselines}
+    t = per[baselines[0]]
+    lines = [
+        f"- return better than {NAMES.get(b, b)}'s: paired difference {_fmt(per[b]['return']['value'])} "
+        f"(standard error {_fmt(per[b]['return']['standard_error'])}): {mark[per[b]['return']['met']]}"
+        for b in baselines
     ]
+    lines.append(
+        f"- steady-state RMS attitude error {_fmt(t['steady_state_rms_error_deg']['value'])} deg "
+        f"<= {_fmt(TARGETS['steady_state_rms_error_deg'])} deg: {mark[t['steady_state_rms_error_deg']['met']]}"
+    )
+    lines += [
+        f"- control effort {_fmt(per[b]['effort_ratio']['value'])}x {NAMES.get(b, b)}'s <= {_fmt(TARGETS['effort_ratio'])}x: "
+        f"{mark[per[b]['effort_ratio']['met']]}"
+        for b in baselines
+    ]
+    lines.append(
+        f"- chatter {_fmt(100 * t['chatter']['value'])} % of the torque limit per step <= {_fmt(100 * TARGETS['chatter'])} %: "
+        f"{mark[t['chatter']['met']]}"
+    )
+    return lines
 
 
 def verdict_lines(cmp: Comparison) -> list[str]:
-    """One honest sentence per metric, and an overall count."""
-    v = verdict(cmp)
-    lines, wins = [], {"agent": 0, "pd": 0, "tie": 0}
-    for key, r in v.items():
-        wins[r["better"]] += 1
-        what = "tie (within two standard errors, or below 0.1 % of the values)" if r["better"] == "tie" else f"{NAMES[r['better']]} better"
-        lines.append(
-            f"- {METRIC_LABELS[key][0]}: {what}; mean paired difference agent - PD = {_fmt(r['mean_difference'])}"
-            f" (standard error {_fmt(r['standard_error'])}, {'higher' if r['higher_is_better'] else 'lower'} is better)."
-        )
-    lines.append(f"- Overall: agent better on {wins['agent']}, PD better on {wins['pd']}, tie on {wins['tie']} of {len(v)} metrics.")
-    return lines
+    """One honest sentence per metric and compared pair, and an overall count per pair."""
+    lines = []
+    for a, b in comparison_pairs(cmp):
+        v = verdict(cmp, a, b)
+        na, nb = NAMES.get(a, a), NAMES.get(b, b)
+        wins = {a: 0, b: 0, "tie": 0}
+        for key, r in v.items():
+            wins[r["better"]] += 1
+            tie = "tie (within two standard errors, or below 0.1 % of the values)"
+            what = tie if r["better"] == "tie" else f"{NAMES.get(r['better'], r['better'])} better"
+            lines.append(
+                f"- {METRIC_LABELS[key][0]}: {what}; mean paired difference {na} - {nb} = {_fmt(r['mean_difference'])}"
+                f" (standard error {_fmt(r['standard_error'])}, {'higher' if r['higher_is_better'] else 'lower'} is better)."
+            )
+        lines.append(f"- Overall: {na} better on {wins[a]}, {nb} better on {wins[b]}, tie on {wins['tie']} of {len(v)} metrics.")
+        lines.append("")
+    return lines[:-1]
 
 
 def write_report(path: str | Path, cmp: Comparison, title: str, sections: dict[str, list[str]], plots: Sequence[str] = ()) -> str:
@@ -248,7 +308,7 @@ def write_report(path: str | Path, cmp: Comparison, title: str, sections: dict[s
     n = len(cmp.seeds)
     intro = (
         f"Held-out comparison on {cmp.env_id} with env kwargs {cmp.env_kwargs or '{}'}: one deterministic episode per seed, "
-        f"{n} seeds ({cmp.seeds[0]} .. {cmp.seeds[-1]}), the same initial conditions for both controllers. "
+        f"{n} seeds ({cmp.seeds[0]} .. {cmp.seeds[-1]}), the same initial conditions for every controller. "
         f"Success: final attitude error < {cmp.tolerance_deg:g} deg. Chatter: the mean per-step torque change over the "
         "second half of the episode as a fraction of the torque limit, on the worst axis (`chatter.png` shows them all)."
     )
@@ -276,14 +336,14 @@ def _save_figure(fig: Any, path: str | Path) -> None:
 
 
 def plot_attitude_error(path: str | Path, cmp: Comparison, n_seeds: int = 3) -> None:
-    """Attitude error [deg] against time, agent (solid) and PD (dashed) from the same initial conditions, log scale."""
+    """Attitude error [deg] against time, agent (solid), PD (dashed), steering (dotted) from the same initial conditions, log scale."""
     fig, ax = plt.subplots(figsize=(8, 4.5))
     for i in range(min(n_seeds, len(cmp.seeds))):
         color = f"C{i}"
-        for name, style in (("agent", "-"), ("pd", "--")):
-            ro = cmp.rollouts[name]
+        for name in cmp.rollouts:
+            style, ro = STYLES[name][0], cmp.rollouts[name]
             ax.plot(ro.time, np.maximum(ro.attitude_error_deg[:, i], 1e-6), style, color=color, label=f"{NAMES[name]}, seed {cmp.seeds[i]}")
-    ax.axhline(cmp.tolerance_deg, color="grey", lw=0.8, ls=":", label=f"tolerance {cmp.tolerance_deg:g} deg")
+    ax.axhline(cmp.tolerance_deg, color="grey", lw=0.8, ls="-.", label=f"tolerance {cmp.tolerance_deg:g} deg")
     ax.set(yscale="log", xlabel="time [s]", ylabel="attitude error [deg]", title=f"Attitude error, {cmp.env_id}")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7, ncol=2)
@@ -292,11 +352,11 @@ def plot_attitude_error(path: str | Path, cmp: Comparison, n_seeds: int = 3) -> 
 
 
 def plot_torques(path: str | Path, cmp: Comparison, index: int = 0) -> None:
-    """Commanded body torque [N m] per axis of agent and PD for seed ``cmp.seeds[index]``."""
+    """Commanded body torque [N m] per axis of every controller for seed ``cmp.seeds[index]``."""
     fig, axes = plt.subplots(3, 1, figsize=(8, 6), sharex=True)
     for axis, ax in enumerate(axes):
-        for name, style in (("agent", "-"), ("pd", "--")):
-            ro = cmp.rollouts[name]
+        for name in cmp.rollouts:
+            style, ro = STYLES[name][0], cmp.rollouts[name]
             ax.step(ro.time, ro.torque_B[:, index, axis], style, where="post", label=NAMES[name], lw=1.0)
         ax.set_ylabel(f"torque {'xyz'[axis]} [N m]")
         ax.grid(True, alpha=0.3)
@@ -312,7 +372,8 @@ def plot_chatter(path: str | Path, cmp: Comparison) -> None:
     fig, ax = plt.subplots(figsize=(8, 4.5))
     floor = 1e-7
     bins = np.logspace(np.log10(floor), np.log10(2.0), 61)
-    for name, color, style, width in (("agent", "C0", "-", 2.5), ("pd", "C1", "--", 1.5)):
+    for name in cmp.rollouts:
+        style, color, width = STYLES[name]
         du = cmp.rollouts[name].torque_changes
         du = du[du.shape[0] // 2 :].ravel()
         label = f"{NAMES[name]}: mean {100 * float(du.mean()):.3g} %"
@@ -330,8 +391,8 @@ def plot_chatter(path: str | Path, cmp: Comparison) -> None:
     _save_figure(fig, path)
 
 
-def plot_learning_curve(path: str | Path, evaluations: str | Path, pd_return: float | None, label: str = "PD baseline") -> bool:
-    """EvalCallback mean return (± std) against env steps, with the PD mean return as a line; False if no data."""
+def plot_learning_curve(path: str | Path, evaluations: str | Path, baselines: dict[str, float] | None = None) -> bool:
+    """EvalCallback mean return (± std) against env steps, each baseline's mean return (label -> return) as a line; False if no data."""
     if not Path(evaluations).is_file():
         return False
     with np.load(evaluations) as data:
@@ -342,8 +403,8 @@ def plot_learning_curve(path: str | Path, evaluations: str | Path, pd_return: fl
     fig, ax = plt.subplots(figsize=(8, 4.5))
     ax.plot(steps, mean, "o-", ms=3, label=f"agent, EvalCallback mean over {results.shape[1]} episodes")
     ax.fill_between(steps, mean - std, mean + std, alpha=0.2)
-    if pd_return is not None:
-        ax.axhline(pd_return, color="k", ls="--", label=f"{label}: {pd_return:.3g}")
+    for (label, ret), style in zip((baselines or {}).items(), ("--", ":", "-."), strict=False):
+        ax.axhline(ret, color="k", ls=style, label=f"{label}: {ret:.3g}")
     ax.set(xlabel="env steps", ylabel="episode return", title="Learning curve")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
@@ -357,23 +418,60 @@ def _span(seeds: Sequence[int]) -> str:
     return f"{s[0]} .. {s[-1]} ({len(s)} seeds)" if s else "none"
 
 
+def load_or_tune(
+    family: ControllerFamily, src: Path, out: Path | None, cfg: dict[str, Any], seeds: RunSeeds, mode: str | None = None
+) -> tuple[Any, dict[str, Any]]:
+    """A run's classical baseline: the gains in ``src/{family}_tuning.json`` if present (and ``mode`` is None), else tuned.
+
+    Tuning uses ``mode`` (default: the config's ``pd_tuning``, which the ``--pd-tuning`` flag sets for
+    every classical baseline) on the training-side seeds ``seeds.pd_tuning``; the record is
+    written to ``out/{family}_tuning.json`` unless ``out`` is None. A run folder made before a
+    baseline existed has no record of it: the baseline is tuned then, and the printout says so.
+    """
+    rec_file = src / f"{family.name}_tuning.json"
+    record = json.loads(rec_file.read_text()) if rec_file.is_file() and mode is None else None
+    mode = mode or cfg.get("pd_tuning", "grid")
+    how = f"gains from {rec_file}" if record else f"{mode} (search on training seeds {_span(seeds.pd_tuning)})" if mode == "grid" else mode
+    if record is None and not rec_file.is_file() and (src / "metrics.json").is_file():  # evaluated before, without it
+        how += f"; {src} has no {rec_file.name} (evaluated before this baseline existed), so it is tuned now"
+    print(f"{NAMES[family.name]} baseline: {how}")
+    controller, record = classical_baseline(family, cfg["env_id"], cfg["env_kwargs"] or {}, mode, seeds.pd_tuning, record)
+    if out is not None:
+        write_json(out / rec_file.name, record)
+    return controller, record
+
+
 def load_or_tune_pd(
     src: Path, out: Path | None, cfg: dict[str, Any], seeds: RunSeeds, pd_mode: str | None = None
 ) -> tuple[MRPFeedback, dict[str, Any]]:
-    """The run's PD baseline: the gains in ``src/pd_tuning.json`` if present (and ``pd_mode`` is None), else tuned.
+    """The run's PD baseline (``pd_tuning.json``): :func:`load_or_tune` of ``agents.tuning.PD``."""
+    return load_or_tune(PD, src, out, cfg, seeds, pd_mode)
 
-    Tuning uses ``pd_mode`` (default: the config's ``pd_tuning``) on the training-side seeds
-    ``seeds.pd_tuning``; the record is written to ``out/pd_tuning.json`` unless ``out`` is None.
-    """
-    rec_file = src / "pd_tuning.json"
-    record = json.loads(rec_file.read_text()) if rec_file.is_file() and pd_mode is None else None
-    mode = pd_mode or cfg.get("pd_tuning", "grid")
-    how = f"gains from {rec_file}" if record else f"{mode} (search on training seeds {_span(seeds.pd_tuning)})" if mode == "grid" else mode
-    print(f"PD baseline: {how}")
-    pd, record = pd_baseline(cfg["env_id"], cfg["env_kwargs"] or {}, mode, seeds.pd_tuning, record)
-    if out is not None:
-        write_json(out / "pd_tuning.json", record)
-    return pd, record
+
+def _gains_line(name: str, record: dict[str, Any]) -> str:
+    """How a baseline's gains came about, for the report."""
+    mode = record.get("mode", "given")
+    if name == "pd":
+        line = f"- PD, {mode} gains: K = {record['K']:.6g} N m, P = {record['P']:.6g} N m s"
+    else:
+        limit = record.get("integral_limit")
+        line = (
+            f"- steering, {mode} gains: K1 = {record['K1']:.6g} rad/s, K3 = {record.get('K3', 0.0):.6g} rad/s, "
+            f"omega_max = {math.degrees(record['omega_max']):.6g} deg/s, P = {record['P']:.6g} N m s, "
+            f"Ki = {record.get('Ki', 0.0):.6g} N m, integral limit {'none' if limit is None else f'{limit:.6g} rad'}"
+        )
+    point = [f"{_AXIS_LABELS[k][0]} {'none' if v is None else f'{v:g}{_AXIS_LABELS[k][1]}'}" for k, v in record.items() if k in _AXES[name]]
+    return line + (f" ({', '.join(point)})" if point else "")
+
+
+_AXES = {family.name: set(family.axes) for family in BASELINES}
+#: design parameter -> (label, unit) in the report
+_AXIS_LABELS = {
+    "settling_time": ("settling time", " s"),
+    "damping_ratio": ("damping ratio", ""),
+    "omega_max_deg": ("rate limit", " deg/s"),
+    "integral_time": ("integral time", " s"),
+}
 
 
 def agent_policy(
@@ -400,29 +498,35 @@ def evaluate_run(
     pd_mode: str | None = None,
     command: str | None = None,
 ) -> Comparison:
-    """Compare a saved model with PD on held-out seeds; write pd_tuning.json, metrics.json, plots and report.md.
+    """Compare a saved model with PD and steering on held-out seeds; write the tunings, metrics.json, plots and report.md.
 
     Args:
-        src: the run folder (``config.yml``, ``evaluations.npz``, ``pd_tuning.json``, ``training.json``).
+        src: the run folder (``config.yml``, ``evaluations.npz``, ``pd_tuning.json``, ``steering_tuning.json``, ``training.json``).
         out: where to write (``src`` itself after training; a new folder for ``--eval-only``).
         cfg: the run's config.
         model_path: the model ``.zip`` (its ``VecNormalize`` statistics are found beside it).
         n_held_out: number of held-out seeds ``10_000_000 + k``; default: the recorded set.
-        pd_mode: ``"grid"`` or ``"rule"``; default: reuse ``src/pd_tuning.json`` if present, else the config's mode.
+        pd_mode: ``"grid"`` or ``"rule"`` for both baselines; default: reuse ``src/{pd,steering}_tuning.json``
+            where present, else the config's mode.
         command: the evaluation command line, when it is not the training command.
     """
     env_id, kw = cfg["env_id"], cfg["env_kwargs"] or {}
     seeds = RunSeeds.from_config(cfg["seeds"], n_held_out)
-    pd, record = load_or_tune_pd(src, out, cfg, seeds, pd_mode)
-    model, agent = agent_policy(src, cfg, model_path, seeds, pd if pd_mode is None else None)
-    print(f"evaluating agent and PD on held-out seeds {_span(seeds.held_out)}")
-    cmp = compare({"agent": agent, "pd": pd}, env_id, seeds.held_out, kw)
-    pd_cb = float(rollout(pd, env_id, seeds.eval_callback, kw).reward.sum(axis=0).mean())
+    baselines, records = {}, {}
+    for family in BASELINES:
+        baselines[family.name], records[family.name] = load_or_tune(family, src, out, cfg, seeds, pd_mode)
+    model, agent = agent_policy(src, cfg, model_path, seeds, baselines["pd"] if pd_mode is None else None)
+    print(f"evaluating agent, PD and steering on held-out seeds {_span(seeds.held_out)}")
+    cmp = compare({"agent": agent, **baselines}, env_id, seeds.held_out, kw)
+    callback = {name: float(rollout(c, env_id, seeds.eval_callback, kw).reward.sum(axis=0).mean()) for name, c in baselines.items()}
+    pd = baselines["pd"]
     extra = {
         "model": str(model_path),
         "num_timesteps": int(model.num_timesteps),
         "pd_gains": {"K": pd.K, "P": pd.P},
-        "pd_eval_callback_return": pd_cb,
+        "pd_eval_callback_return": callback["pd"],
+        "steering_gains": {k: v for k, v in records["steering"].items() if k not in ("mode", "seeds", "table", "mean_return")},
+        "steering_eval_callback_return": callback["steering"],
         "run_seeds": seeds.as_dict(),
     }
     write_json(out / "metrics.json", metrics_document(cmp, extra))
@@ -430,14 +534,11 @@ def evaluate_run(
     plot_torques(out / "torques.png", cmp)
     plot_chatter(out / "chatter.png", cmp)
     plots = ["attitude_error.png", "torques.png", "chatter.png"]
-    if plot_learning_curve(
-        out / "learning_curve.png", src / "evaluations.npz", pd_cb, f"PD on the same {len(seeds.eval_callback)} episodes"
-    ):
+    n_cb = len(seeds.eval_callback)
+    lines = {f"{NAMES[name]} on the same {n_cb} episodes": ret for name, ret in callback.items()}
+    if plot_learning_curve(out / "learning_curve.png", src / "evaluations.npz", lines):
         plots.append("learning_curve.png")
     segments = training_segments(src)
-    gains = f"- {record.get('mode', 'given')} gains: K = {pd.K:.6g} N m, P = {pd.P:.6g} N m s"
-    if "settling_time" in record:
-        gains += f" (settling time {record['settling_time']:g} s, damping ratio {record['damping_ratio']:g})"
     sections = {
         "Run": [
             f"- training command: `{cfg.get('command', '?')}`",
@@ -453,13 +554,19 @@ def evaluate_run(
         "Seeds": [
             f"- training envs: {_span(seeds.train)}",
             f"- EvalCallback: {_span(seeds.eval_callback)}",
-            f"- PD gain search: {_span(seeds.pd_tuning)}",
+            f"- PD and steering gain search: {_span(seeds.pd_tuning)}",
             f"- held out (this comparison only): {_span(seeds.held_out)}; disjoint from all of the above (asserted).",
         ],
-        "PD baseline": [gains, f"- mean return on the EvalCallback episodes: {pd_cb:.4g} (the line in the learning curve)"],
+        "Classical baselines": [
+            *(_gains_line(name, records[name]) for name in baselines),
+            *(
+                f"- {NAMES[name]}: mean return on the EvalCallback episodes {ret:.4g} (a line in the learning curve)"
+                for name, ret in callback.items()
+            ),
+        ],
     }
     kind = cfg.get("kind", "pure")
-    title = f"{'residual ' if kind == 'residual' else ''}{cfg['algo'].upper()} vs MRP PD on {env_id}"
+    title = f"{'residual ' if kind == 'residual' else ''}{cfg['algo'].upper()} vs MRP PD and MRP steering on {env_id}"
     write_report(out / "report.md", cmp, title, sections, plots)
     print(f"\n{title} ({len(cmp.seeds)} held-out seeds)\n\n{comparison_table(cmp)}\n")
     print("\n".join(verdict_lines(cmp)))
