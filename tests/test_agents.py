@@ -244,3 +244,51 @@ def test_pd_without_a_torque_limit_says_what_predict_and_action_need() -> None:
     with pytest.raises(ValueError, match=r"action\(\) needs max_torque"):
         pd.action(info["guidance"])
     np.testing.assert_array_equal(pd.torque(info["guidance"]), pd.unsaturated_torque(info["guidance"]))
+
+
+# ------------------------------------------------------------------------- tuning
+def test_grid_search_scores_every_point_on_the_training_seeds_and_returns_the_best() -> None:
+    from dataclasses import replace
+
+    from agents.evaluation import rollout
+    from agents.mrp_steering import MRPSteering
+    from agents.tuning import PD, STEERING, grid_search, tune_pd_gains
+
+    small = replace(
+        STEERING, axes={"settling_time": (10.0, 60.0), "damping_ratio": (0.9,), "omega_max_deg": (1.0, 6.0), "integral_time": (None, 10.0)}
+    )
+    tuning = grid_search(small, ORBIT, [24, 25, 26])
+    assert len(tuning.table) == 8 and tuning.mean_return == max(row["mean_return"] for row in tuning.table)
+    env = gym.make(ORBIT)
+    ctrl = tuning.controller(env)
+    assert isinstance(ctrl, MRPSteering) and ctrl.omega_max == pytest.approx(np.radians(tuning.point["omega_max_deg"]))
+    # the recorded return is that of the rebuilt controller on the same seeds: the table is reproducible
+    assert rollout(ctrl, ORBIT, [24, 25, 26]).reward.sum(axis=0).mean() == tuning.mean_return
+    with_integral = next(row for row in tuning.table if row["integral_time"] == 10.0)
+    assert with_integral["Ki"] == pytest.approx(with_integral["P"] / 10.0)
+    assert with_integral["Ki"] * with_integral["integral_limit"] == pytest.approx(0.2 * 0.05)  # 20 % of the torque limit
+    env.close()
+    # the PD search is the same routine on the PD family, and keeps its record format
+    pd = tune_pd_gains(ORBIT, [24, 25], settling_times=(20.0, 30.0), damping_ratios=(0.9,))
+    assert pd.family.build is PD.build and len(pd.table) == 2
+    assert list(pd.as_dict()) == ["K", "P", "settling_time", "damping_ratio", "mean_return", "table"]
+    assert list(pd.as_dict()["table"][0]) == ["settling_time", "damping_ratio", "K", "P", "mean_return"]
+    assert len(STEERING.points()) == 144 and len(PD.points()) == 35
+    with pytest.raises(ValueError, match="at least one training seed"):
+        grid_search(PD, ORBIT, [])
+
+
+def test_three_controller_report_compares_the_agent_with_each_baseline() -> None:
+    from agents.reporting import comparison_table, metrics_document
+
+    rng = np.random.default_rng(1)
+    cmp = _comparison({"return": -17.0 + rng.normal(0, 0.1, 20)}, {"return": -18.0 + rng.normal(0, 0.1, 20)})
+    base = cmp.metrics["pd"]
+    cmp.metrics["steering"] = {**base, "return": -16.0 + rng.normal(0, 0.1, 20), "control_effort": np.full(20, 0.5)}
+    table = comparison_table(cmp).splitlines()
+    assert table[0].endswith("| steering (mean ± std) | better: agent or PD | better: agent or steering |")
+    assert table[2].startswith("| return |") and table[2].endswith("| agent | steering |")
+    doc = metrics_document(cmp)
+    assert doc["verdict"]["return"]["better"] == "agent" and doc["verdict_agent_vs_steering"]["return"]["better"] == "steering"
+    assert doc["verdict_pd_vs_steering"]["return"]["better"] == "steering"
+    assert doc["targets"]["effort_ratio"]["met"] and not doc["targets_vs_steering"]["effort_ratio"]["met"]  # 1 / 0.5 = 2x steering's

@@ -34,6 +34,7 @@ RUN_FILES = (
     "evaluations.npz",
     "best_model.zip",
     "pd_tuning.json",
+    "steering_tuning.json",
     "metrics.json",
     "report.md",
     "attitude_error.png",
@@ -240,7 +241,7 @@ def test_tiny_run_writes_the_whole_run_folder(tiny_run: Path) -> None:
     assert seeds.train == (0, 1) and seeds.held_out == (10_000_000, 10_000_001)
     assert set(json.loads((tiny_run / "versions.json").read_text())) >= {"python", "numpy", "gymnasium", "stable-baselines3", "torch"}
     metrics = json.loads((tiny_run / "metrics.json").read_text())
-    for who in ("agent", "pd"):
+    for who in ("agent", "pd", "steering"):
         assert set(metrics[who]["per_seed"]) == set(train.reporting.METRIC_LABELS)
         assert all(len(v) == 2 for v in metrics[who]["per_seed"].values())
     assert metrics["seeds"] == [10_000_000, 10_000_001]
@@ -248,8 +249,15 @@ def test_tiny_run_writes_the_whole_run_folder(tiny_run: Path) -> None:
     assert "| final attitude error [deg] |" in report and "## Verdict" in report and "10000000" in report
     # the default agent kind: a residual on the PD law, with the settings and the PD gains it was trained on recorded
     assert cfg["kind"] == "residual" and cfg["residual"] == {"scale": 1.0, "gate_angle_deg": 1.0, "gate_rate": 0.002, "gate_floor": 0.0}
-    assert report.startswith("# residual PPO vs MRP PD") and "## Quality targets" in report
-    assert set(metrics["targets"]) == {"return", "steady_state_rms_error_deg", "effort_ratio", "chatter"}
+    assert report.startswith("# residual PPO vs MRP PD and MRP steering") and "## Quality targets" in report
+    # three columns, and the agent's verdicts and relative targets against each classical baseline
+    assert "| agent (mean ± std) | PD (mean ± std) | steering (mean ± std) | better: agent or PD | better: agent or steering |" in report
+    assert "return better than steering's" in report and "x steering's <= 1.5x" in report
+    for key in ("targets", "targets_vs_steering"):
+        assert set(metrics[key]) == {"return", "steady_state_rms_error_deg", "effort_ratio", "chatter"}
+    assert {"verdict", "verdict_agent_vs_steering", "verdict_pd_vs_steering"} <= set(metrics)
+    steering = json.loads((tiny_run / "steering_tuning.json").read_text())
+    assert steering["mode"] == "rule" and metrics["steering_gains"]["K1"] == steering["K1"]
     assert len(metrics["agent"]["chatter_per_axis"]) == 2 and len(metrics["agent"]["chatter_per_axis"][0]) == 3
     with np.load(tiny_run / "evaluations.npz") as ev:
         assert list(ev["timesteps"]) == [256, 512] and ev["results"].shape == (2, 2)
@@ -307,8 +315,9 @@ def test_an_unreadable_training_record_is_kept_aside_and_a_new_one_started(tmp_p
 
 def _same_numbers(a: Path, b: Path) -> None:
     ma, mb = json.loads(a.read_text()), json.loads(b.read_text())
-    for key in ("agent", "pd", "verdict", "seeds", "pd_eval_callback_return"):
+    for key in ("agent", "pd", "steering", "verdict", "verdict_agent_vs_steering", "seeds", "pd_eval_callback_return"):
         assert ma[key] == mb[key], key
+    assert ma["steering_gains"] == mb["steering_gains"] and ma["steering_eval_callback_return"] == mb["steering_eval_callback_return"]
 
 
 @pytest.mark.slow
@@ -324,6 +333,29 @@ def test_eval_only_reproduces_the_metrics(tiny_run: Path, tmp_path: Path) -> Non
         assert train.main(["--eval-only", str(target), "-f", str(tmp_path)]) == 0
         _same_numbers(tiny_run / "metrics.json", tmp_path / "eval" / "ppo" / f"OrbitAxisSpin-v0_{i}" / "metrics.json")
     assert list(tiny_run.parent.iterdir()) == [tiny_run]  # nothing written beside the source run
+
+
+@pytest.mark.slow
+def test_eval_only_reuses_the_steering_tuning_and_tunes_it_for_folders_from_before_it(tiny_run, tmp_path, capsys) -> None:
+    # a folder evaluated before the steering baseline existed: no steering_tuning.json, and metrics.json without "steering"
+    old = tmp_path / "old"
+    shutil.copytree(tiny_run, old)
+    (old / "steering_tuning.json").unlink()
+    assert train.main(["--eval-only", str(old), "-f", str(tmp_path / "a")]) == 0
+    assert "has no steering_tuning.json (evaluated before this baseline existed), so it is tuned now" in capsys.readouterr().out
+    out = tmp_path / "a" / "eval" / "ppo" / "OrbitAxisSpin-v0_1"
+    assert json.loads((out / "steering_tuning.json").read_text()) == json.loads((tiny_run / "steering_tuning.json").read_text())
+    _same_numbers(tiny_run / "metrics.json", out / "metrics.json")  # the same rule gains, so the same numbers
+    assert not (old / "steering_tuning.json").exists()  # nothing is written into the evaluated folder
+    # a recorded steering tuning is reused as it is, whatever the config's mode would give
+    changed = {"omega_max": 0.02, "Ki": 0.1, "integral_limit": 0.05}
+    record = {**json.loads((tiny_run / "steering_tuning.json").read_text()), **changed}
+    (old / "steering_tuning.json").write_text(json.dumps(record))
+    assert train.main(["--eval-only", str(old), "-f", str(tmp_path / "b")]) == 0
+    assert f"steering baseline: gains from {old / 'steering_tuning.json'}" in capsys.readouterr().out
+    metrics = json.loads((tmp_path / "b" / "eval" / "ppo" / "OrbitAxisSpin-v0_1" / "metrics.json").read_text())
+    assert {k: metrics["steering_gains"][k] for k in changed} == changed
+    assert metrics["steering"]["per_seed"] != json.loads((tiny_run / "metrics.json").read_text())["steering"]["per_seed"]
 
 
 def _start(tmp_path: Path, total: int) -> tuple[subprocess.Popen, Path]:
