@@ -1,10 +1,12 @@
-"""Train a Stable-Baselines3 agent on an AttitudeGym env and compare it with the MRP PD baseline on held-out seeds.
+"""Train a Stable-Baselines3 agent on an AttitudeGym env and compare it with the classical baselines on held-out seeds.
 
 ``python train.py`` is the main job: PPO on ``AttitudeGym/OrbitAxisSpin-v0`` with the
 hyperparameters of ``agents/hyperparams/ppo.yml``, as a residual on the (grid-tuned) PD
 baseline (``--kind residual``, ``agents.residual``; ``--kind pure`` makes the network the whole
-controller), then the trained agent and the PD baseline are evaluated on the same held-out
-seeds and compared. A residual agent's PD is tuned before training, on the training-side seeds.
+controller), then the trained agent and the two classical baselines, MRP PD and MRP steering
+(``agents.MRPSteering``), are evaluated on the same held-out seeds and compared (columns agent |
+PD | steering). A residual agent's PD is tuned before training, the steering at evaluation, both
+on the training-side seeds; ``--pd-tuning`` chooses grid or rule gains for both baselines.
 Flags follow rl-baselines3-zoo; see ``python train.py --help``. Everything goes to
 the run folder ``{log folder}/{algo}/{env short}_{run}/`` (see ``agents.run_folder``).
 

@@ -50,6 +50,7 @@ __all__ = [
     "compare",
     "comparison_table",
     "evaluate_run",
+    "gains_line",
     "load_or_tune",
     "load_or_tune_pd",
     "metrics_document",
@@ -448,7 +449,7 @@ def load_or_tune_pd(
     return load_or_tune(PD, src, out, cfg, seeds, pd_mode)
 
 
-def _gains_line(name: str, record: dict[str, Any]) -> str:
+def gains_line(name: str, record: dict[str, Any]) -> str:
     """How a baseline's gains came about, for the report."""
     mode = record.get("mode", "given")
     if name == "pd":
@@ -558,7 +559,7 @@ def evaluate_run(
             f"- held out (this comparison only): {_span(seeds.held_out)}; disjoint from all of the above (asserted).",
         ],
         "Classical baselines": [
-            *(_gains_line(name, records[name]) for name in baselines),
+            *(gains_line(name, records[name]) for name in baselines),
             *(
                 f"- {NAMES[name]}: mean return on the EvalCallback episodes {ret:.4g} (a line in the learning curve)"
                 for name, ret in callback.items()
