@@ -308,6 +308,8 @@ class MRPSteering:
                     f"state must be the integral returned by the previous predict call, shape {shape} for observations of "
                     f"shape {obs.shape}, got shape {z.shape}; pass state=None to start."
                 )
+            if not np.all(np.isfinite(z)):
+                raise ValueError(f"state (the rate-error integral [rad]) must be finite, got {z.tolist()}.")
             start = np.zeros(shape[:-1], dtype=bool)
         if episode_start is not None:
             flags = np.asarray(episode_start)
@@ -323,15 +325,3 @@ class MRPSteering:
             f"MRPSteering(K1={self.K1:.6g}, K3={self.K3:.6g}, omega_max={self.omega_max:.6g}, P={self.P:.6g}, "
             f"Ki={self.Ki:.6g}, integral_limit={self.integral_limit:.6g})"
         )
-
-    def gains(self) -> dict[str, float | bool]:
-        """The controller's parameters (JSON-friendly; ``integral_limit`` may be ``inf``)."""
-        return {
-            "K1": self.K1,
-            "K3": self.K3,
-            "omega_max": self.omega_max,
-            "P": self.P,
-            "Ki": self.Ki,
-            "integral_limit": self.integral_limit,
-            "ignore_outer_loop_feedforward": self.ignore_outer_loop_feedforward,
-        }

@@ -222,6 +222,8 @@ def test_bad_calls_are_clear_errors(env_controller) -> None:
     obs, info = venv.reset(seed=0)
     with pytest.raises(ValueError, match=r"state must be the integral returned by the previous predict call, shape \(5, 3\)"):
         ctrl.predict(obs, np.zeros((4, 3)))
+    with pytest.raises(ValueError, match=r"state \(the rate-error integral \[rad\]\) must be finite"):
+        ctrl.predict(obs, np.full((5, 3), np.nan))
     with pytest.raises(ValueError, match=r"episode_start must hold one flag per observation row"):
         ctrl.predict(obs, None, np.ones(3, dtype=bool))
     with pytest.raises(ValueError, match=r"observation must have shape"):
