@@ -267,6 +267,10 @@ def test_grid_search_scores_every_point_on_the_training_seeds_and_returns_the_be
     with_integral = next(row for row in tuning.table if row["integral_time"] == 10.0)
     assert with_integral["Ki"] == pytest.approx(with_integral["P"] / 10.0)
     assert with_integral["Ki"] * with_integral["integral_limit"] == pytest.approx(0.2 * 0.05)  # 20 % of the torque limit
+    # the rule design points are the controllers' documented defaults
+    rule, default = STEERING.controller(env, STEERING.rule), MRPSteering.from_env(env)
+    assert (rule.K1, rule.P, rule.omega_max, rule.Ki, rule.integral_limit) == (default.K1, default.P, default.omega_max, 0.0, np.inf)
+    assert (PD.controller(env, PD.rule).K, PD.controller(env, PD.rule).P) == (MRPFeedback.from_env(env).K, MRPFeedback.from_env(env).P)
     env.close()
     # the PD search is the same routine on the PD family, and keeps its record format
     pd = tune_pd_gains(ORBIT, [24, 25], settling_times=(20.0, 30.0), damping_ratios=(0.9,))
