@@ -1,5 +1,5 @@
-"""The classical controllers against Basilisk: PD against mrpFeedback (control law type 0, no integral term), MRP steering
-against mrpSteering + rateServoFullNonlinear over several steps, to 1e-12."""
+"""The classical controllers against Basilisk, to 1e-12: PD against mrpFeedback (control law type 0, with and without its
+integral term), MRP steering against mrpSteering + rateServoFullNonlinear over several steps."""
 
 import numpy as np
 import pytest
@@ -172,3 +172,35 @@ def test_steering_predict_matches_basilisk_row_by_row():
         # the float32 action carries 7 digits; the float64 state is compared at 1e-12
         np.testing.assert_allclose(action, u_bsk / 1e3, rtol=1e-6, atol=1e-9)
         np.testing.assert_allclose(state, np.array([pair.servo.z for pair in pairs]), rtol=0, atol=1e-12)
+
+
+def test_integral_term_matches_basilisk_mrp_feedback_over_steps():
+    """Basilisk accumulates int_sigma += K dt sigma_BR at each call after the first; ours reads that integral."""
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        K, P, Ki = rng.uniform(0.1, 10.0), rng.uniform(0.5, 50.0), rng.uniform(1e-3, 0.1)
+        dt = round(rng.uniform(0.1, 2.0), 9)  # Basilisk times are integer nanoseconds
+        inertia = _random_inertia(rng)
+        guid = AttGuidMsg(rng.normal(size=3) * 0.1, rng.normal(size=3) * 0.05, rng.normal(size=3) * 0.01, rng.normal(size=3) * 1e-4)
+        module = mrpFeedback.mrpFeedback()
+        module.K, module.P, module.Ki, module.integralLimit = K, P, Ki, 1e9
+        module.controlLawType = 0
+        payload = messaging.AttGuidMsgPayload()
+        payload.sigma_BR, payload.omega_BR_B = list(guid.sigma_BR), list(guid.omega_BR_B)
+        payload.omega_RN_B, payload.domega_RN_B = list(guid.omega_RN_B), list(guid.domega_RN_B)
+        config = messaging.VehicleConfigMsgPayload()
+        config.ISCPntB_B = list(inertia.ravel())
+        guid_msg, config_msg = messaging.AttGuidMsg().write(payload), messaging.VehicleConfigMsg().write(config)
+        module.guidInMsg.subscribeTo(guid_msg)
+        module.vehConfigInMsg.subscribeTo(config_msg)
+        module.SelfInit()
+        module.Reset(0)
+        ours_law = MRPFeedback(K, P, inertia, Ki=Ki)
+        for k in range(5):
+            module.UpdateState(round((k + 1) * dt * 1e9))  # a call at time 0 would leave the next dt = 0 too
+            theirs = np.array(module.cmdTorqueOutMsg.read().torqueRequestBody)
+            int_sigma = K * k * dt * np.asarray(guid.sigma_BR)  # the first call has dt = 0
+            ours = ours_law.torque(guid, int_sigma)
+            np.testing.assert_allclose(ours, theirs, rtol=0, atol=1e-12 * max(1.0, np.abs(theirs).max()))
+        # the integral term is really there: without it the torque differs
+        assert np.abs(MRPFeedback(K, P, inertia).torque(guid) - theirs).max() > 1e-6
