@@ -33,7 +33,7 @@ import matplotlib
 import numpy as np
 from numpy.typing import NDArray
 
-from agents.evaluation import METRICS, Rollout, chatter_per_axis, evaluate, rollout, summarize
+from agents.evaluation import METRICS, SUCCESS_HOLD_S, Rollout, chatter_per_axis, evaluate, rollout, summarize
 from agents.mrp_feedback import MRPFeedback
 from agents.residual import ResidualConfig, ResidualPolicy
 from agents.run_folder import RunSeeds, atomic_save, atomic_write_text, load_policy, training_segments
@@ -310,8 +310,11 @@ def write_report(path: str | Path, cmp: Comparison, title: str, sections: dict[s
     intro = (
         f"Held-out comparison on {cmp.env_id} with env kwargs {cmp.env_kwargs or '{}'}: one deterministic episode per seed, "
         f"{n} seeds ({cmp.seeds[0]} .. {cmp.seeds[-1]}), the same initial conditions for every controller. "
-        f"Success: final attitude error < {cmp.tolerance_deg:g} deg. Chatter: the mean per-step torque change over the "
-        "second half of the episode as a fraction of the torque limit, on the worst axis (`chatter.png` shows them all)."
+        "Attitude error: the true pointing error where the env reports one (the camera axis against the real planet "
+        "direction on the opNav envs), else the guidance's. "
+        f"Success: attitude error < {cmp.tolerance_deg:g} deg over the last {SUCCESS_HOLD_S:g} s. Chatter: the mean per-step "
+        "torque change over the second half of the episode as a fraction of the torque limit, on the worst axis "
+        "(`chatter.png` shows them all)."
     )
     text = [f"# {title}", "", intro, "", comparison_table(cmp), "", "## Verdict", "", *verdict_lines(cmp), ""]
     text += ["## Quality targets", "", *target_lines(cmp), ""]

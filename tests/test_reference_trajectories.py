@@ -50,7 +50,10 @@ def test_the_reference_data_covers_both_tasks_and_their_options():
 @pytest.mark.parametrize("case", CASES)
 def test_trajectory_matches_the_numpy_implementation(case):
     env_id = str(DATA[f"{case}/env_id"])
-    got = _replay(env_id, ast.literal_eval(str(DATA[f"{case}/kwargs"])))
+    kwargs = ast.literal_eval(str(DATA[f"{case}/kwargs"]))
+    if env_id == "AttitudeGym/OpNavSearch-v0":  # recorded with the memo's search, the default before the spiral scan
+        kwargs.setdefault("search_pattern", "body_fixed")
+    got = _replay(env_id, kwargs)
     for key in ("sigma_BN", "omega_BN_B", "reward", "guidance"):
         np.testing.assert_allclose(got[key], DATA[f"{case}/{key}"], rtol=0, atol=1e-12, err_msg=f"{case}: {key}")
     for k, name in ((slice(0, 3), "r_BN_N"), (slice(3, 6), "v_BN_N")):  # relative to |r|, |v|: components cross zero

@@ -21,7 +21,10 @@ cases = {
         },
     ),
     "opnav_default": ("AttitudeGym/OpNavPoint-v0", {}),
-    "opnav_search_hold": ("AttitudeGym/OpNavSearch-v0", {"time_out": 5.0, "opnav_axis_spin_rate": 0.01, "sigma_CB": (0.1, -0.2, 0.3)}),
+    "opnav_search_hold": (
+        "AttitudeGym/OpNavSearch-v0",
+        {"time_out": 5.0, "opnav_axis_spin_rate": 0.01, "sigma_CB": (0.1, -0.2, 0.3), "search_pattern": "body_fixed"},
+    ),
 }
 for name, (env_id, kw) in cases.items():
     env = gym.make(env_id, **kw)
