@@ -12,15 +12,19 @@ from agents.evaluation import METRICS
 ROOT = Path(__file__).resolve().parents[1]
 PRETRAINED = sorted(p for p in (ROOT / "pretrained").glob("*") if p.is_dir())
 REQUIRED = ("model.zip", "config.yml", "metrics.json", "report.md", "COMMAND.txt")
-#: targets a committed policy is known to miss, as the README says: on OpNavPoint the memo's zero
-#: reference rate makes PD lag the turning heading by 0.04 deg, and the residual, faded out at the
-#: reference, inherits that lag (the target needs integral action or a learned feed-forward).
-KNOWN_MISSES = {"residual_ppo_OpNavPoint-v0": {"steady_state_rms_error_deg"}}
+#: the env ids the quality targets of the learned-controller issue are set for (against PD); the
+#: search env is judged by its success rate instead (a search's return is mostly the time to find)
+TARGET_ENVS = ("AttitudeGym/OrbitAxisSpin-v0", "AttitudeGym/OpNavPoint-v0")
+SEARCH_SUCCESS = 0.9
 
 
-def test_a_pretrained_policy_per_main_env():
-    envs_covered = {json.loads((p / "metrics.json").read_text())["env_id"] for p in PRETRAINED}
-    assert {"AttitudeGym/OrbitAxisSpin-v0", "AttitudeGym/OpNavPoint-v0"} <= envs_covered
+def _metrics(folder: Path) -> dict:
+    return json.loads((folder / "metrics.json").read_text())
+
+
+def test_a_pretrained_policy_per_env():
+    envs_covered = {_metrics(p)["env_id"] for p in PRETRAINED}
+    assert {*TARGET_ENVS, "AttitudeGym/OpNavSearch-v0"} <= envs_covered
 
 
 @pytest.mark.parametrize("folder", PRETRAINED, ids=lambda p: p.name)
@@ -32,13 +36,14 @@ def test_pretrained_folder_is_complete_and_small(folder):
 
 @pytest.mark.parametrize("folder", PRETRAINED, ids=lambda p: p.name)
 def test_committed_policies_meet_the_quality_targets(folder):
-    """What the README claims for each committed policy, from the numbers it was published with (the test above re-runs them)."""
-    metrics = json.loads((folder / "metrics.json").read_text())
+    """What the README claims for each committed policy, from the numbers it was published with (the test below re-runs them)."""
+    metrics = _metrics(folder)
     assert metrics["seeds"] == list(range(10_000_000, 10_000_020))
-    missed = {k for k, v in metrics["targets"].items() if not v["met"]}
-    assert missed == KNOWN_MISSES.get(folder.name, set()), f"{folder.name} misses {missed}"
-    for key in missed:  # where a target is out of reach, the policy is still no worse than PD on it
-        assert metrics["agent"]["summary"][key]["mean"] <= metrics["pd"]["summary"][key]["mean"]
+    if metrics["env_id"] in TARGET_ENVS:
+        missed = {k for k, v in metrics["targets"].items() if not v["met"]}
+        assert not missed, f"{folder.name} misses {missed}"
+    else:  # the search: it finds and holds the planet
+        assert metrics["agent"]["summary"]["success"]["mean"] >= SEARCH_SUCCESS
 
 
 @pytest.mark.slow

@@ -5,8 +5,10 @@ residual:
   gate_angle_deg: 1.0
   gate_rate: 0.002
   gate_floor: 0.0
+  integral_gain: 0.01
 env_id: AttitudeGym/OpNavPoint-v0
-env_kwargs: {}
+env_kwargs:
+  observe_error_integral: true
 seed: 0
 n_timesteps: 1000000
 n_envs: 16
@@ -38,7 +40,7 @@ eval_episodes: 20
 eval_callback_episodes: 8
 save_freq: 100000
 pd_tuning: grid
-tensorboard_log: /tmp/pre/opnav/ppo/OpNavPoint-v0_1/tb
+tensorboard_log: /tmp/final/ppo/OpNavPoint-v0_1/tb
 seeds:
   train:
   - 0
@@ -104,6 +106,6 @@ seeds:
   - 10000017
   - 10000018
   - 10000019
-command: python train.py --env AttitudeGym/OpNavPoint-v0 --no-progress -f /tmp/pre/opnav
-run_folder: /tmp/pre/opnav/ppo/OpNavPoint-v0_1
-created: '2026-12-15T14:01:12+00:00'
+command: python train.py --env AttitudeGym/OpNavPoint-v0 --no-progress -f /tmp/final
+run_folder: /tmp/final/ppo/OpNavPoint-v0_1
+created: '2026-12-15T15:51:34+00:00'

@@ -5,6 +5,7 @@ residual:
   gate_angle_deg: 1.0
   gate_rate: 0.002
   gate_floor: 0.0
+  integral_gain: 0.0
 env_id: AttitudeGym/OrbitAxisSpin-v0
 env_kwargs: {}
 seed: 0
@@ -26,10 +27,6 @@ hyperparams:
   clip_range: 0.2
   ent_coef: 0.0
   max_grad_norm: 0.5
-  residual:
-    scale: 1.0
-    gate_angle_deg: 1.0
-    gate_rate: 0.002
   policy_kwargs:
     net_arch:
     - 128
@@ -42,7 +39,7 @@ eval_episodes: 20
 eval_callback_episodes: 8
 save_freq: 100000
 pd_tuning: grid
-tensorboard_log: /tmp/pre/orbit/ppo/OrbitAxisSpin-v0_1/tb
+tensorboard_log: /tmp/final/ppo/OrbitAxisSpin-v0_1/tb
 seeds:
   train:
   - 0
@@ -108,6 +105,6 @@ seeds:
   - 10000017
   - 10000018
   - 10000019
-command: python train.py --env AttitudeGym/OrbitAxisSpin-v0 --no-progress -f /tmp/pre/orbit
-run_folder: /tmp/pre/orbit/ppo/OrbitAxisSpin-v0_1
-created: '2026-12-15T13:45:16+00:00'
+command: python train.py --env AttitudeGym/OrbitAxisSpin-v0 --no-progress -f /tmp/final
+run_folder: /tmp/final/ppo/OrbitAxisSpin-v0_1
+created: '2026-12-15T15:51:33+00:00'
