@@ -315,8 +315,8 @@ def train(run_dir: Path, cfg: dict[str, Any], args: argparse.Namespace, signals:
     stats = rf.vecnormalize_path_for(ckpt[0]) if ckpt and hp.get("normalize") else None
     residual = None
     if cfg.get("kind", "pure") == "residual":
-        # the PD law under the residual: tuned now on the training-side seeds, then reused by the evaluation
-        base, _ = reporting.load_or_tune_pd(run_dir, run_dir, cfg, seeds)
+        # the classical law under the residual: tuned now on the training-side seeds, then reused by the evaluation
+        base, _ = reporting.load_or_tune(reporting.residual_family(cfg), run_dir, run_dir, cfg, seeds)
         residual = (base, ResidualConfig.from_dict(cfg["residual"]))
     norm = hp.get("normalize", False)
     env = make_training_env(env_id, cfg["n_envs"], seeds.train[0], norm, kw, training=True, stats_path=stats, residual=residual)

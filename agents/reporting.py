@@ -46,6 +46,7 @@ __all__ = [
     "METRIC_LABELS",
     "Comparison",
     "agent_policy",
+    "residual_family",
     "classical_baseline",
     "compare",
     "comparison_table",
@@ -478,17 +479,24 @@ _AXIS_LABELS = {
 }
 
 
-def agent_policy(
-    src: Path, cfg: dict[str, Any], model_path: Path, seeds: RunSeeds, trained_pd: MRPFeedback | None = None
-) -> tuple[Any, Any]:
-    """The saved model and the policy it makes: normalised, and on the PD law it was trained with if it is a residual.
+def residual_family(cfg: dict[str, Any]) -> ControllerFamily:
+    """The classical family under a residual run's agent (``residual.base``: PD by default, or steering)."""
+    return STEERING if (cfg.get("residual") or {}).get("base", "pd") == "steering" else PD
 
-    A residual always acts on the run's own PD gains (``src/pd_tuning.json``, or ``trained_pd``
-    when the caller has them), whatever baseline it is compared with.
+
+def agent_policy(
+    src: Path, cfg: dict[str, Any], model_path: Path, seeds: RunSeeds, trained: dict[str, Any] | None = None
+) -> tuple[Any, Any]:
+    """The saved model and the policy it makes: normalised, and on the classical law it was trained with if it is a residual.
+
+    A residual always acts on the run's own tuned gains of its base (``src/pd_tuning.json`` or
+    ``src/steering_tuning.json``, or ``trained[name]`` when the caller has them), whatever
+    baseline it is compared with.
     """
     model, agent = load_policy(cfg["algo"], model_path)
     if cfg.get("kind", "pure") == "residual":
-        base = trained_pd if trained_pd is not None else load_or_tune_pd(src, None, cfg, seeds)[0]
+        family = residual_family(cfg)
+        base = (trained or {}).get(family.name) or load_or_tune(family, src, None, cfg, seeds)[0]
         agent = ResidualPolicy(base, agent, ResidualConfig.from_dict(cfg["residual"]))
     return model, agent
 
@@ -519,7 +527,7 @@ def evaluate_run(
     baselines, records = {}, {}
     for family in BASELINES:
         baselines[family.name], records[family.name] = load_or_tune(family, src, out, cfg, seeds, pd_mode)
-    model, agent = agent_policy(src, cfg, model_path, seeds, baselines["pd"] if pd_mode is None else None)
+    model, agent = agent_policy(src, cfg, model_path, seeds, baselines if pd_mode is None else None)
     print(f"evaluating agent, PD and steering on held-out seeds {_span(seeds.held_out)}")
     cmp = compare({"agent": agent, **baselines}, env_id, seeds.held_out, kw)
     callback = {name: float(rollout(c, env_id, seeds.eval_callback, kw).reward.sum(axis=0).mean()) for name, c in baselines.items()}

@@ -54,7 +54,10 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepR
 from agents.mrp_feedback import MRPFeedback
 from guidance.messages import AttGuidMsg
 
-__all__ = ["ResidualConfig", "ResidualPolicy", "ResidualVecEnv", "residual_action"]
+__all__ = ["BASES", "ResidualConfig", "ResidualPolicy", "ResidualVecEnv", "residual_action", "residual_step"]
+
+#: the classical laws a residual can be added to
+BASES = ("pd", "steering")
 
 
 @dataclass(frozen=True)
@@ -70,7 +73,10 @@ class ResidualConfig:
         gate_floor: the schedule's value at zero error ``g_0``, in [0, 1).
         integral_gain: the integral gain ``Ki`` [1/s] of the classical law under the residual, >= 0
             (0: the PD law; > 0: mrpFeedback's integral term on the env's error integral, which
-            ``train.py`` then turns on with ``observe_error_integral=True``).
+            ``train.py`` then turns on with ``observe_error_integral=True``). PD base only.
+        base: the classical law under the residual: ``"pd"`` (mrpFeedback, ``agents.MRPFeedback``)
+            or ``"steering"`` (MRP steering on a rate servo, ``agents.MRPSteering``), each with the
+            run's tuned gains.
     """
 
     scale: float = 1.0
@@ -78,6 +84,7 @@ class ResidualConfig:
     gate_rate: float = 0.002
     gate_floor: float = 0.0
     integral_gain: float = 0.0
+    base: str = "pd"
 
     def __post_init__(self) -> None:
         for name in ("scale", "gate_rate") + (("gate_angle_deg",) if self.gate_angle_deg is not None else ()):
@@ -90,16 +97,20 @@ class ResidualConfig:
         ki = self.integral_gain
         if isinstance(ki, bool) or not isinstance(ki, int | float) or not math.isfinite(ki) or ki < 0.0:
             raise ValueError(f"residual integral_gain must be a finite number >= 0 [1/s], got {ki!r}.")
+        if self.base not in BASES:
+            raise ValueError(f"residual base must be one of {BASES}, got {self.base!r}.")
+        if self.base != "pd" and ki > 0.0:
+            raise ValueError("residual integral_gain is the PD base's integral term; the steering base tunes its own (set it to 0).")
 
-    def base_law(self, pd: MRPFeedback) -> MRPFeedback:
-        """The classical law the residual is added to: ``pd`` with this config's integral gain."""
-        return pd.with_integral_gain(self.integral_gain) if self.integral_gain > 0.0 else pd
+    def base_law(self, law: Any) -> Any:
+        """The classical law the residual is added to: ``law`` (the tuned baseline), with this config's integral gain on PD."""
+        return law.with_integral_gain(self.integral_gain) if self.integral_gain > 0.0 else law
 
     @classmethod
     def from_dict(cls, d: dict[str, Any] | None) -> ResidualConfig:
         """From a YAML/config mapping; unknown keys are an error that names the valid ones."""
         d = dict(d or {})
-        names = ("scale", "gate_angle_deg", "gate_rate", "gate_floor", "integral_gain")
+        names = ("scale", "gate_angle_deg", "gate_rate", "gate_floor", "integral_gain", "base")
         unknown = set(d) - set(names)
         if unknown:
             raise ValueError(f"unknown residual settings {sorted(unknown)}; the settings are {', '.join(names)}.")
@@ -124,70 +135,96 @@ def _schedule(guid: AttGuidMsg, cfg: ResidualConfig) -> NDArray[np.float64]:
     return cfg.gate_floor + (1.0 - cfg.gate_floor) * np.minimum(1.0, e2)
 
 
-def residual_action(obs: NDArray[Any], residual: NDArray[Any], base: MRPFeedback, cfg: ResidualConfig) -> NDArray[np.float32]:
-    """The action the env receives: ``clip(a_PD + scale g a_res, -1, 1)``, (N, 3), from raw observations (N, obs_dim).
+def residual_step(
+    obs: NDArray[Any], residual: NDArray[Any], base: Any, cfg: ResidualConfig, state: Any = None, episode_start: Any = None
+) -> tuple[NDArray[np.float32], Any]:
+    """The action the env receives, ``clip(a_base + scale g a_res, -1, 1)``, (N, 3), and the base law's new state.
 
-    ``base`` is the classical law itself (``cfg.base_law(pd)``, with its integral gain).
+    ``obs``: raw observations (N, obs_dim). ``base`` is the classical law itself (``cfg.base_law``
+    of the tuned baseline): an ``MRPFeedback`` (stateless: its integral is in the observation) or
+    an ``MRPSteering``, whose rate-servo integral is ``state`` (SB3's recurrent convention; rows
+    where ``episode_start`` is True restart it).
     """
     obs = np.atleast_2d(np.asarray(obs, dtype=np.float64))
     res = np.clip(np.asarray(residual, dtype=np.float64).reshape(obs.shape[0], 3), -1.0, 1.0)
-    guid = base.observation_scaling.decode(obs)  # once, for the PD action and the schedule
-    a_pd, g = base.action(guid, base.integral_from_observation(obs)), _schedule(guid, cfg)
-    return np.clip(a_pd + cfg.scale * g[:, None] * res, -1.0, 1.0).astype(np.float32)
+    guid = base.observation_scaling.decode(obs)  # once, for the base action and the schedule
+    if isinstance(base, MRPFeedback):
+        a_base = base.action(guid, base.integral_from_observation(obs))
+    else:
+        a_base, state = base.predict(obs, state=state, episode_start=episode_start)
+    g = _schedule(guid, cfg)
+    return np.clip(a_base + cfg.scale * g[:, None] * res, -1.0, 1.0).astype(np.float32), state
+
+
+def residual_action(obs: NDArray[Any], residual: NDArray[Any], base: Any, cfg: ResidualConfig) -> NDArray[np.float32]:
+    """:func:`residual_step`'s action for a stateless base (PD), or the first step of a stateful one."""
+    return residual_step(obs, residual, base, cfg)[0]
 
 
 class ResidualVecEnv(VecEnvWrapper):
-    """Training wrapper: the agent's actions are residuals, the wrapped env receives :func:`residual_action`.
+    """Training wrapper: the agent's actions are residuals, the wrapped env receives :func:`residual_step`'s action.
 
-    Put it directly on the env (below ``VecNormalize``): the PD needs raw observations.
+    Put it directly on the env (below ``VecNormalize``): the classical law needs raw observations.
+    A stateful base (steering's rate-servo integral) is carried from step to step and restarted
+    in the sub-envs that the VecEnv has just reset.
 
     Args:
         venv: the SB3 VecEnv of an AttitudeGym env.
-        base: the PD law (``MRPFeedback.from_env`` with the tuned gains); the residual is added to
-            ``cfg.base_law(base)`` (with the integral gain of ``cfg``).
+        base: the tuned classical baseline (``MRPFeedback`` or ``MRPSteering`` ``.from_env`` with the
+            tuned gains); the residual is added to ``cfg.base_law(base)``.
         cfg: the residual settings.
     """
 
-    def __init__(self, venv: VecEnv, base: MRPFeedback, cfg: ResidualConfig) -> None:
+    def __init__(self, venv: VecEnv, base: Any, cfg: ResidualConfig) -> None:
         super().__init__(venv)
         self.base, self.cfg = cfg.base_law(base), cfg
         self._obs: NDArray[Any] | None = None
+        self._state: Any = None
+        self._starts = np.ones(venv.num_envs, dtype=bool)
 
     def reset(self) -> VecEnvObs:
         """Reset and remember the observations the next residuals act on."""
         self._obs = np.asarray(self.venv.reset())
+        self._state, self._starts = None, np.ones(self.num_envs, dtype=bool)
         return self._obs
 
     def step_async(self, actions: NDArray[Any]) -> None:
-        """Compose the residuals with the PD action of the current observations."""
+        """Compose the residuals with the classical action of the current observations."""
         if self._obs is None:
             raise RuntimeError("reset() must be called before step().")
-        self.venv.step_async(residual_action(self._obs, actions, self.base, self.cfg))
+        action, self._state = residual_step(self._obs, actions, self.base, self.cfg, self._state, self._starts)
+        self.venv.step_async(action)
 
     def step_wait(self) -> VecEnvStepReturn:
         """Step and remember the observations (after an autoreset: the new episode's first one)."""
         obs, rewards, dones, infos = self.venv.step_wait()
-        self._obs = np.asarray(obs)
+        self._obs, self._starts = np.asarray(obs), np.asarray(dones, dtype=bool)
         return obs, rewards, dones, infos
 
 
 class ResidualPolicy:
-    """Evaluation policy: PD plus the learned residual, with SB3's ``predict`` signature.
+    """Evaluation policy: the classical law plus the learned residual, with SB3's ``predict`` signature.
+
+    The state it returns is ``(the residual's state, the base law's state)``; pass it back, with
+    ``episode_start``, as SB3's ``evaluate_policy`` and ``agents.evaluation`` do.
 
     Args:
-        base: the PD law the residual was trained on (``cfg.base_law`` adds the integral gain).
+        base: the tuned baseline the residual was trained on (``cfg.base_law`` adds PD's integral gain).
         residual: the learned policy (e.g. ``agents.evaluation.NormalizedPolicy``), acting on raw observations.
         cfg: the residual settings it was trained with.
     """
 
-    def __init__(self, base: MRPFeedback, residual: Any, cfg: ResidualConfig) -> None:
+    def __init__(self, base: Any, residual: Any, cfg: ResidualConfig) -> None:
         self.base, self.residual, self.cfg = cfg.base_law(base), residual, cfg
 
     def predict(
         self, observation: NDArray[Any], state: Any = None, episode_start: Any = None, deterministic: bool = True
     ) -> tuple[NDArray[np.float32], Any]:
-        """Actions in [-1, 1] for observations (obs_dim,) or (N, obs_dim)."""
+        """Actions in [-1, 1] for observations (obs_dim,) or (N, obs_dim), and the new state."""
         obs = np.asarray(observation)
-        res, state = self.residual.predict(obs, state=state, episode_start=episode_start, deterministic=deterministic)
-        action = residual_action(obs, res, self.base, self.cfg)
-        return (action[0] if obs.ndim == 1 else action), state
+        res_state, base_state = state if state is not None else (None, None)
+        res, res_state = self.residual.predict(obs, state=res_state, episode_start=episode_start, deterministic=deterministic)
+        if base_state is not None and obs.ndim == 1:
+            base_state = np.atleast_2d(base_state)
+        action, base_state = residual_step(obs, res, self.base, self.cfg, base_state, episode_start)
+        return (action[0] if obs.ndim == 1 else action), (res_state, base_state)

@@ -47,7 +47,11 @@ ROWS: dict[str, tuple[list[str], str]] = {
         ["--kind", "residual", "--hyperparams", "experiments/ungated.yml", "--env-kwargs", *DU],
         "residual PPO on PD, no gain schedule, action-rate reward 0.1 + previous action observed",
     ),
-    "residual": (["--kind", "residual"], "residual PPO on PD with the gain schedule (the new default)"),
+    "residual": (["--kind", "residual", "--hyperparams", "experiments/pd_base.yml"], "residual PPO on PD with the gain schedule"),
+    "residual_steering": (
+        ["--kind", "residual", "--hyperparams", "experiments/steering_base.yml"],
+        "residual PPO on MRP steering with the gain schedule (the default on OrbitAxisSpin)",
+    ),
     "residual_floor": (
         ["--kind", "residual", "--hyperparams", "experiments/floor.yml"],
         "residual PPO on PD, gain schedule with a floor of 0.1 at the reference",

@@ -39,7 +39,7 @@ def evaluate(run: Path, seeds: list[int], env_kwargs: dict | None = None) -> dic
     cfg = rf.read_config(run)
     run_seeds = rf.RunSeeds.from_config(cfg["seeds"])
     trained_pd, _ = reporting.load_or_tune_pd(run, None, cfg, run_seeds)
-    _, agent = reporting.agent_policy(run, cfg, run / "model.zip", run_seeds, trained_pd)
+    _, agent = reporting.agent_policy(run, cfg, run / "model.zip", run_seeds)
     kw = dict(cfg["env_kwargs"] or {})
     pd = trained_pd
     if env_kwargs is not None:

@@ -157,3 +157,58 @@ def test_the_integral_gain_makes_the_base_law_a_pid_on_the_env_integral() -> Non
     with pytest.raises(ValueError, match="integral_gain must be a finite number >= 0"):
         ResidualConfig(integral_gain=-1.0)
     env.close()
+
+
+def _steering(env_id: str = ORBIT, Ki: float = 0.05):
+    from agents.mrp_steering import MRPSteering
+
+    env = gym.make(env_id)
+    law = MRPSteering.from_env(env, Ki=Ki, integral_limit=0.5)
+    env.close()
+    return law
+
+
+def test_a_zero_residual_on_the_steering_base_is_exactly_steering_with_its_integral_in_closed_loop() -> None:
+    steering = _steering()
+    cfg = ResidualConfig(base="steering")
+    seeds = range(40, 44)
+    ro_res, _ = evaluate(ResidualPolicy(steering, ConstantPolicy(np.zeros(3)), cfg), ORBIT, seeds)
+    ro_steer, _ = evaluate(steering, ORBIT, seeds)
+    np.testing.assert_array_equal(ro_res.torque_B, ro_steer.torque_B)
+    # the integral matters on these seeds: dropping the state each step changes the torques
+    policy = ResidualPolicy(steering, ConstantPolicy(np.zeros(3)), cfg)
+
+    class Forgetful:
+        def predict(self, observation, state=None, episode_start=None, deterministic=True):
+            return policy.predict(observation, state=None, episode_start=episode_start, deterministic=deterministic)
+
+    ro_forgetful, _ = evaluate(Forgetful(), ORBIT, seeds)
+    assert not np.allclose(ro_forgetful.torque_B, ro_res.torque_B, atol=1e-6)
+
+
+def test_training_wrapper_carries_a_stateful_base_and_restarts_it_after_an_autoreset() -> None:
+    steering = _steering()
+    cfg = ResidualConfig(base="steering")
+    venv = make_training_env(ORBIT, 2, seed=5, residual=(steering, cfg))
+    plain = make_training_env(ORBIT, 2, seed=5)
+    obs_w, obs_p = venv.reset(), plain.reset()
+    state, starts, resets = None, np.ones(2, dtype=bool), 0
+    for _ in range(305):  # across the 300-step time limit: an autoreset mid-run
+        np.testing.assert_array_equal(obs_w, obs_p)
+        action, state = steering.predict(obs_p, state=state, episode_start=starts)
+        obs_w, _, done_w, _ = venv.step(np.zeros((2, 3), np.float32))
+        obs_p, _, starts, _ = plain.step(action)
+        np.testing.assert_array_equal(done_w, starts)
+        resets += int(starts.any())
+    assert resets == 1
+    venv.close()
+    plain.close()
+
+
+@pytest.mark.parametrize(
+    ("settings", "match"),
+    [({"base": "lqr"}, "residual base must be one of"), ({"base": "steering", "integral_gain": 0.01}, "steering base tunes its own")],
+)
+def test_bad_residual_base_settings_are_named(settings: dict, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        ResidualConfig.from_dict(settings)

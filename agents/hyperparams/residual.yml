@@ -2,8 +2,11 @@
 # with any algorithm; a --hyperparams file may override them with a "residual:" mapping.
 # scale: the residual's range as a fraction of the torque limit; gate_angle_deg [deg] and gate_rate
 # [rad/s]: the errors at which the gain schedule reaches 1; gate_floor: its value at the reference;
-# integral_gain [1/s]: Ki of the classical law under the residual (mrpFeedback's integral term).
-AttitudeGym/OrbitAxisSpin-v0: &residual {scale: 1.0, gate_angle_deg: 1.0, gate_rate: 0.002, gate_floor: 0.0, integral_gain: 0.0}
+# integral_gain [1/s]: Ki of the PD law under the residual (mrpFeedback's integral term); base: the classical
+# law under the residual, pd (agents.MRPFeedback) or steering (agents.MRPSteering), with the run's tuned gains.
+_pd: &residual {scale: 1.0, gate_angle_deg: 1.0, gate_rate: 0.002, gate_floor: 0.0, integral_gain: 0.0, base: pd}
+# OrbitAxisSpin: on the tuned steering law the residual beats both baselines (on PD it lost to steering by 0.43).
+AttitudeGym/OrbitAxisSpin-v0: {<<: *residual, base: steering}
 # OpNavPoint: the memo's zero reference rate makes PD lag the turning heading by ~0.04 deg; Ki removes it.
 # 0.01 is the return-best of {0.005, 0.0075, 0.01, 0.015, 0.02} with the tuned K, P on the PD tuning
 # seeds 24-39 (true pointing error at steady state 0.0040 deg, against 0.043 deg without).
