@@ -38,7 +38,7 @@ import torch
 import yaml
 
 import envs  # registers the AttitudeGym ids
-from agents import reporting
+from agents import reporting, rllib_backend
 from agents import run_folder as rf
 from agents.residual import ResidualConfig
 from agents.sb3_agents import ALGOS, HYPERPARAMS_DIR, build_model, load_hyperparams, load_residual_settings, make_training_env
@@ -132,10 +132,16 @@ FLAGS: list[tuple[tuple[str, ...], dict[str, Any]]] = [
         {"choices": ("grid", "rule"), "help": "PD gains: grid search on training seeds (default) or the settling-time rule"},
     ),
     (("--verbose",), {"type": int, "nargs": "?", "const": 1, "default": 0, "help": "SB3 verbosity (default 0; bare flag 1)"}),
+    (
+        ("--backend",),
+        {"choices": ("sb3", "rllib"), "help": "training engine (default sb3); rllib: RLlib PPO on Ray env runners (needs the rllib extra)"},
+    ),
+    (("--env-runners",), {"type": _positive_int, "help": "rllib: remote env runners, each stepping n_envs / K sub-envs (default 1)"}),
+    (("--ray-address",), {"metavar": "ADDR", "help": "rllib: join this Ray cluster ('auto': this node's); default: a local Ray"}),
     (("--num-threads",), {"type": _positive_int, "default": 1, "help": "torch threads (default 1; more contend on shared cores)"}),
 ]
 #: flags whose values come from the run folder's config with --resume and --eval-only
-FROM_CONFIG = ("algo", "kind", "env", "env_kwargs", "n_timesteps", "n_envs", "hyperparams")
+FROM_CONFIG = ("algo", "kind", "env", "env_kwargs", "n_timesteps", "n_envs", "hyperparams", "backend", "env_runners")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -165,6 +171,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
             parser.error(f"{source} does not exist.")
         return args
     args.algo, args.env, args.kind = args.algo or "ppo", args.env or DEFAULT_ENV, args.kind or DEFAULT_KIND
+    args.backend = args.backend or "sb3"
+    if args.backend == "rllib":
+        rllib_backend.require_ray()
+        args.env_runners = args.env_runners or 1
+    elif args.env_runners is not None or args.ray_address is not None:
+        parser.error("--env-runners and --ray-address are for --backend rllib.")
     if args.env not in gym.registry:
         parser.error(f"unknown env id {args.env!r}; registered AttitudeGym ids: {list(envs.ENV_IDS)}")
     try:
@@ -195,6 +207,8 @@ def new_run(args: argparse.Namespace) -> tuple[Path, dict[str, Any]]:
     """
     try:
         hp, source = resolve_hyperparams(args)
+        if args.backend == "rllib":
+            rllib_backend.check_settings(args.algo, hp["n_envs"], args.env_runners)
     except (ValueError, TypeError, KeyError, yaml.YAMLError) as exc:
         raise SystemExit(f"error: bad hyperparameters for {args.algo} on {args.env}: {exc}") from None
     if args.kind == "residual":
@@ -237,6 +251,7 @@ def new_run(args: argparse.Namespace) -> tuple[Path, dict[str, Any]]:
         "n_envs": hp["n_envs"],
         "hyperparams": hp,
         "hyperparams_source": source,
+        **({"backend": "rllib", "env_runners": args.env_runners} if args.backend == "rllib" else {}),
         "eval_freq": args.eval_freq,
         "eval_episodes": n_held_out,
         "eval_callback_episodes": len(seeds.eval_callback),
@@ -397,7 +412,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     torch.set_num_threads(args.num_threads)
     if args.eval_only is not None:
-        return eval_only(args)
+        return rllib_backend.eval_only(args, _command(args.argv)) if rllib_backend.is_rllib_run(args.eval_only) else eval_only(args)
     with Signals() as signals, contextlib.ExitStack() as held:
         run_dir: Path | None = None
         try:
@@ -417,10 +432,12 @@ def main(argv: list[str] | None = None) -> int:
                 run_dir, cfg = new_run(args)
                 held.enter_context(rf.RunLock(run_dir))
             print(f"run folder: {run_dir}\ntraining {cfg['algo']} on {cfg['env_id']} for {cfg['n_timesteps']} steps ({cfg['n_envs']} envs)")
-            code = train(run_dir, cfg, args, signals, resume=args.resume is not None)
+            rllib = cfg.get("backend") == "rllib"
+            code = (rllib_backend.train if rllib else train)(run_dir, cfg, args, signals, resume=args.resume is not None)
             if code:
                 return code
-            reporting.evaluate_run(run_dir, run_dir, cfg, run_dir / "model.zip", args.eval_episodes, args.pd_tuning)
+            model = run_dir / (rllib_backend.MODEL if rllib else "model.zip")
+            reporting.evaluate_run(run_dir, run_dir, cfg, model, args.eval_episodes, args.pd_tuning)
             return 0
         except KeyboardInterrupt:
             if run_dir is not None:

@@ -486,7 +486,12 @@ def agent_policy(
     A residual always acts on the run's own PD gains (``src/pd_tuning.json``, or ``trained_pd``
     when the caller has them), whatever baseline it is compared with.
     """
-    model, agent = load_policy(cfg["algo"], model_path)
+    if cfg.get("backend") == "rllib":  # an RLlib checkpoint; ray is imported only for such a run
+        from agents.rllib_backend import load_rllib_policy
+
+        model, agent = load_rllib_policy(model_path)
+    else:
+        model, agent = load_policy(cfg["algo"], model_path)
     if cfg.get("kind", "pure") == "residual":
         base = trained_pd if trained_pd is not None else load_or_tune_pd(src, None, cfg, seeds)[0]
         agent = ResidualPolicy(base, agent, ResidualConfig.from_dict(cfg["residual"]))

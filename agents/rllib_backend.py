@@ -1,0 +1,564 @@
+"""Ray RLlib backend of ``train.py``: PPO on Ray's env runners, the same envs, seeds and PD comparison as the SB3 path.
+
+``python train.py --backend rllib --env-runners K [--ray-address ADDR]`` trains RLlib's PPO on
+its new API stack (RLModule, Learner, EnvRunner, ConnectorV2). Each remote env runner steps one
+native vector env of the project (``gym.make_vec(id, vectorization_mode="vector_entry_point")``,
+one batched numba core per runner) behind :class:`RunnerVectorEnv`, which gives each runner its
+block of the run's training seeds and, for ``--kind residual``, applies
+:func:`agents.residual.residual_action` (the PD law of the run plus the learned correction) in
+the runner, so the PD sees raw observations and the network the filtered ones, exactly as in the
+SB3 path. The env is registered with ``tune.register_env``, so remote workers on any node build it.
+
+Mapping of the zoo hyperparameters (``agents/hyperparams/ppo.yml``) onto RLlib's PPO:
+``n_envs`` sub-envs in all (``n_envs / K`` per runner; ``--n-envs`` must be a multiple of
+``--env-runners``), train batch ``n_steps * n_envs`` (the SB3 rollout), ``batch_size`` ->
+``minibatch_size``, ``n_epochs`` -> ``num_epochs``, ``gamma``, ``gae_lambda`` -> ``lambda_``,
+``learning_rate`` (``lin_x``: RLlib's piecewise-linear schedule from x at step 0 to 0 at
+``n_timesteps``), ``clip_range`` -> ``clip_param`` (a ``lin_`` schedule keeps its initial value:
+RLlib has no clip schedule), ``ent_coef``, ``vf_coef``, ``max_grad_norm`` (global norm),
+``net_arch``/``activation_fn`` (separate policy and value networks, as SB3's ``MlpPolicy``),
+``log_std_init`` (a state-independent log std, as SB3's). ``normalize.norm_obs`` is RLlib's
+``MeanStdFilter`` connector (merged over runners each iteration, saved in the checkpoint).
+Deviation: RLlib has no return normalisation (``norm_reward``); the raw reward is used and the
+value loss is not clipped (``vf_clip_param = inf``, as SB3).
+
+Seeds: the run's training seeds (``agents.run_folder.RunSeeds``) go to the sub-envs in order,
+runner k (1-based) getting seeds ``train[(k-1) M : k M]`` with ``M = n_envs / K``; torch and the
+runners' global generators are seeded from the run's seed (RLlib's ``debugging(seed=...)``).
+The EvalCallback seeds, the PD gain search and the held-out comparison are those of the SB3 path.
+
+Run folder: the same files as with SB3 (``config.yml`` with ``backend: rllib``, ``training.json``,
+``evaluations.npz``, ``pd_tuning.json``, ``metrics.json``, ``report.md``, plots), the model being
+an RLlib checkpoint directory: ``checkpoints/rllib_{steps}_steps/`` (written to a temporary
+directory, then renamed: a directory with its final name is complete) and ``model``, a relative
+symlink to the newest one, replaced atomically. Checkpoints are taken between training iterations,
+where learner and runners agree on the weights. On SIGINT/SIGTERM ``model`` keeps pointing at the
+newest complete checkpoint; ``--resume`` restores it (weights, optimiser, filter, counters).
+
+Evaluation: :class:`RLlibPolicy` wraps the checkpoint's RLModule and observation filter with
+SB3's ``predict`` signature, so ``agents.evaluation`` and ``agents.reporting`` score it as any
+policy. It needs torch and the ``ray`` package, not a running Ray.
+
+Ray is imported lazily: without the ``rllib`` extra the rest of the project works, and asking for
+this backend says ``pip install -e '.[rllib]'``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import math
+import os
+import pickle
+import re
+import shutil
+import signal
+import sys
+import threading
+import time
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import yaml
+from numpy.typing import NDArray
+
+from agents import reporting
+from agents import run_folder as rf
+from agents.evaluation import rollout
+from agents.mrp_feedback import MRPFeedback
+from agents.residual import ResidualConfig, ResidualPolicy, residual_action
+
+__all__ = [
+    "ENV_NAME",
+    "INSTALL_HINT",
+    "MODEL",
+    "RLlibPolicy",
+    "RunnerVectorEnv",
+    "build_ppo_config",
+    "check_settings",
+    "complete_checkpoints",
+    "eval_only",
+    "is_rllib_run",
+    "load_rllib_policy",
+    "make_runner_env",
+    "require_ray",
+    "start_ray",
+    "train",
+]
+
+INSTALL_HINT = "the RLlib backend needs Ray RLlib: pip install -e '.[rllib]'"
+#: the name the runner env is registered under with ``tune.register_env``
+ENV_NAME = "AttitudeGym-rllib-runner"
+#: the run folder's model: a symlink to the newest complete checkpoint directory
+MODEL = "model"
+_CKPT_RE = re.compile(r"^rllib_(\d+)_steps$")
+_PROGRESS = "attitude_gym_progress.json"  # written into each checkpoint directory before it gets its final name
+#: seconds an env runner may take for one sample() (the first one loads the numba kernels)
+SAMPLE_TIMEOUT_S = 600.0
+
+
+def require_ray() -> None:
+    """Raise ``SystemExit`` with the install command if ``ray[rllib]`` is missing."""
+    try:
+        import ray.rllib  # noqa: F401
+    except ImportError:
+        raise SystemExit(f"error: {INSTALL_HINT}") from None
+
+
+def is_rllib_run(path: str | Path) -> bool:
+    """Whether ``path`` (a run folder, its ``model`` or a checkpoint inside it) belongs to an RLlib run."""
+    p = Path(path)
+    for d in (p, p.parent, p.parent.parent):
+        if (d / "config.yml").is_file():
+            with contextlib.suppress(Exception):
+                return rf.read_config(d).get("backend") == "rllib"
+    return (p / "rllib_checkpoint.json").is_file()
+
+
+class RunnerVectorEnv(gym.vector.VectorWrapper):
+    """The vector env an RLlib env runner steps: one batched core, the runner's seeds, optionally the residual on PD.
+
+    Args:
+        env: the native vector env (``vector_entry_point`` mode, NEXT_STEP autoreset).
+        seeds: one seed per sub-env for the first reset; RLlib's own reset seed is replaced by
+            them (it would give overlapping ``seed + worker + i`` blocks to different runners).
+        residual: ``(pd, settings)``: the actions are residuals on that PD law; ``None``: pure RL.
+
+    Infos are dropped: RLlib's PPO does not use them, and its ``DictInfoToList`` accepts only
+    flat arrays.
+    """
+
+    def __init__(self, env: gym.vector.VectorEnv, seeds: list[int], residual: tuple[MRPFeedback, ResidualConfig] | None = None) -> None:
+        super().__init__(env)
+        if len(seeds) != env.num_envs:
+            raise ValueError(f"need one seed per sub-env: {env.num_envs} sub-envs, {len(seeds)} seeds.")
+        self._seeds: list[int] | None = list(seeds)
+        self.residual = residual
+        self._obs: NDArray[Any] | None = None
+
+    def reset(self, *, seed: Any = None, options: dict[str, Any] | None = None) -> tuple[NDArray[Any], dict[str, Any]]:
+        """The first reset uses the runner's seeds; later ones continue each sub-env's generator."""
+        obs, _ = self.env.reset(seed=self._seeds, options=options)
+        self._seeds = None
+        self._obs = obs
+        return obs, {}
+
+    def step(self, actions: NDArray[Any]) -> tuple[NDArray[Any], NDArray[Any], NDArray[Any], NDArray[Any], dict[str, Any]]:
+        """Step with the actions (or, residual, with PD plus the residuals on the current observations)."""
+        if self.residual is not None:
+            if self._obs is None:
+                raise RuntimeError("reset() must be called before step().")
+            actions = residual_action(self._obs, actions, *self.residual)
+        obs, reward, terminated, truncated, _ = self.env.step(actions)
+        self._obs = obs
+        return obs, reward, terminated, truncated, {}
+
+
+def make_runner_env(ctx: dict[str, Any]) -> RunnerVectorEnv:
+    """Env creator of ``tune.register_env``: ``ctx`` is RLlib's EnvContext (``env_config``, ``worker_index``, ``num_envs``)."""
+    num_envs, worker = int(ctx["num_envs"]), max(1, int(getattr(ctx, "worker_index", 1) or 1))
+    import envs  # noqa: F401  (registers the ids in this worker)
+
+    env = gym.make_vec(ctx["env_id"], num_envs=num_envs, vectorization_mode="vector_entry_point", **(ctx["env_kwargs"] or {}))
+    train_seeds = list(ctx["train_seeds"])
+    seeds = train_seeds[(worker - 1) * num_envs : worker * num_envs]
+    if len(seeds) != num_envs:  # more runners than planned (e.g. a restarted one): fresh seeds past the block
+        seeds = [train_seeds[-1] + 1 + (worker - 1) * num_envs + i for i in range(num_envs)]
+    residual = None
+    if ctx.get("residual") is not None:
+        base = MRPFeedback.from_env(env, K=float(ctx["pd_gains"]["K"]), P=float(ctx["pd_gains"]["P"]))
+        residual = (base, ResidualConfig.from_dict(ctx["residual"]))
+    return RunnerVectorEnv(env, seeds, residual)
+
+
+def check_settings(algo: str, n_envs: int, env_runners: int) -> int:
+    """The sub-envs per runner, ``n_envs / env_runners``; ValueError unless PPO and ``n_envs`` a multiple of the runners."""
+    if algo != "ppo":
+        raise ValueError(f"the RLlib backend trains PPO only, got --algo {algo!r}; use --backend sb3 for {algo}.")
+    if env_runners < 1 or n_envs % env_runners:
+        raise ValueError(f"--n-envs ({n_envs}) must be a multiple of --env-runners ({env_runners}): each runner steps n_envs / K sub-envs.")
+    return n_envs // env_runners
+
+
+def build_ppo_config(cfg: dict[str, Any], pd_gains: dict[str, float] | None = None) -> Any:
+    """RLlib ``PPOConfig`` of a run config (zoo hyperparameters mapped as in the module docstring)."""
+    from ray.rllib.algorithms.ppo import PPOConfig
+    from ray.rllib.connectors.env_to_module import MeanStdFilter
+    from ray.rllib.core.rl_module.default_model_config import DefaultModelConfig
+
+    hp = cfg["hyperparams"]
+    k = int(cfg["env_runners"])
+    per_runner = check_settings(cfg["algo"], int(cfg["n_envs"]), k)
+    batch = int(hp["n_steps"]) * int(cfg["n_envs"])
+
+    def initial(key: str, default: float) -> float:
+        value = hp.get(key, default)
+        return float(value[4:]) if isinstance(value, str) and value.startswith("lin_") else float(value)
+
+    lr: Any = initial("learning_rate", 3e-4)
+    if str(hp.get("learning_rate", "")).startswith("lin_"):
+        lr = [[0, lr], [int(cfg["n_timesteps"]), 0.0]]
+    pk = hp.get("policy_kwargs") or {}
+    net = pk.get("net_arch", [64, 64])
+    if isinstance(net, dict):
+        net = net.get("pi", [64, 64])
+    norm = hp.get("normalize") or {}
+    norm_obs = bool(norm) if isinstance(norm, bool) else bool(norm.get("norm_obs", True))
+    env_config = {
+        "env_id": cfg["env_id"],
+        "env_kwargs": cfg["env_kwargs"] or {},
+        "train_seeds": list(cfg["seeds"]["train"]),
+        "residual": cfg.get("residual") if cfg.get("kind") == "residual" else None,
+        "pd_gains": pd_gains,
+    }
+    config = (
+        PPOConfig()
+        .environment(ENV_NAME, env_config=env_config)
+        .framework("torch")
+        .env_runners(
+            num_env_runners=k,
+            num_envs_per_env_runner=per_runner,
+            gym_env_vectorize_mode="vector_entry_point",
+            rollout_fragment_length=int(hp["n_steps"]),
+            num_cpus_per_env_runner=1,
+            sample_timeout_s=SAMPLE_TIMEOUT_S,
+            env_to_module_connector=(lambda env, spaces, device: MeanStdFilter()) if norm_obs else None,
+        )
+        .learners(num_learners=0)
+        .training(
+            train_batch_size_per_learner=batch,
+            minibatch_size=int(hp.get("batch_size", 64)),
+            num_epochs=int(hp.get("n_epochs", 10)),
+            gamma=float(hp.get("gamma", 0.99)),
+            lambda_=float(hp.get("gae_lambda", 0.95)),
+            lr=lr,
+            clip_param=initial("clip_range", 0.2),
+            entropy_coeff=float(hp.get("ent_coef", 0.0)),
+            vf_loss_coeff=float(hp.get("vf_coef", 0.5)),
+            vf_clip_param=math.inf,
+            grad_clip=float(hp.get("max_grad_norm", 0.5)),
+            grad_clip_by="global_norm",
+            use_kl_loss=False,
+        )
+        .rl_module(
+            model_config=DefaultModelConfig(
+                fcnet_hiddens=[int(h) for h in net],
+                fcnet_activation=str(pk.get("activation_fn", "tanh")),
+                vf_share_layers=False,
+                free_log_std=True,
+            )
+        )
+        .debugging(seed=int(cfg["seed"]), log_level="ERROR")
+        .reporting(metrics_num_episodes_for_smoothing=8)
+    )
+    return config
+
+
+def _init_policy_head(algo: Any, log_std: float | None) -> None:
+    """Start the policy as SB3's ``MlpPolicy`` does: action mean ~0 (output layer scaled by 0.01) and ``log_std_init``.
+
+    RLlib's default head starts with actions of order 0.5, which for a residual is a random
+    torque bias on the PD law from the first step; SB3 initialises its action layer orthogonally
+    with gain 0.01. Applied on the learner, then broadcast to the runners.
+    """
+    import torch
+
+    def init(learner: Any) -> None:
+        head = learner.module["default_policy"].pi
+        last = [m for m in head.net.modules() if isinstance(m, torch.nn.Linear)][-1]
+        with torch.no_grad():
+            last.weight.mul_(0.01)
+            last.bias.zero_()
+            if log_std is not None:
+                head.log_std.fill_(log_std)
+
+    algo.learner_group.foreach_learner(init)
+    algo.env_runner_group.sync_weights(from_worker_or_learner_group=algo.learner_group, inference_only=True)
+
+
+def start_ray(address: str | None, env_runners: int) -> str:
+    """Join the cluster at ``address`` or start a local Ray with ``env_runners`` CPUs and no dashboard; says which."""
+    import ray
+
+    if address:
+        ray.init(address=address, log_to_driver=False)
+        return f"joined the Ray cluster at {address} ({ray.cluster_resources().get('CPU', 0):g} CPUs)"
+    if env_runners > (os.cpu_count() or 1):
+        print(f"note: {env_runners} env runners share {os.cpu_count()} cores.")
+    # bounded: one logical CPU per runner (the driver runs the learner), a small object store, logs in Ray's temp folder
+    ray.init(num_cpus=env_runners, include_dashboard=False, log_to_driver=False, object_store_memory=256 * 2**20)
+    return f"local Ray with {env_runners} CPUs (logs: /tmp/ray/session_latest/logs)"
+
+
+class RLlibPolicy:
+    """An RLlib RLModule behind its observation filter, with SB3's ``predict`` signature.
+
+    Args:
+        module: the torch RLModule (PPO's default module; inference only is enough).
+        obs_filter: RLlib's ``MeanStdFilter`` (``ray.rllib.utils.filter``) of training, or None.
+        action_space: the env's single action space (actions are unsquashed into it, as the runners do).
+        num_timesteps: env steps the module was trained on.
+    """
+
+    def __init__(self, module: Any, obs_filter: Any, action_space: gym.spaces.Box, num_timesteps: int) -> None:
+        self.module, self.obs_filter, self.action_space, self.num_timesteps = module, obs_filter, action_space, int(num_timesteps)
+        self.module.eval()
+
+    def predict(
+        self, observation: NDArray[Any], state: Any = None, episode_start: Any = None, deterministic: bool = True
+    ) -> tuple[NDArray[np.float32], Any]:
+        """Actions for observations (obs_dim,) or (N, obs_dim): the distribution's mode if deterministic, else a sample."""
+        import torch
+        from ray.rllib.core.columns import Columns
+        from ray.rllib.utils.spaces.space_utils import unsquash_action
+
+        obs = np.atleast_2d(np.asarray(observation, dtype=np.float32))
+        if self.obs_filter is not None:
+            obs = self.obs_filter(obs, update=False)
+        with torch.no_grad():
+            out = self.module.forward_inference({Columns.OBS: torch.from_numpy(np.ascontiguousarray(obs, dtype=np.float32))})
+            dist = self.module.get_inference_action_dist_cls().from_logits(out[Columns.ACTION_DIST_INPUTS])
+            action = (dist.to_deterministic() if deterministic else dist).sample().numpy()
+        action = np.asarray(unsquash_action(action, self.action_space), dtype=np.float32)
+        return (action[0] if np.ndim(observation) == 1 else action), state
+
+
+def _filter_from_state(state: dict[str, Any] | None) -> Any:
+    """RLlib's MeanStdFilter rebuilt from the connector's saved state (None without one)."""
+    if not state:
+        return None
+    import tree
+    from ray.rllib.utils.filter import MeanStdFilter, RunningStat
+
+    s = next(iter(state.values()))
+    f = MeanStdFilter(s["shape"], demean=s["de_mean_to_zero"], destd=s["de_std_to_one"], clip=s["clip_by_value"])
+    f.running_stats = tree.unflatten_as(f.shape, [RunningStat.from_state(r) for r in s["running_stats"]])
+    return f
+
+
+def _connector_filter_state(connector_dir: Path) -> dict[str, Any] | None:
+    """The saved state of the MeanStdFilter connector in a checkpoint (RLlib pickles each component's state), or None."""
+    file = connector_dir / "MeanStdFilter" / "state.pkl"
+    if not file.is_file():
+        return None
+    with file.open("rb") as f:
+        return pickle.load(f)
+
+
+def load_rllib_policy(model_path: str | Path) -> tuple[RLlibPolicy, RLlibPolicy]:
+    """``(model, policy)`` of an RLlib checkpoint directory (the run's ``model`` or ``checkpoints/rllib_N_steps``).
+
+    The pair mirrors ``agents.run_folder.load_policy``; here both are the same object, which has
+    ``num_timesteps``. Needs the ``ray`` package, not a running Ray.
+    """
+    require_ray()
+    from ray.rllib.core.rl_module.rl_module import RLModule
+
+    ckpt = Path(model_path).resolve()
+    module_dir = ckpt / "learner_group" / "learner" / "rl_module" / "default_policy"
+    if not module_dir.is_dir():
+        raise ValueError(f"{model_path} is not an RLlib checkpoint of this project (no {module_dir.relative_to(ckpt)}).")
+    module = RLModule.from_checkpoint(str(module_dir))
+    obs_filter = _filter_from_state(_connector_filter_state(ckpt / "env_runner" / "env_to_module_connector"))
+    progress = json.loads((ckpt / _PROGRESS).read_text()) if (ckpt / _PROGRESS).is_file() else {}
+    policy = RLlibPolicy(module, obs_filter, module.action_space, progress.get("steps", 0))
+    return policy, policy
+
+
+def _policy_in_memory(algo: Any, steps: int) -> RLlibPolicy:
+    """The algorithm's current policy (the local runner's synced module and merged filter) as an :class:`RLlibPolicy`."""
+    from ray.rllib.core import COMPONENT_ENV_TO_MODULE_CONNECTOR
+
+    runner = algo.env_runner
+    state = runner.get_state(components=COMPONENT_ENV_TO_MODULE_CONNECTOR).get(COMPONENT_ENV_TO_MODULE_CONNECTOR, {})
+    module = algo.get_module()
+    return RLlibPolicy(module, _filter_from_state(state.get("MeanStdFilter")), module.action_space, steps)
+
+
+def complete_checkpoints(run_dir: str | Path) -> list[tuple[Path, int]]:
+    """Every complete checkpoint directory of an RLlib run, newest first, with its step count."""
+    ckpt = Path(run_dir) / rf.CHECKPOINTS
+    found = [(int(m.group(1)), p) for p in ckpt.glob("rllib_*_steps") if (m := _CKPT_RE.match(p.name)) and (p / _PROGRESS).is_file()]
+    return [(p, s) for s, p in sorted(found, reverse=True)]
+
+
+def _point_model(run_dir: Path, ckpt: Path) -> None:
+    """Make ``run_dir/model`` a relative symlink to ``ckpt``, atomically (a new link moved over the old one)."""
+    tmp = run_dir / f".{MODEL}.{os.getpid()}.tmp"
+    tmp.unlink(missing_ok=True)
+    os.symlink(os.path.relpath(ckpt, run_dir), tmp)
+    os.replace(tmp, run_dir / MODEL)
+
+
+def save_checkpoint(algo: Any, run_dir: Path, steps: int, iteration: int) -> Path:
+    """Save the algorithm into ``checkpoints/rllib_{steps}_steps`` (temporary directory, then rename) and point ``model`` at it."""
+    final = run_dir / rf.CHECKPOINTS / f"rllib_{steps}_steps"
+    if final.is_dir():
+        _point_model(run_dir, final)
+        return final
+    tmp = final.with_name(f".{final.name}.{os.getpid()}.tmp")
+    shutil.rmtree(tmp, ignore_errors=True)
+    algo.save_to_path(str(tmp.resolve()))
+    (tmp / _PROGRESS).write_text(json.dumps({"steps": steps, "iteration": iteration}) + "\n")
+    os.rename(tmp, final)
+    rf.atomic_write_text(run_dir / rf.CHECKPOINTS / "last.json", json.dumps({"steps": steps, "model": final.name}, indent=2) + "\n")
+    _point_model(run_dir, final)
+    return final
+
+
+def _append_evaluation(run_dir: Path, steps: int, returns: NDArray[np.float64], lengths: NDArray[np.int64]) -> None:
+    """Add one row to ``evaluations.npz`` (the layout of SB3's EvalCallback: timesteps, results, ep_lengths)."""
+    file = run_dir / "evaluations.npz"
+    t, r, n = [], [], []
+    if file.is_file():
+        with np.load(file) as data:
+            keep = data["timesteps"] < steps
+            t, r, n = list(data["timesteps"][keep]), list(data["results"][keep]), list(data["ep_lengths"][keep])
+    t.append(steps)
+    r.append(returns)
+    n.append(lengths)
+
+    def write(tmp: Path) -> None:
+        with tmp.open("wb") as f:
+            np.savez(f, timesteps=np.array(t), results=np.array(r), ep_lengths=np.array(n))
+
+    rf.atomic_save(file, write)
+
+
+def _evaluate_on_callback_seeds(policy: Any, cfg: dict[str, Any], seeds: rf.RunSeeds) -> NDArray[np.float64]:
+    ro = rollout(policy, cfg["env_id"], seeds.eval_callback, cfg["env_kwargs"] or {})
+    return ro.reward.sum(axis=0)
+
+
+def _readable_checkpoint(run_dir: Path) -> tuple[Path, int] | None:
+    for path, steps in complete_checkpoints(run_dir):
+        try:
+            load_rllib_policy(path)
+            return path, steps
+        except Exception as exc:  # a damaged directory can fail in pickle, torch or json
+            print(f"warning: checkpoint {path.name} cannot be loaded ({type(exc).__name__}: {exc}); trying the previous one.")
+    return None
+
+
+def train(run_dir: Path, cfg: dict[str, Any], args: argparse.Namespace, signals: Any, resume: bool) -> int:
+    """Train (or continue) an RLlib run to ``cfg["n_timesteps"]``; 0 when done, 130/143 when interrupted.
+
+    The same contract as ``train.train``: checkpoints at iteration boundaries, an interruption keeps
+    the newest complete checkpoint as the model and notes itself in ``INTERRUPTED.txt``.
+    """
+    require_ray()
+    import ray
+    from ray.tune.registry import register_env
+
+    seeds = rf.RunSeeds.from_config(cfg["seeds"])
+    ckpt = _readable_checkpoint(run_dir) if resume else None
+    if resume and ckpt is None:
+        print(f"{run_dir}: no complete checkpoint; starting the run from step 0.")
+    residual = None
+    pd_gains = None
+    if cfg.get("kind", "pure") == "residual":
+        base, _ = reporting.load_or_tune_pd(run_dir, run_dir, cfg, seeds)
+        residual = (base, ResidualConfig.from_dict(cfg["residual"]))
+        pd_gains = {"K": base.K, "P": base.P}
+    config = build_ppo_config(cfg, pd_gains)
+    # ray.init installs a SIGTERM handler that exits at once; train.py's (keep the newest checkpoint, note it) go back over it
+    handlers = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    where = start_ray(getattr(args, "ray_address", None), int(cfg["env_runners"]))
+    if threading.current_thread() is threading.main_thread():
+        for sig, handler in handlers.items():
+            signal.signal(sig, handler)
+    print(f"Ray: {where}")
+    steps, start_steps, iteration = (ckpt[1], ckpt[1], 0) if ckpt else (0, 0, 0)
+    t0 = time.perf_counter()
+    algo = None
+    try:
+        register_env(ENV_NAME, make_runner_env)
+        algo = config.build_algo()
+        if ckpt:
+            algo.restore_from_path(str(ckpt[0].resolve()))
+            iteration = json.loads((ckpt[0] / _PROGRESS).read_text())["iteration"]
+            print(f"resuming {run_dir} from step {steps} of {cfg['n_timesteps']} ({ckpt[0].name})")
+            if (logged := rf.logged_steps(run_dir)) < steps:
+                rf.log_training_segment(run_dir, logged, steps, None, "ended without a handler (killed); kept to its last checkpoint")
+        else:
+            log_std = (cfg["hyperparams"].get("policy_kwargs") or {}).get("log_std_init")
+            _init_policy_head(algo, None if log_std is None else float(log_std))
+        save_every, eval_every = int(cfg["save_freq"]), int(cfg["eval_freq"])
+        next_save, next_eval = (steps // save_every + 1) * save_every, (steps // eval_every + 1) * eval_every
+        while steps < cfg["n_timesteps"]:
+            result = algo.train()
+            iteration += 1
+            steps += int(result["env_runners"]["num_env_steps_sampled"])
+            if args.verbose:
+                print(f"iteration {iteration}: {steps} env steps, {result['env_runners'].get('episode_return_mean')} mean return")
+            if steps >= next_eval:
+                next_eval = (steps // eval_every + 1) * eval_every
+                agent = _policy_in_memory(algo, steps)
+                policy = ResidualPolicy(*residual[:1], agent, residual[1]) if residual else agent
+                returns = _evaluate_on_callback_seeds(policy, cfg, seeds)
+                _append_evaluation(run_dir, steps, returns, np.full(returns.shape, 0, dtype=np.int64))
+                print(f"step {steps}: evaluation mean return {returns.mean():.4g} ± {returns.std():.3g} ({returns.size} episodes)")
+            if steps >= next_save:
+                next_save = (steps // save_every + 1) * save_every
+                path = save_checkpoint(algo, run_dir, steps, iteration)
+                if args.verbose:
+                    print(f"checkpoint: {path}")
+        save_checkpoint(algo, run_dir, steps, iteration)
+    except KeyboardInterrupt:
+        name = signal.Signals(signals.received).name
+        with signals.ignored():
+            latest = complete_checkpoints(run_dir)
+            if latest:
+                _point_model(run_dir, latest[0][0])
+            kept = f"step {latest[0][1]}" if latest else "no checkpoint yet (resuming starts from step 0)"
+            note = (
+                f"Run interrupted by {name} at step {steps} of {cfg['n_timesteps']} ({datetime.now(UTC).isoformat(timespec='seconds')}); "
+                f"kept: {kept}.\nResume with: python train.py --resume {run_dir}\n"
+            )
+            rf.atomic_write_text(run_dir / "INTERRUPTED.txt", note)
+            end = latest[0][1] if latest else start_steps
+            rf.log_training_segment(run_dir, start_steps, end, time.perf_counter() - t0, f"interrupted by {name}")
+        print(f"\n{note}", end="")
+        return signals.exit_code
+    finally:
+        with contextlib.suppress(Exception):
+            if algo is not None:
+                algo.stop()
+        ray.shutdown()
+        if threading.current_thread() is threading.main_thread():
+            for sig, handler in handlers.items():
+                signal.signal(sig, handler)
+    rf.log_training_segment(run_dir, start_steps, steps, time.perf_counter() - t0, "completed")
+    if (run_dir / "INTERRUPTED.txt").exists():
+        with (run_dir / "interruptions.log").open("a") as log:
+            log.write((run_dir / "INTERRUPTED.txt").read_text())
+        (run_dir / "INTERRUPTED.txt").unlink()
+    return 0
+
+
+def eval_only(args: argparse.Namespace, command: str) -> int:
+    """``--eval-only PATH`` of an RLlib run: PATH is the run folder, its ``model`` or a checkpoint directory in it."""
+    require_ray()
+    path = Path(args.eval_only).absolute()
+    model_path = path / MODEL if (path / "config.yml").is_file() else path
+    src = next((d for d in (model_path.parent, model_path.parent.parent) if (d / "config.yml").is_file()), None)
+    if src is None or not model_path.is_dir():
+        print(f"error: {args.eval_only} is not an RLlib run folder with {MODEL}/ and config.yml, nor a checkpoint in one.", file=sys.stderr)
+        return 2
+    try:  # loaded once before the output folder exists, so a bad source leaves none behind
+        cfg = rf.read_config(src)
+        load_rllib_policy(model_path)
+    except Exception as exc:  # a damaged checkpoint can fail in pickle, torch, json or yaml
+        print(f"error: cannot load the run in {src} ({model_path.name}): {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 2
+    out = rf.new_run_folder(Path(args.log_folder) / "eval", cfg["algo"], cfg["env_id"])
+    print(f"evaluating {model_path} -> {out}")
+    doc = {**cfg, "evaluated_model": str(model_path), "eval_command": command}
+    rf.atomic_write_text(out / "config.yml", yaml.safe_dump(doc, sort_keys=False))
+    rf.atomic_write_text(out / "versions.json", json.dumps(rf.versions(), indent=2) + "\n")
+    reporting.evaluate_run(src, out, cfg, model_path, args.eval_episodes, args.pd_tuning, command)
+    return 0
