@@ -9,12 +9,13 @@ STAMP := $(VENV)/.installed
 setup: $(STAMP)
 
 # torch is installed first from its pinned CPU build (see README); the project's
-# own range then accepts it instead of pulling a multi-GB CUDA build.
+# own range then accepts it instead of pulling a multi-GB CUDA build. The rllib extra (Ray RLlib,
+# for train.py --backend rllib and tests/test_rllib.py) comes too; the default SB3 path never imports it.
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet torch==2.13.0
-	$(BIN)/python -m pip install --quiet -e ".[dev,bsk]"
+	$(BIN)/python -m pip install --quiet -e ".[dev,bsk,rllib]"
 	touch $(STAMP)
 
 run: setup

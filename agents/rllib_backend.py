@@ -78,13 +78,16 @@ __all__ = [
     "MODEL",
     "RLlibPolicy",
     "RunnerVectorEnv",
+    "build_algorithm",
     "build_ppo_config",
     "check_settings",
     "complete_checkpoints",
     "eval_only",
     "is_rllib_run",
     "load_rllib_policy",
+    "init_policy_head",
     "make_runner_env",
+    "policy_from_algorithm",
     "require_ray",
     "start_ray",
     "train",
@@ -258,7 +261,7 @@ def build_ppo_config(cfg: dict[str, Any], pd_gains: dict[str, float] | None = No
     return config
 
 
-def _init_policy_head(algo: Any, log_std: float | None) -> None:
+def init_policy_head(algo: Any, log_std: float | None) -> None:
     """Start the policy as SB3's ``MlpPolicy`` does: action mean ~0 (output layer scaled by 0.01) and ``log_std_init``.
 
     RLlib's default head starts with actions of order 0.5, which for a residual is a random
@@ -278,6 +281,17 @@ def _init_policy_head(algo: Any, log_std: float | None) -> None:
 
     algo.learner_group.foreach_learner(init)
     algo.env_runner_group.sync_weights(from_worker_or_learner_group=algo.learner_group, inference_only=True)
+
+
+def build_algorithm(cfg: dict[str, Any], pd_gains: dict[str, float] | None = None) -> Any:
+    """A new RLlib PPO ``Algorithm`` of a run config on the running Ray, its policy head started as SB3's (:func:`init_policy_head`)."""
+    from ray.tune.registry import register_env
+
+    register_env(ENV_NAME, make_runner_env)  # the registry travels to the workers through Ray
+    algo = build_ppo_config(cfg, pd_gains).build_algo()
+    log_std = (cfg["hyperparams"].get("policy_kwargs") or {}).get("log_std_init")
+    init_policy_head(algo, None if log_std is None else float(log_std))
+    return algo
 
 
 def start_ray(address: str | None, env_runners: int) -> str:
@@ -369,7 +383,7 @@ def load_rllib_policy(model_path: str | Path) -> tuple[RLlibPolicy, RLlibPolicy]
     return policy, policy
 
 
-def _policy_in_memory(algo: Any, steps: int) -> RLlibPolicy:
+def policy_from_algorithm(algo: Any, steps: int) -> RLlibPolicy:
     """The algorithm's current policy (the local runner's synced module and merged filter) as an :class:`RLlibPolicy`."""
     from ray.rllib.core import COMPONENT_ENV_TO_MODULE_CONNECTOR
 
@@ -452,7 +466,6 @@ def train(run_dir: Path, cfg: dict[str, Any], args: argparse.Namespace, signals:
     """
     require_ray()
     import ray
-    from ray.tune.registry import register_env
 
     seeds = rf.RunSeeds.from_config(cfg["seeds"])
     ckpt = _readable_checkpoint(run_dir) if resume else None
@@ -464,7 +477,7 @@ def train(run_dir: Path, cfg: dict[str, Any], args: argparse.Namespace, signals:
         base, _ = reporting.load_or_tune_pd(run_dir, run_dir, cfg, seeds)
         residual = (base, ResidualConfig.from_dict(cfg["residual"]))
         pd_gains = {"K": base.K, "P": base.P}
-    config = build_ppo_config(cfg, pd_gains)
+    build_ppo_config(cfg, pd_gains)  # a bad setting fails here, before Ray starts
     # ray.init installs a SIGTERM handler that exits at once; train.py's (keep the newest checkpoint, note it) go back over it
     handlers = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
     where = start_ray(getattr(args, "ray_address", None), int(cfg["env_runners"]))
@@ -476,17 +489,13 @@ def train(run_dir: Path, cfg: dict[str, Any], args: argparse.Namespace, signals:
     t0 = time.perf_counter()
     algo = None
     try:
-        register_env(ENV_NAME, make_runner_env)
-        algo = config.build_algo()
+        algo = build_algorithm(cfg, pd_gains)
         if ckpt:
             algo.restore_from_path(str(ckpt[0].resolve()))
             iteration = json.loads((ckpt[0] / _PROGRESS).read_text())["iteration"]
             print(f"resuming {run_dir} from step {steps} of {cfg['n_timesteps']} ({ckpt[0].name})")
             if (logged := rf.logged_steps(run_dir)) < steps:
                 rf.log_training_segment(run_dir, logged, steps, None, "ended without a handler (killed); kept to its last checkpoint")
-        else:
-            log_std = (cfg["hyperparams"].get("policy_kwargs") or {}).get("log_std_init")
-            _init_policy_head(algo, None if log_std is None else float(log_std))
         save_every, eval_every = int(cfg["save_freq"]), int(cfg["eval_freq"])
         next_save, next_eval = (steps // save_every + 1) * save_every, (steps // eval_every + 1) * eval_every
         while steps < cfg["n_timesteps"]:
@@ -497,7 +506,7 @@ def train(run_dir: Path, cfg: dict[str, Any], args: argparse.Namespace, signals:
                 print(f"iteration {iteration}: {steps} env steps, {result['env_runners'].get('episode_return_mean')} mean return")
             if steps >= next_eval:
                 next_eval = (steps // eval_every + 1) * eval_every
-                agent = _policy_in_memory(algo, steps)
+                agent = policy_from_algorithm(algo, steps)
                 policy = ResidualPolicy(*residual[:1], agent, residual[1]) if residual else agent
                 returns = _evaluate_on_callback_seeds(policy, cfg, seeds)
                 _append_evaluation(run_dir, steps, returns, np.full(returns.shape, 0, dtype=np.int64))
