@@ -83,9 +83,9 @@ __all__ = [
     "check_settings",
     "complete_checkpoints",
     "eval_only",
+    "init_policy_head",
     "is_rllib_run",
     "load_rllib_policy",
-    "init_policy_head",
     "make_runner_env",
     "policy_from_algorithm",
     "require_ray",
@@ -503,7 +503,9 @@ def train(run_dir: Path, cfg: dict[str, Any], args: argparse.Namespace, signals:
             iteration += 1
             steps += int(result["env_runners"]["num_env_steps_sampled"])
             if args.verbose:
-                print(f"iteration {iteration}: {steps} env steps, {result['env_runners'].get('episode_return_mean')} mean return")
+                lifetime = result["env_runners"].get("num_env_steps_sampled_lifetime")  # RLlib's count: drives the lr schedule
+                ret = result["env_runners"].get("episode_return_mean")
+                print(f"iteration {iteration}: {steps} env steps (RLlib lifetime count {lifetime}), training return {ret}")
             if steps >= next_eval:
                 next_eval = (steps // eval_every + 1) * eval_every
                 agent = policy_from_algorithm(algo, steps)

@@ -8,8 +8,9 @@ Run: ``python bench/rllib_throughput.py [--quick] [--cap SECONDS]`` (needs the `
    Ray with K CPUs, the learner in the driver). For RLlib the algorithm is built and one iteration
    run untimed (Ray start, actors, numba kernels), then whole iterations (4096 env steps each) are
    timed. Pure RL on both sides, as in ``bench/sb3_throughput.py``.
-2. Wall time to a PD-level return: residual PPO (the default of ``train.py``) on each backend,
-   trained in chunks of 4 iterations (16384 env steps); after each chunk the deterministic policy
+2. Wall time to a PD-level return: residual PPO (the default of ``train.py``: 1M planned steps,
+   whose learning-rate schedule decays over them) on each backend; every 4 iterations (16384 env
+   steps) the deterministic policy
    is scored on the run's 8 EvalCallback seeds and the clock (training time only) stops when its
    mean return reaches that of the grid-tuned PD on the same seeds. Capped at ``--cap`` seconds of
    training per backend; a backend that does not reach PD by then is reported as not reached,
@@ -34,6 +35,7 @@ if str(REPO_ROOT) not in sys.path:
 
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
+from stable_baselines3.common.callbacks import BaseCallback  # noqa: E402
 
 import envs  # noqa: E402, F401  (registers the ids)
 from agents import rllib_backend as rb  # noqa: E402
@@ -83,26 +85,50 @@ def _eval_return(policy: Any, seeds: rf.RunSeeds) -> float:
     return float(rollout(policy, ENV_ID, seeds.eval_callback).reward.sum(axis=0).mean())
 
 
+class _UntilPD(BaseCallback):
+    """Score the policy every ``every`` rollouts (at a rollout start, after an update); stop at ``target`` or after ``cap`` s."""
+
+    def __init__(self, every: int, score: Any, target: float, cap: float) -> None:
+        super().__init__()
+        self.every, self.score, self.target, self.cap = every, score, target, cap
+        self.rollouts, self.eval_time, self.trained, self.best, self.reached, self.stop = 0, 0.0, 0.0, -np.inf, False, False
+
+    def _on_training_start(self) -> None:
+        self.t0 = time.perf_counter()
+
+    def _on_rollout_start(self) -> None:
+        self.rollouts += 1
+        if self.rollouts == 1 or (self.rollouts - 1) % self.every:
+            return
+        t = time.perf_counter()
+        self.trained = t - self.t0 - self.eval_time
+        ret = self.score(self.model)
+        self.eval_time += time.perf_counter() - t
+        self.best = max(self.best, ret)
+        print(f"  sb3   step {self.num_timesteps:7d}  {self.trained:6.1f} s  return {ret:.4g}  (PD {self.target:.4g})")
+        self.reached = ret >= self.target
+        self.stop = self.reached or self.trained >= self.cap
+
+    def _on_step(self) -> bool:
+        return not self.stop
+
+
 def sb3_time_to_pd(cfg: dict[str, Any], pd: Any, target: float, cap: float) -> tuple[bool, float, int, float]:
-    """SB3 residual PPO: (reached ``target``, training seconds, env steps, best mean return)."""
+    """SB3 residual PPO, one ``learn`` of the run's total as in train.py: (reached ``target``, training seconds, env steps, best return)."""
     seeds, hp = rf.RunSeeds.from_config(cfg["seeds"]), cfg["hyperparams"]
     residual = ResidualConfig.from_dict(cfg["residual"])
     env = make_training_env(ENV_ID, hp["n_envs"], seeds.train[0], hp.get("normalize", False), residual=(pd, residual))
     model = build_model("ppo", env, hp, cfg["seed"])
-    chunk, trained, best = CHUNK_ITERATIONS * hp["n_steps"] * hp["n_envs"], 0.0, -np.inf
-    while trained < cap:
-        t0 = time.perf_counter()
-        model.learn(chunk, reset_num_timesteps=False, progress_bar=False)
-        trained += time.perf_counter() - t0
-        norm = model.get_vec_normalize_env()
-        agent = NormalizedPolicy(model, norm.obs_rms, norm.clip_obs, norm.epsilon) if norm is not None else NormalizedPolicy(model)
-        best = max(best, ret := _eval_return(ResidualPolicy(pd, agent, residual), seeds))
-        print(f"  sb3   step {model.num_timesteps:7d}  {trained:6.1f} s  return {ret:.4g}  (PD {target:.4g})")
-        if ret >= target:
-            env.close()
-            return True, trained, model.num_timesteps, best
+
+    def score(m: Any) -> float:
+        norm = m.get_vec_normalize_env()
+        agent = NormalizedPolicy(m, norm.obs_rms, norm.clip_obs, norm.epsilon) if norm is not None else NormalizedPolicy(m)
+        return _eval_return(ResidualPolicy(pd, agent, residual), seeds)
+
+    until = _UntilPD(CHUNK_ITERATIONS, score, target, cap)
+    model.learn(cfg["n_timesteps"], callback=until, progress_bar=False)
     env.close()
-    return False, trained, model.num_timesteps, best
+    return until.reached, until.trained, model.num_timesteps, until.best
 
 
 def rllib_time_to_pd(cfg: dict[str, Any], pd: Any, target: float, cap: float) -> tuple[bool, float, int, float]:

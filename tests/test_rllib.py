@@ -39,6 +39,12 @@ def test_rllib_backend_without_ray_says_how_to_install(monkeypatch: pytest.Monke
     assert not (tmp_path / "ppo").exists()
 
 
+def test_the_sb3_path_does_not_import_ray() -> None:
+    code = "import sys, train; train.parse_args(['-n', '512']); print('ray' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0 and out.stdout.strip() == "False", out.stderr
+
+
 def test_rllib_flags_are_refused_on_the_sb3_backend(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit) as exc:
         train.parse_args(["--env-runners", "2", "-f", str(tmp_path)])
@@ -165,10 +171,12 @@ def test_rllib_sigterm_keeps_a_complete_checkpoint_and_resume_finishes(tmp_path:
     assert "SIGTERM" in note and f"kept: step {kept[0][1]}" in note and f"--resume {run}" in note
     assert not list((run / "checkpoints").glob(".*.tmp"))  # no half-written checkpoint was left behind, or it was not listed
 
-    resume = [sys.executable, "train.py", "--resume", str(run)]
+    resume = [sys.executable, "train.py", "--resume", str(run), "--verbose"]
     done = subprocess.run(resume, cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stdout + done.stderr
     assert f"from step {kept[0][1]} of 4096" in done.stdout
+    # RLlib's own step count (its learning-rate schedule) continues from the checkpoint too
+    assert f"{kept[0][1] + 256} env steps (RLlib lifetime count {kept[0][1] + 256})" in done.stdout
     assert os.readlink(run / "model") == "checkpoints/rllib_4096_steps"
     segments = json.loads((run / "training.json").read_text())["segments"]
     assert [s["status"] for s in segments] == ["interrupted by SIGTERM", "completed"]
