@@ -414,8 +414,9 @@ def save_checkpoint(algo: Any, run_dir: Path, steps: int, iteration: int) -> Pat
     if final.is_dir():
         _point_model(run_dir, final)
         return final
+    for stale in final.parent.glob(f".{final.name}.*.tmp"):  # an earlier save of this step that was interrupted
+        shutil.rmtree(stale, ignore_errors=True)
     tmp = final.with_name(f".{final.name}.{os.getpid()}.tmp")
-    shutil.rmtree(tmp, ignore_errors=True)
     algo.save_to_path(str(tmp.resolve()))
     (tmp / _PROGRESS).write_text(json.dumps({"steps": steps, "iteration": iteration}) + "\n")
     os.rename(tmp, final)
@@ -443,9 +444,10 @@ def _append_evaluation(run_dir: Path, steps: int, returns: NDArray[np.float64], 
     rf.atomic_save(file, write)
 
 
-def _evaluate_on_callback_seeds(policy: Any, cfg: dict[str, Any], seeds: rf.RunSeeds) -> NDArray[np.float64]:
+def _evaluate_on_callback_seeds(policy: Any, cfg: dict[str, Any], seeds: rf.RunSeeds) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """Returns and lengths of one deterministic episode per EvalCallback seed (the SB3 path's learning-curve episodes)."""
     ro = rollout(policy, cfg["env_id"], seeds.eval_callback, cfg["env_kwargs"] or {})
-    return ro.reward.sum(axis=0)
+    return ro.reward.sum(axis=0), np.full(len(ro.seeds), ro.reward.shape[0], dtype=np.int64)
 
 
 def _readable_checkpoint(run_dir: Path) -> tuple[Path, int] | None:
@@ -509,9 +511,9 @@ def train(run_dir: Path, cfg: dict[str, Any], args: argparse.Namespace, signals:
             if steps >= next_eval:
                 next_eval = (steps // eval_every + 1) * eval_every
                 agent = policy_from_algorithm(algo, steps)
-                policy = ResidualPolicy(*residual[:1], agent, residual[1]) if residual else agent
-                returns = _evaluate_on_callback_seeds(policy, cfg, seeds)
-                _append_evaluation(run_dir, steps, returns, np.full(returns.shape, 0, dtype=np.int64))
+                policy = ResidualPolicy(residual[0], agent, residual[1]) if residual else agent
+                returns, lengths = _evaluate_on_callback_seeds(policy, cfg, seeds)
+                _append_evaluation(run_dir, steps, returns, lengths)
                 print(f"step {steps}: evaluation mean return {returns.mean():.4g} ± {returns.std():.3g} ({returns.size} episodes)")
             if steps >= next_save:
                 next_save = (steps // save_every + 1) * save_every

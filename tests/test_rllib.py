@@ -135,6 +135,7 @@ def test_rllib_run_writes_the_run_folder_and_eval_only_reproduces_it(tmp_path: P
     assert "residual PPO vs MRP PD" in report and "| return |" in report and "agent (mean ± std)" in report and "PD (mean ± std)" in report
     with np.load(run / "evaluations.npz") as ev:
         assert list(ev["timesteps"]) == [256, 512] and ev["results"].shape == (2, cfg["eval_callback_episodes"])
+        assert (ev["ep_lengths"] == 300).all()  # OrbitAxisSpin's time limit
     segments = json.loads((run / "training.json").read_text())["segments"]
     assert [(s["start_steps"], s["end_steps"], s["status"]) for s in segments] == [(0, 512, "completed")]
     for name in ("pd_tuning.json", "attitude_error.png", "torques.png", "chatter.png", "learning_curve.png"):
