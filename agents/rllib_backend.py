@@ -17,7 +17,8 @@ Mapping of the zoo hyperparameters (``agents/hyperparams/ppo.yml``) onto RLlib's
 ``n_timesteps``), ``clip_range`` -> ``clip_param`` (a ``lin_`` schedule keeps its initial value:
 RLlib has no clip schedule), ``ent_coef``, ``vf_coef``, ``max_grad_norm`` (global norm),
 ``net_arch``/``activation_fn`` (separate policy and value networks, as SB3's ``MlpPolicy``),
-``log_std_init`` (a state-independent log std, as SB3's). ``normalize.norm_obs`` is RLlib's
+``log_std_init`` (a state-independent log std, as SB3's), and SB3's orthogonal initialisation
+(:func:`init_policy_head`). ``normalize.norm_obs`` is RLlib's
 ``MeanStdFilter`` connector (merged over runners each iteration, saved in the checkpoint).
 Deviation: RLlib has no return normalisation (``norm_reward``); the raw reward is used and the
 value loss is not clipped (``vf_clip_param = inf``, as SB3).
@@ -169,8 +170,8 @@ def make_runner_env(ctx: dict[str, Any]) -> RunnerVectorEnv:
     env = gym.make_vec(ctx["env_id"], num_envs=num_envs, vectorization_mode="vector_entry_point", **(ctx["env_kwargs"] or {}))
     train_seeds = list(ctx["train_seeds"])
     seeds = train_seeds[(worker - 1) * num_envs : worker * num_envs]
-    if len(seeds) != num_envs:  # more runners than planned (e.g. a restarted one): fresh seeds past the block
-        seeds = [train_seeds[-1] + 1 + (worker - 1) * num_envs + i for i in range(num_envs)]
+    if len(seeds) != num_envs:  # seeds past the block are the EvalCallback's: never train on them
+        raise ValueError(f"env runner {worker} with {num_envs} sub-envs needs training seeds beyond the run's {len(train_seeds)}.")
     residual = None
     if ctx.get("residual") is not None:
         base = MRPFeedback.from_env(env, K=float(ctx["pd_gains"]["K"]), P=float(ctx["pd_gains"]["P"]))
@@ -262,22 +263,29 @@ def build_ppo_config(cfg: dict[str, Any], pd_gains: dict[str, float] | None = No
 
 
 def init_policy_head(algo: Any, log_std: float | None) -> None:
-    """Start the policy as SB3's ``MlpPolicy`` does: action mean ~0 (output layer scaled by 0.01) and ``log_std_init``.
+    """Initialise the networks as SB3's ``MlpPolicy`` does (``ortho_init``), on the learner, then broadcast to the runners.
 
-    RLlib's default head starts with actions of order 0.5, which for a residual is a random
-    torque bias on the PD law from the first step; SB3 initialises its action layer orthogonally
-    with gain 0.01. Applied on the learner, then broadcast to the runners.
+    Orthogonal weights and zero biases: gain sqrt(2) in the hidden layers, 0.01 in the action
+    layer, 1 in the value layer; the state-independent log std at ``log_std`` (SB3's ``log_std_init``).
+    RLlib's default (PyTorch's uniform init) starts the action mean at order 0.5, which for a
+    residual is a random torque bias on the PD law from the first step.
     """
     import torch
 
+    def linears(net: Any) -> list[Any]:
+        return [m for m in net.modules() if isinstance(m, torch.nn.Linear)]
+
     def init(learner: Any) -> None:
-        head = learner.module["default_policy"].pi
-        last = [m for m in head.net.modules() if isinstance(m, torch.nn.Linear)][-1]
+        module = learner.module["default_policy"]
         with torch.no_grad():
-            last.weight.mul_(0.01)
-            last.bias.zero_()
+            for layer, gain in [(m, math.sqrt(2.0)) for m in linears(module.encoder)] + [
+                (linears(module.pi)[-1], 0.01),
+                (linears(module.vf)[-1], 1.0),
+            ]:
+                torch.nn.init.orthogonal_(layer.weight, gain=gain)
+                layer.bias.zero_()
             if log_std is not None:
-                head.log_std.fill_(log_std)
+                module.pi.log_std.fill_(log_std)
 
     algo.learner_group.foreach_learner(init)
     algo.env_runner_group.sync_weights(from_worker_or_learner_group=algo.learner_group, inference_only=True)
@@ -505,7 +513,7 @@ def train(run_dir: Path, cfg: dict[str, Any], args: argparse.Namespace, signals:
             iteration += 1
             steps += int(result["env_runners"]["num_env_steps_sampled"])
             if args.verbose:
-                lifetime = result["env_runners"].get("num_env_steps_sampled_lifetime")  # RLlib's count: drives the lr schedule
+                lifetime = int(result["env_runners"].get("num_env_steps_sampled_lifetime", -1))  # RLlib's count: drives the lr schedule
                 ret = result["env_runners"].get("episode_return_mean")
                 print(f"iteration {iteration}: {steps} env steps (RLlib lifetime count {lifetime}), training return {ret}")
             if steps >= next_eval:
