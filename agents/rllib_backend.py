@@ -130,7 +130,8 @@ class RunnerVectorEnv(gym.vector.VectorWrapper):
         env: the native vector env (``vector_entry_point`` mode, NEXT_STEP autoreset).
         seeds: one seed per sub-env for the first reset; RLlib's own reset seed is replaced by
             them (it would give overlapping ``seed + worker + i`` blocks to different runners).
-        residual: ``(pd, settings)``: the actions are residuals on that PD law; ``None``: pure RL.
+        residual: ``(law, settings)``: the actions are residuals on that classical law
+            (``settings.base_law(pd)``, as ``agents.residual.ResidualVecEnv`` uses); ``None``: pure RL.
 
     Infos are dropped: RLlib's PPO does not use them, and its ``DictInfoToList`` accepts only
     flat arrays.
@@ -174,8 +175,9 @@ def make_runner_env(ctx: dict[str, Any]) -> RunnerVectorEnv:
         raise ValueError(f"env runner {worker} with {num_envs} sub-envs needs training seeds beyond the run's {len(train_seeds)}.")
     residual = None
     if ctx.get("residual") is not None:
-        base = MRPFeedback.from_env(env, K=float(ctx["pd_gains"]["K"]), P=float(ctx["pd_gains"]["P"]))
-        residual = (base, ResidualConfig.from_dict(ctx["residual"]))
+        settings = ResidualConfig.from_dict(ctx["residual"])
+        pd = MRPFeedback.from_env(env, K=float(ctx["pd_gains"]["K"]), P=float(ctx["pd_gains"]["P"]))
+        residual = (settings.base_law(pd), settings)  # the classical law under the residual, with its integral gain
     return RunnerVectorEnv(env, seeds, residual)
 
 
