@@ -493,7 +493,12 @@ def agent_policy(
     ``src/steering_tuning.json``, or ``trained[name]`` when the caller has them), whatever
     baseline it is compared with.
     """
-    model, agent = load_policy(cfg["algo"], model_path)
+    if cfg.get("backend") == "rllib":  # an RLlib checkpoint; ray is imported only for such a run
+        from agents.rllib_backend import load_rllib_policy
+
+        model, agent = load_rllib_policy(model_path)
+    else:
+        model, agent = load_policy(cfg["algo"], model_path)
     if cfg.get("kind", "pure") == "residual":
         family = residual_family(cfg)
         base = (trained or {}).get(family.name) or load_or_tune(family, src, None, cfg, seeds)[0]
