@@ -5,7 +5,7 @@ its new API stack (RLModule, Learner, EnvRunner, ConnectorV2). Each remote env r
 native vector env of the project (``gym.make_vec(id, vectorization_mode="vector_entry_point")``,
 one batched numba core per runner) behind :class:`RunnerVectorEnv`, which gives each runner its
 block of the run's training seeds and, for ``--kind residual``, applies
-:func:`agents.residual.residual_action` (the PD law of the run plus the learned correction) in
+:func:`agents.residual.residual_step` (the run's tuned classical law plus the learned correction) in
 the runner, so the PD sees raw observations and the network the filtered ones, exactly as in the
 SB3 path. The env is registered with ``tune.register_env``, so remote workers on any node build it.
 
@@ -70,8 +70,8 @@ from numpy.typing import NDArray
 from agents import reporting
 from agents import run_folder as rf
 from agents.evaluation import rollout
-from agents.mrp_feedback import MRPFeedback
-from agents.residual import ResidualConfig, ResidualPolicy, residual_action
+from agents.residual import ResidualConfig, ResidualPolicy, residual_step
+from agents.tuning import FAMILIES
 
 __all__ = [
     "ENV_NAME",
@@ -131,25 +131,30 @@ class RunnerVectorEnv(gym.vector.VectorWrapper):
         seeds: one seed per sub-env for the first reset; RLlib's own reset seed is replaced by
             them (it would give overlapping ``seed + worker + i`` blocks to different runners).
         residual: ``(law, settings)``: the actions are residuals on that classical law
-            (``settings.base_law(pd)``, as ``agents.residual.ResidualVecEnv`` uses); ``None``: pure RL.
+            (``settings.base_law`` of the run's tuned PD or steering, as ``agents.residual.ResidualVecEnv``
+            uses; a stateful law's state restarts in the sub-envs that have just been reset); ``None``: pure RL.
 
     Infos are dropped: RLlib's PPO does not use them, and its ``DictInfoToList`` accepts only
     flat arrays.
     """
 
-    def __init__(self, env: gym.vector.VectorEnv, seeds: list[int], residual: tuple[MRPFeedback, ResidualConfig] | None = None) -> None:
+    def __init__(self, env: gym.vector.VectorEnv, seeds: list[int], residual: tuple[Any, ResidualConfig] | None = None) -> None:
         super().__init__(env)
         if len(seeds) != env.num_envs:
             raise ValueError(f"need one seed per sub-env: {env.num_envs} sub-envs, {len(seeds)} seeds.")
         self._seeds: list[int] | None = list(seeds)
         self.residual = residual
         self._obs: NDArray[Any] | None = None
+        self._state: Any = None  # the classical law's state (steering's integral), if it has one
+        self._starts = np.ones(env.num_envs, dtype=bool)
+        self._done = np.zeros(env.num_envs, dtype=bool)
 
     def reset(self, *, seed: Any = None, options: dict[str, Any] | None = None) -> tuple[NDArray[Any], dict[str, Any]]:
         """The first reset uses the runner's seeds; later ones continue each sub-env's generator."""
         obs, _ = self.env.reset(seed=self._seeds, options=options)
         self._seeds = None
         self._obs = obs
+        self._state, self._starts, self._done = None, np.ones(self.num_envs, dtype=bool), np.zeros(self.num_envs, dtype=bool)
         return obs, {}
 
     def step(self, actions: NDArray[Any]) -> tuple[NDArray[Any], NDArray[Any], NDArray[Any], NDArray[Any], dict[str, Any]]:
@@ -157,9 +162,10 @@ class RunnerVectorEnv(gym.vector.VectorWrapper):
         if self.residual is not None:
             if self._obs is None:
                 raise RuntimeError("reset() must be called before step().")
-            actions = residual_action(self._obs, actions, *self.residual)
+            actions, self._state = residual_step(self._obs, actions, *self.residual, self._state, self._starts)
         obs, reward, terminated, truncated, _ = self.env.step(actions)
-        self._obs = obs
+        # next-step autoreset: a sub-env done now is reset by the next step, so the step after that starts an episode
+        self._obs, self._starts, self._done = obs, self._done, np.logical_or(terminated, truncated)
         return obs, reward, terminated, truncated, {}
 
 
@@ -176,8 +182,8 @@ def make_runner_env(ctx: dict[str, Any]) -> RunnerVectorEnv:
     residual = None
     if ctx.get("residual") is not None:
         settings = ResidualConfig.from_dict(ctx["residual"])
-        pd = MRPFeedback.from_env(env, K=float(ctx["pd_gains"]["K"]), P=float(ctx["pd_gains"]["P"]))
-        residual = (settings.base_law(pd), settings)  # the classical law under the residual, with its integral gain
+        law = FAMILIES[settings.base].build(env, ctx["pd_gains"])  # the run's tuned PD or steering
+        residual = (settings.base_law(law), settings)  # the classical law under the residual, with PD's integral gain
     return RunnerVectorEnv(env, seeds, residual)
 
 
@@ -486,9 +492,11 @@ def train(run_dir: Path, cfg: dict[str, Any], args: argparse.Namespace, signals:
     residual = None
     pd_gains = None
     if cfg.get("kind", "pure") == "residual":
-        base, _ = reporting.load_or_tune_pd(run_dir, run_dir, cfg, seeds)
+        family = reporting.residual_family(cfg)
+        base, record = reporting.load_or_tune(family, run_dir, run_dir, cfg, seeds)
         residual = (base, ResidualConfig.from_dict(cfg["residual"]))
-        pd_gains = {"K": base.K, "P": base.P}
+        # the base's tuned gains, which each runner rebuilds its law from (the record's gain entries)
+        pd_gains = {k: v for k, v in record.items() if k not in ("table", "mean_return", "mode", "seeds")}
     build_ppo_config(cfg, pd_gains)  # a bad setting fails here, before Ray starts
     # ray.init installs a SIGTERM handler that exits at once; train.py's (keep the newest checkpoint, note it) go back over it
     handlers = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}

@@ -58,7 +58,8 @@ def run_config(kind: str, env_runners: int, n_timesteps: int, seed: int = 0) -> 
     cfg = {"algo": "ppo", "kind": kind, "env_id": ENV_ID, "env_kwargs": {}, "seed": seed, "n_timesteps": n_timesteps}
     cfg |= {"n_envs": hp["n_envs"], "hyperparams": hp, "env_runners": env_runners, "seeds": seeds.as_dict()}
     if kind == "residual":
-        cfg["residual"] = ResidualConfig.from_dict(load_residual_settings(ENV_ID)).as_dict()
+        # residual on PD (the SB3 comparison below builds that law), whatever base the env's default names
+        cfg["residual"] = ResidualConfig.from_dict({**load_residual_settings(ENV_ID), "base": "pd"}).as_dict()
     return cfg
 
 
