@@ -6,6 +6,7 @@ residual:
   gate_rate: 0.002
   gate_floor: 0.0
   integral_gain: 0.0
+  base: steering
 env_id: AttitudeGym/OrbitAxisSpin-v0
 env_kwargs: {}
 seed: 0
@@ -39,7 +40,7 @@ eval_episodes: 20
 eval_callback_episodes: 8
 save_freq: 100000
 pd_tuning: grid
-tensorboard_log: /tmp/final/ppo/OrbitAxisSpin-v0_1/tb
+tensorboard_log: /tmp/final2/ppo/OrbitAxisSpin-v0_1/tb
 seeds:
   train:
   - 0
@@ -105,6 +106,6 @@ seeds:
   - 10000017
   - 10000018
   - 10000019
-command: python train.py --env AttitudeGym/OrbitAxisSpin-v0 --no-progress -f /tmp/final
-run_folder: /tmp/final/ppo/OrbitAxisSpin-v0_1
-created: '2026-12-15T15:51:33+00:00'
+command: python train.py --env AttitudeGym/OrbitAxisSpin-v0 --no-progress -f /tmp/final2
+run_folder: /tmp/final2/ppo/OrbitAxisSpin-v0_1
+created: '2026-12-15T16:25:35+00:00'
