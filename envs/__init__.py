@@ -7,12 +7,20 @@ Importing this package registers:
 * ``AttitudeGym/OpNavSearch-v0``: the same with a 40 deg field of view, so the planet must be found.
 
 Each has a native vector env: ``gym.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point")``.
+In a process that never imports this package (a ``SubprocVecEnv`` or RLlib worker), the id
+``"envs:AttitudeGym/OrbitAxisSpin-v0"`` imports it first.
+
+Importing also starts numba's compiler (about 0.5 s, once per process: its registries and the BLAS
+lookup), which the first kernel call would otherwise do. Worker processes forked after the import
+(``SubprocVecEnv`` with ``fork``, or with ``forkserver`` when the main script imports ``envs``) then
+inherit it instead of each paying it: ``bench/subproc_startup.py`` measures it.
 """
 
 from gymnasium.envs.registration import register, registry
 
 from envs.opnav_point_env import OpNavPointEnv, OpNavPointVectorEnv
 from envs.orbit_axis_spin_env import OrbitAxisSpinEnv, OrbitAxisSpinVectorEnv
+from guidance.kinematics import _dot
 
 __all__ = ["ENV_IDS", "OpNavPointEnv", "OpNavPointVectorEnv", "OrbitAxisSpinEnv", "OrbitAxisSpinVectorEnv"]
 
@@ -24,6 +32,8 @@ _SPECS = {
     "AttitudeGym/OpNavPoint-v0": ("envs:OpNavPointEnv", "envs:OpNavPointVectorEnv", 300, {}),
     "AttitudeGym/OpNavSearch-v0": ("envs:OpNavPointEnv", "envs:OpNavPointVectorEnv", 600, {"fov_deg": 40.0}),
 }
+
+_dot((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))  # the first kernel call of a process initialises numba's CPU target
 
 for _id, (_entry, _vector_entry, _steps, _kwargs) in _SPECS.items():
     if _id not in registry:

@@ -6,6 +6,15 @@ the same code and agree to round-off.
 
 Seeding follows ``SyncVectorEnv``: ``reset(seed=s)`` seeds sub-env i with ``s + i``,
 so it starts where a single env started with ``reset(seed=s + i)`` starts.
+Arguments: each task's core class is the one definition of its keyword arguments, defaults and
+types (``OrbitAxisSpinCore.__init__`` and ``AttitudeCore.__init__``). An env class with a
+``core_class`` gets an ``__init__`` whose signature lists them (``inspect.signature``, ``help``, IDE
+completion) and that refuses an unknown name with a ``TypeError`` naming it and the closest known one,
+so adding an argument to a core is a one-place change.
+
+Pickling and ``copy.deepcopy`` drop the renderer (a matplotlib figure); the copy draws a new one on
+its first ``render()``.
+
 Autoreset follows gymnasium 1.x: ``AutoresetMode.NEXT_STEP`` by default (the step
 after an episode ends resets that sub-env and ignores its action), or
 ``SAME_STEP`` (reset at once; the last observation and info go to
@@ -15,6 +24,9 @@ is set, and ``info["final_info"]``, whose ``_key`` masks are the ended sub-envs)
 
 from __future__ import annotations
 
+import difflib
+import inspect
+from collections.abc import Callable
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -44,6 +56,60 @@ def _spaces(core: AttitudeCore) -> tuple[spaces.Box, spaces.Box]:
     return obs, act
 
 
+def _core_keywords(core_class: type[AttitudeCore]) -> list[inspect.Parameter]:
+    """The keyword-only arguments of ``core_class.__init__`` and of its bases' (the task's first)."""
+    keywords: dict[str, inspect.Parameter] = {}
+    for klass in core_class.__mro__:
+        init = vars(klass).get("__init__")
+        if init is None or klass is object:
+            continue
+        for p in inspect.signature(init).parameters.values():
+            if p.kind is inspect.Parameter.KEYWORD_ONLY:
+                keywords.setdefault(p.name, p)
+    return list(keywords.values())
+
+
+def _with_core_arguments(cls: type, init: Callable[..., None]) -> Callable[..., None]:
+    """``init`` (whose ``**kwargs`` go to ``cls.core_class``) with the core's arguments in its signature, refusing unknown ones."""
+    own = [p for p in inspect.signature(init).parameters.values() if p.kind is not inspect.Parameter.VAR_KEYWORD]
+    signature = inspect.Signature([*own, *_core_keywords(cls.core_class)], return_annotation="None")
+    names = [p for p in signature.parameters if p != "self"]
+
+    def __init__(self: Any, *args: Any, **kwargs: Any) -> None:
+        for name in kwargs:
+            if name not in signature.parameters:
+                close = difflib.get_close_matches(name, names, n=1)
+                hint = f"; did you mean {close[0]!r}?" if close else "."
+                raise TypeError(
+                    f"{cls.__name__}() got an unexpected keyword argument {name!r}{hint} "
+                    f"Its arguments are listed by help({cls.__name__}) and inspect.signature({cls.__name__})."
+                )
+        init(self, *args, **kwargs)
+
+    __init__.__signature__ = signature  # type: ignore[attr-defined]
+    __init__.__name__, __init__.__qualname__ = "__init__", f"{cls.__qualname__}.__init__"
+    __init__.__module__, __init__.__doc__ = cls.__module__, init.__doc__
+    return __init__
+
+
+class _EnvArguments:
+    """Env classes that set ``core_class`` get an ``__init__`` that shows and checks the core's arguments."""
+
+    core_class: ClassVar[type[AttitudeCore]]
+    _renderer: Any
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if "core_class" in vars(cls) and "__init__" not in vars(cls):
+            cls.__init__ = _with_core_arguments(cls, cls.__init__)  # type: ignore[method-assign]
+
+    def __getstate__(self) -> dict[str, Any]:
+        """The env without its renderer (a matplotlib figure), which ``render()`` rebuilds when needed."""
+        state = dict(self.__dict__)
+        state["_renderer"] = None
+        return state
+
+
 class _NominalSpacecraft:
     """What a controller may assume about the spacecraft, shared by the single and the vector env."""
 
@@ -60,13 +126,14 @@ class _NominalSpacecraft:
         return self.core.max_torque_nominal
 
 
-class AttitudeEnv(_NominalSpacecraft, gym.Env[NDArray[np.float32], NDArray[np.float32]]):
+class AttitudeEnv(_EnvArguments, _NominalSpacecraft, gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     """One spacecraft; subclasses set ``core_class`` and document the task."""
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": RENDER_MODES, "render_fps": 10}
     core_class: ClassVar[type[AttitudeCore]]
 
     def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
+        """One spacecraft; ``kwargs`` are the task's arguments (see the class docstring)."""
         self.render_mode = _check_render_mode(render_mode)
         self.core = self.core_class(1, **kwargs)
         self.observation_space, self.action_space = _spaces(self.core)
@@ -117,7 +184,7 @@ class AttitudeEnv(_NominalSpacecraft, gym.Env[NDArray[np.float32], NDArray[np.fl
             self._renderer = None
 
 
-class AttitudeVectorEnv(_NominalSpacecraft, VectorEnv):
+class AttitudeVectorEnv(_EnvArguments, _NominalSpacecraft, VectorEnv):
     """N spacecraft stepped together on one batched core; subclasses set ``core_class``."""
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": RENDER_MODES, "render_fps": 10, "autoreset_mode": AutoresetMode.NEXT_STEP}
@@ -131,6 +198,7 @@ class AttitudeVectorEnv(_NominalSpacecraft, VectorEnv):
         render_mode: str | None = None,
         **kwargs: Any,
     ) -> None:
+        """``num_envs`` spacecraft; ``kwargs`` are the task's arguments (see the single env's docstring)."""
         self.render_mode = _check_render_mode(render_mode)
         self.core = self.core_class(num_envs, **kwargs)
         self.num_envs = self.core.num_envs

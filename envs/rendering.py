@@ -19,8 +19,13 @@ The matplotlib figure is built once with the Agg canvas (no pyplot, no display) 
 each frame only redraws the changing artists over a cached background, so a frame
 takes a few milliseconds and the same state always gives the same pixels.
 ``"human"`` shows the same frame in a pyplot window (interactive mode), updated
-with ``plt.pause``; it needs an interactive matplotlib backend and a display.
+with ``plt.pause``. Without a display (a non-interactive backend such as Agg, as on a
+headless CI machine, or a window that cannot open) it warns once per process and draws
+off-screen, so code written for a screen, and gymnasium's ``check_env``, run anywhere.
 Closing the window stops the display; the env keeps running.
+
+Only public matplotlib API is used: the figure is built under ``matplotlib.style.context``
+of matplotlib's default style (not the user's rcParams) plus the settings in ``_RC``.
 
 The 3D projection is done here with a fixed view matrix onto plain 2D axes
 (mplot3d is much slower and its look depends on more state).
@@ -30,6 +35,7 @@ from __future__ import annotations
 
 import contextlib
 import time as _time
+import warnings
 from typing import Any
 
 import numpy as np
@@ -63,8 +69,8 @@ _L_TARGET = 1.3
 _ARC_RADIUS = 0.55
 _ARC_POINTS = 33
 
-# rcParams that affect drawing; set while the figure is built and drawn so that a
-# user's matplotlibrc or rcParams changes do not change the frames
+# rcParams that affect drawing; set over matplotlib's default style while the figure is built,
+# and alone while a frame is drawn, so that a user's matplotlibrc or rcParams do not change the frames
 _RC = {
     "font.family": "DejaVu Sans",
     "font.monospace": ["DejaVu Sans Mono"],
@@ -83,26 +89,11 @@ _RC = {
     "path.effects": [],
     "agg.path.chunksize": 0,
     "text.hinting": "force_autohint",
-    "text.hinting_factor": 8,
-    "text.kerning_factor": 0,
     "text.usetex": False,
     "text.parse_math": True,
     "axes.unicode_minus": True,
     "figure.facecolor": _BACKGROUND,
 }
-
-
-def _build_rc(matplotlib: Any) -> dict[str, Any]:
-    """Matplotlib's defaults (not the user's rcParams) plus ``_RC``: used while the figure is built."""
-    import warnings
-
-    from matplotlib.style.core import STYLE_BLACKLIST
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        rc = {k: v for k, v in matplotlib.rcParamsDefault.items() if k not in STYLE_BLACKLIST}
-    rc.update(_RC)
-    return rc
 
 
 def view_matrix(azimuth_deg: float = AZIMUTH_DEG, elevation_deg: float = ELEVATION_DEG) -> NDArray[np.float64]:
@@ -275,6 +266,7 @@ class Renderer:
             raise ValueError(f"fps must be a positive number or None, got {fps!r}.")
         try:
             import matplotlib
+            import matplotlib.style
             from matplotlib.backends.backend_agg import FigureCanvasAgg
             from matplotlib.figure import Figure
         except ImportError as exc:
@@ -291,7 +283,7 @@ class Renderer:
         self._window: Any = None
         self._image: Any = None
         self._last_show = -np.inf
-        with matplotlib.rc_context(_build_rc(matplotlib)):
+        with matplotlib.style.context(["default", _RC]):
             # +0.01 px so that int(width_in * dpi) in the Agg canvas is exactly w, h
             self._fig = Figure(figsize=((w + 0.01) / _DPI, (h + 0.01) / _DPI), dpi=_DPI, facecolor=_BACKGROUND)
             self._canvas = FigureCanvasAgg(self._fig)
@@ -520,16 +512,17 @@ class Renderer:
     # ------------------------------------------------------------------ human window
 
     def _open_window(self) -> None:
+        """Open the pyplot window, or warn (once per process) and stay off-screen if there is no display."""
         try:
             import matplotlib.pyplot as plt
+
+            backend = str(plt.get_backend())
         except Exception as exc:  # pragma: no cover - pyplot import failures are backend problems
-            raise RuntimeError(f'render_mode="human" needs a working matplotlib GUI backend ({exc}); use render_mode="rgb_array".') from exc
-        backend = str(plt.get_backend())
+            _warn_off_screen(f"matplotlib.pyplot failed ({type(exc).__name__}: {exc})")
+            return
         if _is_non_interactive(backend):
-            raise RuntimeError(
-                f'render_mode="human" needs an interactive matplotlib backend and a display, but the backend is {backend!r}; '
-                'use render_mode="rgb_array" (or set MPLBACKEND to a GUI backend such as "TkAgg" or "QtAgg").'
-            )
+            _warn_off_screen(f"the matplotlib backend {backend!r} is non-interactive")
+            return
         w, h = self.size
         try:
             plt.ion()
@@ -541,14 +534,14 @@ class Renderer:
             self._image = ax.imshow(np.full((h, w, 3), 255, dtype=np.uint8), interpolation="nearest", aspect="equal")
             plt.show(block=False)
         except Exception as exc:
-            msg = f'render_mode="human" could not open a window ({type(exc).__name__}: {exc}); use render_mode="rgb_array".'
-            raise RuntimeError(msg) from exc
+            _warn_off_screen(f"the window could not open ({type(exc).__name__}: {exc})")
+            return
         self._plt = plt
         self._window = win
 
     def _show(self, frame: NDArray[np.uint8]) -> None:
         plt = self._plt
-        if self._window is None or not plt.fignum_exists(self._window.number):
+        if self._window is None or not plt.fignum_exists(self._window.number):  # off-screen, or closed
             self._window = None  # closed by the user: keep running without a display
             return
         self._image.set_data(frame)
@@ -571,6 +564,23 @@ class Renderer:
         self._window = None
         self._image = None
         self._fig.clear()
+
+
+_warned_off_screen = False
+
+
+def _warn_off_screen(reason: str) -> None:
+    """Say once per process that human frames are drawn but not shown, and why."""
+    global _warned_off_screen
+    if _warned_off_screen:
+        return
+    _warned_off_screen = True
+    warnings.warn(
+        f'render_mode="human" cannot show a window: {reason}. Frames are drawn off-screen and not shown; use '
+        'render_mode="rgb_array" to get them, or run with a display and a GUI backend (MPLBACKEND="TkAgg" or "QtAgg").',
+        UserWarning,
+        stacklevel=4,
+    )
 
 
 def _is_non_interactive(backend: str) -> bool:
