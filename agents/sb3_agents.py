@@ -1,15 +1,26 @@
 """Stable-Baselines3 agents (PPO, SAC, TD3, A2C) on the native vector envs, with zoo-style hyperparameters.
 
 Hyperparameters live in ``agents/hyperparams/{algo}.yml`` keyed by env id, in
-rl-baselines3-zoo's schema: ``n_envs``, ``n_timesteps``, ``policy``, ``normalize``
-(bool or a mapping of ``VecNormalize`` arguments), ``noise_type``/``noise_std`` for
-off-policy exploration, and the algorithm's own constructor arguments. The settings of a
-residual agent (``agents.residual.ResidualConfig``) are no algorithm's hyperparameters: they
-live in ``agents/hyperparams/residual.yml``, keyed by env id (:func:`load_residual_settings`);
-an override file may carry them as a ``residual`` mapping, which is never passed to the algorithm. One
-deviation: ``policy_kwargs`` is a YAML mapping, never a Python string to evaluate;
-``activation_fn`` is a name from :data:`ACTIVATIONS`. ``learning_rate`` and
+rl-baselines3-zoo's schema, so that the same file trains with ``python train.py`` and with
+``python -m rl_zoo3.train --gym-packages envs -conf agents/hyperparams/ppo.yml``: ``n_envs``,
+``n_timesteps``, ``policy``, ``normalize`` (bool, a mapping of ``VecNormalize`` arguments or the
+zoo's ``"dict(norm_obs=True, ...)"`` string), ``noise_type``/``noise_std`` for off-policy
+exploration, ``policy_kwargs`` as the zoo's Python string (``"dict(net_arch=[128, 128],
+activation_fn=nn.Tanh)"``), and the algorithm's own constructor arguments. ``learning_rate`` and
 ``clip_range`` accept the zoo's ``lin_<value>`` linear schedules.
+
+The zoo evaluates those strings; here they are parsed without ``eval`` (:func:`parse_kwargs`): a
+``dict(...)`` call or ``{...}`` literal of numbers, strings, booleans, None, lists, tuples and nested
+dicts, where the only names are the classes in :data:`POLICY_NAMES` (``activation_fn=nn.Tanh``,
+``optimizer_class=th.optim.Adam``); anything else is a ``ValueError`` naming it. The loaded
+hyperparameters keep those names as text (``"nn.Tanh"``), so they stay plain YAML in a run
+folder's ``config.yml``; :func:`build_model` turns them into the classes. The mapping form of
+older run folders (``policy_kwargs: {activation_fn: tanh}``, names of :data:`ACTIVATIONS`) still loads.
+
+The settings of a residual agent (``agents.residual.ResidualConfig``) are no algorithm's
+hyperparameters: they live in ``agents/hyperparams/residual.yml``, keyed by env id
+(:func:`load_residual_settings`); an override file may carry them as a ``residual`` mapping,
+which is never passed to the algorithm.
 
 Training envs are ``envs.sb3.SB3VecEnv`` (the batched core, no per-env Python
 loop) wrapped in ``VecMonitor`` and, if ``normalize``, ``VecNormalize``, whose
@@ -18,6 +29,7 @@ statistics are saved beside the model.
 
 from __future__ import annotations
 
+import ast
 import copy
 import math
 from pathlib import Path
@@ -28,8 +40,9 @@ import yaml
 from stable_baselines3 import A2C, PPO, SAC, TD3
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.noise import NormalActionNoise
+from stable_baselines3.common.sb2_compat.rmsprop_tf_like import RMSpropTFLike
 from stable_baselines3.common.vec_env import VecEnv, VecMonitor, VecNormalize
-from torch import nn
+from torch import nn, optim
 
 from agents.mrp_feedback import MRPFeedback
 from agents.residual import ResidualConfig, ResidualVecEnv
@@ -39,15 +52,26 @@ __all__ = [
     "ACTIVATIONS",
     "ALGOS",
     "HYPERPARAMS_DIR",
+    "POLICY_NAMES",
     "LinearSchedule",
     "build_model",
     "load_hyperparams",
     "load_residual_settings",
     "make_training_env",
+    "parse_kwargs",
 ]
 
 ALGOS: dict[str, type[BaseAlgorithm]] = {"ppo": PPO, "sac": SAC, "td3": TD3, "a2c": A2C}
+#: The short activation names of the mapping form of ``policy_kwargs`` (older run folders).
 ACTIVATIONS: dict[str, type[nn.Module]] = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU, "leaky_relu": nn.LeakyReLU}
+#: The names a ``policy_kwargs`` string may use, by the argument they may be given to, spelt as in the zoo's files.
+POLICY_NAMES: dict[str, dict[str, type]] = {
+    "activation_fn": {f"nn.{c.__name__}": c for c in (nn.Tanh, nn.ReLU, nn.ELU, nn.LeakyReLU, nn.GELU, nn.SiLU)},
+    "optimizer_class": {
+        **{f"th.optim.{c.__name__}": c for c in (optim.Adam, optim.AdamW, optim.RMSprop, optim.SGD)},
+        "RMSpropTFLike": RMSpropTFLike,
+    },
+}
 HYPERPARAMS_DIR = Path(__file__).resolve().parent / "hyperparams"
 
 # Keys of the zoo schema that are not constructor arguments of the algorithm.
@@ -60,8 +84,99 @@ def _check_algo(algo: str) -> str:
     return algo
 
 
+def _dotted(node: ast.expr) -> str | None:
+    """``nn.Tanh`` for the expression ``nn.Tanh``; None if it is not a (dotted) name."""
+    if isinstance(node, ast.Name):
+        return node.id
+    if isinstance(node, ast.Attribute):
+        base = _dotted(node.value)
+        return None if base is None else f"{base}.{node.attr}"
+    return None
+
+
+def _literal(node: ast.expr, key: str, where: str) -> Any:
+    """The value of ``node`` given to argument ``key``: literals, lists, tuples, dicts and allow-listed names."""
+    if isinstance(node, ast.Constant) and isinstance(node.value, int | float | str | bool | type(None)):
+        return node.value
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub | ast.UAdd) and isinstance(node.operand, ast.Constant):
+        value = node.operand.value
+        if isinstance(value, int | float) and not isinstance(value, bool):
+            return -value if isinstance(node.op, ast.USub) else value
+    if isinstance(node, ast.List | ast.Tuple):
+        items = [_literal(e, key, where) for e in node.elts]
+        return items if isinstance(node, ast.List) else tuple(items)
+    if isinstance(node, ast.Dict | ast.Call):
+        return _mapping(node, where)
+    name = _dotted(node)
+    if name is not None:
+        allowed = POLICY_NAMES.get(key, {})
+        if name in allowed:
+            return name
+        hint = f"one of {sorted(allowed)}" if allowed else f"names only for {sorted(POLICY_NAMES)}"
+        raise ValueError(f"{where}: the name {name!r} (given to {key!r}) is not allowed here; this loader accepts {hint}.")
+    raise ValueError(
+        f"{where}: {ast.unparse(node)!r} (given to {key!r}) is not a literal; only literals, lists, dicts and names are accepted."
+    )
+
+
+def _mapping(node: ast.expr, where: str) -> dict[str, Any]:
+    """A ``dict(k=v, ...)`` call or ``{"k": v}`` literal as a dict."""
+    if isinstance(node, ast.Call):
+        if _dotted(node.func) != "dict" or node.args:
+            raise ValueError(f"{where}: {ast.unparse(node)!r} is refused; only dict(key=value, ...) calls are accepted.")
+        if any(k.arg is None for k in node.keywords):
+            raise ValueError(f"{where}: ** unpacking is not accepted in {ast.unparse(node)!r}.")
+        return {str(k.arg): _literal(k.value, str(k.arg), where) for k in node.keywords}
+    if isinstance(node, ast.Dict):
+        out: dict[str, Any] = {}
+        for k, v in zip(node.keys, node.values, strict=True):
+            if not (isinstance(k, ast.Constant) and isinstance(k.value, str)):
+                raise ValueError(f"{where}: dict keys must be strings, got {ast.unparse(k) if k is not None else '**'!r}.")
+            out[k.value] = _literal(v, k.value, where)
+        return out
+    raise ValueError(f"{where}: {ast.unparse(node)!r} is refused; give dict(key=value, ...) or a mapping.")
+
+
+def parse_kwargs(value: Any, where: str = "policy_kwargs") -> dict[str, Any]:
+    """A zoo keyword-argument string (``"dict(net_arch=[64, 64], activation_fn=nn.Tanh)"``) or mapping, as a dict.
+
+    Parsed with ``ast``, never evaluated; names allowed by :data:`POLICY_NAMES` stay as their text
+    (``"nn.Tanh"``). A mapping is returned as a copy; anything else is a ``ValueError`` naming ``where``.
+    """
+    if value is None:
+        return {}
+    if isinstance(value, dict):
+        return copy.deepcopy(value)
+    if not isinstance(value, str):
+        raise ValueError(f"{where} must be a mapping or a string such as 'dict(net_arch=[64, 64])', got {value!r}.")
+    try:
+        tree = ast.parse(value.strip(), mode="eval")
+    except SyntaxError as exc:
+        raise ValueError(f"{where}: {value!r} is not valid Python ({exc.msg}).") from None
+    return _mapping(tree.body, where)
+
+
+def _resolve_names(policy_kwargs: dict[str, Any]) -> dict[str, Any]:
+    """``policy_kwargs`` with the names of :data:`POLICY_NAMES` (or the short ones of :data:`ACTIVATIONS`) as classes."""
+    out = dict(policy_kwargs)
+    for key, allowed in POLICY_NAMES.items():
+        name = out.get(key)
+        if not isinstance(name, str):
+            continue
+        if key == "activation_fn" and name in ACTIVATIONS:
+            out[key] = ACTIVATIONS[name]
+        elif name in allowed:
+            out[key] = allowed[name]
+        else:
+            raise ValueError(f"policy_kwargs.{key} must be one of {sorted(allowed)}, got {name!r}.")
+    return out
+
+
 def load_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> dict[str, Any]:
-    """The hyperparameters of ``algo`` for ``env_id`` from ``path`` (default ``agents/hyperparams/{algo}.yml``)."""
+    """The hyperparameters of ``algo`` for ``env_id`` from ``path`` (default ``agents/hyperparams/{algo}.yml``).
+
+    ``policy_kwargs`` and a string ``normalize`` are parsed into mappings (:func:`parse_kwargs`).
+    """
     _check_algo(algo)
     file = Path(path) if path is not None else HYPERPARAMS_DIR / f"{algo}.yml"
     if not file.is_file():
@@ -74,6 +189,10 @@ def load_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> 
         if key not in hp:
             raise ValueError(f"{file}: entry {env_id!r} lacks the required key {key!r}.")
     hp["n_envs"], hp["n_timesteps"] = int(hp["n_envs"]), int(hp["n_timesteps"])
+    if "policy_kwargs" in hp:
+        hp["policy_kwargs"] = parse_kwargs(hp["policy_kwargs"], f"{file}: {env_id}: policy_kwargs")
+    if isinstance(hp.get("normalize"), str):
+        hp["normalize"] = parse_kwargs(hp["normalize"], f"{file}: {env_id}: normalize")
     return hp
 
 
@@ -91,8 +210,8 @@ def _normalize_kwargs(normalize: Any) -> dict[str, Any] | None:
         return None
     if normalize is True:
         return {}
-    if isinstance(normalize, dict):
-        return dict(normalize)
+    if isinstance(normalize, dict | str):
+        return parse_kwargs(normalize, "normalize")
     raise ValueError(f"normalize must be a bool or a mapping of VecNormalize arguments, got {normalize!r}.")
 
 
@@ -189,12 +308,7 @@ def _algo_kwargs(algo: str, hp: dict[str, Any], n_actions: int) -> dict[str, Any
     for key in ("learning_rate", "clip_range"):
         if key in kwargs:
             kwargs[key] = _schedule(key, kwargs[key])
-    policy_kwargs = dict(kwargs.pop("policy_kwargs", None) or {})
-    if isinstance(policy_kwargs.get("activation_fn"), str):
-        name = policy_kwargs["activation_fn"]
-        if name not in ACTIVATIONS:
-            raise ValueError(f"policy_kwargs.activation_fn must be one of {sorted(ACTIVATIONS)}, got {name!r}.")
-        policy_kwargs["activation_fn"] = ACTIVATIONS[name]
+    policy_kwargs = _resolve_names(parse_kwargs(kwargs.pop("policy_kwargs", None)))
     if policy_kwargs:
         kwargs["policy_kwargs"] = policy_kwargs
     noise_type = hp.get("noise_type")

@@ -250,22 +250,79 @@ def test_missing_matplotlib_raises_importerror(monkeypatch):
         Renderer("rgb_array")
 
 
-def test_human_without_display_raises():
-    """With a non-interactive backend (as on a headless machine) human mode says to use rgb_array."""
+def test_human_without_display_warns_once_and_draws_off_screen():
+    """With a non-interactive backend (as on a headless machine) human mode warns once, draws, and returns None."""
     code = (
-        "import gymnasium as gym, envs, pytest\n"
+        "import warnings\n"
+        "import gymnasium as gym, envs\n"
         "from envs.rendering import Renderer\n"
-        "with pytest.raises(RuntimeError, match='rgb_array'):\n"
-        "    Renderer('human')\n"
-        "env = gym.make('AttitudeGym/OrbitAxisSpin-v0', render_mode='human')\n"
-        "with pytest.raises(RuntimeError, match='rgb_array'):\n"
+        "with warnings.catch_warnings(record=True) as caught:\n"
+        "    warnings.simplefilter('always')\n"
+        "    r = Renderer('human')\n"
+        "    env = gym.make('AttitudeGym/OrbitAxisSpin-v0', render_mode='human')\n"
         "    env.reset(seed=0)\n"
+        "    env.step(env.action_space.sample())\n"
+        "    assert env.render() is None\n"
+        "    env.close()\n"
+        "ours = [str(w.message) for w in caught if 'cannot show a window' in str(w.message)]\n"
+        "assert len(ours) == 1 and 'rgb_array' in ours[0], [str(w.message) for w in caught]\n"
         "print('ok')\n"
     )
-    env = {**os.environ, "MPLBACKEND": "agg", "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    env = {**env, "MPLBACKEND": "agg", "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert "ok" in out.stdout
+
+
+_RENDER_UNDER_ERRORS = """
+import warnings
+import matplotlib
+warnings.simplefilter("error", DeprecationWarning)
+warnings.simplefilter("error", matplotlib.MatplotlibDeprecationWarning)
+import gymnasium as gym, envs
+from envs.rendering import Renderer
+for env_id in envs.ENV_IDS[:2]:
+    env = gym.make(env_id, render_mode="rgb_array")
+    env.reset(seed=0)
+    for _ in range(3):
+        assert env.render().shape == (480, 480, 3)
+        env.step(env.action_space.sample())
+    env.close()
+print("ok", matplotlib.__version__)
+"""
+
+
+def test_rendering_emits_no_deprecation_warning():
+    """Each frame of the installed matplotlib under warnings-as-errors (fresh interpreter: nothing imported before)."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+    out = subprocess.run([sys.executable, "-c", _RENDER_UNDER_ERRORS], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0 and "ok" in out.stdout, out.stderr[-3000:]
+
+
+@pytest.mark.slow
+def test_rendering_emits_no_deprecation_warning_on_the_newest_matplotlib(tmp_path):
+    """The same on the newest matplotlib release (3.11 deprecated style.core and the kerning/hinting rcParams).
+
+    The project's own environment may hold an older one (the Basilisk wheel caps it), so the newest is
+    installed beside it, without dependencies, into a temporary directory; skipped when PyPI is unreachable.
+    """
+    import matplotlib
+
+    target = tmp_path / "newest"
+    pip = subprocess.run(
+        [sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--target", str(target), "matplotlib>=3.11"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    if pip.returncode != 0:
+        pytest.skip(f"cannot install the newest matplotlib (offline?): {pip.stderr[-300:]}")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(target), str(ROOT), os.environ.get("PYTHONPATH", "")])}
+    out = subprocess.run([sys.executable, "-c", _RENDER_UNDER_ERRORS], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-3000:]
+    version = out.stdout.split()[-1]
+    assert tuple(int(x) for x in version.split(".")[:2]) >= (3, 11), (version, matplotlib.__version__)
 
 
 def test_record_video(tmp_path):

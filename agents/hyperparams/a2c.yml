@@ -1,4 +1,6 @@
-# A2C hyperparameters keyed by env id, in rl-baselines3-zoo's schema (policy_kwargs as a mapping).
+# A2C hyperparameters keyed by env id, in rl-baselines3-zoo's schema: the same file trains with
+# `python train.py --algo a2c` and `python -m rl_zoo3.train --algo a2c --gym-packages envs -conf agents/hyperparams/a2c.yml`.
+# policy_kwargs is the zoo's Python string; this project parses it without eval (agents.sb3_agents.parse_kwargs).
 AttitudeGym/OrbitAxisSpin-v0: &attitude
   n_envs: 16
   n_timesteps: !!float 1e6
@@ -9,10 +11,7 @@ AttitudeGym/OrbitAxisSpin-v0: &attitude
   gae_lambda: 0.95
   learning_rate: !!float 7e-4
   ent_coef: 0.0
-  policy_kwargs:
-    net_arch: [128, 128]
-    activation_fn: tanh
-    log_std_init: -1.0
+  policy_kwargs: "dict(net_arch=[128, 128], activation_fn=nn.Tanh, log_std_init=-1.0)"
 
 AttitudeGym/OpNavPoint-v0: *attitude
 AttitudeGym/OpNavSearch-v0: *attitude

@@ -1,6 +1,6 @@
-# PPO hyperparameters keyed by env id, in rl-baselines3-zoo's schema.
-# Deviation from the zoo: policy_kwargs is a YAML mapping (the zoo evaluates a
-# Python string); activation_fn is a name: tanh, relu, elu, leaky_relu.
+# PPO hyperparameters keyed by env id, in rl-baselines3-zoo's schema: the same file trains with
+# `python train.py --algo ppo` and `python -m rl_zoo3.train --algo ppo --gym-packages envs -conf agents/hyperparams/ppo.yml`.
+# policy_kwargs is the zoo's Python string; this project parses it without eval (agents.sb3_agents.parse_kwargs).
 AttitudeGym/OrbitAxisSpin-v0: &attitude
   n_envs: 16
   n_timesteps: !!float 1e6
@@ -15,10 +15,7 @@ AttitudeGym/OrbitAxisSpin-v0: &attitude
   clip_range: 0.2
   ent_coef: 0.0
   max_grad_norm: 0.5
-  policy_kwargs:
-    net_arch: [128, 128]
-    activation_fn: tanh
-    log_std_init: -1.0
+  policy_kwargs: "dict(net_arch=[128, 128], activation_fn=nn.Tanh, log_std_init=-1.0)"
 
 AttitudeGym/OpNavPoint-v0: *attitude
 

@@ -1,4 +1,6 @@
-# SAC hyperparameters keyed by env id, in rl-baselines3-zoo's schema (policy_kwargs as a mapping).
+# SAC hyperparameters keyed by env id, in rl-baselines3-zoo's schema: the same file trains with
+# `python train.py --algo sac` and `python -m rl_zoo3.train --algo sac --gym-packages envs -conf agents/hyperparams/sac.yml`.
+# policy_kwargs is the zoo's Python string; this project parses it without eval (agents.sb3_agents.parse_kwargs).
 AttitudeGym/OrbitAxisSpin-v0: &attitude
   n_envs: 4
   n_timesteps: !!float 3e5
@@ -13,9 +15,7 @@ AttitudeGym/OrbitAxisSpin-v0: &attitude
   gamma: 0.99
   tau: 0.005
   ent_coef: auto
-  policy_kwargs:
-    net_arch: [256, 256]
-    activation_fn: relu
+  policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU)"
 
 AttitudeGym/OpNavPoint-v0: *attitude
 AttitudeGym/OpNavSearch-v0: *attitude

@@ -1,0 +1,337 @@
+"""The project's files as third-party tools use them: rl-zoo3 and Optuna, gymnasium's checker headless,
+pickling, worker processes that never import ``envs``, and the env classes' signatures."""
+
+from __future__ import annotations
+
+import copy
+import inspect
+import os
+import pickle
+import re
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from torch import nn, optim
+
+import envs
+from agents.sb3_agents import ALGOS, HYPERPARAMS_DIR, _algo_kwargs, build_model, load_hyperparams, make_training_env, parse_kwargs
+from envs.opnav_point_env import OpNavPointCore
+from envs.orbit_axis_spin_env import OrbitAxisSpinCore
+
+ROOT = Path(__file__).resolve().parents[1]
+ORBIT, POINT = envs.ENV_IDS[:2]
+
+
+# ------------------------------------------------------------- 1. rl-zoo3 hyperparameter files
+def test_parse_kwargs_accepts_the_zoo_forms() -> None:
+    text = "dict(net_arch=dict(pi=[64, 64], vf=(32,)), activation_fn=nn.Tanh, log_std_init=-1.5, ortho_init=False, x=None)"
+    assert parse_kwargs(text) == {
+        "net_arch": {"pi": [64, 64], "vf": (32,)},
+        "activation_fn": "nn.Tanh",
+        "log_std_init": -1.5,
+        "ortho_init": False,
+        "x": None,
+    }
+    assert parse_kwargs("{'optimizer_class': th.optim.Adam, 'optimizer_kwargs': dict(eps=1e-5)}") == {
+        "optimizer_class": "th.optim.Adam",
+        "optimizer_kwargs": {"eps": 1e-5},
+    }
+    assert parse_kwargs({"net_arch": [8]}) == {"net_arch": [8]} and parse_kwargs(None) == {}
+
+
+@pytest.mark.parametrize(
+    ("text", "refused"),
+    [
+        ("__import__('os').system('echo hi')", "__import__"),
+        ("dict(activation_fn=os.system)", "'os.system'"),
+        ("dict(net_arch=nn.Tanh)", "'nn.Tanh' (given to 'net_arch')"),
+        ("dict(net_arch=[64] * 2)", "[64] * 2"),
+        ("dict(**other)", "unpacking"),
+        ("dict(a=(lambda: 1)())", "lambda"),
+        ("dict(net_arch=[64, 64]", "not valid Python"),
+        ("list(x=1)", "list(x=1)"),
+    ],
+)
+def test_parse_kwargs_refuses_code_and_names_what_it_refused(text: str, refused: str) -> None:
+    with pytest.raises(ValueError, match=re.escape(refused)):
+        parse_kwargs(text)
+
+
+@pytest.mark.parametrize("algo", sorted(ALGOS))
+def test_committed_files_are_zoo_strings_that_the_project_builds(algo: str) -> None:
+    import yaml
+
+    raw = yaml.safe_load((HYPERPARAMS_DIR / f"{algo}.yml").read_text())
+    for env_id in envs.ENV_IDS:
+        assert isinstance(raw[env_id]["policy_kwargs"], str) and raw[env_id]["policy_kwargs"].startswith("dict(")
+    hp = load_hyperparams(algo, ORBIT)
+    assert isinstance(hp["policy_kwargs"], dict)  # YAML-safe: a run folder's config.yml stores it as is
+    yaml.safe_dump(hp)
+    kwargs = _algo_kwargs(algo, hp, 3)["policy_kwargs"]
+    assert kwargs["activation_fn"] is (nn.Tanh if algo in ("ppo", "a2c") else nn.ReLU)
+
+
+def test_project_loader_keeps_the_mapping_form_of_older_run_folders(tmp_path: Path) -> None:
+    import yaml
+
+    for folder in sorted((ROOT / "pretrained").glob("*/config.yml")):
+        hp = yaml.safe_load(folder.read_text())["hyperparams"]
+        assert _algo_kwargs("ppo", hp, 3)["policy_kwargs"]["activation_fn"] is nn.Tanh
+    hp = {**load_hyperparams("ppo", ORBIT), "n_steps": 16, "batch_size": 32, "n_epochs": 1}
+    hp["policy_kwargs"] = "dict(net_arch=[8], activation_fn=nn.ELU, optimizer_class=th.optim.AdamW)"  # a flat zoo-string override
+    env = make_training_env(ORBIT, 2, seed=0)
+    model = build_model("ppo", env, hp, seed=0)
+    assert model.policy.activation_fn is nn.ELU and isinstance(model.policy.optimizer, optim.AdamW)
+    with pytest.raises(ValueError, match=r"activation_fn must be one of"):
+        build_model("ppo", env, {**hp, "policy_kwargs": {"activation_fn": "sigmoid"}}, seed=0)
+    env.close()
+
+
+# small settings per algorithm so that each zoo run takes seconds
+ZOO_OVERRIDES = {
+    "ppo": ["n_envs:2", "n_steps:64", "batch_size:64", "n_epochs:1"],
+    "a2c": ["n_envs:2", "n_steps:8"],
+    "sac": ["n_envs:2", "learning_starts:200", "buffer_size:2000", "batch_size:32"],
+    "td3": ["n_envs:2", "learning_starts:200", "buffer_size:2000", "batch_size:32"],
+}
+
+
+def _zoo(args: list[str], timeout: float = 600) -> subprocess.CompletedProcess[str]:
+    pytest.importorskip("rl_zoo3")
+    cmd = [sys.executable, "-m", "rl_zoo3.train", "--gym-packages", "envs", "--seed", "0", *args]
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+    return subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("algo", sorted(ZOO_OVERRIDES))
+def test_rl_zoo3_trains_from_each_committed_file(algo: str, tmp_path: Path) -> None:
+    n = 2000 if algo in ("ppo", "a2c") else 1000
+    conf = HYPERPARAMS_DIR / f"{algo}.yml"
+    run = ["--algo", algo, "--env", ORBIT, "-conf", str(conf), "-n", str(n), "-f", str(tmp_path), "--eval-freq", "-1"]
+    out = _zoo([*run, "--hyperparams", *ZOO_OVERRIDES[algo]])
+    assert out.returncode == 0, out.stderr[-3000:]
+    (model_file,) = tmp_path.glob(f"{algo}/AttitudeGym-OrbitAxisSpin-v0_1/*.zip")
+    model = ALGOS[algo].load(model_file, device="cpu")
+    assert model.num_timesteps >= n
+    expected = parse_kwargs(load_hyperparams(algo, ORBIT)["policy_kwargs"])
+    assert model.policy_kwargs["activation_fn"].__name__ == expected["activation_fn"].split(".")[-1]
+    assert model.policy_kwargs["net_arch"] == expected["net_arch"]
+
+
+@pytest.mark.slow
+def test_rl_zoo3_optuna_study_on_sqlite(tmp_path: Path) -> None:
+    optuna = pytest.importorskip("optuna")
+    storage = f"sqlite:///{tmp_path / 'study.db'}"
+    run = ["--algo", "ppo", "--env", ORBIT, "-conf", str(HYPERPARAMS_DIR / "ppo.yml"), "-n", "512", "-f", str(tmp_path)]
+    study = ["-optimize", "--n-trials", "2", "--n-jobs", "1", "--sampler", "random", "--pruner", "none", "--n-evaluations", "1"]
+    out = _zoo([*run, *study, "--eval-episodes", "1", "--storage", storage, "--study-name", "attitude", "--hyperparams", "n_envs:2"])
+    assert out.returncode == 0, out.stderr[-3000:]
+    study = optuna.load_study(study_name="attitude", storage=storage)
+    complete = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+    assert len(complete) == 2 and all(np.isfinite(t.value) and t.value < 0.0 for t in complete)  # returns are negative
+
+
+# ------------------------------------------------------------- 2. gymnasium's checker, headless
+@pytest.mark.slow
+def test_check_env_passes_headless_and_human_mode_draws_off_screen() -> None:
+    code = textwrap.dedent(
+        """
+        import warnings
+        import gymnasium as gym, envs
+        from gymnasium.utils.env_checker import check_env
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            for env_id in envs.ENV_IDS:
+                check_env(gym.make(env_id).unwrapped)
+            env = gym.make(envs.ENV_IDS[0], render_mode="human")
+            env.reset(seed=0)
+            env.step(env.action_space.sample())
+            assert env.render() is None
+            env.close()
+        ours = [w for w in caught if 'render_mode="human" cannot show a window' in str(w.message)]
+        assert len(ours) == 1, [str(w.message) for w in caught]
+        assert "Agg" in str(ours[0].message) and "rgb_array" in str(ours[0].message)
+        print("ok")
+        """
+    )
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        cwd=ROOT,
+        env={**env, "MPLBACKEND": "Agg", "PYTHONPATH": str(ROOT)},
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert out.returncode == 0 and "ok" in out.stdout, out.stderr[-3000:]
+
+
+# ------------------------------------------------------------- 3. pickling after render
+@pytest.mark.parametrize("env_id", [ORBIT, POINT])
+def test_rgb_array_env_pickles_and_deep_copies_after_render(env_id: str) -> None:
+    env = gym.make(env_id, render_mode="rgb_array")
+    env.reset(seed=3)
+    env.step(np.array([0.5, -0.2, 0.1], dtype=np.float32))
+    frame = env.render()
+    copies = [pickle.loads(pickle.dumps(env)), copy.deepcopy(env)]
+    for twin in copies:
+        assert np.array_equal(twin.render(), frame)  # a new renderer, the same picture
+    action = np.array([-0.3, 0.4, 0.9], dtype=np.float32)
+    obs = env.step(action)[0]
+    for twin in copies:
+        np.testing.assert_array_equal(twin.step(action)[0], obs)
+        assert np.array_equal(twin.render(), env.render())
+        twin.close()
+    env.close()
+
+
+def test_vector_env_pickles_after_render() -> None:
+    venv = gym.make_vec(ORBIT, num_envs=2, vectorization_mode="vector_entry_point", render_mode="rgb_array")
+    venv.reset(seed=0)
+    frames = venv.render()
+    twin = pickle.loads(pickle.dumps(venv))
+    assert all(np.array_equal(a, b) for a, b in zip(twin.render(), frames, strict=True))
+    twin.close()
+    venv.close()
+
+
+# ------------------------------------------------------------- 5. workers that never import envs
+@pytest.mark.slow
+@pytest.mark.parametrize("start_method", ["spawn", "forkserver"])
+def test_subproc_vec_env_with_the_envs_prefix_in_workers_that_never_import_envs(start_method: str) -> None:
+    code = textwrap.dedent(
+        f"""
+        import sys
+        import gymnasium as gym
+        from stable_baselines3.common.vec_env import SubprocVecEnv
+
+        def make():
+            imported_before = "envs" in sys.modules
+            env = gym.make("envs:{ORBIT}")
+            env.unwrapped.imported_before = imported_before
+            return env
+
+        if __name__ == "__main__":
+            venv = SubprocVecEnv([make, make], start_method="{start_method}")
+            obs = venv.reset()
+            assert obs.shape == (2, 18), obs.shape
+            assert venv.get_attr("imported_before") == [False, False]
+            assert "envs" not in sys.modules
+            venv.close()
+            print("ok")
+        """
+    )
+    out = _python_file(code)
+    assert out.returncode == 0 and "ok" in out.stdout, out.stderr[-3000:]
+
+
+def _python_file(code: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
+    """Run ``code`` as a script file (``forkserver`` and ``spawn`` import a script's main module, not ``-c`` code)."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        file = Path(tmp) / "script.py"
+        file.write_text(code)
+        env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+        return subprocess.run([sys.executable, str(file)], cwd=tmp, env=env, capture_output=True, text=True, timeout=timeout)
+
+
+def _readme_section(title: str) -> str:
+    text = (ROOT / "README.md").read_text()
+    start = text.index(f"## {title}")
+    end = text.find("\n## ", start + 1)
+    return text[start : end if end >= 0 else None]
+
+
+@pytest.mark.slow
+def test_readme_subproc_vec_env_example_runs() -> None:
+    section = _readme_section("Using with rl-zoo3 / SB3 SubprocVecEnv / Optuna")
+    (example,) = [b for b in re.findall(r"```python\n(.*?)```", section, re.S) if "SubprocVecEnv" in b]
+    assert '"envs:AttitudeGym/' in example and "import envs" not in example
+    out = _python_file(example)
+    assert out.returncode == 0, out.stderr[-3000:]
+
+
+# ------------------------------------------------------------- 6. SubprocVecEnv start-up
+def test_forked_workers_inherit_numba_started_at_import() -> None:
+    """After ``import envs`` a forked worker's first ``gym.make`` imports nothing of numba (5 s -> 0.5 s for 16 workers)."""
+    code = textwrap.dedent(
+        """
+        import multiprocessing as mp, sys
+        import gymnasium as gym, envs
+
+        def first_make(queue):
+            before = set(sys.modules)
+            gym.make("AttitudeGym/OrbitAxisSpin-v0").reset(seed=0)
+            queue.put(sorted(m for m in set(sys.modules) - before if m.split(".")[0] in ("numba", "scipy", "llvmlite")))
+
+        if __name__ == "__main__":
+            ctx = mp.get_context("fork")
+            queue = ctx.Queue()
+            worker = ctx.Process(target=first_make, args=(queue,))
+            worker.start()
+            print("imported in the worker:", queue.get(timeout=120))
+            worker.join()
+        """
+    )
+    out = _python_file(code)
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert "imported in the worker: []" in out.stdout, out.stdout
+
+
+@pytest.mark.slow
+def test_subproc_startup_bench_runs() -> None:
+    from bench import subproc_startup
+
+    steps = subproc_startup.startup_steps()
+    assert set(steps) == {"import envs", "first kernel call", "first gym.make", "second gym.make"}
+    assert all(0.0 <= v < 120.0 for v in steps.values())
+    r = subproc_startup.subproc_startup(ORBIT, 2, "fork")
+    assert 0.0 < r["create"] < 120.0 and 0.0 < r["first_reset"] < 120.0
+
+
+# ------------------------------------------------------------- 7. explicit env arguments
+CLASSES = [
+    (envs.OrbitAxisSpinEnv, OrbitAxisSpinCore, ["render_mode"]),
+    (envs.OrbitAxisSpinVectorEnv, OrbitAxisSpinCore, ["num_envs", "max_episode_steps", "autoreset_mode", "render_mode"]),
+    (envs.OpNavPointEnv, OpNavPointCore, ["render_mode"]),
+    (envs.OpNavPointVectorEnv, OpNavPointCore, ["num_envs", "max_episode_steps", "autoreset_mode", "render_mode"]),
+]
+
+
+def _core_defaults(core: type) -> dict[str, inspect.Parameter]:
+    out: dict[str, inspect.Parameter] = {}
+    for klass in core.__mro__[:-1]:
+        for p in inspect.signature(vars(klass)["__init__"]).parameters.values():
+            if p.kind is p.KEYWORD_ONLY:
+                out.setdefault(p.name, p)
+    return out
+
+
+@pytest.mark.parametrize(("cls", "core", "leading"), CLASSES)
+def test_env_classes_show_their_arguments_with_the_cores_defaults(cls: type, core: type, leading: list[str]) -> None:
+    params = inspect.signature(cls).parameters
+    assert list(params)[: len(leading)] == leading
+    assert inspect.signature(cls.__init__).parameters.keys() == {"self", *params}
+    expected = _core_defaults(core)
+    assert set(params) - set(leading) == set(expected)
+    for name, p in expected.items():
+        assert params[name].kind is inspect.Parameter.KEYWORD_ONLY and params[name].annotation == p.annotation
+        assert np.array_equal(params[name].default, p.default) if p.default is not None else params[name].default is None
+    assert "omega_spin" in params if core is OrbitAxisSpinCore else "fov_deg" in params
+    assert not any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values())
+
+
+def test_a_typo_is_a_type_error_naming_it() -> None:
+    with pytest.raises(TypeError, match=r"OrbitAxisSpinEnv\(\) got an unexpected keyword argument 'omega_spn'; did you mean 'omega_spin'"):
+        envs.OrbitAxisSpinEnv(omega_spn=0.01)
+    with pytest.raises(TypeError, match=r"OpNavPointVectorEnv\(\) got an unexpected keyword argument 'fov'; did you mean 'fov_deg'"):
+        gym.make_vec(POINT, num_envs=2, vectorization_mode="vector_entry_point", fov=30.0)
+    env = envs.OpNavPointEnv(render_mode=None, fov_deg=60.0, heading_noise_deg=0.0)  # the right names still work
+    assert env.core.half_fov == pytest.approx(np.deg2rad(30.0))
