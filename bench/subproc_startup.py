@@ -1,7 +1,7 @@
 """Start-up of Stable-Baselines3's ``SubprocVecEnv``: where the time goes, and what it costs per start method.
 
-Run: ``python bench/subproc_startup.py [--n 16] [--repeats 5] [--start-methods fork forkserver]
-[--compare OTHER_CHECKOUT]``. Every figure is the median over fresh interpreters (numba's state is per
+Run: ``python bench/subproc_startup.py [--n 16] [--repeats 5] [--start-methods fork forkserver spawn]
+[--envs ID ...] [--compare OTHER_CHECKOUT]``. Every figure is the median over fresh interpreters (numba's state is per
 process), each running what a user's training script runs: ``import gymnasium, envs`` at the top, then
 ``SubprocVecEnv([lambda: gym.make(env_id)] * n, start_method=...)`` and its first ``reset()``.
 
@@ -9,8 +9,10 @@ process), each running what a user's training script runs: ``import gymnasium, e
    starting its compiler: its registries and the BLAS lookup, paid once per process); the first
    ``gym.make`` (its kernels loaded from the cache); a second ``gym.make``.
 2. ``SubprocVecEnv(n)`` creation and its first ``reset()`` [s], for Pendulum-v1 and both envs, per
-   start method. With ``fork`` the workers inherit what the parent did at import; with ``forkserver``
-   they inherit what the server did when it imported the main script.
+   start method (default ``fork``, what the issue measured). With ``fork`` the workers inherit what the
+   parent did at import; with ``forkserver`` (SB3's default on Linux) they inherit what the server did
+   when it imported the main script, which it does once, again, at the first ``SubprocVecEnv`` (with
+   torch, seconds: the same for Pendulum-v1); ``spawn`` workers start from nothing.
 
 ``--compare`` runs the same children on another checkout of the project (e.g. the commit before a
 change), alternating with this one in every repetition, so that a slow spell of a shared machine hits
@@ -104,7 +106,8 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=16, help="workers of the SubprocVecEnv")
     parser.add_argument("--repeats", type=int, default=5, help="fresh interpreters per figure")
-    parser.add_argument("--start-methods", nargs="+", default=["fork", "forkserver"], choices=["fork", "forkserver", "spawn"])
+    parser.add_argument("--start-methods", nargs="+", default=["fork"], choices=["fork", "forkserver", "spawn"])
+    parser.add_argument("--envs", nargs="+", default=list(ENV_IDS), help="env ids to measure")
     parser.add_argument("--compare", type=Path, default=None, help="another checkout of the project to alternate with")
     args = parser.parse_args(argv)
     trees = [REPO_ROOT] if args.compare is None else [REPO_ROOT, args.compare.resolve()]
@@ -126,7 +129,7 @@ def main(argv: list[str] | None = None) -> None:
 
     print("\n| env | start method | checkout | create [s] | first reset [s] | script imports [s] |")
     print("|---|---|---|---|---|---|")
-    for env_id in ENV_IDS:
+    for env_id in args.envs:
         for method in args.start_methods:
             runs: dict[Path, list[dict[str, float]]] = {t: [] for t in trees}
             for _ in range(args.repeats):

@@ -19,7 +19,8 @@ import pytest
 from torch import nn, optim
 
 import envs
-from agents.sb3_agents import ALGOS, HYPERPARAMS_DIR, _algo_kwargs, build_model, load_hyperparams, make_training_env, parse_kwargs
+from agents import sb3_agents
+from agents.sb3_agents import ALGOS, HYPERPARAMS_DIR, _algo_kwargs, build_model, load_hyperparams, make_training_env
 from envs.opnav_point_env import OpNavPointCore
 from envs.orbit_axis_spin_env import OrbitAxisSpinCore
 
@@ -30,18 +31,18 @@ ORBIT, POINT = envs.ENV_IDS[:2]
 # ------------------------------------------------------------- 1. rl-zoo3 hyperparameter files
 def test_parse_kwargs_accepts_the_zoo_forms() -> None:
     text = "dict(net_arch=dict(pi=[64, 64], vf=(32,)), activation_fn=nn.Tanh, log_std_init=-1.5, ortho_init=False, x=None)"
-    assert parse_kwargs(text) == {
+    assert sb3_agents.parse_kwargs(text) == {
         "net_arch": {"pi": [64, 64], "vf": (32,)},
         "activation_fn": "nn.Tanh",
         "log_std_init": -1.5,
         "ortho_init": False,
         "x": None,
     }
-    assert parse_kwargs("{'optimizer_class': th.optim.Adam, 'optimizer_kwargs': dict(eps=1e-5)}") == {
+    assert sb3_agents.parse_kwargs("{'optimizer_class': th.optim.Adam, 'optimizer_kwargs': dict(eps=1e-5)}") == {
         "optimizer_class": "th.optim.Adam",
         "optimizer_kwargs": {"eps": 1e-5},
     }
-    assert parse_kwargs({"net_arch": [8]}) == {"net_arch": [8]} and parse_kwargs(None) == {}
+    assert sb3_agents.parse_kwargs({"net_arch": [8]}) == {"net_arch": [8]} and sb3_agents.parse_kwargs(None) == {}
 
 
 @pytest.mark.parametrize(
@@ -59,7 +60,7 @@ def test_parse_kwargs_accepts_the_zoo_forms() -> None:
 )
 def test_parse_kwargs_refuses_code_and_names_what_it_refused(text: str, refused: str) -> None:
     with pytest.raises(ValueError, match=re.escape(refused)):
-        parse_kwargs(text)
+        sb3_agents.parse_kwargs(text)
 
 
 @pytest.mark.parametrize("algo", sorted(ALGOS))
@@ -119,16 +120,17 @@ def test_rl_zoo3_trains_from_each_committed_file(algo: str, tmp_path: Path) -> N
     (model_file,) = tmp_path.glob(f"{algo}/AttitudeGym-OrbitAxisSpin-v0_1/*.zip")
     model = ALGOS[algo].load(model_file, device="cpu")
     assert model.num_timesteps >= n
-    expected = parse_kwargs(load_hyperparams(algo, ORBIT)["policy_kwargs"])
+    expected = sb3_agents.parse_kwargs(load_hyperparams(algo, ORBIT)["policy_kwargs"])
     assert model.policy_kwargs["activation_fn"].__name__ == expected["activation_fn"].split(".")[-1]
     assert model.policy_kwargs["net_arch"] == expected["net_arch"]
 
 
 @pytest.mark.slow
 def test_rl_zoo3_optuna_study_on_sqlite(tmp_path: Path) -> None:
+    """Two trials of the zoo's A2C sampler (PPO's samples up to 20 epochs of small batches: a minute here)."""
     optuna = pytest.importorskip("optuna")
     storage = f"sqlite:///{tmp_path / 'study.db'}"
-    run = ["--algo", "ppo", "--env", ORBIT, "-conf", str(HYPERPARAMS_DIR / "ppo.yml"), "-n", "512", "-f", str(tmp_path)]
+    run = ["--algo", "a2c", "--env", ORBIT, "-conf", str(HYPERPARAMS_DIR / "a2c.yml"), "-n", "512", "-f", str(tmp_path)]
     study = ["-optimize", "--n-trials", "2", "--n-jobs", "1", "--sampler", "random", "--pruner", "none", "--n-evaluations", "1"]
     out = _zoo([*run, *study, "--eval-episodes", "1", "--storage", storage, "--study-name", "attitude", "--hyperparams", "n_envs:2"])
     assert out.returncode == 0, out.stderr[-3000:]
@@ -307,7 +309,7 @@ CLASSES = [
 
 def _core_defaults(core: type) -> dict[str, inspect.Parameter]:
     out: dict[str, inspect.Parameter] = {}
-    for klass in core.__mro__[:-1]:
+    for klass in [k for k in core.__mro__ if k is not object and "__init__" in vars(k)]:
         for p in inspect.signature(vars(klass)["__init__"]).parameters.values():
             if p.kind is p.KEYWORD_ONLY:
                 out.setdefault(p.name, p)
