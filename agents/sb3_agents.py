@@ -175,7 +175,7 @@ def _resolve_names(policy_kwargs: dict[str, Any]) -> dict[str, Any]:
 def load_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> dict[str, Any]:
     """The hyperparameters of ``algo`` for ``env_id`` from ``path`` (default ``agents/hyperparams/{algo}.yml``).
 
-    ``policy_kwargs`` and a string ``normalize`` are parsed into mappings (:func:`parse_kwargs`).
+    ``policy_kwargs`` is parsed into a mapping (:func:`parse_kwargs`).
     """
     _check_algo(algo)
     file = Path(path) if path is not None else HYPERPARAMS_DIR / f"{algo}.yml"
@@ -191,8 +191,6 @@ def load_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> 
     hp["n_envs"], hp["n_timesteps"] = int(hp["n_envs"]), int(hp["n_timesteps"])
     if "policy_kwargs" in hp:
         hp["policy_kwargs"] = parse_kwargs(hp["policy_kwargs"], f"{file}: {env_id}: policy_kwargs")
-    if isinstance(hp.get("normalize"), str):
-        hp["normalize"] = parse_kwargs(hp["normalize"], f"{file}: {env_id}: normalize")
     return hp
 
 
@@ -210,9 +208,13 @@ def _normalize_kwargs(normalize: Any) -> dict[str, Any] | None:
         return None
     if normalize is True:
         return {}
+    message = "normalize must be a bool or a mapping of VecNormalize arguments (or the zoo's 'dict(norm_obs=True, ...)' string)"
     if isinstance(normalize, dict | str):
-        return parse_kwargs(normalize, "normalize")
-    raise ValueError(f"normalize must be a bool or a mapping of VecNormalize arguments, got {normalize!r}.")
+        try:
+            return parse_kwargs(normalize, "normalize")
+        except ValueError as exc:
+            raise ValueError(f"{message}, got {normalize!r}: {exc}") from None
+    raise ValueError(f"{message}, got {normalize!r}.")
 
 
 def make_training_env(

@@ -57,15 +57,15 @@ def _spaces(core: AttitudeCore) -> tuple[spaces.Box, spaces.Box]:
 
 
 def _core_keywords(core_class: type[AttitudeCore]) -> list[inspect.Parameter]:
-    """The keyword-only arguments of ``core_class.__init__`` and of its bases' (the task's first)."""
+    """The arguments of ``core_class.__init__`` and of its bases' (the task's first) but ``num_envs``, as keyword-only."""
     keywords: dict[str, inspect.Parameter] = {}
     for klass in core_class.__mro__:
         init = vars(klass).get("__init__")
         if init is None or klass is object:
             continue
         for p in inspect.signature(init).parameters.values():
-            if p.kind is inspect.Parameter.KEYWORD_ONLY:
-                keywords.setdefault(p.name, p)
+            if p.kind in (p.KEYWORD_ONLY, p.POSITIONAL_OR_KEYWORD) and p.name not in ("self", "num_envs"):
+                keywords.setdefault(p.name, p.replace(kind=p.KEYWORD_ONLY))
     return list(keywords.values())
 
 

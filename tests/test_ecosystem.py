@@ -4,6 +4,7 @@ pickling, worker processes that never import ``envs``, and the env classes' sign
 from __future__ import annotations
 
 import copy
+import importlib.util
 import inspect
 import os
 import pickle
@@ -103,7 +104,9 @@ ZOO_OVERRIDES = {
 
 
 def _zoo(args: list[str], timeout: float = 600) -> subprocess.CompletedProcess[str]:
-    pytest.importorskip("rl_zoo3")
+    # not imported here: importing rl_zoo3 patches gymnasium's TimeLimit for the whole process
+    if importlib.util.find_spec("rl_zoo3") is None:
+        pytest.skip("rl-zoo3 is not installed (pip install -e '.[dev]')")
     cmd = [sys.executable, "-m", "rl_zoo3.train", "--gym-packages", "envs", "--seed", "0", *args]
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
     return subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=timeout)
