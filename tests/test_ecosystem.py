@@ -121,11 +121,17 @@ def test_rl_zoo3_trains_from_each_committed_file(algo: str, tmp_path: Path) -> N
     out = _zoo([*run, "--hyperparams", *ZOO_OVERRIDES[algo]])
     assert out.returncode == 0, out.stderr[-3000:]
     (model_file,) = tmp_path.glob(f"{algo}/AttitudeGym-OrbitAxisSpin-v0_1/*.zip")
-    model = ALGOS[algo].load(model_file, device="cpu")
-    assert model.num_timesteps >= n
+    # loaded in a fresh interpreter: the zoo's pickled schedules import rl_zoo3, which patches gymnasium
+    code = (
+        f"from stable_baselines3 import {algo.upper()} as A; m = A.load({str(model_file)!r}, device='cpu'); "
+        "print(m.num_timesteps, m.policy_kwargs['activation_fn'].__name__, m.policy_kwargs['net_arch'])"
+    )
+    loaded = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert loaded.returncode == 0, loaded.stderr[-3000:]
+    steps, activation, net_arch = loaded.stdout.strip().splitlines()[-1].split(" ", 2)
     expected = sb3_agents.parse_kwargs(load_hyperparams(algo, ORBIT)["policy_kwargs"])
-    assert model.policy_kwargs["activation_fn"].__name__ == expected["activation_fn"].split(".")[-1]
-    assert model.policy_kwargs["net_arch"] == expected["net_arch"]
+    assert int(steps) >= n and activation == expected["activation_fn"].split(".")[-1] and net_arch == str(expected["net_arch"])
+    assert "rl_zoo3" not in sys.modules
 
 
 @pytest.mark.slow
