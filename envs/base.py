@@ -87,6 +87,7 @@ def _with_core_arguments(cls: type, init: Callable[..., None]) -> Callable[..., 
         init(self, *args, **kwargs)
 
     __init__.__signature__ = signature  # type: ignore[attr-defined]
+    __init__._unsigned = init  # type: ignore[attr-defined]  # what a subclass with another core wraps again
     __init__.__name__, __init__.__qualname__ = "__init__", f"{cls.__qualname__}.__init__"
     __init__.__module__, __init__.__doc__ = cls.__module__, init.__doc__
     return __init__
@@ -101,7 +102,7 @@ class _EnvArguments:
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
         if "core_class" in vars(cls) and "__init__" not in vars(cls):
-            cls.__init__ = _with_core_arguments(cls, cls.__init__)  # type: ignore[method-assign]
+            cls.__init__ = _with_core_arguments(cls, getattr(cls.__init__, "_unsigned", cls.__init__))  # type: ignore[method-assign]
 
     def __getstate__(self) -> dict[str, Any]:
         """The env without its renderer (a matplotlib figure), which ``render()`` rebuilds when needed."""
