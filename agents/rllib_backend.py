@@ -66,11 +66,13 @@ import gymnasium as gym
 import numpy as np
 import yaml
 from numpy.typing import NDArray
+from torch import nn
 
 from agents import reporting
 from agents import run_folder as rf
 from agents.evaluation import rollout
 from agents.residual import ResidualConfig, ResidualPolicy, residual_step
+from agents.sb3_agents import parse_kwargs, resolve_policy_names
 from agents.tuning import FAMILIES
 
 __all__ = [
@@ -196,6 +198,11 @@ def check_settings(algo: str, n_envs: int, env_runners: int) -> int:
     return n_envs // env_runners
 
 
+def _policy_kwargs(hp: dict[str, Any]) -> dict[str, Any]:
+    """The run's ``policy_kwargs`` (a zoo string or a mapping) with the activation as a ``torch.nn`` class."""
+    return resolve_policy_names(parse_kwargs(hp.get("policy_kwargs")))
+
+
 def build_ppo_config(cfg: dict[str, Any], pd_gains: dict[str, float] | None = None) -> Any:
     """RLlib ``PPOConfig`` of a run config (zoo hyperparameters mapped as in the module docstring)."""
     from ray.rllib.algorithms.ppo import PPOConfig
@@ -214,7 +221,7 @@ def build_ppo_config(cfg: dict[str, Any], pd_gains: dict[str, float] | None = No
     lr: Any = initial("learning_rate", 3e-4)
     if str(hp.get("learning_rate", "")).startswith("lin_"):
         lr = [[0, lr], [int(cfg["n_timesteps"]), 0.0]]
-    pk = hp.get("policy_kwargs") or {}
+    pk = _policy_kwargs(hp)
     net = pk.get("net_arch", [64, 64])
     if isinstance(net, dict):
         net = net.get("pi", [64, 64])
@@ -259,7 +266,7 @@ def build_ppo_config(cfg: dict[str, Any], pd_gains: dict[str, float] | None = No
         .rl_module(
             model_config=DefaultModelConfig(
                 fcnet_hiddens=[int(h) for h in net],
-                fcnet_activation=str(pk.get("activation_fn", "tanh")),
+                fcnet_activation=pk.get("activation_fn", nn.Tanh).__name__,  # RLlib takes torch.nn's class names
                 vf_share_layers=False,
                 free_log_std=True,
             )
@@ -305,7 +312,7 @@ def build_algorithm(cfg: dict[str, Any], pd_gains: dict[str, float] | None = Non
 
     register_env(ENV_NAME, make_runner_env)  # the registry travels to the workers through Ray
     algo = build_ppo_config(cfg, pd_gains).build_algo()
-    log_std = (cfg["hyperparams"].get("policy_kwargs") or {}).get("log_std_init")
+    log_std = _policy_kwargs(cfg["hyperparams"]).get("log_std_init")
     init_policy_head(algo, None if log_std is None else float(log_std))
     return algo
 

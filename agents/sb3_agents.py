@@ -156,7 +156,7 @@ def parse_kwargs(value: Any, where: str = "policy_kwargs") -> dict[str, Any]:
     return _mapping(tree.body, where)
 
 
-def _resolve_names(policy_kwargs: dict[str, Any]) -> dict[str, Any]:
+def resolve_policy_names(policy_kwargs: dict[str, Any]) -> dict[str, Any]:
     """``policy_kwargs`` with the names of :data:`POLICY_NAMES` (or the short ones of :data:`ACTIVATIONS`) as classes."""
     out = dict(policy_kwargs)
     for key, allowed in POLICY_NAMES.items():
@@ -310,7 +310,7 @@ def _algo_kwargs(algo: str, hp: dict[str, Any], n_actions: int) -> dict[str, Any
     for key in ("learning_rate", "clip_range"):
         if key in kwargs:
             kwargs[key] = _schedule(key, kwargs[key])
-    policy_kwargs = _resolve_names(parse_kwargs(kwargs.pop("policy_kwargs", None)))
+    policy_kwargs = resolve_policy_names(parse_kwargs(kwargs.pop("policy_kwargs", None)))
     if policy_kwargs:
         kwargs["policy_kwargs"] = policy_kwargs
     noise_type = hp.get("noise_type")

@@ -179,8 +179,8 @@ class AttitudeEnv(_EnvArguments, _NominalSpacecraft, gym.Env[NDArray[np.float32]
         return self._renderer.draw(self.core.render_state(0))
 
     def close(self) -> None:
-        """Close the render window, if any."""
-        if self._renderer is not None:
+        """Close the render window, if any (also for an env whose construction failed: gymnasium closes it on deletion)."""
+        if getattr(self, "_renderer", None) is not None:
             self._renderer.close()
             self._renderer = None
 
@@ -295,7 +295,7 @@ class AttitudeVectorEnv(_EnvArguments, _NominalSpacecraft, VectorEnv):
         return tuple(self._renderer.draw(self.core.render_state(i)) for i in range(self.num_envs))
 
     def close_extras(self, **kwargs: Any) -> None:
-        """Close the render window, if any."""
-        if self._renderer is not None:
+        """Close the render window, if any (also for an env whose construction failed: gymnasium closes it on deletion)."""
+        if getattr(self, "_renderer", None) is not None:
             self._renderer.close()
             self._renderer = None
