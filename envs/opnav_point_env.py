@@ -353,7 +353,8 @@ class OpNavPointEnv(AttitudeEnv):
 
     ## Observation Space
 
-    ``Box(-1, 1, (19,), float32)``, scaled as in ``OrbitAxisSpin-v0`` (``envs.observation``):
+    ``Box(-1, 1, (19,), float32)`` (20 with the spiral scan, the default of ``OpNavSearch-v0``), scaled as in
+    ``OrbitAxisSpin-v0`` (``envs.observation``):
 
     | index | quantity        | unit    | scale                     |
     |-------|-----------------|---------|---------------------------|
@@ -363,7 +364,8 @@ class OpNavPointEnv(AttitudeEnv):
     | 9-11  | domega_RN_B     | rad/s^2 | ``accel_scale`` (0.01)    |
     | 12-17 | sqrt maps of sigma_BR, omega_BR_B | | as in ``OrbitAxisSpin-v0`` |
     | 18    | heading available | -     | 1 if the guidance has a heading, else 0 |
-    | 19-21 | previous action | -       | only with ``observe_action=True`` |
+    | 19    | scan phase      | -       | ``tau / T`` of the spiral scan in [0, 1), only with ``search_pattern="spiral"`` |
+    | next 3 | previous action | -      | only with ``observe_action=True`` |
     | last 3 | integral of sigma_BR | s | only with ``observe_error_integral=True`` (see ``envs.core``) |
 
     ## Rewards
