@@ -138,17 +138,9 @@ class MRPFeedback:
             K = K_rule if K is None else K
             P = P_rule if P is None else P
         integral = (core.obs_dim - 3, core.integral_scale) if core.observe_error_integral else None
-        if Ki > 0.0 and integral is None:
-            raise ValueError("Ki > 0 needs the env's error integral in the observation: make the env with observe_error_integral=True.")
-        return cls(
-            K,
-            P,
-            core.inertia_nominal,
-            max_torque=core.max_torque_nominal,
-            observation_scaling=core.obs_scaling,
-            Ki=Ki,
-            integral_observation=integral,
-        )
+        scaling = core.obs_scaling
+        pd = cls(K, P, core.inertia_nominal, max_torque=core.max_torque_nominal, observation_scaling=scaling, integral_observation=integral)
+        return pd.with_integral_gain(Ki) if Ki > 0.0 else pd
 
     def with_integral_gain(self, Ki: float, integral_observation: tuple[int, float] | None = None) -> MRPFeedback:
         """This law with the integral gain ``Ki`` [1/s] (and where the observation holds the integral)."""

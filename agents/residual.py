@@ -224,7 +224,5 @@ class ResidualPolicy:
         obs = np.asarray(observation)
         res_state, base_state = state if state is not None else (None, None)
         res, res_state = self.residual.predict(obs, state=res_state, episode_start=episode_start, deterministic=deterministic)
-        if base_state is not None and obs.ndim == 1:
-            base_state = np.atleast_2d(base_state)
         action, base_state = residual_step(obs, res, self.base, self.cfg, base_state, episode_start)
         return (action[0] if obs.ndim == 1 else action), (res_state, base_state)
