@@ -1,12 +1,14 @@
 """Train a Stable-Baselines3 agent on an AttitudeGym env and compare it with the classical baselines on held-out seeds.
 
 ``python train.py`` is the main job: PPO on ``AttitudeGym/OrbitAxisSpin-v0`` with the
-hyperparameters of ``agents/hyperparams/ppo.yml``, as a residual on the (grid-tuned) PD
-baseline (``--kind residual``, ``agents.residual``; ``--kind pure`` makes the network the whole
-controller), then the trained agent and the two classical baselines, MRP PD and MRP steering
-(``agents.MRPSteering``), are evaluated on the same held-out seeds and compared (columns agent |
-PD | steering). A residual agent's PD is tuned before training, the steering at evaluation, both
-on the training-side seeds; ``--pd-tuning`` chooses grid or rule gains for both baselines.
+hyperparameters of ``agents/hyperparams/ppo.yml``, as a residual on a (grid-tuned) classical law
+(``--kind residual``, ``agents.residual``; the law per env id in ``agents/hyperparams/residual.yml``:
+MRP steering on OrbitAxisSpin, PD with its integral term on the opNav envs; ``--kind pure`` makes
+the network the whole controller), then the trained agent and the two classical baselines, MRP PD
+and MRP steering (``agents.MRPSteering``), are evaluated on the same held-out seeds and compared
+(columns agent | PD | steering). A residual agent's base law is tuned before training, the other
+baseline at evaluation, both on the training-side seeds; ``--pd-tuning`` chooses grid or rule gains
+for both baselines.
 Flags follow rl-baselines3-zoo; see ``python train.py --help``. Everything goes to
 the run folder ``{log folder}/{algo}/{env short}_{run}/`` (see ``agents.run_folder``).
 
@@ -111,8 +113,8 @@ FLAGS: list[tuple[tuple[str, ...], dict[str, Any]]] = [
         ("--kind",),
         {
             "choices": KINDS,
-            "help": f"agent kind (default {DEFAULT_KIND}): 'residual' learns a correction on the tuned PD law "
-            "(settings: agents/hyperparams/residual.yml), 'pure' makes the network the whole controller",
+            "help": f"agent kind (default {DEFAULT_KIND}): 'residual' learns a correction on a tuned classical law "
+            "(PD or steering, per env; settings: agents/hyperparams/residual.yml), 'pure' makes the network the whole controller",
         },
     ),
     (("--env",), {"help": f"env id (default {DEFAULT_ENV})"}),
@@ -220,7 +222,7 @@ def new_run(args: argparse.Namespace) -> tuple[Path, dict[str, Any]]:
             if args.env_kwargs_dict.get("observe_error_integral", True) is not True:
                 raise SystemExit(
                     f"error: the residual settings of {args.env} have integral_gain {residual.integral_gain} > 0, which needs "
-                    "observe_error_integral=True; drop -e observe_error_integral=False or set integral_gain: 0."
+                    "observe_error_integral=True; drop --env-kwargs observe_error_integral:False or set integral_gain: 0."
                 )
             args.env_kwargs_dict["observe_error_integral"] = True
     try:
