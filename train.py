@@ -40,10 +40,11 @@ import torch
 import yaml
 
 import envs  # registers the AttitudeGym ids
-from agents import reporting, rllib_backend
-from agents import run_folder as rf
-from agents.residual import ResidualConfig
-from agents.sb3_agents import ALGOS, HYPERPARAMS_DIR, build_model, load_hyperparams, load_residual_settings, make_training_env
+from agents.control.residual import ResidualConfig
+from agents.runs import folder as rf
+from agents.runs import report as reporting
+from agents.runs import rllib as rllib_backend
+from agents.runs.sb3 import ALGOS, HYPERPARAMS_DIR, build_model, load_hyperparams, load_residual_settings, make_training_env
 
 DEFAULT_ENV = "AttitudeGym/OrbitAxisSpin-v0"
 KINDS = ("residual", "pure")  # residual RL on the PD law (agents.residual) or pure RL (the network is the controller)

@@ -37,7 +37,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecNormalize
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
 
 import envs  # registers the AttitudeGym ids
-from agents.sb3_agents import build_model, load_hyperparams, make_training_env
+from agents.runs.sb3 import build_model, load_hyperparams, make_training_env
 
 __all__ = ["DEFAULT_TIMESTEPS", "PENDULUM_ID", "REFERENCE_ID", "TimedVecEnv", "make_env", "ppo_fps"]
 

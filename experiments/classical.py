@@ -14,9 +14,9 @@ import argparse
 import time
 
 import envs
-from agents import reporting
-from agents import run_folder as rf
-from agents.tuning import PD, STEERING
+from agents.control.tuning import PD, STEERING
+from agents.runs import folder as rf
+from agents.runs import report as reporting
 
 N_CALLBACK, N_TUNING = 8, 16  # as train.py: EvalCallback episodes (at most 8) and tuning seeds
 

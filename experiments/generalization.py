@@ -17,8 +17,8 @@ import argparse
 import json
 from pathlib import Path
 
-from agents import reporting
-from agents import run_folder as rf
+from agents.runs import folder as rf
+from agents.runs import report as reporting
 
 VARIANTS: dict[str, dict[str, dict]] = {
     "AttitudeGym/OrbitAxisSpin-v0": {

@@ -17,10 +17,10 @@ from pathlib import Path
 
 import numpy as np
 
-from agents import reporting
-from agents import run_folder as rf
+from agents.control.tuning import PD, STEERING
 from agents.evaluation import evaluate
-from agents.tuning import PD, STEERING
+from agents.runs import folder as rf
+from agents.runs import report as reporting
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "experiments" / "search"

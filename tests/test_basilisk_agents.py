@@ -9,8 +9,8 @@ pytest.importorskip("Basilisk")
 from Basilisk.architecture import messaging
 from Basilisk.fswAlgorithms import mrpFeedback, mrpSteering, rateServoFullNonlinear
 
-from agents.mrp_feedback import MRPFeedback
-from agents.mrp_steering import MRPSteering
+from agents.control.mrp_feedback import MRPFeedback
+from agents.control.mrp_steering import MRPSteering
 from guidance.messages import AttGuidMsg
 
 pytestmark = pytest.mark.basilisk

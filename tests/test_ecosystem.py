@@ -20,8 +20,8 @@ import pytest
 from torch import nn, optim
 
 import envs
-from agents import sb3_agents
-from agents.sb3_agents import ALGOS, HYPERPARAMS_DIR, _algo_kwargs, build_model, load_hyperparams, make_training_env
+from agents.runs import sb3 as sb3_agents
+from agents.runs.sb3 import ALGOS, HYPERPARAMS_DIR, _algo_kwargs, build_model, load_hyperparams, make_training_env
 from envs.opnav_point_env import OpNavPointCore
 from envs.orbit_axis_spin_env import OrbitAxisSpinCore
 

@@ -795,7 +795,7 @@ def test_error_integral_runs_inside_its_gate_and_restarts_outside(env_id):
     env = gym.make(env_id, observe_error_integral=True, integral_gate_deg=gate_deg, integral_time=T)
     core = env.unwrapped.core
     scale = T * np.tan(np.radians(gate_deg) / 4.0)
-    from agents.mrp_feedback import MRPFeedback
+    from agents.control.mrp_feedback import MRPFeedback
 
     pd = MRPFeedback.from_env(env)
     obs, info = env.reset(seed=1)

@@ -8,9 +8,9 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+from agents.control.mrp_feedback import MRPFeedback, gains_from_settling_time
+from agents.control.mrp_steering import MRPSteering, steering_gains_from_settling_time, steering_rate_command
 from agents.evaluation import evaluate
-from agents.mrp_feedback import MRPFeedback, gains_from_settling_time
-from agents.mrp_steering import MRPSteering, steering_gains_from_settling_time, steering_rate_command
 from guidance.kinematics import mrp_rate
 from guidance.messages import AttGuidMsg
 

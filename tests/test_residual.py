@@ -8,10 +8,10 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+from agents.control.mrp_feedback import MRPFeedback
+from agents.control.residual import ResidualConfig, ResidualPolicy, ResidualVecEnv, gain_schedule, residual_action
 from agents.evaluation import evaluate
-from agents.mrp_feedback import MRPFeedback
-from agents.residual import ResidualConfig, ResidualPolicy, ResidualVecEnv, gain_schedule, residual_action
-from agents.sb3_agents import make_training_env
+from agents.runs.sb3 import make_training_env
 
 ORBIT = "AttitudeGym/OrbitAxisSpin-v0"
 OPNAV = "AttitudeGym/OpNavPoint-v0"
@@ -160,7 +160,7 @@ def test_the_integral_gain_makes_the_base_law_a_pid_on_the_env_integral() -> Non
 
 
 def _steering(env_id: str = ORBIT, Ki: float = 0.05):
-    from agents.mrp_steering import MRPSteering
+    from agents.control.mrp_steering import MRPSteering
 
     env = gym.make(env_id)
     law = MRPSteering.from_env(env, Ki=Ki, integral_limit=0.5)

@@ -16,7 +16,7 @@ import pytest
 import yaml
 
 import train
-from agents import rllib_backend as rb
+from agents.runs import rllib as rb
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV = "AttitudeGym/OrbitAxisSpin-v0"
@@ -77,7 +77,7 @@ def test_runner_env_gives_each_runner_its_block_of_training_seeds() -> None:
 
 
 def test_runner_env_residual_applies_pd_in_the_runner() -> None:
-    from agents.mrp_feedback import MRPFeedback
+    from agents.control.mrp_feedback import MRPFeedback
 
     ctx = {"env_id": ENV, "env_kwargs": {}, "train_seeds": [0, 1], "residual": {"gate_angle_deg": None}, "pd_gains": None, "num_envs": 2}
     probe = gym.make(ENV)

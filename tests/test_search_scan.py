@@ -10,8 +10,8 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 import envs
+from agents.control.mrp_feedback import MRPFeedback
 from agents.evaluation import rollout
-from agents.mrp_feedback import MRPFeedback
 from guidance.search_scan import SpiralScan
 
 SEARCH = envs.ENV_IDS[2]

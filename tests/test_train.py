@@ -20,8 +20,8 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecNormalize
 
 import train
-from agents import run_folder as rf
-from agents.sb3_agents import make_training_env
+from agents.runs import folder as rf
+from agents.runs.sb3 import make_training_env
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV = "AttitudeGym/OrbitAxisSpin-v0"
@@ -172,8 +172,8 @@ def test_eval_only_with_corrupt_statistics_is_a_clear_error_and_leaves_no_folder
 
 
 def test_rule_gains_are_recorded_with_the_settling_time_they_come_from() -> None:
-    from agents.mrp_feedback import gains_from_settling_time
-    from agents.reporting import pd_baseline
+    from agents.control.mrp_feedback import gains_from_settling_time
+    from agents.runs.report import pd_baseline
 
     pd, record = pd_baseline(ENV, {}, "rule", ())
     K, P = gains_from_settling_time(pd.inertia, record["settling_time"], record["damping_ratio"])

@@ -69,7 +69,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from agents.mrp_feedback import gains_from_settling_time
+from agents.control.mrp_feedback import gains_from_settling_time
 from envs.observation import ObservationScaling
 from guidance._validation import as_matrix33, as_nonnegative_scalar, as_positive_scalar, as_vector3
 from guidance.kinematics import mrp_rate

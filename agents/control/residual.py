@@ -51,7 +51,7 @@ from numpy.typing import NDArray
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
 
-from agents.mrp_feedback import MRPFeedback
+from agents.control.mrp_feedback import MRPFeedback
 from guidance.messages import AttGuidMsg
 
 __all__ = ["BASES", "ResidualConfig", "ResidualPolicy", "ResidualVecEnv", "residual_action", "residual_step"]

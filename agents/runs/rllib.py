@@ -68,12 +68,12 @@ import yaml
 from numpy.typing import NDArray
 from torch import nn
 
-from agents import reporting
-from agents import run_folder as rf
+from agents.runs import report as reporting
+from agents.runs import folder as rf
 from agents.evaluation import rollout
-from agents.residual import ResidualConfig, ResidualPolicy, residual_step
-from agents.sb3_agents import parse_kwargs, resolve_policy_names
-from agents.tuning import FAMILIES
+from agents.control.residual import ResidualConfig, ResidualPolicy, residual_step
+from agents.runs.sb3 import parse_kwargs, resolve_policy_names
+from agents.control.tuning import FAMILIES
 
 __all__ = [
     "ENV_NAME",

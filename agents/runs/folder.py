@@ -45,7 +45,7 @@ from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 from stable_baselines3.common.vec_env import VecEnv
 
 from agents.evaluation import NormalizedPolicy
-from agents.sb3_agents import ALGOS
+from agents.runs.sb3 import ALGOS
 
 __all__ = [
     "CHECKPOINTS",
@@ -71,7 +71,7 @@ __all__ = [
 
 #: first held-out evaluation seed; every training-side seed is below it.
 HELD_OUT_BASE = 10_000_000
-_ROOT = Path(__file__).resolve().parent.parent
+_ROOT = Path(__file__).resolve().parents[2]
 CHECKPOINTS = "checkpoints"
 _CKPT_RE = re.compile(r"^rl_model_(\d+)_steps\.zip$")
 _UMASK = os.umask(0)

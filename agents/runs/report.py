@@ -34,10 +34,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from agents.evaluation import METRICS, SUCCESS_HOLD_S, Rollout, chatter_per_axis, evaluate, rollout, summarize
-from agents.mrp_feedback import MRPFeedback
-from agents.residual import ResidualConfig, ResidualPolicy
-from agents.run_folder import RunSeeds, atomic_save, atomic_write_text, load_policy, training_segments
-from agents.tuning import PD, STEERING, ControllerFamily, grid_search
+from agents.control.mrp_feedback import MRPFeedback
+from agents.control.residual import ResidualConfig, ResidualPolicy
+from agents.runs.folder import RunSeeds, atomic_save, atomic_write_text, load_policy, training_segments
+from agents.control.tuning import PD, STEERING, ControllerFamily, grid_search
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
@@ -494,7 +494,7 @@ def agent_policy(
     baseline it is compared with.
     """
     if cfg.get("backend") == "rllib":  # an RLlib checkpoint; ray is imported only for such a run
-        from agents.rllib_backend import load_rllib_policy
+        from agents.runs.rllib import load_rllib_policy
 
         model, agent = load_rllib_policy(model_path)
     else:

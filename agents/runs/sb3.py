@@ -44,8 +44,8 @@ from stable_baselines3.common.sb2_compat.rmsprop_tf_like import RMSpropTFLike
 from stable_baselines3.common.vec_env import VecEnv, VecMonitor, VecNormalize
 from torch import nn, optim
 
-from agents.mrp_feedback import MRPFeedback
-from agents.residual import ResidualConfig, ResidualVecEnv
+from agents.control.mrp_feedback import MRPFeedback
+from agents.control.residual import ResidualConfig, ResidualVecEnv
 from envs.sb3 import make_sb3_vec_env
 
 __all__ = [
@@ -72,7 +72,7 @@ POLICY_NAMES: dict[str, dict[str, type]] = {
         "RMSpropTFLike": RMSpropTFLike,
     },
 }
-HYPERPARAMS_DIR = Path(__file__).resolve().parent / "hyperparams"
+HYPERPARAMS_DIR = Path(__file__).resolve().parents[1] / "hyperparams"
 
 # Keys of the zoo schema that are not constructor arguments of the algorithm.
 _ZOO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "noise_type", "noise_std", "residual")

@@ -29,9 +29,9 @@ from typing import Any
 
 import gymnasium as gym
 
+from agents.control.mrp_feedback import MRPFeedback, gains_from_settling_time
+from agents.control.mrp_steering import MRPSteering, steering_gains_from_settling_time
 from agents.evaluation import rollout
-from agents.mrp_feedback import MRPFeedback, gains_from_settling_time
-from agents.mrp_steering import MRPSteering, steering_gains_from_settling_time
 
 __all__ = [
     "DEFAULT_DAMPING_RATIOS",
