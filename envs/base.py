@@ -38,6 +38,7 @@ from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 from envs.core import AttitudeCore
+from envs.observation import ObservationScaling
 
 __all__ = ["AttitudeEnv", "AttitudeVectorEnv"]
 
@@ -125,6 +126,21 @@ class _NominalSpacecraft:
     def max_torque(self) -> NDArray[np.float64]:
         """Nominal per-axis torque limit [N m] that action 1 maps to."""
         return self.core.max_torque_nominal
+
+    @property
+    def control_period(self) -> float:
+        """Zero-order-hold period of one step [s]."""
+        return float(self.core.control_period)
+
+    @property
+    def observation_scaling(self) -> ObservationScaling:
+        """How the guidance message is scaled into the first observation entries (``envs.observation``)."""
+        return self.core.obs_scaling
+
+    @property
+    def error_integral_observation(self) -> tuple[int, float] | None:
+        """``(index, scale [s])``: entries ``index .. index + 2`` hold ``int(sigma_BR dt) / scale``; None when not observed."""
+        return self.core.error_integral_observation
 
 
 class AttitudeEnv(_EnvArguments, _NominalSpacecraft, gym.Env[NDArray[np.float32], NDArray[np.float32]]):

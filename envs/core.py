@@ -71,6 +71,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from envs import noise
+from envs import step as _layout  # the constant vector's C_* indices and its packing check
 from envs.dynamics import MAX_RATE_DT, _gyroscopic_coefficients, _whole_steps, check_inertia
 from envs.observation import ObservationScaling
 from envs.orbit import OrbitSampler
@@ -296,22 +297,34 @@ class AttitudeCore(ABC):
         self._step_kernel = self.kernels[1] if n >= PARALLEL_MIN_ENVS else self.kernels[0]
 
     def _config(self) -> list[float]:
-        """The constants shared by both tasks, in the order of the ``C_*`` indices."""
-        gg = 1.0 if self.gravity_gradient else 0.0
-        return [
-            *(self.dt, float(self.n_substeps), self.control_period, self.mu, gg),
-            *self.disturbance_torque.tolist(),
-            self.disturbance_torque_std,
-            *(self.attitude_weight, self.rate_weight, self.control_weight, self.attitude_exponent),
-            *(self.obs_scaling.rate_scale, self.obs_scaling.accel_scale, float(self.obs_scaling.mode_index)),
-            1.0 if self.inertia_randomization == 0.0 else 0.0,
-            self.action_rate_weight,
-            float(self.obs_scaling.size + self.extra_obs) if self.observe_action else -1.0,
-            float(self.obs_dim - 3) if self.observe_error_integral else -1.0,
-            float(self.integral_gate),
-            self.integral_scale,
-            self.terminal_reward,
-        ]
+        """The constants shared by both tasks, packed at their ``C_*`` indices (``envs.step.pack_constants`` asserts the order)."""
+        c = _layout
+        integral = self.error_integral_observation
+        return c.pack_constants(
+            0,
+            (c.C_DT, self.dt),
+            (c.C_SUBSTEPS, self.n_substeps),
+            (c.C_PERIOD, self.control_period),
+            (c.C_MU, self.mu),
+            (c.C_GG, 1.0 if self.gravity_gradient else 0.0),
+            (c.C_DIST, self.disturbance_torque),
+            (c.C_DIST_STD, self.disturbance_torque_std),
+            (c.C_W_ATT, self.attitude_weight),
+            (c.C_W_RATE, self.rate_weight),
+            (c.C_W_CTRL, self.control_weight),
+            (c.C_EXPONENT, self.attitude_exponent),
+            (c.C_RATE_SCALE, self.obs_scaling.rate_scale),
+            (c.C_ACCEL_SCALE, self.obs_scaling.accel_scale),
+            (c.C_OBS_MODE, self.obs_scaling.mode_index),
+            (c.C_SHARED_INERTIA, 1.0 if self.inertia_randomization == 0.0 else 0.0),
+            (c.C_W_DU, self.action_rate_weight),
+            (c.C_OBS_ACTION, self.obs_scaling.size + self.extra_obs if self.observe_action else -1.0),
+            (c.C_OBS_INTEGRAL, integral[0] if integral is not None else -1.0),
+            (c.C_INTEGRAL_GATE, self.integral_gate),
+            (c.C_INTEGRAL_SCALE, self.integral_scale),
+            (c.C_TERMINAL_REWARD, self.terminal_reward),
+            end=c.CFG_TASK,
+        )
 
     # ------------------------------------------------------------------ task hooks
     @abstractmethod
@@ -431,6 +444,15 @@ class AttitudeCore(ABC):
     def obs_dim(self) -> int:
         """Length of one observation."""
         return self.obs_scaling.size + self.extra_obs + (3 if self.observe_action else 0) + (3 if self.observe_error_integral else 0)
+
+    @property
+    def error_integral_observation(self) -> tuple[int, float] | None:
+        """``(index, scale [s])`` of the error integral in the observation (its last three entries), or None when not observed.
+
+        The one owner of where the integral sits: the step kernel's ``C_OBS_INTEGRAL`` and the
+        controllers (through ``envs.base``'s nominal-spacecraft contract) both read it here.
+        """
+        return (self.obs_dim - 3, self.integral_scale) if self.observe_error_integral else None
 
     @property
     def integral_scale(self) -> float:

@@ -31,6 +31,7 @@ from envs.step import (
     _reset_common,
     _set3,
     _set_guidance,
+    pack_constants,
 )
 from guidance._jit import jit, jit_parallel
 from guidance._validation import as_bounded_scalar, as_nonnegative_scalar, as_vector3
@@ -284,23 +285,31 @@ class OpNavPointCore(AttitudeCore):
 
     def _task_config(self) -> list[float]:
         nav = self.nav
-        return [
-            *nav.h_c_B.tolist(),
-            *nav.e_180_B.tolist(),
-            nav.small_angle,
-            *nav.omega_RN_B.tolist(),
-            nav.opnav_axis_spin_rate,
-            nav.min_unit_mag,
-            nav.time_out,
-            *nav.CB.ravel().tolist(),
-            *self.camera_axis_C.tolist(),
-            -1.0 if self.half_fov >= np.pi else float(np.cos(self.half_fov)),
-            self.heading_noise,
-            float(self.obs_scaling.size),
-            0.0 if self.scan is None else 1.0,
-            -1.0 if self.scan is None else float(self.obs_scaling.size + 1),
-            *(self.scan.constants() if self.scan is not None else [0.0, 1.0, *([0.0] * (6 + 2 * (TABLE_SIZE + 1)))]),
-        ]
+        scan = self.scan.constants() if self.scan is not None else [0.0, 1.0, *([0.0] * (6 + 2 * (TABLE_SIZE + 1)))]
+        return pack_constants(
+            CFG_TASK,
+            (K_H_C, nav.h_c_B),
+            (K_E_180, nav.e_180_B),
+            (K_SMALL, nav.small_angle),
+            (K_SEARCH, nav.omega_RN_B),
+            (K_SPIN, nav.opnav_axis_spin_rate),
+            (K_MIN_MAG, nav.min_unit_mag),
+            (K_TIME_OUT, nav.time_out),
+            (K_CB, nav.CB),
+            (K_AXIS_C, self.camera_axis_C),
+            (K_COS_HALF_FOV, -1.0 if self.half_fov >= np.pi else float(np.cos(self.half_fov))),
+            (K_NOISE, self.heading_noise),
+            (K_OBS_FLAG, self.obs_scaling.size),
+            (K_SCAN, 0.0 if self.scan is None else 1.0),
+            (K_OBS_PHASE, -1.0 if self.scan is None else float(self.obs_scaling.size + 1)),
+            (K_SCAN_SPEED, scan[0]),
+            (K_SCAN_T, scan[1]),
+            (K_SCAN_E1, scan[2:5]),
+            (K_SCAN_B, scan[5:8]),
+            (K_SCAN_KAPPA, scan[8 : 9 + TABLE_SIZE]),
+            (K_SCAN_DKAPPA, scan[9 + TABLE_SIZE :]),
+            end=K_SCAN_DKAPPA + TABLE_SIZE + 1,
+        )
 
     @property
     def heading_valid(self) -> NDArray[np.bool_]:

@@ -28,6 +28,7 @@ from envs.step import (
     _get3,
     _reset_common,
     _set_guidance,
+    pack_constants,
 )
 from guidance._jit import jit, jit_parallel
 from guidance.kinematics import _dcm_to_mrp
@@ -147,7 +148,14 @@ class OrbitAxisSpinCore(AttitudeCore):
 
     def _task_config(self) -> list[float]:
         velocity = 1.0 if self.orbit_frame == "velocity" else 0.0
-        return [velocity, float(self.spin.o_spin), float(self.spin.b_spin), self.spin.omega_spin]
+        return pack_constants(
+            CFG_TASK,
+            (K_VELOCITY, velocity),
+            (K_O_SPIN, self.spin.o_spin),
+            (K_B_SPIN, self.spin.b_spin),
+            (K_OMEGA_SPIN, self.spin.omega_spin),
+            end=K_OMEGA_SPIN + 1,
+        )
 
     @property
     def spin_angle(self) -> NDArray[np.float64]:

@@ -19,6 +19,9 @@ operation that threads contend for.
 from __future__ import annotations
 
 import math
+from typing import Any
+
+import numpy as np
 
 from envs import noise
 from envs.dynamics import L_OMEGA, L_SIGMA, LANES, _in_range, _lane3, _load_lane, _new_lanes, _rk4_lanes
@@ -68,6 +71,21 @@ C_OBS_ACTION = 18  # first observation entry of the last action, or -1.0 when it
 C_OBS_INTEGRAL, C_INTEGRAL_GATE, C_INTEGRAL_SCALE = 19, 20, 21  # first entry or -1.0; gate [rad]; scale [s]
 C_TERMINAL_REWARD = 22  # reward of a step that left the accurate range (see envs.core)
 CFG_TASK = 23
+
+
+def pack_constants(start: int, *entries: tuple[int, Any], end: int | None = None) -> list[float]:
+    """The constant vector's entries from ``start`` on, from ``(index, value or values)`` pairs in their order.
+
+    The one check that the packing order and the ``C_*``/``K_*`` indices agree: each pair's
+    index must be where its first value lands (else ``AssertionError`` naming it), and with
+    ``end`` the block must end there (the next block's first index).
+    """
+    out: list[float] = []
+    for index, value in entries:
+        assert index == start + len(out), f"constant vector: entry at index {index} would land at {start + len(out)}"
+        out.extend(float(v) for v in np.ravel(value))
+    assert end is None or start + len(out) == end, f"constant vector: the block from {start} ends at {start + len(out)}, not {end}"
+    return out
 
 
 # ------------------------------------------------------------- per-spacecraft kernels
