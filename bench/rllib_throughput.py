@@ -42,7 +42,7 @@ from agents.control.residual import ResidualConfig, ResidualPolicy  # noqa: E402
 from agents.evaluation import NormalizedPolicy, rollout  # noqa: E402
 from agents.runs import folder as rf  # noqa: E402
 from agents.runs import rllib as rb  # noqa: E402
-from agents.runs.report import pd_baseline  # noqa: E402
+from agents.runs.baselines import pd_baseline  # noqa: E402
 from agents.runs.sb3 import build_model, load_hyperparams, load_residual_settings, make_training_env  # noqa: E402
 from bench.sb3_throughput import ppo_fps  # noqa: E402
 
@@ -184,7 +184,7 @@ def main(argv: list[str] | None = None) -> None:
     print(f"\nwall time to PD's return, residual PPO, evaluation every {CHUNK_ITERATIONS} iterations, cap {cap:g} s of training each")
     cfg = run_config("residual", 1, 10**6)
     seeds = rf.RunSeeds.from_config(cfg["seeds"])
-    pd, _ = pd_baseline(ENV_ID, {}, "grid", seeds.pd_tuning)
+    pd, _ = pd_baseline(ENV_ID, {}, "grid", seeds.tuning)
     target = _eval_return(pd, seeds)
     results = [("SB3 PPO", sb3_time_to_pd(cfg, pd, target, cap))]
     for k in (1, 2):

@@ -29,17 +29,18 @@ class SB3VecEnv(VecEnv):
     """A Stable-Baselines3 VecEnv backed by an :class:`envs.base.AttitudeVectorEnv` in SAME_STEP mode.
 
     Args:
-        vector_env: the native vector env; it must use ``AutoresetMode.SAME_STEP``
+        vector_env: the native vector env, or a Gymnasium vector wrapper on it (such as
+            ``agents.control.residual.ResidualVectorWrapper``); it must use ``AutoresetMode.SAME_STEP``
             (``make_sb3_vec_env`` builds one).
     """
 
-    def __init__(self, vector_env: AttitudeVectorEnv) -> None:
-        if not isinstance(vector_env, AttitudeVectorEnv):
+    def __init__(self, vector_env: AttitudeVectorEnv | gym.vector.VectorWrapper) -> None:
+        if not isinstance(getattr(vector_env, "unwrapped", vector_env), AttitudeVectorEnv):
             raise ValueError(
                 "vector_env must be an AttitudeVectorEnv (from gym.make_vec(..., vectorization_mode='vector_entry_point')), "
                 f"got {type(vector_env).__name__}."
             )
-        if vector_env.autoreset_mode is not AutoresetMode.SAME_STEP:
+        if vector_env.metadata.get("autoreset_mode") is not AutoresetMode.SAME_STEP:
             raise ValueError("vector_env must use autoreset_mode=AutoresetMode.SAME_STEP; build it with make_sb3_vec_env().")
         self.vector_env = vector_env
         super().__init__(vector_env.num_envs, vector_env.single_observation_space, vector_env.single_action_space)

@@ -15,8 +15,8 @@ import time
 
 import envs
 from agents.control.tuning import PD, STEERING
+from agents.runs import baselines, comparison
 from agents.runs import folder as rf
-from agents.runs import report as reporting
 
 N_CALLBACK, N_TUNING = 8, 16  # as train.py: EvalCallback episodes (at most 8) and tuning seeds
 
@@ -32,17 +32,17 @@ def main() -> None:
     seeds = rf.RunSeeds.make(a.seed, a.n_envs, min(a.eval_episodes, N_CALLBACK), N_TUNING, a.eval_episodes)
     for env_id in a.env:
         t0 = time.perf_counter()
-        pd, pd_rec = reporting.classical_baseline(PD, env_id, {}, "grid", seeds.pd_tuning)
+        pd, pd_rec = baselines.classical_baseline(PD, env_id, {}, "grid", seeds.tuning)
         t1 = time.perf_counter()
-        steering, st_rec = reporting.classical_baseline(STEERING, env_id, {}, "grid", seeds.pd_tuning)
+        steering, st_rec = baselines.classical_baseline(STEERING, env_id, {}, "grid", seeds.tuning)
         t2 = time.perf_counter()
-        cmp = reporting.compare({"pd": pd, "steering": steering}, env_id, seeds.held_out)
-        tuned, held = f"{seeds.pd_tuning[0]}..{seeds.pd_tuning[-1]}", f"{seeds.held_out[0]}..{seeds.held_out[-1]}"
+        cmp = comparison.compare({"pd": pd, "steering": steering}, env_id, seeds.held_out)
+        tuned, held = f"{seeds.tuning[0]}..{seeds.tuning[-1]}", f"{seeds.held_out[0]}..{seeds.held_out[-1]}"
         print(f"\n## {env_id}: tuned on seeds {tuned}, held out {held}\n")
-        print(reporting.comparison_table(cmp), "\n")
-        print("\n".join(reporting.verdict_lines(cmp)), "\n")
-        print(reporting.gains_line("pd", pd_rec), f"[search {t1 - t0:.1f} s]")
-        print(reporting.gains_line("steering", st_rec), f"[search {t2 - t1:.1f} s]")
+        print(comparison.comparison_table(cmp), "\n")
+        print("\n".join(comparison.verdict_lines(cmp)), "\n")
+        print(baselines.gains_line("pd", pd_rec), f"[search {t1 - t0:.1f} s]")
+        print(baselines.gains_line("steering", st_rec), f"[search {t2 - t1:.1f} s]")
 
 
 if __name__ == "__main__":

@@ -5,7 +5,7 @@
 Evaluates the run's policy (pure or residual, as trained) and its PD baseline (the run's own
 gains) on ``--seeds`` seeds from ``--base`` (never used by ``train.py``: its held-out seeds
 start at 10,000,000 and its training-side seeds stay below 9,900,000), and prints the quality
-targets (``agents.reporting.targets``). With ``--variants`` it repeats this under env settings
+targets (``agents.comparison.targets``). With ``--variants`` it repeats this under env settings
 the policy was not trained on (randomised inertia and torque limits, a disturbance torque,
 the other orbit frame), where PD is re-tuned on the same training-side seeds so that both
 controllers know as much.
@@ -17,8 +17,8 @@ import argparse
 import json
 from pathlib import Path
 
+from agents.runs import baselines, comparison, report
 from agents.runs import folder as rf
-from agents.runs import report as reporting
 
 VARIANTS: dict[str, dict[str, dict]] = {
     "AttitudeGym/OrbitAxisSpin-v0": {
@@ -38,15 +38,15 @@ def evaluate(run: Path, seeds: list[int], env_kwargs: dict | None = None) -> dic
     """Targets of the run's policy against PD on ``seeds``; ``env_kwargs`` replace the run's (PD re-tuned then)."""
     cfg = rf.read_config(run)
     run_seeds = rf.RunSeeds.from_config(cfg["seeds"])
-    trained_pd, _ = reporting.load_or_tune_pd(run, None, cfg, run_seeds)
-    _, agent = reporting.agent_policy(run, cfg, run / "model.zip", run_seeds)
+    trained_pd, _ = baselines.load_or_tune_pd(run, None, cfg, run_seeds)
+    _, agent = report.agent_policy(run, cfg, run / "model.zip", run_seeds)
     kw = dict(cfg["env_kwargs"] or {})
     pd = trained_pd
     if env_kwargs is not None:
         kw.update(env_kwargs)
-        pd, _ = reporting.pd_baseline(cfg["env_id"], kw, "grid", run_seeds.pd_tuning)
-    cmp = reporting.compare({"agent": agent, "pd": pd}, cfg["env_id"], seeds, kw)
-    return {"env_kwargs": kw, "targets": reporting.targets(cmp), "table": reporting.comparison_table(cmp)}
+        pd, _ = baselines.pd_baseline(cfg["env_id"], kw, "grid", run_seeds.tuning)
+    cmp = comparison.compare({"agent": agent, "pd": pd}, cfg["env_id"], seeds, kw)
+    return {"env_kwargs": kw, "targets": comparison.targets(cmp), "table": comparison.comparison_table(cmp)}
 
 
 def main() -> None:

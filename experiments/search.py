@@ -19,8 +19,8 @@ import numpy as np
 
 from agents.control.tuning import PD, STEERING
 from agents.evaluation import evaluate
+from agents.runs import baselines, report
 from agents.runs import folder as rf
-from agents.runs import report as reporting
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "experiments" / "search"
@@ -36,9 +36,9 @@ def main() -> None:
     cfg = rf.read_config(a.run)
     seeds = rf.RunSeeds.from_config(cfg["seeds"])
     env_id, kw = cfg["env_id"], dict(cfg["env_kwargs"] or {})
-    pd, _ = reporting.load_or_tune(PD, a.run, None, cfg, seeds)
-    steering, _ = reporting.load_or_tune(STEERING, a.run, None, cfg, seeds)
-    _, agent = reporting.agent_policy(a.run, cfg, a.run / "model.zip", seeds)
+    pd, _ = baselines.load_or_tune(PD, a.run, None, cfg, seeds)
+    steering, _ = baselines.load_or_tune(STEERING, a.run, None, cfg, seeds)
+    _, agent = report.agent_policy(a.run, cfg, a.run / "model.zip", seeds)
     cases = [
         ("PD, the memo's body-fixed search", pd, {"search_pattern": "body_fixed"}),
         ("PD, spiral scan", pd, {}),

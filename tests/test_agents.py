@@ -196,7 +196,7 @@ def test_pd_is_smooth_and_precise_by_the_new_metrics() -> None:
 
 def _comparison(agent: dict[str, np.ndarray], pd: dict[str, np.ndarray]):
     from agents.evaluation import METRICS
-    from agents.runs.report import Comparison
+    from agents.runs.comparison import Comparison
 
     base = {k: np.ones(len(next(iter(agent.values())))) for k in METRICS}
     cmp = Comparison("x", {}, tuple(range(len(base["return"]))), 1.0)
@@ -205,7 +205,7 @@ def _comparison(agent: dict[str, np.ndarray], pd: dict[str, np.ndarray]):
 
 
 def test_verdict_counts_round_off_and_noise_as_ties_and_real_differences_as_wins() -> None:
-    from agents.runs.report import targets, verdict
+    from agents.runs.comparison import targets, verdict
 
     rng = np.random.default_rng(0)
     noise = rng.normal(0.0, 1.0, 20)
@@ -275,7 +275,8 @@ def test_grid_search_scores_every_point_on_the_training_seeds_and_returns_the_be
     # the PD search is the same routine on the PD family, and keeps its record format
     pd = tune_pd_gains(ORBIT, [24, 25], settling_times=(20.0, 30.0), damping_ratios=(0.9,))
     assert pd.family.build is PD.build and len(pd.table) == 2
-    assert list(pd.as_dict()) == ["K", "P", "settling_time", "damping_ratio", "mean_return", "table"]
+    assert list(pd.as_dict()) == ["gains", "point", "mean_return", "table"]
+    assert list(pd.as_dict()["gains"]) == ["K", "P"] and list(pd.as_dict()["point"]) == ["settling_time", "damping_ratio"]
     assert list(pd.as_dict()["table"][0]) == ["settling_time", "damping_ratio", "K", "P", "mean_return"]
     assert len(STEERING.points()) == 144 and len(PD.points()) == 35
     with pytest.raises(ValueError, match="at least one training seed"):
@@ -283,7 +284,7 @@ def test_grid_search_scores_every_point_on_the_training_seeds_and_returns_the_be
 
 
 def test_three_controller_report_compares_the_agent_with_each_baseline() -> None:
-    from agents.runs.report import comparison_table, metrics_document
+    from agents.runs.comparison import comparison_table, metrics_document
 
     rng = np.random.default_rng(1)
     cmp = _comparison({"return": -17.0 + rng.normal(0, 0.1, 20)}, {"return": -18.0 + rng.normal(0, 0.1, 20)})

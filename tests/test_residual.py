@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from agents.control.mrp_feedback import MRPFeedback
-from agents.control.residual import ResidualConfig, ResidualPolicy, ResidualVecEnv, gain_schedule, residual_action
+from agents.control.residual import ResidualConfig, ResidualPolicy, ResidualVectorWrapper, gain_schedule, residual_action
 from agents.evaluation import evaluate
 from agents.runs.sb3 import make_training_env
 
@@ -120,7 +120,7 @@ def test_training_wrapper_sends_the_composed_action_to_the_env() -> None:
     pd, cfg = _pd(), ResidualConfig(scale=0.5)
     plain = make_training_env(ORBIT, 3, seed=7)
     wrapped = make_training_env(ORBIT, 3, seed=7, residual=(pd, cfg))
-    assert isinstance(wrapped, ResidualVecEnv)
+    assert isinstance(wrapped.venv.vector_env, ResidualVectorWrapper)  # on the native env, under SB3's adapter and VecMonitor
     obs_plain, obs = plain.reset(), wrapped.reset()
     np.testing.assert_array_equal(obs, obs_plain)
     rng = np.random.default_rng(2)
@@ -136,9 +136,9 @@ def test_training_wrapper_sends_the_composed_action_to_the_env() -> None:
 
 
 def test_training_wrapper_needs_a_reset() -> None:
-    wrapped = ResidualVecEnv(make_training_env(ORBIT, 2, seed=0), _pd(), ResidualConfig())
+    wrapped = ResidualVectorWrapper(gym.make_vec(ORBIT, num_envs=2, vectorization_mode="vector_entry_point"), _pd(), ResidualConfig())
     with pytest.raises(RuntimeError, match="reset"):
-        wrapped.step_async(np.zeros((2, 3)))
+        wrapped.step(np.zeros((2, 3)))
     wrapped.close()
 
 

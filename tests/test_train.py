@@ -20,7 +20,10 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecNormalize
 
 import train
+from agents.runs import backend as bk
 from agents.runs import folder as rf
+from agents.runs import sb3
+from agents.runs.comparison import METRIC_LABELS
 from agents.runs.sb3 import make_training_env
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -173,7 +176,7 @@ def test_eval_only_with_corrupt_statistics_is_a_clear_error_and_leaves_no_folder
 
 def test_rule_gains_are_recorded_with_the_settling_time_they_come_from() -> None:
     from agents.control.mrp_feedback import gains_from_settling_time
-    from agents.runs.report import pd_baseline
+    from agents.runs.baselines import pd_baseline
 
     pd, record = pd_baseline(ENV, {}, "rule", ())
     K, P = gains_from_settling_time(pd.inertia, record["settling_time"], record["damping_ratio"])
@@ -254,7 +257,7 @@ def test_tiny_run_writes_the_whole_run_folder(tiny_run: Path) -> None:
     assert set(json.loads((tiny_run / "versions.json").read_text())) >= {"python", "numpy", "gymnasium", "stable-baselines3", "torch"}
     metrics = json.loads((tiny_run / "metrics.json").read_text())
     for who in ("agent", "pd", "steering"):
-        assert set(metrics[who]["per_seed"]) == set(train.reporting.METRIC_LABELS)
+        assert set(metrics[who]["per_seed"]) == set(METRIC_LABELS)
         assert all(len(v) == 2 for v in metrics[who]["per_seed"].values())
     assert metrics["seeds"] == [10_000_000, 10_000_001]
     report = (tiny_run / "report.md").read_text()
@@ -307,7 +310,7 @@ def test_an_unreadable_newest_checkpoint_falls_back_to_the_previous_one(tiny_run
     bad.write_bytes(b"truncated")
     rf.vecnormalize_path_for(bad).write_bytes(b"truncated")
     assert rf.latest_checkpoint(run)[0] == bad  # complete by its files ...
-    assert train._readable_checkpoint(run, "ppo") == good  # ... but unreadable: the previous one is used
+    assert bk.readable_checkpoint(sb3, run, rf.read_config(run)) == good  # ... but unreadable: the previous one is used
     assert "rl_model_99999_steps.zip cannot be loaded" in capsys.readouterr().out
 
 

@@ -132,14 +132,13 @@ class MRPFeedback:
         Also ``Ki`` [1/s] (default 0); an env with ``observe_error_integral=True`` supplies the
         integral the term needs.
         """
-        core = getattr(env, "unwrapped", env).core
+        sc = getattr(env, "unwrapped", env)  # the nominal-spacecraft contract of envs.base
         if K is None or P is None:
-            K_rule, P_rule = gains_from_settling_time(core.inertia_nominal, settling_time)
+            K_rule, P_rule = gains_from_settling_time(sc.inertia, settling_time)
             K = K_rule if K is None else K
             P = P_rule if P is None else P
-        integral = (core.obs_dim - 3, core.integral_scale) if core.observe_error_integral else None
-        scaling = core.obs_scaling
-        pd = cls(K, P, core.inertia_nominal, max_torque=core.max_torque_nominal, observation_scaling=scaling, integral_observation=integral)
+        integral = sc.error_integral_observation
+        pd = cls(K, P, sc.inertia, max_torque=sc.max_torque, observation_scaling=sc.observation_scaling, integral_observation=integral)
         return pd.with_integral_gain(Ki) if Ki > 0.0 else pd
 
     def with_integral_gain(self, Ki: float, integral_observation: tuple[int, float] | None = None) -> MRPFeedback:

@@ -195,19 +195,19 @@ class MRPSteering:
         (damping 0.9); ``omega_max`` [rad/s] defaults to 4 deg/s. Other keyword arguments
         (``K3``, ``Ki``, ``integral_limit``, ...) go to the constructor.
         """
-        core = getattr(env, "unwrapped", env).core
+        sc = getattr(env, "unwrapped", env)  # the nominal-spacecraft contract of envs.base
         if K1 is None or P is None:
-            K1_rule, P_rule = steering_gains_from_settling_time(core.inertia_nominal, settling_time)
+            K1_rule, P_rule = steering_gains_from_settling_time(sc.inertia, settling_time)
             K1 = K1_rule if K1 is None else K1
             P = P_rule if P is None else P
         return cls(
             K1,
             omega_max,
             P,
-            core.inertia_nominal,
-            dt=core.control_period,
-            max_torque=core.max_torque_nominal,
-            observation_scaling=core.obs_scaling,
+            sc.inertia,
+            dt=sc.control_period,
+            max_torque=sc.max_torque,
+            observation_scaling=sc.observation_scaling,
             **kwargs,
         )
 

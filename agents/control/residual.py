@@ -1,11 +1,12 @@
-"""Residual RL on the PD baseline: a learned correction added to Basilisk's mrpFeedback law.
+"""Residual RL on a classical law: a learned correction added to the tuned PD (mrpFeedback) or MRP steering baseline.
 
 The env receives::
 
-    action = clip(a_PD(obs) + scale * g(obs) * a_res, -1, 1)
+    action = clip(a_base(obs) + scale * g(obs) * a_res, -1, 1)
 
-where ``a_PD`` is :class:`agents.mrp_feedback.MRPFeedback`'s action (the tuned PD baseline,
-acting from the raw observation), ``a_res`` in [-1, 1]^3 is the learned policy's action
+where ``a_base`` is the classical law's action (``base: pd``, :class:`agents.MRPFeedback`, or
+``base: steering``, :class:`agents.MRPSteering`, with the run's tuned gains, acting from the raw
+observation), ``a_res`` in [-1, 1]^3 is the learned policy's action
 (any SB3 algorithm; it sees the same, normalised observation as a pure agent) and ``g`` in
 [0, 1] is a gain schedule that fades the residual out near the reference::
 
@@ -35,9 +36,12 @@ which removes the lag while the residual stays exactly zero at the reference.
 This is "residual RL", a different claim from "pure RL": the classical law supplies the
 structure and the precision; the learned part is measured by what it adds to it.
 
-Pieces: :func:`residual_action` is the one formula; :class:`ResidualVecEnv` applies it in
-training (an SB3 ``VecEnvWrapper`` below ``VecNormalize``, so the PD sees raw observations)
-and :class:`ResidualPolicy` in evaluation (the same ``predict`` signature as any policy).
+Pieces: :func:`residual_step` is the one formula; :class:`ResidualVectorWrapper` applies it in
+training (a Gymnasium vector wrapper on the native vector env, under both backends' adapters and
+any observation normalisation, so the classical law sees raw observations; it restarts a stateful
+base after each autoreset, in either autoreset mode) and :class:`ResidualPolicy` in evaluation (the
+same ``predict`` signature as any policy). Both take the tuned baseline and add the integral gain
+through :meth:`ResidualConfig.base_law`; :meth:`ResidualConfig.build_base` makes it from a record's gains.
 """
 
 from __future__ import annotations
@@ -46,23 +50,24 @@ import math
 from dataclasses import asdict, dataclass
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
+from gymnasium.vector import AutoresetMode
 from numpy.typing import NDArray
-from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
-from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
 
+from agents.control.families import FAMILIES, ControllerFamily
 from agents.control.mrp_feedback import MRPFeedback
 from guidance.messages import AttGuidMsg
 
-__all__ = ["BASES", "ResidualConfig", "ResidualPolicy", "ResidualVecEnv", "residual_action", "residual_step"]
+__all__ = ["BASES", "ResidualConfig", "ResidualPolicy", "ResidualVectorWrapper", "residual_action", "residual_step"]
 
-#: the classical laws a residual can be added to
-BASES = ("pd", "steering")
+#: the classical laws a residual can be added to (the controller families' names)
+BASES = tuple(FAMILIES)
 
 
 @dataclass(frozen=True)
 class ResidualConfig:
-    """How the residual is added to the PD action.
+    """How the residual is added to the classical law's action, and which law (``base``) it is.
 
     Args:
         scale: the residual's full range as a fraction of the torque limit, > 0 (1: it can
@@ -73,7 +78,7 @@ class ResidualConfig:
         gate_floor: the schedule's value at zero error ``g_0``, in [0, 1).
         integral_gain: the integral gain ``Ki`` [1/s] of the classical law under the residual, >= 0
             (0: the PD law; > 0: mrpFeedback's integral term on the env's error integral, which
-            ``train.py`` then turns on with ``observe_error_integral=True``). PD base only.
+            :meth:`env_kwargs` turns on with ``observe_error_integral=True``). PD base only.
         base: the classical law under the residual: ``"pd"`` (mrpFeedback, ``agents.MRPFeedback``)
             or ``"steering"`` (MRP steering on a rate servo, ``agents.MRPSteering``), each with the
             run's tuned gains.
@@ -102,9 +107,34 @@ class ResidualConfig:
         if self.base != "pd" and ki > 0.0:
             raise ValueError("residual integral_gain is the PD base's integral term; the steering base tunes its own (set it to 0).")
 
+    @property
+    def family(self) -> ControllerFamily:
+        """The controller family of the base law (``agents.control.families``), whose tuned baseline the residual sits on."""
+        return FAMILIES[self.base]
+
+    def required_env_kwargs(self) -> dict[str, Any]:
+        """The env options the base law needs: ``observe_error_integral=True`` when ``integral_gain > 0``."""
+        return {"observe_error_integral": True} if self.integral_gain > 0.0 else {}
+
+    def env_kwargs(self, env_kwargs: dict[str, Any] | None) -> dict[str, Any]:
+        """``env_kwargs`` with :meth:`required_env_kwargs` added; ValueError if the caller set one of them otherwise."""
+        out = dict(env_kwargs or {})
+        for key, value in self.required_env_kwargs().items():
+            if out.get(key, value) != value:
+                raise ValueError(
+                    f"the residual settings have integral_gain {self.integral_gain} > 0, which needs {key}={value}; "
+                    f"drop --env-kwargs {key}:{out[key]} or set integral_gain: 0."
+                )
+            out[key] = value
+        return out
+
     def base_law(self, law: Any) -> Any:
         """The classical law the residual is added to: ``law`` (the tuned baseline), with this config's integral gain on PD."""
         return law.with_integral_gain(self.integral_gain) if self.integral_gain > 0.0 else law
+
+    def build_base(self, env: Any, gains: dict[str, Any]) -> Any:
+        """The law under the residual for ``env``: the family's controller of the tuned ``gains`` (a record's), through :meth:`base_law`."""
+        return self.base_law(self.family.build(env, gains))
 
     @classmethod
     def from_dict(cls, d: dict[str, Any] | None) -> ResidualConfig:
@@ -161,45 +191,48 @@ def residual_action(obs: NDArray[Any], residual: NDArray[Any], base: Any, cfg: R
     return residual_step(obs, residual, base, cfg)[0]
 
 
-class ResidualVecEnv(VecEnvWrapper):
-    """Training wrapper: the agent's actions are residuals, the wrapped env receives :func:`residual_step`'s action.
+class ResidualVectorWrapper(gym.vector.VectorWrapper):
+    """Training wrapper of both backends: the agent's actions are residuals, the env receives :func:`residual_step`'s action.
 
-    Put it directly on the env (below ``VecNormalize``): the classical law needs raw observations.
-    A stateful base (steering's rate-servo integral) is carried from step to step and restarted
-    in the sub-envs that the VecEnv has just reset.
+    Put it directly on the native vector env (below SB3's adapter or RLlib's runner and any
+    normalisation): the classical law needs raw observations. A stateful base (steering's
+    rate-servo integral) is carried from step to step and restarted in each sub-env's first step
+    of an episode, in either autoreset mode (``SAME_STEP``: the step after a done one;
+    ``NEXT_STEP``: the step after the reset step, whose action the env ignores).
 
     Args:
-        venv: the SB3 VecEnv of an AttitudeGym env.
-        base: the tuned classical baseline (``MRPFeedback`` or ``MRPSteering`` ``.from_env`` with the
-            tuned gains); the residual is added to ``cfg.base_law(base)``.
+        env: the native vector env of an AttitudeGym id (``gym.make_vec(..., vectorization_mode="vector_entry_point")``).
+        base: the tuned classical baseline (``MRPFeedback`` or ``MRPSteering`` with the run's gains);
+            the residual is added to ``cfg.base_law(base)``.
         cfg: the residual settings.
     """
 
-    def __init__(self, venv: VecEnv, base: Any, cfg: ResidualConfig) -> None:
-        super().__init__(venv)
+    def __init__(self, env: gym.vector.VectorEnv, base: Any, cfg: ResidualConfig) -> None:
+        super().__init__(env)
         self.base, self.cfg = cfg.base_law(base), cfg
+        self._next_step = env.metadata.get("autoreset_mode", AutoresetMode.NEXT_STEP) is AutoresetMode.NEXT_STEP
         self._obs: NDArray[Any] | None = None
         self._state: Any = None
-        self._starts = np.ones(venv.num_envs, dtype=bool)
+        self._starts = np.ones(env.num_envs, dtype=bool)
+        self._done = np.zeros(env.num_envs, dtype=bool)
 
-    def reset(self) -> VecEnvObs:
+    def reset(self, *, seed: Any = None, options: dict[str, Any] | None = None) -> tuple[Any, dict[str, Any]]:
         """Reset and remember the observations the next residuals act on."""
-        self._obs = np.asarray(self.venv.reset())
-        self._state, self._starts = None, np.ones(self.num_envs, dtype=bool)
-        return self._obs
+        obs, info = self.env.reset(seed=seed, options=options)
+        self._obs = np.asarray(obs)
+        self._state, self._starts, self._done = None, np.ones(self.num_envs, dtype=bool), np.zeros(self.num_envs, dtype=bool)
+        return obs, info
 
-    def step_async(self, actions: NDArray[Any]) -> None:
-        """Compose the residuals with the classical action of the current observations."""
+    def step(self, actions: Any) -> tuple[Any, Any, Any, Any, dict[str, Any]]:
+        """Step with the classical action of the current observations plus the residuals ``actions``."""
         if self._obs is None:
             raise RuntimeError("reset() must be called before step().")
         action, self._state = residual_step(self._obs, actions, self.base, self.cfg, self._state, self._starts)
-        self.venv.step_async(action)
-
-    def step_wait(self) -> VecEnvStepReturn:
-        """Step and remember the observations (after an autoreset: the new episode's first one)."""
-        obs, rewards, dones, infos = self.venv.step_wait()
-        self._obs, self._starts = np.asarray(obs), np.asarray(dones, dtype=bool)
-        return obs, rewards, dones, infos
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        done = np.logical_or(terminated, truncated)
+        # same-step autoreset: obs already starts the next episode; next-step: the step after the reset step does
+        self._obs, self._starts, self._done = np.asarray(obs), (self._done if self._next_step else done), done
+        return obs, reward, terminated, truncated, info
 
 
 class ResidualPolicy:

@@ -6,8 +6,8 @@ atomically (a temporary file in the same folder, then ``os.replace``), so an
 interruption never leaves a half-written model, checkpoint or report: a reader sees
 the previous version or the new one.
 
-Seeds (:class:`RunSeeds`): the training envs, the ``EvalCallback`` env and the PD
-gain search use one contiguous training-side block starting at ``seed``; the final
+Seeds (:class:`RunSeeds`): the training envs, the ``EvalCallback`` env and the classical
+baselines' gain search use one contiguous training-side block starting at ``seed``; the final
 comparison uses the held-out seeds ``10_000_000 + k``. :meth:`RunSeeds.check`
 asserts that the sets are disjoint.
 
@@ -27,7 +27,6 @@ import fcntl
 import importlib.metadata
 import json
 import os
-import pickle
 import platform
 import re
 import subprocess
@@ -44,9 +43,6 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 from stable_baselines3.common.vec_env import VecEnv
 
-from agents.evaluation import NormalizedPolicy
-from agents.runs.sb3 import ALGOS
-
 __all__ = [
     "CHECKPOINTS",
     "HELD_OUT_BASE",
@@ -55,9 +51,9 @@ __all__ = [
     "RunSeeds",
     "atomic_save",
     "atomic_write_text",
+    "baseline_tuning_mode",
     "env_short",
     "latest_checkpoint",
-    "load_policy",
     "log_training_segment",
     "new_run_folder",
     "read_config",
@@ -146,18 +142,6 @@ def vecnormalize_path_for(model_path: str | Path) -> Path:
     return p.with_name(f"{stem.removesuffix('model')}vecnormalize.pkl" if stem.endswith("_model") else f"{stem}_vecnormalize.pkl")
 
 
-def load_policy(algo: str, model_path: str | Path) -> tuple[BaseAlgorithm, NormalizedPolicy]:
-    """Load a model (CPU) and wrap it with the observation normalisation saved beside it, if any."""
-    model = ALGOS[algo].load(str(model_path), device="cpu")
-    stats = vecnormalize_path_for(model_path)
-    if not stats.is_file():
-        return model, NormalizedPolicy(model)
-    with stats.open("rb") as f:
-        vn = pickle.load(f)  # the pickled VecNormalize without its venv
-    obs_rms = vn.obs_rms if vn.norm_obs else None
-    return model, NormalizedPolicy(model, obs_rms, clip_obs=vn.clip_obs, epsilon=vn.epsilon)
-
-
 def versions() -> dict[str, str]:
     """Versions of Python, the main libraries and the project (with the git commit, if any)."""
     out = {"python": platform.python_version(), "platform": platform.platform()}
@@ -180,6 +164,18 @@ def read_config(run_dir: str | Path) -> dict[str, Any]:
     return yaml.safe_load(file.read_text())
 
 
+#: the tuning mode of the classical baselines in a run's config, and its name in older folders
+BASELINE_TUNING, BASELINE_TUNING_ALIASES = "baseline_tuning", ("pd_tuning",)
+
+
+def baseline_tuning_mode(cfg: dict[str, Any]) -> str:
+    """``"grid"`` or ``"rule"``: the config's ``baseline_tuning`` (older folders: ``pd_tuning``), default grid."""
+    for key in (BASELINE_TUNING, *BASELINE_TUNING_ALIASES):
+        if key in cfg:
+            return str(cfg[key])
+    return "grid"
+
+
 def yaml_safe(value: Any) -> Any:
     """``value`` with tuples as lists and numpy scalars as Python numbers (for ``yaml.safe_dump``)."""
     if isinstance(value, dict):
@@ -193,16 +189,20 @@ def yaml_safe(value: Any) -> Any:
 
 @dataclass(frozen=True)
 class RunSeeds:
-    """The seed sets of a run; the first three are training-side, ``held_out`` is for the final comparison only."""
+    """The seed sets of a run; the first three are training-side, ``held_out`` is for the final comparison only.
+
+    ``tuning`` are the seeds of the classical baselines' gain search (PD and steering); run
+    folders from before the steering baseline call them ``pd_tuning``, which still reads.
+    """
 
     train: tuple[int, ...]
     eval_callback: tuple[int, ...]
-    pd_tuning: tuple[int, ...]
+    tuning: tuple[int, ...]
     held_out: tuple[int, ...]
 
     @classmethod
     def make(cls, seed: int, n_envs: int, n_callback: int, n_tuning: int, n_held_out: int) -> RunSeeds:
-        """Training block ``seed, seed + 1, ...`` (train envs, EvalCallback env, PD tuning); held out ``10_000_000 + k``."""
+        """Training block ``seed, seed + 1, ...`` (train envs, EvalCallback env, baseline tuning); held out ``10_000_000 + k``."""
         a, b, c = seed + n_envs, seed + n_envs + n_callback, seed + n_envs + n_callback + n_tuning
         seeds = cls(tuple(range(seed, a)), tuple(range(a, b)), tuple(range(b, c)), tuple(range(HELD_OUT_BASE, HELD_OUT_BASE + n_held_out)))
         seeds.check()
@@ -210,11 +210,17 @@ class RunSeeds:
 
     @classmethod
     def from_config(cls, seeds: dict[str, Any], n_held_out: int | None = None) -> RunSeeds:
-        """The recorded seeds; ``n_held_out`` replaces the held-out set by ``10_000_000 + k``, k < n_held_out."""
+        """The recorded seeds (``tuning`` or its old name ``pd_tuning``); ``n_held_out`` replaces the held-out set by ``10_000_000 + k``."""
         held = seeds["held_out"] if n_held_out is None else range(HELD_OUT_BASE, HELD_OUT_BASE + n_held_out)
-        out = cls(*(tuple(int(s) for s in seeds[k]) for k in ("train", "eval_callback", "pd_tuning")), tuple(int(s) for s in held))
+        tuning = seeds["tuning"] if "tuning" in seeds else seeds["pd_tuning"]
+        out = cls(*(tuple(int(s) for s in v) for v in (seeds["train"], seeds["eval_callback"], tuning)), tuple(int(s) for s in held))
         out.check()
         return out
+
+    @property
+    def pd_tuning(self) -> tuple[int, ...]:
+        """The old name of :attr:`tuning` (kept for older scripts)."""
+        return self.tuning
 
     def check(self) -> None:
         """Assert the four sets are pairwise disjoint and the training side lies below the held-out base."""
@@ -222,7 +228,7 @@ class RunSeeds:
         for i, (ka, a) in enumerate(sets.items()):
             for kb, b in list(sets.items())[i + 1 :]:
                 assert not a & b, f"seed sets {ka} and {kb} overlap: {sorted(a & b)[:5]}"
-        training = sets["train"] | sets["eval_callback"] | sets["pd_tuning"]
+        training = sets["train"] | sets["eval_callback"] | sets["tuning"]
         assert all(0 <= s < HELD_OUT_BASE for s in training), f"training-side seeds must lie in [0, {HELD_OUT_BASE})"
         assert all(s >= HELD_OUT_BASE for s in sets["held_out"]), f"held-out seeds must be >= {HELD_OUT_BASE}"
 

@@ -1,13 +1,13 @@
-"""Ray RLlib backend of ``train.py``: PPO on Ray's env runners, the same envs, seeds and PD comparison as the SB3 path.
+"""The RLlib backend (``agents.runs.backend``): PPO on Ray's env runners, the same envs, seeds and comparison as the SB3 path.
 
 ``python train.py --backend rllib --env-runners K [--ray-address ADDR]`` trains RLlib's PPO on
 its new API stack (RLModule, Learner, EnvRunner, ConnectorV2). Each remote env runner steps one
 native vector env of the project (``gym.make_vec(id, vectorization_mode="vector_entry_point")``,
 one batched numba core per runner) behind :class:`RunnerVectorEnv`, which gives each runner its
-block of the run's training seeds and, for ``--kind residual``, applies
-:func:`agents.residual.residual_step` (the run's tuned classical law plus the learned correction) in
-the runner, so the PD sees raw observations and the network the filtered ones, exactly as in the
-SB3 path. The env is registered with ``tune.register_env``, so remote workers on any node build it.
+block of the run's training seeds; for ``--kind residual`` the native env is first wrapped in
+``agents.control.residual.ResidualVectorWrapper`` (the run's tuned classical law plus the learned
+correction, the same wrapper as the SB3 path's), so the classical law sees raw observations and the
+network the filtered ones. The env is registered with ``tune.register_env``, so remote workers on any node build it.
 
 Mapping of the zoo hyperparameters (``agents/hyperparams/ppo.yml``) onto RLlib's PPO:
 ``n_envs`` sub-envs in all (``n_envs / K`` per runner; ``--n-envs`` must be a multiple of
@@ -38,7 +38,8 @@ newest complete checkpoint; ``--resume`` restores it (weights, optimiser, filter
 
 Evaluation: :class:`RLlibPolicy` wraps the checkpoint's RLModule and observation filter with
 SB3's ``predict`` signature, so ``agents.evaluation`` and ``agents.reporting`` score it as any
-policy. It needs torch and the ``ray`` package, not a running Ray.
+policy. It needs torch and the ``ray`` package, not a running Ray. ``--eval-only`` is the shared
+``agents.runs.run.eval_only``.
 
 Ray is imported lazily: without the ``rllib`` extra the rest of the project works, and asking for
 this backend says ``pip install -e '.[rllib]'``.
@@ -46,7 +47,6 @@ this backend says ``pip install -e '.[rllib]'``.
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import json
 import math
@@ -58,36 +58,36 @@ import signal
 import sys
 import threading
 import time
-from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import gymnasium as gym
 import numpy as np
-import yaml
 from numpy.typing import NDArray
 from torch import nn
 
-from agents.runs import report as reporting
-from agents.runs import folder as rf
+from agents.control.residual import ResidualConfig, ResidualPolicy, ResidualVectorWrapper
 from agents.evaluation import rollout
-from agents.control.residual import ResidualConfig, ResidualPolicy, residual_step
+from agents.runs import backend as bk
+from agents.runs import folder as rf
+from agents.runs.baselines import load_or_tune
 from agents.runs.sb3 import parse_kwargs, resolve_policy_names
-from agents.control.tuning import FAMILIES
 
 __all__ = [
     "ENV_NAME",
     "INSTALL_HINT",
     "MODEL",
+    "NAME",
     "RLlibPolicy",
     "RunnerVectorEnv",
     "build_algorithm",
     "build_ppo_config",
     "check_settings",
     "complete_checkpoints",
-    "eval_only",
     "init_policy_head",
     "is_rllib_run",
+    "keep_checkpoint",
+    "load_policy",
     "load_rllib_policy",
     "make_runner_env",
     "policy_from_algorithm",
@@ -99,6 +99,7 @@ __all__ = [
 INSTALL_HINT = "the RLlib backend needs Ray RLlib: pip install -e '.[rllib]'"
 #: the name the runner env is registered under with ``tune.register_env``
 ENV_NAME = "AttitudeGym-rllib-runner"
+NAME = "rllib"
 #: the run folder's model: a symlink to the newest complete checkpoint directory
 MODEL = "model"
 _CKPT_RE = re.compile(r"^rllib_(\d+)_steps$")
@@ -126,48 +127,33 @@ def is_rllib_run(path: str | Path) -> bool:
 
 
 class RunnerVectorEnv(gym.vector.VectorWrapper):
-    """The vector env an RLlib env runner steps: one batched core, the runner's seeds, optionally the residual on PD.
+    """The vector env an RLlib env runner steps: one batched core (optionally under the residual wrapper), the runner's seeds.
 
     Args:
-        env: the native vector env (``vector_entry_point`` mode, NEXT_STEP autoreset).
+        env: the native vector env (``vector_entry_point`` mode, NEXT_STEP autoreset), or
+            ``agents.control.residual.ResidualVectorWrapper`` on it for a residual run.
         seeds: one seed per sub-env for the first reset; RLlib's own reset seed is replaced by
             them (it would give overlapping ``seed + worker + i`` blocks to different runners).
-        residual: ``(law, settings)``: the actions are residuals on that classical law
-            (``settings.base_law`` of the run's tuned PD or steering, as ``agents.residual.ResidualVecEnv``
-            uses; a stateful law's state restarts in the sub-envs that have just been reset); ``None``: pure RL.
 
     Infos are dropped: RLlib's PPO does not use them, and its ``DictInfoToList`` accepts only
     flat arrays.
     """
 
-    def __init__(self, env: gym.vector.VectorEnv, seeds: list[int], residual: tuple[Any, ResidualConfig] | None = None) -> None:
+    def __init__(self, env: gym.vector.VectorEnv, seeds: list[int]) -> None:
         super().__init__(env)
         if len(seeds) != env.num_envs:
             raise ValueError(f"need one seed per sub-env: {env.num_envs} sub-envs, {len(seeds)} seeds.")
         self._seeds: list[int] | None = list(seeds)
-        self.residual = residual
-        self._obs: NDArray[Any] | None = None
-        self._state: Any = None  # the classical law's state (steering's integral), if it has one
-        self._starts = np.ones(env.num_envs, dtype=bool)
-        self._done = np.zeros(env.num_envs, dtype=bool)
 
     def reset(self, *, seed: Any = None, options: dict[str, Any] | None = None) -> tuple[NDArray[Any], dict[str, Any]]:
         """The first reset uses the runner's seeds; later ones continue each sub-env's generator."""
         obs, _ = self.env.reset(seed=self._seeds, options=options)
         self._seeds = None
-        self._obs = obs
-        self._state, self._starts, self._done = None, np.ones(self.num_envs, dtype=bool), np.zeros(self.num_envs, dtype=bool)
         return obs, {}
 
     def step(self, actions: NDArray[Any]) -> tuple[NDArray[Any], NDArray[Any], NDArray[Any], NDArray[Any], dict[str, Any]]:
-        """Step with the actions (or, residual, with PD plus the residuals on the current observations)."""
-        if self.residual is not None:
-            if self._obs is None:
-                raise RuntimeError("reset() must be called before step().")
-            actions, self._state = residual_step(self._obs, actions, *self.residual, self._state, self._starts)
+        """Step with the actions (the residuals, for a residual run: the wrapper below composes them)."""
         obs, reward, terminated, truncated, _ = self.env.step(actions)
-        # next-step autoreset: a sub-env done now is reset by the next step, so the step after that starts an episode
-        self._obs, self._starts, self._done = obs, self._done, np.logical_or(terminated, truncated)
         return obs, reward, terminated, truncated, {}
 
 
@@ -181,15 +167,19 @@ def make_runner_env(ctx: dict[str, Any]) -> RunnerVectorEnv:
     seeds = train_seeds[(worker - 1) * num_envs : worker * num_envs]
     if len(seeds) != num_envs:  # seeds past the block are the EvalCallback's: never train on them
         raise ValueError(f"env runner {worker} with {num_envs} sub-envs needs training seeds beyond the run's {len(train_seeds)}.")
-    residual = None
     if ctx.get("residual") is not None:
         settings = ResidualConfig.from_dict(ctx["residual"])
-        law = FAMILIES[settings.base].build(env, ctx["pd_gains"])  # the run's tuned PD or steering
-        residual = (settings.base_law(law), settings)  # the classical law under the residual, with PD's integral gain
-    return RunnerVectorEnv(env, seeds, residual)
+        gains = ctx.get("base_gains", ctx.get("pd_gains"))  # pd_gains: the key's name before the steering base
+        env = ResidualVectorWrapper(env, settings.family.build(env, gains), settings)  # the run's tuned PD or steering
+    return RunnerVectorEnv(env, seeds)
 
 
-def check_settings(algo: str, n_envs: int, env_runners: int) -> int:
+def check_settings(algo: str, hyperparams: dict[str, Any], env_runners: int | None) -> None:
+    """ValueError unless PPO and ``n_envs`` a multiple of the runners (the contract's check, before a run folder exists)."""
+    runner_envs(algo, int(hyperparams["n_envs"]), int(env_runners or 1))
+
+
+def runner_envs(algo: str, n_envs: int, env_runners: int) -> int:
     """The sub-envs per runner, ``n_envs / env_runners``; ValueError unless PPO and ``n_envs`` a multiple of the runners."""
     if algo != "ppo":
         raise ValueError(f"the RLlib backend trains PPO only, got --algo {algo!r}; use --backend sb3 for {algo}.")
@@ -203,7 +193,7 @@ def _policy_kwargs(hp: dict[str, Any]) -> dict[str, Any]:
     return resolve_policy_names(parse_kwargs(hp.get("policy_kwargs")))
 
 
-def build_ppo_config(cfg: dict[str, Any], pd_gains: dict[str, float] | None = None) -> Any:
+def build_ppo_config(cfg: dict[str, Any], base_gains: dict[str, Any] | None = None) -> Any:
     """RLlib ``PPOConfig`` of a run config (zoo hyperparameters mapped as in the module docstring)."""
     from ray.rllib.algorithms.ppo import PPOConfig
     from ray.rllib.connectors.env_to_module import MeanStdFilter
@@ -211,7 +201,7 @@ def build_ppo_config(cfg: dict[str, Any], pd_gains: dict[str, float] | None = No
 
     hp = cfg["hyperparams"]
     k = int(cfg["env_runners"])
-    per_runner = check_settings(cfg["algo"], int(cfg["n_envs"]), k)
+    per_runner = runner_envs(cfg["algo"], int(cfg["n_envs"]), k)
     batch = int(hp["n_steps"]) * int(cfg["n_envs"])
 
     def initial(key: str, default: float) -> float:
@@ -232,7 +222,7 @@ def build_ppo_config(cfg: dict[str, Any], pd_gains: dict[str, float] | None = No
         "env_kwargs": cfg["env_kwargs"] or {},
         "train_seeds": list(cfg["seeds"]["train"]),
         "residual": cfg.get("residual") if cfg.get("kind") == "residual" else None,
-        "pd_gains": pd_gains,
+        "base_gains": base_gains,
     }
     config = (
         PPOConfig()
@@ -306,12 +296,12 @@ def init_policy_head(algo: Any, log_std: float | None) -> None:
     algo.env_runner_group.sync_weights(from_worker_or_learner_group=algo.learner_group, inference_only=True)
 
 
-def build_algorithm(cfg: dict[str, Any], pd_gains: dict[str, float] | None = None) -> Any:
+def build_algorithm(cfg: dict[str, Any], base_gains: dict[str, Any] | None = None) -> Any:
     """A new RLlib PPO ``Algorithm`` of a run config on the running Ray, its policy head started as SB3's (:func:`init_policy_head`)."""
     from ray.tune.registry import register_env
 
     register_env(ENV_NAME, make_runner_env)  # the registry travels to the workers through Ray
-    algo = build_ppo_config(cfg, pd_gains).build_algo()
+    algo = build_ppo_config(cfg, base_gains).build_algo()
     log_std = _policy_kwargs(cfg["hyperparams"]).get("log_std_init")
     init_policy_head(algo, None if log_std is None else float(log_std))
     return algo
@@ -473,41 +463,44 @@ def _evaluate_on_callback_seeds(policy: Any, cfg: dict[str, Any], seeds: rf.RunS
     return ro.reward.sum(axis=0), np.full(len(ro.seeds), ro.reward.shape[0], dtype=np.int64)
 
 
-def _readable_checkpoint(run_dir: Path) -> tuple[Path, int] | None:
-    for path, steps in complete_checkpoints(run_dir):
-        try:
-            load_rllib_policy(path)
-            return path, steps
-        except Exception as exc:  # a damaged directory can fail in pickle, torch or json
-            print(f"warning: checkpoint {path.name} cannot be loaded ({type(exc).__name__}: {exc}); trying the previous one.")
-    return None
+def load_policy(model_path: str | Path, cfg: dict[str, Any]) -> tuple[RLlibPolicy, RLlibPolicy]:
+    """The contract's loader: :func:`load_rllib_policy` (the run config is not needed)."""
+    return load_rllib_policy(model_path)
 
 
-def train(run_dir: Path, cfg: dict[str, Any], args: argparse.Namespace, signals: Any, resume: bool) -> int:
+def keep_checkpoint(run_dir: Path) -> int | None:
+    """After an interruption: point ``model`` at the newest complete checkpoint; its steps (None: no checkpoint yet)."""
+    latest = complete_checkpoints(run_dir)
+    if not latest:
+        return None
+    _point_model(run_dir, latest[0][0])
+    return latest[0][1]
+
+
+def train(run_dir: Path, cfg: dict[str, Any], signals: bk.Signals, resume: bool, options: bk.TrainOptions) -> int:
     """Train (or continue) an RLlib run to ``cfg["n_timesteps"]``; 0 when done, 130/143 when interrupted.
 
-    The same contract as ``train.train``: checkpoints at iteration boundaries, an interruption keeps
-    the newest complete checkpoint as the model and notes itself in ``INTERRUPTED.txt``.
+    The contract of ``agents.runs.backend``: checkpoints at iteration boundaries, an interruption
+    keeps the newest complete checkpoint as the model and notes itself in ``INTERRUPTED.txt``.
     """
     require_ray()
     import ray
 
     seeds = rf.RunSeeds.from_config(cfg["seeds"])
-    ckpt = _readable_checkpoint(run_dir) if resume else None
+    ckpt = bk.readable_checkpoint(_SELF, run_dir, cfg) if resume else None
     if resume and ckpt is None:
         print(f"{run_dir}: no complete checkpoint; starting the run from step 0.")
     residual = None
-    pd_gains = None
+    base_gains = None
     if cfg.get("kind", "pure") == "residual":
-        family = reporting.residual_family(cfg)
-        base, record = reporting.load_or_tune(family, run_dir, run_dir, cfg, seeds)
-        residual = (base, ResidualConfig.from_dict(cfg["residual"]))
-        # the base's tuned gains, which each runner rebuilds its law from (the record's gain entries)
-        pd_gains = {k: v for k, v in record.items() if k not in ("table", "mean_return", "mode", "seeds")}
-    build_ppo_config(cfg, pd_gains)  # a bad setting fails here, before Ray starts
-    # ray.init installs a SIGTERM handler that exits at once; train.py's (keep the newest checkpoint, note it) go back over it
+        settings = ResidualConfig.from_dict(cfg["residual"])
+        base, record = load_or_tune(settings.family, run_dir, run_dir, cfg, seeds)
+        residual = (base, settings)
+        base_gains = record["gains"]  # the base's tuned gains, which each runner rebuilds its law from
+    build_ppo_config(cfg, base_gains)  # a bad setting fails here, before Ray starts
+    # ray.init installs a SIGTERM handler that exits at once; the run's (keep the newest checkpoint, note it) go back over it
     handlers = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
-    where = start_ray(getattr(args, "ray_address", None), int(cfg["env_runners"]))
+    where = start_ray(options.ray_address, int(cfg["env_runners"]))
     if threading.current_thread() is threading.main_thread():
         for sig, handler in handlers.items():
             signal.signal(sig, handler)
@@ -516,20 +509,19 @@ def train(run_dir: Path, cfg: dict[str, Any], args: argparse.Namespace, signals:
     t0 = time.perf_counter()
     algo = None
     try:
-        algo = build_algorithm(cfg, pd_gains)
+        algo = build_algorithm(cfg, base_gains)
         if ckpt:
             algo.restore_from_path(str(ckpt[0].resolve()))
             iteration = json.loads((ckpt[0] / _PROGRESS).read_text())["iteration"]
             print(f"resuming {run_dir} from step {steps} of {cfg['n_timesteps']} ({ckpt[0].name})")
-            if (logged := rf.logged_steps(run_dir)) < steps:
-                rf.log_training_segment(run_dir, logged, steps, None, "ended without a handler (killed); kept to its last checkpoint")
+            bk.note_killed_segment(run_dir, steps)
         save_every, eval_every = int(cfg["save_freq"]), int(cfg["eval_freq"])
         next_save, next_eval = (steps // save_every + 1) * save_every, (steps // eval_every + 1) * eval_every
         while steps < cfg["n_timesteps"]:
             result = algo.train()
             iteration += 1
             steps += int(result["env_runners"]["num_env_steps_sampled"])
-            if args.verbose:
+            if options.verbose:
                 lifetime = int(result["env_runners"].get("num_env_steps_sampled_lifetime", -1))  # RLlib's count: drives the lr schedule
                 ret = result["env_runners"].get("episode_return_mean")
                 print(f"iteration {iteration}: {steps} env steps (RLlib lifetime count {lifetime}), training return {ret}")
@@ -543,25 +535,11 @@ def train(run_dir: Path, cfg: dict[str, Any], args: argparse.Namespace, signals:
             if steps >= next_save:
                 next_save = (steps // save_every + 1) * save_every
                 path = save_checkpoint(algo, run_dir, steps, iteration)
-                if args.verbose:
+                if options.verbose:
                     print(f"checkpoint: {path}")
         save_checkpoint(algo, run_dir, steps, iteration)
     except KeyboardInterrupt:
-        name = signal.Signals(signals.received).name
-        with signals.ignored():
-            latest = complete_checkpoints(run_dir)
-            if latest:
-                _point_model(run_dir, latest[0][0])
-            kept = f"step {latest[0][1]}" if latest else "no checkpoint yet (resuming starts from step 0)"
-            note = (
-                f"Run interrupted by {name} at step {steps} of {cfg['n_timesteps']} ({datetime.now(UTC).isoformat(timespec='seconds')}); "
-                f"kept: {kept}.\nResume with: python train.py --resume {run_dir}\n"
-            )
-            rf.atomic_write_text(run_dir / "INTERRUPTED.txt", note)
-            end = latest[0][1] if latest else start_steps
-            rf.log_training_segment(run_dir, start_steps, end, time.perf_counter() - t0, f"interrupted by {name}")
-        print(f"\n{note}", end="")
-        return signals.exit_code
+        return bk.note_interruption(_SELF, run_dir, signals, steps, cfg["n_timesteps"], start_steps, t0)
     finally:
         with contextlib.suppress(Exception):
             if algo is not None:
@@ -570,33 +548,8 @@ def train(run_dir: Path, cfg: dict[str, Any], args: argparse.Namespace, signals:
         if threading.current_thread() is threading.main_thread():
             for sig, handler in handlers.items():
                 signal.signal(sig, handler)
-    rf.log_training_segment(run_dir, start_steps, steps, time.perf_counter() - t0, "completed")
-    if (run_dir / "INTERRUPTED.txt").exists():
-        with (run_dir / "interruptions.log").open("a") as log:
-            log.write((run_dir / "INTERRUPTED.txt").read_text())
-        (run_dir / "INTERRUPTED.txt").unlink()
+    bk.note_completion(run_dir, start_steps, steps, t0)
     return 0
 
 
-def eval_only(args: argparse.Namespace, command: str) -> int:
-    """``--eval-only PATH`` of an RLlib run: PATH is the run folder, its ``model`` or a checkpoint directory in it."""
-    require_ray()
-    path = Path(args.eval_only).absolute()
-    model_path = path / MODEL if (path / "config.yml").is_file() else path
-    src = next((d for d in (model_path.parent, model_path.parent.parent) if (d / "config.yml").is_file()), None)
-    if src is None or not model_path.is_dir():
-        print(f"error: {args.eval_only} is not an RLlib run folder with {MODEL}/ and config.yml, nor a checkpoint in one.", file=sys.stderr)
-        return 2
-    try:  # loaded once before the output folder exists, so a bad source leaves none behind
-        cfg = rf.read_config(src)
-        load_rllib_policy(model_path)
-    except Exception as exc:  # a damaged checkpoint can fail in pickle, torch, json or yaml
-        print(f"error: cannot load the run in {src} ({model_path.name}): {type(exc).__name__}: {exc}", file=sys.stderr)
-        return 2
-    out = rf.new_run_folder(Path(args.log_folder) / "eval", cfg["algo"], cfg["env_id"])
-    print(f"evaluating {model_path} -> {out}")
-    doc = {**cfg, "evaluated_model": str(model_path), "eval_command": command}
-    rf.atomic_write_text(out / "config.yml", yaml.safe_dump(doc, sort_keys=False))
-    rf.atomic_write_text(out / "versions.json", json.dumps(rf.versions(), indent=2) + "\n")
-    reporting.evaluate_run(src, out, cfg, model_path, args.eval_episodes, args.pd_tuning, command)
-    return 0
+_SELF = cast(bk.Backend, sys.modules[__name__])  # this module, as the contract's type

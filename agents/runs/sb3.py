@@ -1,4 +1,7 @@
-"""Stable-Baselines3 agents (PPO, SAC, TD3, A2C) on the native vector envs, with zoo-style hyperparameters.
+"""The SB3 backend (``agents.runs.backend``): Stable-Baselines3 agents (PPO, SAC, TD3, A2C) on the native vector envs.
+
+The training loop (:func:`train`), checkpoints at rollout boundaries (``agents.runs.folder``), loading
+(:func:`load_policy`) and the model-building below.
 
 Hyperparameters live in ``agents/hyperparams/{algo}.yml`` keyed by env id, in
 rl-baselines3-zoo's schema, so that the same file trains with ``python train.py`` and with
@@ -31,9 +34,13 @@ from __future__ import annotations
 
 import ast
 import copy
+import json
 import math
+import pickle
+import sys
+import time
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import yaml
@@ -44,23 +51,36 @@ from stable_baselines3.common.sb2_compat.rmsprop_tf_like import RMSpropTFLike
 from stable_baselines3.common.vec_env import VecEnv, VecMonitor, VecNormalize
 from torch import nn, optim
 
-from agents.control.mrp_feedback import MRPFeedback
-from agents.control.residual import ResidualConfig, ResidualVecEnv
-from envs.sb3 import make_sb3_vec_env
+from agents.control.residual import ResidualConfig, ResidualVectorWrapper
+from agents.evaluation import NormalizedPolicy
+from agents.runs import backend as bk
+from agents.runs import folder as rf
+from agents.runs.baselines import load_or_tune
+from envs.sb3 import SB3VecEnv, make_sb3_vec_env
 
 __all__ = [
     "ACTIVATIONS",
     "ALGOS",
     "HYPERPARAMS_DIR",
+    "MODEL",
+    "NAME",
     "POLICY_NAMES",
     "LinearSchedule",
     "build_model",
+    "check_settings",
+    "complete_checkpoints",
+    "keep_checkpoint",
     "load_hyperparams",
+    "load_policy",
     "load_residual_settings",
     "make_training_env",
     "parse_kwargs",
+    "train",
 ]
 
+NAME = "sb3"
+#: the run folder's model (its statistics: ``vecnormalize.pkl``)
+MODEL = "model.zip"
 ALGOS: dict[str, type[BaseAlgorithm]] = {"ppo": PPO, "sac": SAC, "td3": TD3, "a2c": A2C}
 #: The short activation names of the mapping form of ``policy_kwargs`` (older run folders).
 ACTIVATIONS: dict[str, type[nn.Module]] = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU, "leaky_relu": nn.LeakyReLU}
@@ -225,17 +245,20 @@ def make_training_env(
     env_kwargs: dict[str, Any] | None = None,
     training: bool = True,
     stats_path: str | Path | None = None,
-    residual: tuple[MRPFeedback, ResidualConfig] | None = None,
+    residual: tuple[Any, ResidualConfig] | None = None,
 ) -> VecEnv:
     """SB3 VecEnv of ``n_envs`` sub-envs (sub-env i seeded ``seed + i``), monitored and optionally normalised.
 
     With ``stats_path`` the ``VecNormalize`` statistics are loaded from that file. With
-    ``residual = (pd, settings)`` the agent's actions are residuals on that PD law
-    (``agents.residual.ResidualVecEnv``, below the normalisation).
+    ``residual = (baseline, settings)`` the agent's actions are residuals on that tuned classical
+    law (``agents.control.residual.ResidualVectorWrapper`` on the native vector env, below SB3's
+    adapter and the normalisation).
     """
-    venv: VecEnv = VecMonitor(make_sb3_vec_env(env_id, n_envs, seed=seed, **(env_kwargs or {})))
+    sb3 = make_sb3_vec_env(env_id, n_envs, seed=seed, **(env_kwargs or {}))
     if residual is not None:
-        venv = ResidualVecEnv(venv, *residual)
+        sb3 = SB3VecEnv(ResidualVectorWrapper(sb3.vector_env, *residual))  # type: ignore[arg-type]
+        sb3.seed(seed)
+    venv: VecEnv = VecMonitor(sb3)
     if stats_path is not None:
         venv = VecNormalize.load(str(stats_path), venv)
         venv.training = training
@@ -336,3 +359,77 @@ def build_model(
         return cls(hyperparams["policy"], env, seed=seed, tensorboard_log=tensorboard_log, verbose=verbose, device="cpu", **kwargs)
     except (TypeError, AssertionError) as exc:  # SB3 asserts some of its constraints (n_steps * n_envs > 1, ...)
         raise ValueError(f"bad hyperparameter for {algo}: {exc}") from exc
+
+
+# ------------------------------------------------------------------------------ the backend contract
+def check_settings(algo: str, hyperparams: dict[str, Any], env_runners: int | None) -> None:
+    """Every SB3 algorithm of :data:`ALGOS` trains here; the hyperparameters are checked by building the model (``run.new_run``)."""
+    _check_algo(algo)
+
+
+def load_policy(model_path: str | Path, cfg: dict[str, Any]) -> tuple[BaseAlgorithm, NormalizedPolicy]:
+    """Load a model of the run ``cfg`` (CPU) and wrap it with the observation normalisation saved beside it, if any."""
+    model = ALGOS[cfg["algo"]].load(str(model_path), device="cpu")
+    stats = rf.vecnormalize_path_for(model_path)
+    if not stats.is_file():
+        return model, NormalizedPolicy(model)
+    with stats.open("rb") as f:
+        vn = pickle.load(f)  # the pickled VecNormalize without its venv
+    obs_rms = vn.obs_rms if vn.norm_obs else None
+    return model, NormalizedPolicy(model, obs_rms, clip_obs=vn.clip_obs, epsilon=vn.epsilon)
+
+
+#: every complete checkpoint of an SB3 run, newest first (``agents.runs.folder``)
+complete_checkpoints = rf.complete_checkpoints
+#: after an interruption: ``model.zip`` and its statistics become the newest complete checkpoint
+keep_checkpoint = rf.restore_last_checkpoint
+
+
+def residual_base(run_dir: Path, cfg: dict[str, Any], seeds: rf.RunSeeds) -> tuple[Any, ResidualConfig] | None:
+    """``(tuned baseline, settings)`` of a residual run (tuned now on the training-side seeds, or its record reused); None if pure."""
+    if cfg.get("kind", "pure") != "residual":
+        return None
+    settings = ResidualConfig.from_dict(cfg["residual"])
+    return load_or_tune(settings.family, run_dir, run_dir, cfg, seeds)[0], settings
+
+
+def train(run_dir: Path, cfg: dict[str, Any], signals: bk.Signals, resume: bool, options: bk.TrainOptions) -> int:
+    """Train (or continue training) to ``cfg["n_timesteps"]``; 0 when done, 130/143 when interrupted."""
+    algo, env_id, hp, kw = cfg["algo"], cfg["env_id"], cfg["hyperparams"], cfg["env_kwargs"]
+    seeds = rf.RunSeeds.from_config(cfg["seeds"])
+    ckpt = bk.readable_checkpoint(_SELF, run_dir, cfg) if resume else None
+    if resume and ckpt is None:
+        print(f"{run_dir}: no complete checkpoint; starting the run from step 0.")
+    stats = rf.vecnormalize_path_for(ckpt[0]) if ckpt and hp.get("normalize") else None
+    residual = residual_base(run_dir, cfg, seeds)
+    norm = hp.get("normalize", False)
+    env = make_training_env(env_id, cfg["n_envs"], seeds.train[0], norm, kw, training=True, stats_path=stats, residual=residual)
+    eval_env = make_training_env(env_id, len(seeds.eval_callback), seeds.eval_callback[0], norm, kw, training=False, residual=residual)
+    if ckpt:
+        model = ALGOS[algo].load(str(ckpt[0]), env=env, device="cpu", tensorboard_log=cfg["tensorboard_log"], verbose=options.verbose)
+        last = run_dir / rf.CHECKPOINTS / "last.json"
+        buffer = run_dir / rf.CHECKPOINTS / "replay_buffer.pkl"
+        if buffer.is_file() and last.is_file() and json.loads(last.read_text()).get("replay_buffer_steps") == ckpt[1]:
+            model.load_replay_buffer(str(buffer))  # type: ignore[attr-defined]
+        print(f"resuming {run_dir} from step {model.num_timesteps} of {cfg['n_timesteps']} ({ckpt[0].name})")
+        bk.note_killed_segment(run_dir, ckpt[1])
+    else:
+        model = build_model(algo, env, hp, cfg["seed"], cfg["tensorboard_log"], options.verbose)
+    checkpoint = rf.RolloutCheckpoint(run_dir, cfg["save_freq"], verbose=options.verbose)
+    evaluator = rf.EvalOnSeeds(eval_env, run_dir, cfg["eval_freq"], seeds.eval_callback, verbose=options.verbose)
+    start_steps, t0 = model.num_timesteps, time.perf_counter()
+    remaining = cfg["n_timesteps"] - model.num_timesteps
+    try:
+        if remaining > 0:
+            model.learn(remaining, callback=[checkpoint, evaluator], progress_bar=options.progress, reset_num_timesteps=ckpt is None)
+    except KeyboardInterrupt:
+        return bk.note_interruption(_SELF, run_dir, signals, model.num_timesteps, cfg["n_timesteps"], start_steps, t0)
+    finally:
+        env.close()
+        eval_env.close()
+    rf.save_final(model, run_dir, checkpoint)
+    bk.note_completion(run_dir, start_steps, model.num_timesteps, t0)
+    return 0
+
+
+_SELF = cast(bk.Backend, sys.modules[__name__])  # this module, as the contract's type

@@ -1,0 +1,140 @@
+"""The classical controller families: how a point of design parameters makes gains, how gains make a controller, and their records.
+
+Families (:class:`ControllerFamily`), searched by :func:`agents.control.tuning.grid_search`:
+
+* :data:`PD` (:class:`agents.MRPFeedback`): the settling time and damping ratio of
+  :func:`agents.control.mrp_feedback.gains_from_settling_time` fix ``K`` [N m] and ``P`` [N m s].
+* :data:`STEERING` (:class:`agents.MRPSteering`): the same two parameters fix ``K1`` [rad/s] and the
+  servo's ``P`` [N m s] (:func:`agents.control.mrp_steering.steering_gains_from_settling_time`: the
+  small-error loop is that PD), times the slew rate limit ``omega_max_deg`` [deg/s] and the servo's
+  integral time ``integral_time`` [s] (``Ki = P / T_i`` [N m]; ``None``: no integral), with the
+  integral's torque bounded to ``INTEGRAL_TORQUE_FRACTION`` of the smallest torque limit
+  (``integral_limit = 0.2 max_torque / Ki`` [rad]); ``K3 = 0``.
+
+Units of ``Ki``: PD's integral gain (mrpFeedback) is in [1/s], steering's (rateServoFullNonlinear)
+in [N m]; each family's gains carry their own law's units.
+
+A tuning record (``{name}_tuning.json`` in a run folder) nests what it holds::
+
+    {"mode": "grid" | "rule", "seeds": [...], "gains": {...}, "point": {...}, "mean_return": ..., "table": [...]}
+
+Records written before the nesting had the gains and the point at the top level; :func:`read_record`
+reads both (the one place that knows which keys of a record are not gains).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from agents.control.mrp_feedback import MRPFeedback, gains_from_settling_time
+from agents.control.mrp_steering import MRPSteering, steering_gains_from_settling_time
+
+__all__ = ["FAMILIES", "INTEGRAL_TORQUE_FRACTION", "PD", "RECORD_KEYS", "STEERING", "ControllerFamily", "read_record"]
+
+#: bound of the steering servo's integral torque ``Ki |z_i|`` as a fraction of the smallest torque limit
+INTEGRAL_TORQUE_FRACTION = 0.2
+#: the keys of a tuning record besides its gains and its design point
+RECORD_KEYS = ("mode", "seeds", "gains", "point", "mean_return", "table")
+
+Point = dict[str, Any]
+Gains = dict[str, Any]
+
+
+@dataclass(frozen=True)
+class ControllerFamily:
+    """A controller searched on a grid of design parameters.
+
+    Attributes:
+        name: short name (``"pd"``, ``"steering"``); the run folder keeps ``{name}_tuning.json``.
+        axes: grid axis name -> values (the search is over their Cartesian product).
+        rule: the design point of the ``rule`` mode (no search).
+        gains: ``(spacecraft, point) -> gains`` for an env's nominal spacecraft (``envs.base``: inertia, torque limit).
+        build: ``(env, gains) -> controller`` for an env; the gains may come from a saved record.
+    """
+
+    name: str
+    axes: Mapping[str, Sequence[Any]]
+    rule: Mapping[str, Any]
+    gains: Callable[[Any, Point], Gains]
+    build: Callable[[Any, Mapping[str, Any]], Any]
+
+    def controller(self, env: Any, point: Mapping[str, Any]) -> Any:
+        """The controller of a design point for ``env``."""
+        return self.build(env, self.gains(getattr(env, "unwrapped", env), dict(point)))
+
+    def points(self) -> list[Point]:
+        """Every grid point, in a fixed order."""
+        names = list(self.axes)
+        return [dict(zip(names, values, strict=True)) for values in itertools.product(*(self.axes[n] for n in names))]
+
+
+def read_record(family: ControllerFamily, record: Mapping[str, Any]) -> dict[str, Any]:
+    """A tuning record in the nested form (``gains``, ``point``, ...), from either form (older folders: flat)."""
+    if "gains" in record:
+        return {**record, "gains": dict(record["gains"]), "point": dict(record.get("point") or {})}
+    out = {k: record[k] for k in RECORD_KEYS if k in record}
+    out["point"] = {k: record[k] for k in family.axes if k in record}
+    out["gains"] = {k: v for k, v in record.items() if k not in RECORD_KEYS and k not in family.axes}
+    return out
+
+
+# ------------------------------------------------------------------------------ PD
+def _pd_gains(sc: Any, point: Point) -> Gains:
+    K, P = gains_from_settling_time(sc.inertia, point["settling_time"], point["damping_ratio"])
+    return {"K": K, "P": P}
+
+
+def _pd_build(env: Any, gains: Mapping[str, Any]) -> MRPFeedback:
+    return MRPFeedback.from_env(env, K=float(gains["K"]), P=float(gains["P"]))
+
+
+PD = ControllerFamily(
+    name="pd",
+    axes={"settling_time": (10.0, 15.0, 20.0, 30.0, 45.0, 60.0, 90.0), "damping_ratio": (0.5, 0.7, 0.9, 1.2, 1.6)},
+    rule={"settling_time": 20.0, "damping_ratio": 0.9},
+    gains=_pd_gains,
+    build=_pd_build,
+)
+
+
+# ------------------------------------------------------------------------ steering
+def _steering_gains(sc: Any, point: Point) -> Gains:
+    K1, P = steering_gains_from_settling_time(sc.inertia, point["settling_time"], point["damping_ratio"])
+    t_i = point["integral_time"]
+    Ki = 0.0 if t_i is None else P / t_i
+    limit = None if t_i is None else INTEGRAL_TORQUE_FRACTION * float(sc.max_torque.min()) / Ki
+    return {"K1": K1, "K3": 0.0, "omega_max": math.radians(point["omega_max_deg"]), "P": P, "Ki": Ki, "integral_limit": limit}
+
+
+def _steering_build(env: Any, gains: Mapping[str, Any]) -> MRPSteering:
+    limit = gains.get("integral_limit")
+    return MRPSteering.from_env(
+        env,
+        K1=float(gains["K1"]),
+        omega_max=float(gains["omega_max"]),
+        P=float(gains["P"]),
+        K3=float(gains.get("K3", 0.0)),
+        Ki=float(gains.get("Ki", 0.0)),
+        integral_limit=math.inf if limit is None else float(limit),  # None (JSON null): no limit, for no integral
+    )
+
+
+STEERING = ControllerFamily(
+    name="steering",
+    axes={
+        "settling_time": (7.0, 10.0, 15.0, 25.0),
+        "damping_ratio": (0.7, 0.9, 1.2),
+        "omega_max_deg": (3.0, 4.0, 6.0, 8.0),
+        "integral_time": (None, 10.0, 30.0),
+    },
+    rule={"settling_time": 20.0, "damping_ratio": 0.9, "omega_max_deg": 4.0, "integral_time": None},
+    gains=_steering_gains,
+    build=_steering_build,
+)
+
+#: the classical families by name
+FAMILIES = {f.name: f for f in (PD, STEERING)}

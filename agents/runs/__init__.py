@@ -1,0 +1,1 @@
+"""Run machinery of ``train.py``: the run folder, hyperparameters, baselines, comparison, report, plots and the backends."""

@@ -1,0 +1,227 @@
+"""Agent against the classical baselines on the same seeds: the rollouts, per-seed metrics, verdicts and quality targets.
+
+Every controller runs from the same initial conditions (one episode per held-out seed,
+:func:`agents.evaluation.evaluate`). The verdict of each metric compares the means with the paired
+per-seed differences: a difference within two standard errors of the mean paired difference is
+reported as a tie, never as a win. The table and the sentences of ``report.md`` are written here too.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from agents.evaluation import METRICS, Rollout, chatter_per_axis, evaluate, summarize
+
+__all__ = [
+    "EQUIVALENCE",
+    "METRIC_LABELS",
+    "NAMES",
+    "TARGETS",
+    "Comparison",
+    "compare",
+    "comparison_pairs",
+    "comparison_table",
+    "metrics_document",
+    "target_lines",
+    "targets",
+    "verdict",
+    "verdict_lines",
+]
+
+#: metric -> (label with unit, higher is better)
+METRIC_LABELS: dict[str, tuple[str, bool]] = {
+    "return": ("return", True),
+    "final_attitude_error_deg": ("final attitude error [deg]", False),
+    "steady_state_rms_error_deg": ("steady-state RMS attitude error, last 100 s [deg]", False),
+    "settling_time_s": ("settling time [s]", False),
+    "final_rate_error": ("final rate error [rad/s]", False),
+    "control_effort": ("control effort [N m s]", False),
+    "chatter": ("chatter, mean torque change per step / limit [%]", False),
+    "success": ("success rate", True),
+}
+PERCENT_METRICS = ("success", "chatter")
+#: relative difference of two means below which they count as equal: too small to matter, not a win
+EQUIVALENCE = 1e-3
+
+#: The quality targets of a learned controller, relative to PD where they say so (``targets``).
+TARGETS = {
+    "steady_state_rms_error_deg": 0.005,  # [deg], at most
+    "effort_ratio": 1.5,  # control effort / PD's, at most
+    "chatter": 0.01,  # fraction of the torque limit per step, at most
+}
+NAMES = {"agent": "agent", "pd": "PD", "steering": "steering"}
+
+
+@dataclass
+class Comparison:
+    """Rollouts and per-seed metrics of each controller (``"agent"``, ``"pd"``, ``"steering"``) on the same seeds."""
+
+    env_id: str
+    env_kwargs: dict[str, Any]
+    seeds: tuple[int, ...]
+    tolerance_deg: float
+    rollouts: dict[str, Rollout] = field(default_factory=dict)
+    metrics: dict[str, dict[str, NDArray[np.float64]]] = field(default_factory=dict)
+
+
+def compare(
+    policies: dict[str, Any], env_id: str, seeds: Sequence[int], env_kwargs: dict[str, Any] | None = None, tolerance_deg: float = 1.0
+) -> Comparison:
+    """Evaluate every policy (SB3 ``predict`` signature) on one episode per seed, deterministically."""
+    cmp = Comparison(env_id, dict(env_kwargs or {}), tuple(int(s) for s in seeds), tolerance_deg)
+    for name, policy in policies.items():
+        cmp.rollouts[name], cmp.metrics[name] = evaluate(policy, env_id, cmp.seeds, cmp.env_kwargs, tolerance_deg)
+    return cmp
+
+
+def metrics_document(cmp: Comparison, extra: dict[str, Any] | None = None) -> dict[str, Any]:
+    """JSON-friendly per-seed and summary metrics of every controller (plus ``extra`` entries)."""
+    doc: dict[str, Any] = {"env_id": cmp.env_id, "env_kwargs": cmp.env_kwargs, "seeds": list(cmp.seeds), "tolerance_deg": cmp.tolerance_deg}
+    for name, m in cmp.metrics.items():
+        doc[name] = {"per_seed": {k: [float(x) for x in v] for k, v in m.items()}, "summary": summarize(m)}
+        doc[name]["chatter_per_axis"] = chatter_per_axis(cmp.rollouts[name]).tolist() if name in cmp.rollouts else None
+    doc["verdict"] = verdict(cmp)  # agent vs PD (the first pair), as before the steering baseline
+    names = list(cmp.metrics)
+    for i, a in enumerate(names):  # every other pair: agent vs steering, PD vs steering
+        for b in names[i + 1 :]:
+            if (a, b) != tuple(names[:2]):
+                doc[f"verdict_{a}_vs_{b}"] = verdict(cmp, a, b)
+    if "agent" in cmp.metrics:
+        for b in (n for n in cmp.metrics if n != "agent"):
+            doc["targets" if b == "pd" else f"targets_vs_{b}"] = targets(cmp, "agent", b)
+    return {**doc, **(extra or {})}
+
+
+def comparison_pairs(cmp: Comparison) -> list[tuple[str, str]]:
+    """The pairs a report compares: the first controller (the agent) against each of the others."""
+    names = list(cmp.metrics)
+    return [(names[0], b) for b in names[1:]]
+
+
+def verdict(cmp: Comparison, a: str | None = None, b: str | None = None) -> dict[str, dict[str, Any]]:
+    """Which controller is better on each metric, from the paired per-seed differences ``a - b``.
+
+    ``better`` is ``a``, ``b`` or ``"tie"`` (equal means, a mean difference within two
+    standard errors of the paired differences, or one below ``EQUIVALENCE`` (0.1 %) of the
+    metric's magnitude: a residual agent that acts as PD near the reference differs from it
+    there by a few parts in 1e5, which is no win; one seed gives no error estimate).
+    Default pair: the first two controllers of ``cmp`` (agent and PD).
+    """
+    names = list(cmp.metrics)
+    a, b = a or names[0], b or names[1]
+    out = {}
+    for key in METRICS:
+        d = np.asarray(cmp.metrics[a][key]) - np.asarray(cmp.metrics[b][key])
+        mean = float(d.mean())
+        se = float(d.std(ddof=1) / math.sqrt(d.size)) if d.size > 1 else 0.0
+        higher = METRIC_LABELS[key][1]
+        scale = max(abs(float(np.mean(cmp.metrics[a][key]))), abs(float(np.mean(cmp.metrics[b][key]))))
+        # within two standard errors, or too close to matter (identical closed loops near the reference)
+        tie = mean == 0.0 or (d.size > 1 and abs(mean) <= 2.0 * se) or abs(mean) <= EQUIVALENCE * scale
+        better = "tie" if tie else a if (mean > 0) == higher else b
+        out[key] = {"better": better, "mean_difference": mean, "standard_error": se, "higher_is_better": higher}
+    return out
+
+
+def _fmt(x: float) -> str:
+    return f"{x:.4g}"
+
+
+def comparison_table(cmp: Comparison) -> str:
+    """Markdown table: metric, mean ± std of each controller over the seeds, and the better one of each compared pair."""
+    names = list(cmp.metrics)
+    pairs = comparison_pairs(cmp)
+    verdicts = {pair: verdict(cmp, *pair) for pair in pairs}
+    head = "| metric | " + " | ".join(f"{NAMES.get(n, n)} (mean ± std)" for n in names)
+    head += "".join(f" | better: {NAMES.get(a, a)} or {NAMES.get(b, b)}" for a, b in pairs) + " |"
+    rows = [head, "|" + "---|" * (len(names) + len(pairs) + 1)]
+    for key in METRICS:
+        cells = []
+        for n in names:
+            s = summarize({key: cmp.metrics[n][key]})[key]
+            if key == "success":
+                cells.append(f"{_fmt(100 * s['mean'])} %")
+            elif key in PERCENT_METRICS:
+                cells.append(f"{_fmt(100 * s['mean'])} ± {_fmt(100 * s['std'])}")
+            else:
+                cells.append(f"{_fmt(s['mean'])} ± {_fmt(s['std'])}")
+        cells += [NAMES.get(v[key]["better"], v[key]["better"]) for v in verdicts.values()]
+        rows.append(f"| {METRIC_LABELS[key][0]} | " + " | ".join(cells) + " |")
+    return "\n".join(rows)
+
+
+def targets(cmp: Comparison, a: str = "agent", b: str = "pd") -> dict[str, dict[str, Any]]:
+    """The four quality targets of controller ``a`` against ``b``, each with its value, threshold and whether it is met.
+
+    * ``return``: better than ``b``'s, the mean paired difference beyond two standard errors;
+    * ``steady_state_rms_error_deg``: mean over seeds <= 0.005 deg;
+    * ``effort_ratio``: mean control effort / ``b``'s mean <= 1.5;
+    * ``chatter``: mean over seeds <= 1 % of the torque limit per step.
+    """
+    ret = verdict(cmp, a, b)["return"]
+    m_a, m_b = cmp.metrics[a], cmp.metrics[b]
+    ratio = float(np.mean(m_a["control_effort"]) / np.mean(m_b["control_effort"]))
+    ss, chat = float(np.mean(m_a["steady_state_rms_error_deg"])), float(np.mean(m_a["chatter"]))
+    return {
+        "return": {"value": ret["mean_difference"], "standard_error": ret["standard_error"], "met": ret["better"] == a},
+        "steady_state_rms_error_deg": {
+            "value": ss,
+            "at_most": TARGETS["steady_state_rms_error_deg"],
+            "met": ss <= TARGETS["steady_state_rms_error_deg"],
+        },
+        "effort_ratio": {"value": ratio, "at_most": TARGETS["effort_ratio"], "met": ratio <= TARGETS["effort_ratio"]},
+        "chatter": {"value": chat, "at_most": TARGETS["chatter"], "met": chat <= TARGETS["chatter"]},
+    }
+
+
+def target_lines(cmp: Comparison) -> list[str]:
+    """One line per quality target: the measured value, the threshold, met or missed; the relative ones per baseline."""
+    mark = {True: "met", False: "**missed**"}
+    baselines = [b for b in cmp.metrics if b != "agent"]
+    per = {b: targets(cmp, "agent", b) for b in baselines}
+    t = per[baselines[0]]
+    lines = [
+        f"- return better than {NAMES.get(b, b)}'s: paired difference {_fmt(per[b]['return']['value'])} "
+        f"(standard error {_fmt(per[b]['return']['standard_error'])}): {mark[per[b]['return']['met']]}"
+        for b in baselines
+    ]
+    lines.append(
+        f"- steady-state RMS attitude error {_fmt(t['steady_state_rms_error_deg']['value'])} deg "
+        f"<= {_fmt(TARGETS['steady_state_rms_error_deg'])} deg: {mark[t['steady_state_rms_error_deg']['met']]}"
+    )
+    lines += [
+        f"- control effort {_fmt(per[b]['effort_ratio']['value'])}x {NAMES.get(b, b)}'s <= {_fmt(TARGETS['effort_ratio'])}x: "
+        f"{mark[per[b]['effort_ratio']['met']]}"
+        for b in baselines
+    ]
+    lines.append(
+        f"- chatter {_fmt(100 * t['chatter']['value'])} % of the torque limit per step <= {_fmt(100 * TARGETS['chatter'])} %: "
+        f"{mark[t['chatter']['met']]}"
+    )
+    return lines
+
+
+def verdict_lines(cmp: Comparison) -> list[str]:
+    """One honest sentence per metric and compared pair, and an overall count per pair."""
+    lines = []
+    for a, b in comparison_pairs(cmp):
+        v = verdict(cmp, a, b)
+        na, nb = NAMES.get(a, a), NAMES.get(b, b)
+        wins = {a: 0, b: 0, "tie": 0}
+        for key, r in v.items():
+            wins[r["better"]] += 1
+            tie = "tie (within two standard errors, or below 0.1 % of the values)"
+            what = tie if r["better"] == "tie" else f"{NAMES.get(r['better'], r['better'])} better"
+            lines.append(
+                f"- {METRIC_LABELS[key][0]}: {what}; mean paired difference {na} - {nb} = {_fmt(r['mean_difference'])}"
+                f" (standard error {_fmt(r['standard_error'])}, {'higher' if r['higher_is_better'] else 'lower'} is better)."
+            )
+        lines.append(f"- Overall: {na} better on {wins[a]}, {nb} better on {wins[b]}, tie on {wins['tie']} of {len(v)} metrics.")
+        lines.append("")
+    return lines[:-1]

@@ -1,0 +1,233 @@
+"""A run from start to report, without argparse: the run spec, the new run folder, training through a backend, evaluation.
+
+``train.py`` parses its flags into a :class:`RunSpec` (a new run) or a folder (``--resume``,
+``--eval-only``) and calls :func:`start`, :func:`resume` or :func:`eval_only`; everything it does is
+here, importable and testable. The backends (``agents.runs.backend``) train; :func:`agents.runs.report.evaluate_run`
+compares the trained agent with the classical baselines on held-out seeds.
+
+Decisions: everything that can be wrong with the hyperparameters is found before the run folder
+exists (the model is built once on a copy of the training env), so a bad file leaves no orphan
+folder; a residual's required env options (``ResidualConfig.env_kwargs``) are added to the run's
+``env_kwargs`` before the config is written, so the folder records the env it trained on.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import sys
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from agents.control.residual import ResidualConfig
+from agents.runs import backend as bk
+from agents.runs import folder as rf
+from agents.runs.report import evaluate_run
+from agents.runs.sb3 import HYPERPARAMS_DIR, build_model, load_hyperparams, load_residual_settings, make_training_env
+
+__all__ = ["MAX_CALLBACK_EPISODES", "N_TUNING_SEEDS", "RunSpec", "eval_only", "new_run", "resolve_hyperparams", "resume", "start"]
+
+N_TUNING_SEEDS = 16  # training-side seeds of the classical baselines' gain search
+MAX_CALLBACK_EPISODES = 8  # EvalCallback episodes: min(eval_episodes, this)
+_ROOT = Path(__file__).resolve().parents[2]
+
+
+@dataclass
+class RunSpec:
+    """A new run: what ``train.py``'s flags say (defaults as there)."""
+
+    env: str
+    algo: str = "ppo"
+    kind: str = "residual"
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    seed: int = 0
+    n_timesteps: int | None = None
+    n_envs: int | None = None
+    eval_freq: int = 50_000
+    eval_episodes: int | None = None
+    save_freq: int = 100_000
+    log_folder: str | Path = "logs"
+    tensorboard_log: str | None = None
+    hyperparams: Path | None = None
+    baseline_tuning: str | None = None
+    backend: str = "sb3"
+    env_runners: int | None = None
+    command: str = "python train.py"
+
+
+def resolve_hyperparams(spec: RunSpec) -> tuple[dict[str, Any], str]:
+    """Hyperparameters from the YAML (``--hyperparams`` entry or flat override) with -n and --n-envs applied, and their source."""
+    source = str((HYPERPARAMS_DIR / f"{spec.algo}.yml").relative_to(_ROOT))
+    hp = load_hyperparams(spec.algo, spec.env)
+    if spec.hyperparams is not None:
+        table = yaml.safe_load(Path(spec.hyperparams).read_text()) or {}
+        hp = load_hyperparams(spec.algo, spec.env, spec.hyperparams) if spec.env in table else {**hp, **table}
+        source = str(spec.hyperparams)
+    hp["n_timesteps"] = spec.n_timesteps or int(hp["n_timesteps"])
+    hp["n_envs"] = spec.n_envs or int(hp["n_envs"])
+    return rf.yaml_safe(hp), source
+
+
+def new_run(spec: RunSpec) -> tuple[Path, dict[str, Any]]:
+    """Check the settings, then create the run folder and write ``config.yml`` and ``versions.json``; ``SystemExit`` on a bad setting."""
+    env_kwargs = dict(spec.env_kwargs)
+    try:
+        hp, source = resolve_hyperparams(spec)
+        bk.get(spec.backend).check_settings(spec.algo, hp, spec.env_runners)
+    except (ValueError, TypeError, KeyError, yaml.YAMLError) as exc:
+        raise SystemExit(f"error: bad hyperparameters for {spec.algo} on {spec.env}: {exc}") from None
+    if spec.kind == "residual":
+        try:
+            residual = ResidualConfig.from_dict(hp.get("residual", load_residual_settings(spec.env)))
+        except (TypeError, ValueError) as exc:
+            raise SystemExit(f"error: bad residual settings in {source}: {exc}") from None
+        try:
+            env_kwargs = residual.env_kwargs(env_kwargs)  # e.g. the integral term reads the env's error integral
+        except ValueError as exc:
+            raise SystemExit(f"error: {spec.env}: {exc}") from None
+    try:
+        probe = make_training_env(spec.env, hp["n_envs"], 0, hp.get("normalize", False), env_kwargs)
+        try:
+            build_model(spec.algo, probe, hp, spec.seed)
+        finally:
+            probe.close()
+    except (ValueError, TypeError, KeyError, yaml.YAMLError) as exc:
+        raise SystemExit(f"error: bad hyperparameters for {spec.algo} on {spec.env}: {exc}") from None
+    n_held_out = spec.eval_episodes or 20
+    seeds = rf.RunSeeds.make(spec.seed, hp["n_envs"], min(n_held_out, MAX_CALLBACK_EPISODES), N_TUNING_SEEDS, n_held_out)
+    run_dir = rf.new_run_folder(spec.log_folder, spec.algo, spec.env)
+    # absolute, so that resuming from another working directory writes the events to the same place
+    tb = (
+        str(run_dir.resolve() / "tb")
+        if spec.tensorboard_log is None
+        else (str(Path(spec.tensorboard_log).resolve()) if spec.tensorboard_log else None)
+    )
+    cfg = {
+        "algo": spec.algo,
+        "kind": spec.kind,
+        **({"residual": residual.as_dict()} if spec.kind == "residual" else {}),
+        "env_id": spec.env,
+        "env_kwargs": env_kwargs,
+        "seed": spec.seed,
+        "n_timesteps": hp["n_timesteps"],
+        "n_envs": hp["n_envs"],
+        "hyperparams": hp,
+        "hyperparams_source": source,
+        **({"backend": "rllib", "env_runners": spec.env_runners} if spec.backend == "rllib" else {}),
+        "eval_freq": spec.eval_freq,
+        "eval_episodes": n_held_out,
+        "eval_callback_episodes": len(seeds.eval_callback),
+        "save_freq": spec.save_freq,
+        rf.BASELINE_TUNING: spec.baseline_tuning or "grid",
+        "tensorboard_log": tb,
+        "seeds": seeds.as_dict(),
+        "command": spec.command,
+        "run_folder": str(run_dir.resolve()),
+        "created": datetime.now(UTC).isoformat(timespec="seconds"),
+    }
+    rf.atomic_write_text(run_dir / "config.yml", yaml.safe_dump(cfg, sort_keys=False))
+    rf.atomic_write_text(run_dir / "versions.json", json.dumps(rf.versions(), indent=2) + "\n")
+    return run_dir, rf.read_config(run_dir)
+
+
+def _train_and_report(
+    run_dir: Path | None,
+    make: Any,
+    options: bk.TrainOptions,
+    n_held_out: int | None,
+    tuning: str | None,
+) -> int:
+    """Hold the run folder's lock, train through the config's backend, then evaluate; handles SIGINT/SIGTERM."""
+    with bk.Signals() as signals, contextlib.ExitStack() as held:
+        resuming = run_dir is not None
+        try:
+            if run_dir is not None:
+                try:
+                    held.enter_context(rf.RunLock(run_dir))  # one process per run folder
+                except rf.RunFolderBusy as exc:
+                    print(f"error: {exc}", file=sys.stderr)
+                    return 2
+                try:
+                    cfg = rf.read_config(run_dir)
+                except Exception as exc:  # a missing or corrupt config.yml: yaml, OS or key errors
+                    print(f"error: cannot resume {run_dir}: its config.yml is unreadable ({type(exc).__name__}: {exc}).", file=sys.stderr)
+                    return 2
+            else:
+                run_dir, cfg = make()
+                held.enter_context(rf.RunLock(run_dir))
+            print(f"run folder: {run_dir}\ntraining {cfg['algo']} on {cfg['env_id']} for {cfg['n_timesteps']} steps ({cfg['n_envs']} envs)")
+            backend = bk.get(cfg)
+            code = backend.train(run_dir, cfg, signals, resuming, options)
+            if code:
+                return code
+            evaluate_run(run_dir, run_dir, cfg, run_dir / backend.MODEL, n_held_out, tuning)
+            return 0
+        except KeyboardInterrupt:
+            if run_dir is not None:
+                rf.atomic_write_text(
+                    run_dir / "INTERRUPTED.txt",
+                    f"Run interrupted by {signals.name} outside training "
+                    f"(training is saved if it finished).\nResume with: python train.py --resume {run_dir}\n",
+                )
+                print(f"\ninterrupted; resume with: python train.py --resume {run_dir}")
+            return signals.exit_code
+
+
+def start(spec: RunSpec, options: bk.TrainOptions | None = None) -> int:
+    """A new run: folder, training, evaluation; the exit status (0, 2, or 130/143 when interrupted)."""
+    return _train_and_report(None, lambda: new_run(spec), options or bk.TrainOptions(), spec.eval_episodes, spec.baseline_tuning)
+
+
+def resume(run_dir: str | Path, options: bk.TrainOptions | None = None, n_held_out: int | None = None, tuning: str | None = None) -> int:
+    """Continue an interrupted run folder to its planned total, then evaluate it; the exit status."""
+    return _train_and_report(Path(run_dir).resolve(), None, options or bk.TrainOptions(), n_held_out, tuning)
+
+
+def _run_folder_of(path: Path) -> Path | None:
+    """The run folder of ``path`` (the folder itself, its model, or a checkpoint in it), or None."""
+    return next((d for d in (path, path.parent, path.parent.parent) if (d / "config.yml").is_file()), None)
+
+
+def eval_only(
+    path: str | Path, log_folder: str | Path = "logs", n_held_out: int | None = None, tuning: str | None = None, command: str | None = None
+) -> int:
+    """``--eval-only PATH``: a run folder, its model or a checkpoint in it, of either backend, evaluated into ``{log_folder}/eval/``.
+
+    Everything is loaded once before the output folder exists, so a bad source leaves none
+    behind; the exit status is 2 for a path that is not a loadable run.
+    """
+    given = Path(path)
+    src = _run_folder_of(given.absolute())
+    try:
+        cfg = rf.read_config(src) if src is not None else None
+    except Exception as exc:  # a corrupt config.yml: yaml or OS errors
+        print(f"error: cannot load the run in {src}: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 2
+    if cfg is None or src is None:
+        print(f"error: {path} is not a run folder with a model and config.yml, nor a model inside one.", file=sys.stderr)
+        return 2
+    backend = bk.get(cfg)
+    p = given.absolute() if backend.NAME == "rllib" else given.resolve()  # an RLlib model is a symlink: keep its name
+    model_path = p / backend.MODEL if (p / "config.yml").is_file() else p
+    if not (model_path.is_dir() if backend.NAME == "rllib" else model_path.is_file()):
+        print(
+            f"error: {path} is not a {backend.NAME} run folder with {backend.MODEL} and config.yml, nor a model inside one.",
+            file=sys.stderr,
+        )
+        return 2
+    try:
+        backend.load_policy(model_path, cfg)
+    except Exception as exc:  # a damaged model can fail in zipfile, pickle, torch, json or yaml
+        print(f"error: cannot load the run in {src} ({model_path.name}): {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 2
+    out = rf.new_run_folder(Path(log_folder) / "eval", cfg["algo"], cfg["env_id"])
+    print(f"evaluating {model_path} -> {out}")
+    doc = {**cfg, "evaluated_model": str(model_path), "eval_command": command}
+    rf.atomic_write_text(out / "config.yml", yaml.safe_dump(doc, sort_keys=False))
+    rf.atomic_write_text(out / "versions.json", json.dumps(rf.versions(), indent=2) + "\n")
+    evaluate_run(src, out, cfg, model_path, n_held_out, tuning, command)
+    return 0
