@@ -44,7 +44,7 @@ __all__ = [
 
 #: backend name -> module implementing the contract
 BACKENDS = {"sb3": "agents.runs.sb3", "rllib": "agents.runs.rllib"}
-EXIT_CODES = {signal.SIGINT: 130, signal.SIGTERM: 143}
+EXIT_CODES: dict[int, int] = {signal.SIGINT: 130, signal.SIGTERM: 143}
 
 
 @dataclass(frozen=True)

@@ -213,7 +213,8 @@ class RunSeeds:
         """The recorded seeds (``tuning`` or its old name ``pd_tuning``); ``n_held_out`` replaces the held-out set by ``10_000_000 + k``."""
         held = seeds["held_out"] if n_held_out is None else range(HELD_OUT_BASE, HELD_OUT_BASE + n_held_out)
         tuning = seeds["tuning"] if "tuning" in seeds else seeds["pd_tuning"]
-        out = cls(*(tuple(int(s) for s in v) for v in (seeds["train"], seeds["eval_callback"], tuning)), tuple(int(s) for s in held))
+        train, callback = (tuple(int(s) for s in seeds[k]) for k in ("train", "eval_callback"))
+        out = cls(train, callback, tuple(int(s) for s in tuning), tuple(int(s) for s in held))
         out.check()
         return out
 

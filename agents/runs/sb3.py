@@ -256,7 +256,7 @@ def make_training_env(
     """
     sb3 = make_sb3_vec_env(env_id, n_envs, seed=seed, **(env_kwargs or {}))
     if residual is not None:
-        sb3 = SB3VecEnv(ResidualVectorWrapper(sb3.vector_env, *residual))  # type: ignore[arg-type]
+        sb3 = SB3VecEnv(ResidualVectorWrapper(sb3.vector_env, *residual))
         sb3.seed(seed)
     venv: VecEnv = VecMonitor(sb3)
     if stats_path is not None:
@@ -354,7 +354,7 @@ def build_model(
 ) -> BaseAlgorithm:
     """A new ``algo`` model on ``env`` with the zoo-schema ``hyperparams``; CPU, seeded."""
     cls = ALGOS[_check_algo(algo)]
-    kwargs = _algo_kwargs(algo, hyperparams, env.action_space.shape[0])
+    kwargs = _algo_kwargs(algo, hyperparams, int(np.prod(env.action_space.shape or (1,))))
     try:
         return cls(hyperparams["policy"], env, seed=seed, tensorboard_log=tensorboard_log, verbose=verbose, device="cpu", **kwargs)
     except (TypeError, AssertionError) as exc:  # SB3 asserts some of its constraints (n_steps * n_envs > 1, ...)
