@@ -2,7 +2,7 @@
 
 ``python train.py`` is the main job: PPO on ``AttitudeGym/OrbitAxisSpin-v0`` with the
 hyperparameters of ``agents/hyperparams/ppo.yml``, as a residual on a (grid-tuned) classical law
-(``--kind residual``, ``agents.residual``; the law per env id in ``agents/hyperparams/residual.yml``:
+(``--kind residual``, ``agents.control.residual``; the law per env id in ``agents/hyperparams/residual.yml``:
 MRP steering on OrbitAxisSpin, PD with its integral term on the opNav envs; ``--kind pure`` makes
 the network the whole controller), then the trained agent and the two classical baselines, MRP PD
 and MRP steering (``agents.MRPSteering``), are evaluated on the same held-out seeds and compared

@@ -1,4 +1,13 @@
-"""Controllers for the AttitudeGym envs: the MRP PD baseline, MRP steering with a rate servo, residual RL on PD, SB3 agents."""
+"""Agents for the AttitudeGym envs, in two rooms: controllers and the run machinery of ``train.py``.
+
+* :mod:`agents.control`: the classical laws (MRP PD, MRP steering with a rate servo), residual RL
+  on either, the controller families and their gain search; no training library needed.
+* :mod:`agents.runs`: run folder, hyperparameters, baselines, comparison, report, plots, the backend
+  contract and its SB3 and RLlib backends.
+* :mod:`agents.evaluation`: rollouts, metrics and the policy protocol, shared by both.
+
+The public controller names are re-exported here (``from agents import MRPFeedback``).
+"""
 
 from agents.control.mrp_feedback import MRPFeedback, gains_from_settling_time
 from agents.control.mrp_steering import MRPSteering

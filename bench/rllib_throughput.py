@@ -3,7 +3,7 @@
 Run: ``python bench/rllib_throughput.py [--quick] [--cap SECONDS]`` (needs the ``rllib`` extra).
 
 1. Throughput [env-steps/s]: SB3 PPO from ``bench/sb3_throughput.py`` (``ppo_fps``: the project's
-   training env, one torch thread, ``learn`` timed), and RLlib PPO (``agents.rllib_backend``: the
+   training env, one torch thread, ``learn`` timed), and RLlib PPO (``agents.runs.rllib``: the
    same ppo.yml settings, 16 sub-envs in all split over K = 1 and 2 remote env runners on a local
    Ray with K CPUs, the learner in the driver). For RLlib the algorithm is built and one iteration
    run untimed (Ray start, actors, numba kernels), then whole iterations (4096 env steps each) are
@@ -51,7 +51,7 @@ CHUNK_ITERATIONS = 4  # iterations (rollouts of 4096 env steps) between evaluati
 
 
 def run_config(kind: str, env_runners: int, n_timesteps: int, seed: int = 0) -> dict[str, Any]:
-    """A train.py-like run config of the project's PPO settings (the fields ``agents.rllib_backend`` reads)."""
+    """A train.py-like run config of the project's PPO settings (the fields ``agents.runs.rllib`` reads)."""
     hp = rf.yaml_safe(load_hyperparams("ppo", ENV_ID))
     hp["n_timesteps"] = n_timesteps
     seeds = rf.RunSeeds.make(seed, hp["n_envs"], 8, 16, 1)

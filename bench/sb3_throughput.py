@@ -13,7 +13,7 @@ as medians over repetitions:
   calls, so the env time includes ``VecNormalize`` and the episode monitor; the rest is
   the policy forward passes during rollouts, GAE and the gradient updates.
 
-Our env is the project's training env (``agents.sb3_agents.make_training_env``: the batched
+Our env is the project's training env (``agents.runs.sb3.make_training_env``: the batched
 ``SB3VecEnv`` in ``VecMonitor`` and ``VecNormalize``). ``Pendulum-v1`` gets the same PPO
 settings, the same n_envs and the same ``VecNormalize`` arguments on SB3's
 ``make_vec_env`` (a ``DummyVecEnv`` of ``Monitor``-wrapped envs, stepped one by one in

@@ -3,7 +3,7 @@
     python experiments/classical.py [--env AttitudeGym/OpNavPoint-v0 ...] [--seed 0] [--n-envs 16] [--eval-episodes 20]
 
 Each baseline is tuned exactly as ``train.py`` tunes it for a run with these flags (grid search of
-``agents.tuning`` on the run's training-side tuning seeds, 16 of them), then both are evaluated on
+``agents.control.tuning`` on the run's training-side tuning seeds, 16 of them), then both are evaluated on
 the run's held-out seeds ``10_000_000 + k``, one deterministic episode each, and the table
 (with the paired verdict PD or steering) and the tuned gains are printed.
 """

@@ -1,4 +1,4 @@
-"""Attitude guidance after Basilisk's flight algorithms, as a numpy library.
+"""Attitude guidance after Basilisk's flight algorithms: numpy functions on one spacecraft or a batch, with numba kernels for the envs.
 
 Modules, one concept each:
 
@@ -8,6 +8,7 @@ Modules, one concept each:
 * :mod:`guidance.tracking_error`: ``attitude_tracking_error`` of the body relative to a reference.
 * :mod:`guidance.opnav_point`: ``OpNavPoint``, camera pointing at an optical-navigation heading.
 * :mod:`guidance.orbit_axis_spin`: ``OrbitAxisSpin``, spin about an orbit-frame axis.
+* :mod:`guidance.search_scan`: ``SpiralScan``, the spiral search of a lost planet (the OpNavSearch task).
 
 Every function takes one spacecraft, ``(3,)``, or a batch, ``(N, 3)``.
 """

@@ -174,13 +174,25 @@ def test_eval_only_with_corrupt_statistics_is_a_clear_error_and_leaves_no_folder
     assert not (tmp_path / "logs").exists()
 
 
+def test_a_flat_tuning_record_of_an_older_folder_reads_as_the_nested_one() -> None:
+    from agents.control.families import PD, STEERING, read_record
+    from agents.runs.baselines import classical_baseline
+
+    for family in (PD, STEERING):
+        law, nested = classical_baseline(family, ENV, {}, "rule", ())
+        flat = {"mode": "rule", **nested["gains"], **nested["point"]}  # the layout before the nesting
+        assert read_record(family, flat) == nested
+        again, reread = classical_baseline(family, ENV, {}, "grid", (), record=flat)
+        assert reread == nested and repr(again) == repr(law)
+
+
 def test_rule_gains_are_recorded_with_the_settling_time_they_come_from() -> None:
     from agents.control.mrp_feedback import gains_from_settling_time
     from agents.runs.baselines import pd_baseline
 
     pd, record = pd_baseline(ENV, {}, "rule", ())
-    K, P = gains_from_settling_time(pd.inertia, record["settling_time"], record["damping_ratio"])
-    assert (pd.K, pd.P) == (record["K"], record["P"]) == (K, P)
+    K, P = gains_from_settling_time(pd.inertia, record["point"]["settling_time"], record["point"]["damping_ratio"])
+    assert (pd.K, pd.P) == (record["gains"]["K"], record["gains"]["P"]) == (K, P)
 
 
 # ------------------------------------------------------------------ seeds and run folder
@@ -273,7 +285,8 @@ def test_tiny_run_writes_the_whole_run_folder(tiny_run: Path) -> None:
         assert set(metrics[key]) == {"return", "steady_state_rms_error_deg", "effort_ratio", "chatter"}
     assert {"verdict", "verdict_agent_vs_steering", "verdict_pd_vs_steering"} <= set(metrics)
     steering = json.loads((tiny_run / "steering_tuning.json").read_text())
-    assert steering["mode"] == "rule" and metrics["steering_gains"]["K1"] == steering["K1"]
+    assert steering["mode"] == "rule" and metrics["steering_gains"]["K1"] == steering["gains"]["K1"]
+    assert metrics["steering_point"] == steering["point"]
     assert len(metrics["agent"]["chatter_per_axis"]) == 2 and len(metrics["agent"]["chatter_per_axis"][0]) == 3
     with np.load(tiny_run / "evaluations.npz") as ev:
         assert list(ev["timesteps"]) == [256, 512] and ev["results"].shape == (2, 2)
@@ -365,7 +378,8 @@ def test_eval_only_reuses_the_steering_tuning_and_tunes_it_for_folders_from_befo
     assert not (old / "steering_tuning.json").exists()  # nothing is written into the evaluated folder
     # a recorded steering tuning is reused as it is, whatever the config's mode would give
     changed = {"omega_max": 0.02, "Ki": 0.1, "integral_limit": 0.05}
-    record = {**json.loads((tiny_run / "steering_tuning.json").read_text()), **changed}
+    record = json.loads((tiny_run / "steering_tuning.json").read_text())
+    record["gains"].update(changed)
     (old / "steering_tuning.json").write_text(json.dumps(record))
     assert train.main(["--eval-only", str(old), "-f", str(tmp_path / "b")]) == 0
     assert f"steering baseline: gains from {old / 'steering_tuning.json'}" in capsys.readouterr().out

@@ -30,7 +30,7 @@ observation with the env's documented scaling), so SB3's ``evaluate_policy`` and
 ``agents.evaluation`` score it exactly like a trained agent.
 
 Gains: :func:`gains_from_settling_time` is a documented rule (linearised closed
-loop, ``sigma ~ Phi/4``); :func:`agents.tuning.tune_pd_gains` searches gains on the
+loop, ``sigma ~ Phi/4``); :func:`agents.control.tuning.tune_pd_gains` searches gains on the
 env reward over training seeds, the objective the agents optimise.
 """
 

@@ -49,7 +49,7 @@ The first call of an episode (``episode_start``, or no state yet) does not integ
 whose first call is at simulation time 0 also skips the second call's integration.)
 
 Linear regime: for small errors ``omega_BastR_B = -K1 sigma_BR`` and, without the integral,
-``L_r = P K1 sigma_BR + P omega_BR_B + ...``, i.e. the PD law of :mod:`agents.mrp_feedback` with
+``L_r = P K1 sigma_BR + P omega_BR_B + ...``, i.e. the PD law of :mod:`agents.control.mrp_feedback` with
 ``K = P K1`` (the gyroscopic term then uses ``omega_BastN_B`` instead of ``omega_RN_B``);
 :func:`steering_gains_from_settling_time` uses that to carry the PD settling-time rule over.
 

@@ -53,10 +53,10 @@ def classical_baseline(
     """A classical baseline and its ``{family}_tuning.json`` record.
 
     Args:
-        family: the controller family (``agents.tuning.PD`` or ``agents.tuning.STEERING``).
+        family: the controller family (``agents.control.families.PD`` or ``agents.control.families.STEERING``).
         env_id: registered env id.
         env_kwargs: env arguments.
-        mode: ``"grid"`` (:func:`agents.tuning.grid_search` on ``tuning_seeds``, training
+        mode: ``"grid"`` (:func:`agents.control.tuning.grid_search` on ``tuning_seeds``, training
             seeds only) or ``"rule"`` (the family's rule design point, no search).
         tuning_seeds: training-side seeds for the grid search.
         record: a previous record (its gains; nested or, from an older folder, flat); reused without searching.

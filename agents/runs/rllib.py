@@ -23,7 +23,7 @@ RLlib has no clip schedule), ``ent_coef``, ``vf_coef``, ``max_grad_norm`` (globa
 Deviation: RLlib has no return normalisation (``norm_reward``); the raw reward is used and the
 value loss is not clipped (``vf_clip_param = inf``, as SB3).
 
-Seeds: the run's training seeds (``agents.run_folder.RunSeeds``) go to the sub-envs in order,
+Seeds: the run's training seeds (``agents.runs.folder.RunSeeds``) go to the sub-envs in order,
 runner k (1-based) getting seeds ``train[(k-1) M : k M]`` with ``M = n_envs / K``; torch and the
 runners' global generators are seeded from the run's seed (RLlib's ``debugging(seed=...)``).
 The EvalCallback seeds, the PD gain search and the held-out comparison are those of the SB3 path.
@@ -37,7 +37,7 @@ where learner and runners agree on the weights. On SIGINT/SIGTERM ``model`` keep
 newest complete checkpoint; ``--resume`` restores it (weights, optimiser, filter, counters).
 
 Evaluation: :class:`RLlibPolicy` wraps the checkpoint's RLModule and observation filter with
-SB3's ``predict`` signature, so ``agents.evaluation`` and ``agents.reporting`` score it as any
+SB3's ``predict`` signature, so ``agents.evaluation`` and ``agents.runs.report`` score it as any
 policy. It needs torch and the ``ray`` package, not a running Ray. ``--eval-only`` is the shared
 ``agents.runs.run.eval_only``.
 
@@ -273,7 +273,7 @@ def init_policy_head(algo: Any, log_std: float | None) -> None:
     Orthogonal weights and zero biases: gain sqrt(2) in the hidden layers, 0.01 in the action
     layer, 1 in the value layer; the state-independent log std at ``log_std`` (SB3's ``log_std_init``).
     RLlib's default (PyTorch's uniform init) starts the action mean at order 0.5, which for a
-    residual is a random torque bias on the PD law from the first step.
+    residual is a random torque bias on the classical law from the first step.
     """
     import torch
 
@@ -379,7 +379,7 @@ def _connector_filter_state(connector_dir: Path) -> dict[str, Any] | None:
 def load_rllib_policy(model_path: str | Path) -> tuple[RLlibPolicy, RLlibPolicy]:
     """``(model, policy)`` of an RLlib checkpoint directory (the run's ``model`` or ``checkpoints/rllib_N_steps``).
 
-    The pair mirrors ``agents.run_folder.load_policy``; here both are the same object, which has
+    The pair mirrors ``agents.runs.folder.load_policy``; here both are the same object, which has
     ``num_timesteps``. Needs the ``ray`` package, not a running Ray.
     """
     require_ray()

@@ -20,7 +20,7 @@ hyperparameters keep those names as text (``"nn.Tanh"``), so they stay plain YAM
 folder's ``config.yml``; :func:`build_model` turns them into the classes. The mapping form of
 older run folders (``policy_kwargs: {activation_fn: tanh}``, names of :data:`ACTIVATIONS`) still loads.
 
-The settings of a residual agent (``agents.residual.ResidualConfig``) are no algorithm's
+The settings of a residual agent (``agents.control.residual.ResidualConfig``) are no algorithm's
 hyperparameters: they live in ``agents/hyperparams/residual.yml``, keyed by env id
 (:func:`load_residual_settings`); an override file may carry them as a ``residual`` mapping,
 which is never passed to the algorithm.
