@@ -85,7 +85,6 @@ __all__ = [
     "check_settings",
     "complete_checkpoints",
     "init_policy_head",
-    "is_rllib_run",
     "keep_checkpoint",
     "load_policy",
     "load_rllib_policy",
@@ -114,16 +113,6 @@ def require_ray() -> None:
         import ray.rllib  # noqa: F401
     except ImportError:
         raise SystemExit(f"error: {INSTALL_HINT}") from None
-
-
-def is_rllib_run(path: str | Path) -> bool:
-    """Whether ``path`` (a run folder, its ``model`` or a checkpoint inside it) belongs to an RLlib run."""
-    p = Path(path)
-    for d in (p, p.parent, p.parent.parent):
-        if (d / "config.yml").is_file():
-            with contextlib.suppress(Exception):
-                return rf.read_config(d).get("backend") == "rllib"
-    return (p / "rllib_checkpoint.json").is_file()
 
 
 class RunnerVectorEnv(gym.vector.VectorWrapper):
