@@ -11,6 +11,25 @@ in body components::
 with ``omega_BN_B = omega_BR_B + omega_RN_B``, gains ``K`` [N m], ``P`` [N m s] and
 ``Ki`` [1/s], the inertia ``[I]`` [kg m^2] the controller assumes (the env's nominal one)
 and a known external torque ``L_known`` [N m]. ``Ki = 0`` (the default) is the PD law.
+``control_law_type=1`` (Basilisk's ``controlLawType`` 1) uses ``omega_BN_B`` instead of
+``omega_RN_B + Ki z`` in the gyroscopic term.
+
+Reaction wheels (Basilisk's ``rwParamsInMsg`` and ``rwSpeedsInMsg`` connected): with a
+:class:`agents.rw_motor_torque.WheelArray` the gyroscopic term acts on the whole momentum,
+``[I] omega_BN_B`` plus the available wheels' ``sum Js (g . omega_BN_B + Omega) g`` (``Omega``
+the wheel speeds relative to the body [rad/s]), and the torque ``-L_r`` is then mapped onto the
+wheels by :class:`agents.rw_motor_torque.RWMotorTorque` (Basilisk's ``rwMotorTorque``); the
+action is each wheel's motor torque as a fraction of its limit.
+
+The inertia on a wheel env (decision). The env's ``inertia`` is the whole spacecraft's, wheels
+included (Basilisk's ``IHubPntBc_B`` with ``BalancedWheels``), and its true momentum is
+``H = [I_env] omega_BN_B + sum Js Omega g``. Basilisk's law adds ``Js (g . omega_BN_B) g`` for
+each wheel again, so :meth:`MRPFeedback.from_env` passes ``[I] = [I_env] - sum Js g g^T``
+(Schaub and Junkins' ``[I_RW]``): then the law's momentum is exactly the env's ``H``, and ``[I]``
+is the inertia of the wheel equations of motion, ``[I_RW] omega_dot = -omega x H - sum u g + L``
+(Basilisk's back-substitution ``matrixD``), so the feed-forward terms are right too; this is
+also the ``ISCPntB_B`` Basilisk's module must be fed to reproduce the law. The default gains
+(:func:`gains_from_settling_time`) use that ``[I]``.
 
 The integral: Basilisk keeps ``int(sigma_BR dt)`` as controller state (clipped at an
 integral limit). Here it is read from the env's observation instead (envs with
@@ -41,11 +60,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from agents.rw_motor_torque import RWMotorTorque, WheelArray
 from envs.observation import ObservationScaling
 from guidance._validation import as_matrix33, as_positive_scalar, as_vector3
 from guidance.messages import AttGuidMsg
 
-__all__ = ["MRPFeedback", "gains_from_settling_time"]
+__all__ = ["MRPFeedback", "gains_from_settling_time", "integral_observation_of", "wheel_setup"]
 
 Array = NDArray[np.float64]
 
@@ -66,6 +86,34 @@ def gains_from_settling_time(inertia: ArrayLike, settling_time: float, damping_r
     return 4.0 * moment * omega_n**2, 2.0 * zeta * moment * omega_n
 
 
+def wheel_setup(env: Any) -> tuple[WheelArray | None, Any]:
+    """``(wheels, inertia [kg m^2])`` a law assumes on ``env``: ``(None, nominal inertia)`` in torque mode.
+
+    On a wheel env (``actuator == "wheels"``) the env's documented wheel properties and the
+    whole-spacecraft inertia less the wheels' spin inertia, ``[I_env] - sum Js g g^T`` (module docstring).
+    """
+    base = getattr(env, "unwrapped", env)
+    if getattr(base, "actuator", "torque") != "wheels":
+        return None, base.core.inertia_nominal
+    wheels = WheelArray.from_env(env)
+    return wheels, wheels.body_inertia(base.inertia)
+
+
+def integral_observation_of(env: Any, wheels: WheelArray | None) -> tuple[int, float] | None:
+    """Where the env's observation holds its error integral: ``(index, scale [s])``, or ``None``.
+
+    The integral ends the observation, unless the wheel speeds are appended after it (then it
+    ends just before them).
+    """
+    core = getattr(env, "unwrapped", env).core
+    if not core.observe_error_integral:
+        return None
+    index = core.obs_dim - 3
+    if wheels is not None and wheels.speed_observation is not None and wheels.speed_observation[0] + wheels.n == core.obs_dim:
+        index = wheels.speed_observation[0] - 3
+    return index, core.integral_scale
+
+
 class MRPFeedback:
     """MRP PD feedback (Basilisk mrpFeedback), with its integral term optional.
 
@@ -83,6 +131,11 @@ class MRPFeedback:
         integral_observation: ``(index, scale [s])``: the observation's entries ``index``
             to ``index + 2`` are ``int(sigma_BR dt) / scale`` (the env's error integral);
             ``None`` when the env does not observe it.
+        control_law_type: Basilisk's ``controlLawType``, 0 (default) or 1 (module docstring).
+        wheels: the reaction wheels (Basilisk's ``rwParamsInMsg``; their speeds then enter every
+            call); ``None``: torque mode.
+        control_axes: the body axes the wheels control, (k, 3) (Basilisk rwMotorTorque's
+            ``controlAxes_B``); ``None``: all three. Only with ``wheels``.
     """
 
     def __init__(
@@ -95,6 +148,9 @@ class MRPFeedback:
         observation_scaling: ObservationScaling | None = None,
         Ki: float = 0.0,
         integral_observation: tuple[int, float] | None = None,
+        control_law_type: int = 0,
+        wheels: WheelArray | None = None,
+        control_axes: ArrayLike | None = None,
     ) -> None:
         self.K = as_positive_scalar(K, "K")
         self.P = as_positive_scalar(P, "P")
@@ -119,12 +175,26 @@ class MRPFeedback:
         if observation_scaling is not None and not isinstance(observation_scaling, ObservationScaling):
             raise ValueError(f"observation_scaling must be an envs.observation.ObservationScaling, got {observation_scaling!r}.")
         self.observation_scaling = observation_scaling or ObservationScaling()
+        if isinstance(control_law_type, bool) or control_law_type not in (0, 1):
+            raise ValueError(f"control_law_type must be 0 or 1 (Basilisk's mrpFeedback controlLawType), got {control_law_type!r}.")
+        self.control_law_type = int(control_law_type)
+        if wheels is not None and not isinstance(wheels, WheelArray):
+            raise ValueError(f"wheels must be an agents.rw_motor_torque.WheelArray or None, got {type(wheels).__name__}.")
+        if wheels is None and control_axes is not None:
+            raise ValueError("control_axes needs wheels (they are the axes the wheels control); pass wheels=WheelArray(...).")
+        self.wheels = wheels
+        self.control_axes = control_axes
+        self.motor_map = None if wheels is None else RWMotorTorque(wheels, control_axes)
 
     @classmethod
     def from_env(
         cls, env: Any, K: float | None = None, P: float | None = None, settling_time: float = 20.0, Ki: float = 0.0
     ) -> MRPFeedback:
         """The baseline for an env (single, vector or wrapped): its nominal inertia, torque limit and scaling.
+
+        On a wheel env (``actuator == "wheels"``): its wheels, no body-axis torque limit, and the
+        inertia ``[I_env] - sum Js g g^T`` (module docstring); :meth:`predict` then returns each
+        wheel's motor torque as a fraction of its limit.
 
         Gains default to :func:`gains_from_settling_time` with ``settling_time`` [s]
         (20 s: on OpNavPoint the heading turns with the orbit while the memo's reference
@@ -133,13 +203,15 @@ class MRPFeedback:
         integral the term needs.
         """
         core = getattr(env, "unwrapped", env).core
+        wheels, inertia = wheel_setup(env)
         if K is None or P is None:
-            K_rule, P_rule = gains_from_settling_time(core.inertia_nominal, settling_time)
+            K_rule, P_rule = gains_from_settling_time(inertia, settling_time)
             K = K_rule if K is None else K
             P = P_rule if P is None else P
-        integral = (core.obs_dim - 3, core.integral_scale) if core.observe_error_integral else None
+        integral = integral_observation_of(env, wheels)
         scaling = core.obs_scaling
-        pd = cls(K, P, core.inertia_nominal, max_torque=core.max_torque_nominal, observation_scaling=scaling, integral_observation=integral)
+        max_torque = core.max_torque_nominal if wheels is None else None
+        pd = cls(K, P, inertia, max_torque=max_torque, observation_scaling=scaling, integral_observation=integral, wheels=wheels)
         return pd.with_integral_gain(Ki) if Ki > 0.0 else pd
 
     def with_integral_gain(self, Ki: float, integral_observation: tuple[int, float] | None = None) -> MRPFeedback:
@@ -148,7 +220,17 @@ class MRPFeedback:
         if Ki > 0.0 and integral_observation is None:
             raise ValueError("Ki > 0 needs the env's error integral in the observation: make the env with observe_error_integral=True.")
         return MRPFeedback(
-            self.K, self.P, self.inertia, self.known_torque_B, self.max_torque, self.observation_scaling, Ki, integral_observation
+            self.K,
+            self.P,
+            self.inertia,
+            self.known_torque_B,
+            self.max_torque,
+            self.observation_scaling,
+            Ki,
+            integral_observation,
+            self.control_law_type,
+            self.wheels,
+            self.control_axes,
         )
 
     def integral_from_observation(self, observation: ArrayLike) -> Array | None:
@@ -163,14 +245,25 @@ class MRPFeedback:
             raise ValueError(f"observation has {obs.shape[-1]} entries; the error integral is at {index}..{index + 2}.")
         return self.K * scale * obs[:, index : index + 3]
 
-    def unsaturated_torque(self, guid: AttGuidMsg, int_sigma: ArrayLike | None = None) -> Array:
+    def momentum(self, omega_BN_B: ArrayLike, wheel_speeds: ArrayLike | None = None) -> Array:
+        """The momentum [N m s] the law's gyroscopic term acts on: ``[I] omega_BN_B`` (+ the wheels'), (3,) or (N, 3)."""
+        omega = np.asarray(omega_BN_B, dtype=np.float64)
+        H = omega @ self.inertia.T
+        if self.wheels is None:
+            return H
+        if wheel_speeds is None:
+            raise ValueError("this law has wheels: pass wheel_speeds (Omega relative to the body [rad/s], one per wheel).")
+        return H + self.wheels.momentum(omega, wheel_speeds)
+
+    def unsaturated_torque(self, guid: AttGuidMsg, int_sigma: ArrayLike | None = None, wheel_speeds: ArrayLike | None = None) -> Array:
         """``-L_r`` [N m] before saturation, (3,) or (N, 3).
 
         ``int_sigma``: ``K int(sigma_BR dt)`` [N m s], the integral term's state (needed iff ``Ki > 0``).
+        ``wheel_speeds``: ``Omega`` [rad/s], (n_wheels,) or (N, n_wheels) (needed iff the law has wheels).
         """
         I = self.inertia  # noqa: E741 (the inertia tensor [I], as in the equations)
         omega_BN_B = guid.omega_BR_B + guid.omega_RN_B
-        I_omega = omega_BN_B @ I.T
+        I_omega = self.momentum(omega_BN_B, wheel_speeds)
         omega_gyro = guid.omega_RN_B
         L_r = self.K * guid.sigma_BR + self.P * guid.omega_BR_B
         if self.Ki > 0.0:
@@ -179,15 +272,23 @@ class MRPFeedback:
             z = np.asarray(int_sigma, dtype=np.float64).reshape(np.shape(guid.sigma_BR)) + guid.omega_BR_B @ I.T
             L_r = L_r + self.P * self.Ki * z
             omega_gyro = omega_gyro + self.Ki * z
+        if self.control_law_type == 1:
+            omega_gyro = omega_BN_B
         L_r = L_r - np.cross(omega_gyro, I_omega) + (np.cross(omega_BN_B, guid.omega_RN_B) - guid.domega_RN_B) @ I.T + self.known_torque_B
         return -L_r
 
-    def torque(self, guid: AttGuidMsg, int_sigma: ArrayLike | None = None) -> Array:
+    def torque(self, guid: AttGuidMsg, int_sigma: ArrayLike | None = None, wheel_speeds: ArrayLike | None = None) -> Array:
         """Commanded torque [N m], saturated per axis at ``max_torque`` (if set)."""
         if not isinstance(guid, AttGuidMsg):
             raise ValueError(f"guid must be an AttGuidMsg, got {type(guid).__name__}.")
-        u = self.unsaturated_torque(guid, int_sigma)
+        u = self.unsaturated_torque(guid, int_sigma, wheel_speeds)
         return u if self.max_torque is None else np.clip(u, -self.max_torque, self.max_torque)
+
+    def motor_torque(self, guid: AttGuidMsg, wheel_speeds: ArrayLike, int_sigma: ArrayLike | None = None) -> Array:
+        """The wheels' motor torques [N m] (rwMotorTorque of :meth:`torque`), (n_wheels,) or (N, n_wheels), unclipped."""
+        if self.motor_map is None:
+            raise ValueError("motor_torque() needs wheels; build the law with wheels=WheelArray(...) or from a wheel env.")
+        return self.motor_map.motor_torque(self.torque(guid, int_sigma, wheel_speeds))
 
     def predict(
         self,
@@ -197,20 +298,28 @@ class MRPFeedback:
         deterministic: bool = True,
     ) -> tuple[NDArray[np.float32], None]:
         """Actions in [-1, 1] from env observations, (obs_dim,) or (N, obs_dim); SB3's signature."""
-        if self.max_torque is None:
+        if self.max_torque is None and self.motor_map is None:
             raise ValueError("predict() needs max_torque (the torque that action 1 maps to); build with MRPFeedback.from_env(env).")
         obs = np.asarray(observation, dtype=np.float64)
         if obs.shape[-1] < 12 or obs.ndim > 2:
             raise ValueError(f"observation must have shape (obs_dim,) or (N, obs_dim) with obs_dim >= 12, got {obs.shape}.")
         int_sigma = self.integral_from_observation(obs)
-        action = self.action(self.observation_scaling.decode(obs), None if int_sigma is None else int_sigma.reshape((*obs.shape[:-1], 3)))
-        return action, None
+        speeds = None if self.wheels is None else self.wheels.speeds_from_observation(obs)
+        int_sigma = None if int_sigma is None else int_sigma.reshape((*obs.shape[:-1], 3))
+        return self.action(self.observation_scaling.decode(obs), int_sigma, speeds), None
 
-    def action(self, guid: AttGuidMsg, int_sigma: ArrayLike | None = None) -> NDArray[np.float32]:
-        """The normalised action in [-1, 1] (float32) for a guidance message: ``-L_r / max_torque``, clipped."""
+    def action(self, guid: AttGuidMsg, int_sigma: ArrayLike | None = None, wheel_speeds: ArrayLike | None = None) -> NDArray[np.float32]:
+        """The normalised action in [-1, 1] (float32) for a guidance message, clipped.
+
+        Torque mode: ``-L_r / max_torque``. With wheels: each wheel's motor torque (rwMotorTorque
+        of :meth:`torque`) over its limit, (n_wheels,) or (N, n_wheels).
+        """
+        if self.motor_map is not None:
+            return self.motor_map.action(self.torque(guid, int_sigma, wheel_speeds))
         if self.max_torque is None:
             raise ValueError("action() needs max_torque (the torque that action 1 maps to); build with MRPFeedback.from_env(env).")
         return np.clip(self.unsaturated_torque(guid, int_sigma) / self.max_torque, -1.0, 1.0).astype(np.float32)
 
     def __repr__(self) -> str:
-        return f"MRPFeedback(K={self.K:.6g}, P={self.P:.6g}" + (f", Ki={self.Ki:.6g})" if self.Ki > 0.0 else ")")
+        extra = (f", Ki={self.Ki:.6g}" if self.Ki > 0.0 else "") + (f", wheels={self.wheels.n}" if self.wheels is not None else "")
+        return f"MRPFeedback(K={self.K:.6g}, P={self.P:.6g}{extra})"
