@@ -24,14 +24,21 @@ the measured one)::
 With ``ignore_outer_loop_feedforward=True`` (Basilisk's ``ignoreOuterLoopFeedforward``)
 ``omegap_BastR_B = 0``.
 
-Inner loop (Basilisk ``rateServoFullNonlinear``, no reaction wheels), with
+Inner loop (Basilisk ``rateServoFullNonlinear``), with
 ``omega_BN_B = omega_BR_B + omega_RN_B`` and ``omega_BastN_B = omega_BastR_B + omega_RN_B``::
 
     delta_omega = omega_BN_B - omega_BastN_B                       rate tracking error [rad/s]
     z          <- z + dt delta_omega, then each |z_i| <= integral_limit    (z = 0 when Ki = 0)
-    L_r = P delta_omega + Ki z - omega_BastN_B x ([I] omega_BN_B)
+    L_r = P delta_omega + Ki z - omega_BastN_B x ([I] omega_BN_B + [Gs] h_s)
           - [I](omegap_BastR_B + domega_RN_B - omega_BN_B x omega_RN_B) + L_known
     torque_B = -L_r,  saturated per axis at the env's torque limit
+
+``[Gs] h_s = sum Js (g . omega_BN_B + Omega) g`` is the available reaction wheels' momentum
+(Basilisk's ``rwParamsInMsg`` and ``rwSpeedsInMsg``; zero without wheels). With wheels the
+torque is mapped onto them by :class:`agents.rw_motor_torque.RWMotorTorque` (Basilisk's
+``rwMotorTorque``) and the action is each wheel's motor torque as a fraction of its limit; on a
+wheel env ``from_env`` assumes ``[I] = [I_env] - sum Js g g^T``, for the reason recorded in
+:mod:`agents.mrp_feedback` (the law's momentum is then the env's true one).
 
 with ``P`` [N m s], ``Ki`` [N m] (the integral ``z`` is in rad), the inertia ``[I]`` [kg m^2] the
 controller assumes (the env's nominal one) and a known external torque ``L_known`` [N m].
@@ -69,7 +76,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from agents.mrp_feedback import gains_from_settling_time
+from agents.mrp_feedback import gains_from_settling_time, wheel_setup
+from agents.rw_motor_torque import RWMotorTorque, WheelArray
 from envs.observation import ObservationScaling
 from guidance._validation import as_matrix33, as_nonnegative_scalar, as_positive_scalar, as_vector3
 from guidance.kinematics import mrp_rate
@@ -142,6 +150,10 @@ class MRPSteering:
             torque that action 1 maps to, for :meth:`predict` and :meth:`action`.
         observation_scaling: how the env scales the guidance message into the observation
             (for :meth:`predict`); ``None`` for the default one.
+        wheels: the reaction wheels (Basilisk's ``rwParamsInMsg``; their speeds then enter every
+            call); ``None``: torque mode.
+        control_axes: the body axes the wheels control, (k, 3) (rwMotorTorque's ``controlAxes_B``);
+            ``None``: all three. Only with ``wheels``.
     """
 
     def __init__(
@@ -159,6 +171,8 @@ class MRPSteering:
         ignore_outer_loop_feedforward: bool = False,
         max_torque: float | ArrayLike | None = None,
         observation_scaling: ObservationScaling | None = None,
+        wheels: WheelArray | None = None,
+        control_axes: ArrayLike | None = None,
     ) -> None:
         self.K1 = as_positive_scalar(K1, "K1")
         self.omega_max = as_positive_scalar(omega_max, "omega_max")
@@ -177,6 +191,12 @@ class MRPSteering:
         if observation_scaling is not None and not isinstance(observation_scaling, ObservationScaling):
             raise ValueError(f"observation_scaling must be an envs.observation.ObservationScaling, got {observation_scaling!r}.")
         self.observation_scaling = observation_scaling or ObservationScaling()
+        if wheels is not None and not isinstance(wheels, WheelArray):
+            raise ValueError(f"wheels must be an agents.rw_motor_torque.WheelArray or None, got {type(wheels).__name__}.")
+        if wheels is None and control_axes is not None:
+            raise ValueError("control_axes needs wheels (they are the axes the wheels control); pass wheels=WheelArray(...).")
+        self.wheels = wheels
+        self.motor_map = None if wheels is None else RWMotorTorque(wheels, control_axes)
         self._z: Array | None = None  # the integral of torque()/action(); None: the next call starts an episode
 
     @classmethod
@@ -193,21 +213,25 @@ class MRPSteering:
 
         ``K1`` and ``P`` default to :func:`steering_gains_from_settling_time` with ``settling_time`` [s]
         (damping 0.9); ``omega_max`` [rad/s] defaults to 4 deg/s. Other keyword arguments
-        (``K3``, ``Ki``, ``integral_limit``, ...) go to the constructor.
+        (``K3``, ``Ki``, ``integral_limit``, ...) go to the constructor. On a wheel env
+        (``actuator == "wheels"``): its wheels, no body-axis torque limit and the inertia
+        ``[I_env] - sum Js g g^T``; the actions are then the wheels' motor torques over their limits.
         """
         core = getattr(env, "unwrapped", env).core
+        wheels, inertia = wheel_setup(env)
         if K1 is None or P is None:
-            K1_rule, P_rule = steering_gains_from_settling_time(core.inertia_nominal, settling_time)
+            K1_rule, P_rule = steering_gains_from_settling_time(inertia, settling_time)
             K1 = K1_rule if K1 is None else K1
             P = P_rule if P is None else P
         return cls(
             K1,
             omega_max,
             P,
-            core.inertia_nominal,
+            inertia,
             dt=core.control_period,
-            max_torque=core.max_torque_nominal,
+            max_torque=core.max_torque_nominal if wheels is None else None,
             observation_scaling=core.obs_scaling,
+            wheels=wheels,
             **kwargs,
         )
 
@@ -223,18 +247,34 @@ class MRPSteering:
         z_new = np.where(episode_start[..., None], 0.0, z + self.dt * delta_omega)
         return np.clip(z_new, -self.integral_limit, self.integral_limit)
 
-    def step(self, guid: AttGuidMsg, z: Array, episode_start: NDArray[np.bool_]) -> tuple[Array, Array]:
-        """One control step from the previous integral ``z`` [rad]: ``(-L_r [N m] before saturation, the new integral)``."""
+    def momentum(self, omega_BN_B: ArrayLike, wheel_speeds: ArrayLike | None = None) -> Array:
+        """The momentum [N m s] the servo's gyroscopic term acts on: ``[I] omega_BN_B`` (+ the wheels'), (3,) or (N, 3)."""
+        omega = np.asarray(omega_BN_B, dtype=np.float64)
+        H = omega @ self.inertia.T
+        if self.wheels is None:
+            return H
+        if wheel_speeds is None:
+            raise ValueError("this law has wheels: pass wheel_speeds (Omega relative to the body [rad/s], one per wheel).")
+        return H + self.wheels.momentum(omega, wheel_speeds)
+
+    def step(
+        self, guid: AttGuidMsg, z: Array, episode_start: NDArray[np.bool_], wheel_speeds: ArrayLike | None = None
+    ) -> tuple[Array, Array]:
+        """One control step from the previous integral ``z`` [rad]: ``(-L_r [N m] before saturation, the new integral)``.
+
+        ``wheel_speeds``: ``Omega`` [rad/s], (n_wheels,) or (N, n_wheels) (needed iff the law has wheels).
+        """
         I = self.inertia  # noqa: E741 (the inertia tensor [I], as in the equations)
         omega_BastR_B, omegap_BastR_B = self.rate_command(guid)
         omega_BN_B = guid.omega_BR_B + guid.omega_RN_B
         omega_BastN_B = omega_BastR_B + guid.omega_RN_B
         delta_omega = omega_BN_B - omega_BastN_B
+        H = self.momentum(omega_BN_B, wheel_speeds)
         z_new = self.integrate(z, delta_omega, episode_start)
         L_r = (
             self.P * delta_omega
             + self.Ki * z_new
-            - _cross(omega_BastN_B, omega_BN_B @ I.T)
+            - _cross(omega_BastN_B, H)
             - (omegap_BastR_B + guid.domega_RN_B - _cross(omega_BN_B, guid.omega_RN_B)) @ I.T
             + self.known_torque_B
         )
@@ -245,7 +285,7 @@ class MRPSteering:
         """Start a new episode for :meth:`torque` / :meth:`action`: the next call zeroes the integral and does not integrate."""
         self._z = None
 
-    def _stateful_step(self, guid: AttGuidMsg) -> Array:
+    def _stateful_step(self, guid: AttGuidMsg, wheel_speeds: ArrayLike | None = None) -> Array:
         if not isinstance(guid, AttGuidMsg):
             raise ValueError(f"guid must be an AttGuidMsg, got {type(guid).__name__}.")
         shape = np.shape(guid.sigma_BR)
@@ -256,19 +296,37 @@ class MRPSteering:
                 "call reset() before switching to another batch."
             )
         z = np.zeros(shape) if start else self._z
-        u, self._z = self.step(guid, z, np.full(shape[:-1], start))
+        if self.wheels is not None:  # checked before the integral advances
+            if wheel_speeds is None:
+                raise ValueError("this law has wheels: pass wheel_speeds (Omega relative to the body [rad/s], one per wheel).")
+            wheel_speeds = self.wheels.per_wheel(wheel_speeds, shape[:-1])
+        u, self._z = self.step(guid, z, np.full(shape[:-1], start), wheel_speeds)
         return u
 
-    def torque(self, guid: AttGuidMsg) -> Array:
-        """Commanded torque [N m] of one control step, saturated per axis at ``max_torque`` (if set); advances the integral."""
-        u = self._stateful_step(guid)
+    def _saturate(self, u: Array) -> Array:
         return u if self.max_torque is None else np.clip(u, -self.max_torque, self.max_torque)
 
-    def action(self, guid: AttGuidMsg) -> NDArray[np.float32]:
-        """The normalised action in [-1, 1] (float32) of one control step: ``-L_r / max_torque``, clipped; advances the integral."""
-        if self.max_torque is None:
+    def torque(self, guid: AttGuidMsg, wheel_speeds: ArrayLike | None = None) -> Array:
+        """Commanded torque [N m] of one control step, saturated per axis at ``max_torque`` (if set); advances the integral.
+
+        ``wheel_speeds``: ``Omega`` [rad/s], (n_wheels,) or (N, n_wheels) (needed iff the law has wheels).
+        """
+        return self._saturate(self._stateful_step(guid, wheel_speeds))
+
+    def motor_torque(self, guid: AttGuidMsg, wheel_speeds: ArrayLike) -> Array:
+        """The wheels' motor torques [N m] of one control step (rwMotorTorque of :meth:`torque`), unclipped; advances the integral."""
+        if self.motor_map is None:
+            raise ValueError("motor_torque() needs wheels; build the law with wheels=WheelArray(...) or from a wheel env.")
+        return self.motor_map.motor_torque(self.torque(guid, wheel_speeds))
+
+    def action(self, guid: AttGuidMsg, wheel_speeds: ArrayLike | None = None) -> NDArray[np.float32]:
+        """The normalised action in [-1, 1] (float32) of one control step, clipped; advances the integral.
+
+        Torque mode: ``-L_r / max_torque``. With wheels: each wheel's motor torque over its limit.
+        """
+        if self.max_torque is None and self.motor_map is None:
             raise ValueError("action() needs max_torque (the torque that action 1 maps to); build with MRPSteering.from_env(env).")
-        return self._normalise(self._stateful_step(guid))
+        return self._normalise(self._stateful_step(guid, wheel_speeds))
 
     @property
     def integral(self) -> Array | None:
@@ -276,6 +334,8 @@ class MRPSteering:
         return None if self._z is None else self._z.copy()
 
     def _normalise(self, u: Array) -> NDArray[np.float32]:
+        if self.motor_map is not None:
+            return self.motor_map.action(self._saturate(u))
         return np.clip(u / self.max_torque, -1.0, 1.0).astype(np.float32)
 
     # ------------------------------------------------------------------ policy form
@@ -293,7 +353,7 @@ class MRPSteering:
         an episode: their integral restarts at zero and is not integrated on this call. The
         controller's own integral (:meth:`torque`) is not touched.
         """
-        if self.max_torque is None:
+        if self.max_torque is None and self.motor_map is None:
             raise ValueError("predict() needs max_torque (the torque that action 1 maps to); build with MRPSteering.from_env(env).")
         obs = np.asarray(observation, dtype=np.float64)
         if obs.ndim not in (1, 2) or obs.shape[-1] < 12:
@@ -317,11 +377,13 @@ class MRPSteering:
                 rows = shape[:-1] or "a scalar"
                 raise ValueError(f"episode_start must hold one flag per observation row ({rows}), got shape {flags.shape}.")
             start = start | flags.reshape(shape[:-1]).astype(bool)
-        u, z_new = self.step(self.observation_scaling.decode(obs), z, start)
+        speeds = None if self.wheels is None else self.wheels.speeds_from_observation(obs)
+        u, z_new = self.step(self.observation_scaling.decode(obs), z, start, speeds)
         return self._normalise(u), z_new
 
     def __repr__(self) -> str:
         return (
             f"MRPSteering(K1={self.K1:.6g}, K3={self.K3:.6g}, omega_max={self.omega_max:.6g}, P={self.P:.6g}, "
-            f"Ki={self.Ki:.6g}, integral_limit={self.integral_limit:.6g})"
+            f"Ki={self.Ki:.6g}, integral_limit={self.integral_limit:.6g}"
+            + (f", wheels={self.wheels.n})" if self.wheels is not None else ")")
         )
