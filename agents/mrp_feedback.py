@@ -297,7 +297,10 @@ class MRPFeedback:
         episode_start: Any = None,
         deterministic: bool = True,
     ) -> tuple[NDArray[np.float32], None]:
-        """Actions in [-1, 1] from env observations, (obs_dim,) or (N, obs_dim); SB3's signature."""
+        """Actions in [-1, 1] from env observations, (obs_dim,) or (N, obs_dim); SB3's signature.
+
+        One action per body axis, or with wheels one per wheel (the speeds decoded from the observation).
+        """
         if self.max_torque is None and self.motor_map is None:
             raise ValueError("predict() needs max_torque (the torque that action 1 maps to); build with MRPFeedback.from_env(env).")
         obs = np.asarray(observation, dtype=np.float64)

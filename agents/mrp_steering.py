@@ -348,6 +348,8 @@ class MRPSteering:
     ) -> tuple[NDArray[np.float32], Array]:
         """Actions in [-1, 1] and the new integral from env observations, (obs_dim,) or (N, obs_dim); SB3's signature.
 
+        One action per body axis, or with wheels one per wheel (the speeds decoded from the observation).
+
         ``state`` is the integral ``z`` [rad] returned by the previous call ((3,) or (N, 3), one row
         per env); ``None`` starts every row. Rows where ``episode_start`` ((N,) bools) is True start
         an episode: their integral restarts at zero and is not integrated on this call. The
