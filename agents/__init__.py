@@ -12,5 +12,6 @@ The public controller names are re-exported here (``from agents import MRPFeedba
 from agents.control.mrp_feedback import MRPFeedback, gains_from_settling_time
 from agents.control.mrp_steering import MRPSteering
 from agents.control.residual import ResidualConfig, ResidualPolicy
+from agents.control.rw_motor_torque import RWMotorTorque, WheelArray
 
-__all__ = ["MRPFeedback", "MRPSteering", "ResidualConfig", "ResidualPolicy", "gains_from_settling_time"]
+__all__ = ["MRPFeedback", "MRPSteering", "RWMotorTorque", "ResidualConfig", "ResidualPolicy", "WheelArray", "gains_from_settling_time"]
