@@ -60,7 +60,7 @@ from guidance._jit import jit
 from guidance._validation import as_matrix33, as_positive_scalar, as_vector3
 from guidance.kinematics import _add, _cross, _dot, _mat, _matvec, _mrp_rate, _mrp_shadow, _mrp_to_dcm, _put, _scale, _sub, _unit, _vec
 
-__all__ = ["MAX_RATE_DT", "check_inertia", "propagate"]
+__all__ = ["MAX_RATE_DT", "check_inertia", "propagate", "propagate_wheels", "wheel_mass_properties"]
 
 Array = NDArray[np.float64]
 
@@ -152,15 +152,33 @@ L_SIGMA, L_OMEGA, L_ACCEL, L_GYRO, L_K = 0, 3, 6, 9, 27  # rows; L_K: the four s
 L_J, L_J_INV, L_R = 51, 60, 69  # inertia, its inverse and position: gravity gradient only
 L_IN_RANGE = 72  # 1.0 while every RK4 step of the call ended with |omega| dt <= MAX_RATE_DT, else 0.0
 LANE_ROWS = 73
+# Reaction wheels only (rows after LANE_ROWS): the wheels' absolute momentum p = sum_i Js_i (Omega_i + g_i . omega) g_i
+# at the start of the RK4 step [N m s], s = sum_i u_i g_i of the step [N m], the external torque [N m], [M]^-1
+# [1/(kg m^2)], then W_STRIDE rows per wheel: speed Omega_i [rad/s], axis g_i (3), commanded torque [N m], speed
+# limit [rad/s], 1/Js_i [1/(kg m^2)], the torque applied in this RK4 step [N m], and its sum over the call [N m].
+L_P, L_S, L_LEXT, L_MINV, L_WHEEL = 73, 76, 79, 82, 91
+W_OMEGA, W_AXIS, W_CMD, W_MAX_SPEED, W_INV_JS, W_APPLIED, W_APPLIED_SUM = 0, 1, 4, 5, 6, 7, 8
+W_STRIDE = 9
+
+
+def wheel_lane_rows(n_wheels: int) -> int:
+    """Scratch rows of the lanes for ``n_wheels`` wheels (``LANE_ROWS`` without wheels)."""
+    return L_WHEEL + W_STRIDE * n_wheels if n_wheels else LANE_ROWS
 
 
 @jit
 def _new_lanes(m):
     """Scratch for ``m`` spacecraft (m <= LANES): uninitialised, but the padding lanes of the sweep are zero."""
-    w = np.empty(LANE_ROWS * LANES)
+    return _new_lanes_rows(m, LANE_ROWS)
+
+
+@jit
+def _new_lanes_rows(m, rows):
+    """``_new_lanes`` with ``rows`` rows (``wheel_lane_rows``)."""
+    w = np.empty(rows * LANES)
     width = 1 if m == 1 else (8 if m <= 8 else LANES)
     if m < width:
-        for row in range(LANE_ROWS):
+        for row in range(rows):
             w[row * LANES + m : row * LANES + width] = 0.0
     return w
 
@@ -208,6 +226,39 @@ def _load_lane(w, lane, sigma, omega, torque, J, J_inv, G, r_BN_N):
     w[L_IN_RANGE * LANES + lane] = 1.0
 
 
+@jit
+def _load_wheel_lane(w, lane, external_torque, M_inv, momentum):
+    """The wheel rows shared by all wheels of a lane: external torque [N m], ``[M]^-1``, wheel momentum ``p`` [N m s].
+
+    Call after ``_load_lane`` (given ``[M]^-1`` as its inverse inertia and the gyroscopic coefficients of ``[M]``).
+    """
+    _set_lane3(w, L_LEXT, lane, external_torque)
+    _set_lane3(w, L_P, lane, momentum)
+    for i in range(3):
+        _set_lane3(w, L_MINV + 3 * i, lane, M_inv[i])
+
+
+@jit
+def _load_wheel(w, lane, i, speed, axis, command, max_speed, inv_js):
+    """Wheel ``i`` of a lane: speed [rad/s], unit axis, commanded motor torque [N m] (clipped), speed limit [rad/s], 1/Js."""
+    base = (L_WHEEL + W_STRIDE * i) * LANES + lane
+    w[base + W_OMEGA * LANES] = speed
+    w[base + W_AXIS * LANES] = axis[0]
+    w[base + (W_AXIS + 1) * LANES] = axis[1]
+    w[base + (W_AXIS + 2) * LANES] = axis[2]
+    w[base + W_CMD * LANES] = command
+    w[base + W_MAX_SPEED * LANES] = max_speed
+    w[base + W_INV_JS * LANES] = inv_js
+    w[base + W_APPLIED * LANES] = 0.0
+    w[base + W_APPLIED_SUM * LANES] = 0.0
+
+
+@jit
+def _wheel_value(w, i, k, lane):
+    """Row ``k`` (``W_*``) of wheel ``i`` of a lane."""
+    return w[(L_WHEEL + W_STRIDE * i + k) * LANES + lane]
+
+
 # Lane counts as tuple types: ``range(len(lanes))`` is then a loop bound known at compile time,
 # which is what lets the compiler vectorise the sweeps (a run-time bound does not, and neither
 # does a loop body moved into a function of its own, so each sweep holds its body).
@@ -215,10 +266,12 @@ LANES_1, LANES_8, LANES_ALL = (0,), (0,) * 8, (0,) * LANES
 
 
 @jit
-def _rk4_stage(w, stage, h, mu, gravity_gradient, lanes):
+def _rk4_stage(w, stage, h, mu, gravity_gradient, wheels, lanes):
     """Stage ``stage`` (0-3) of every lane: the derivatives at ``x + h k_{stage-1}``.
 
-    ``gravity_gradient`` is None (no gravity gradient, pruned at compile time) or True.
+    ``gravity_gradient`` is None (no gravity gradient, pruned at compile time) or True. ``wheels`` is None
+    (torque mode, pruned) or True: then the lanes hold ``[M]^-1`` and the gyroscopic coefficients of ``[M]``, and
+    the wheels' momentum ``p + h s`` at the stage time adds ``-[M]^-1 (omega x p)``.
     """
     for lane in range(len(lanes)):
         sigma, omega = _lane3(w, L_SIGMA, lane), _lane3(w, L_OMEGA, lane)
@@ -232,8 +285,73 @@ def _rk4_stage(w, stage, h, mu, gravity_gradient, lanes):
         else:
             J, J_inv, r = _lane_matrix(w, L_J, lane), _lane_matrix(w, L_J_INV, lane), _lane3(w, L_R, lane)
             k_sigma, k_omega = _attitude_rhs(sigma, omega, accel, J, J_inv, G, r, mu)
+        if wheels is not None:
+            p = _add(_lane3(w, L_P, lane), _scale(h, _lane3(w, L_S, lane)))
+            k_omega = _sub(k_omega, _matvec(_lane_matrix(w, L_MINV, lane), _cross(omega, p)))
         _set_lane3(w, L_K + 6 * stage, lane, k_sigma)
         _set_lane3(w, L_K + 6 * stage + 3, lane, k_omega)
+
+
+@jit
+def _wheel_step_torques(w, n_wheels, lanes):
+    """Start of an RK4 step: each wheel's applied torque, ``s = sum_i u_i g_i`` and ``[M]^-1 (L_ext - s)``.
+
+    Basilisk's speed limit (``ConfigureRWRequests``, run at every integration step with the speeds at its start):
+    a command that would spin a wheel at or beyond its limit further (``|Omega| >= Omega_max`` and
+    ``Omega u >= 0``) is replaced by zero for the whole step.
+    """
+    for lane in range(len(lanes)):
+        _set_lane3(w, L_S, lane, (0.0, 0.0, 0.0))
+    for i in range(n_wheels):
+        base = (L_WHEEL + W_STRIDE * i) * LANES
+        for lane in range(len(lanes)):
+            speed = w[base + W_OMEGA * LANES + lane]
+            u = w[base + W_CMD * LANES + lane]
+            u = 0.0 if (abs(speed) >= w[base + W_MAX_SPEED * LANES + lane] and speed * u >= 0.0) else u
+            w[base + W_APPLIED * LANES + lane] = u
+            w[base + W_APPLIED_SUM * LANES + lane] += u
+            for c in range(3):
+                w[(L_S + c) * LANES + lane] += u * w[base + (W_AXIS + c) * LANES + lane]
+    for lane in range(len(lanes)):
+        torque = _sub(_lane3(w, L_LEXT, lane), _lane3(w, L_S, lane))
+        _set_lane3(w, L_ACCEL, lane, _matvec(_lane_matrix(w, L_MINV, lane), torque))
+
+
+@jit
+def _wheel_step_update(w, n_wheels, dt, lanes):
+    """End of an RK4 step: the wheel speeds and momentum from the step's rate increment (left in the k1 rate rows).
+
+    RK4 is linear in the wheel-speed equations ``dOmega_i/dt = u_i / Js_i - g_i . d omega/dt``, so the RK4 result
+    is exactly ``Omega_i + dt u_i / Js_i - g_i . delta_omega`` and ``p + dt s``.
+    """
+    for i in range(n_wheels):
+        base = (L_WHEEL + W_STRIDE * i) * LANES
+        for lane in range(len(lanes)):
+            d = _lane3(w, L_K + 3, lane)
+            g = (w[base + W_AXIS * LANES + lane], w[base + (W_AXIS + 1) * LANES + lane], w[base + (W_AXIS + 2) * LANES + lane])
+            spin = dt * w[base + W_APPLIED * LANES + lane] * w[base + W_INV_JS * LANES + lane]
+            w[base + W_OMEGA * LANES + lane] = w[base + W_OMEGA * LANES + lane] + (spin - _dot(g, d))
+    for lane in range(len(lanes)):
+        _set_lane3(w, L_P, lane, _add(_lane3(w, L_P, lane), _scale(dt, _lane3(w, L_S, lane))))
+
+
+@jit
+def _rk4_update_wheels(w, h6, max_rate2, lanes):
+    """``_rk4_update`` that also leaves the rate increment ``h/6 (k1 + 2 k2 + 2 k3 + k4)`` in the k1 rate rows."""
+    k = L_K
+    for lane in range(len(lanes)):
+        sigma = _rk4_combine(
+            _lane3(w, L_SIGMA, lane), h6, _lane3(w, k, lane), _lane3(w, k + 6, lane), _lane3(w, k + 12, lane), _lane3(w, k + 18, lane)
+        )
+        d = _rk4_combine(
+            (0.0, 0.0, 0.0), h6, _lane3(w, k + 3, lane), _lane3(w, k + 9, lane), _lane3(w, k + 15, lane), _lane3(w, k + 21, lane)
+        )
+        omega = _add(_lane3(w, L_OMEGA, lane), d)
+        _set_lane3(w, L_SIGMA, lane, _mrp_shadow(sigma))
+        _set_lane3(w, L_OMEGA, lane, omega)
+        _set_lane3(w, k + 3, lane, d)
+        f = L_IN_RANGE * LANES + lane
+        w[f] = w[f] if _dot(omega, omega) <= max_rate2 else 0.0
 
 
 @jit
@@ -259,17 +377,34 @@ def _rk4_update(w, h6, max_rate2, lanes):
 
 
 @jit
-def _rk4_steps(w, n_steps, dt, mu, gravity_gradient, lanes):
+def _rk4_steps(w, n_steps, dt, mu, gravity_gradient, wheels, n_wheels, lanes):
     h2 = 0.5 * dt
     h6 = dt / 6.0
     max_rate = MAX_RATE_DT / dt
     max_rate2 = max_rate * max_rate
     for _ in range(n_steps):
-        _rk4_stage(w, 0, 0.0, mu, gravity_gradient, lanes)
-        _rk4_stage(w, 1, h2, mu, gravity_gradient, lanes)
-        _rk4_stage(w, 2, h2, mu, gravity_gradient, lanes)
-        _rk4_stage(w, 3, dt, mu, gravity_gradient, lanes)
-        _rk4_update(w, h6, max_rate2, lanes)
+        if wheels is not None:
+            _wheel_step_torques(w, n_wheels, lanes)
+        _rk4_stage(w, 0, 0.0, mu, gravity_gradient, wheels, lanes)
+        _rk4_stage(w, 1, h2, mu, gravity_gradient, wheels, lanes)
+        _rk4_stage(w, 2, h2, mu, gravity_gradient, wheels, lanes)
+        _rk4_stage(w, 3, dt, mu, gravity_gradient, wheels, lanes)
+        if wheels is None:
+            _rk4_update(w, h6, max_rate2, lanes)
+        else:
+            _rk4_update_wheels(w, h6, max_rate2, lanes)
+            _wheel_step_update(w, n_wheels, dt, lanes)
+
+
+@jit
+def _rk4_lanes_wheels(w, m, n_steps, dt, mu, gravity_gradient, n_wheels):
+    """``_rk4_lanes`` with ``n_wheels`` reaction wheels per lane (the rows of ``wheel_lane_rows``)."""
+    if m == 1:
+        _rk4_steps(w, n_steps, dt, mu, gravity_gradient, True, n_wheels, LANES_1)
+    elif m <= 8:
+        _rk4_steps(w, n_steps, dt, mu, gravity_gradient, True, n_wheels, LANES_8)
+    else:
+        _rk4_steps(w, n_steps, dt, mu, gravity_gradient, True, n_wheels, LANES_ALL)
 
 
 @jit
@@ -283,11 +418,11 @@ def _rk4_lanes(w, m, n_steps, dt, mu, gravity_gradient):
     ``|omega| dt <= MAX_RATE_DT`` after any step has ``L_IN_RANGE`` 0 (``_in_range``): discard its state.
     """
     if m == 1:
-        _rk4_steps(w, n_steps, dt, mu, gravity_gradient, LANES_1)
+        _rk4_steps(w, n_steps, dt, mu, gravity_gradient, None, 0, LANES_1)
     elif m <= 8:
-        _rk4_steps(w, n_steps, dt, mu, gravity_gradient, LANES_8)
+        _rk4_steps(w, n_steps, dt, mu, gravity_gradient, None, 0, LANES_8)
     else:
-        _rk4_steps(w, n_steps, dt, mu, gravity_gradient, LANES_ALL)
+        _rk4_steps(w, n_steps, dt, mu, gravity_gradient, None, 0, LANES_ALL)
 
 
 @jit
@@ -325,6 +460,132 @@ def _batch_rk4_attitude(sigma, omega, torque, J, J_inv, n_steps, dt, r_BN_N, mu,
             if first_out < 0 and not _in_range(w, lane):
                 first_out = start + lane
     return first_out
+
+
+@jit
+def _wheel_momentum(omega, speeds, axes, js, n_wheels):
+    """The wheels' absolute spin momentum ``sum_i Js_i (Omega_i + g_i . omega) g_i`` [N m s] (``axes`` (nw, 3) rows)."""
+    p = (0.0, 0.0, 0.0)
+    for i in range(n_wheels):
+        g = (axes[i, 0], axes[i, 1], axes[i, 2])
+        p = _add(p, _scale(js[i] * (speeds[i] + _dot(g, omega)), g))
+    return p
+
+
+@jit
+def _batch_rk4_wheels(sigma, omega, speeds, commands, J, M_inv, G, axes, js, max_speed, external, n_steps, dt, applied):
+    """RK4 of N spacecraft with reaction wheels, in place on ``sigma``, ``omega``, ``speeds``; mean applied torques to ``applied``.
+
+    Returns the index of the first spacecraft that left the accurate range, or -1.
+    """
+    n_wheels = speeds.shape[1]
+    first_out = -1
+    for start in range(0, sigma.shape[0], LANES):
+        m = min(LANES, sigma.shape[0] - start)
+        w = _new_lanes_rows(m, L_WHEEL + W_STRIDE * n_wheels)
+        for lane in range(m):
+            n = start + lane
+            Gn = (
+                *(G[n, 0], G[n, 1], G[n, 2], G[n, 3], G[n, 4], G[n, 5], G[n, 6], G[n, 7], G[n, 8]),
+                *(G[n, 9], G[n, 10], G[n, 11], G[n, 12], G[n, 13], G[n, 14], G[n, 15], G[n, 16], G[n, 17]),
+            )
+            Mi = _mat(M_inv[n])
+            _load_lane(w, lane, _vec(sigma[n]), _vec(omega[n]), (0.0, 0.0, 0.0), _mat(J[n]), Mi, Gn, None)
+            momentum = _wheel_momentum(_vec(omega[n]), speeds[n], axes[n], js[n], n_wheels)
+            _load_wheel_lane(w, lane, _vec(external[n]), Mi, momentum)
+            for i in range(n_wheels):
+                g = (axes[n, i, 0], axes[n, i, 1], axes[n, i, 2])
+                _load_wheel(w, lane, i, speeds[n, i], g, commands[n, i], max_speed[n, i], 1.0 / js[n, i])
+        _rk4_lanes_wheels(w, m, n_steps, dt, 0.0, None, n_wheels)
+        for lane in range(m):
+            n = start + lane
+            _put(sigma[n], _lane3(w, L_SIGMA, lane))
+            _put(omega[n], _lane3(w, L_OMEGA, lane))
+            for i in range(n_wheels):
+                speeds[n, i] = _wheel_value(w, i, W_OMEGA, lane)
+                applied[n, i] = _wheel_value(w, i, W_APPLIED_SUM, lane) / n_steps
+            if first_out < 0 and not _in_range(w, lane):
+                first_out = n
+    return first_out
+
+
+def wheel_mass_properties(inertia: Array, axes: Array, wheel_inertia: Array) -> tuple[Array, Array, tuple[float, ...]]:
+    """``[M] = [I] - sum Js g g^T`` [kg m^2], its inverse, and the gyroscopic coefficients of ``[M]^-1 (omega x [M] omega)``."""
+    M = inertia - (axes.T * wheel_inertia) @ axes
+    M = 0.5 * (M + M.T)
+    M_inv = np.linalg.inv(M)
+    return M, M_inv, _gyroscopic_coefficients(tuple(map(tuple, M)), tuple(map(tuple, M_inv)))
+
+
+def propagate_wheels(
+    sigma_BN: ArrayLike,
+    omega_BN_B: ArrayLike,
+    wheel_speeds: ArrayLike,
+    motor_torques: ArrayLike,
+    inertia: ArrayLike,
+    wheel_axes: ArrayLike,
+    wheel_inertia: ArrayLike,
+    duration: float,
+    dt: float,
+    *,
+    wheel_max_torque: ArrayLike | None = None,
+    wheel_max_speed: ArrayLike | None = None,
+    extra_torque_B: ArrayLike | None = None,
+) -> tuple[Array, Array, Array, Array]:
+    """Propagate one spacecraft with reaction wheels over one control period, the motor torque commands held.
+
+    The model (Basilisk's ``ReactionWheelStateEffector``, ``BalancedWheels``, see the module docstring): commands are
+    clipped at ``wheel_max_torque``; at the start of every RK4 step a command that would spin a wheel at or beyond
+    ``wheel_max_speed`` further is zeroed for that step.
+
+    Args:
+        sigma_BN: attitude MRPs of [BN], (3,).
+        omega_BN_B: body rate [rad/s], (3,).
+        wheel_speeds: wheel speeds Omega_i relative to the body [rad/s], (nw,).
+        motor_torques: commanded motor torques u_i [N m], (nw,), held over ``duration``.
+        inertia: the whole spacecraft's inertia [kg m^2] about its centre of mass, wheels included (3, 3).
+        wheel_axes: unit spin axes in B (nw, 3) (normalised here).
+        wheel_inertia: spin inertias Js [kg m^2], scalar or (nw,).
+        duration: propagation time [s], a whole number of ``dt``.
+        dt: RK4 step [s].
+        wheel_max_torque: motor torque limit [N m], scalar or (nw,); None: no limit.
+        wheel_max_speed: speed limit [rad/s], scalar or (nw,); None: no limit.
+        extra_torque_B: constant external torque [N m], (3,).
+
+    Returns:
+        ``(sigma_BN, omega_BN_B, wheel_speeds, applied)``: the state after ``duration`` and each wheel's motor torque
+        [N m] averaged over it (after clipping and the speed limit).
+    """
+    from envs.wheels import check_wheel_axes
+
+    sigma = as_vector3(sigma_BN, "sigma_BN", batch=False)
+    omega = as_vector3(omega_BN_B, "omega_BN_B", batch=False)
+    axes = check_wheel_axes(wheel_axes)
+    nw = axes.shape[0]
+
+    def per_wheel(x: ArrayLike | None, name: str, default: float) -> Array:
+        arr = np.broadcast_to(np.asarray(default if x is None else x, dtype=np.float64), (nw,)).copy()
+        if not np.all(np.isfinite(arr)) and x is not None and np.isfinite(default):
+            raise ValueError(f"{name} must be finite, got {arr}.")
+        return arr
+
+    speeds = per_wheel(wheel_speeds, "wheel_speeds", 0.0)
+    js = per_wheel(wheel_inertia, "wheel_inertia", 0.0)
+    if np.any(js <= 0.0):
+        raise ValueError(f"wheel_inertia must be positive, got {js}.")
+    u_max = per_wheel(wheel_max_torque, "wheel_max_torque", np.inf)
+    commands = np.clip(per_wheel(motor_torques, "motor_torques", 0.0), -u_max, u_max)
+    max_speed = per_wheel(wheel_max_speed, "wheel_max_speed", np.inf)
+    J = check_inertia(inertia, "inertia")
+    _, M_inv, G = wheel_mass_properties(J, axes, js)
+    n_steps = _whole_steps(as_positive_scalar(duration, "duration"), as_positive_scalar(dt, "dt"))
+    extra = np.zeros(3) if extra_torque_B is None else as_vector3(extra_torque_B, "extra_torque_B", batch=False)
+    s, o, w, applied = sigma[None].copy(), omega[None].copy(), speeds[None].copy(), np.zeros((1, nw))
+    per_one = (commands[None], J[None], M_inv[None], np.array(G)[None], axes[None], js[None], max_speed[None], extra[None])
+    first_out = _batch_rk4_wheels(s, o, w, *per_one, n_steps, dt, applied)
+    if first_out >= 0:
+        raise ValueError(f"the rate left the RK4's accurate range |omega| dt <= {MAX_RATE_DT}: use a smaller dt.")
+    return s[0], o[0], w[0], applied[0]
 
 
 def _whole_steps(duration: float, dt: float) -> int:

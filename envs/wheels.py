@@ -1,0 +1,165 @@
+"""Reaction-wheel configuration: the checked wheel arguments of the envs and the mass properties they imply.
+
+The model is Basilisk's ``ReactionWheelStateEffector`` with ``BalancedWheels`` (wheels at the centre of mass,
+no imbalance, no friction): see ``envs.dynamics`` for the equations. This module only turns the user's wheel
+arguments into checked arrays and computes, per spacecraft, what the integrator needs of them:
+
+* ``[I]`` stays the whole spacecraft's inertia about its centre of mass, wheels included (Basilisk's
+  ``IHubPntBc_B`` for balanced wheels, whose own ``IEffPntB_B`` is zero);
+* ``[M] = [I] - sum_i Js_i g_i g_i^T``, the inertia of everything but the wheels' spin about their axes, which
+  multiplies ``d omega_BN_B / dt`` (Basilisk's back-substitution ``matrixD``); it must be positive definite.
+
+Decisions:
+
+* The default wheel set (``DEFAULT_WHEEL_*``) is a 4-wheel pyramid of 0.1 N m s, 6000 rpm, 10 mN m wheels, the
+  class of wheel a 50 kg microsatellite flies, sized against the envs' default spacecraft (``DEFAULT_INERTIA``,
+  about 10 kg m^2, initial rates up to 0.02 rad/s): the set can store the initial body momentum (up to
+  about 0.2 N m s) in most attitudes, and a slew at the default torque limit reaches the speed limit
+  (README, "Reaction wheels"). Smaller wheels (10-30 mN m s CubeSat class) could not absorb the default initial
+  rates at all, so an episode would start unrecoverable.
+* Wheel axes are normalised; an axis set that does not span 3D (the body torque would be confined to a plane or
+  a line) is refused, since no task can be done with it.
+* ``MAX_WHEELS`` (8) bounds the wheel count: the compiled step keeps the wheels in fixed-size scratch rows.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from guidance._validation import as_bounded_scalar
+
+__all__ = [
+    "ACTUATORS",
+    "DEFAULT_WHEEL_AXES",
+    "DEFAULT_WHEEL_INERTIA",
+    "DEFAULT_WHEEL_MAX_SPEED",
+    "DEFAULT_WHEEL_MAX_TORQUE",
+    "MAX_WHEELS",
+    "WHEEL_LIMITS",
+    "WheelConfig",
+    "as_actuator",
+    "check_wheel_axes",
+]
+
+Array = NDArray[np.float64]
+
+#: The actuators of the envs: an ideal body torque, or reaction wheels.
+ACTUATORS = ("torque", "wheels")
+#: Most wheels a spacecraft may have.
+MAX_WHEELS = 8
+#: Accepted ranges: wheel spin inertia Js [kg m^2], motor torque limit [N m], speed limit [rad/s] (95,000 rpm).
+WHEEL_LIMITS: dict[str, Any] = {"wheel_inertia": (1e-7, 10.0), "wheel_max_torque": 100.0, "wheel_max_speed": 1e4}
+
+#: Spin axes of the default 4-wheel pyramid in body components: (+-1, +-1, 1) / sqrt(3), each 54.7 deg from the
+#: body z axis, so that the torque and momentum capacities are equal along the body x, y and z axes (2.31 wheels).
+DEFAULT_WHEEL_AXES = np.array([[1.0, 1.0, 1.0], [-1.0, 1.0, 1.0], [-1.0, -1.0, 1.0], [1.0, -1.0, 1.0]]) / np.sqrt(3.0)
+#: Default wheel speed limit [rad/s]: 6000 rpm.
+DEFAULT_WHEEL_MAX_SPEED = 6000.0 * 2.0 * np.pi / 60.0
+#: Default wheel spin inertia [kg m^2]: 0.1 N m s at 6000 rpm.
+DEFAULT_WHEEL_INERTIA = 0.1 / DEFAULT_WHEEL_MAX_SPEED
+#: Default motor torque limit [N m].
+DEFAULT_WHEEL_MAX_TORQUE = 0.01
+
+
+def _per_wheel(value: Any, name: str, n: int, low: float, high: float, unit: str, *, open_low: bool) -> Array:
+    """A scalar or (n,) argument as an (n,) array, every entry checked in its range."""
+    if np.ndim(value) == 0:
+        return np.full(n, as_bounded_scalar(value, name, low, high, unit, open_low=open_low))
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be a number or a sequence of {n} numbers [{unit}], got {value!r}.") from None
+    if arr.shape != (n,):
+        raise ValueError(f"{name} must be a scalar or have shape ({n},) (one per wheel), got shape {arr.shape}.")
+    for i, v in enumerate(arr):
+        as_bounded_scalar(float(v), f"{name}[{i}]", low, high, unit, open_low=open_low)
+    return arr
+
+
+def check_wheel_axes(wheel_axes: ArrayLike, name: str = "wheel_axes") -> Array:
+    """(N, 3) spin axes as unit vectors; ``ValueError`` unless 3 <= N <= MAX_WHEELS, all finite, non-zero, spanning 3D."""
+    try:
+        axes = np.array(wheel_axes, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be an (N, 3) array of numbers (one body-frame spin axis per wheel), got {wheel_axes!r}.") from None
+    if axes.ndim != 2 or axes.shape[1] != 3 or not 3 <= axes.shape[0] <= MAX_WHEELS:
+        raise ValueError(f"{name} must have shape (N, 3) with 3 <= N <= {MAX_WHEELS} wheels, got shape {axes.shape}.")
+    if not np.all(np.isfinite(axes)):
+        raise ValueError(f"{name} must be finite, got {axes.tolist()}.")
+    norms = np.linalg.norm(axes, axis=1)
+    if np.any(norms == 0.0) or not np.all(np.isfinite(norms)):
+        k = int(np.flatnonzero((norms == 0.0) | ~np.isfinite(norms))[0])
+        raise ValueError(f"{name}[{k}] must be a non-zero vector (a spin axis), got {axes[k].tolist()}.")
+    axes = axes / norms[:, None]
+    singular = np.linalg.svd(axes, compute_uv=False)
+    if singular[2] < 1e-6 * singular[0]:
+        raise ValueError(
+            f"{name} must span 3D (the wheels must be able to torque the body about every axis), but its singular values "
+            f"are {singular.tolist()}: tilt an axis out of the plane or line the others lie in."
+        )
+    return axes
+
+
+class WheelConfig:
+    """A checked wheel set: nominal axes (N, 3), and per-wheel Js [kg m^2], torque [N m] and speed [rad/s] limits (N,).
+
+    Args:
+        wheel_axes: body-frame spin axes (N, 3), 3 <= N <= 8, normalised here; ``None``: ``DEFAULT_WHEEL_AXES``.
+        wheel_inertia: spin inertia Js [kg m^2], scalar or (N,), in [1e-7, 10]; ``None``: the default.
+        wheel_max_torque: motor torque limit [N m], scalar or (N,), in (0, 100]; ``None``: the default.
+        wheel_max_speed: speed limit relative to the body [rad/s], scalar or (N,), in (0, 1e4]; ``None``: the default.
+        max_initial_wheel_speed: wheel speeds at reset are U(-w, w) per wheel [rad/s], w in [0, min(wheel_max_speed)].
+    """
+
+    def __init__(
+        self,
+        wheel_axes: ArrayLike | None,
+        wheel_inertia: float | ArrayLike | None,
+        wheel_max_torque: float | ArrayLike | None,
+        wheel_max_speed: float | ArrayLike | None,
+        max_initial_wheel_speed: float | None,
+    ) -> None:
+        self.axes = check_wheel_axes(DEFAULT_WHEEL_AXES if wheel_axes is None else wheel_axes)
+        n = self.axes.shape[0]
+        self.count = n
+        js = DEFAULT_WHEEL_INERTIA if wheel_inertia is None else wheel_inertia
+        self.inertia = _per_wheel(js, "wheel_inertia", n, *WHEEL_LIMITS["wheel_inertia"], "kg m^2", open_low=False)
+        u = DEFAULT_WHEEL_MAX_TORQUE if wheel_max_torque is None else wheel_max_torque
+        self.max_torque = _per_wheel(u, "wheel_max_torque", n, 0.0, WHEEL_LIMITS["wheel_max_torque"], "N m", open_low=True)
+        w = DEFAULT_WHEEL_MAX_SPEED if wheel_max_speed is None else wheel_max_speed
+        self.max_speed = _per_wheel(w, "wheel_max_speed", n, 0.0, WHEEL_LIMITS["wheel_max_speed"], "rad/s", open_low=True)
+        w0 = 0.0 if max_initial_wheel_speed is None else max_initial_wheel_speed
+        self.max_initial_speed = as_bounded_scalar(w0, "max_initial_wheel_speed", 0.0, float(self.max_speed.min()), "rad/s")
+
+    def spin_inertia(self, axes: Array | None = None) -> Array:
+        """``sum_i Js_i g_i g_i^T`` [kg m^2] for the axes ``axes`` (default: the nominal ones)."""
+        g = self.axes if axes is None else axes
+        return (g.T * self.inertia) @ g
+
+    def check_inertia(self, inertia: Array, name: str = "inertia") -> None:
+        """Refuse a spacecraft inertia that does not contain the wheels' spin inertia (``[I] - sum Js g g^T`` not positive definite)."""
+        rest = inertia - self.spin_inertia()
+        low = float(np.linalg.eigvalsh(0.5 * (rest + rest.T))[0])
+        if low <= 1e-6 * float(np.linalg.eigvalsh(inertia)[-1]):
+            raise ValueError(
+                f"{name} is the whole spacecraft's inertia, wheels included, so it must exceed the wheels' spin inertia "
+                f"sum Js g g^T; [I] - sum Js g g^T has smallest eigenvalue {low:.3g} kg m^2: give a smaller wheel_inertia "
+                "or a larger inertia."
+            )
+
+
+def as_actuator(actuator: object) -> str:
+    """``"torque"`` or ``"wheels"``; ``ValueError`` otherwise."""
+    if not isinstance(actuator, str) or actuator not in ACTUATORS:
+        raise ValueError(f"actuator must be one of {ACTUATORS}, got {actuator!r}.")
+    return actuator
+
+
+def _unused(**kwargs: Any) -> None:
+    """Refuse wheel arguments given in torque mode (they would be silently ignored)."""
+    given = sorted(k for k, v in kwargs.items() if v is not None)
+    if given:
+        raise ValueError(f"{', '.join(given)} only apply with actuator='wheels'; drop them or pass actuator='wheels'.")
