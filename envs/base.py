@@ -52,7 +52,7 @@ def _check_render_mode(render_mode: str | None) -> str | None:
 
 def _spaces(core: AttitudeCore) -> tuple[spaces.Box, spaces.Box]:
     obs = spaces.Box(-1.0, 1.0, shape=(core.obs_dim,), dtype=np.float32)
-    act = spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
+    act = spaces.Box(-1.0, 1.0, shape=(core.action_dim,), dtype=np.float32)
     return obs, act
 
 
@@ -123,8 +123,43 @@ class _NominalSpacecraft:
 
     @property
     def max_torque(self) -> NDArray[np.float64]:
-        """Nominal per-axis torque limit [N m] that action 1 maps to."""
+        """Nominal per-axis torque limit [N m] that action 1 maps to (torque mode; with wheels see ``wheel_max_torque``)."""
         return self.core.max_torque_nominal
+
+    @property
+    def actuator(self) -> str:
+        """``"torque"`` (the action is a body torque) or ``"wheels"`` (the action is one motor torque per wheel)."""
+        return self.core.actuator
+
+    @property
+    def wheel_axes(self) -> NDArray[np.float64] | None:
+        """Nominal wheel spin axes, unit vectors in body components, (N, 3) float64; None in torque mode."""
+        return None if self.core.wheels is None else self.core.wheels.axes
+
+    @property
+    def wheel_inertia(self) -> NDArray[np.float64] | None:
+        """Nominal wheel spin inertias Js [kg m^2], (N,); None in torque mode."""
+        return None if self.core.wheels is None else self.core.wheels.inertia
+
+    @property
+    def wheel_max_torque(self) -> NDArray[np.float64] | None:
+        """Nominal motor torque limits [N m] that action 1 maps to, (N,); None in torque mode."""
+        return None if self.core.wheels is None else self.core.wheels.max_torque
+
+    @property
+    def wheel_max_speed(self) -> NDArray[np.float64] | None:
+        """Nominal wheel speed limits [rad/s], (N,); None in torque mode."""
+        return None if self.core.wheels is None else self.core.wheels.max_speed
+
+    @property
+    def wheel_speed_observation(self) -> tuple[int, NDArray[np.float64]] | None:
+        """Where the wheel speeds are in the observation: ``(index, scale)``, or None in torque mode.
+
+        ``obs[..., index:index + N] * scale`` are the wheel speeds [rad/s], ``scale = wheel_max_speed`` (N,)
+        (float32, and clipped at the limits as every entry is to [-1, 1]).
+        """
+        core = self.core
+        return None if core.wheels is None else (core.obs_dim - core.n_wheels, core.wheels.max_speed)
 
 
 class AttitudeEnv(_EnvArguments, _NominalSpacecraft, gym.Env[NDArray[np.float32], NDArray[np.float32]]):
@@ -142,7 +177,7 @@ class AttitudeEnv(_EnvArguments, _NominalSpacecraft, gym.Env[NDArray[np.float32]
         self._has_reset = False
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[NDArray[np.float32], dict[str, Any]]:
-        """Start an episode; ``options`` may set ``"sigma_BN"`` and ``"omega_BN_B"`` exactly."""
+        """Start an episode; ``options`` may set ``"sigma_BN"``, ``"omega_BN_B"`` (and ``"wheel_speeds"``) exactly."""
         super().reset(seed=seed)
         self.core.reset(np.ones(1, dtype=bool), [self.np_random], options)
         self._has_reset = True
@@ -151,13 +186,14 @@ class AttitudeEnv(_EnvArguments, _NominalSpacecraft, gym.Env[NDArray[np.float32]
         return self.core.observation()[0], self._info()
 
     def step(self, action: Any) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
-        """Apply the normalised torque ``action`` (3,), clipped to [-1, 1], for one control period."""
+        """Apply the normalised torque ``action`` (3,), or wheel motor torques (n_wheels,), clipped to [-1, 1], for one control period."""
         if not self._has_reset:
             raise RuntimeError("reset() must be called before step().")
         a = np.asarray(action, dtype=np.float64)
-        if a.shape != (3,):
-            raise ValueError(f"action must have shape (3,), got {a.shape}.")
-        reward, terminated = self.core.step(a.reshape(1, 3))
+        k = self.core.action_dim
+        if a.shape != (k,):
+            raise ValueError(f"action must have shape ({k},), got {a.shape}.")
+        reward, terminated = self.core.step(a.reshape(1, k))
         if self.render_mode == "human":
             self.render()
         return self.core.observation()[0], float(reward[0]), bool(terminated[0]), False, self._info()
@@ -243,12 +279,13 @@ class AttitudeVectorEnv(_EnvArguments, _NominalSpacecraft, VectorEnv):
         return self.core.observation(), self._info()
 
     def step(self, actions: Any) -> tuple[NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
-        """Step all sub-envs with actions of shape (N, 3), autoresetting as configured."""
+        """Step all sub-envs with actions of shape (N, 3), or (N, n_wheels) with wheels, autoresetting as configured."""
         if not self._rngs:
             raise RuntimeError("reset() must be called before step().")
         a = np.asarray(actions, dtype=np.float64)
-        if a.shape != (self.num_envs, 3):
-            raise ValueError(f"actions must have shape ({self.num_envs}, 3), got {a.shape}.")
+        k = self.core.action_dim
+        if a.shape != (self.num_envs, k):
+            raise ValueError(f"actions must have shape ({self.num_envs}, {k}), got {a.shape}.")
         reward, terminated = self.core.step(a)
         reward = np.array(reward)  # the core's row is overwritten by the next step
         self._elapsed += 1

@@ -71,7 +71,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from envs import noise
-from envs.dynamics import MAX_RATE_DT, _gyroscopic_coefficients, _whole_steps, check_inertia
+from envs import wheels as _wheels
+from envs.dynamics import MAX_RATE_DT, _gyroscopic_coefficients, _whole_steps, check_inertia, wheel_mass_properties
 from envs.observation import ObservationScaling
 from envs.orbit import OrbitSampler
 from envs.step import (
@@ -85,7 +86,11 @@ from envs.step import (
     OUT_TASK,
     P_INERTIA,
     P_MAX_TORQUE,
+    P_WHEEL,
+    P_WHEEL_MINV,
+    P_WHEEL_STRIDE,
     PARALLEL_MIN_ENVS,
+    PW_AVAILABLE,
     R_ATT,
     R_CTRL,
     R_DU,
@@ -133,6 +138,11 @@ TERMINATION_HORIZON = 10_000
 
 #: Nominal inertia of a 50 kg class microsatellite [kg m^2], deliberately not diagonal.
 DEFAULT_INERTIA = np.array([[10.0, 0.2, -0.1], [0.2, 9.0, 0.15], [-0.1, 0.15, 7.0]])
+
+
+def _wheel_uniform(u: Array, w0: float) -> Array:
+    """U(-w0, w0) from uniform numbers ``u`` in [0, 1) (``Generator.uniform``'s arithmetic)."""
+    return -w0 + (w0 - -w0) * u
 
 
 class _StateColumns:
@@ -226,7 +236,25 @@ class AttitudeCore(ABC):
         observe_error_integral: bool = False,
         integral_gate_deg: float = 2.0,
         integral_time: float = 100.0,
+        actuator: str = "torque",
+        wheel_axes: ArrayLike | None = None,
+        wheel_inertia: float | ArrayLike | None = None,
+        wheel_max_torque: float | ArrayLike | None = None,
+        wheel_max_speed: float | ArrayLike | None = None,
+        max_initial_wheel_speed: float | None = None,
     ) -> None:
+        self.actuator = _wheels.as_actuator(actuator)
+        wheel_args = {
+            "wheel_axes": wheel_axes,
+            "wheel_inertia": wheel_inertia,
+            "wheel_max_torque": wheel_max_torque,
+            "wheel_max_speed": wheel_max_speed,
+            "max_initial_wheel_speed": max_initial_wheel_speed,
+        }
+        if self.actuator == "torque":
+            _wheels._unused(**wheel_args)
+        self.wheels = None if self.actuator == "torque" else _wheels.WheelConfig(*wheel_args.values())
+        self.n_wheels = 0 if self.wheels is None else self.wheels.count
         if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}.")
         self.num_envs = int(num_envs)
@@ -258,6 +286,10 @@ class AttitudeCore(ABC):
         self.inertia_randomization = self._fraction(inertia_randomization, "inertia_randomization")
         self.max_torque_randomization = self._fraction(max_torque_randomization, "max_torque_randomization")
         self._check_randomized_inertia_is_physical()
+        if self.wheels is not None:
+            if self.max_torque_randomization > 0.0:
+                raise ValueError("max_torque_randomization applies to actuator='torque' only; with wheels it must be 0.")
+            self.wheels.check_inertia((1.0 - self.inertia_randomization) * self.inertia_nominal)
         self.disturbance_torque = check_magnitude(
             as_vector3(disturbance_torque, "disturbance_torque", batch=False).copy(), "disturbance_torque", LIMITS["max_torque"], "N m"
         )
@@ -284,10 +316,16 @@ class AttitudeCore(ABC):
             raise ValueError(f"integral_gate_deg must be in (0, 180], got {integral_gate_deg!r}.")
         self.integral_time = as_bounded_scalar(integral_time, "integral_time", 0.0, LIMITS["integral_time"], "s", open_low=True)
 
-        n = self.num_envs
-        self._x = np.zeros((n, TASK + self.task_state_size))
-        self._y = np.zeros((OUT_TASK + self.task_output_size, n))
+        n, nw = self.num_envs, self.n_wheels
+        self._wheel_x = TASK + self.task_state_size  # first state column of the wheel speeds
+        self._wheel_y = OUT_TASK + self.task_output_size  # first output row of the wheel block
+        self._x = np.zeros((n, self._wheel_x + nw))
+        self._y = np.zeros((self._wheel_y + 3 * nw, n))
         self._p = np.tile(self._parameters(self.inertia_nominal, self.max_torque_nominal), (n, 1))
+        if self.wheels is not None:
+            self._p = np.concatenate([self._p, np.zeros((n, P_WHEEL + P_WHEEL_STRIDE * nw - self._p.shape[1]))], axis=1)
+            self._set_wheel_parameters(0, self.wheels.axes, np.ones(nw, dtype=bool))
+            self._p[1:] = self._p[0]
         self._keys = np.zeros(n, dtype=np.uint64)
         self._steps = np.zeros(n, dtype=np.int64)
         self._obs = np.zeros((n, self.obs_dim), dtype=np.float32)
@@ -307,11 +345,21 @@ class AttitudeCore(ABC):
             1.0 if self.inertia_randomization == 0.0 else 0.0,
             self.action_rate_weight,
             float(self.obs_scaling.size + self.extra_obs) if self.observe_action else -1.0,
-            float(self.obs_dim - 3) if self.observe_error_integral else -1.0,
+            float(self.obs_dim - 3 - self.n_wheels) if self.observe_error_integral else -1.0,
             float(self.integral_gate),
             self.integral_scale,
             self.terminal_reward,
+            *(float(self.n_wheels), float(self._wheel_x), float(self._wheel_y)),
+            float(self.obs_dim - self.n_wheels) if self.wheels is not None else -1.0,
+            *(1.0 / self.wheel_max_speed_padded()).tolist(),
         ]
+
+    def wheel_max_speed_padded(self) -> Array:
+        """The nominal wheel speed limits [rad/s], padded with 1.0 to ``envs.wheels.MAX_WHEELS`` entries."""
+        padded = np.ones(_wheels.MAX_WHEELS)
+        if self.wheels is not None:
+            padded[: self.n_wheels] = self.wheels.max_speed
+        return padded
 
     # ------------------------------------------------------------------ task hooks
     @abstractmethod
@@ -332,6 +380,32 @@ class AttitudeCore(ABC):
     )
     noise_keys = property(lambda self: self._keys, doc="Per-spacecraft noise stream keys, (N,) uint64.")
     max_torque = property(lambda self: self._p[:, P_MAX_TORQUE : P_MAX_TORQUE + 3], doc="Per-axis torque limits [N m], (N, 3).")
+
+    @property
+    def action_dim(self) -> int:
+        """Length of one action: 3 body torque axes, or one entry per wheel."""
+        return 3 if self.wheels is None else self.n_wheels
+
+    @property
+    def wheel_speeds(self) -> Array:
+        """Wheel speeds relative to the body [rad/s], (N, n_wheels) view (assignable); (N, 0) in torque mode."""
+        return self._x[:, self._wheel_x : self._wheel_x + self.n_wheels]
+
+    @property
+    def wheel_axes(self) -> Array:
+        """The TRUE wheel spin axes of every spacecraft, unit vectors in B, (N, n_wheels, 3) (a copy; torque mode: None)."""
+        if self.wheels is None:
+            return None
+        cols = self._p[:, P_WHEEL : P_WHEEL + P_WHEEL_STRIDE * self.n_wheels].reshape(self.num_envs, self.n_wheels, P_WHEEL_STRIDE)
+        return cols[:, :, 0:3].copy()
+
+    @property
+    def wheel_available(self) -> NDArray[np.bool_]:
+        """Which wheels can apply torque, (N, n_wheels) bool (a copy; torque mode: None)."""
+        if self.wheels is None:
+            return None
+        cols = self._p[:, P_WHEEL : P_WHEEL + P_WHEEL_STRIDE * self.n_wheels].reshape(self.num_envs, self.n_wheels, P_WHEEL_STRIDE)
+        return cols[:, :, PW_AVAILABLE] > 0.0
 
     @property
     def inertia(self) -> Array:
@@ -358,9 +432,12 @@ class AttitudeCore(ABC):
         finite and inside the RK4's accurate range, ``|omega_BN_B| <= LIMITS["rate_dt"] / dt``;
         beyond it reset raises ``ValueError`` and changes nothing.
         """
-        unknown = set(options or {}) - {"sigma_BN", "omega_BN_B"}
+        known = {"sigma_BN", "omega_BN_B"} | ({"wheel_speeds"} if self.wheels is not None else set())
+        unknown = set(options or {}) - known
         if unknown:
-            raise ValueError(f"unknown reset options {sorted(unknown)}; the options are 'sigma_BN' and 'omega_BN_B'.")
+            hint = " ('wheel_speeds' needs actuator='wheels')" if "wheel_speeds" in unknown else ""
+            raise ValueError(f"unknown reset options {sorted(unknown)}; the options are {sorted(known)}{hint}.")
+        speeds = None if not options or options.get("wheel_speeds") is None else self._check_wheel_speeds(options["wheel_speeds"])
         given = {}
         for key in ("sigma_BN", "omega_BN_B"):
             if options and options.get(key) is not None:
@@ -383,6 +460,9 @@ class AttitudeCore(ABC):
             normals[i] = rng.standard_normal(N_NORMALS)
             uniforms[i] = rng.random(N_UNIFORMS)
             self._keys[i] = noise.new_keys(rng)
+            if self.wheels is not None:  # after the torque mode's draws, which stay the same
+                w0 = self.wheels.max_initial_speed
+                x[i, self._wheel_x : self._wheel_x + self.n_wheels] = _wheel_uniform(rng.random(self.n_wheels), w0)
         m = np.ascontiguousarray(mask, dtype=np.bool_)
         _initial_states(
             m,
@@ -404,18 +484,24 @@ class AttitudeCore(ABC):
                 x[idx, column : column + 3] = value if value.ndim == 1 else value[idx]
         if idx.size:
             x[idx, SIGMA : SIGMA + 3] = mrp_shadow(x[idx, SIGMA : SIGMA + 3])
+        if self.wheels is not None:
+            wx, wy, nw = self._wheel_x, self._wheel_y, self.n_wheels
+            if speeds is not None:
+                x[idx, wx : wx + nw] = speeds if speeds.ndim == 1 else speeds[idx]
+            self._y[wy : wy + 2 * nw, idx] = 0.0  # actions and applied torques
+            self._y[wy + 2 * nw : wy + 3 * nw, idx] = x[idx, wx : wx + nw].T
         self._obs = self._obs.copy()  # copy on write: the last observation handed out stays as it was
         self.kernels[2](m, x, self._p, self._y, self._keys, self._steps, self._cfg, self._obs)
 
     def step(self, action: ArrayLike) -> tuple[Array, NDArray[np.bool_]]:
-        """Apply normalised torques ``action`` (N, 3) for one control period; return (reward, terminated).
+        """Apply normalised torques ``action`` (N, action_dim) for one control period; return (reward, terminated).
 
         ``reward`` is a view of the core's reward row, valid until the next step (copy it to keep it).
         ``terminated`` is True where the rate left the RK4's accurate range (see the module docstring).
         """
         a = np.asarray(action, dtype=np.float64)
-        if a.shape != (self.num_envs, 3):
-            raise ValueError(f"action must have shape ({self.num_envs}, 3), got {a.shape}.")
+        if a.shape != (self.num_envs, self.action_dim):
+            raise ValueError(f"action must have shape ({self.num_envs}, {self.action_dim}), got {a.shape}.")
         if not a.flags.c_contiguous:
             a = np.ascontiguousarray(a)
         obs = np.empty_like(self._obs)  # every row is written: a fresh array, never one handed out before
@@ -430,7 +516,8 @@ class AttitudeCore(ABC):
     @property
     def obs_dim(self) -> int:
         """Length of one observation."""
-        return self.obs_scaling.size + self.extra_obs + (3 if self.observe_action else 0) + (3 if self.observe_error_integral else 0)
+        action = self.action_dim if self.observe_action else 0
+        return self.obs_scaling.size + self.extra_obs + action + (3 if self.observe_error_integral else 0) + self.n_wheels
 
     @property
     def integral_scale(self) -> float:
@@ -462,6 +549,7 @@ class AttitudeCore(ABC):
                 "reward_rate": v[R_RATE],
                 "reward_control": v[R_CTRL],
                 "reward_action_rate": v[R_DU],
+                **self._state_info(index),
             }
         y = y.copy()  # one snapshot of every row (one allocation); the entries are views of it
         return {
@@ -475,7 +563,25 @@ class AttitudeCore(ABC):
             "reward_rate": y[R_RATE],
             "reward_control": y[R_CTRL],
             "reward_action_rate": y[R_DU],
+            **self._state_info(None, y),
         }
+
+    def _state_info(self, index: int | None, y: Array | None = None) -> dict[str, Any]:
+        """Info entries of the true state: ``sigma_BN``, ``omega_BN_B`` [rad/s]; with wheels ``wheel_speeds``, ``wheel_torques``.
+
+        ``wheel_speeds`` [rad/s] relative to the body; ``wheel_torques`` [N m]: each wheel's motor torque, mean over
+        the last step, after clipping and the speed limit.
+        """
+        x = self._x
+        rows = slice(None) if index is None else index
+        info: dict[str, Any] = {"sigma_BN": x[rows, SIGMA : SIGMA + 3].copy(), "omega_BN_B": x[rows, OMEGA : OMEGA + 3].copy()}
+        if self.wheels is not None:
+            y = self._y if y is None else y
+            wy, nw = self._wheel_y, self.n_wheels
+            speeds, torques = y[wy + 2 * nw : wy + 3 * nw, rows], y[wy + nw : wy + 2 * nw, rows]
+            info["wheel_speeds"] = speeds.copy() if index is not None else speeds.T
+            info["wheel_torques"] = torques.copy() if index is not None else torques.T
+        return info
 
     @property
     def rate_scale(self) -> float:
@@ -531,7 +637,39 @@ class AttitudeCore(ABC):
         f_inertia = (1.0 - a) + ((1.0 + a) - (1.0 - a)) * u
         moments, axes = np.linalg.eigh(self.inertia_nominal)
         J = (axes * (moments * f_inertia)) @ axes.T
-        self._p[i] = self._parameters(0.5 * (J + J.T), self._p[i, P_MAX_TORQUE : P_MAX_TORQUE + 3].copy())
+        row = self._parameters(0.5 * (J + J.T), self._p[i, P_MAX_TORQUE : P_MAX_TORQUE + 3].copy())
+        self._p[i, : row.size] = row
+        if self.wheels is not None:
+            self._set_wheel_parameters(i, self.wheel_axes[i], self.wheel_available[i])
+
+    def _set_wheel_parameters(self, i: int, axes: Array, available: NDArray[np.bool_]) -> None:
+        """Give spacecraft ``i`` the TRUE wheel axes ``axes`` (nw, 3), unit vectors, and availability mask (nw,).
+
+        The hook for per-episode misalignment and wheel failures: ``[M]`` and its gyroscopic coefficients follow
+        the axes; the nominal ones (``wheels.axes``) stay what a controller is told.
+        """
+        cfg = self.wheels
+        J = self._p[i, P_INERTIA : P_INERTIA + 9].reshape(3, 3)
+        _, M_inv, G = wheel_mass_properties(J, axes, cfg.inertia)
+        self._p[i, P_WHEEL_MINV : P_WHEEL_MINV + 27] = np.concatenate([M_inv.ravel(), G])
+        per_wheel = np.column_stack([axes, cfg.inertia, cfg.max_torque, cfg.max_speed, np.asarray(available, dtype=np.float64)])
+        self._p[i, P_WHEEL : P_WHEEL + P_WHEEL_STRIDE * self.n_wheels] = per_wheel.ravel()
+
+    def _check_wheel_speeds(self, value: ArrayLike) -> Array:
+        """The reset option ``wheel_speeds`` [rad/s], (n_wheels,) or (N, n_wheels), finite and within the speed limits."""
+        nw = self.n_wheels
+        try:
+            arr = np.array(value, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise TypeError(f"options['wheel_speeds'] must be numbers [rad/s], shape ({nw},) or ({self.num_envs}, {nw}).") from None
+        if arr.shape not in ((nw,), (self.num_envs, nw)):
+            raise ValueError(f"options['wheel_speeds'] has shape {arr.shape}; give ({nw},) or ({self.num_envs}, {nw}) [rad/s].")
+        if not np.all(np.isfinite(arr)) or np.any(np.abs(arr) > self.wheels.max_speed * (1.0 + 1e-12)):
+            raise ValueError(
+                f"options['wheel_speeds'] must be finite and within wheel_max_speed {self.wheels.max_speed.tolist()} rad/s, "
+                f"got {arr.tolist()}."
+            )
+        return arr
 
     # -------------------------------------------------------------------- rendering
     @abstractmethod

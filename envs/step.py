@@ -21,7 +21,25 @@ from __future__ import annotations
 import math
 
 from envs import noise
-from envs.dynamics import L_OMEGA, L_SIGMA, LANES, _in_range, _lane3, _load_lane, _new_lanes, _rk4_lanes
+from envs.dynamics import (
+    L_OMEGA,
+    L_SIGMA,
+    L_WHEEL,
+    LANES,
+    W_APPLIED_SUM,
+    W_OMEGA,
+    W_STRIDE,
+    _in_range,
+    _lane3,
+    _load_lane,
+    _load_wheel,
+    _load_wheel_lane,
+    _new_lanes,
+    _new_lanes_rows,
+    _rk4_lanes,
+    _rk4_lanes_wheels,
+    _wheel_value,
+)
 from envs.observation import _encode_into
 from envs.orbit import _kepler_propagate, _orbit_from_uniforms
 from guidance._jit import jit
@@ -56,6 +74,12 @@ OUT_TASK = 31  # first row of the task's own outputs
 # Columns of the parameter array: inertia [kg m^2] row-major, its inverse, torque limits [N m],
 # gyroscopic coefficients (envs.dynamics._gyroscopic_coefficients).
 P_INERTIA, P_INERTIA_INV, P_MAX_TORQUE, P_GYRO = 0, 9, 18, 21
+# With reaction wheels (envs.wheels), then: [M]^-1 = ([I] - sum Js g g^T)^-1 row-major, the gyroscopic coefficients
+# of [M], and P_WHEEL_STRIDE columns per wheel: the TRUE unit axis g_i (3), Js [kg m^2], torque limit [N m], speed
+# limit [rad/s], availability (1.0 / 0.0: an unavailable wheel applies no torque). Set per spacecraft at reset.
+P_WHEEL_MINV, P_WHEEL_GYRO, P_WHEEL = 39, 48, 66
+PW_AXIS, PW_JS, PW_MAX_TORQUE, PW_MAX_SPEED, PW_AVAILABLE = 0, 3, 4, 5, 6
+P_WHEEL_STRIDE = 7
 
 # Entries of the constant vector shared by both tasks; the tasks append theirs from CFG_TASK on.
 C_DT, C_SUBSTEPS, C_PERIOD, C_MU, C_GG = 0, 1, 2, 3, 4
@@ -67,7 +91,11 @@ C_W_DU = 17  # action-rate weight w_du
 C_OBS_ACTION = 18  # first observation entry of the last action, or -1.0 when it is not observed
 C_OBS_INTEGRAL, C_INTEGRAL_GATE, C_INTEGRAL_SCALE = 19, 20, 21  # first entry or -1.0; gate [rad]; scale [s]
 C_TERMINAL_REWARD = 22  # reward of a step that left the accurate range (see envs.core)
-CFG_TASK = 23
+# Reaction wheels: their number (0: torque mode), the first state column of their speeds [rad/s], the first output
+# row of their block (clipped actions, applied motor torques averaged over the step [N m], speeds [rad/s]: one row
+# per wheel each), the first observation entry of the speeds or -1, then 1 / nominal speed limit per wheel.
+C_WHEELS, C_WHEEL_X, C_WHEEL_Y, C_OBS_WHEELS, C_WHEEL_SCALE = 23, 24, 25, 26, 27
+CFG_TASK = 27 + 8  # C_WHEEL_SCALE holds envs.wheels.MAX_WHEELS entries
 
 
 # ------------------------------------------------------------- per-spacecraft kernels
@@ -107,7 +135,7 @@ def _const3(cfg, k):
 @jit
 def _actions_finite(actions):
     for n in range(actions.shape[0]):
-        for i in range(3):
+        for i in range(actions.shape[1]):
             if not math.isfinite(actions[n, i]):
                 return False
     return True
@@ -121,6 +149,8 @@ def _advance_block(x, p, y, keys, steps, cfg, actions, start, stop):
     A spacecraft whose rate left the RK4's accurate range in any RK4 step keeps the attitude and rate
     it started the step from and is flagged in ``y[OUT_OF_RANGE]`` (its episode ends).
     """
+    if cfg[C_WHEELS] > 0.0:
+        return _advance_block_wheels(x, p, y, keys, steps, cfg, actions, start, stop)
     w = _new_lanes(stop - start)
     gg = cfg[C_GG] > 0.0
     shared = cfg[C_SHARED_INERTIA] > 0.0
@@ -171,6 +201,93 @@ def _advance_block(x, p, y, keys, steps, cfg, actions, start, stop):
 
 
 @jit
+def _external_torque(keys, steps, cfg, n):
+    """The constant disturbance plus the step's random one [N m] (wheel mode; torque mode adds the command first)."""
+    total = _const3(cfg, C_DIST)
+    if cfg[C_DIST_STD] > 0.0:
+        z = noise._normal3(keys[n], steps[n], _NOISE_DISTURBANCE)
+        std = cfg[C_DIST_STD]
+        total = (total[0] + std * z[0], total[1] + std * z[1], total[2] + std * z[2])
+    return total
+
+
+@jit
+def _advance_block_wheels(x, p, y, keys, steps, cfg, actions, start, stop):
+    """``_advance_block`` with reaction wheels: the actions are the wheels' motor torques as fractions of their limits.
+
+    Output rows: the body torque the wheels exert (``TORQUE``, ``-sum_i g_i u_i``) and each wheel's motor torque,
+    both averaged over the control period (after clipping and the speed limit), and the wheel speeds.
+    """
+    nw = int(cfg[C_WHEELS])
+    wx, wy = int(cfg[C_WHEEL_X]), int(cfg[C_WHEEL_Y])
+    w = _new_lanes_rows(stop - start, L_WHEEL + W_STRIDE * nw)
+    gg = cfg[C_GG] > 0.0
+    shared = cfg[C_SHARED_INERTIA] > 0.0
+    for lane in range(stop - start):
+        n = start + lane
+        q = 0 if shared else n
+        du = 0.0
+        for i in range(nw):
+            u = min(max(actions[n, i], -1.0), 1.0)
+            du += abs(u - y[wy + i, n])
+            y[wy + i, n] = u
+        y[R_DU, n] = cfg[C_W_DU] * du / nw
+        G = (
+            *(p[n, P_WHEEL_GYRO], p[n, P_WHEEL_GYRO + 1], p[n, P_WHEEL_GYRO + 2], p[n, P_WHEEL_GYRO + 3], p[n, P_WHEEL_GYRO + 4]),
+            *(p[n, P_WHEEL_GYRO + 5], p[n, P_WHEEL_GYRO + 6], p[n, P_WHEEL_GYRO + 7], p[n, P_WHEEL_GYRO + 8], p[n, P_WHEEL_GYRO + 9]),
+            *(p[n, P_WHEEL_GYRO + 10], p[n, P_WHEEL_GYRO + 11], p[n, P_WHEEL_GYRO + 12], p[n, P_WHEEL_GYRO + 13]),
+            *(p[n, P_WHEEL_GYRO + 14], p[n, P_WHEEL_GYRO + 15], p[n, P_WHEEL_GYRO + 16], p[n, P_WHEEL_GYRO + 17]),
+        )
+        M_inv = _get33(p, n, P_WHEEL_MINV)
+        omega = _get3(x, n, OMEGA)
+        state = (_get3(x, n, SIGMA), omega, (0.0, 0.0, 0.0), _get33(p, q, P_INERTIA), M_inv, G)
+        if gg:
+            _load_lane(w, lane, *state, _get3(x, n, R))
+        else:
+            _load_lane(w, lane, *state, None)
+        momentum = (0.0, 0.0, 0.0)
+        for i in range(nw):
+            k = P_WHEEL + P_WHEEL_STRIDE * i
+            g = _get3(p, n, k + PW_AXIS)
+            js = p[n, k + PW_JS]
+            h = js * (x[n, wx + i] + (g[0] * omega[0] + g[1] * omega[1] + g[2] * omega[2]))
+            momentum = (momentum[0] + h * g[0], momentum[1] + h * g[1], momentum[2] + h * g[2])
+            command = y[wy + i, n] * p[n, k + PW_MAX_TORQUE] * p[n, k + PW_AVAILABLE]
+            _load_wheel(w, lane, i, x[n, wx + i], g, command, p[n, k + PW_MAX_SPEED], 1.0 / js)
+        _load_wheel_lane(w, lane, _external_torque(keys, steps, cfg, n), M_inv, momentum)
+    n_sub = int(cfg[C_SUBSTEPS])
+    if gg:
+        _rk4_lanes_wheels(w, stop - start, n_sub, cfg[C_DT], cfg[C_MU], True, nw)
+    else:
+        _rk4_lanes_wheels(w, stop - start, n_sub, cfg[C_DT], cfg[C_MU], None, nw)
+    out = 0
+    for lane in range(stop - start):
+        n = start + lane
+        if _in_range(w, lane):
+            _set3(x, n, SIGMA, _lane3(w, L_SIGMA, lane))
+            _set3(x, n, OMEGA, _lane3(w, L_OMEGA, lane))
+            for i in range(nw):
+                x[n, wx + i] = _wheel_value(w, i, W_OMEGA, lane)
+            y[OUT_OF_RANGE, n] = 0.0
+        else:  # keep the state the step started from, the last one inside the accurate range
+            y[OUT_OF_RANGE, n] = 1.0
+            out += 1
+        torque = (0.0, 0.0, 0.0)
+        for i in range(nw):
+            u = _wheel_value(w, i, W_APPLIED_SUM, lane) / n_sub
+            g = _get3(p, n, P_WHEEL + P_WHEEL_STRIDE * i + PW_AXIS)
+            torque = (torque[0] - u * g[0], torque[1] - u * g[1], torque[2] - u * g[2])
+            y[wy + nw + i, n] = u
+            y[wy + 2 * nw + i, n] = x[n, wx + i]
+        _set3_rows(y, TORQUE, n, torque)
+        r, v = _kepler_propagate(_get3(x, n, R), _get3(x, n, V), cfg[C_MU], cfg[C_PERIOD])
+        _set3(x, n, R, r)
+        _set3(x, n, V, v)
+        y[TIME, n] = y[TIME, n] + cfg[C_PERIOD]
+    return out
+
+
+@jit
 def _set_guidance(y, n, g):
     """Store the guidance message ``g`` (four 3-tuples) of spacecraft ``n``."""
     for k in range(4):
@@ -191,14 +308,30 @@ def _finish(y, n, cfg, obs):
     rate = _norm(omega_BR_B)
     phi = angle if y[REF_VALID, n] > 0.0 else math.pi
     u = _get3_rows(y, ACTION, n)
+    nw = int(cfg[C_WHEELS])
+    wy = int(cfg[C_WHEEL_Y])
     y[R_ATT, n] = cfg[C_W_ATT] * (phi / math.pi) ** cfg[C_EXPONENT]
     y[R_RATE, n] = cfg[C_W_RATE] * min(rate / cfg[C_RATE_SCALE], 1.0)
-    y[R_CTRL, n] = cfg[C_W_CTRL] * _dot(u, u) / 3.0
+    if nw == 0:
+        y[R_CTRL, n] = cfg[C_W_CTRL] * _dot(u, u) / 3.0
+    else:  # wheels: the mean square of the motor torque fractions
+        c = 0.0
+        for i in range(nw):
+            c += y[wy + i, n] * y[wy + i, n]
+        y[R_CTRL, n] = cfg[C_W_CTRL] * c / nw
     y[REWARD, n] = cfg[C_TERMINAL_REWARD] if y[OUT_OF_RANGE, n] > 0.0 else -(y[R_ATT, n] + y[R_RATE, n] + y[R_CTRL, n] + y[R_DU, n])
     k = int(cfg[C_OBS_ACTION])
     if k >= 0:
-        for i in range(3):
-            obs[n, k + i] = u[i]
+        if nw == 0:
+            for i in range(3):
+                obs[n, k + i] = u[i]
+        else:
+            for i in range(nw):
+                obs[n, k + i] = y[wy + i, n]
+    k = int(cfg[C_OBS_WHEELS])
+    if k >= 0:  # the wheel speeds over their nominal limits, clipped to [-1, 1]
+        for i in range(nw):
+            obs[n, k + i] = min(max(y[wy + 2 * nw + i, n] * cfg[C_WHEEL_SCALE + i], -1.0), 1.0)
     k = int(cfg[C_OBS_INTEGRAL])
     if k >= 0:
         # conditional integration: sigma_BR accumulates while the error is inside the gate (and the
