@@ -5,6 +5,8 @@ Importing this package registers:
 * ``AttitudeGym/OrbitAxisSpin-v0``: put a body axis on an orbit-frame axis and spin about it.
 * ``AttitudeGym/OpNavPoint-v0``: point a camera at a planet heading from optical navigation.
 * ``AttitudeGym/OpNavSearch-v0``: the same with a 40 deg field of view, so the planet must be found.
+* ``AttitudeGym/OrbitAxisSpinWheels-v0`` and ``AttitudeGym/OpNavPointWheels-v0``: the first two tasks on reaction
+  wheels (``actuator="wheels"``, the default 4-wheel pyramid of ``envs.wheels``); every id takes the option.
 
 Each has a native vector env: ``gym.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point")``.
 In a process that never imports this package (a ``SubprocVecEnv`` or RLlib worker), the id
@@ -22,15 +24,19 @@ from envs.opnav_point_env import OpNavPointEnv, OpNavPointVectorEnv
 from envs.orbit_axis_spin_env import OrbitAxisSpinEnv, OrbitAxisSpinVectorEnv
 from guidance.kinematics import _dot
 
-__all__ = ["ENV_IDS", "OpNavPointEnv", "OpNavPointVectorEnv", "OrbitAxisSpinEnv", "OrbitAxisSpinVectorEnv"]
+__all__ = ["ENV_IDS", "WHEEL_ENV_IDS", "OpNavPointEnv", "OpNavPointVectorEnv", "OrbitAxisSpinEnv", "OrbitAxisSpinVectorEnv"]
 
 #: the registered environment ids
 ENV_IDS = ("AttitudeGym/OrbitAxisSpin-v0", "AttitudeGym/OpNavPoint-v0", "AttitudeGym/OpNavSearch-v0")
+#: the registered ids of the tasks on reaction wheels (the first two of ``ENV_IDS`` with ``actuator="wheels"``)
+WHEEL_ENV_IDS = ("AttitudeGym/OrbitAxisSpinWheels-v0", "AttitudeGym/OpNavPointWheels-v0")
 
 _SPECS = {
     "AttitudeGym/OrbitAxisSpin-v0": ("envs:OrbitAxisSpinEnv", "envs:OrbitAxisSpinVectorEnv", 300, {}),
     "AttitudeGym/OpNavPoint-v0": ("envs:OpNavPointEnv", "envs:OpNavPointVectorEnv", 300, {}),
     "AttitudeGym/OpNavSearch-v0": ("envs:OpNavPointEnv", "envs:OpNavPointVectorEnv", 600, {"fov_deg": 40.0, "search_pattern": "spiral"}),
+    "AttitudeGym/OrbitAxisSpinWheels-v0": ("envs:OrbitAxisSpinEnv", "envs:OrbitAxisSpinVectorEnv", 300, {"actuator": "wheels"}),
+    "AttitudeGym/OpNavPointWheels-v0": ("envs:OpNavPointEnv", "envs:OpNavPointVectorEnv", 300, {"actuator": "wheels"}),
 }
 
 _dot((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))  # the first kernel call of a process initialises numba's CPU target

@@ -175,19 +175,28 @@ def _as_batch(info: Mapping[str, Any]) -> dict[str, NDArray[Any]]:
     return {key: value[None] for key, value in _numeric_leaves(info)}
 
 
-def _actions(rng: np.random.Generator, n_steps: int, num_envs: int, scale: float = 2.0) -> NDArray[np.float32]:
-    """Random actions ``(n_steps, num_envs, 3)`` in ``[-scale, scale]``: with the default, about half are out of range."""
-    return rng.uniform(-scale, scale, (n_steps, num_envs, 3)).astype(np.float32)
+def _actions(rng: np.random.Generator, n_steps: int, num_envs: int, scale: float = 2.0, dim: int = 3) -> NDArray[np.float32]:
+    """Random actions ``(n_steps, num_envs, dim)`` in ``[-scale, scale]``: with the default, about half are out of range."""
+    return rng.uniform(-scale, scale, (n_steps, num_envs, dim)).astype(np.float32)
+
+
+def _action_dim(env_id: str, env_kwargs: Mapping[str, Any]) -> int:
+    """Length of one action of the configuration: 3 (body torque) or the number of reaction wheels."""
+    env = _make_vector(env_id, 1, env_kwargs)
+    try:
+        return int(env.single_action_space.shape[0])
+    finally:
+        env.close()
 
 
 #: Action patterns of :func:`check_bounds`, assigned to sub-envs cyclically.
 _PATTERNS = ("uniform [-1, 1]", "uniform [-5, 5]", "random signs +-1", "random signs +-5", "constant +1", "constant -5")
 
 
-def _stress_actions(rng: np.random.Generator, num_envs: int) -> NDArray[np.float32]:
-    """One step of actions ``(num_envs, 3)``, sub-env i following ``_PATTERNS[i % 6]``."""
-    u = rng.uniform(-1.0, 1.0, (num_envs, 3))
-    s = np.where(rng.uniform(size=(num_envs, 3)) < 0.5, -1.0, 1.0)
+def _stress_actions(rng: np.random.Generator, num_envs: int, dim: int = 3) -> NDArray[np.float32]:
+    """One step of actions ``(num_envs, dim)``, sub-env i following ``_PATTERNS[i % 6]``."""
+    u = rng.uniform(-1.0, 1.0, (num_envs, dim))
+    s = np.where(rng.uniform(size=(num_envs, dim)) < 0.5, -1.0, 1.0)
     candidates = np.stack([u, 5.0 * u, s, 5.0 * s, np.ones_like(u), -5.0 * np.ones_like(u)])
     return candidates[np.arange(num_envs) % len(_PATTERNS), np.arange(num_envs)].astype(np.float32)
 
@@ -305,7 +314,7 @@ def check_reproducible(env_id: str, *, n_steps: int = 40, seed: int = 0, **env_k
     if n_steps < 4:
         raise ValueError(f"n_steps must be >= 4 to cover two episodes, got {n_steps}.")
     episode = n_steps // 2
-    actions = _actions(np.random.default_rng(seed), n_steps, 2)
+    actions = _actions(np.random.default_rng(seed), n_steps, 2, dim=_action_dim(env_id, env_kwargs))
     prop = "determinism (same seed and actions, same trajectory)"
 
     def rollout(env: gym.Env[Any, Any]) -> list[tuple[int, tuple[Any, ...]]]:
@@ -410,7 +419,9 @@ def check_action_clipping(env_id: str, *, n_steps: int = 20, seed: int = 0, **en
     Two single envs with the same seed, one fed actions in ``[-5, 5]``, the other
     the same actions clipped, must give identical trajectories; and every reported
     ``info["torque_B"]`` must equal the clipped action times the spacecraft's torque
-    limit ``core.max_torque`` [N m].
+    limit ``core.max_torque`` [N m]. With reaction wheels, ``info["wheel_torques"]`` must equal
+    the clipped action times ``wheel_max_torque`` while the wheel stays below its speed limit,
+    and otherwise be that or less in magnitude with the same sign (the speed limit zeroes it).
 
     Args:
         env_id: registered environment id.
@@ -421,14 +432,18 @@ def check_action_clipping(env_id: str, *, n_steps: int = 20, seed: int = 0, **en
     Raises:
         EnvValidationError: the out-of-range action was not clipped.
     """
-    raw = _actions(np.random.default_rng(seed), n_steps, 1, scale=5.0)[:, 0]
+    raw = _actions(np.random.default_rng(seed), n_steps, 1, scale=5.0, dim=_action_dim(env_id, env_kwargs))[:, 0]
     clipped = np.clip(raw, -1.0, 1.0)
     env_raw, env_clip = _make_single(env_id, env_kwargs, n_steps + 1), _make_single(env_id, env_kwargs, n_steps + 1)
     try:
         _assert_same("action clipping", env_id, 0, env_raw.reset(seed=seed), env_clip.reset(seed=seed), None)
         for t in range(n_steps):
+            speeds_before = np.array(_core(env_raw).wheel_speeds[0])
             out_raw = env_raw.step(raw[t])
             _assert_same("action clipping (out-of-range action = clipped action)", env_id, t + 1, out_raw, env_clip.step(clipped[t]), None)
+            if _core(env_raw).wheels is not None:
+                _check_wheel_clipping(env_id, t + 1, _core(env_raw), clipped[t], speeds_before, out_raw[4])
+                continue
             expected = clipped[t].astype(np.float64) * _core(env_raw).max_torque[0]
             if not np.array_equal(out_raw[4]["torque_B"], expected):
                 raise EnvValidationError(
@@ -441,6 +456,24 @@ def check_action_clipping(env_id: str, *, n_steps: int = 20, seed: int = 0, **en
     finally:
         env_raw.close()
         env_clip.close()
+
+
+def _check_wheel_clipping(env_id: str, step: int, core: Any, clipped: NDArray[Any], before: NDArray[Any], info: Mapping[str, Any]) -> None:
+    """``info["wheel_torques"]`` is ``clip(action) * wheel_max_torque``, or less (same sign) near the speed limit."""
+    expected = clipped.astype(np.float64) * core.wheels.max_torque
+    applied = np.asarray(info["wheel_torques"])
+    below = np.maximum(np.abs(before), np.abs(np.asarray(info["wheel_speeds"]))) < core.wheels.max_speed * (1.0 - 1e-3)
+    tol = _REL_TOL * core.wheels.max_torque
+    exact = np.abs(applied - expected) <= tol
+    limited = (np.abs(applied) <= np.abs(expected) + tol) & (applied * expected >= 0.0)
+    if not np.all(np.where(below, exact, limited)):
+        raise EnvValidationError(
+            "action clipping (info['wheel_torques'] = clip(action) * wheel_max_torque below the speed limit)",
+            env_id,
+            step=step,
+            sub_env=0,
+            detail=f"action {clipped}, wheel_torques {applied} vs {expected}, speeds {before} -> {info['wheel_speeds']}",
+        )
 
 
 def check_nonfinite_actions_rejected(env_id: str, *, seed: int = 0, **env_kwargs: Any) -> None:
@@ -460,7 +493,10 @@ def check_nonfinite_actions_rejected(env_id: str, *, seed: int = 0, **env_kwargs
     try:
         env.reset(seed=seed)
         vec.reset(seed=seed)
-        for target, shape, label, sub_env in ((env, (3,), "single env", 0), (vec, (2, 3), "vector env", 1)):
+        for target, shape, label, sub_env in (
+            (env, env.action_space.shape, "single env", 0),
+            (vec, vec.action_space.shape, "vector env", 1),
+        ):
             core = _core(target)
             for value in bad_values:
                 action = np.zeros(shape, dtype=np.float32)
@@ -573,6 +609,16 @@ def _check_step_bounds(
                 raise EnvValidationError(f"info[{key!r}] finite", env_id, step=step, detail=f"{value!r}")
             fail(f"info[{key!r}] finite", ~np.isfinite(value), value)
     torque = np.asarray(info["torque_B"]).reshape(n, 3)
+    if core.wheels is not None:  # the wheels' body torque, at most sum_i |g_i| u_max_i per axis, and each motor's limit
+        wheel_torques = np.asarray(info["wheel_torques"]).reshape(n, core.n_wheels)
+        over = np.abs(wheel_torques) > core.wheels.max_torque * (1.0 + _REL_TOL)
+        if over.any():
+            fail("|info['wheel_torques']| <= wheel_max_torque (actions clipped)", over, wheel_torques)
+        limit = np.einsum("nwk,w->nk", np.abs(core.wheel_axes), core.wheels.max_torque)
+        over = np.abs(torque) > limit * (1.0 + _REL_TOL)
+        if over.any():
+            fail("|info['torque_B']| <= sum_i |g_i| wheel_max_torque_i", over, torque)
+        return
     over = np.abs(torque) > core.max_torque * (1.0 + _REL_TOL)
     if over.any():
         fail("|info['torque_B']| <= core.max_torque (actions clipped)", over, torque)
@@ -600,7 +646,7 @@ def _vector_bounds_rollout(
         obs, info = vec.reset(seed=seed, options=None if reset_rates is None else {"omega_BN_B": reset_rates(core)})
         _check_step_bounds(env_id, 0, obs, None, None, info, vec.single_observation_space, core, bounds)
         for t in range(1, n_steps + 1):
-            obs, reward, terminated, truncated, info = vec.step(_stress_actions(rng, num_envs))
+            obs, reward, terminated, truncated, info = vec.step(_stress_actions(rng, num_envs, vec.single_action_space.shape[0]))
             if np.asarray(terminated).dtype != np.bool_ or np.asarray(truncated).dtype != np.bool_:
                 raise EnvValidationError(
                     "terminated and truncated are bool arrays", env_id, step=t, detail=f"{terminated!r}, {truncated!r}"
@@ -633,7 +679,8 @@ def _single_bounds_rollout(
 
         reset(0, seed=seed)
         for t in range(1, n_steps + 1):
-            obs, reward, terminated, truncated, info = env.step(np.where(rng.uniform(size=3) < 0.5, -5.0, 5.0).astype(np.float32))
+            sign = np.where(rng.uniform(size=env.action_space.shape) < 0.5, -5.0, 5.0)
+            obs, reward, terminated, truncated, info = env.step(sign.astype(np.float32))
             if not isinstance(reward, float) or not isinstance(terminated, bool) or not isinstance(truncated, bool):
                 raise EnvValidationError(
                     "single-env step returns (obs, float, bool, bool, dict)",
@@ -822,8 +869,8 @@ def check_vector_matches_single(
     if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
         raise ValueError(f"autoreset_mode must be NEXT_STEP or SAME_STEP, got {autoreset_mode!r}.")
     prop = f"vector env ({mode.value}) matches single envs"
-    actions = _actions(np.random.default_rng(seed), n_steps, num_envs)
     vec = _make_vector(env_id, num_envs, env_kwargs, max_episode_steps, mode)
+    actions = _actions(np.random.default_rng(seed), n_steps, num_envs, dim=vec.single_action_space.shape[0])
     singles = [_make_single(env_id, env_kwargs, max_episode_steps) for _ in range(num_envs)]
     try:
         vobs, vinfo = vec.reset(seed=seed)

@@ -11,12 +11,13 @@ arguments into checked arrays and computes, per spacecraft, what the integrator 
 
 Decisions:
 
-* The default wheel set (``DEFAULT_WHEEL_*``) is a 4-wheel pyramid of 0.1 N m s, 6000 rpm, 10 mN m wheels, the
-  class of wheel a 50 kg microsatellite flies, sized against the envs' default spacecraft (``DEFAULT_INERTIA``,
-  about 10 kg m^2, initial rates up to 0.02 rad/s): the set can store the initial body momentum (up to
-  about 0.2 N m s) in most attitudes, and a slew at the default torque limit reaches the speed limit
-  (README, "Reaction wheels"). Smaller wheels (10-30 mN m s CubeSat class) could not absorb the default initial
-  rates at all, so an episode would start unrecoverable.
+* The default wheel set (``DEFAULT_WHEEL_*``) is a 4-wheel pyramid of 0.2 N m s (at 6000 rpm), 10 mN m wheels,
+  the class of wheel a 50-100 kg microsatellite flies, sized against the envs' default spacecraft
+  (``DEFAULT_INERTIA``, about 10 kg m^2, initial rates up to 0.02 rad/s, so up to 0.2 N m s of body momentum):
+  the set stores the initial momentum, and a PD slew reaches the speed limit in a fifth of its first 150 s
+  (``experiments/wheel_sizing.py``, README "Reaction wheels"). Half that momentum (0.1 N m s) leaves a wheel at its
+  limit in a third of the settled phase and some episodes unfinished; CubeSat wheels (10-30 mN m s) could not even
+  absorb the default initial rates.
 * Wheel axes are normalised; an axis set that does not span 3D (the body torque would be confined to a plane or
   a line) is refused, since no task can be done with it.
 * ``MAX_WHEELS`` (8) bounds the wheel count: the compiled step keeps the wheels in fixed-size scratch rows.
@@ -58,8 +59,8 @@ WHEEL_LIMITS: dict[str, Any] = {"wheel_inertia": (1e-7, 10.0), "wheel_max_torque
 DEFAULT_WHEEL_AXES = np.array([[1.0, 1.0, 1.0], [-1.0, 1.0, 1.0], [-1.0, -1.0, 1.0], [1.0, -1.0, 1.0]]) / np.sqrt(3.0)
 #: Default wheel speed limit [rad/s]: 6000 rpm.
 DEFAULT_WHEEL_MAX_SPEED = 6000.0 * 2.0 * np.pi / 60.0
-#: Default wheel spin inertia [kg m^2]: 0.1 N m s at 6000 rpm.
-DEFAULT_WHEEL_INERTIA = 0.1 / DEFAULT_WHEEL_MAX_SPEED
+#: Default wheel spin inertia [kg m^2]: 0.2 N m s at 6000 rpm.
+DEFAULT_WHEEL_INERTIA = 0.2 / DEFAULT_WHEEL_MAX_SPEED
 #: Default motor torque limit [N m].
 DEFAULT_WHEEL_MAX_TORQUE = 0.01
 
