@@ -155,7 +155,9 @@ LANE_ROWS = 73
 # Reaction wheels only (rows after LANE_ROWS): the wheels' absolute momentum p = sum_i Js_i (Omega_i + g_i . omega) g_i
 # at the start of the RK4 step [N m s], s = sum_i u_i g_i of the step [N m], the external torque [N m], [M]^-1
 # [1/(kg m^2)], then W_STRIDE rows per wheel: speed Omega_i [rad/s], axis g_i (3), commanded torque [N m], speed
-# limit [rad/s], 1/Js_i [1/(kg m^2)], the torque applied in this RK4 step [N m], and its sum over the call [N m].
+# limit [rad/s], 1/Js_i [1/(kg m^2)], the torque applied in this RK4 step [N m], and how many RK4 steps of the call
+# applied the command (the others, stopped by the speed limit, applied zero): the mean is command * count / steps,
+# exactly the command when no step was stopped.
 L_P, L_S, L_LEXT, L_MINV, L_WHEEL = 73, 76, 79, 82, 91
 W_OMEGA, W_AXIS, W_CMD, W_MAX_SPEED, W_INV_JS, W_APPLIED, W_APPLIED_SUM = 0, 1, 4, 5, 6, 7, 8
 W_STRIDE = 9
@@ -307,9 +309,10 @@ def _wheel_step_torques(w, n_wheels, lanes):
         for lane in range(len(lanes)):
             speed = w[base + W_OMEGA * LANES + lane]
             u = w[base + W_CMD * LANES + lane]
-            u = 0.0 if (abs(speed) >= w[base + W_MAX_SPEED * LANES + lane] and speed * u >= 0.0) else u
+            stopped = abs(speed) >= w[base + W_MAX_SPEED * LANES + lane] and speed * u >= 0.0
+            u = 0.0 if stopped else u
             w[base + W_APPLIED * LANES + lane] = u
-            w[base + W_APPLIED_SUM * LANES + lane] += u
+            w[base + W_APPLIED_SUM * LANES + lane] += 0.0 if stopped else 1.0
             for c in range(3):
                 w[(L_S + c) * LANES + lane] += u * w[base + (W_AXIS + c) * LANES + lane]
     for lane in range(len(lanes)):
@@ -503,7 +506,7 @@ def _batch_rk4_wheels(sigma, omega, speeds, commands, J, M_inv, G, axes, js, max
             _put(omega[n], _lane3(w, L_OMEGA, lane))
             for i in range(n_wheels):
                 speeds[n, i] = _wheel_value(w, i, W_OMEGA, lane)
-                applied[n, i] = _wheel_value(w, i, W_APPLIED_SUM, lane) / n_steps
+                applied[n, i] = commands[n, i] * (_wheel_value(w, i, W_APPLIED_SUM, lane) / n_steps)
             if first_out < 0 and not _in_range(w, lane):
                 first_out = n
     return first_out

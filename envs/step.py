@@ -27,6 +27,7 @@ from envs.dynamics import (
     L_WHEEL,
     LANES,
     W_APPLIED_SUM,
+    W_CMD,
     W_OMEGA,
     W_STRIDE,
     _in_range,
@@ -274,7 +275,7 @@ def _advance_block_wheels(x, p, y, keys, steps, cfg, actions, start, stop):
             out += 1
         torque = (0.0, 0.0, 0.0)
         for i in range(nw):
-            u = _wheel_value(w, i, W_APPLIED_SUM, lane) / n_sub
+            u = _wheel_value(w, i, W_CMD, lane) * (_wheel_value(w, i, W_APPLIED_SUM, lane) / n_sub)
             g = _get3(p, n, P_WHEEL + P_WHEEL_STRIDE * i + PW_AXIS)
             torque = (torque[0] - u * g[0], torque[1] - u * g[1], torque[2] - u * g[2])
             y[wy + nw + i, n] = u

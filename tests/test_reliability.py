@@ -296,9 +296,16 @@ def _dt_and_period(draw):
     gravity_gradient=st.booleans(),
     rate_fraction=st.floats(0.0, 1.0),
     seed=st.integers(0, 2**16),
+    wheels=st.booleans(),
 )
-def test_saturated_tumble_fuzz_over_extreme_inertia_and_torque(env_id, inertia, log_torque, timing, gravity_gradient, rate_fraction, seed):
-    """Any accepted inertia/torque ratio and step, tumbling up to the edge under saturated torque: finite, in bounds, accurate range."""
+def test_saturated_tumble_fuzz_over_extreme_inertia_and_torque(
+    env_id, inertia, log_torque, timing, gravity_gradient, rate_fraction, seed, wheels
+):
+    """Any accepted inertia/torque ratio and step, tumbling up to the edge under saturated torque: finite, in bounds, accurate range.
+
+    With ``wheels``: the default pyramid, wheels of 1e-3 of the smallest principal moment each, the torque as their
+    motor limit, spinning at up to their speed limit at reset.
+    """
     dt, period = timing
     kwargs = {
         "inertia": inertia,
@@ -308,6 +315,9 @@ def test_saturated_tumble_fuzz_over_extreme_inertia_and_torque(env_id, inertia, 
         "gravity_gradient": gravity_gradient,
         "max_initial_rate": LIMITS["commanded_rate_dt"] / dt,
     }
+    if wheels:
+        kwargs |= {"actuator": "wheels", "wheel_inertia": 1e-3 * float(np.linalg.eigvalsh(inertia)[0]), "wheel_max_speed": 600.0}
+        kwargs |= {"wheel_max_torque": kwargs.pop("max_torque"), "max_initial_wheel_speed": 600.0}
     if env_id == SEARCH:  # the spiral's default speed (0.05 rad/s) scaled to the step, inside the commanded rates
         kwargs["scan_speed"] = 0.05 * min(1.0, 0.1 / dt)
     n = 6
@@ -317,9 +327,10 @@ def test_saturated_tumble_fuzz_over_extreme_inertia_and_torque(env_id, inertia, 
     w = rng.standard_normal((n, 3))
     rates = rate_fraction * LIMITS["rate_dt"] / dt * w / np.linalg.norm(w, axis=1, keepdims=True)
     obs, _ = vec.reset(seed=seed, options={"omega_BN_B": rates})
-    signs = np.where(rng.random((n, 3)) < 0.5, -1.0, 1.0)
+    k = core.action_dim
+    signs = np.where(rng.random((n, k)) < 0.5, -1.0, 1.0)
     for t in range(30):
-        actions = signs * (5.0 if t % 2 else 1.0) if t < 20 else np.where(rng.random((n, 3)) < 0.5, -1.0, 1.0)
+        actions = signs * (5.0 if t % 2 else 1.0) if t < 20 else np.where(rng.random((n, k)) < 0.5, -1.0, 1.0)
         obs, reward, terminated, _, info = vec.step(actions.astype(np.float32))
         assert np.all(np.isfinite(obs)) and np.all(np.abs(obs) <= 1.0)
         assert np.all(np.isfinite(reward))
@@ -327,7 +338,7 @@ def test_saturated_tumble_fuzz_over_extreme_inertia_and_torque(env_id, inertia, 
         assert np.all(terminated >= core.out_of_range)
         assert np.all(np.linalg.norm(core.omega_BN_B, axis=1) * dt <= MAX_RATE_DT * (1.0 + 1e-12))
         assert np.all(np.linalg.norm(core.sigma_BN, axis=1) <= 1.0 + 1e-12)
-        for key in ("attitude_error_deg", "rate_error", "torque_B", "time"):
+        for key in ("attitude_error_deg", "rate_error", "torque_B", "time", *(("wheel_speeds", "wheel_torques") if wheels else ())):
             assert np.all(np.isfinite(info[key])), key
         if terminated.any():
             event("a sub-env left the accurate range")
@@ -415,6 +426,16 @@ _SPACECRAFT_KWARGS = {
     "observe_error_integral": st.booleans(),
     "integral_gate_deg": st.floats(0.0, 360.0),
     "integral_time": _log_uniform(1e-6, 1e7),
+    "actuator": st.sampled_from(["torque", "wheels", "wheels", "rw"]),
+    "wheel_axes": st.one_of(
+        st.lists(_vec3(2.0), min_size=2, max_size=9),
+        st.just([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 1.0, 0.0]]),  # coplanar
+        st.just([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 0.0]]),  # a zero axis
+    ),
+    "wheel_inertia": st.one_of(_log_uniform(1e-8, 20.0), st.lists(_log_uniform(1e-8, 20.0), min_size=3, max_size=5)),
+    "wheel_max_torque": st.one_of(_log_uniform(1e-7, 120.0), st.lists(_log_uniform(1e-7, 120.0), min_size=4, max_size=4)),
+    "wheel_max_speed": _log_uniform(1e-3, 2e4),
+    "max_initial_wheel_speed": st.one_of(st.just(0.0), _log_uniform(1e-3, 2e4)),
 }
 #: dt and control_period: the default, a consistent pair in range, or either alone (any value, in range or not)
 _TIMING = st.one_of(
@@ -465,6 +486,7 @@ def _options(num_envs):
             "sigma_BN": st.one_of(_vec3(1e200), _vec3(2.0), per_env, _JUNK),
             "omega_BN_B": st.one_of(rates, st.lists(rates, min_size=num_envs, max_size=num_envs), _JUNK),
             "omega_BN_N": st.just([0.0, 0.0, 0.0]),  # not an option
+            "wheel_speeds": st.one_of(st.lists(st.floats(-1e3, 1e3), min_size=3, max_size=5), _JUNK),
         },
     )
 
@@ -527,7 +549,7 @@ def test_construction_and_reset_fuzz(data):
     saturated = data.draw(st.booleans(), label="saturated")
     rng = np.random.default_rng(data.draw(st.integers(0, 2**16), label="seed"))
     for _ in range(20):
-        shape = (num_envs, 3) if vector else (3,)
+        shape = env.action_space.shape
         action = np.where(rng.random(shape) < 0.5, -5.0, 5.0) if saturated else rng.uniform(-2.0, 2.0, shape)
         obs, reward, terminated, truncated, _ = env.step(action.astype(np.float32))
         batch = np.asarray(obs).reshape(num_envs, -1), np.atleast_1d(reward), np.atleast_1d(terminated)
