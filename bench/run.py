@@ -18,6 +18,12 @@ repetitions throughout; timed unit tests are flaky on shared machines, so figure
 5. Import and compile time: a fresh interpreter that imports ``envs``, makes both envs, resets and
    steps them and a 256-env vector env (every kernel of a default run), with an empty numba cache
    (cold) and with the cache it left (cached).
+6. Reaction wheels and the physics floor: the single-env step with 4 wheels (``actuator="wheels"``)
+   against the torque-mode step, pinned, alternating in fresh subprocesses; the physics floor
+   (``bench/physics_floor.py``: a bare, allocation-free RK4 of N rigid bodies, 10 steps of 0.1 s per env
+   step, all cores) at N = 16384, and both vector envs in torque and wheel mode at N = 16384 as a
+   fraction of it, measured alternately in this process. The machine's load (``os.getloadavg``) is
+   printed with the table: the ratios are same-run figures, the absolute ones move with the load.
 """
 
 from __future__ import annotations
@@ -59,11 +65,11 @@ def _median_time(fn, repeats: int, inner: int) -> float:
     return statistics.median(samples)
 
 
-def single_env(env_id: str, repeats: int = 7, inner: int = 3000) -> list[float]:
+def single_env(env_id: str, repeats: int = 7, inner: int = 3000, env_kwargs: dict | None = None) -> list[float]:
     """``[step us, reset us]`` of a made env (its wrappers included), autoresetting at truncation."""
-    env = gym.make(env_id)
+    env = gym.make(env_id, **(env_kwargs or {}))
     env.reset(seed=0)
-    action = np.full(3, 0.3, dtype=np.float32)
+    action = np.full(env.action_space.shape, 0.3, dtype=np.float32)
 
     def step() -> None:
         _, _, terminated, truncated, _ = env.step(action)
@@ -78,11 +84,11 @@ def single_env(env_id: str, repeats: int = 7, inner: int = 3000) -> list[float]:
     return [step_s * 1e6, reset_s * 1e6]
 
 
-def vector_env(env_id: str, n: int, repeats: int) -> float:
+def vector_env(env_id: str, n: int, repeats: int, env_kwargs: dict | None = None) -> float:
     """Env-steps/s of the native vector env with ``n`` sub-envs, over windows of one episode (autoresets included)."""
-    venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point")
+    venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **(env_kwargs or {}))
     venv.reset(seed=0)
-    actions = np.full((n, 3), 0.3, dtype=np.float32)
+    actions = np.full(venv.action_space.shape, 0.3, dtype=np.float32)
     venv.step(actions)
     samples = []
     for _ in range(repeats):
@@ -148,17 +154,58 @@ def _machine() -> str:
     return f"{platform.machine()} {model}, {os.cpu_count()} cores; {versions}"
 
 
+def wheel_rows(repeats: int, inner: int, rounds: int, n: int = 16384) -> None:
+    """Section 6: single env with wheels / torque mode (pinned), the physics floor and the vector envs as a fraction of it."""
+    from bench.physics_floor import physics_floor
+
+    wheels = {"actuator": "wheels"}
+    load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
+    print(f"\n## 6. Reaction wheels and the physics floor (load average {load} on {os.cpu_count()} cores at the start)\n")
+    pin = min(os.sched_getaffinity(0))
+    print(f"Single env step [us], CPU {pin}, median of {rounds} fresh subprocesses each, torque and wheels alternating:\n")
+    print("| env | torque step | 4-wheel step | wheels / torque |")
+    print("|---|---|---|---|")
+    for env_id in (SPIN, POINT):
+        torque, wheel = [], []
+        for _ in range(rounds):
+            torque.append(run_isolated("bench.run:single_env", [env_id, repeats, inner], pin)[0])
+            wheel.append(run_isolated("bench.run:single_env", [env_id, repeats, inner, wheels], pin)[0])
+        t, w = statistics.median(torque), statistics.median(wheel)
+        print(f"| {env_id} | {t:.1f} | {w:.1f} | {w / t:.2f}x |", flush=True)
+    print(f"\nN = {n}, all cores, env-steps/s; median of {rounds} rounds, floor and envs alternating within a round:\n")
+    figures: dict[str, list[float]] = {}
+    for _ in range(rounds):
+        figures.setdefault("floor", []).append(physics_floor(n, repeats=3))
+        for env_id in (SPIN, POINT):
+            figures.setdefault(f"{env_id} torque", []).append(vector_env(env_id, n, 3))
+            figures.setdefault(f"{env_id} wheels", []).append(vector_env(env_id, n, 3, wheels))
+    floor = statistics.median(figures["floor"])
+    print("| what | env-steps/s | / physics floor |")
+    print("|---|---|---|")
+    print(f"| physics floor (RK4 only) | {floor:,.0f} | 1.00 |")
+    for key, values in figures.items():
+        if key != "floor":
+            rate = statistics.median(values)
+            print(f"| {key} | {rate:,.0f} | {rate / floor:.2f} |", flush=True)
+    load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
+    print(f"\nload average at the end: {load}")
+
+
 def main(argv: list[str] | None = None) -> None:
     """Print the benchmark tables."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer repetitions (a smoke run, not for quoting)")
     parser.add_argument("--no-basilisk", action="store_true", help="skip the Basilisk comparison (needs the bsk extra)")
     parser.add_argument("--no-ppo", action="store_true", help="skip the PPO training throughput")
+    parser.add_argument("--only-wheels", action="store_true", help="only section 6 (reaction wheels and the physics floor)")
     args = parser.parse_args(argv)
     repeats = 3 if args.quick else 7
     inner = 300 if args.quick else 3000
     print(f"machine: {_machine()}")
     print(f"medians over {repeats} repetitions; command: python bench/run.py{' --quick' if args.quick else ''}\n")
+    if args.only_wheels:
+        wheel_rows(repeats, inner, 1 if args.quick else 3)
+        return
 
     print("## 1-2. Single env step (gym.make, wrappers included) and Basilisk doing the same work [us]\n")
     rounds = 1 if args.quick else 3
@@ -210,6 +257,7 @@ def main(argv: list[str] | None = None) -> None:
         cached = [startup(cache) for _ in range(1 if args.quick else 3)]
     print(f"| cold (empty) | {cold[0]:.2f} | {cold[1]:.2f} |")
     print(f"| cached | {statistics.median(c[0] for c in cached):.2f} | {statistics.median(c[1] for c in cached):.2f} |")
+    wheel_rows(repeats, inner, 1 if args.quick else 3)
 
 
 if __name__ == "__main__":

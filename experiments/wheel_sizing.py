@@ -13,51 +13,54 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 
-import envs  # noqa: F401  (registers the ids)
+import envs  # registers the ids
 
 
 def pd_gains(inertia: np.ndarray, settling_time: float = 20.0, zeta: float = 0.9) -> tuple[float, float]:
+    """PD gains ``(K [N m], P [N m s])`` of ``agents.mrp_feedback.gains_from_settling_time`` (not imported: agents/ moves)."""
     omega_n = 4.0 / (zeta * settling_time)
     moment = float(np.linalg.eigvalsh(inertia)[-1])
     return 4.0 * moment * omega_n**2, 2.0 * zeta * moment * omega_n
 
 
 def rollout(env_id: str, seeds: range, **kwargs: object) -> dict[str, float]:
+    """Figures of the PD law over one episode of each seed."""
     env = gym.make(env_id, **kwargs)
     u = env.unwrapped
     K, P = pd_gains(u.inertia)
     wheels = u.actuator == "wheels"
     pinv = np.linalg.pinv(u.wheel_axes.T) if wheels else None
-    at_limit, peak, final, mean_err, peak_rate = [], [], [], [], []
+    at_limit, peak, final, mean_err, peak_rate, episodes_at_limit = [], [], [], [], [], []
     for seed in seeds:
-        obs, info = env.reset(seed=seed)
+        _, info = env.reset(seed=seed)
+        reached = False
         errs = []
         for _ in range(300):
             g = info["guidance"]
             L = -K * np.asarray(g.sigma_BR) - P * np.asarray(g.omega_BR_B)
-            if wheels:
-                action = np.clip(-(pinv @ L) / u.wheel_max_torque, -1, 1)
-            else:
-                action = np.clip(L / u.max_torque, -1, 1)
-            obs, _, terminated, truncated, info = env.step(action.astype(np.float32))
+            action = np.clip(-(pinv @ L) / u.wheel_max_torque, -1, 1) if wheels else np.clip(L / u.max_torque, -1, 1)
+            _, _, terminated, truncated, info = env.step(action.astype(np.float32))
             errs.append(info["attitude_error_deg"])
             peak_rate.append(np.linalg.norm(info["omega_BN_B"]))
             if wheels:
                 ratio = np.abs(info["wheel_speeds"]) / u.wheel_max_speed
                 at_limit.append(ratio.max() >= 1.0)
+                reached |= bool(ratio.max() >= 1.0)
                 peak.append(ratio.max())
             if terminated or truncated:
                 break
+        episodes_at_limit.append(reached)
         final.append(errs[-1])
         mean_err.append(np.mean(errs))
     env.close()
     out = {"final_deg_median": float(np.median(final)), "mean_err_deg": float(np.mean(mean_err)), "peak_rate": float(np.max(peak_rate))}
     if wheels:
         out |= {"steps_at_speed_limit": float(np.mean(at_limit)), "peak_speed_over_limit": float(np.max(peak))}
+        out |= {"episodes_reaching_limit": float(np.mean(episodes_at_limit))}
     return out
 
 
 if __name__ == "__main__":
-    for env_id, wheel_id in (("AttitudeGym/OrbitAxisSpin-v0", "AttitudeGym/OrbitAxisSpinWheels-v0"), ("AttitudeGym/OpNavPoint-v0", "AttitudeGym/OpNavPointWheels-v0")):
+    for env_id, wheel_id in zip(envs.ENV_IDS[:2], envs.WHEEL_ENV_IDS, strict=True):
         print(env_id, "torque:", rollout(env_id, range(20)))
         print(wheel_id, "wheels:", rollout(wheel_id, range(20)))

@@ -15,6 +15,14 @@ def test_single_env_and_vector_env_measurements_return_positive_figures():
     assert run.vector_env(envs.ENV_IDS[1], 4, repeats=1) > 0.0
     core_bytes, peak = run.vector_env_memory(envs.ENV_IDS[0], 8)
     assert 100.0 < core_bytes < peak
+    assert run.single_env(envs.ENV_IDS[0], repeats=1, inner=20, env_kwargs={"actuator": "wheels"})[0] > 0.0
+    assert run.vector_env(envs.ENV_IDS[1], 4, repeats=1, env_kwargs={"actuator": "wheels"}) > 0.0
+
+
+def test_physics_floor_runs():
+    from bench.physics_floor import physics_floor
+
+    assert physics_floor(70, repeats=1, steps=2) > 0.0
 
 
 def affinity() -> list[int]:
