@@ -26,6 +26,14 @@ spacecraft, phase by phase (dynamics with the RK4 in SIMD lanes, guidance,
 observation and reward). From ``PARALLEL_MIN_ENVS`` spacecraft on, the blocks run on
 all cores (``numba.prange``); a spacecraft computes the same bits either way.
 
+Reaction wheels (``actuator="wheels"``): the action is one motor torque per wheel, the observation ends with
+the wheel speeds over their limits, and the reward's ``|u|^2 / 3`` and ``sum |u_i - u_prev_i| / 3`` are taken
+over the wheels' actions (divided by the number of wheels). The reward has no momentum-margin term: with no
+momentum-dumping actuator the total angular momentum is conserved, so what the wheels store at rest is set by
+the initial body momentum, not by the policy; a saturated wheel already costs through the attitude and rate
+terms (it can no longer torque the body), and PD on the wheel ids reaches the speed limit in most episodes yet
+settles (README, "Reaction wheels").
+
 Reward (per step, dense, bounded in ``[-(w_att + w_rate + w_ctrl + 2 w_du), 0]``)::
 
     r = -(w_att * (Phi / pi)^p + w_rate * min(|omega_BR_B| / rate_scale, 1) + w_ctrl * |u|^2 / 3
@@ -195,6 +203,21 @@ class AttitudeCore(ABC):
             bias the way integral action does, without winding up in a slew.
         integral_gate_deg: attitude error [deg] below which the integral runs, in (0, 180].
         integral_time: time scale of the integral's observation [s], in (0, 1e6].
+        actuator: ``"torque"`` (default: the action is the body torque) or ``"wheels"`` (reaction wheels,
+            Basilisk's ``BalancedWheels``: the action is each wheel's motor torque as a fraction of
+            ``wheel_max_torque``, ``Box(-1, 1, (n_wheels,))``; ``inertia`` stays the whole spacecraft's,
+            wheels included; see ``envs.wheels`` and ``envs.dynamics``). The wheel arguments below apply only
+            with ``"wheels"`` (given with ``"torque"`` they are a ``ValueError``); ``None`` takes the default.
+        wheel_axes: body-frame spin axes (n_wheels, 3), 3 to 8 wheels, finite, non-zero (normalised here),
+            spanning 3D; default: a 4-wheel pyramid ``(+-1, +-1, 1) / sqrt(3)``.
+        wheel_inertia: spin inertia Js [kg m^2], scalar or (n_wheels,), in [1e-7, 10] (default 3.18e-4: 0.2 N m s
+            at 6000 rpm); ``inertia - sum Js g g^T`` must stay positive definite.
+        wheel_max_torque: motor torque limit [N m], scalar or (n_wheels,), in (0, 100] (default 0.01).
+        wheel_max_speed: wheel speed limit relative to the body [rad/s], scalar or (n_wheels,), in (0, 1e4]
+            (default 628.3, 6000 rpm): a command that would spin a wheel at or beyond it further is zeroed
+            (checked at every RK4 step).
+        max_initial_wheel_speed: wheel speeds at reset are U(-w, w) per wheel [rad/s], w in
+            [0, min(wheel_max_speed)] (default 0); ``reset(options={"wheel_speeds": ...})`` sets them exactly.
     """
 
     #: gravitational parameter of the central body [m^3/s^2]; set by the task.

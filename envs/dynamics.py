@@ -1,4 +1,4 @@
-"""Rigid spacecraft attitude dynamics under a commanded body torque.
+"""Rigid spacecraft attitude dynamics under a commanded body torque, or with reaction wheels.
 
 Equations (Schaub and Junkins, *Analytical Mechanics of Space Systems*, 3rd ed.):
 
@@ -17,6 +17,29 @@ Equations (Schaub and Junkins, *Analytical Mechanics of Space Systems*, 3rd ed.)
   optional constant disturbance, and the optional gravity-gradient torque
   ``L_gg = 3 mu / |r|^5 (r_B x [I] r_B)`` with ``r_B = [BN] r_BN_N`` (ch. 4),
   ``mu`` [m^3/s^2] and ``r_BN_N`` [m] the position relative to the attracting body.
+
+Reaction wheels (``propagate_wheels``, the envs' ``actuator="wheels"``): Basilisk's ``ReactionWheelStateEffector``
+with ``BalancedWheels`` at the centre of mass (no imbalance, friction or power limit). ``[I]`` is the whole
+spacecraft's inertia about its centre of mass, wheels included: it is Basilisk's ``hub.IHubPntBc_B``, because a
+balanced wheel contributes no mass properties of its own (``IEffPntB_B = 0``) and enters only through its spin
+inertia ``Js_i`` (the wheel config's ``Js``) about its unit axis ``g_i`` (``gsHat_B``). With ``Omega_i`` the
+wheel speed relative to the body (Basilisk's ``Omega`` state) and ``u_i`` its motor torque:
+
+* ``H = [I] omega_BN_B + sum_i Js_i Omega_i g_i``, and ``dH/dt`` (in N) is the external torque alone;
+* ``[M] d(omega)/dt = L_B - sum_i u_i g_i - omega x ([I] omega + sum_i Js_i Omega_i g_i)`` with
+  ``[M] = [I] - sum_i Js_i g_i g_i^T`` (Basilisk's back-substitution ``matrixD``);
+* ``dOmega_i/dt = u_i / Js_i - g_i . d(omega)/dt``.
+
+The RK4 integrates ``(sigma, omega)`` with the wheels' absolute momentum ``p = sum_i Js_i (Omega_i + g_i . omega)
+g_i``, for which ``omega x ([I] omega + h_w) = omega x [M] omega + omega x p`` and ``dp/dt = sum_i u_i g_i`` is
+constant over an RK4 step, so ``p`` at a stage is exact and the gyroscopic term stays a quadratic form (of
+``[M]``). The wheel speeds follow from the step's rate increment: RK4 is linear in their equations, so
+``Omega_i + dt u_i / Js_i - g_i . delta_omega`` is exactly RK4's result. RK4 commutes with these linear changes
+of variables, so only round-off separates this from Basilisk's own states (``tests/test_basilisk_wheels.py``:
+6e-16 over 60 s). Commands are clipped at ``u_max``; the speed limit is Basilisk's ``ConfigureRWRequests``, run
+once per integration step (task tick) with the speeds at the step's start: ``u_i = 0`` for the whole step if
+``|Omega_i| >= Omega_max`` and ``Omega_i u_i >= 0``. A wheel can therefore overshoot its limit by one step's
+worth of speed change.
 
 Decisions:
 

@@ -351,6 +351,11 @@ class OpNavPointEnv(AttitudeEnv):
     (default 0.05 N m per axis). Out-of-range actions are clipped; NaN or infinite
     actions raise ``ValueError``.
 
+    With ``actuator="wheels"`` (``AttitudeGym/OpNavPointWheels-v0``): ``Box(-1, 1, (n_wheels,), float32)``, the motor
+    torque of each reaction wheel as a fraction of ``wheel_max_torque`` (default 4 wheels in a pyramid, 0.01 N m,
+    0.2 N m s at 6000 rpm; ``envs.wheels``); the body feels ``torque_B = -sum_i g_i u_i``. A wheel at its speed
+    limit ``wheel_max_speed`` gets no torque that would spin it further.
+
     ## Observation Space
 
     ``Box(-1, 1, (19,), float32)`` (20 with the spiral scan, the default of ``OpNavSearch-v0``), scaled as in
@@ -367,6 +372,12 @@ class OpNavPointEnv(AttitudeEnv):
     | 19    | scan phase      | -       | ``tau / T`` of the spiral scan in [0, 1), only with ``search_pattern="spiral"`` |
     | next 3 | previous action | -      | only with ``observe_action=True`` |
     | last 3 | integral of sigma_BR | s | only with ``observe_error_integral=True`` (see ``envs.core``) |
+    | last n_wheels | wheel speeds | rad/s | ``wheel_max_speed``, only with ``actuator="wheels"`` (``wheel_speed_observation``) |
+
+    With wheels the previous action (``observe_action=True``) has ``n_wheels`` entries.
+    ``info`` holds ``sigma_BN`` and ``omega_BN_B`` (the true body state) in both modes, and with wheels
+    ``wheel_speeds`` [rad/s], ``wheel_torques`` [N m] (applied, mean over the step, after clipping and speed limit)
+    and ``torque_B`` (the body torque the wheels exert, mean over the step).
 
     ## Rewards
 
@@ -389,6 +400,10 @@ class OpNavPointEnv(AttitudeEnv):
     ``OrbitAxisSpin-v0``.
 
     ## Arguments
+
+    Actuator: ``actuator`` ("torque" or "wheels"), ``wheel_axes`` (n_wheels, 3), ``wheel_inertia`` [kg m^2],
+    ``wheel_max_torque`` [N m], ``wheel_max_speed`` [rad/s], ``max_initial_wheel_speed`` [rad/s] (ranges in
+    ``envs.core.AttitudeCore``); reset option ``"wheel_speeds"`` (n_wheels,) [rad/s].
 
     ``camera_axis_C`` ((0, 0, 1)), ``sigma_CB``, ``heading_noise_deg`` (0.01),
     ``fov_deg`` (None), ``search_rate_B`` [rad/s] ((0.02, 0, 0)), ``opnav_axis_spin_rate``,

@@ -182,6 +182,11 @@ class OrbitAxisSpinEnv(AttitudeEnv):
     (default 0.05 N m per axis). Out-of-range actions are clipped to [-1, 1]; NaN or
     infinite actions raise ``ValueError``.
 
+    With ``actuator="wheels"`` (``AttitudeGym/OrbitAxisSpinWheels-v0``): ``Box(-1, 1, (n_wheels,), float32)``, the motor
+    torque of each reaction wheel as a fraction of ``wheel_max_torque`` (default 4 wheels in a pyramid, 0.01 N m,
+    0.2 N m s at 6000 rpm; ``envs.wheels``); the body feels ``torque_B = -sum_i g_i u_i``. A wheel at its speed
+    limit ``wheel_max_speed`` gets no torque that would spin it further.
+
     ## Observation Space
 
     ``Box(-1, 1, (18,), float32)``: the guidance message ``AttGuidMsg``, each vector divided by its
@@ -200,6 +205,12 @@ class OrbitAxisSpinEnv(AttitudeEnv):
     | 15-17 | sqrt map of omega_BR_B | rad/s | ``rate_scale`` |
     | 18-20 | previous action | - | only with ``observe_action=True`` |
     | last 3 | integral of sigma_BR | s | only with ``observe_error_integral=True`` (see ``envs.core``) |
+    | last n_wheels | wheel speeds | rad/s | ``wheel_max_speed``, only with ``actuator="wheels"`` (``wheel_speed_observation``) |
+
+    With wheels the previous action (``observe_action=True``) has ``n_wheels`` entries.
+    ``info`` holds ``sigma_BN`` and ``omega_BN_B`` (the true body state) in both modes, and with wheels
+    ``wheel_speeds`` [rad/s], ``wheel_torques`` [N m] (applied, mean over the step, after clipping and speed limit)
+    and ``torque_B`` (the body torque the wheels exert, mean over the step).
 
     ``ObservationScaling.decode`` inverts the map, and ``omega_BN_B = omega_BR_B + omega_RN_B``,
     so a PD law acts from the observation alone.
@@ -235,6 +246,10 @@ class OrbitAxisSpinEnv(AttitudeEnv):
     (see ``envs.core``). The task has no other failure state.
 
     ## Arguments
+
+    Actuator: ``actuator`` ("torque" or "wheels"), ``wheel_axes`` (n_wheels, 3), ``wheel_inertia`` [kg m^2],
+    ``wheel_max_torque`` [N m], ``wheel_max_speed`` [rad/s], ``max_initial_wheel_speed`` [rad/s] (ranges in
+    ``envs.core.AttitudeCore``); reset option ``"wheel_speeds"`` (n_wheels,) [rad/s].
 
     ``orbit_frame``, ``o_spin`` (0), ``b_spin`` (2), ``omega_spin`` [rad/s] (0.5 deg/s),
     ``altitude_range`` [m], ``max_eccentricity``, and the spacecraft arguments of
