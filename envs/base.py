@@ -50,6 +50,18 @@ def _check_render_mode(render_mode: str | None) -> str | None:
     return render_mode
 
 
+def _as_actions(x: Any, name: str) -> NDArray[np.float64]:
+    """The action(s) as float64; an entry no float holds (an int such as 10**400) or text is a ValueError naming ``name``."""
+    try:
+        return np.asarray(x, dtype=np.float64)
+    except OverflowError as exc:
+        raise ValueError(
+            f"{name} must hold numbers within float64's range (normalised torques in [-1, 1]), got an integer too large for a float."
+        ) from exc
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be an array of numbers (normalised torques in [-1, 1]), got {x!r}.") from exc
+
+
 def _spaces(core: AttitudeCore) -> tuple[spaces.Box, spaces.Box]:
     obs = spaces.Box(-1.0, 1.0, shape=(core.obs_dim,), dtype=np.float32)
     act = spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
@@ -154,7 +166,7 @@ class AttitudeEnv(_EnvArguments, _NominalSpacecraft, gym.Env[NDArray[np.float32]
         """Apply the normalised torque ``action`` (3,), clipped to [-1, 1], for one control period."""
         if not self._has_reset:
             raise RuntimeError("reset() must be called before step().")
-        a = np.asarray(action, dtype=np.float64)
+        a = _as_actions(action, "action")
         if a.shape != (3,):
             raise ValueError(f"action must have shape (3,), got {a.shape}.")
         reward, terminated = self.core.step(a.reshape(1, 3))
@@ -211,9 +223,11 @@ class AttitudeVectorEnv(_EnvArguments, _NominalSpacecraft, VectorEnv):
             raise ValueError("autoreset_mode DISABLED is not supported; use NEXT_STEP or SAME_STEP.")
         self.metadata = {**self.metadata, "autoreset_mode": self.autoreset_mode}
         if max_episode_steps is not None and (
-            isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, int | np.integer) or max_episode_steps < 1
+            isinstance(max_episode_steps, bool)
+            or not isinstance(max_episode_steps, int | np.integer)
+            or not 1 <= max_episode_steps <= np.iinfo(np.int64).max  # the step counters are int64
         ):
-            raise ValueError(f"max_episode_steps must be a positive integer or None, got {max_episode_steps!r}.")
+            raise ValueError(f"max_episode_steps must be a positive integer (at most 2**63 - 1) or None, got {max_episode_steps!r}.")
         self.max_episode_steps = None if max_episode_steps is None else int(max_episode_steps)
         self.single_observation_space, self.single_action_space = _spaces(self.core)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
@@ -246,7 +260,7 @@ class AttitudeVectorEnv(_EnvArguments, _NominalSpacecraft, VectorEnv):
         """Step all sub-envs with actions of shape (N, 3), autoresetting as configured."""
         if not self._rngs:
             raise RuntimeError("reset() must be called before step().")
-        a = np.asarray(actions, dtype=np.float64)
+        a = _as_actions(actions, "actions")
         if a.shape != (self.num_envs, 3):
             raise ValueError(f"actions must have shape ({self.num_envs}, 3), got {a.shape}.")
         reward, terminated = self.core.step(a)
@@ -285,6 +299,8 @@ class AttitudeVectorEnv(_EnvArguments, _NominalSpacecraft, VectorEnv):
         if self.render_mode is None:
             gym.logger.warn("render() was called without a render_mode; pass render_mode='rgb_array' to gym.make_vec.")
             return None
+        if not self._rngs:  # set by the first reset(); before it the state is all zeros (as the single env)
+            raise RuntimeError("reset() must be called before render().")
         from envs.rendering import Renderer
 
         if self._renderer is None:

@@ -71,7 +71,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from envs import noise
-from envs.dynamics import MAX_RATE_DT, _gyroscopic_coefficients, _whole_steps, check_inertia
+from envs.dynamics import MAX_RATE_DT, MOMENT_ROUNDOFF, _gyroscopic_coefficients, _whole_steps, check_inertia
 from envs.observation import ObservationScaling
 from envs.orbit import OrbitSampler
 from envs.step import (
@@ -227,19 +227,20 @@ class AttitudeCore(ABC):
         integral_gate_deg: float = 2.0,
         integral_time: float = 100.0,
     ) -> None:
-        if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
-            raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}.")
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or not 1 <= num_envs <= 2**31 - 1:
+            raise ValueError(f"num_envs must be a positive integer (at most 2**31 - 1), got {num_envs!r}.")
         self.num_envs = int(num_envs)
         self.inertia_nominal = check_inertia(inertia, "inertia")
         if self.inertia_nominal.shape != (3, 3):
             raise ValueError(f"inertia must have shape (3, 3), got {self.inertia_nominal.shape}.")
         moments = np.linalg.eigvalsh(self.inertia_nominal)
-        if moments[0] < LIMITS["inertia"][0] * (1.0 - 1e-9) or moments[-1] > LIMITS["inertia"][1] * (1.0 + 1e-9):  # round-off passes
-            lo, hi = LIMITS["inertia"]
+        lo, hi = LIMITS["inertia"]
+        slack = MOMENT_ROUNDOFF * abs(moments[-1])  # eigvalsh's round-off scales with the largest moment, not with each edge
+        if not (lo * (1.0 - 1e-9) - slack <= moments[0] and moments[-1] <= hi * (1.0 + 1e-9) + slack):  # round-off passes, NaN fails
             raise ValueError(f"inertia: principal moments must be in [{lo:g}, {hi:g}] kg m^2, got {moments.tolist()}.")
         torque = np.full(3, as_finite_scalar(max_torque, "max_torque")) if np.ndim(max_torque) == 0 else max_torque
         self.max_torque_nominal = as_vector3(torque, "max_torque", batch=False).copy()
-        if np.any(self.max_torque_nominal <= 0.0) or np.any(self.max_torque_nominal > LIMITS["max_torque"]):
+        if not np.all((self.max_torque_nominal > 0.0) & (self.max_torque_nominal <= LIMITS["max_torque"])):  # NaN fails
             raise ValueError(f"max_torque must be in (0, {LIMITS['max_torque']:g}] N m on every axis, got {self.max_torque_nominal}.")
         self.dt = as_bounded_scalar(dt, "dt", *LIMITS["dt"], "s")
         self.control_period = as_bounded_scalar(control_period, "control_period", 0.0, LIMITS["control_period"], "s", open_low=True)
@@ -267,7 +268,7 @@ class AttitudeCore(ABC):
         self.gravity_gradient = bool(gravity_gradient)
         self.attitude_weight = as_bounded_scalar(attitude_weight, "attitude_weight", 0.0, LIMITS["weight"])
         self.attitude_exponent = as_positive_scalar(attitude_exponent, "attitude_exponent")
-        if self.attitude_exponent > 2.0:
+        if not self.attitude_exponent <= 2.0:
             raise ValueError(f"attitude_exponent must be in (0, 2], got {self.attitude_exponent}.")
         self.rate_weight = as_bounded_scalar(rate_weight, "rate_weight", 0.0, LIMITS["weight"])
         self.control_weight = as_bounded_scalar(control_weight, "control_weight", 0.0, LIMITS["weight"])
@@ -280,7 +281,7 @@ class AttitudeCore(ABC):
             raise ValueError(f"observe_error_integral must be True or False, got {observe_error_integral!r}.")
         self.observe_error_integral = bool(observe_error_integral)
         self.integral_gate = np.deg2rad(as_positive_scalar(integral_gate_deg, "integral_gate_deg"))
-        if self.integral_gate > np.pi:
+        if not self.integral_gate <= np.pi:
             raise ValueError(f"integral_gate_deg must be in (0, 180], got {integral_gate_deg!r}.")
         self.integral_time = as_bounded_scalar(integral_time, "integral_time", 0.0, LIMITS["integral_time"], "s", open_low=True)
 
@@ -370,7 +371,7 @@ class AttitudeCore(ABC):
                 given[key] = value
         if "omega_BN_B" in given:
             rates = np.linalg.norm(given["omega_BN_B"].reshape(-1, 3), axis=1)
-            if np.any(rates * self.dt > LIMITS["rate_dt"] * (1.0 + 1e-12)):  # a rate built as edge * unit vector passes
+            if not np.all(rates * self.dt <= LIMITS["rate_dt"] * (1.0 + 1e-12)):  # a rate built as edge * unit vector passes, NaN fails
                 raise ValueError(
                     f"options['omega_BN_B'] has magnitude {float(rates.max()):.6g} rad/s, beyond the RK4's accurate range "
                     f"{LIMITS['rate_dt'] / self.dt:.6g} rad/s ({LIMITS['rate_dt']} / dt): give a smaller rate, or a smaller dt."
@@ -496,7 +497,7 @@ class AttitudeCore(ABC):
     def _check_rate(self, name: str, rate: float) -> None:
         """Refuse a commanded rate [rad/s] beyond half the RK4's accurate range, ``|rate| dt <= LIMITS["commanded_rate_dt"]``."""
         bound = LIMITS["commanded_rate_dt"]
-        if abs(rate) * self.dt > bound:
+        if not abs(rate) * self.dt <= bound:  # written so that a NaN rate fails
             raise ValueError(
                 f"{name} must be at most {bound / self.dt:g} rad/s in magnitude ({bound} / dt, half the RK4's accurate range), "
                 f"got {rate:g}: give a smaller rate, or a smaller dt."
@@ -505,14 +506,14 @@ class AttitudeCore(ABC):
     @staticmethod
     def _fraction(x: float, name: str) -> float:
         value = as_nonnegative_scalar(x, name)
-        if value >= 1.0:
+        if not value < 1.0:
             raise ValueError(f"{name} must be in [0, 1) (a relative spread), got {value}.")
         return value
 
     def _check_randomized_inertia_is_physical(self) -> None:
         a = self.inertia_randomization
         moments = np.linalg.eigvalsh(self.inertia_nominal)
-        if a > 0.0 and (moments[0] + moments[1]) * (1.0 - a) < moments[2] * (1.0 + a):
+        if a > 0.0 and not (moments[0] + moments[1]) * (1.0 - a) >= moments[2] * (1.0 + a):
             raise ValueError(
                 f"inertia_randomization={a} can scale the principal moments {moments} into an unphysical "
                 "inertia (I1 + I2 < I3); use a smaller spread."

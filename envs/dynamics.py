@@ -60,7 +60,7 @@ from guidance._jit import jit
 from guidance._validation import as_matrix33, as_positive_scalar, as_vector3
 from guidance.kinematics import _add, _cross, _dot, _mat, _matvec, _mrp_rate, _mrp_shadow, _mrp_to_dcm, _put, _scale, _sub, _unit, _vec
 
-__all__ = ["MAX_RATE_DT", "check_inertia", "propagate"]
+__all__ = ["MAX_RATE_DT", "MOMENT_ROUNDOFF", "check_inertia", "propagate"]
 
 Array = NDArray[np.float64]
 
@@ -69,6 +69,10 @@ Array = NDArray[np.float64]
 # A flat plate has I3 = I1 + I2 exactly, so the triangle inequality needs slack too.
 _SYMMETRY_TOL = 1e-9
 _TRIANGLE_TOL = 1e-9
+#: Absolute round-off of ``np.linalg.eigvalsh`` on a 3x3 tensor, as a fraction of its largest principal moment: the
+#: error scales with the norm, not with each moment (a rotated 1e-4 : 1e5 : 1e5 body's smallest moment comes out
+#: about 6e-12 kg m^2 off on some BLAS, 6e-8 of itself), so every check of a single moment allows this much.
+MOMENT_ROUNDOFF = 64 * np.finfo(np.float64).eps
 # |duration/dt - round(duration/dt)| allowed, relative to the number of steps
 # (1.0/0.1 = 9.999999999999998 must count as 10 steps).
 _STEP_COUNT_TOL = 1e-9
@@ -331,7 +335,7 @@ def _whole_steps(duration: float, dt: float) -> int:
     """Number of ``dt`` steps in ``duration`` (both checked > 0); ``ValueError`` if not whole."""
     ratio = duration / dt
     n = round(ratio)
-    if n < 1 or abs(ratio - n) > _STEP_COUNT_TOL * max(1.0, ratio):
+    if n < 1 or not abs(ratio - n) <= _STEP_COUNT_TOL * max(1.0, ratio):
         raise ValueError(f"duration ({duration} s) must be a whole number (>= 1) of steps dt ({dt} s), got duration/dt = {ratio!r}.")
     return int(n)
 
@@ -363,17 +367,17 @@ def check_inertia(inertia: ArrayLike, name: str = "inertia") -> Array:
 
     scale = np.max(np.abs(batch), axis=(1, 2))
     asym = np.max(np.abs(batch - batch.transpose(0, 2, 1)), axis=(1, 2))
-    bad = np.flatnonzero(asym > _SYMMETRY_TOL * scale)
+    bad = np.flatnonzero(~(asym <= _SYMMETRY_TOL * scale))  # written so that a NaN fails
     if bad.size:
         k = int(bad[0])
         raise ValueError(f"{where(k)} must be symmetric, but |I - I^T| reaches {asym[k]:.3g} kg m^2 (largest entry {scale[k]:.3g}).")
     moments = np.linalg.eigvalsh(batch)  # ascending principal moments
-    bad = np.flatnonzero(moments[:, 0] <= 0.0)
+    bad = np.flatnonzero(~(moments[:, 0] > 0.0))
     if bad.size:
         k = int(bad[0])
         raise ValueError(f"{where(k)} must be positive definite, but its principal moments are {moments[k]} kg m^2.")
     excess = moments[:, 2] - moments[:, 0] - moments[:, 1]
-    bad = np.flatnonzero(excess > _TRIANGLE_TOL * moments[:, 2])
+    bad = np.flatnonzero(~(excess <= _TRIANGLE_TOL * moments[:, 2]))  # relative to the largest moment, as eigvalsh's round-off
     if bad.size:
         k = int(bad[0])
         raise ValueError(
@@ -458,8 +462,8 @@ def propagate(
     m = 1 if n is None else n
     sigma_out, omega_out = np.array(sigma.reshape(-1, 3)), np.array(omega.reshape(-1, 3))
     rates = np.linalg.norm(omega_out, axis=1)
-    if np.any(rates * dt > MAX_RATE_DT):
-        k = int(np.argmax(rates * dt > MAX_RATE_DT))
+    if not np.all(rates * dt <= MAX_RATE_DT):  # NaN fails
+        k = int(np.argmax(~(rates * dt <= MAX_RATE_DT)))
         raise ValueError(
             f"omega_BN_B{'' if n is None else f'[{k}]'} has magnitude {rates[k]:.6g} rad/s, beyond the RK4's accurate range "
             f"|omega| dt <= {MAX_RATE_DT} ({MAX_RATE_DT / dt:.6g} rad/s for dt = {dt} s): use a smaller dt."

@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 
 from envs import noise
 from envs.base import AttitudeEnv, AttitudeVectorEnv
-from envs.core import AttitudeCore
+from envs.core import LIMITS, AttitudeCore
 from envs.orbit import OrbitSampler
 from envs.step import (
     BLOCK,
@@ -33,10 +33,10 @@ from envs.step import (
     _set_guidance,
 )
 from guidance._jit import jit, jit_parallel
-from guidance._validation import as_bounded_scalar, as_nonnegative_scalar, as_vector3
+from guidance._validation import as_bounded_scalar, as_finite_scalar, as_nonnegative_scalar, as_positive_scalar, as_vector3
 from guidance.kinematics import _cross, _dot, _matTvec, _matvec, _mrp_to_dcm, _norm, _scale
 from guidance.opnav_point import OpNavPoint, _heading_available, _hold, _opnav_error
-from guidance.search_scan import TABLE_SIZE, SpiralScan, _spiral_rate
+from guidance.search_scan import MIN_SPACING_DEG, TABLE_SIZE, SpiralScan, _spiral_rate
 
 __all__ = ["OpNavPointEnv", "OpNavPointVectorEnv"]
 
@@ -267,6 +267,12 @@ class OpNavPointCore(AttitudeCore):
             raise ValueError(f"search_pattern must be one of {SEARCH_PATTERNS}, got {search_pattern!r}.")
         self.search_pattern = search_pattern
         self.scan: SpiralScan | None = None
+        # checked whatever the pattern, so that a bad value is refused even where it is not used
+        as_positive_scalar(scan_speed, "scan_speed")
+        if scan_spacing_deg is not None and not MIN_SPACING_DEG <= as_finite_scalar(scan_spacing_deg, "scan_spacing_deg") < 180.0:
+            raise ValueError(
+                f"scan_spacing_deg must be in [{MIN_SPACING_DEG:g}, 180) degrees or None (0.8 fov_deg), got {scan_spacing_deg!r}."
+            )
         if search_pattern == "spiral":
             spacing = (0.8 * (fov_deg if fov_deg is not None else 40.0)) if scan_spacing_deg is None else scan_spacing_deg
             try:
@@ -278,9 +284,27 @@ class OpNavPointCore(AttitudeCore):
         super().__init__(num_envs, **kwargs)
         self._check_rate("search_rate_B", float(np.linalg.norm(self.nav.omega_RN_B)))
         if self.scan is not None:
-            name = "the spiral scan's largest rate (scan_speed / sin(scan_spacing_deg / 2), spacing 0.8 fov_deg by default)"
-            self._check_rate(name, self.scan.max_rate)
+            self._check_scan_rate()
         self._check_rate("opnav_axis_spin_rate", self.nav.opnav_axis_spin_rate)
+
+    def _check_scan_rate(self) -> None:
+        """Refuse a spiral whose largest rate exceeds the commanded-rate limit, saying which arguments set it and what to change."""
+        assert self.scan is not None
+        bound_dt = LIMITS["commanded_rate_dt"]
+        bound, rate = bound_dt / self.dt, self.scan.max_rate
+        if rate * self.dt <= bound_dt:
+            return
+        speed, spacing = self.scan.speed, math.degrees(self.scan.spacing)
+        # the largest rate is speed / sin(spacing / 2) (at the start of a pass): proportional to the speed, and
+        # about that at a wider spacing (the ramps of the pitch change it slightly, hence "about", with 1 % margin)
+        min_spacing = 1.01 * math.degrees(2.0 * math.asin(min(1.0, speed / bound)))
+        spacing_hint = f"a scan_spacing_deg of about {min_spacing:.3g} deg or more, " if min_spacing < 180.0 else ""
+        raise ValueError(
+            f"scan_speed={speed:g} rad/s with scan_spacing_deg={spacing:g} (0.8 fov_deg by default) gives the spiral scan a "
+            f"largest rate of {rate:.4g} rad/s (about scan_speed / sin(scan_spacing_deg / 2)), beyond the commanded-rate limit "
+            f"{bound:g} rad/s ({bound_dt} / dt, half the RK4's accurate range, at dt={self.dt:g} s): give "
+            f"{spacing_hint}a scan_speed of at most {speed * bound / rate:.4g} rad/s, or a dt of at most {bound_dt / rate:.4g} s."
+        )
 
     def _task_config(self) -> list[float]:
         nav = self.nav

@@ -175,8 +175,8 @@ def kepler_propagate(r_BN_N: ArrayLike, v_BN_N: ArrayLike, mu: float, duration: 
     if np.any(rn == 0.0):
         raise ValueError("r_BN_N must be non-zero: a spacecraft at the body's centre has no orbit.")
     energy = 0.5 * np.einsum("ij,ij->i", v2, v2) - mu / rn
-    if np.any(energy >= 0.0):
-        k = int(np.flatnonzero(energy >= 0.0)[0])
+    if not np.all(energy < 0.0):  # a NaN energy (overflowed r, v) fails too
+        k = int(np.flatnonzero(~(energy < 0.0))[0])
         raise ValueError(
             f"r_BN_N, v_BN_N (index {k}) is a hyperbolic or parabolic orbit (specific energy {energy[k]:.6g} J/kg >= 0); "
             "only elliptic orbits are supported."
@@ -216,7 +216,7 @@ def elements_to_rv(
     for name, value in named.items():
         try:
             arr = np.asarray(value, dtype=np.float64)
-        except (TypeError, ValueError) as exc:
+        except (TypeError, ValueError, OverflowError) as exc:  # OverflowError: an int beyond float64's range
             raise ValueError(f"{name} must be a number or a 1-D array of numbers, got {value!r}.") from exc
         if arr.ndim > 1 or not np.all(np.isfinite(arr)):
             raise ValueError(f"{name} must be a finite scalar or 1-D array, got {value!r}.")
@@ -227,9 +227,9 @@ def elements_to_rv(
         shapes = {k: v.shape for k, v in arrs.items()}
         raise ValueError(f"the orbital elements must be scalars or arrays of one length N, got shapes {shapes}.") from exc
     a_, e_, i_, raan_, argp_, f_ = b
-    if np.any(a_ <= 0.0):
+    if not np.all(a_ > 0.0):
         raise ValueError(f"a must be positive [m] (elliptic orbits only), got {arrs['a']!r}.")
-    if np.any(e_ < 0.0) or np.any(e_ >= 1.0):
+    if not np.all((e_ >= 0.0) & (e_ < 1.0)):
         raise ValueError(f"e must satisfy 0 <= e < 1 (elliptic orbits only), got {arrs['e']!r}.")
     flat = [np.ascontiguousarray(x.reshape(-1)) for x in (a_, e_, i_, raan_, argp_, f_)]
     r, v = np.empty((flat[0].shape[0], 3)), np.empty((flat[0].shape[0], 3))
@@ -262,7 +262,7 @@ class OrbitSampler:
         self.body_radius = as_positive_scalar(body_radius, "body_radius")
         try:
             lo, hi = (float(x) for x in altitude_range)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):  # OverflowError: an int beyond float64's range
             raise ValueError(f"altitude_range must be a pair (low, high) of altitudes [m], got {altitude_range!r}.") from None
         if not (np.isfinite(lo) and np.isfinite(hi) and 0.0 < lo <= hi <= MAX_ALTITUDE):
             raise ValueError(f"altitude_range must satisfy 0 < low <= high <= {MAX_ALTITUDE:g} m, got {altitude_range!r}.")
@@ -270,7 +270,7 @@ class OrbitSampler:
         if not 0.0 <= e_max < 1.0:
             raise ValueError(f"max_eccentricity must be in [0, 1), got {e_max}.")
         periapsis_altitude = (self.body_radius + lo) * (1.0 - e_max) - self.body_radius
-        if periapsis_altitude < self.MIN_PERIAPSIS_ALTITUDE:
+        if not periapsis_altitude >= self.MIN_PERIAPSIS_ALTITUDE:
             raise ValueError(
                 f"altitude_range low = {lo:.0f} m with max_eccentricity = {e_max} puts the periapsis at "
                 f"{periapsis_altitude / 1e3:.0f} km altitude (below 100 km); raise the altitude or lower the eccentricity."

@@ -47,6 +47,8 @@ def as_vector3(x: ArrayLike, name: str, *, batch: bool = True) -> NDArray[np.flo
     _no_strings(x, name, "an array")
     try:
         arr = np.asarray(x, dtype=np.float64)
+    except OverflowError as exc:  # a Python int beyond float64's range, e.g. 10**400
+        raise ValueError(f"{name} must be an array of finite numbers within float64's range (|x| < 1.8e308), got {x!r}.") from exc
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{name} must be an array of numbers with shape (3,), got {x!r}.") from exc
     ok = arr.shape == (3,) or (batch and arr.ndim == 2 and arr.shape[1] == 3)
@@ -62,6 +64,8 @@ def as_matrix33(x: ArrayLike, name: str, *, batch: bool = True) -> NDArray[np.fl
     _no_strings(x, name, "a 3x3 array")
     try:
         arr = np.asarray(x, dtype=np.float64)
+    except OverflowError as exc:
+        raise ValueError(f"{name} must be a 3x3 array of finite numbers within float64's range (|x| < 1.8e308), got {x!r}.") from exc
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{name} must be a 3x3 array of numbers, got {x!r}.") from exc
     ok = arr.shape == (3, 3) or (batch and arr.ndim == 3 and arr.shape[1:] == (3, 3))
@@ -87,6 +91,10 @@ def as_finite_scalar(x: object, name: str) -> float:
         raise ValueError(f"{name} must be a real number, got {x!r}.")
     try:
         value = float(x)  # type: ignore[arg-type]
+    except OverflowError as exc:  # a Python int beyond float64's range, e.g. 10**400
+        raise ValueError(
+            f"{name} must be a finite number within float64's range (|x| < 1.8e308), got an integer too large for a float."
+        ) from exc
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{name} must be a real number, got {x!r}.") from exc
     if not np.isfinite(value):
@@ -97,7 +105,7 @@ def as_finite_scalar(x: object, name: str) -> float:
 def as_positive_scalar(x: object, name: str) -> float:
     """Return ``x`` as a finite float > 0."""
     value = as_finite_scalar(x, name)
-    if value <= 0.0:
+    if not value > 0.0:
         raise ValueError(f"{name} must be positive, got {value}.")
     return value
 
@@ -105,7 +113,7 @@ def as_positive_scalar(x: object, name: str) -> float:
 def as_nonnegative_scalar(x: object, name: str) -> float:
     """Return ``x`` as a finite float >= 0."""
     value = as_finite_scalar(x, name)
-    if value < 0.0:
+    if not value >= 0.0:
         raise ValueError(f"{name} must be non-negative, got {value}.")
     return value
 
@@ -113,7 +121,7 @@ def as_nonnegative_scalar(x: object, name: str) -> float:
 def as_bounded_scalar(x: object, name: str, low: float, high: float, unit: str = "", *, open_low: bool = False) -> float:
     """Return ``x`` as a float in ``[low, high]`` (``(low, high]`` if ``open_low``); the message gives the range and unit."""
     value = as_finite_scalar(x, name)
-    if value > high or value < low or (open_low and value == low):
+    if not (low <= value <= high) or (open_low and value == low):  # written so that a NaN fails
         bracket = "(" if open_low else "["
         raise ValueError(f"{name} must be in {bracket}{low:g}, {high:g}]{' ' + unit if unit else ''}, got {value:g}.")
     return value
@@ -121,6 +129,6 @@ def as_bounded_scalar(x: object, name: str, low: float, high: float, unit: str =
 
 def check_magnitude(arr: NDArray[np.float64], name: str, high: float, unit: str = "") -> NDArray[np.float64]:
     """Raise unless every entry of ``arr`` has ``|entry| <= high``; return ``arr``."""
-    if np.any(np.abs(arr) > high):
+    if not np.all(np.abs(arr) <= high):  # written so that a NaN fails
         raise ValueError(f"{name} must have entries of at most {high:g}{' ' + unit if unit else ''} in magnitude, got {arr.tolist()}.")
     return arr

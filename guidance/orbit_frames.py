@@ -73,7 +73,7 @@ def _relative_state(r_BN_N: ArrayLike, v_BN_N: ArrayLike, r_PN_N: ArrayLike | No
     vn = np.linalg.norm(v, axis=-1)
     if np.any(rn == 0.0):
         raise ValueError("r_BN_N - r_PN_N is zero: the spacecraft is at the centre of the celestial body, which has no orbit frame.")
-    if np.any(hn <= _PARALLEL_TOL * rn * vn) or np.any(vn == 0.0):
+    if not np.all(hn > _PARALLEL_TOL * rn * vn) or np.any(vn == 0.0):  # a NaN (overflowed r x v) fails too
         raise ValueError(
             "the relative position and velocity are parallel (or the velocity is zero): "
             "the orbit normal r x v is undefined. Give a state with a tangential velocity."

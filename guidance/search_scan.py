@@ -85,11 +85,17 @@ def _spiral_tables(speed: float, spacing: float, n: int = 200_001) -> tuple[floa
     sb, cb = np.sin(beta), np.cos(beta)
     root = np.sqrt(d_beta**2 + sb**2)
     kappa = (cb * (2.0 * d_beta**2 + sb**2) - c * dm * sb) / root**3
-    dtau = root / speed  # d tau / d psi
-    tau = np.concatenate([[0.0], np.cumsum(0.5 * (dtau[1:] + dtau[:-1]) * np.diff(psi))])
-    dkappa = np.gradient(kappa, psi) / dtau
-    grid = np.linspace(0.0, tau[-1], TABLE_SIZE + 1)
-    return float(tau[-1]), np.interp(grid, tau, kappa), np.interp(grid, tau, dkappa)
+    path = np.concatenate([[0.0], np.cumsum(0.5 * (root[1:] + root[:-1]) * np.diff(psi))])  # the boresight's path [rad]
+    coverage_time = float(path[-1]) / speed  # a Python float: inf on overflow, no warning
+    if not math.isfinite(coverage_time):
+        raise ValueError(
+            f"scan speed {speed:g} rad/s is too small: the scan's coverage time (path {path[-1]:.4g} rad / speed) overflows "
+            f"a float; give a speed of at least {path[-1] / 1e300:.3g} rad/s."
+        )
+    tau = path * (coverage_time / path[-1])  # time along the path [s]
+    dkappa = np.gradient(kappa, psi) * (speed / root)  # d kappa / d tau, with d tau / d psi = root / speed
+    grid = np.linspace(0.0, coverage_time, TABLE_SIZE + 1)
+    return coverage_time, np.interp(grid, tau, kappa), np.interp(grid, tau, dkappa)
 
 
 class SpiralScan:

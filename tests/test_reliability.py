@@ -195,6 +195,41 @@ def test_an_env_step_at_the_edge_of_the_reset_rates_is_accurate(moments):
         assert np.linalg.norm(core.omega_BN_B - w_ref) <= 7.5e-4 * np.linalg.norm(w_ref)
 
 
+EPS = np.finfo(float).eps
+# principal moments at the edges of LIMITS["inertia"] (the smallest or largest moment exactly on an edge)
+EDGE_MOMENTS = [(1e-4, 1e5, 1e5), (1e-4, 1e-4, 1e-4), (5e4, 5e4, 1e5), (1e5, 1e5, 1e5)]
+
+
+@pytest.mark.parametrize("moments", EDGE_MOMENTS, ids=lambda m: ":".join(f"{x:g}" for x in m))
+def test_inertia_on_the_edge_of_the_moment_range_passes_round_off_of_any_blas(moments):
+    """Issue 20 A: eigvalsh's round-off is a few eps x the largest moment; a tensor on an edge must pass whatever the BLAS.
+
+    Not one lucky rotation: the moments shifted past their edge by up to 16 eps x the largest moment (more than any
+    LAPACK's eigvalsh loses on a 3x3), and many rotations with a symmetric perturbation of 4 eps x the largest moment.
+    """
+    lo, hi = LIMITS["inertia"]
+    m = np.array(moments)
+    scale = m.max()
+    for k in (1.0, 4.0, 16.0):
+        for sign in (-1.0, 1.0):
+            shifted = m + sign * k * EPS * scale * ((m == lo) * -1.0 + (m == hi) * 1.0)  # past the edge it sits on
+            envs.OrbitAxisSpinEnv(inertia=np.diag(shifted)).close()
+    rng = np.random.default_rng(0)
+    for _ in range(100):
+        E = rng.uniform(-1.0, 1.0, (3, 3)) * 4.0 * EPS * scale
+        envs.OrbitAxisSpinEnv(inertia=_rotated(m, rng) + 0.5 * (E + E.T)).close()
+    # a real excess is still refused, relative to the edge it passes
+    beyond = np.where(m == lo, m * (1.0 - 1e-3), np.where(m == hi, m * (1.0 + 1e-6), m))
+    refused = r"inertia: principal moments must be in \[0.0001, 100000\] kg m\^2|inertia is not a physical inertia"  # flat plate
+    with pytest.raises(ValueError, match=refused):
+        envs.OrbitAxisSpinEnv(inertia=np.diag(beyond))
+
+
+def test_inertia_checks_refuse_nan_moments():
+    with pytest.raises(ValueError, match="inertia"):
+        envs.OrbitAxisSpinEnv(inertia=np.diag([np.nan, 1.0, 1.0]))
+
+
 def test_commanded_and_initial_rates_have_room_below_the_bound():
     with pytest.raises(ValueError, match=r"omega_spin must be at most 2.5 rad/s in magnitude \(0.25 / dt"):
         gym.make(SPIN, omega_spin=3.0)
