@@ -41,7 +41,7 @@ from stable_baselines3 import A2C, PPO, SAC, TD3
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.sb2_compat.rmsprop_tf_like import RMSpropTFLike
-from stable_baselines3.common.vec_env import VecEnv, VecMonitor, VecNormalize
+from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from torch import nn, optim
 
 from agents.mrp_feedback import MRPFeedback
@@ -233,7 +233,7 @@ def make_training_env(
     ``residual = (pd, settings)`` the agent's actions are residuals on that PD law
     (``agents.residual.ResidualVecEnv``, below the normalisation).
     """
-    venv: VecEnv = VecMonitor(make_sb3_vec_env(env_id, n_envs, seed=seed, **(env_kwargs or {})))
+    venv: VecEnv = make_sb3_vec_env(env_id, n_envs, seed=seed, **(env_kwargs or {}))  # in VecMonitor
     if residual is not None:
         venv = ResidualVecEnv(venv, *residual)
     if stats_path is not None:

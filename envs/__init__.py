@@ -24,6 +24,16 @@ from guidance.kinematics import _dot
 
 __all__ = ["ENV_IDS", "OpNavPointEnv", "OpNavPointVectorEnv", "OrbitAxisSpinEnv", "OrbitAxisSpinVectorEnv"]
 
+
+def __getattr__(name: str):
+    """``envs.sb3`` without ``import envs.sb3``: imported (with Stable-Baselines3) when first used, not at ``import envs``."""
+    if name == "sb3":
+        import importlib
+
+        return importlib.import_module("envs.sb3")
+    raise AttributeError(f"module 'envs' has no attribute {name!r}")
+
+
 #: the registered environment ids
 ENV_IDS = ("AttitudeGym/OrbitAxisSpin-v0", "AttitudeGym/OpNavPoint-v0", "AttitudeGym/OpNavSearch-v0")
 

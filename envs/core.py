@@ -447,7 +447,12 @@ class AttitudeCore(ABC):
         return self._obs
 
     def info(self, index: int | None = None) -> dict[str, Any]:
-        """Per-spacecraft diagnostics: arrays with leading dimension N, or the values of spacecraft ``index``."""
+        """Per-spacecraft diagnostics: arrays with leading dimension N, or the values of spacecraft ``index``.
+
+        Every value is a number or a numpy array (as TorchRL and other batching clients need): the guidance
+        message is flattened into its four fields ``sigma_BR``, ``omega_BR_B``, ``omega_RN_B``, ``domega_RN_B``
+        (``AttGuidMsg.FIELDS``); ``AttGuidMsg.from_info(info)`` gives it back as a message.
+        """
         y = self._y
         if index is not None:  # the single env's hot path: one list of floats, two small arrays
             v = y[:, index].tolist()
@@ -458,7 +463,7 @@ class AttitudeCore(ABC):
                 "torque_B": g[0:3],
                 "time": v[TIME],
                 "reference_valid": v[REF_VALID] > 0.0,
-                "guidance": AttGuidMsg._packed(g[GUID - TORQUE :]),
+                **{name: g[GUID - TORQUE + 3 * k : GUID - TORQUE + 3 * k + 3] for k, name in enumerate(AttGuidMsg.FIELDS)},
                 "reward_attitude": v[R_ATT],
                 "reward_rate": v[R_RATE],
                 "reward_control": v[R_CTRL],
@@ -471,7 +476,7 @@ class AttitudeCore(ABC):
             "torque_B": y[TORQUE : TORQUE + 3].T,
             "time": y[TIME],
             "reference_valid": y[REF_VALID] > 0.0,
-            "guidance": _guidance_message(y, GUID),
+            **{name: y[GUID + 3 * k : GUID + 3 * k + 3].T for k, name in enumerate(AttGuidMsg.FIELDS)},
             "reward_attitude": y[R_ATT],
             "reward_rate": y[R_RATE],
             "reward_control": y[R_CTRL],

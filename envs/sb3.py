@@ -4,7 +4,11 @@ SB3 expects same-step autoreset, ``dones = terminated | truncated``, one info di
 per sub-env with ``"terminal_observation"`` and ``"TimeLimit.truncated"`` where an
 episode ended, and seeds set through ``seed()`` for the next ``reset()``. This
 adapter runs the vector env in ``AutoresetMode.SAME_STEP`` and translates; it
-adds no physics. Wrap it in ``VecMonitor`` for episode statistics, as for any VecEnv.
+adds no physics. ``make_sb3_vec_env`` wraps it in ``VecMonitor`` (``monitor=False`` to leave it out), so SB3
+logs ``rollout/ep_rew_mean`` and ``evaluate_policy`` finds the episode statistics it expects.
+
+``import envs`` gives this module as ``envs.sb3`` without importing SB3 (or torch) until an attribute of
+it is first used (``envs.__getattr__``); ``import envs.sb3`` imports SB3 at once.
 """
 
 from __future__ import annotations
@@ -15,6 +19,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode
+from stable_baselines3.common.vec_env import VecMonitor
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
 from envs.base import AttitudeVectorEnv
@@ -124,15 +129,17 @@ class SB3VecEnv(VecEnv):
 
 
 def make_sb3_vec_env(
-    env_id: str, n_envs: int, seed: int | None = None, max_episode_steps: int | None = None, **env_kwargs: Any
-) -> SB3VecEnv:
-    """Build an SB3 VecEnv of ``n_envs`` sub-envs of a registered ``AttitudeGym`` id.
+    env_id: str, n_envs: int, seed: int | None = None, max_episode_steps: int | None = None, *, monitor: bool = True, **env_kwargs: Any
+) -> VecEnv:
+    """Build an SB3 VecEnv of ``n_envs`` sub-envs of a registered ``AttitudeGym`` id, in ``VecMonitor``.
 
     Args:
         env_id: a registered id, e.g. ``"AttitudeGym/OrbitAxisSpin-v0"``.
         n_envs: number of sub-envs.
         seed: seed of the first reset (sub-env i gets ``seed + i``); ``None`` for fresh entropy.
         max_episode_steps: override of the registered time limit.
+        monitor: wrap the ``SB3VecEnv`` in ``VecMonitor`` (episode returns and lengths in ``info["episode"]``,
+            as SB3's loggers and ``evaluate_policy`` expect); ``False`` returns the bare ``SB3VecEnv``.
         **env_kwargs: env arguments.
     """
     kwargs = dict(env_kwargs)
@@ -144,4 +151,4 @@ def make_sb3_vec_env(
     sb3 = SB3VecEnv(vector_env.unwrapped if not isinstance(vector_env, AttitudeVectorEnv) else vector_env)  # type: ignore[arg-type]
     if seed is not None:
         sb3.seed(seed)
-    return sb3
+    return VecMonitor(sb3) if monitor else sb3

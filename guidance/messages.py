@@ -8,7 +8,9 @@ values), so a message that exists is well formed.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, fields
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -48,26 +50,6 @@ class _Message:
             raise TypeError(f"{cls.__name__} has {len(names)} fields, got {len(arrays)} arrays.")
         msg.__dict__.update(zip(names, arrays, strict=True))
         return msg
-
-    @classmethod
-    def _packed(cls, values: Array):
-        """Build from one C-ordered float64 array of ``3 * (number of fields)`` values, unchecked.
-
-        The fields are views of it, made on first access (the single envs' info, a hot path).
-        """
-        msg = object.__new__(cls)
-        msg.__dict__["_values"] = values
-        return msg
-
-    def __getattr__(self, name: str):
-        values = self.__dict__.get("_values")
-        names = type(self).__dict__.get("_names") or tuple(f.name for f in fields(self))  # type: ignore[arg-type]
-        if values is None or name not in names:
-            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
-        k = names.index(name)
-        view = values[3 * k : 3 * k + 3]
-        self.__dict__[name] = view
-        return view
 
     @property
     def batch_size(self) -> int | None:
@@ -133,3 +115,18 @@ class AttGuidMsg(_Message):
     omega_BR_B: Array
     omega_RN_B: Array
     domega_RN_B: Array
+
+    #: the field names, also the keys of the message in an env's ``info`` dict
+    FIELDS: ClassVar[tuple[str, ...]] = ("sigma_BR", "omega_BR_B", "omega_RN_B", "domega_RN_B")
+
+    @classmethod
+    def from_info(cls, info: Mapping[str, Any]) -> AttGuidMsg:
+        """The guidance message of an AttitudeGym env's ``info`` (single: fields (3,); vector env: (N, 3)).
+
+        The env flattens the message into the info keys ``FIELDS`` (so that every info value is an array);
+        this reassembles it, checked (``ValueError`` if a key is missing or a field is malformed).
+        """
+        missing = [name for name in cls.FIELDS if name not in info]
+        if missing:
+            raise ValueError(f"info has no {missing}: give the info dict of an AttitudeGym env's reset() or step().")
+        return cls(*(info[name] for name in cls.FIELDS))

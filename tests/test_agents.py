@@ -13,6 +13,7 @@ import torch
 from agents.evaluation import NormalizedPolicy, Rollout, chatter_per_axis, episode_metrics, evaluate
 from agents.mrp_feedback import MRPFeedback
 from agents.sb3_agents import ALGOS, build_model, load_hyperparams, make_training_env
+from guidance.messages import AttGuidMsg
 
 ORBIT = "AttitudeGym/OrbitAxisSpin-v0"
 OPNAV = "AttitudeGym/OpNavPoint-v0"
@@ -49,7 +50,7 @@ def test_pd_predict_equals_torque_from_the_guidance_message(env_id: str) -> None
     obs, info = env.reset(seed=5)
     for _ in range(25):
         action, state = pd.predict(obs, deterministic=True)
-        expected = pd.torque(info["guidance"]) / max_torque
+        expected = pd.torque(AttGuidMsg.from_info(info)) / max_torque
         assert state is None and action.dtype == np.float32 and action.shape == (3,)
         np.testing.assert_allclose(action, expected, atol=2e-5)
         # follow a mix of PD and random actions so the states are not all alike
@@ -64,7 +65,7 @@ def test_pd_predict_is_batched() -> None:
     obs, info = venv.reset(seed=11)
     actions, _ = pd.predict(obs)
     assert actions.shape == (4, 3)
-    np.testing.assert_allclose(actions, pd.torque(info["guidance"]) / venv.unwrapped.max_torque, atol=2e-5)
+    np.testing.assert_allclose(actions, pd.torque(AttGuidMsg.from_info(info)) / venv.unwrapped.max_torque, atol=2e-5)
     for i in range(4):
         np.testing.assert_array_equal(pd.predict(obs[i])[0], actions[i])
     venv.close()
@@ -242,8 +243,8 @@ def test_pd_without_a_torque_limit_says_what_predict_and_action_need() -> None:
     with pytest.raises(ValueError, match=r"predict\(\) needs max_torque .* MRPFeedback.from_env"):
         pd.predict(obs)
     with pytest.raises(ValueError, match=r"action\(\) needs max_torque"):
-        pd.action(info["guidance"])
-    np.testing.assert_array_equal(pd.torque(info["guidance"]), pd.unsaturated_torque(info["guidance"]))
+        pd.action(AttGuidMsg.from_info(info))
+    np.testing.assert_array_equal(pd.torque(AttGuidMsg.from_info(info)), pd.unsaturated_torque(AttGuidMsg.from_info(info)))
 
 
 # ------------------------------------------------------------------------- tuning
@@ -311,7 +312,9 @@ def test_pid_predict_reads_the_env_error_integral() -> None:
         action, _ = pid.predict(obs)
         int_sigma = pid.K * scale * obs[index : index + 3].astype(np.float64)
         saw_integral |= bool(np.abs(int_sigma).max() > 1e-6)
-        np.testing.assert_allclose(action, np.clip(pid.torque(info["guidance"], int_sigma) / env.unwrapped.max_torque, -1, 1), atol=2e-5)
+        np.testing.assert_allclose(
+            action, np.clip(pid.torque(AttGuidMsg.from_info(info), int_sigma) / env.unwrapped.max_torque, -1, 1), atol=2e-5
+        )
         obs, _, _, _, info = env.step(action)
     assert saw_integral
     env.close()
@@ -326,7 +329,7 @@ def test_pid_needs_the_integral_in_the_observation_and_a_sane_gain() -> None:
     for bad in (-0.1, float("nan"), "0.1", True):
         with pytest.raises(ValueError, match="Ki must be a finite number >= 0"):
             MRPFeedback(1.0, 1.0, np.eye(3), Ki=bad)
-    guid = env.unwrapped.core.info(0)["guidance"]
+    guid = AttGuidMsg.from_info(env.unwrapped.core.info(0))
     with pytest.raises(ValueError, match="pass int_sigma"):
         MRPFeedback(1.0, 1.0, np.eye(3), Ki=0.1).torque(guid)
     env.close()

@@ -346,3 +346,133 @@ def test_a_typo_is_a_type_error_naming_it() -> None:
         gym.make_vec(POINT, num_envs=2, vectorization_mode="vector_entry_point", fov=30.0)
     env = envs.OpNavPointEnv(render_mode=None, fov_deg=60.0, heading_noise_deg=0.0)  # the right names still work
     assert env.core.half_fov == pytest.approx(np.deg2rad(30.0))
+
+
+# ------------------------------------------------------------- 6. TorchRL (issue 20): every info value a number or an array
+def _is_number_or_array(value: object) -> bool:
+    if isinstance(value, np.ndarray):
+        return value.dtype.kind in "biuf"
+    return isinstance(value, bool | int | float | np.bool_ | np.integer | np.floating)
+
+
+@pytest.mark.parametrize("env_id", envs.ENV_IDS)
+def test_every_info_value_is_a_number_or_a_numpy_array(env_id: str) -> None:
+    """``info["guidance"]`` was an ``AttGuidMsg``: TorchRL's vector envs failed on it. Now its four fields are info keys."""
+    from guidance.messages import AttGuidMsg
+
+    env = gym.make(env_id)
+    vec = gym.make_vec(env_id, num_envs=3, vectorization_mode="vector_entry_point")
+    for info in (env.reset(seed=0)[1], env.step(np.zeros(3, dtype=np.float32))[4], vec.reset(seed=0)[1], vec.step(np.zeros((3, 3)))[4]):
+        bad = {k: type(v).__name__ for k, v in info.items() if not _is_number_or_array(v)}
+        assert not bad, bad
+        assert set(AttGuidMsg.FIELDS) <= info.keys() and "guidance" not in info
+    # the message is still one call away, equal to the core's
+    assert AttGuidMsg.from_info(env.unwrapped.core.info(0)) == env.unwrapped.core.guid[0]
+    assert AttGuidMsg.from_info(info) == vec.unwrapped.core.guid
+    with pytest.raises(ValueError, match=r"info has no \['sigma_BR'"):
+        AttGuidMsg.from_info({"time": 0.0})
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("env_id", envs.ENV_IDS)
+def test_torchrl_gym_env_with_num_envs_rolls_out(env_id: str) -> None:
+    """TorchRL's ``GymEnv(id, num_envs=4)`` (a gymnasium AsyncVectorEnv in spawned workers, hence the ``envs:`` id)."""
+    pytest.importorskip("torchrl")
+    from torchrl.envs import GymEnv
+
+    env = GymEnv(f"envs:{env_id}", num_envs=4)
+    try:
+        td = env.rollout(5, break_when_any_done=False)
+        assert td.batch_size == (4, 5)
+        assert td["next", "sigma_BR"].shape == (4, 5, 3) and td["next", "reward"].shape == (4, 5, 1)
+        assert bool(td["next", "observation"].isfinite().all())
+    finally:
+        env.close()
+
+
+@pytest.mark.parametrize("env_id", envs.ENV_IDS)
+def test_torchrl_gym_wrapper_of_the_native_vector_env_rolls_out(env_id: str) -> None:
+    """TorchRL's ``GymWrapper(gym.make_vec(...))`` on the batched core (TorchRL needs SAME_STEP autoreset), across resets."""
+    pytest.importorskip("torchrl")
+    from gymnasium.vector import AutoresetMode
+    from torchrl.envs import GymWrapper
+
+    vec = gym.make_vec(
+        env_id, num_envs=4, vectorization_mode="vector_entry_point", autoreset_mode=AutoresetMode.SAME_STEP, max_episode_steps=3
+    )
+    env = GymWrapper(vec)
+    try:
+        td = env.rollout(8, break_when_any_done=False)
+        assert td.batch_size == (4, 8)
+        assert td["next", "omega_BR_B"].shape == (4, 8, 3)
+        assert int(td["next", "done"].sum()) == 8  # each sub-env's episodes of 3 steps end at steps 3 and 6
+        assert bool(td["next", "observation"].isfinite().all())
+    finally:
+        env.close()
+
+
+# ------------------------------------------------------------- 7. the SB3 adapter: episode statistics, lazy envs.sb3
+def test_sb3_adapter_logs_ep_rew_mean_and_evaluate_policy_does_not_warn() -> None:
+    """Issue 20: ``make_sb3_vec_env`` had no VecMonitor: no ``rollout/ep_rew_mean``, and ``evaluate_policy`` warned."""
+    import warnings
+
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.evaluation import evaluate_policy
+    from stable_baselines3.common.logger import KVWriter, Logger
+
+    class Recorder(KVWriter):
+        """An SB3 logger output that keeps every key it was given."""
+
+        def __init__(self) -> None:
+            self.keys: set[str] = set()
+
+        def write(self, key_values: dict, key_excluded: dict, step: int = 0) -> None:
+            self.keys |= set(key_values)
+
+        def close(self) -> None:
+            pass
+
+    recorder = Recorder()
+    venv = envs.sb3.make_sb3_vec_env(ORBIT, 2, seed=0, max_episode_steps=16)
+    model = PPO("MlpPolicy", venv, n_steps=32, batch_size=64, n_epochs=1, device="cpu", seed=0)
+    model.set_logger(Logger(folder=None, output_formats=[recorder]))
+    model.learn(128)
+    assert "rollout/ep_rew_mean" in recorder.keys and "rollout/ep_len_mean" in recorder.keys
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        mean, _ = evaluate_policy(model, venv, n_eval_episodes=2)
+    assert np.isfinite(mean)
+    venv.close()
+
+
+def test_training_envs_have_one_vec_monitor() -> None:
+    """The agents' training env gets its VecMonitor from the adapter, not a second one on top."""
+    from stable_baselines3.common.vec_env import VecEnvWrapper, VecMonitor
+
+    from envs.sb3 import SB3VecEnv
+
+    for kwargs in ({}, {"normalize": True}):
+        venv = make_training_env(ORBIT, 2, seed=0, **kwargs)
+        layers = [venv]
+        while isinstance(layers[-1], VecEnvWrapper):
+            layers.append(layers[-1].venv)
+        assert sum(isinstance(v, VecMonitor) for v in layers) == 1 and isinstance(layers[-1], SB3VecEnv)
+        venv.close()
+    assert isinstance(envs.sb3.make_sb3_vec_env(ORBIT, 2, monitor=False), SB3VecEnv)
+
+
+@pytest.mark.parametrize(
+    "code",
+    [
+        "import envs; assert 'stable_baselines3' not in sys.modules and 'torch' not in sys.modules; envs.sb3.make_sb3_vec_env",
+        "import envs.sb3; envs.sb3.make_sb3_vec_env",
+    ],
+    ids=["import-envs", "import-envs-sb3"],
+)
+def test_import_envs_alone_gives_envs_sb3_without_importing_sb3_at_import(code: str) -> None:
+    """The README's ``envs.sb3.make_sb3_vec_env`` after ``import envs``; SB3 (and torch) load on first use only."""
+    check = f"import sys; {code}; assert 'stable_baselines3' in sys.modules; print('ok')"
+    out = subprocess.run([sys.executable, "-c", check], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr[-2000:]
+    with pytest.raises(AttributeError, match="has no attribute 'sb4'"):
+        envs.sb4  # noqa: B018

@@ -338,7 +338,7 @@ def test_reset_options_set_state_exactly(env_id):
     np.testing.assert_array_equal(core.omega_BN_B[0], sampled_omega)
     # the guidance follows the set state: omega_BN_B = omega_BR_B + omega_RN_B
     _, info = env.reset(seed=1, options={"sigma_BN": SIGMA, "omega_BN_B": OMEGA})
-    np.testing.assert_allclose(info["guidance"].omega_BR_B + info["guidance"].omega_RN_B, OMEGA, atol=1e-15)
+    np.testing.assert_allclose(info["omega_BR_B"] + info["omega_RN_B"], OMEGA, atol=1e-15)
 
 
 @pytest.mark.parametrize("env_id", envs.ENV_IDS)
@@ -396,7 +396,10 @@ def _expected_keys(env_id):
         "torque_B",
         "time",
         "reference_valid",
-        "guidance",
+        "sigma_BR",
+        "omega_BR_B",
+        "omega_RN_B",
+        "domega_RN_B",
         "reward_attitude",
         "reward_rate",
         "reward_control",
@@ -442,8 +445,8 @@ def test_info_keys_units_and_reward(env_id, kwargs):
         assert terminated is False
         assert truncated is False
         assert _expected_keys(env_id) <= info.keys()
-        g = info["guidance"]
-        assert isinstance(g, AttGuidMsg)
+        g = AttGuidMsg.from_info(info)
+        assert isinstance(g, AttGuidMsg) and g.allclose(env.unwrapped.core.guid[0], atol=0.0)
         assert g.sigma_BR.shape == g.omega_BR_B.shape == g.omega_RN_B.shape == g.domega_RN_B.shape == (3,)
         # units: degrees, rad/s, N m, s
         assert info["attitude_error_deg"] == pytest.approx(np.degrees(4.0 * np.arctan(np.linalg.norm(g.sigma_BR))), rel=1e-14)
@@ -496,7 +499,7 @@ def test_vector_info_has_batched_keys_and_masks(env_id):
     for key in _expected_keys(env_id):
         np.testing.assert_array_equal(info[f"_{key}"], np.ones(3, dtype=bool))
         value = info[key]
-        assert (value.batch_size if key == "guidance" else len(value)) == 3
+        assert isinstance(value, np.ndarray) and len(value) == 3  # every value an array (TorchRL batches them)
     assert info["torque_B"].shape == (3, 3)
 
 
@@ -514,7 +517,7 @@ def test_opnav_search_loses_the_planet_and_says_so():
     assert not info["heading_valid"]
     assert not info["reference_valid"]
     assert obs[-1] == 0.0
-    np.testing.assert_array_equal(info["guidance"].sigma_BR, np.zeros(3))
+    np.testing.assert_array_equal(info["sigma_BR"], np.zeros(3))
     assert info["reward_attitude"] == core.attitude_weight  # no heading counts as pi (the worst): never rewarded
 
 
@@ -572,11 +575,6 @@ def test_next_step_autoreset_resets_on_the_following_step(env_id):
 
 
 # ===================================================== the validation helper itself
-def _info_without_guidance(self, index=None):
-    """``OrbitAxisSpinCore.info`` without ``"guidance"`` (works around the known check_env failure)."""
-    return {k: v for k, v in OrbitAxisSpinCore.info(self, index).items() if k != "guidance"}
-
-
 def _variant(base_core, base_env, base_vec, name, **methods):
     core = type(f"{name}Core", (base_core,), methods)
     env = type(f"{name}Env", (base_env,), {"core_class": core})
@@ -600,17 +598,11 @@ def test_check_api_turns_warnings_into_failures_unless_allowed(register_env):
         warnings.warn("this env has an opinion", UserWarning, stacklevel=2)
         return OrbitAxisSpinCore.step(self, action)
 
-    env, vec = _spin_variant("Warning", info=_info_without_guidance, step=step)
+    env, vec = _spin_variant("Warning", step=step)
     env_id = register_env("AttitudeGymTest/Warning-v0", env, vec, max_episode_steps=50)
     with pytest.raises(EnvValidationError, match=r"AttitudeGymTest/Warning-v0.*without warnings.*this env has an opinion"):
         validation.check_api(env_id)
     validation.check_api(env_id, allowed_warnings=[r"UserWarning: this env has an opinion"])
-
-
-def test_check_api_passes_once_guidance_is_out_of_info(register_env):
-    # the known check_env failure is the only API problem: without info['guidance'] both checkers pass
-    env, vec = _spin_variant("NoGuidance", info=_info_without_guidance)
-    validation.check_api(register_env("AttitudeGymTest/NoGuidance-v0", env, vec, max_episode_steps=50))
 
 
 def test_check_bounds_catches_a_reward_outside_its_range(register_env):
@@ -735,7 +727,7 @@ def test_parallel_vector_env_gives_single_env_bits(env_id):
             obs, rew, _, _, info = env.step(actions[i])
             np.testing.assert_array_equal(obs, obs_v[i], err_msg=f"step {step}, sub-env {i}")
             assert rew == rew_v[i]
-            np.testing.assert_array_equal(info["guidance"].sigma_BR, info_v["guidance"].sigma_BR[i])
+            np.testing.assert_array_equal(info["sigma_BR"], info_v["sigma_BR"][i])
     np.testing.assert_array_equal(singles[-1].unwrapped.core.sigma_BN[0], vec.unwrapped.core.sigma_BN[299])
 
 
@@ -806,7 +798,7 @@ def test_error_integral_runs_inside_its_gate_and_restarts_outside(env_id):
         action = pd.predict(obs)[0] if k < 120 else np.full(3, -1.0, dtype=np.float32)
         obs, _, _, _, info = env.step(action)
         inside = info["reference_valid"] and info["attitude_error_deg"] < gate_deg
-        z = z + info["guidance"].sigma_BR * core.control_period if inside else np.zeros(3)
+        z = z + info["sigma_BR"] * core.control_period if inside else np.zeros(3)
         seen.add("accumulating" if inside and np.any(z) else "restarted" if not inside and "accumulating" in seen else "other")
         np.testing.assert_allclose(obs[-3:], np.clip(z / scale, -1, 1).astype(np.float32), rtol=1e-6, atol=1e-9)
     assert {"accumulating", "restarted"} <= seen

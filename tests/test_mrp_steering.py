@@ -234,5 +234,5 @@ def test_bad_calls_are_clear_errors(env_controller) -> None:
     with pytest.raises(ValueError, match=r"predict\(\) needs max_torque .* MRPSteering.from_env"):
         bare.predict(obs)
     with pytest.raises(ValueError, match=r"action\(\) needs max_torque"):
-        bare.action(info["guidance"])
+        bare.action(AttGuidMsg.from_info(info))
     assert MRPSteering(0.3, 0.05, 5.0, INERTIA, integral_limit=math.inf).integral_limit == math.inf

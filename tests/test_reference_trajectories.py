@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 import envs  # noqa: F401
+from guidance.messages import AttGuidMsg
 
 DATA = np.load(Path(__file__).parent / "data" / "reference_trajectories.npz")
 CASES = sorted({key.split("/")[0] for key in DATA.files})
@@ -29,7 +30,7 @@ def _replay(env_id, kwargs):
         a = rng.uniform(-1.2, 1.2, 3) if t % 50 < 25 else np.zeros(3)
         obs, r, term, trunc, info = env.step(a)
         core = env.unwrapped.core
-        g = info["guidance"]
+        g = AttGuidMsg.from_info(info)
         rec["obs"].append(obs)
         rec["reward"].append(r)
         rec["sigma_BN"].append(core.sigma_BN[0].copy())

@@ -104,8 +104,8 @@ def test_the_env_search_mode_follows_the_scan_and_restarts_it_when_the_heading_i
                 continue
             restarted += found
             w, dw = scan.rate(t - last_heading)
-            np.testing.assert_allclose(info["guidance"].omega_RN_B, w, atol=1e-12)
-            np.testing.assert_allclose(info["guidance"].domega_RN_B, dw, atol=1e-12)
+            np.testing.assert_allclose(info["omega_RN_B"], w, atol=1e-12)
+            np.testing.assert_allclose(info["domega_RN_B"], dw, atol=1e-12)
             assert obs[19] == pytest.approx(((t - last_heading) % scan.coverage_time) / scan.coverage_time, abs=1e-6)
         if restarted:
             break
