@@ -270,7 +270,10 @@ class Renderer:
             from matplotlib.backends.backend_agg import FigureCanvasAgg
             from matplotlib.figure import Figure
         except ImportError as exc:
-            raise ImportError('Rendering needs matplotlib; install it with "pip install matplotlib".') from exc
+            raise ImportError(
+                'Rendering needs matplotlib, which the env-only install leaves out: pip install "attitude-gym[render]" '
+                '(or "pip install matplotlib").'
+            ) from exc
 
         self.render_mode = render_mode
         self.title = str(title)

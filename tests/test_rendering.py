@@ -246,7 +246,7 @@ def test_missing_matplotlib_raises_importerror(monkeypatch):
     for name in [m for m in sys.modules if m == "matplotlib" or m.startswith("matplotlib.")]:
         monkeypatch.delitem(sys.modules, name)
     monkeypatch.setitem(sys.modules, "matplotlib", None)
-    with pytest.raises(ImportError, match="pip install matplotlib"):
+    with pytest.raises(ImportError, match=r"pip install \"attitude-gym\[render\]\""):
         Renderer("rgb_array")
 
 
