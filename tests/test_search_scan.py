@@ -113,7 +113,7 @@ def test_the_env_search_mode_follows_the_scan_and_restarts_it_when_the_heading_i
     env.close()
     with pytest.raises(ValueError, match="search_pattern must be one of"):
         gym.make(SEARCH, search_pattern="zigzag")
-    with pytest.raises(ValueError, match="spiral scan's largest rate"):
+    with pytest.raises(ValueError, match=r"scan_speed=10 rad/s .* gives the spiral scan a largest rate of 36.28 rad/s"):
         gym.make(SEARCH, scan_speed=10.0)
 
 
