@@ -81,7 +81,7 @@ from numpy.typing import ArrayLike, NDArray
 from envs import noise
 from envs import step as _layout  # the constant vector's C_* indices and its packing check
 from envs import wheels as _wheels
-from envs.dynamics import MAX_RATE_DT, _gyroscopic_coefficients, _whole_steps, check_inertia, wheel_mass_properties
+from envs.dynamics import MAX_RATE_DT, MOMENT_ROUNDOFF, _gyroscopic_coefficients, _whole_steps, check_inertia, wheel_mass_properties
 from envs.observation import ObservationScaling
 from envs.orbit import OrbitSampler
 from envs.step import (
@@ -279,19 +279,20 @@ class AttitudeCore(ABC):
             _wheels._unused(**wheel_args)
         self.wheels = None if self.actuator == "torque" else _wheels.WheelConfig(*wheel_args.values())
         self.n_wheels = 0 if self.wheels is None else self.wheels.count
-        if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
-            raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}.")
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or not 1 <= num_envs <= 2**31 - 1:
+            raise ValueError(f"num_envs must be a positive integer (at most 2**31 - 1), got {num_envs!r}.")
         self.num_envs = int(num_envs)
         self.inertia_nominal = check_inertia(inertia, "inertia")
         if self.inertia_nominal.shape != (3, 3):
             raise ValueError(f"inertia must have shape (3, 3), got {self.inertia_nominal.shape}.")
         moments = np.linalg.eigvalsh(self.inertia_nominal)
-        if moments[0] < LIMITS["inertia"][0] * (1.0 - 1e-9) or moments[-1] > LIMITS["inertia"][1] * (1.0 + 1e-9):  # round-off passes
-            lo, hi = LIMITS["inertia"]
+        lo, hi = LIMITS["inertia"]
+        slack = MOMENT_ROUNDOFF * abs(moments[-1])  # eigvalsh's round-off scales with the largest moment, not with each edge
+        if not (lo * (1.0 - 1e-9) - slack <= moments[0] and moments[-1] <= hi * (1.0 + 1e-9) + slack):  # round-off passes, NaN fails
             raise ValueError(f"inertia: principal moments must be in [{lo:g}, {hi:g}] kg m^2, got {moments.tolist()}.")
         torque = np.full(3, as_finite_scalar(max_torque, "max_torque")) if np.ndim(max_torque) == 0 else max_torque
         self.max_torque_nominal = as_vector3(torque, "max_torque", batch=False).copy()
-        if np.any(self.max_torque_nominal <= 0.0) or np.any(self.max_torque_nominal > LIMITS["max_torque"]):
+        if not np.all((self.max_torque_nominal > 0.0) & (self.max_torque_nominal <= LIMITS["max_torque"])):  # NaN fails
             raise ValueError(f"max_torque must be in (0, {LIMITS['max_torque']:g}] N m on every axis, got {self.max_torque_nominal}.")
         self.dt = as_bounded_scalar(dt, "dt", *LIMITS["dt"], "s")
         self.control_period = as_bounded_scalar(control_period, "control_period", 0.0, LIMITS["control_period"], "s", open_low=True)
@@ -323,7 +324,7 @@ class AttitudeCore(ABC):
         self.gravity_gradient = bool(gravity_gradient)
         self.attitude_weight = as_bounded_scalar(attitude_weight, "attitude_weight", 0.0, LIMITS["weight"])
         self.attitude_exponent = as_positive_scalar(attitude_exponent, "attitude_exponent")
-        if self.attitude_exponent > 2.0:
+        if not self.attitude_exponent <= 2.0:
             raise ValueError(f"attitude_exponent must be in (0, 2], got {self.attitude_exponent}.")
         self.rate_weight = as_bounded_scalar(rate_weight, "rate_weight", 0.0, LIMITS["weight"])
         self.control_weight = as_bounded_scalar(control_weight, "control_weight", 0.0, LIMITS["weight"])
@@ -336,7 +337,7 @@ class AttitudeCore(ABC):
             raise ValueError(f"observe_error_integral must be True or False, got {observe_error_integral!r}.")
         self.observe_error_integral = bool(observe_error_integral)
         self.integral_gate = np.deg2rad(as_positive_scalar(integral_gate_deg, "integral_gate_deg"))
-        if self.integral_gate > np.pi:
+        if not self.integral_gate <= np.pi:
             raise ValueError(f"integral_gate_deg must be in (0, 180], got {integral_gate_deg!r}.")
         self.integral_time = as_bounded_scalar(integral_time, "integral_time", 0.0, LIMITS["integral_time"], "s", open_low=True)
 
@@ -485,7 +486,7 @@ class AttitudeCore(ABC):
                 given[key] = value
         if "omega_BN_B" in given:
             rates = np.linalg.norm(given["omega_BN_B"].reshape(-1, 3), axis=1)
-            if np.any(rates * self.dt > LIMITS["rate_dt"] * (1.0 + 1e-12)):  # a rate built as edge * unit vector passes
+            if not np.all(rates * self.dt <= LIMITS["rate_dt"] * (1.0 + 1e-12)):  # a rate built as edge * unit vector passes, NaN fails
                 raise ValueError(
                     f"options['omega_BN_B'] has magnitude {float(rates.max()):.6g} rad/s, beyond the RK4's accurate range "
                     f"{LIMITS['rate_dt'] / self.dt:.6g} rad/s ({LIMITS['rate_dt']} / dt): give a smaller rate, or a smaller dt."
@@ -582,7 +583,12 @@ class AttitudeCore(ABC):
         return self._obs
 
     def info(self, index: int | None = None) -> dict[str, Any]:
-        """Per-spacecraft diagnostics: arrays with leading dimension N, or the values of spacecraft ``index``."""
+        """Per-spacecraft diagnostics: arrays with leading dimension N, or the values of spacecraft ``index``.
+
+        Every value is a number or a numpy array (as TorchRL and other batching clients need): the guidance
+        message is flattened into its four fields ``sigma_BR``, ``omega_BR_B``, ``omega_RN_B``, ``domega_RN_B``
+        (``AttGuidMsg.FIELDS``); ``AttGuidMsg.from_info(info)`` gives it back as a message.
+        """
         y = self._y
         if index is not None:  # the single env's hot path: one list of floats, two small arrays
             v = y[:, index].tolist()
@@ -593,7 +599,7 @@ class AttitudeCore(ABC):
                 "torque_B": g[0:3],
                 "time": v[TIME],
                 "reference_valid": v[REF_VALID] > 0.0,
-                "guidance": AttGuidMsg._packed(g[GUID - TORQUE :]),
+                **{name: g[GUID - TORQUE + 3 * k : GUID - TORQUE + 3 * k + 3] for k, name in enumerate(AttGuidMsg.FIELDS)},
                 "reward_attitude": v[R_ATT],
                 "reward_rate": v[R_RATE],
                 "reward_control": v[R_CTRL],
@@ -607,7 +613,7 @@ class AttitudeCore(ABC):
             "torque_B": y[TORQUE : TORQUE + 3].T,
             "time": y[TIME],
             "reference_valid": y[REF_VALID] > 0.0,
-            "guidance": _guidance_message(y, GUID),
+            **{name: y[GUID + 3 * k : GUID + 3 * k + 3].T for k, name in enumerate(AttGuidMsg.FIELDS)},
             "reward_attitude": y[R_ATT],
             "reward_rate": y[R_RATE],
             "reward_control": y[R_CTRL],
@@ -651,7 +657,7 @@ class AttitudeCore(ABC):
     def _check_rate(self, name: str, rate: float) -> None:
         """Refuse a commanded rate [rad/s] beyond half the RK4's accurate range, ``|rate| dt <= LIMITS["commanded_rate_dt"]``."""
         bound = LIMITS["commanded_rate_dt"]
-        if abs(rate) * self.dt > bound:
+        if not abs(rate) * self.dt <= bound:  # written so that a NaN rate fails
             raise ValueError(
                 f"{name} must be at most {bound / self.dt:g} rad/s in magnitude ({bound} / dt, half the RK4's accurate range), "
                 f"got {rate:g}: give a smaller rate, or a smaller dt."
@@ -660,14 +666,14 @@ class AttitudeCore(ABC):
     @staticmethod
     def _fraction(x: float, name: str) -> float:
         value = as_nonnegative_scalar(x, name)
-        if value >= 1.0:
+        if not value < 1.0:
             raise ValueError(f"{name} must be in [0, 1) (a relative spread), got {value}.")
         return value
 
     def _check_randomized_inertia_is_physical(self) -> None:
         a = self.inertia_randomization
         moments = np.linalg.eigvalsh(self.inertia_nominal)
-        if a > 0.0 and (moments[0] + moments[1]) * (1.0 - a) < moments[2] * (1.0 + a):
+        if a > 0.0 and not (moments[0] + moments[1]) * (1.0 - a) >= moments[2] * (1.0 + a):
             raise ValueError(
                 f"inertia_randomization={a} can scale the principal moments {moments} into an unphysical "
                 "inertia (I1 + I2 < I3); use a smaller spread."

@@ -255,7 +255,7 @@ def make_training_env(
     law (``agents.control.residual.ResidualVectorWrapper`` on the native vector env, below SB3's
     adapter and the normalisation).
     """
-    sb3 = make_sb3_vec_env(env_id, n_envs, seed=seed, **(env_kwargs or {}))
+    sb3 = cast(SB3VecEnv, make_sb3_vec_env(env_id, n_envs, seed=seed, monitor=False, **(env_kwargs or {})))  # monitored below
     if residual is not None:
         sb3 = SB3VecEnv(ResidualVectorWrapper(sb3.vector_env, *residual))
         sb3.seed(seed)
