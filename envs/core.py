@@ -80,6 +80,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from envs import noise
 from envs import step as _layout  # the constant vector's C_* indices and its packing check
+from envs import uncertainty as _uncertainty
 from envs import wheels as _wheels
 from envs.dynamics import MAX_RATE_DT, MOMENT_ROUNDOFF, _gyroscopic_coefficients, _whole_steps, check_inertia, wheel_mass_properties
 from envs.observation import ObservationScaling
@@ -90,6 +91,11 @@ from envs.step import (
     GUID,
     N_NORMALS,
     N_UNIFORMS,
+    NY_OMEGA,
+    NY_SIGMA,
+    NY_SIZE,
+    NY_TRUE_OMEGA_BR,
+    NY_TRUE_SIGMA_BR,
     OMEGA,
     OUT_OF_RANGE,
     OUT_TASK,
@@ -99,6 +105,12 @@ from envs.step import (
     P_WHEEL_MINV,
     P_WHEEL_STRIDE,
     PARALLEL_MIN_ENVS,
+    PR_BIAS,
+    PR_DIST,
+    PR_FAIL_TIME,
+    PR_FAIL_WHEEL,
+    PR_MISALIGN,
+    PR_SIZE,
     PW_AVAILABLE,
     R_ATT,
     R_CTRL,
@@ -219,6 +231,23 @@ class AttitudeCore(ABC):
             (checked at every RK4 step).
         max_initial_wheel_speed: wheel speeds at reset are U(-w, w) per wheel [rad/s], w in
             [0, min(wheel_max_speed)] (default 0); ``reset(options={"wheel_speeds": ...})`` sets them exactly.
+
+    Uncertainty options (``envs.uncertainty``, which records what each models; all default to 0, off, and are hidden
+    from the controllers: ``envs.base``'s nominal spacecraft keeps the nominal values, and the guidance that builds
+    the observation sees only the navigated state, while the reward and ``info["attitude_error_deg"]`` use the true one):
+        disturbance_torque_randomization: radius [N m] of the ball, in [0, 100], in which a constant body torque is drawn
+            per episode (uniform in volume).
+        attitude_noise_deg: star-tracker noise [deg], in [0, 180]: each step the guidance sees the attitude turned by a
+            rotation vector of N(0, s^2) components.
+        gyro_noise_std: gyro noise [rad/s] per step and axis, in [0, 1].
+        gyro_bias_std: gyro bias [rad/s] per episode and axis, N(0, b^2), in [0, 1].
+        actuator_misalignment_deg: 1-sigma per axis [deg], in [0, 180], of a rotation per episode of the torque axes
+            (torque mode: the body torque is ``R`` times the commanded one) or of each wheel's spin axis.
+        control_delay: whole control periods, 0 to 3, by which the action is applied late (the first ``k`` steps of an
+            episode apply zero torque).
+        wheel_failure_probability: wheel mode only, in [0, 1]: the probability per episode that one random wheel stops
+            producing torque (it spins on freely) at a time U(0, ``wheel_failure_window``) [s].
+        wheel_failure_window: (0, 1e7] [s]; ``None``: 150 control periods (the first half of a registered episode).
     """
 
     #: gravitational parameter of the central body [m^3/s^2]; set by the task.
@@ -266,6 +295,14 @@ class AttitudeCore(ABC):
         wheel_max_torque: float | ArrayLike | None = None,
         wheel_max_speed: float | ArrayLike | None = None,
         max_initial_wheel_speed: float | None = None,
+        disturbance_torque_randomization: float = 0.0,
+        attitude_noise_deg: float = 0.0,
+        gyro_noise_std: float = 0.0,
+        gyro_bias_std: float = 0.0,
+        actuator_misalignment_deg: float = 0.0,
+        control_delay: int = 0,
+        wheel_failure_probability: float = 0.0,
+        wheel_failure_window: float | None = None,
     ) -> None:
         self.actuator = _wheels.as_actuator(actuator)
         wheel_args = {
@@ -340,17 +377,36 @@ class AttitudeCore(ABC):
         if not self.integral_gate <= np.pi:
             raise ValueError(f"integral_gate_deg must be in (0, 180], got {integral_gate_deg!r}.")
         self.integral_time = as_bounded_scalar(integral_time, "integral_time", 0.0, LIMITS["integral_time"], "s", open_low=True)
+        self.uncertainty = _uncertainty.Uncertainty(
+            disturbance_torque_randomization=disturbance_torque_randomization,
+            attitude_noise_deg=attitude_noise_deg,
+            gyro_noise_std=gyro_noise_std,
+            gyro_bias_std=gyro_bias_std,
+            actuator_misalignment_deg=actuator_misalignment_deg,
+            control_delay=control_delay,
+            wheel_failure_probability=wheel_failure_probability,
+            wheel_failure_window=wheel_failure_window,
+            wheels=self.wheels is not None,
+            control_period=self.control_period,
+        )
 
         n, nw = self.num_envs, self.n_wheels
         self._wheel_x = TASK + self.task_state_size  # first state column of the wheel speeds
         self._wheel_y = OUT_TASK + self.task_output_size  # first output row of the wheel block
-        self._x = np.zeros((n, self._wheel_x + nw))
-        self._y = np.zeros((self._wheel_y + 3 * nw, n))
+        self._delay_x = self._wheel_x + nw  # first state column of the control delay's action buffer
+        delay = self.uncertainty.delay
+        self._x = np.zeros((n, self._delay_x + ((delay + 1) * self.action_dim if delay else 0)))
+        self._nav_y = self._wheel_y + 3 * nw  # first output row of the navigation block
+        self._y = np.zeros((self._nav_y + NY_SIZE, n))
         self._p = np.tile(self._parameters(self.inertia_nominal, self.max_torque_nominal), (n, 1))
         if self.wheels is not None:
             self._p = np.concatenate([self._p, np.zeros((n, P_WHEEL + P_WHEEL_STRIDE * nw - self._p.shape[1]))], axis=1)
             self._set_wheel_parameters(0, self.wheels.axes, np.ones(nw, dtype=bool))
             self._p[1:] = self._p[0]
+        self._robust_p = self._p.shape[1]  # first parameter column of the per-episode uncertainty values
+        self._p = np.concatenate([self._p, np.zeros((n, PR_SIZE))], axis=1)
+        self._p[:, self._robust_p + PR_MISALIGN : self._robust_p + PR_MISALIGN + 9] = np.eye(3).ravel()
+        self._p[:, self._robust_p + PR_FAIL_WHEEL] = -1.0
         self._keys = np.zeros(n, dtype=np.uint64)
         self._steps = np.zeros(n, dtype=np.int64)
         self._obs = np.zeros((n, self.obs_dim), dtype=np.float32)
@@ -360,7 +416,7 @@ class AttitudeCore(ABC):
 
     def _config(self) -> list[float]:
         """The constants shared by both tasks, packed at their ``C_*`` indices (``envs.step.pack_constants`` asserts the order)."""
-        c = _layout
+        c, u = _layout, self.uncertainty
         integral = self.error_integral_observation
         return c.pack_constants(
             0,
@@ -390,6 +446,16 @@ class AttitudeCore(ABC):
             (c.C_WHEEL_Y, self._wheel_y),
             (c.C_OBS_WHEELS, self.obs_dim - self.n_wheels if self.wheels is not None else -1.0),
             (c.C_WHEEL_SCALE, 1.0 / self.wheel_max_speed_padded()),
+            (c.C_NAV, 1.0 if u.navigation else 0.0),
+            (c.C_ATT_NOISE, u.attitude_noise),
+            (c.C_GYRO_NOISE, u.gyro_noise),
+            (c.C_MISALIGN, 1.0 if u.misalignment > 0.0 and self.wheels is None else 0.0),
+            (c.C_DIST_EPISODE, 1.0 if u.disturbance_radius > 0.0 else 0.0),
+            (c.C_FAIL, 1.0 if u.failures else 0.0),
+            (c.C_DELAY, u.delay),
+            (c.C_DELAY_X, self._delay_x),
+            (c.C_NAV_Y, self._nav_y),
+            (c.C_ROBUST_P, self._robust_p),
             end=c.CFG_TASK,
         )
 
@@ -411,7 +477,10 @@ class AttitudeCore(ABC):
     r_BN_N = _StateColumns(R, "Positions [m], (N, 3).")
     v_BN_N = _StateColumns(V, "Velocities [m/s], (N, 3).")
     time = property(lambda self: self._y[TIME], doc="Time since reset [s], (N,).")
-    torque_B = property(lambda self: self._y[TORQUE : TORQUE + 3].T, doc="Commanded torque of the last step [N m], (N, 3).")
+    torque_B = property(
+        lambda self: self._y[TORQUE : TORQUE + 3].T,
+        doc="Body torque applied in the last step [N m] (after any delay and misalignment), (N, 3).",
+    )
     action = property(lambda self: self._y[ACTION : ACTION + 3].T, doc="Clipped action of the last step, (N, 3).")
     step_count = property(lambda self: self._steps, doc="Steps since reset, (N,) int64.")
     out_of_range = property(
@@ -517,6 +586,7 @@ class AttitudeCore(ABC):
         if self.inertia_randomization > 0.0:
             for i in idx:
                 self._randomize_inertia(i, uniforms[i, U_INERTIA : U_INERTIA + 3])
+        self._draw_episode(idx)
         for key, column in (("sigma_BN", SIGMA), ("omega_BN_B", OMEGA)):
             if key in given:
                 value = given[key]
@@ -624,12 +694,26 @@ class AttitudeCore(ABC):
     def _state_info(self, index: int | None, y: Array | None = None) -> dict[str, Any]:
         """Info entries of the true state: ``sigma_BN``, ``omega_BN_B`` [rad/s]; with wheels ``wheel_speeds``, ``wheel_torques``.
 
+        With a navigation option (``envs.uncertainty``): ``sigma_BN_nav``, ``omega_BN_B_nav`` [rad/s] (the state the guidance
+        saw) and ``true_sigma_BR``, ``true_omega_BR_B`` [rad/s] (the errors of the true state, which the reward uses).
+
         ``wheel_speeds`` [rad/s] relative to the body; ``wheel_torques`` [N m]: each wheel's motor torque, mean over
         the last step, after clipping and the speed limit.
         """
         x = self._x
         rows = slice(None) if index is None else index
         info: dict[str, Any] = {"sigma_BN": x[rows, SIGMA : SIGMA + 3].copy(), "omega_BN_B": x[rows, OMEGA : OMEGA + 3].copy()}
+        if self.uncertainty.navigation:  # what the guidance saw, and the true errors (envs.uncertainty)
+            yy = self._y if y is None else y
+            k = self._nav_y
+            for name, row in (
+                ("sigma_BN_nav", NY_SIGMA),
+                ("omega_BN_B_nav", NY_OMEGA),
+                ("true_sigma_BR", NY_TRUE_SIGMA_BR),
+                ("true_omega_BR_B", NY_TRUE_OMEGA_BR),
+            ):
+                block = yy[k + row : k + row + 3, rows]
+                info[name] = block.copy() if index is not None else block.T
         if self.wheels is not None:
             y = self._y if y is None else y
             wy, nw = self._wheel_y, self.n_wheels
@@ -696,6 +780,49 @@ class AttitudeCore(ABC):
         self._p[i, : row.size] = row
         if self.wheels is not None:
             self._set_wheel_parameters(i, self.wheel_axes[i], self.wheel_available[i])
+
+    def _draw_episode(self, idx: NDArray[np.intp]) -> None:
+        """The per-episode uncertainty values of spacecraft ``idx`` from their new noise keys (``envs.uncertainty``)."""
+        u, p, r = self.uncertainty, self._p, self._robust_p
+        if u.delay:
+            self._x[idx, self._delay_x :] = 0.0  # the delay buffer: zero torque until the first action arrives
+        if not idx.size:
+            return
+        values = u.draw_episode(self._keys[idx], self.n_wheels)
+        if "disturbance" in values:
+            p[idx, r + PR_DIST : r + PR_DIST + 3] = values["disturbance"]
+        if "bias" in values:
+            p[idx, r + PR_BIAS : r + PR_BIAS + 3] = values["bias"]
+        if "failed_wheel" in values:
+            p[idx, r + PR_FAIL_WHEEL] = values["failed_wheel"]
+            p[idx, r + PR_FAIL_TIME] = values["failure_time"]
+        if self.wheels is None:
+            if "misalignment" in values:
+                p[idx, r + PR_MISALIGN : r + PR_MISALIGN + 9] = values["misalignment"].reshape(-1, 9)
+        elif "misalignment" in values or u.failures:  # every wheel available again, on this episode's true axes
+            ones = np.ones(self.n_wheels, dtype=bool)
+            for j, i in enumerate(idx):
+                axes = (
+                    np.einsum("wij,wj->wi", values["misalignment"][j], self.wheels.axes) if "misalignment" in values else self.wheels.axes
+                )
+                self._set_wheel_parameters(i, axes, ones)
+
+    @property
+    def episode_uncertainty(self) -> dict[str, Array]:
+        """The TRUE per-episode uncertainty values (copies, for tests and analysis; never for a controller).
+
+        ``disturbance_torque`` (N, 3) [N m], ``gyro_bias`` (N, 3) [rad/s], ``torque_misalignment`` (N, 3, 3) (torque mode;
+        the identity without), ``failed_wheel`` (N,) int (-1: none), ``failure_time`` (N,) [s]. The true wheel axes and
+        availability are ``wheel_axes`` and ``wheel_available``.
+        """
+        p, r = self._p, self._robust_p
+        return {
+            "disturbance_torque": p[:, r + PR_DIST : r + PR_DIST + 3].copy(),
+            "gyro_bias": p[:, r + PR_BIAS : r + PR_BIAS + 3].copy(),
+            "torque_misalignment": p[:, r + PR_MISALIGN : r + PR_MISALIGN + 9].reshape(-1, 3, 3).copy(),
+            "failed_wheel": p[:, r + PR_FAIL_WHEEL].astype(np.int64),
+            "failure_time": p[:, r + PR_FAIL_TIME].copy(),
+        }
 
     def _set_wheel_parameters(self, i: int, axes: Array, available: NDArray[np.bool_]) -> None:
         """Give spacecraft ``i`` the TRUE wheel axes ``axes`` (nw, 3), unit vectors, and availability mask (nw,).

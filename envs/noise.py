@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 
 from guidance._jit import jit
 
-__all__ = ["new_keys", "standard_normal"]
+__all__ = ["new_keys", "standard_normal", "uniform"]
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
@@ -87,6 +87,14 @@ def _batch_normal(keys, counters, stream, out):
             out[n, j] = _normal(keys[n], counters[n], stream, j, out.shape[1])
 
 
+@jit
+def _batch_uniform(keys, counters, stream, out):
+    for n in range(out.shape[0]):
+        base = _draw_base(keys[n], counters[n], stream)
+        for j in range(out.shape[1]):
+            out[n, j] = _uniform(base, j)
+
+
 def new_keys(rng: np.random.Generator, size: int | None = None) -> NDArray[np.uint64]:
     """Draw stream keys from a seeded generator (one per spacecraft)."""
     return rng.integers(0, 2**63, size=size, dtype=np.uint64, endpoint=False)  # type: ignore[return-value]
@@ -103,4 +111,11 @@ def standard_normal(keys: NDArray[np.uint64], counters: NDArray[np.int64], strea
     """
     out = np.empty((len(keys), dim))
     _batch_normal(np.ascontiguousarray(keys, dtype=np.uint64), np.ascontiguousarray(counters, dtype=np.int64), stream, out)
+    return out
+
+
+def uniform(keys: NDArray[np.uint64], counters: NDArray[np.int64], stream: int, dim: int) -> NDArray[np.float64]:
+    """Uniform numbers in (0, 1) of shape ``(N, dim)``, a pure function of ``(key, counter, stream)`` (as :func:`standard_normal`)."""
+    out = np.empty((len(keys), dim))
+    _batch_uniform(np.ascontiguousarray(keys, dtype=np.uint64), np.ascontiguousarray(counters, dtype=np.int64), stream, out)
     return out

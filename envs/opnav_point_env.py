@@ -15,6 +15,7 @@ from envs.core import LIMITS, AttitudeCore
 from envs.orbit import OrbitSampler
 from envs.step import (
     BLOCK,
+    C_NAV,
     CFG_TASK,
     OMEGA,
     OUT_TASK,
@@ -28,9 +29,12 @@ from envs.step import (
     _const3,
     _finish,
     _get3,
+    _nav_state,
+    _navigate,
     _reset_common,
     _set3,
     _set_guidance,
+    _set_true_error,
     pack_constants,
 )
 from guidance._jit import jit, jit_parallel
@@ -88,12 +92,20 @@ def _camera_dcm(cfg):
 
 @jit
 def _guidance(x, y, n, cfg, key, step):
-    """Camera measurement -> opNavPoint (with the heading hold when ``time_out > 0``): held heading in ``x``, message in ``y``."""
+    """Camera measurement -> opNavPoint (with the heading hold when ``time_out > 0``): held heading in ``x``, message in ``y``.
+
+    The camera measures with the true attitude; the hold and the rate are the navigated state's (``_nav_state``). With
+    a navigation option the same chain on the true state (same measurement) gives the true errors, stored too.
+    """
     h_C, in_view, BN = _measure_heading(x, n, cfg, key, step)
-    h_B = _matTvec(_camera_dcm(cfg), h_C)
-    available = _heading_available(h_B, in_view, cfg[K_MIN_MAG])
+    h_cam = _matTvec(_camera_dcm(cfg), h_C)
+    available_cam = _heading_available(h_cam, in_view, cfg[K_MIN_MAG])
+    nav = cfg[C_NAV] > 0.0
+    sigma_nav, omega_nav = _nav_state(x, y, n, cfg)
+    h_B, available = h_cam, available_cam
     if cfg[K_TIME_OUT] > 0.0:
-        h_B, available, held_N, held_time = _hold(h_B, available, BN, y[TIME, n], _get3(x, n, HELD_N), x[n, HELD_TIME], cfg[K_TIME_OUT])
+        BN_nav = _mrp_to_dcm(sigma_nav) if nav else BN
+        h_B, available, held_N, held_time = _hold(h_B, available, BN_nav, y[TIME, n], _get3(x, n, HELD_N), x[n, HELD_TIME], cfg[K_TIME_OUT])
         _set3(x, n, HELD_N, held_N)
         x[n, HELD_TIME] = held_time
     search_rate, search_accel, phase = _const3(cfg, K_SEARCH), (0.0, 0.0, 0.0), 0.0
@@ -108,9 +120,18 @@ def _guidance(x, y, n, cfg, key, step):
             tau, cfg[K_SCAN_SPEED], period, _const3(cfg, K_SCAN_E1), _const3(cfg, K_SCAN_B), kappa, dkappa
         )
         phase = (tau % period) / period
+    if nav:
+        h_true, available_true = h_cam, available_cam
+        if cfg[K_TIME_OUT] > 0.0:
+            h_true, available_true, _, _ = _hold(
+                h_cam, available_cam, BN, y[TIME, n], _get3(x, n, HELD_N), x[n, HELD_TIME], cfg[K_TIME_OUT]
+            )
+        h_c, e_180 = _const3(cfg, K_H_C), _const3(cfg, K_E_180)
+        spin = cfg[K_SPIN]
+        _set_true_error(y, n, cfg, _opnav_error(h_true, _get3(x, n, OMEGA), available_true, h_c, e_180, cfg[K_SMALL], search_rate, spin))
     g = _opnav_error(
         h_B,
-        _get3(x, n, OMEGA),
+        omega_nav,
         available,
         _const3(cfg, K_H_C),
         _const3(cfg, K_E_180),
@@ -145,6 +166,7 @@ def _step_block(x, p, y, keys, steps, cfg, actions, obs, start, stop):
     out = _advance_block(x, p, y, keys, steps, cfg, actions, start, stop)
     for n in range(start, stop):
         steps[n] += 1
+        _navigate(x, p, y, keys, steps[n], cfg, n)
         _guidance(x, y, n, cfg, keys[n], steps[n])
     for n in range(start, stop):
         _finish_opnav(y, n, cfg, obs)
@@ -182,6 +204,7 @@ def _reset(mask, x, p, y, keys, steps, cfg, obs):
             _reset_common(x, y, steps, n)
             x[n, HELD_TIME] = -math.inf
             x[n, SEARCH_FROM] = 0.0
+            _navigate(x, p, y, keys, 0, cfg, n)
             _guidance(x, y, n, cfg, keys[n], 0)
             _finish_opnav(y, n, cfg, obs)
 

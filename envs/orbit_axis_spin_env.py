@@ -14,6 +14,7 @@ from envs.orbit import OrbitSampler
 from envs.step import (
     BLOCK,
     C_MU,
+    C_NAV,
     C_PERIOD,
     CFG_TASK,
     OMEGA,
@@ -26,8 +27,11 @@ from envs.step import (
     _advance_block,
     _finish,
     _get3,
+    _nav_state,
+    _navigate,
     _reset_common,
     _set_guidance,
+    _set_true_error,
     pack_constants,
 )
 from guidance._jit import jit, jit_parallel
@@ -55,11 +59,17 @@ def _orbit_reference(x, n, cfg):
 
 @jit
 def _guidance(x, y, n, cfg, dt):
-    """Orbit frame -> orbitAxisSpin (spin angle advanced by ``dt`` [s]) -> tracking error: spin angle in ``x``, message in ``y``."""
+    """Orbit frame -> orbitAxisSpin (spin angle advanced by ``dt`` [s]) -> tracking error: spin angle in ``x``, message in ``y``.
+
+    The message is the navigated state's (``_nav_state``); with a navigation option the true state's errors are stored too.
+    """
     sigma_R0N, omega_R0N_N, domega_R0N_N = _orbit_reference(x, n, cfg)
     x[n, PHI] = x[n, PHI] + cfg[K_OMEGA_SPIN] * dt
     ref = _spun_reference(sigma_R0N, omega_R0N_N, domega_R0N_N, x[n, PHI], int(cfg[K_O_SPIN]), int(cfg[K_B_SPIN]), cfg[K_OMEGA_SPIN])
-    _set_guidance(y, n, _tracking_error(_get3(x, n, SIGMA), _get3(x, n, OMEGA), ref[0], ref[1], ref[2]))
+    sigma_BN, omega_BN_B = _nav_state(x, y, n, cfg)
+    _set_guidance(y, n, _tracking_error(sigma_BN, omega_BN_B, ref[0], ref[1], ref[2]))
+    if cfg[C_NAV] > 0.0:
+        _set_true_error(y, n, cfg, _tracking_error(_get3(x, n, SIGMA), _get3(x, n, OMEGA), ref[0], ref[1], ref[2]))
     y[REF_VALID, n] = 1.0
 
 
@@ -69,6 +79,7 @@ def _step_block(x, p, y, keys, steps, cfg, actions, obs, start, stop):
     out = _advance_block(x, p, y, keys, steps, cfg, actions, start, stop)
     for n in range(start, stop):
         steps[n] += 1
+        _navigate(x, p, y, keys, steps[n], cfg, n)
         _guidance(x, y, n, cfg, cfg[C_PERIOD])
     for n in range(start, stop):
         _finish(y, n, cfg, obs)
@@ -104,8 +115,9 @@ def _reset(mask, x, p, y, keys, steps, cfg, obs):
     for n in range(x.shape[0]):
         if mask[n]:
             _reset_common(x, y, steps, n)
+            _navigate(x, p, y, keys, 0, cfg, n)
             sigma_R0N = _orbit_reference(x, n, cfg)[0]
-            x[n, PHI] = _initial_spin_angle(_get3(x, n, SIGMA), sigma_R0N, int(cfg[K_O_SPIN]), int(cfg[K_B_SPIN]))
+            x[n, PHI] = _initial_spin_angle(_nav_state(x, y, n, cfg)[0], sigma_R0N, int(cfg[K_O_SPIN]), int(cfg[K_B_SPIN]))
             _guidance(x, y, n, cfg, 0.0)
             _finish(y, n, cfg, obs)
 

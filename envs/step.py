@@ -47,7 +47,7 @@ from envs.dynamics import (
 from envs.observation import _encode_into
 from envs.orbit import _kepler_propagate, _orbit_from_uniforms
 from guidance._jit import jit
-from guidance.kinematics import _dot, _mrp_principal_angle, _norm
+from guidance.kinematics import _compose_mrp, _dot, _mrp_principal_angle, _norm
 
 __all__ = ["BLOCK", "PARALLEL_MIN_ENVS"]
 
@@ -56,7 +56,8 @@ PARALLEL_MIN_ENVS = 256
 #: Spacecraft per block: a step runs each phase (dynamics, guidance, observation and reward) over a block.
 BLOCK = LANES
 
-_NOISE_DISTURBANCE = 1  # noise stream ids; tasks use 0 and >= 2
+_NOISE_DISTURBANCE = 1  # noise stream ids; tasks use 0 and 8 to 15, envs.uncertainty's per-episode draws 16 and on
+_NOISE_ATTITUDE, _NOISE_GYRO = 2, 3  # star-tracker and gyro noise (envs.uncertainty)
 
 # Columns of the state array x (N, .): what carries over from one step to the next.
 SIGMA, OMEGA, R, V = 0, 3, 6, 9  # sigma_BN, omega_BN_B [rad/s], r_BN_N [m], v_BN_N [m/s]: 3 columns each
@@ -99,7 +100,20 @@ C_TERMINAL_REWARD = 22  # reward of a step that left the accurate range (see env
 # row of their block (clipped actions, applied motor torques averaged over the step [N m], speeds [rad/s]: one row
 # per wheel each), the first observation entry of the speeds or -1, then 1 / nominal speed limit per wheel.
 C_WHEELS, C_WHEEL_X, C_WHEEL_Y, C_OBS_WHEELS, C_WHEEL_SCALE = 23, 24, 25, 26, 27
-CFG_TASK = 27 + 8  # C_WHEEL_SCALE holds envs.wheels.MAX_WHEELS entries
+# Uncertainty options (envs.uncertainty): navigation on (1.0: the guidance sees the navigated state), attitude noise
+# [rad], gyro noise [rad/s]; torque-axis misalignment on, per-episode disturbance on, wheel failures on; control delay
+# [periods] and the first state column of its action buffer; the first output row of the navigation block (NY_*) and
+# the first parameter column of the per-episode values (PR_*).
+C_NAV, C_ATT_NOISE, C_GYRO_NOISE = 35, 36, 37  # C_WHEEL_SCALE holds envs.wheels.MAX_WHEELS entries
+C_MISALIGN, C_DIST_EPISODE, C_FAIL = 38, 39, 40
+C_DELAY, C_DELAY_X = 41, 42
+C_NAV_Y, C_ROBUST_P = 43, 44
+CFG_TASK = 45
+# Output rows from cfg[C_NAV_Y]: navigated sigma_BN and omega_BN_B [rad/s], then the TRUE sigma_BR and omega_BR_B.
+NY_SIGMA, NY_OMEGA, NY_TRUE_SIGMA_BR, NY_TRUE_OMEGA_BR, NY_SIZE = 0, 3, 6, 9, 12
+# Parameter columns from cfg[C_ROBUST_P], set at reset: disturbance torque [N m] (3), gyro bias [rad/s] (3), torque
+# misalignment R row-major (9), the failed wheel (-1.0: none) and its failure time [s].
+PR_DIST, PR_BIAS, PR_MISALIGN, PR_FAIL_WHEEL, PR_FAIL_TIME, PR_SIZE = 0, 3, 6, 15, 16, 17
 
 
 def pack_constants(start: int, *entries: tuple[int, Any], end: int | None = None) -> list[float]:
@@ -183,11 +197,15 @@ def _advance_block(x, p, y, keys, steps, cfg, actions, start, stop):
             y[ACTION + i, n] = u
             y[TORQUE + i, n] = u * p[n, P_MAX_TORQUE + i]
         y[R_DU, n] = cfg[C_W_DU] * du / 3.0
+        if cfg[C_DELAY] > 0.0 or cfg[C_MISALIGN] > 0.0:
+            _delayed_misaligned_torque(x, p, y, cfg, n)
         total = (y[TORQUE, n] + cfg[C_DIST], y[TORQUE + 1, n] + cfg[C_DIST + 1], y[TORQUE + 2, n] + cfg[C_DIST + 2])
         if cfg[C_DIST_STD] > 0.0:
             z = noise._normal3(keys[n], steps[n], _NOISE_DISTURBANCE)
             std = cfg[C_DIST_STD]
             total = (total[0] + std * z[0], total[1] + std * z[1], total[2] + std * z[2])
+        if cfg[C_DIST_EPISODE] > 0.0:
+            total = _add_episode_disturbance(p, cfg, n, total)
         G = (
             *(p[q, P_GYRO], p[q, P_GYRO + 1], p[q, P_GYRO + 2], p[q, P_GYRO + 3], p[q, P_GYRO + 4], p[q, P_GYRO + 5]),
             *(p[q, P_GYRO + 6], p[q, P_GYRO + 7], p[q, P_GYRO + 8], p[q, P_GYRO + 9], p[q, P_GYRO + 10], p[q, P_GYRO + 11]),
@@ -220,14 +238,116 @@ def _advance_block(x, p, y, keys, steps, cfg, actions, start, stop):
 
 
 @jit
-def _external_torque(keys, steps, cfg, n):
+def _external_torque(p, keys, steps, cfg, n):
     """The constant disturbance plus the step's random one [N m] (wheel mode; torque mode adds the command first)."""
     total = _const3(cfg, C_DIST)
     if cfg[C_DIST_STD] > 0.0:
         z = noise._normal3(keys[n], steps[n], _NOISE_DISTURBANCE)
         std = cfg[C_DIST_STD]
         total = (total[0] + std * z[0], total[1] + std * z[1], total[2] + std * z[2])
+    if cfg[C_DIST_EPISODE] > 0.0:
+        total = _add_episode_disturbance(p, cfg, n, total)
     return total
+
+
+# ----------------------------------------------------------- uncertainty options (envs.uncertainty)
+@jit
+def _add_episode_disturbance(p, cfg, n, total):
+    """``total`` plus the episode's constant disturbance torque [N m]."""
+    r = int(cfg[C_ROBUST_P]) + PR_DIST
+    return (total[0] + p[n, r], total[1] + p[n, r + 1], total[2] + p[n, r + 2])
+
+
+@jit
+def _push_delay(x, y, n, cfg, row, dim):
+    """Push the clipped actions ``y[row:row + dim, n]`` into the delay buffer; its slot 0 then holds the action to apply.
+
+    The buffer holds ``k + 1`` slots of ``dim`` columns from ``cfg[C_DELAY_X]`` (zero at reset): the action pushed
+    at step t reaches slot 0 at step t + k.
+    """
+    k = int(cfg[C_DELAY])
+    b = int(cfg[C_DELAY_X])
+    for i in range(dim):
+        for j in range(k):
+            x[n, b + j * dim + i] = x[n, b + (j + 1) * dim + i]
+        x[n, b + k * dim + i] = y[row + i, n]
+
+
+@jit
+def _delayed_misaligned_torque(x, p, y, cfg, n):
+    """Torque mode: the body torque applied, ``R`` times the (delayed) action times the torque limits, into ``y[TORQUE]``."""
+    t = _get3_rows(y, TORQUE, n)
+    if cfg[C_DELAY] > 0.0:
+        _push_delay(x, y, n, cfg, ACTION, 3)
+        b = int(cfg[C_DELAY_X])
+        t = (x[n, b] * p[n, P_MAX_TORQUE], x[n, b + 1] * p[n, P_MAX_TORQUE + 1], x[n, b + 2] * p[n, P_MAX_TORQUE + 2])
+    if cfg[C_MISALIGN] > 0.0:
+        r = int(cfg[C_ROBUST_P]) + PR_MISALIGN
+        t = (
+            p[n, r] * t[0] + p[n, r + 1] * t[1] + p[n, r + 2] * t[2],
+            p[n, r + 3] * t[0] + p[n, r + 4] * t[1] + p[n, r + 5] * t[2],
+            p[n, r + 6] * t[0] + p[n, r + 7] * t[1] + p[n, r + 8] * t[2],
+        )
+    _set3_rows(y, TORQUE, n, t)
+
+
+@jit
+def _fail_wheels(p, y, cfg, n):
+    """Turn the episode's failed wheel off (its availability, for good) once the step starts at or after its failure time."""
+    r = int(cfg[C_ROBUST_P])
+    f = int(p[n, r + PR_FAIL_WHEEL])
+    if f >= 0 and y[TIME, n] >= p[n, r + PR_FAIL_TIME]:
+        p[n, P_WHEEL + P_WHEEL_STRIDE * f + PW_AVAILABLE] = 0.0
+
+
+@jit
+def _prv_to_mrp(theta):
+    """MRP (``|sigma| <= 1``) of the rotation vector ``theta`` [rad]."""
+    phi = _norm(theta)
+    if phi == 0.0:
+        return (0.0, 0.0, 0.0)
+    c, s = math.cos(0.5 * phi), math.sin(0.5 * phi) / phi
+    if c < 0.0:
+        c, s = -c, -s
+    return (s * theta[0] / (1.0 + c), s * theta[1] / (1.0 + c), s * theta[2] / (1.0 + c))
+
+
+@jit
+def _navigate(x, p, y, keys, counter, cfg, n):
+    """With a navigation option: store the attitude and rate the guidance sees (sensor errors of step ``counter``)."""
+    if cfg[C_NAV] <= 0.0:
+        return
+    k = int(cfg[C_NAV_Y])
+    sigma = _get3(x, n, SIGMA)
+    sd = cfg[C_ATT_NOISE]
+    if sd > 0.0:
+        z = noise._normal3(keys[n], counter, _NOISE_ATTITUDE)
+        sigma = _compose_mrp(_prv_to_mrp((sd * z[0], sd * z[1], sd * z[2])), sigma)
+    r = int(cfg[C_ROBUST_P]) + PR_BIAS
+    omega = (x[n, OMEGA] + p[n, r], x[n, OMEGA + 1] + p[n, r + 1], x[n, OMEGA + 2] + p[n, r + 2])
+    gs = cfg[C_GYRO_NOISE]
+    if gs > 0.0:
+        z = noise._normal3(keys[n], counter, _NOISE_GYRO)
+        omega = (omega[0] + gs * z[0], omega[1] + gs * z[1], omega[2] + gs * z[2])
+    _set3_rows(y, k + NY_SIGMA, n, sigma)
+    _set3_rows(y, k + NY_OMEGA, n, omega)
+
+
+@jit
+def _nav_state(x, y, n, cfg):
+    """The attitude and rate the guidance sees: the navigated ones with a navigation option, else the true ones."""
+    if cfg[C_NAV] > 0.0:
+        k = int(cfg[C_NAV_Y])
+        return _get3_rows(y, k + NY_SIGMA, n), _get3_rows(y, k + NY_OMEGA, n)
+    return _get3(x, n, SIGMA), _get3(x, n, OMEGA)
+
+
+@jit
+def _set_true_error(y, n, cfg, g):
+    """Store the true ``sigma_BR`` and ``omega_BR_B`` of the guidance message ``g`` evaluated on the true state."""
+    k = int(cfg[C_NAV_Y])
+    _set3_rows(y, k + NY_TRUE_SIGMA_BR, n, g[0])
+    _set3_rows(y, k + NY_TRUE_OMEGA_BR, n, g[1])
 
 
 @jit
@@ -251,6 +371,11 @@ def _advance_block_wheels(x, p, y, keys, steps, cfg, actions, start, stop):
             du += abs(u - y[wy + i, n])
             y[wy + i, n] = u
         y[R_DU, n] = cfg[C_W_DU] * du / nw
+        delay = cfg[C_DELAY] > 0.0
+        if delay:
+            _push_delay(x, y, n, cfg, wy, nw)
+        if cfg[C_FAIL] > 0.0:
+            _fail_wheels(p, y, cfg, n)
         G = (
             *(p[n, P_WHEEL_GYRO], p[n, P_WHEEL_GYRO + 1], p[n, P_WHEEL_GYRO + 2], p[n, P_WHEEL_GYRO + 3], p[n, P_WHEEL_GYRO + 4]),
             *(p[n, P_WHEEL_GYRO + 5], p[n, P_WHEEL_GYRO + 6], p[n, P_WHEEL_GYRO + 7], p[n, P_WHEEL_GYRO + 8], p[n, P_WHEEL_GYRO + 9]),
@@ -271,9 +396,10 @@ def _advance_block_wheels(x, p, y, keys, steps, cfg, actions, start, stop):
             js = p[n, k + PW_JS]
             h = js * (x[n, wx + i] + (g[0] * omega[0] + g[1] * omega[1] + g[2] * omega[2]))
             momentum = (momentum[0] + h * g[0], momentum[1] + h * g[1], momentum[2] + h * g[2])
-            command = y[wy + i, n] * p[n, k + PW_MAX_TORQUE] * p[n, k + PW_AVAILABLE]
+            u = x[n, int(cfg[C_DELAY_X]) + i] if delay else y[wy + i, n]
+            command = u * p[n, k + PW_MAX_TORQUE] * p[n, k + PW_AVAILABLE]
             _load_wheel(w, lane, i, x[n, wx + i], g, command, p[n, k + PW_MAX_SPEED], 1.0 / js)
-        _load_wheel_lane(w, lane, _external_torque(keys, steps, cfg, n), M_inv, momentum)
+        _load_wheel_lane(w, lane, _external_torque(p, keys, steps, cfg, n), M_inv, momentum)
     n_sub = int(cfg[C_SUBSTEPS])
     if gg:
         _rk4_lanes_wheels(w, stop - start, n_sub, cfg[C_DT], cfg[C_MU], True, nw)
@@ -325,12 +451,17 @@ def _finish(y, n, cfg, obs):
     _encode_into(obs, n, sigma_BR, omega_BR_B, omega_RN_B, domega_RN_B, cfg[C_RATE_SCALE], cfg[C_ACCEL_SCALE], int(cfg[C_OBS_MODE]))
     angle = _mrp_principal_angle(sigma_BR)
     rate = _norm(omega_BR_B)
-    phi = angle if y[REF_VALID, n] > 0.0 else math.pi
+    true_angle, true_rate = angle, rate  # the reward and the diagnostics use the true errors (envs.uncertainty)
+    if cfg[C_NAV] > 0.0:
+        k = int(cfg[C_NAV_Y])
+        true_angle = _mrp_principal_angle(_get3_rows(y, k + NY_TRUE_SIGMA_BR, n))
+        true_rate = _norm(_get3_rows(y, k + NY_TRUE_OMEGA_BR, n))
+    phi = true_angle if y[REF_VALID, n] > 0.0 else math.pi
     u = _get3_rows(y, ACTION, n)
     nw = int(cfg[C_WHEELS])
     wy = int(cfg[C_WHEEL_Y])
     y[R_ATT, n] = cfg[C_W_ATT] * (phi / math.pi) ** cfg[C_EXPONENT]
-    y[R_RATE, n] = cfg[C_W_RATE] * min(rate / cfg[C_RATE_SCALE], 1.0)
+    y[R_RATE, n] = cfg[C_W_RATE] * min(true_rate / cfg[C_RATE_SCALE], 1.0)
     if nw == 0:
         y[R_CTRL, n] = cfg[C_W_CTRL] * _dot(u, u) / 3.0
     else:  # wheels: the mean square of the motor torque fractions
@@ -362,8 +493,8 @@ def _finish(y, n, cfg, obs):
             elif y[TIME, n] > 0.0:  # at reset the integral is zero
                 y[INTEGRAL + i, n] += sigma_BR[i] * cfg[C_PERIOD]
             obs[n, k + i] = min(max(y[INTEGRAL + i, n] / cfg[C_INTEGRAL_SCALE], -1.0), 1.0)
-    y[ATT_ERR_DEG, n] = angle * (180.0 / math.pi)
-    y[RATE_ERR, n] = rate
+    y[ATT_ERR_DEG, n] = true_angle * (180.0 / math.pi)
+    y[RATE_ERR, n] = true_rate
 
 
 # Random numbers of one reset, per spacecraft, in the order drawn from its generator:

@@ -437,15 +437,22 @@ def check_action_clipping(env_id: str, *, n_steps: int = 20, seed: int = 0, **en
     env_raw, env_clip = _make_single(env_id, env_kwargs, n_steps + 1), _make_single(env_id, env_kwargs, n_steps + 1)
     try:
         _assert_same("action clipping", env_id, 0, env_raw.reset(seed=seed), env_clip.reset(seed=seed), None)
+        core = _core(env_raw)
+        delay = core.uncertainty.delay  # step t applies the action of step t - delay (zero before: envs.uncertainty)
+        applied = np.concatenate([np.zeros((delay, clipped.shape[1]), dtype=clipped.dtype), clipped])
         for t in range(n_steps):
-            speeds_before = np.array(_core(env_raw).wheel_speeds[0])
+            speeds_before = np.array(core.wheel_speeds[0])
             out_raw = env_raw.step(raw[t])
             _assert_same("action clipping (out-of-range action = clipped action)", env_id, t + 1, out_raw, env_clip.step(clipped[t]), None)
-            if _core(env_raw).wheels is not None:
-                _check_wheel_clipping(env_id, t + 1, _core(env_raw), clipped[t], speeds_before, out_raw[4])
+            if core.wheels is not None:
+                _check_wheel_clipping(env_id, t + 1, core, applied[t] * core.wheel_available[0], speeds_before, out_raw[4])
                 continue
-            expected = clipped[t].astype(np.float64) * _core(env_raw).max_torque[0]
-            if not np.array_equal(out_raw[4]["torque_B"], expected):
+            expected = applied[t].astype(np.float64) * core.max_torque[0]
+            misaligned = core.uncertainty.misalignment > 0.0
+            if misaligned:  # the body torque is R times the commanded one
+                expected = core.episode_uncertainty["torque_misalignment"][0] @ expected
+            same = np.allclose(out_raw[4]["torque_B"], expected, rtol=0.0, atol=_REL_TOL * float(np.max(core.max_torque[0])))
+            if not (same if misaligned else np.array_equal(out_raw[4]["torque_B"], expected)):
                 raise EnvValidationError(
                     "action clipping (info['torque_B'] = clip(action) * max_torque)",
                     env_id,
@@ -619,9 +626,10 @@ def _check_step_bounds(
         if over.any():
             fail("|info['torque_B']| <= sum_i |g_i| wheel_max_torque_i", over, torque)
         return
-    over = np.abs(torque) > core.max_torque * (1.0 + _REL_TOL)
+    limit = np.einsum("nij,nj->ni", np.abs(core.episode_uncertainty["torque_misalignment"]), core.max_torque)  # |R| u_max
+    over = np.abs(torque) > limit * (1.0 + _REL_TOL)
     if over.any():
-        fail("|info['torque_B']| <= core.max_torque (actions clipped)", over, torque)
+        fail("|info['torque_B']| <= |R| core.max_torque (actions clipped; R the misalignment, I without)", over, torque)
 
 
 def _vector_bounds_rollout(

@@ -1,0 +1,202 @@
+"""Uncertainty options of the envs: their checked arguments and the per-episode draws (issue 19).
+
+Every option defaults to 0 (off); off, an env computes exactly what it computed before the options existed
+(the compiled step tests a flag in the constant vector before it touches any of them). What each models, and its
+Basilisk counterpart:
+
+* ``disturbance_torque_randomization`` [N m]: a constant body torque per episode, uniform in the ball of this
+  radius (uniform in volume), added to ``disturbance_torque`` (Basilisk ``ExtForceTorque``'s ``extTorquePntB_B``).
+* ``attitude_noise_deg`` [deg]: star-tracker noise. Each step the attitude the guidance sees is the true one
+  turned by a random rotation whose rotation vector has independent N(0, s^2) components (s this 1-sigma angle per
+  axis): ``sigma_B^N = sigma_B^B (+) sigma_BN`` (Basilisk ``simpleNav``'s attitude noise, ``PMatrix``).
+* ``gyro_noise_std`` [rad/s] (per step, per axis) and ``gyro_bias_std`` [rad/s] (a bias per episode, per axis,
+  N(0, b^2)): the body rate the guidance sees is ``omega_BN_B + bias + noise`` (``simpleNav``'s rate noise; its
+  random walk bounds are not modelled, the bias is constant over an episode).
+* ``actuator_misalignment_deg`` [deg]: per episode, a random rotation (rotation vector N(0, s^2 I)) of the torque
+  axes (torque mode: the body torque applied is ``R`` times the commanded one, one ``R`` for the whole triad) or of
+  each wheel's spin axis (wheel mode: wheel ``i``'s true axis is ``R_i g_i``, each wheel mounted on its own, so
+  ``R_i``'s component about ``g_i`` does nothing and the tilt of an axis has ``E[tilt^2] = 2 s^2`` for small ``s``);
+  the dynamics use the true axes, the controllers the nominal ones (Basilisk's ``gsHat_B`` of each wheel).
+* ``control_delay`` [control periods], 0 to 3: the action is applied ``k`` periods late. The core keeps the last
+  ``k`` actions (clipped) in its state, zero at reset, so the first ``k`` steps of an episode apply zero torque
+  (wheel mode: zero motor torque) and step ``t`` applies the action of step ``t - k``.
+* ``wheel_failure_probability`` (wheel mode only), in [0, 1]: per episode, with this probability one wheel (uniform
+  among them) stops producing torque at a time uniform in ``[0, wheel_failure_window)`` [s] (default 150 control
+  periods, the first half of a registered 300-step episode), from the first control period that starts at or after
+  it. Its availability flag (``core.wheel_available``) turns off; the wheel keeps spinning freely (no motor torque,
+  its absolute spin momentum stays). The controllers are not told (Basilisk ``RWArrayConfigMsg``'s availability /
+  ``rwMotorTorque``'s ``rwAvailability``). A 4-wheel pyramid still spans 3D with any 3 of its wheels.
+
+Decisions:
+
+* The guidance runs on the navigated state (attitude and rate with the sensor errors above), the simpleNav
+  picture; the observation is built from its message. The reward, ``info["attitude_error_deg"]``,
+  ``info["rate_error"]`` and ``info["pointing_error_deg"]`` use the true state: the same guidance chain evaluated
+  on the true attitude and rate (the same reference; in the OpNav tasks the same camera measurement, whose noise
+  ``heading_noise_deg`` is the task's own sensor, as before). With a navigation option on, ``info`` adds
+  ``sigma_BN_nav`` and ``omega_BN_B_nav`` (what the guidance saw) and ``true_sigma_BR``, ``true_omega_BR_B``
+  (the true errors); ``info["sigma_BR"]`` etc. stay the guidance's (navigated) message, the observation's.
+* In the OpNav tasks the camera measures the heading in the body frame, so star-tracker noise enters only
+  through the heading hold (``time_out > 0``: the held heading is kept in N with the navigated attitude).
+* The reward's control terms price the action the policy sent (clipped), not the delayed one applied;
+  ``info["torque_B"]`` is the body torque applied (after delay and misalignment).
+* Every per-episode value is a pure function of the spacecraft's noise key (drawn from its seeded generator at
+  reset, ``envs.noise``) on a stream of its own, and every per-step one of ``(key, step, stream)``: no extra
+  number is taken from the generator, so an env with the options off draws what it drew before, and a vector env
+  equals single envs bit for bit.
+"""
+
+from __future__ import annotations
+
+import numbers
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from envs import noise
+from guidance._validation import as_bounded_scalar
+
+__all__ = ["UNCERTAINTY_LIMITS", "Uncertainty", "rotation_matrices"]
+
+Array = NDArray[np.float64]
+
+#: Accepted ranges: disturbance ball radius [N m], attitude noise and misalignment [deg], gyro noise and bias [rad/s],
+#: control delay [control periods], failure probability, failure window [s].
+UNCERTAINTY_LIMITS: dict[str, Any] = {
+    "disturbance_torque_randomization": 100.0,
+    "attitude_noise_deg": 180.0,
+    "gyro_noise_std": 1.0,
+    "gyro_bias_std": 1.0,
+    "actuator_misalignment_deg": 180.0,
+    "control_delay": 3,
+    "wheel_failure_probability": 1.0,
+    "wheel_failure_window": 1e7,
+}
+
+# noise streams of the per-episode draws (counter 0; the per-step streams are in envs.step)
+STREAM_DISTURBANCE, STREAM_BIAS, STREAM_MISALIGN, STREAM_FAILURE, STREAM_RADIUS = 16, 17, 18, 19, 20  # never two uses per stream
+
+#: Default failure window, in control periods: the first half of a registered 300-step episode.
+DEFAULT_FAILURE_WINDOW_PERIODS = 150
+
+
+def rotation_matrices(theta: Array) -> Array:
+    """Active rotation matrices ``exp([theta x])`` (..., 3, 3) of rotation vectors ``theta`` (..., 3) [rad] (Rodrigues)."""
+    theta = np.asarray(theta, dtype=np.float64)
+    angle = np.linalg.norm(theta, axis=-1)
+    safe = np.where(angle > 0.0, angle, 1.0)
+    e = theta / safe[..., None]
+    c, s = np.cos(angle)[..., None, None], np.sin(angle)[..., None, None]
+    x, y, z = e[..., 0], e[..., 1], e[..., 2]
+    zero = np.zeros_like(x)
+    skew = np.stack([np.stack([zero, -z, y], -1), np.stack([z, zero, -x], -1), np.stack([-y, x, zero], -1)], -2)
+    outer = e[..., :, None] * e[..., None, :]
+    eye = np.broadcast_to(np.eye(3), skew.shape)
+    return np.where((angle > 0.0)[..., None, None], c * eye + (1.0 - c) * outer + s * skew, eye)
+
+
+def _control_delay(value: object) -> int:
+    high = UNCERTAINTY_LIMITS["control_delay"]
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise ValueError(f"control_delay must be a whole number of control periods from 0 to {high}, got {value!r}.")
+    if not 0 <= int(value) <= high:  # a huge integer fails here, never overflows
+        raise ValueError(f"control_delay must be in [0, {high}] control periods, got {int(value)}.")
+    return int(value)
+
+
+class Uncertainty:
+    """The checked uncertainty options of one core (see the module docstring); all 0 is the nominal env.
+
+    Args:
+        disturbance_torque_randomization: radius [N m] of the ball of the per-episode constant torque, in [0, 100].
+        attitude_noise_deg: star-tracker noise, 1-sigma per axis [deg], in [0, 180].
+        gyro_noise_std: gyro noise per step, 1-sigma per axis [rad/s], in [0, 1].
+        gyro_bias_std: gyro bias per episode, 1-sigma per axis [rad/s], in [0, 1].
+        actuator_misalignment_deg: 1-sigma per axis of the torque-axis / wheel-axis rotation [deg], in [0, 180].
+        control_delay: whole control periods, 0 to 3.
+        wheel_failure_probability: per-episode probability of one wheel failure, in [0, 1]; wheel mode only.
+        wheel_failure_window: the failure time is U(0, window) [s], in (0, 1e7]; ``None``: 150 control periods.
+        wheels: whether the actuator is reaction wheels.
+        control_period: the env step [s] (for the default window).
+    """
+
+    def __init__(
+        self,
+        *,
+        disturbance_torque_randomization: float,
+        attitude_noise_deg: float,
+        gyro_noise_std: float,
+        gyro_bias_std: float,
+        actuator_misalignment_deg: float,
+        control_delay: int,
+        wheel_failure_probability: float,
+        wheel_failure_window: float | None,
+        wheels: bool,
+        control_period: float,
+    ) -> None:
+        lim = UNCERTAINTY_LIMITS
+        self.disturbance_radius = as_bounded_scalar(
+            disturbance_torque_randomization, "disturbance_torque_randomization", 0.0, lim["disturbance_torque_randomization"], "N m"
+        )
+        self.attitude_noise = np.deg2rad(as_bounded_scalar(attitude_noise_deg, "attitude_noise_deg", 0.0, lim["attitude_noise_deg"], "deg"))
+        self.gyro_noise = as_bounded_scalar(gyro_noise_std, "gyro_noise_std", 0.0, lim["gyro_noise_std"], "rad/s")
+        self.gyro_bias = as_bounded_scalar(gyro_bias_std, "gyro_bias_std", 0.0, lim["gyro_bias_std"], "rad/s")
+        self.misalignment = np.deg2rad(
+            as_bounded_scalar(actuator_misalignment_deg, "actuator_misalignment_deg", 0.0, lim["actuator_misalignment_deg"], "deg")
+        )
+        self.delay = _control_delay(control_delay)
+        self.failure_probability = as_bounded_scalar(
+            wheel_failure_probability, "wheel_failure_probability", 0.0, lim["wheel_failure_probability"]
+        )
+        if not wheels and self.failure_probability > 0.0:
+            raise ValueError(
+                "wheel_failure_probability applies to actuator='wheels' only (a torque-mode spacecraft has no wheels to fail); "
+                "drop it or pass actuator='wheels'."
+            )
+        if wheel_failure_window is None:
+            self.failure_window = DEFAULT_FAILURE_WINDOW_PERIODS * control_period
+        else:
+            if not wheels:
+                raise ValueError("wheel_failure_window applies to actuator='wheels' only; drop it or pass actuator='wheels'.")
+            self.failure_window = as_bounded_scalar(
+                wheel_failure_window, "wheel_failure_window", 0.0, lim["wheel_failure_window"], "s", open_low=True
+            )
+
+    @property
+    def navigation(self) -> bool:
+        """Whether the guidance sees a navigated state that differs from the true one."""
+        return self.attitude_noise > 0.0 or self.gyro_noise > 0.0 or self.gyro_bias > 0.0
+
+    @property
+    def failures(self) -> bool:
+        """Whether a wheel may fail."""
+        return self.failure_probability > 0.0
+
+    def draw_episode(self, keys: NDArray[np.uint64], n_wheels: int) -> dict[str, Array]:
+        """The per-episode values of spacecraft with noise keys ``keys`` (M,): only those of the options that are on.
+
+        ``"disturbance"`` (M, 3) [N m]; ``"bias"`` (M, 3) [rad/s]; ``"misalignment"`` (M, 3, 3) in torque mode or
+        (M, n_wheels, 3, 3) with wheels; ``"failed_wheel"`` (M,) (-1: none) and ``"failure_time"`` (M,) [s].
+        """
+        m = len(keys)
+        counters = np.zeros(m, dtype=np.int64)
+        out: dict[str, Array] = {}
+        if self.disturbance_radius > 0.0:
+            z = noise.standard_normal(keys, counters, STREAM_DISTURBANCE, 3)
+            u = noise.uniform(keys, counters, STREAM_RADIUS, 1)[:, 0]
+            out["disturbance"] = z / np.linalg.norm(z, axis=1, keepdims=True) * (self.disturbance_radius * np.cbrt(u))[:, None]
+        if self.gyro_bias > 0.0:
+            out["bias"] = self.gyro_bias * noise.standard_normal(keys, counters, STREAM_BIAS, 3)
+        if self.misalignment > 0.0:
+            k = 1 if n_wheels == 0 else n_wheels
+            theta = self.misalignment * noise.standard_normal(keys, counters, STREAM_MISALIGN, 3 * k).reshape(m, k, 3)
+            R = rotation_matrices(theta)
+            out["misalignment"] = R[:, 0] if n_wheels == 0 else R
+        if self.failures:
+            u = noise.uniform(keys, counters, STREAM_FAILURE, 3)
+            fails = u[:, 0] < self.failure_probability
+            wheel = np.minimum((u[:, 1] * n_wheels).astype(np.int64), n_wheels - 1)
+            out["failed_wheel"] = np.where(fails, wheel, -1).astype(np.float64)
+            out["failure_time"] = u[:, 2] * self.failure_window
+        return out
