@@ -332,14 +332,16 @@ def _dt_and_period(draw):
     rate_fraction=st.floats(0.0, 1.0),
     seed=st.integers(0, 2**16),
     wheels=st.booleans(),
+    uncertain=st.booleans(),
 )
 def test_saturated_tumble_fuzz_over_extreme_inertia_and_torque(
-    env_id, inertia, log_torque, timing, gravity_gradient, rate_fraction, seed, wheels
+    env_id, inertia, log_torque, timing, gravity_gradient, rate_fraction, seed, wheels, uncertain
 ):
     """Any accepted inertia/torque ratio and step, tumbling up to the edge under saturated torque: finite, in bounds, accurate range.
 
     With ``wheels``: the default pyramid, wheels of 1e-3 of the smallest principal moment each, the torque as their
-    motor limit, spinning at up to their speed limit at reset.
+    motor limit, spinning at up to their speed limit at reset. With ``uncertain``: every uncertainty option on
+    (``envs.uncertainty``), sensor errors large enough to matter at the drawn torque and step.
     """
     dt, period = timing
     kwargs = {
@@ -351,10 +353,21 @@ def test_saturated_tumble_fuzz_over_extreme_inertia_and_torque(
         "max_initial_rate": LIMITS["commanded_rate_dt"] / dt,
     }
     if wheels:
-        kwargs |= {"actuator": "wheels", "wheel_inertia": 1e-3 * float(np.linalg.eigvalsh(inertia)[0]), "wheel_max_speed": 600.0}
+        kwargs |= {"actuator": "wheels", "wheel_inertia": max(1e-7, 1e-3 * float(np.linalg.eigvalsh(inertia)[0])), "wheel_max_speed": 600.0}
         kwargs |= {"wheel_max_torque": kwargs.pop("max_torque"), "max_initial_wheel_speed": 600.0}
     if env_id == SEARCH:  # the spiral's default speed (0.05 rad/s) scaled to the step, inside the commanded rates
         kwargs["scan_speed"] = 0.05 * min(1.0, 0.1 / dt)
+    if uncertain:
+        kwargs |= {
+            "disturbance_torque_randomization": min(10.0**log_torque, 100.0),
+            "attitude_noise_deg": 10.0,
+            "gyro_noise_std": 0.1,
+            "gyro_bias_std": 0.1,
+            "actuator_misalignment_deg": 20.0,
+            "control_delay": seed % 4,
+        }
+        if wheels:
+            kwargs |= {"wheel_failure_probability": 0.8, "wheel_failure_window": 10.0 * period}
     n = 6
     vec = _make_vec(env_id, n, max_episode_steps=15, **kwargs)
     core = vec.unwrapped.core
@@ -471,6 +484,15 @@ _SPACECRAFT_KWARGS = {
     "wheel_max_torque": st.one_of(_log_uniform(1e-7, 120.0), st.lists(_log_uniform(1e-7, 120.0), min_size=4, max_size=4)),
     "wheel_max_speed": _log_uniform(1e-3, 2e4),
     "max_initial_wheel_speed": st.one_of(st.just(0.0), _log_uniform(1e-3, 2e4)),
+    # the uncertainty options (envs.uncertainty), inside and outside their ranges
+    "disturbance_torque_randomization": st.floats(0.0, 110.0),
+    "attitude_noise_deg": st.floats(0.0, 190.0),
+    "gyro_noise_std": st.floats(0.0, 1.2),
+    "gyro_bias_std": st.floats(0.0, 1.2),
+    "actuator_misalignment_deg": st.floats(0.0, 190.0),
+    "control_delay": st.one_of(st.integers(-1, 4), st.just(10**400), st.just(2.0)),
+    "wheel_failure_probability": st.floats(0.0, 1.1),
+    "wheel_failure_window": st.one_of(st.none(), _log_uniform(1e-3, 2e7)),
 }
 #: dt and control_period: the default, a consistent pair in range, or either alone (any value, in range or not)
 _TIMING = st.one_of(
