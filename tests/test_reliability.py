@@ -12,7 +12,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
-from hypothesis import HealthCheck, event, given, settings
+from hypothesis import HealthCheck, assume, event, given, settings
 from hypothesis import strategies as st
 
 import envs
@@ -353,7 +353,10 @@ def test_saturated_tumble_fuzz_over_extreme_inertia_and_torque(
         "max_initial_rate": LIMITS["commanded_rate_dt"] / dt,
     }
     if wheels:
-        kwargs |= {"actuator": "wheels", "wheel_inertia": max(1e-7, 1e-3 * float(np.linalg.eigvalsh(inertia)[0])), "wheel_max_speed": 600.0}
+        moments = np.linalg.eigvalsh(inertia)
+        # the wheel check refuses [I] - sum Js g g^T below 1e-6 of the largest moment: a rod at that ratio holds no wheel
+        assume(moments[0] >= 2e-6 * moments[-1])
+        kwargs |= {"actuator": "wheels", "wheel_inertia": float(np.clip(1e-3 * moments[0], 1e-7, 10.0)), "wheel_max_speed": 600.0}
         kwargs |= {"wheel_max_torque": kwargs.pop("max_torque"), "max_initial_wheel_speed": 600.0}
     if env_id == SEARCH:  # the spiral's default speed (0.05 rad/s) scaled to the step, inside the commanded rates
         kwargs["scan_speed"] = 0.05 * min(1.0, 0.1 / dt)
