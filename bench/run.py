@@ -21,9 +21,10 @@ repetitions throughout; timed unit tests are flaky on shared machines, so figure
 6. Reaction wheels and the physics floor: the single-env step with 4 wheels (``actuator="wheels"``)
    against the torque-mode step, pinned, alternating in fresh subprocesses; the physics floor
    (``bench/physics_floor.py``: a bare, allocation-free RK4 of N rigid bodies, 10 steps of 0.1 s per env
-   step, all cores) at N = 16384, and both vector envs in torque and wheel mode at N = 16384 as a
-   fraction of it, measured alternately in this process. The machine's load (``os.getloadavg``) is
-   printed with the table: the ratios are same-run figures, the absolute ones move with the load.
+   step, all cores; the envs' SIMD-lane integrator and a plain per-body one) at N = 16384, and both
+   vector envs in torque and wheel mode at N = 16384 as a fraction of it, measured alternately in this
+   process. The machine's load (``os.getloadavg``) is printed with the table: the ratios are same-run
+   figures, the absolute ones move with the load.
 """
 
 from __future__ import annotations
@@ -176,17 +177,19 @@ def wheel_rows(repeats: int, inner: int, rounds: int, n: int = 16384) -> None:
     figures: dict[str, list[float]] = {}
     for _ in range(rounds):
         figures.setdefault("floor", []).append(physics_floor(n, repeats=3))
+        figures.setdefault("plain", []).append(physics_floor(n, repeats=3, kind="plain"))
         for env_id in (SPIN, POINT):
             figures.setdefault(f"{env_id} torque", []).append(vector_env(env_id, n, 3))
             figures.setdefault(f"{env_id} wheels", []).append(vector_env(env_id, n, 3, wheels))
-    floor = statistics.median(figures["floor"])
-    print("| what | env-steps/s | / physics floor |")
-    print("|---|---|---|")
-    print(f"| physics floor (RK4 only) | {floor:,.0f} | 1.00 |")
+    floor, plain = statistics.median(figures["floor"]), statistics.median(figures["plain"])
+    print("| what | env-steps/s | / floor (SIMD lanes) | / floor (plain RK4) |")
+    print("|---|---|---|---|")
+    print(f"| physics floor, the envs' SIMD-lane RK4 | {floor:,.0f} | 1.00 | {floor / plain:.2f} |")
+    print(f"| physics floor, plain per-body RK4 | {plain:,.0f} | {plain / floor:.2f} | 1.00 |")
     for key, values in figures.items():
-        if key != "floor":
+        if key not in ("floor", "plain"):
             rate = statistics.median(values)
-            print(f"| {key} | {rate:,.0f} | {rate / floor:.2f} |", flush=True)
+            print(f"| {key} | {rate:,.0f} | {rate / floor:.2f} | {rate / plain:.2f} |", flush=True)
     load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
     print(f"\nload average at the end: {load}")
 

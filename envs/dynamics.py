@@ -186,9 +186,25 @@ W_OMEGA, W_AXIS, W_CMD, W_MAX_SPEED, W_INV_JS, W_APPLIED, W_APPLIED_SUM = 0, 1, 
 W_STRIDE = 9
 
 
-def wheel_lane_rows(n_wheels: int) -> int:
-    """Scratch rows of the lanes for ``n_wheels`` wheels (``LANE_ROWS`` without wheels)."""
-    return L_WHEEL + W_STRIDE * n_wheels if n_wheels else LANE_ROWS
+# The wheel loops run over a number of wheel slots known at compile time (4, or 8 for 5 to 8 wheels; the slots
+# beyond the wheels hold zeros and apply nothing): their rows are then constants, which lets the compiler prove
+# the loops' loads and stores disjoint and evaluate them in SIMD (with a run-time wheel count it does not: 3.4x slower).
+WHEEL_SLOTS_4, WHEEL_SLOTS_8 = (0,) * 4, (0,) * 8
+
+
+@jit
+def _wheel_slots(n_wheels):
+    """Wheel slots of the lanes for ``n_wheels`` wheels: 4 or 8."""
+    return 4 if n_wheels <= 4 else 8
+
+
+@jit
+def _new_wheel_lanes(m, n_wheels):
+    """``_new_lanes`` with the wheel rows of ``n_wheels`` wheels; the unused wheel slots are zero in every lane."""
+    slots = _wheel_slots(n_wheels)
+    w = _new_lanes_rows(m, L_WHEEL + W_STRIDE * slots)
+    w[(L_WHEEL + W_STRIDE * n_wheels) * LANES :] = 0.0
+    return w
 
 
 @jit
@@ -318,7 +334,7 @@ def _rk4_stage(w, stage, h, mu, gravity_gradient, wheels, lanes):
 
 
 @jit
-def _wheel_step_torques(w, n_wheels, lanes):
+def _wheel_step_torques(w, slots, lanes):
     """Start of an RK4 step: each wheel's applied torque, ``s = sum_i u_i g_i`` and ``[M]^-1 (L_ext - s)``.
 
     Basilisk's speed limit (``ConfigureRWRequests``, run at every integration step with the speeds at its start):
@@ -327,12 +343,12 @@ def _wheel_step_torques(w, n_wheels, lanes):
     """
     for lane in range(len(lanes)):
         _set_lane3(w, L_S, lane, (0.0, 0.0, 0.0))
-    for i in range(n_wheels):
+    for i in range(len(slots)):
         base = (L_WHEEL + W_STRIDE * i) * LANES
         for lane in range(len(lanes)):
             speed = w[base + W_OMEGA * LANES + lane]
             u = w[base + W_CMD * LANES + lane]
-            stopped = abs(speed) >= w[base + W_MAX_SPEED * LANES + lane] and speed * u >= 0.0
+            stopped = (abs(speed) >= w[base + W_MAX_SPEED * LANES + lane]) & (speed * u >= 0.0)  # no short circuit: SIMD
             u = 0.0 if stopped else u
             w[base + W_APPLIED * LANES + lane] = u
             w[base + W_APPLIED_SUM * LANES + lane] += 0.0 if stopped else 1.0
@@ -344,13 +360,13 @@ def _wheel_step_torques(w, n_wheels, lanes):
 
 
 @jit
-def _wheel_step_update(w, n_wheels, dt, lanes):
+def _wheel_step_update(w, slots, dt, lanes):
     """End of an RK4 step: the wheel speeds and momentum from the step's rate increment (left in the k1 rate rows).
 
     RK4 is linear in the wheel-speed equations ``dOmega_i/dt = u_i / Js_i - g_i . d omega/dt``, so the RK4 result
     is exactly ``Omega_i + dt u_i / Js_i - g_i . delta_omega`` and ``p + dt s``.
     """
-    for i in range(n_wheels):
+    for i in range(len(slots)):
         base = (L_WHEEL + W_STRIDE * i) * LANES
         for lane in range(len(lanes)):
             d = _lane3(w, L_K + 3, lane)
@@ -403,14 +419,14 @@ def _rk4_update(w, h6, max_rate2, lanes):
 
 
 @jit
-def _rk4_steps(w, n_steps, dt, mu, gravity_gradient, wheels, n_wheels, lanes):
+def _rk4_steps(w, n_steps, dt, mu, gravity_gradient, wheels, lanes):
     h2 = 0.5 * dt
     h6 = dt / 6.0
     max_rate = MAX_RATE_DT / dt
     max_rate2 = max_rate * max_rate
     for _ in range(n_steps):
         if wheels is not None:
-            _wheel_step_torques(w, n_wheels, lanes)
+            _wheel_step_torques(w, wheels, lanes)
         _rk4_stage(w, 0, 0.0, mu, gravity_gradient, wheels, lanes)
         _rk4_stage(w, 1, h2, mu, gravity_gradient, wheels, lanes)
         _rk4_stage(w, 2, h2, mu, gravity_gradient, wheels, lanes)
@@ -419,18 +435,26 @@ def _rk4_steps(w, n_steps, dt, mu, gravity_gradient, wheels, n_wheels, lanes):
             _rk4_update(w, h6, max_rate2, lanes)
         else:
             _rk4_update_wheels(w, h6, max_rate2, lanes)
-            _wheel_step_update(w, n_wheels, dt, lanes)
+            _wheel_step_update(w, wheels, dt, lanes)
 
 
 @jit
 def _rk4_lanes_wheels(w, m, n_steps, dt, mu, gravity_gradient, n_wheels):
-    """``_rk4_lanes`` with ``n_wheels`` reaction wheels per lane (the rows of ``wheel_lane_rows``)."""
-    if m == 1:
-        _rk4_steps(w, n_steps, dt, mu, gravity_gradient, True, n_wheels, LANES_1)
-    elif m <= 8:
-        _rk4_steps(w, n_steps, dt, mu, gravity_gradient, True, n_wheels, LANES_8)
+    """``_rk4_lanes`` with ``n_wheels`` reaction wheels per lane (scratch from ``_new_wheel_lanes``)."""
+    if n_wheels <= 4:
+        _rk4_wheel_lanes(w, m, n_steps, dt, mu, gravity_gradient, WHEEL_SLOTS_4)
     else:
-        _rk4_steps(w, n_steps, dt, mu, gravity_gradient, True, n_wheels, LANES_ALL)
+        _rk4_wheel_lanes(w, m, n_steps, dt, mu, gravity_gradient, WHEEL_SLOTS_8)
+
+
+@jit
+def _rk4_wheel_lanes(w, m, n_steps, dt, mu, gravity_gradient, slots):
+    if m == 1:
+        _rk4_steps(w, n_steps, dt, mu, gravity_gradient, slots, LANES_1)
+    elif m <= 8:
+        _rk4_steps(w, n_steps, dt, mu, gravity_gradient, slots, LANES_8)
+    else:
+        _rk4_steps(w, n_steps, dt, mu, gravity_gradient, slots, LANES_ALL)
 
 
 @jit
@@ -444,11 +468,11 @@ def _rk4_lanes(w, m, n_steps, dt, mu, gravity_gradient):
     ``|omega| dt <= MAX_RATE_DT`` after any step has ``L_IN_RANGE`` 0 (``_in_range``): discard its state.
     """
     if m == 1:
-        _rk4_steps(w, n_steps, dt, mu, gravity_gradient, None, 0, LANES_1)
+        _rk4_steps(w, n_steps, dt, mu, gravity_gradient, None, LANES_1)
     elif m <= 8:
-        _rk4_steps(w, n_steps, dt, mu, gravity_gradient, None, 0, LANES_8)
+        _rk4_steps(w, n_steps, dt, mu, gravity_gradient, None, LANES_8)
     else:
-        _rk4_steps(w, n_steps, dt, mu, gravity_gradient, None, 0, LANES_ALL)
+        _rk4_steps(w, n_steps, dt, mu, gravity_gradient, None, LANES_ALL)
 
 
 @jit
@@ -508,7 +532,7 @@ def _batch_rk4_wheels(sigma, omega, speeds, commands, J, M_inv, G, axes, js, max
     first_out = -1
     for start in range(0, sigma.shape[0], LANES):
         m = min(LANES, sigma.shape[0] - start)
-        w = _new_lanes_rows(m, L_WHEEL + W_STRIDE * n_wheels)
+        w = _new_wheel_lanes(m, n_wheels)
         for lane in range(m):
             n = start + lane
             Gn = (

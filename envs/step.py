@@ -24,19 +24,17 @@ from envs import noise
 from envs.dynamics import (
     L_OMEGA,
     L_SIGMA,
-    L_WHEEL,
     LANES,
     W_APPLIED_SUM,
     W_CMD,
     W_OMEGA,
-    W_STRIDE,
     _in_range,
     _lane3,
     _load_lane,
     _load_wheel,
     _load_wheel_lane,
     _new_lanes,
-    _new_lanes_rows,
+    _new_wheel_lanes,
     _rk4_lanes,
     _rk4_lanes_wheels,
     _wheel_value,
@@ -221,7 +219,7 @@ def _advance_block_wheels(x, p, y, keys, steps, cfg, actions, start, stop):
     """
     nw = int(cfg[C_WHEELS])
     wx, wy = int(cfg[C_WHEEL_X]), int(cfg[C_WHEEL_Y])
-    w = _new_lanes_rows(stop - start, L_WHEEL + W_STRIDE * nw)
+    w = _new_wheel_lanes(stop - start, nw)
     gg = cfg[C_GG] > 0.0
     shared = cfg[C_SHARED_INERTIA] > 0.0
     for lane in range(stop - start):

@@ -23,6 +23,7 @@ def test_physics_floor_runs():
     from bench.physics_floor import physics_floor
 
     assert physics_floor(70, repeats=1, steps=2) > 0.0
+    assert physics_floor(70, repeats=1, steps=2, kind="plain") > 0.0
 
 
 def affinity() -> list[int]:
