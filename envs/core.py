@@ -113,6 +113,8 @@ from envs.step import (
     U_INERTIA,
     R,
     V,
+    _advance_wheels_parallel,
+    _advance_wheels_serial,
     _initial_states,
 )
 from guidance._validation import as_bounded_scalar, as_finite_scalar, as_nonnegative_scalar, as_positive_scalar, as_vector3, check_magnitude
@@ -355,6 +357,8 @@ class AttitudeCore(ABC):
         self._cfg = np.array(self._config() + self._task_config(), dtype=np.float64)
         self._cfg.flags.writeable = False
         self._step_kernel = self.kernels[1] if n >= PARALLEL_MIN_ENVS else self.kernels[0]
+        wheel_kernel = _advance_wheels_parallel if n >= PARALLEL_MIN_ENVS else _advance_wheels_serial
+        self._wheel_kernel = None if self.wheels is None else wheel_kernel  # the dynamics phase of a wheel-mode step
 
     def _config(self) -> list[float]:
         """The constants shared by both tasks, in the order of the ``C_*`` indices."""
@@ -528,7 +532,11 @@ class AttitudeCore(ABC):
         if not a.flags.c_contiguous:
             a = np.ascontiguousarray(a)
         obs = np.empty_like(self._obs)  # every row is written: a fresh array, never one handed out before
-        out_of_range = self._step_kernel(self._x, self._p, self._y, self._keys, self._steps, self._cfg, a, obs)
+        state = (self._x, self._p, self._y, self._keys, self._steps, self._cfg, a)
+        wheels_out = 0 if self._wheel_kernel is None else self._wheel_kernel(*state)
+        if wheels_out < 0:
+            raise ValueError("action contains NaN or infinite values; actions must be finite numbers in [-1, 1].")
+        out_of_range = self._step_kernel(self._x, self._p, self._y, self._keys, self._steps, self._cfg, a, obs) + wheels_out
         if out_of_range < 0:
             raise ValueError("action contains NaN or infinite values; actions must be finite numbers in [-1, 1].")
         self._obs = obs

@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import math
 
+import numba
+
 from envs import noise
 from envs.dynamics import (
     L_OMEGA,
@@ -41,7 +43,7 @@ from envs.dynamics import (
 )
 from envs.observation import _encode_into
 from envs.orbit import _kepler_propagate, _orbit_from_uniforms
-from guidance._jit import jit
+from guidance._jit import jit, jit_parallel
 from guidance.kinematics import _dot, _mrp_principal_angle, _norm
 
 __all__ = ["BLOCK", "PARALLEL_MIN_ENVS"]
@@ -148,8 +150,8 @@ def _advance_block(x, p, y, keys, steps, cfg, actions, start, stop):
     A spacecraft whose rate left the RK4's accurate range in any RK4 step keeps the attitude and rate
     it started the step from and is flagged in ``y[OUT_OF_RANGE]`` (its episode ends).
     """
-    if cfg[C_WHEELS] > 0.0:
-        return _advance_block_wheels(x, p, y, keys, steps, cfg, actions, start, stop)
+    if cfg[C_WHEELS] > 0.0:  # wheel mode: _advance_wheels_* advanced the spacecraft before the task's step kernel
+        return 0
     w = _new_lanes(stop - start)
     gg = cfg[C_GG] > 0.0
     shared = cfg[C_SHARED_INERTIA] > 0.0
@@ -283,6 +285,33 @@ def _advance_block_wheels(x, p, y, keys, steps, cfg, actions, start, stop):
         _set3(x, n, R, r)
         _set3(x, n, V, v)
         y[TIME, n] = y[TIME, n] + cfg[C_PERIOD]
+    return out
+
+
+@jit
+def _advance_wheels_serial(x, p, y, keys, steps, cfg, actions):
+    """The dynamics phase of a wheel-mode step, every spacecraft; how many left the accurate range, -1 if an action is not finite.
+
+    A separate kernel (the task's step kernel then skips its dynamics phase), so that the torque mode's kernels
+    never compile the wheel code: a cold start of the torque envs stays as fast as without wheels.
+    """
+    if not _actions_finite(actions):
+        return -1
+    out = 0
+    for start in range(0, x.shape[0], BLOCK):
+        out += _advance_block_wheels(x, p, y, keys, steps, cfg, actions, start, min(start + BLOCK, x.shape[0]))
+    return out
+
+
+@jit_parallel
+def _advance_wheels_parallel(x, p, y, keys, steps, cfg, actions):
+    """``_advance_wheels_serial`` on all cores, a block of spacecraft at a time."""
+    if not _actions_finite(actions):
+        return -1
+    n_blocks = (x.shape[0] + BLOCK - 1) // BLOCK
+    out = 0
+    for b in numba.prange(n_blocks):
+        out += _advance_block_wheels(x, p, y, keys, steps, cfg, actions, b * BLOCK, min((b + 1) * BLOCK, x.shape[0]))
     return out
 
 

@@ -10,6 +10,7 @@ import pytest
 import envs
 from envs.core import DEFAULT_INERTIA
 from envs.dynamics import propagate_wheels
+from envs.step import _advance_wheels_serial
 from envs.validation import check_env_suite, check_vector_matches_single
 from envs.wheels import DEFAULT_WHEEL_AXES, DEFAULT_WHEEL_INERTIA, DEFAULT_WHEEL_MAX_SPEED, DEFAULT_WHEEL_MAX_TORQUE
 from guidance.kinematics import mrp_to_dcm
@@ -105,7 +106,9 @@ def test_parallel_wheel_step_equals_the_serial_one():
     vec.step(actions)
     x_par, y_par = core._x.copy(), core._y.copy()
     core._x[:], core._y[:] = x, y
-    kernels[0](core._x, core._p, core._y, core._keys, np.zeros(n, dtype=np.int64), core._cfg, actions, obs)
+    steps = np.zeros(n, dtype=np.int64)  # the step counts before the step
+    assert _advance_wheels_serial(core._x, core._p, core._y, core._keys, steps, core._cfg, actions) == 0
+    kernels[0](core._x, core._p, core._y, core._keys, steps, core._cfg, actions, obs)
     np.testing.assert_array_equal(core._x, x_par)
     np.testing.assert_array_equal(core._y, y_par)
     vec.close()
