@@ -287,7 +287,8 @@ class AttitudeCore(ABC):
         if self.inertia_nominal.shape != (3, 3):
             raise ValueError(f"inertia must have shape (3, 3), got {self.inertia_nominal.shape}.")
         moments = np.linalg.eigvalsh(self.inertia_nominal)
-        if moments[0] < LIMITS["inertia"][0] * (1.0 - 1e-9) or moments[-1] > LIMITS["inertia"][1] * (1.0 + 1e-9):  # round-off passes
+        round_off = 1e-12 * moments[-1]  # eigvalsh's error scales with the largest moment: a 1e-4 moment beside 1e5 ones passes
+        if moments[0] < LIMITS["inertia"][0] * (1.0 - 1e-9) - round_off or moments[-1] > LIMITS["inertia"][1] * (1.0 + 1e-9):
             lo, hi = LIMITS["inertia"]
             raise ValueError(f"inertia: principal moments must be in [{lo:g}, {hi:g}] kg m^2, got {moments.tolist()}.")
         torque = np.full(3, as_finite_scalar(max_torque, "max_torque")) if np.ndim(max_torque) == 0 else max_torque
@@ -400,7 +401,14 @@ class AttitudeCore(ABC):
     v_BN_N = _StateColumns(V, "Velocities [m/s], (N, 3).")
     time = property(lambda self: self._y[TIME], doc="Time since reset [s], (N,).")
     torque_B = property(lambda self: self._y[TORQUE : TORQUE + 3].T, doc="Commanded torque of the last step [N m], (N, 3).")
-    action = property(lambda self: self._y[ACTION : ACTION + 3].T, doc="Clipped action of the last step, (N, 3).")
+
+    @property
+    def action(self) -> Array:
+        """Clipped action of the last step, (N, action_dim) view."""
+        if self.wheels is None:
+            return self._y[ACTION : ACTION + 3].T
+        return self._y[self._wheel_y : self._wheel_y + self.n_wheels].T
+
     step_count = property(lambda self: self._steps, doc="Steps since reset, (N,) int64.")
     out_of_range = property(
         lambda self: self._y[OUT_OF_RANGE] > 0.0, doc="Where the last step's rate left the RK4's accurate range (it terminated), (N,) bool."

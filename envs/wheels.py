@@ -144,7 +144,7 @@ class WheelConfig:
         """Refuse a spacecraft inertia that does not contain the wheels' spin inertia (``[I] - sum Js g g^T`` not positive definite)."""
         rest = inertia - self.spin_inertia()
         low = float(np.linalg.eigvalsh(0.5 * (rest + rest.T))[0])
-        if low <= 1e-6 * float(np.linalg.eigvalsh(inertia)[-1]):
+        if low <= 1e-9 * float(np.linalg.eigvalsh(inertia)[-1]):  # not positive definite beyond round-off
             raise ValueError(
                 f"{name} is the whole spacecraft's inertia, wheels included, so it must exceed the wheels' spin inertia "
                 f"sum Js g g^T; [I] - sum Js g g^T has smallest eigenvalue {low:.3g} kg m^2: give a smaller wheel_inertia "

@@ -316,7 +316,8 @@ def test_saturated_tumble_fuzz_over_extreme_inertia_and_torque(
         "max_initial_rate": LIMITS["commanded_rate_dt"] / dt,
     }
     if wheels:
-        kwargs |= {"actuator": "wheels", "wheel_inertia": 1e-3 * float(np.linalg.eigvalsh(inertia)[0]), "wheel_max_speed": 600.0}
+        js = min(max(1e-3 * float(np.linalg.eigvalsh(inertia)[0]), 1e-7), 10.0)  # inside the accepted Js
+        kwargs |= {"actuator": "wheels", "wheel_inertia": js, "wheel_max_speed": 600.0}
         kwargs |= {"wheel_max_torque": kwargs.pop("max_torque"), "max_initial_wheel_speed": 600.0}
     if env_id == SEARCH:  # the spiral's default speed (0.05 rad/s) scaled to the step, inside the commanded rates
         kwargs["scan_speed"] = 0.05 * min(1.0, 0.1 / dt)
