@@ -126,6 +126,8 @@ from envs.step import (
     U_INERTIA,
     R,
     V,
+    _advance_wheels_parallel,
+    _advance_wheels_serial,
     _initial_states,
 )
 from guidance._validation import as_bounded_scalar, as_finite_scalar, as_nonnegative_scalar, as_positive_scalar, as_vector3, check_magnitude
@@ -413,6 +415,8 @@ class AttitudeCore(ABC):
         self._cfg = np.array(self._config() + self._task_config(), dtype=np.float64)
         self._cfg.flags.writeable = False
         self._step_kernel = self.kernels[1] if n >= PARALLEL_MIN_ENVS else self.kernels[0]
+        wheel_kernel = _advance_wheels_parallel if n >= PARALLEL_MIN_ENVS else _advance_wheels_serial
+        self._wheel_kernel = None if self.wheels is None else wheel_kernel  # the dynamics phase of a wheel-mode step
 
     def _config(self) -> list[float]:
         """The constants shared by both tasks, packed at their ``C_*`` indices (``envs.step.pack_constants`` asserts the order)."""
@@ -481,7 +485,14 @@ class AttitudeCore(ABC):
         lambda self: self._y[TORQUE : TORQUE + 3].T,
         doc="Body torque applied in the last step [N m] (after any delay and misalignment), (N, 3).",
     )
-    action = property(lambda self: self._y[ACTION : ACTION + 3].T, doc="Clipped action of the last step, (N, 3).")
+
+    @property
+    def action(self) -> Array:
+        """Clipped action of the last step, (N, action_dim) view."""
+        if self.wheels is None:
+            return self._y[ACTION : ACTION + 3].T
+        return self._y[self._wheel_y : self._wheel_y + self.n_wheels].T
+
     step_count = property(lambda self: self._steps, doc="Steps since reset, (N,) int64.")
     out_of_range = property(
         lambda self: self._y[OUT_OF_RANGE] > 0.0, doc="Where the last step's rate left the RK4's accurate range (it terminated), (N,) bool."
@@ -614,7 +625,11 @@ class AttitudeCore(ABC):
         if not a.flags.c_contiguous:
             a = np.ascontiguousarray(a)
         obs = np.empty_like(self._obs)  # every row is written: a fresh array, never one handed out before
-        out_of_range = self._step_kernel(self._x, self._p, self._y, self._keys, self._steps, self._cfg, a, obs)
+        state = (self._x, self._p, self._y, self._keys, self._steps, self._cfg, a)
+        wheels_out = 0 if self._wheel_kernel is None else self._wheel_kernel(*state)
+        if wheels_out < 0:
+            raise ValueError("action contains NaN or infinite values; actions must be finite numbers in [-1, 1].")
+        out_of_range = self._step_kernel(self._x, self._p, self._y, self._keys, self._steps, self._cfg, a, obs) + wheels_out
         if out_of_range < 0:
             raise ValueError("action contains NaN or infinite values; actions must be finite numbers in [-1, 1].")
         self._obs = obs

@@ -21,32 +21,31 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import numba
 import numpy as np
 
 from envs import noise
 from envs.dynamics import (
     L_OMEGA,
     L_SIGMA,
-    L_WHEEL,
     LANES,
     W_APPLIED_SUM,
     W_CMD,
     W_OMEGA,
-    W_STRIDE,
     _in_range,
     _lane3,
     _load_lane,
     _load_wheel,
     _load_wheel_lane,
     _new_lanes,
-    _new_lanes_rows,
+    _new_wheel_lanes,
     _rk4_lanes,
     _rk4_lanes_wheels,
     _wheel_value,
 )
 from envs.observation import _encode_into
 from envs.orbit import _kepler_propagate, _orbit_from_uniforms
-from guidance._jit import jit
+from guidance._jit import jit, jit_parallel
 from guidance.kinematics import _compose_mrp, _dot, _mrp_principal_angle, _norm
 
 __all__ = ["BLOCK", "PARALLEL_MIN_ENVS"]
@@ -182,8 +181,8 @@ def _advance_block(x, p, y, keys, steps, cfg, actions, start, stop):
     A spacecraft whose rate left the RK4's accurate range in any RK4 step keeps the attitude and rate
     it started the step from and is flagged in ``y[OUT_OF_RANGE]`` (its episode ends).
     """
-    if cfg[C_WHEELS] > 0.0:
-        return _advance_block_wheels(x, p, y, keys, steps, cfg, actions, start, stop)
+    if cfg[C_WHEELS] > 0.0:  # wheel mode: _advance_wheels_* advanced the spacecraft before the task's step kernel
+        return 0
     w = _new_lanes(stop - start)
     gg = cfg[C_GG] > 0.0
     shared = cfg[C_SHARED_INERTIA] > 0.0
@@ -359,7 +358,7 @@ def _advance_block_wheels(x, p, y, keys, steps, cfg, actions, start, stop):
     """
     nw = int(cfg[C_WHEELS])
     wx, wy = int(cfg[C_WHEEL_X]), int(cfg[C_WHEEL_Y])
-    w = _new_lanes_rows(stop - start, L_WHEEL + W_STRIDE * nw)
+    w = _new_wheel_lanes(stop - start, nw)
     gg = cfg[C_GG] > 0.0
     shared = cfg[C_SHARED_INERTIA] > 0.0
     for lane in range(stop - start):
@@ -429,6 +428,33 @@ def _advance_block_wheels(x, p, y, keys, steps, cfg, actions, start, stop):
         _set3(x, n, R, r)
         _set3(x, n, V, v)
         y[TIME, n] = y[TIME, n] + cfg[C_PERIOD]
+    return out
+
+
+@jit
+def _advance_wheels_serial(x, p, y, keys, steps, cfg, actions):
+    """The dynamics phase of a wheel-mode step, every spacecraft; how many left the accurate range, -1 if an action is not finite.
+
+    A separate kernel (the task's step kernel then skips its dynamics phase), so that the torque mode's kernels
+    never compile the wheel code: a cold start of the torque envs stays as fast as without wheels.
+    """
+    if not _actions_finite(actions):
+        return -1
+    out = 0
+    for start in range(0, x.shape[0], BLOCK):
+        out += _advance_block_wheels(x, p, y, keys, steps, cfg, actions, start, min(start + BLOCK, x.shape[0]))
+    return out
+
+
+@jit_parallel
+def _advance_wheels_parallel(x, p, y, keys, steps, cfg, actions):
+    """``_advance_wheels_serial`` on all cores, a block of spacecraft at a time."""
+    if not _actions_finite(actions):
+        return -1
+    n_blocks = (x.shape[0] + BLOCK - 1) // BLOCK
+    out = 0
+    for b in numba.prange(n_blocks):
+        out += _advance_block_wheels(x, p, y, keys, steps, cfg, actions, b * BLOCK, min((b + 1) * BLOCK, x.shape[0]))
     return out
 
 
