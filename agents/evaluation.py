@@ -42,6 +42,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.vector import AutoresetMode
 from numpy.typing import NDArray
 
 __all__ = [
@@ -125,10 +126,14 @@ def rollout(
         max_torque = core.max_torque.copy()
         rec: dict[str, list[NDArray[np.float64]]] = {k: [] for k in ("time", "reward", "att", "rate", "torque")}
         state, episode_start = None, np.ones(len(seeds), dtype=bool)
+        next_step = env.metadata.get("autoreset_mode", AutoresetMode.NEXT_STEP) is AutoresetMode.NEXT_STEP
+        done = np.zeros(len(seeds), dtype=bool)
         for _ in range(steps):
             action, state = policy.predict(obs, state=state, episode_start=episode_start, deterministic=deterministic)
             obs, reward, terminated, truncated, info = env.step(action)
-            episode_start = np.logical_or(terminated, truncated)
+            # SAME_STEP autoreset: obs already starts the next episode; NEXT_STEP: the step after the reset step
+            # (whose action the env ignores) is the new episode's first, as in agents.control.residual's wrapper
+            episode_start, done = (done if next_step else np.logical_or(terminated, truncated)), np.logical_or(terminated, truncated)
             rec["time"].append(info["time"][0:1])
             rec["reward"].append(reward)
             # the true pointing error where the env has one (OpNav: against the real planet, not the noisy measurement)

@@ -330,7 +330,7 @@ def test_an_unreadable_newest_checkpoint_falls_back_to_the_previous_one(tiny_run
 def test_resume_of_a_folder_with_an_unreadable_config_is_a_clear_error(tmp_path: Path, capsys) -> None:
     (tmp_path / "config.yml").write_text("algo: [ppo\n")
     assert train.main(["--resume", str(tmp_path)]) == 2
-    assert "its config.yml is unreadable" in capsys.readouterr().err
+    assert "config.yml is unreadable" in capsys.readouterr().err
 
 
 def test_an_unreadable_training_record_is_kept_aside_and_a_new_one_started(tmp_path: Path, capsys) -> None:

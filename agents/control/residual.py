@@ -65,6 +65,14 @@ __all__ = ["BASES", "ResidualConfig", "ResidualPolicy", "ResidualVectorWrapper",
 BASES = tuple(FAMILIES)
 
 
+def _finite(value: float) -> bool:
+    """A finite number; an int too large for a float is not (no OverflowError)."""
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
+
+
 @dataclass(frozen=True)
 class ResidualConfig:
     """How the residual is added to the classical law's action, and which law (``base``) it is.
@@ -94,13 +102,13 @@ class ResidualConfig:
     def __post_init__(self) -> None:
         for name in ("scale", "gate_rate") + (("gate_angle_deg",) if self.gate_angle_deg is not None else ()):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value <= 0:
+            if isinstance(value, bool) or not isinstance(value, int | float) or not _finite(value) or value <= 0:
                 raise ValueError(f"residual {name} must be a positive finite number, got {value!r}.")
         g0 = self.gate_floor
         if isinstance(g0, bool) or not isinstance(g0, int | float) or not 0.0 <= g0 < 1.0:
             raise ValueError(f"residual gate_floor must be a number in [0, 1), got {g0!r}.")
         ki = self.integral_gain
-        if isinstance(ki, bool) or not isinstance(ki, int | float) or not math.isfinite(ki) or ki < 0.0:
+        if isinstance(ki, bool) or not isinstance(ki, int | float) or not _finite(ki) or ki < 0.0:
             raise ValueError(f"residual integral_gain must be a finite number >= 0 [1/s], got {ki!r}.")
         if self.base not in BASES:
             raise ValueError(f"residual base must be one of {BASES}, got {self.base!r}.")
@@ -138,9 +146,11 @@ class ResidualConfig:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any] | None) -> ResidualConfig:
-        """From a YAML/config mapping; unknown keys are an error that names the valid ones."""
-        d = dict(d or {})
+        """From a YAML/config mapping (``None``: the defaults); anything else, or an unknown key, is a ValueError naming the valid ones."""
         names = ("scale", "gate_angle_deg", "gate_rate", "gate_floor", "integral_gain", "base")
+        if d is not None and not isinstance(d, dict):
+            raise ValueError(f"residual settings must be a mapping of {', '.join(names)}, got {str(d)[:60]!r}.")
+        d = dict(d or {})
         unknown = set(d) - set(names)
         if unknown:
             raise ValueError(f"unknown residual settings {sorted(unknown)}; the settings are {', '.join(names)}.")

@@ -11,7 +11,8 @@ lazily, so the RLlib backend (and ray) loads only for an RLlib run.
 Shared here, once for both: :class:`Signals` (SIGINT/SIGTERM raise ``KeyboardInterrupt`` and set
 the exit code 130/143), :func:`readable_checkpoint` (an unreadable newest checkpoint falls back to
 the previous one), :func:`note_killed_segment`, :func:`note_interruption` (``INTERRUPTED.txt`` and
-the training segment) and :func:`note_completion`.
+the training segment), :func:`note_save_failure` (the final save failed: disk full, read-only) and
+:func:`note_completion`.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from __future__ import annotations
 import contextlib
 import importlib
 import signal
+import sys
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -39,6 +41,7 @@ __all__ = [
     "note_completion",
     "note_interruption",
     "note_killed_segment",
+    "note_save_failure",
     "readable_checkpoint",
 ]
 
@@ -172,6 +175,26 @@ def note_interruption(backend: Backend, run_dir: Path, signals: Signals, at_step
         rf.log_training_segment(run_dir, start_steps, end, time.perf_counter() - t0, f"interrupted by {signals.name}")
     print(f"\n{note}", end="")
     return signals.exit_code
+
+
+def note_save_failure(backend: Backend, run_dir: Path, exc: OSError, at_step: int, start_steps: int, t0: float) -> int:
+    """The final save failed (``exc``: disk full, read-only): log the segment to the newest complete checkpoint, say what to do; exit 2.
+
+    The segment ends at that checkpoint, so ``--resume`` continues from it and does not call the
+    segment killed; a record that cannot be written either is reported, not raised.
+    """
+    kept = backend.complete_checkpoints(run_dir)
+    end = kept[0][1] if kept else start_steps
+    reason = f"{type(exc).__name__}: {exc.strerror or exc}"
+    with contextlib.suppress(OSError):
+        rf.log_training_segment(run_dir, start_steps, end, time.perf_counter() - t0, f"final save failed ({reason}); kept to step {end}")
+    what = f"the newest complete checkpoint (step {end}) is kept" if kept else "no checkpoint was kept"
+    print(
+        f"error: training reached step {at_step}, but saving the final model in {run_dir} failed ({reason}); {what}. "
+        f"Free space (or make the folder writable), then: python train.py --resume {run_dir}",
+        file=sys.stderr,
+    )
+    return 2
 
 
 def note_completion(run_dir: Path, start_steps: int, end_steps: int, t0: float) -> None:

@@ -22,7 +22,7 @@ import gymnasium as gym
 from agents.control.families import PD, STEERING, ControllerFamily, read_record
 from agents.control.mrp_feedback import MRPFeedback
 from agents.control.tuning import grid_search
-from agents.runs.folder import RunSeeds, atomic_write_text, baseline_tuning_mode
+from agents.runs.folder import RunFolderError, RunSeeds, atomic_write_text, baseline_tuning_mode
 
 __all__ = [
     "BASELINES",
@@ -32,6 +32,7 @@ __all__ = [
     "load_or_tune",
     "load_or_tune_pd",
     "pd_baseline",
+    "read_tuning_file",
     "seed_span",
 ]
 
@@ -92,6 +93,33 @@ def seed_span(seeds: Sequence[int]) -> str:
     return f"{s[0]} .. {s[-1]} ({len(s)} seeds)" if s else "none"
 
 
+#: the gains a record of each family must hold (finite numbers; steering's ``integral_limit`` may be null)
+REQUIRED_GAINS = {"pd": ("K", "P"), "steering": ("K1", "omega_max", "P")}
+
+
+def read_tuning_file(family: ControllerFamily, file: Path) -> dict[str, Any]:
+    """The tuning record in ``file`` (nested form), checked; :class:`agents.runs.folder.RunFolderError` naming what is wrong."""
+    fix = f"delete it to tune the {NAMES[family.name]} baseline again, or restore it from a copy"
+    try:
+        record = json.loads(file.read_text())
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise RunFolderError(f"{file} is unreadable ({type(exc).__name__}: {exc}); {fix}.") from None
+    if not isinstance(record, dict):
+        raise RunFolderError(f"{file}: not a tuning record (a JSON object), got {type(record).__name__}; {fix}.")
+    try:
+        record = read_record(family, record)
+    except (TypeError, ValueError) as exc:
+        raise RunFolderError(f"{file}: not a tuning record ({exc}); {fix}.") from None
+    gains = record["gains"]
+    if missing := [k for k in REQUIRED_GAINS[family.name] if k not in gains]:
+        raise RunFolderError(f"{file}: its gains lack {', '.join(missing)}; {fix}.")
+    for key, value in gains.items():
+        ok = value is None and key == "integral_limit"
+        if not ok and (isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value)):
+            raise RunFolderError(f"{file}: gain {key} must be a finite number, got {value!r}; {fix}.")
+    return record
+
+
 def load_or_tune(
     family: ControllerFamily, src: Path, out: Path | None, cfg: dict[str, Any], seeds: RunSeeds, mode: str | None = None
 ) -> tuple[Any, dict[str, Any]]:
@@ -103,13 +131,18 @@ def load_or_tune(
     baseline existed has no record of it: the baseline is tuned then, and the printout says so.
     """
     rec_file = src / f"{family.name}_tuning.json"
-    record = json.loads(rec_file.read_text()) if rec_file.is_file() and mode is None else None
+    record = read_tuning_file(family, rec_file) if rec_file.is_file() and mode is None else None
     mode = mode or baseline_tuning_mode(cfg)
     how = f"gains from {rec_file}" if record else f"{mode} (search on training seeds {seed_span(seeds.tuning)})" if mode == "grid" else mode
     if record is None and not rec_file.is_file() and (src / "metrics.json").is_file():  # evaluated before, without it
         how += f"; {src} has no {rec_file.name} (evaluated before this baseline existed), so it is tuned now"
     print(f"{NAMES[family.name]} baseline: {how}")
-    controller, record = classical_baseline(family, cfg["env_id"], cfg["env_kwargs"] or {}, mode, seeds.tuning, record)
+    try:
+        controller, record = classical_baseline(family, cfg["env_id"], cfg["env_kwargs"] or {}, mode, seeds.tuning, record)
+    except (TypeError, ValueError) as exc:
+        if record is None:
+            raise
+        raise RunFolderError(f"{rec_file}: its gains make no {NAMES[family.name]} law ({exc}); delete it to tune again.") from None
     if out is not None:
         atomic_write_text(out / rec_file.name, json.dumps(record, indent=2) + "\n")
     return controller, record

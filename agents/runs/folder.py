@@ -29,14 +29,17 @@ import json
 import os
 import platform
 import re
+import shutil
+import stat
 import subprocess
 import tempfile
 import tomllib
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import yaml
 from stable_baselines3.common.base_class import BaseAlgorithm
@@ -45,21 +48,27 @@ from stable_baselines3.common.vec_env import VecEnv
 
 __all__ = [
     "CHECKPOINTS",
+    "CONFIG_KEYS",
     "HELD_OUT_BASE",
     "EvalOnSeeds",
     "RolloutCheckpoint",
+    "RunFolderError",
     "RunSeeds",
     "atomic_save",
     "atomic_write_text",
     "baseline_tuning_mode",
+    "check_config",
     "env_short",
     "latest_checkpoint",
+    "load_yaml",
     "log_training_segment",
+    "move_files",
     "new_run_folder",
     "read_config",
     "save_final",
     "save_model",
     "save_vecnormalize",
+    "staged_folder",
     "vecnormalize_path_for",
     "versions",
     "yaml_safe",
@@ -115,6 +124,29 @@ def atomic_write_text(path: str | Path, text: str) -> Path:
     return atomic_save(path, lambda tmp: tmp.write_text(text))
 
 
+@contextlib.contextmanager
+def staged_folder(parent: str | Path) -> Iterator[Path]:
+    """A new hidden temporary folder in ``parent`` to write outputs into; removed, with what it holds, when the block raises.
+
+    On success the caller moves it (or its files) into place, so an interrupted or failed
+    evaluation leaves nothing half-written; a folder still there after the block is removed.
+    """
+    parent = Path(parent)
+    parent.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(prefix=".partial-", dir=parent))
+    try:
+        yield stage
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
+
+
+def move_files(stage: Path, out: Path) -> None:
+    """Move every file of ``stage`` into ``out`` (each by ``os.replace``, so each file is whole)."""
+    out.mkdir(parents=True, exist_ok=True)
+    for file in sorted(stage.iterdir()):
+        os.replace(file, out / file.name)
+
+
 def save_model(model: BaseAlgorithm, path: str | Path) -> Path:
     """``model.save`` atomically (SB3 wants a ``.zip`` suffix on the temporary file)."""
     return atomic_save(path, lambda tmp: model.save(tmp), suffix=".zip")
@@ -156,12 +188,97 @@ def versions() -> dict[str, str]:
     return out
 
 
+class RunFolderError(ValueError):
+    """A file of a run folder is missing, unreadable or inconsistent; the message names the file, what is wrong and what to do."""
+
+
+#: the most values (scalars, lists and mappings, each alias counted as what it expands to) a run's YAML file may hold
+MAX_YAML_VALUES = 100_000
+
+
+def _expanded_size(value: Any, budget: int, ancestors: set[int]) -> int:
+    """The values in ``value`` with aliases expanded, counting down from ``budget``; ValueError if recursive or over budget."""
+    budget -= 1
+    if budget < 0:
+        raise ValueError(f"its aliases expand to more than {MAX_YAML_VALUES} values (an alias bomb?); write the values out")
+    if isinstance(value, dict | list):
+        if id(value) in ancestors:
+            raise ValueError("an alias refers to a value that contains it (a recursive value); write the values out")
+        ancestors.add(id(value))
+        for item in value.values() if isinstance(value, dict) else value:
+            budget = _expanded_size(item, budget, ancestors)
+        ancestors.discard(id(value))
+    return budget
+
+
+def load_yaml(text: str, where: str = "YAML") -> Any:
+    """``yaml.safe_load`` whose aliases expand to at most :data:`MAX_YAML_VALUES` values and never recursively.
+
+    ``yaml.safe_load`` shares an alias's value; expanding it later (:func:`yaml_safe`, a dump)
+    recurses forever on ``foo: &x [*x]`` and takes gigabytes on an alias bomb of a few hundred
+    bytes. Checked here, before anything is built, at a cost bounded by the limit; a
+    ``yaml.YAMLError`` (a ``ConstructorError`` naming ``where``) refuses such a file.
+    """
+    try:
+        value = yaml.safe_load(text)
+        _expanded_size(value, MAX_YAML_VALUES, set())
+    except (ValueError, RecursionError) as exc:
+        reason = str(exc) if isinstance(exc, ValueError) else "its aliases nest too deep; write the values out"
+        raise yaml.constructor.ConstructorError(None, None, f"{where}: {reason}") from None
+    return value
+
+
+#: the keys every run config has (``kind`` and ``residual`` are checked when present)
+CONFIG_KEYS = ("algo", "env_id", "env_kwargs", "seeds", "n_timesteps", "n_envs", "hyperparams")
+
+
+def check_config(cfg: Any, file: str | Path) -> dict[str, Any]:
+    """``cfg`` if it is a run config train.py can use; else :class:`RunFolderError` naming ``file``, what is wrong and what to do."""
+    fix = "restore it from a copy, or start a new run"
+    if not isinstance(cfg, dict):
+        raise RunFolderError(f"{file}: not a run config (a YAML mapping), got {type(cfg).__name__} {str(cfg)[:40]!r}; {fix}.")
+    if missing := [k for k in CONFIG_KEYS if k not in cfg]:
+        raise RunFolderError(f"{file}: lacks {', '.join(missing)}; {fix}.")
+    import envs  # noqa: F401  (registers the AttitudeGym ids)
+
+    if not isinstance(cfg["env_id"], str) or cfg["env_id"] not in gym.registry:
+        raise RunFolderError(f"{file}: env_id {cfg['env_id']!r} is not a registered env id; {fix}.")
+    if not isinstance(cfg["env_kwargs"], dict | None) or not isinstance(cfg["hyperparams"], dict):
+        raise RunFolderError(f"{file}: env_kwargs and hyperparams must be mappings; {fix}.")
+    for key in ("n_timesteps", "n_envs"):
+        if isinstance(cfg[key], bool) or not isinstance(cfg[key], int) or cfg[key] < 1:
+            raise RunFolderError(f"{file}: {key} must be a positive integer, got {cfg[key]!r}; {fix}.")
+    try:
+        RunSeeds.from_config(cfg["seeds"])
+    except (AssertionError, KeyError, TypeError, ValueError) as exc:
+        raise RunFolderError(f"{file}: bad seeds ({type(exc).__name__}: {exc}); {fix}.") from None
+    kind = cfg.get("kind", "pure")
+    if kind not in ("residual", "pure"):
+        raise RunFolderError(f"{file}: kind must be 'residual' or 'pure', got {kind!r}; {fix}.")
+    if kind == "residual":
+        from agents.control.residual import ResidualConfig
+
+        if not isinstance(cfg.get("residual"), dict):
+            got = cfg.get("residual")
+            raise RunFolderError(f"{file}: kind is residual but residual is {got!r}, not the mapping of its settings; {fix}.")
+        try:
+            ResidualConfig.from_dict(cfg["residual"])
+        except (TypeError, ValueError) as exc:
+            raise RunFolderError(f"{file}: bad residual settings: {exc}; {fix}.") from None
+    return cfg
+
+
 def read_config(run_dir: str | Path) -> dict[str, Any]:
-    """``config.yml`` of a run folder (or of a pretrained-model folder)."""
+    """``config.yml`` of a run folder (or of a pretrained-model folder), checked (:func:`check_config`); :class:`RunFolderError` if bad."""
     file = Path(run_dir) / "config.yml"
     if not file.is_file():
-        raise ValueError(f"{run_dir} has no config.yml; give a run folder written by train.py (or a model inside one).")
-    return yaml.safe_load(file.read_text())
+        raise RunFolderError(f"{run_dir} has no config.yml; give a run folder written by train.py (or a model inside one).")
+    try:
+        cfg = load_yaml(file.read_text(), str(file))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+        reason = str(exc).replace("\n", " ")
+        raise RunFolderError(f"{file} is unreadable ({type(exc).__name__}: {reason}); restore it from a copy or start a new run.") from None
+    return check_config(cfg, file)
 
 
 #: the tuning mode of the classical baselines in a run's config, and its name in older folders
@@ -242,12 +359,17 @@ class RunFolderBusy(RuntimeError):
     """Another process is training in this run folder."""
 
 
+class RunLockError(RunFolderError):
+    """``train.lock`` is a symlink, a directory or another non-regular file: refused, never followed."""
+
+
 class RunLock:
     """An exclusive lock on a run folder while one ``train.py`` trains and reports in it (``train.lock``, ``flock``).
 
     The operating system releases it when the process ends, however it ends, so a killed run
     leaves no stale lock. Entering raises :class:`RunFolderBusy`, naming the holder's pid, if
-    another process holds it.
+    another process holds it, and :class:`RunLockError` if ``train.lock`` is a symlink (never
+    followed: its target is never written), a directory or any other non-regular file.
     """
 
     def __init__(self, run_dir: str | Path) -> None:
@@ -255,7 +377,20 @@ class RunLock:
         self._fd: int | None = None
 
     def __enter__(self) -> RunLock:
-        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        # never follow a symlink (O_NOFOLLOW) nor open a FIFO or device in a blocking way; only a regular file is a lock
+        try:
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC, 0o644)
+        except OSError as exc:
+            if not (self.path.is_symlink() or self.path.is_dir()):
+                raise  # e.g. a read-only folder: the caller reports it
+            what = "a symlink" if self.path.is_symlink() else "a directory"
+            raise RunLockError(
+                f"{self.path} is {what} ({exc.strerror}); train.py's lock must be a regular file it owns: "
+                "remove or rename it, then run again."
+            ) from None
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            os.close(fd)
+            raise RunLockError(f"{self.path} is not a regular file; remove or rename it, then run again.")
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -419,11 +554,18 @@ class EvalOnSeeds(EvalCallback):
         done = self.model.num_timesteps
         self.next_eval = (done // self.eval_every + 1) * self.eval_every
         if done > 0 and self.final.is_file():  # a resumed run: keep the evaluations up to its checkpoint
-            with np.load(self.final) as data:
-                keep = [i for i, t in enumerate(data["timesteps"]) if t <= done]
-                self.evaluations_timesteps = [int(data["timesteps"][i]) for i in keep]
-                self.evaluations_results = [list(data["results"][i]) for i in keep]
-                self.evaluations_length = [list(data["ep_lengths"][i]) for i in keep]
+            try:
+                with np.load(self.final) as data:
+                    keep = [i for i, t in enumerate(data["timesteps"]) if t <= done]
+                    timesteps = [int(data["timesteps"][i]) for i in keep]
+                    results = [list(data["results"][i]) for i in keep]
+                    lengths = [list(data["ep_lengths"][i]) for i in keep]
+            except Exception as exc:  # a truncated or foreign file: zipfile, pickle, key or value errors
+                keep_as = self.final.with_name("evaluations.npz.corrupt")
+                os.replace(self.final, keep_as)
+                print(f"warning: {self.final} is unreadable ({type(exc).__name__}: {exc}); kept as {keep_as.name}, starting a new record.")
+                return
+            self.evaluations_timesteps, self.evaluations_results, self.evaluations_length = timesteps, results, lengths
             self.best_mean_reward = max((float(np.mean(r)) for r in self.evaluations_results), default=-np.inf)
 
     def _on_step(self) -> bool:

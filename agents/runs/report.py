@@ -150,5 +150,4 @@ def evaluate_run(
     write_report(out / "report.md", cmp, title, sections, plots)
     print(f"\n{title} ({len(cmp.seeds)} held-out seeds)\n\n{comparison_table(cmp)}\n")
     print("\n".join(verdict_lines(cmp)))
-    print(f"\nreport: {out / 'report.md'}")
     return cmp

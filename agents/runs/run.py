@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import contextlib
 import json
+import os
+import shutil
 import sys
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
@@ -27,7 +29,7 @@ from agents.control.residual import ResidualConfig
 from agents.runs import backend as bk
 from agents.runs import folder as rf
 from agents.runs.report import evaluate_run
-from agents.runs.sb3 import HYPERPARAMS_DIR, build_model, load_hyperparams, load_residual_settings, make_training_env
+from agents.runs.sb3 import HYPERPARAMS_DIR, build_model, count_setting, load_hyperparams, load_residual_settings, make_training_env
 
 __all__ = ["MAX_CALLBACK_EPISODES", "N_TUNING_SEEDS", "RunSpec", "eval_only", "new_run", "resolve_hyperparams", "resume", "start"]
 
@@ -64,11 +66,15 @@ def resolve_hyperparams(spec: RunSpec) -> tuple[dict[str, Any], str]:
     source = str((HYPERPARAMS_DIR / f"{spec.algo}.yml").relative_to(_ROOT))
     hp = load_hyperparams(spec.algo, spec.env)
     if spec.hyperparams is not None:
-        table = yaml.safe_load(Path(spec.hyperparams).read_text()) or {}
+        table = rf.load_yaml(Path(spec.hyperparams).read_text(), str(spec.hyperparams)) or {}
+        if not isinstance(table, dict):
+            raise ValueError(
+                f"{spec.hyperparams} must be a YAML mapping (zoo schema keyed by env id, or flat), got {type(table).__name__}."
+            )
         hp = load_hyperparams(spec.algo, spec.env, spec.hyperparams) if spec.env in table else {**hp, **table}
         source = str(spec.hyperparams)
-    hp["n_timesteps"] = spec.n_timesteps or int(hp["n_timesteps"])
-    hp["n_envs"] = spec.n_envs or int(hp["n_envs"])
+    hp["n_timesteps"] = spec.n_timesteps or count_setting(hp["n_timesteps"], "n_timesteps")
+    hp["n_envs"] = spec.n_envs or count_setting(hp["n_envs"], "n_envs")
     return rf.yaml_safe(hp), source
 
 
@@ -78,11 +84,16 @@ def new_run(spec: RunSpec) -> tuple[Path, dict[str, Any]]:
     try:
         hp, source = resolve_hyperparams(spec)
         bk.get(spec.backend).check_settings(spec.algo, hp, spec.env_runners)
-    except (ValueError, TypeError, KeyError, yaml.YAMLError) as exc:
+    except (ValueError, TypeError, KeyError, OverflowError, yaml.YAMLError) as exc:
         raise SystemExit(f"error: bad hyperparameters for {spec.algo} on {spec.env}: {exc}") from None
     if spec.kind == "residual":
         try:
-            residual = ResidualConfig.from_dict(hp.get("residual", load_residual_settings(spec.env)))
+            if "residual" in hp and not isinstance(hp["residual"], dict):  # null too: never the generic defaults in silence
+                raise ValueError(
+                    f"residual must be a mapping of residual settings, got {hp['residual']!r}; "
+                    f"drop the key to use the settings of {spec.env} in agents/hyperparams/residual.yml"
+                )
+            residual = ResidualConfig.from_dict(hp["residual"] if "residual" in hp else load_residual_settings(spec.env))
         except (TypeError, ValueError) as exc:
             raise SystemExit(f"error: bad residual settings in {source}: {exc}") from None
         try:
@@ -95,11 +106,14 @@ def new_run(spec: RunSpec) -> tuple[Path, dict[str, Any]]:
             build_model(spec.algo, probe, hp, spec.seed)
         finally:
             probe.close()
-    except (ValueError, TypeError, KeyError, yaml.YAMLError) as exc:
+    except (ValueError, TypeError, KeyError, OverflowError, yaml.YAMLError) as exc:
         raise SystemExit(f"error: bad hyperparameters for {spec.algo} on {spec.env}: {exc}") from None
     n_held_out = spec.eval_episodes or 20
     seeds = rf.RunSeeds.make(spec.seed, hp["n_envs"], min(n_held_out, MAX_CALLBACK_EPISODES), N_TUNING_SEEDS, n_held_out)
-    run_dir = rf.new_run_folder(spec.log_folder, spec.algo, spec.env)
+    try:
+        run_dir = rf.new_run_folder(spec.log_folder, spec.algo, spec.env)
+    except OSError as exc:
+        raise SystemExit(f"error: cannot create a run folder in {spec.log_folder} ({exc.strerror}); give a writable -f folder.") from None
     # absolute, so that resuming from another working directory writes the events to the same place
     tb = (
         str(run_dir.resolve() / "tb")
@@ -129,9 +143,54 @@ def new_run(spec: RunSpec) -> tuple[Path, dict[str, Any]]:
         "run_folder": str(run_dir.resolve()),
         "created": datetime.now(UTC).isoformat(timespec="seconds"),
     }
-    rf.atomic_write_text(run_dir / "config.yml", yaml.safe_dump(cfg, sort_keys=False))
-    rf.atomic_write_text(run_dir / "versions.json", json.dumps(rf.versions(), indent=2) + "\n")
+    try:
+        rf.atomic_write_text(run_dir / "config.yml", yaml.safe_dump(cfg, sort_keys=False))
+        rf.atomic_write_text(run_dir / "versions.json", json.dumps(rf.versions(), indent=2) + "\n")
+    except OSError as exc:
+        shutil.rmtree(run_dir, ignore_errors=True)  # nothing of the user's in it yet
+        raise SystemExit(f"error: cannot write in {run_dir} ({exc.strerror}); free space or give a writable -f folder.") from None
     return run_dir, rf.read_config(run_dir)
+
+
+def completed_steps(run_dir: Path, cfg: dict[str, Any]) -> int | None:
+    """The steps of a run whose training completed (``training.json``'s last segment, the model present), else None."""
+    segments = rf.training_segments(run_dir)
+    if not segments or segments[-1].get("status") != "completed" or not (run_dir / bk.get(cfg).MODEL).exists():
+        return None
+    steps = int(segments[-1]["end_steps"])
+    return steps if steps >= int(cfg["n_timesteps"]) else None
+
+
+def fits_env(backend: bk.Backend, model_path: Path, cfg: dict[str, Any], file: Path) -> Any:
+    """The saved model's policy, after checking that it acts on the config's env; :class:`RunFolderError` naming ``file`` if not."""
+    import gymnasium as gym
+
+    _, policy = backend.load_policy(model_path, cfg)
+    try:
+        env = gym.make(cfg["env_id"], **(cfg["env_kwargs"] or {}))
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise rf.RunFolderError(f"{file}: bad env_kwargs for {cfg['env_id']}: {exc}; restore it from a copy.") from None
+    try:
+        obs, _ = env.reset(seed=0)
+        action, _ = policy.predict(obs[None], deterministic=True)
+        if tuple(action.shape[1:]) != tuple(env.action_space.shape or ()):
+            raise ValueError(f"actions of shape {action.shape[1:]} for an action space of shape {env.action_space.shape}")
+    except Exception as exc:  # shapes that do not broadcast, in numpy, torch or the module
+        raise rf.RunFolderError(
+            f"{file}: the model {model_path.name} does not act on {cfg['env_id']} with env_kwargs {cfg['env_kwargs'] or {}} "
+            f"({type(exc).__name__}: {exc}); the config must name the env the model was trained on."
+        ) from None
+    finally:
+        env.close()
+    return policy
+
+
+def _evaluate_into(run_dir: Path, cfg: dict[str, Any], model: Path, n_held_out: int | None, tuning: str | None) -> None:
+    """Evaluate into a hidden folder of ``run_dir``, then move the finished files in: a failure leaves the old ones."""
+    with rf.staged_folder(run_dir) as stage:
+        evaluate_run(run_dir, stage, cfg, model, n_held_out, tuning)
+        rf.move_files(stage, run_dir)
+    print(f"report: {run_dir / 'report.md'}")
 
 
 def _train_and_report(
@@ -141,38 +200,62 @@ def _train_and_report(
     n_held_out: int | None,
     tuning: str | None,
 ) -> int:
-    """Hold the run folder's lock, train through the config's backend, then evaluate; handles SIGINT/SIGTERM."""
+    """Hold the run folder's lock, train through the config's backend, then evaluate; handles SIGINT/SIGTERM.
+
+    A bad file of the run folder (:class:`agents.runs.folder.RunFolderError`) and a folder that
+    cannot be written (``OSError``: read-only, disk full) end with a one-line error and exit status 2.
+    """
     with bk.Signals() as signals, contextlib.ExitStack() as held:
         resuming = run_dir is not None
         try:
             if run_dir is not None:
                 try:
                     held.enter_context(rf.RunLock(run_dir))  # one process per run folder
-                except rf.RunFolderBusy as exc:
-                    print(f"error: {exc}", file=sys.stderr)
-                    return 2
-                try:
                     cfg = rf.read_config(run_dir)
-                except Exception as exc:  # a missing or corrupt config.yml: yaml, OS or key errors
-                    print(f"error: cannot resume {run_dir}: its config.yml is unreadable ({type(exc).__name__}: {exc}).", file=sys.stderr)
+                except (rf.RunFolderBusy, rf.RunFolderError) as exc:
+                    print(f"error: cannot resume {run_dir}: {exc}", file=sys.stderr)
                     return 2
+                backend = bk.get(cfg)
+                if (steps := completed_steps(run_dir, cfg)) is not None:
+                    if not (run_dir / "report.md").is_file():  # trained, not yet evaluated: evaluate only
+                        print(f"{run_dir}: training completed at step {steps}; evaluating it.")
+                        _evaluate_into(run_dir, cfg, run_dir / backend.MODEL, n_held_out, tuning)
+                        return 0
+                    print(
+                        f"{run_dir} is complete: trained {steps} of {cfg['n_timesteps']} steps and evaluated; nothing to resume, "
+                        f"and its {backend.MODEL} is left as it is. Re-evaluate it with: python train.py --eval-only {run_dir}; "
+                        "to train longer, start a new run with a larger -n."
+                    )
+                    return 0
+                if (run_dir / backend.MODEL).exists():
+                    fits_env(backend, run_dir / backend.MODEL, cfg, run_dir / "config.yml")
             else:
                 run_dir, cfg = make()
                 held.enter_context(rf.RunLock(run_dir))
+                backend = bk.get(cfg)
             print(f"run folder: {run_dir}\ntraining {cfg['algo']} on {cfg['env_id']} for {cfg['n_timesteps']} steps ({cfg['n_envs']} envs)")
-            backend = bk.get(cfg)
             code = backend.train(run_dir, cfg, signals, resuming, options)
             if code:
                 return code
-            evaluate_run(run_dir, run_dir, cfg, run_dir / backend.MODEL, n_held_out, tuning)
+            _evaluate_into(run_dir, cfg, run_dir / backend.MODEL, n_held_out, tuning)
             return 0
+        except rf.RunFolderError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+        except OSError as exc:
+            print(
+                f"error: cannot write in {run_dir} ({exc.strerror or exc}); free space or make the folder writable, then --resume.",
+                file=sys.stderr,
+            )
+            return 2
         except KeyboardInterrupt:
             if run_dir is not None:
-                rf.atomic_write_text(
-                    run_dir / "INTERRUPTED.txt",
-                    f"Run interrupted by {signals.name} outside training "
-                    f"(training is saved if it finished).\nResume with: python train.py --resume {run_dir}\n",
-                )
+                with contextlib.suppress(OSError):
+                    rf.atomic_write_text(
+                        run_dir / "INTERRUPTED.txt",
+                        f"Run interrupted by {signals.name} outside training "
+                        f"(training is saved if it finished).\nResume with: python train.py --resume {run_dir}\n",
+                    )
                 print(f"\ninterrupted; resume with: python train.py --resume {run_dir}")
             return signals.exit_code
 
@@ -197,18 +280,20 @@ def eval_only(
 ) -> int:
     """``--eval-only PATH``: a run folder, its model or a checkpoint in it, of either backend, evaluated into ``{log_folder}/eval/``.
 
-    Everything is loaded once before the output folder exists, so a bad source leaves none
-    behind; the exit status is 2 for a path that is not a loadable run.
+    Everything is loaded and checked once before anything is written, and the evaluation is
+    written into a hidden folder that gets its numbered name only when complete, so a bad source,
+    a failure or an interruption (Ctrl-C, SIGTERM: exit status 130/143) leaves no folder behind;
+    the exit status is 2 for a path that is not a loadable run or an output that cannot be written.
     """
     given = Path(path)
     src = _run_folder_of(given.absolute())
-    try:
-        cfg = rf.read_config(src) if src is not None else None
-    except Exception as exc:  # a corrupt config.yml: yaml or OS errors
-        print(f"error: cannot load the run in {src}: {type(exc).__name__}: {exc}", file=sys.stderr)
-        return 2
-    if cfg is None or src is None:
+    if src is None:
         print(f"error: {path} is not a run folder with a model and config.yml, nor a model inside one.", file=sys.stderr)
+        return 2
+    try:
+        cfg = rf.read_config(src)
+    except rf.RunFolderError as exc:
+        print(f"error: cannot load the run in {src}: {exc}", file=sys.stderr)
         return 2
     backend = bk.get(cfg)
     p = given.absolute() if backend.NAME == "rllib" else given.resolve()  # an RLlib model is a symlink: keep its name
@@ -220,14 +305,35 @@ def eval_only(
         )
         return 2
     try:
-        backend.load_policy(model_path, cfg)
+        fits_env(backend, model_path, cfg, src / "config.yml")
+    except rf.RunFolderError as exc:
+        print(f"error: cannot evaluate the run in {src}: {exc}", file=sys.stderr)
+        return 2
     except Exception as exc:  # a damaged model can fail in zipfile, pickle, torch, json or yaml
         print(f"error: cannot load the run in {src} ({model_path.name}): {type(exc).__name__}: {exc}", file=sys.stderr)
         return 2
-    out = rf.new_run_folder(Path(log_folder) / "eval", cfg["algo"], cfg["env_id"])
-    print(f"evaluating {model_path} -> {out}")
-    doc = {**cfg, "evaluated_model": str(model_path), "eval_command": command}
-    rf.atomic_write_text(out / "config.yml", yaml.safe_dump(doc, sort_keys=False))
-    rf.atomic_write_text(out / "versions.json", json.dumps(rf.versions(), indent=2) + "\n")
-    evaluate_run(src, out, cfg, model_path, n_held_out, tuning, command)
+    parent = Path(log_folder) / "eval" / cfg["algo"]
+    print(f"evaluating {model_path} (into {parent})")
+    with bk.Signals() as signals:
+        try:
+            with rf.staged_folder(parent) as stage:
+                doc = {**cfg, "evaluated_model": str(model_path), "eval_command": command}
+                rf.atomic_write_text(stage / "config.yml", yaml.safe_dump(doc, sort_keys=False))
+                rf.atomic_write_text(stage / "versions.json", json.dumps(rf.versions(), indent=2) + "\n")
+                evaluate_run(src, stage, cfg, model_path, n_held_out, tuning, command)
+                out = rf.new_run_folder(Path(log_folder) / "eval", cfg["algo"], cfg["env_id"])
+                os.replace(stage, out)  # onto the empty folder that claimed the number
+        except KeyboardInterrupt:
+            print(f"\nevaluation interrupted by {signals.name}; nothing written (the partial evaluation is removed).", file=sys.stderr)
+            return signals.exit_code
+        except rf.RunFolderError as exc:
+            print(f"error: cannot evaluate the run in {src}: {exc}", file=sys.stderr)
+            return 2
+        except OSError as exc:
+            print(
+                f"error: cannot write the evaluation in {parent} ({exc.strerror or exc}); free space or give a writable -f folder.",
+                file=sys.stderr,
+            )
+            return 2
+    print(f"evaluation: {out}\nreport: {out / 'report.md'}")
     return 0

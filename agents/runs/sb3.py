@@ -43,7 +43,6 @@ from pathlib import Path
 from typing import Any, cast
 
 import numpy as np
-import yaml
 from stable_baselines3 import A2C, PPO, SAC, TD3
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.noise import NormalActionNoise
@@ -69,6 +68,7 @@ __all__ = [
     "build_model",
     "check_settings",
     "complete_checkpoints",
+    "count_setting",
     "keep_checkpoint",
     "load_hyperparams",
     "load_policy",
@@ -201,23 +201,52 @@ def load_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> 
     file = Path(path) if path is not None else HYPERPARAMS_DIR / f"{algo}.yml"
     if not file.is_file():
         raise ValueError(f"hyperparameter file {file} does not exist.")
-    table = yaml.safe_load(file.read_text()) or {}
+    table = rf.load_yaml(file.read_text(), str(file)) or {}
+    if not isinstance(table, dict):
+        raise ValueError(f"{file} must be a YAML mapping keyed by env id, got {type(table).__name__}.")
     if env_id not in table:
-        raise ValueError(f"{file} has no entry for {env_id!r}; it has {sorted(table)}. Add one in the zoo schema.")
+        raise ValueError(f"{file} has no entry for {env_id!r}; it has {sorted(map(str, table))}. Add one in the zoo schema.")
     hp = copy.deepcopy(table[env_id])
+    if not isinstance(hp, dict):
+        raise ValueError(f"{file}: entry {env_id!r} must be a mapping of hyperparameters, got {hp!r}.")
     for key in ("n_envs", "n_timesteps", "policy"):
         if key not in hp:
             raise ValueError(f"{file}: entry {env_id!r} lacks the required key {key!r}.")
-    hp["n_envs"], hp["n_timesteps"] = int(hp["n_envs"]), int(hp["n_timesteps"])
+    hp["n_envs"], hp["n_timesteps"] = count_setting(hp["n_envs"], "n_envs"), count_setting(hp["n_timesteps"], "n_timesteps")
     if "policy_kwargs" in hp:
         hp["policy_kwargs"] = parse_kwargs(hp["policy_kwargs"], f"{file}: {env_id}: policy_kwargs")
     return hp
 
 
+#: the largest count (``n_envs``, ``n_timesteps``, ``n_steps``, ...) a hyperparameter file may give: far above any run
+MAX_COUNT = 10**12
+
+
+def _finite(value: Any) -> bool:
+    """``value`` is a finite real number (an int too large for a float is not: no OverflowError)."""
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
+
+
+def count_setting(value: Any, key: str) -> int:
+    """``value`` as a count in [1, 10**12] (an integral float such as YAML's ``1.0e6`` too); ValueError naming ``key``."""
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, int | float)
+        or not _finite(value)
+        or value != int(value)
+        or not 1 <= value <= MAX_COUNT
+    ):
+        raise ValueError(f"{key} must be a positive integer up to {MAX_COUNT:.0e}, got {str(value)[:40]!r}.")
+    return int(value)
+
+
 def load_residual_settings(env_id: str, path: str | Path | None = None) -> dict[str, Any]:
     """The residual settings for ``env_id`` from ``path`` (default ``agents/hyperparams/residual.yml``)."""
     file = Path(path) if path is not None else HYPERPARAMS_DIR / "residual.yml"
-    table = yaml.safe_load(file.read_text()) or {}
+    table = rf.load_yaml(file.read_text(), str(file)) or {}
     if env_id not in table:
         raise ValueError(f"{file} has no residual settings for {env_id!r}; it has {sorted(table)}.")
     return dict(table[env_id] or {})
@@ -292,10 +321,10 @@ def _schedule(key: str, value: Any) -> Any:
             initial = float(value[4:])
         except ValueError:
             raise ValueError(f"{key} must be a number or 'lin_<number>', got {value!r}.") from None
-        if not math.isfinite(initial) or initial <= 0.0:
+        if not _finite(initial) or initial <= 0.0:
             raise ValueError(f"{key}: the initial value of {value!r} must be a positive finite number.")
         return LinearSchedule(initial)
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value <= 0.0:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not _finite(value) or value <= 0.0:
         raise ValueError(f"{key} must be a positive finite number or 'lin_<number>', got {value!r}.")
     return value
 
@@ -310,21 +339,47 @@ def _check_numbers(algo: str, hp: dict[str, Any]) -> None:
     if isinstance(ent, str):
         if algo != "sac" or not ent.startswith("auto"):
             raise ValueError(f"ent_coef {ent!r}: only SAC learns its entropy coefficient ('auto'); give a number >= 0 for {algo}.")
-    elif isinstance(ent, bool) or not isinstance(ent, int | float) or not math.isfinite(ent) or ent < 0:
+    elif isinstance(ent, bool) or not isinstance(ent, int | float) or not _finite(ent) or ent < 0:
         raise ValueError(f"ent_coef must be a finite number >= 0, got {ent!r}.")
     for key in _COUNTS:
         if key in hp:
             v = hp[key]
-            if isinstance(v, bool) or not isinstance(v, int) or v < (0 if key == "learning_starts" else 1):
-                raise ValueError(f"{key} must be a positive integer, got {v!r}.")
+            if isinstance(v, bool) or not isinstance(v, int) or not (0 if key == "learning_starts" else 1) <= v <= MAX_COUNT:
+                raise ValueError(f"{key} must be a positive integer up to {MAX_COUNT:.0e}, got {str(v)[:40]!r}.")
     for key in _REALS:
         if key in hp:
             v = hp[key]
-            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v < 0:
+            if isinstance(v, bool) or not isinstance(v, int | float) or not _finite(v) or v < 0:
                 raise ValueError(f"{key} must be a finite non-negative number, got {v!r}.")
     for key in ("gamma", "gae_lambda", "tau"):
         if key in hp and not 0.0 <= hp[key] <= 1.0:
             raise ValueError(f"{key} must be in [0, 1], got {hp[key]!r}.")
+
+
+#: the range of ``policy_kwargs.log_std_init``: a std of e^-10 .. e^2 of the action range [-1, 1]
+LOG_STD_INIT_RANGE = (-10.0, 2.0)
+
+
+def _layers(value: Any, where: str) -> None:
+    if not isinstance(value, list | tuple) or not all(isinstance(n, int) and not isinstance(n, bool) and 1 <= n <= 65536 for n in value):
+        raise ValueError(f"{where} must be a list of layer widths (integers in [1, 65536]), got {str(value)[:60]!r}.")
+
+
+def _check_policy_kwargs(policy_kwargs: dict[str, Any]) -> None:
+    """Refuse the ``policy_kwargs`` that pass SB3's constructor and then fail in torch (or train on NaN)."""
+    if "net_arch" in policy_kwargs:
+        arch = policy_kwargs["net_arch"]
+        if isinstance(arch, dict):
+            for key, layers in arch.items():
+                _layers(layers, f"policy_kwargs.net_arch[{key!r}]")
+        else:
+            _layers(arch, "policy_kwargs.net_arch")
+    if "log_std_init" in policy_kwargs:
+        v, (lo, hi) = policy_kwargs["log_std_init"], LOG_STD_INIT_RANGE
+        if isinstance(v, bool) or not isinstance(v, int | float) or not _finite(v) or not lo <= v <= hi:
+            raise ValueError(
+                f"policy_kwargs.log_std_init must be a number in [{lo:g}, {hi:g}] (log of the action std), got {str(v)[:40]!r}."
+            )
 
 
 def _algo_kwargs(algo: str, hp: dict[str, Any], n_actions: int) -> dict[str, Any]:
@@ -334,6 +389,7 @@ def _algo_kwargs(algo: str, hp: dict[str, Any], n_actions: int) -> dict[str, Any
         if key in kwargs:
             kwargs[key] = _schedule(key, kwargs[key])
     policy_kwargs = resolve_policy_names(parse_kwargs(kwargs.pop("policy_kwargs", None)))
+    _check_policy_kwargs(policy_kwargs)
     if policy_kwargs:
         kwargs["policy_kwargs"] = policy_kwargs
     noise_type = hp.get("noise_type")
@@ -357,7 +413,7 @@ def build_model(
     kwargs = _algo_kwargs(algo, hyperparams, int(np.prod(env.action_space.shape or (1,))))
     try:
         return cls(hyperparams["policy"], env, seed=seed, tensorboard_log=tensorboard_log, verbose=verbose, device="cpu", **kwargs)
-    except (TypeError, AssertionError) as exc:  # SB3 asserts some of its constraints (n_steps * n_envs > 1, ...)
+    except (TypeError, AssertionError, RuntimeError, OverflowError) as exc:  # SB3 asserts some constraints (n_steps * n_envs > 1, ...)
         raise ValueError(f"bad hyperparameter for {algo}: {exc}") from exc
 
 
@@ -427,7 +483,10 @@ def train(run_dir: Path, cfg: dict[str, Any], signals: bk.Signals, resume: bool,
     finally:
         env.close()
         eval_env.close()
-    rf.save_final(model, run_dir, checkpoint)
+    try:
+        rf.save_final(model, run_dir, checkpoint)
+    except OSError as exc:  # disk full, read-only: the newest complete checkpoint is what the run keeps
+        return bk.note_save_failure(_SELF, run_dir, exc, model.num_timesteps, start_steps, t0)
     bk.note_completion(run_dir, start_steps, model.num_timesteps, t0)
     return 0
 
