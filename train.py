@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import ast
+import importlib
 import math
 import shlex
 import sys
@@ -86,7 +87,20 @@ def env_kwarg(text: str) -> tuple[str, Any]:
         ) from None
     if not _plain(value):
         raise argparse.ArgumentTypeError(f"{key}: only numbers, bools, None, strings, lists, tuples and dicts are allowed, got {raw!r}")
+    if _too_large(value):
+        raise argparse.ArgumentTypeError(
+            f"{key}: {raw[:30]!r}... holds an integer beyond a float's range (about 1.8e308); give a finite number"
+        )
     return key, rf.yaml_safe(value)
+
+
+def _too_large(value: Any) -> bool:
+    """An int that no float can hold (``10**400``): the env would convert it with an OverflowError."""
+    if isinstance(value, list | tuple):
+        return any(_too_large(v) for v in value)
+    if isinstance(value, dict):
+        return any(_too_large(v) for v in value.values())
+    return isinstance(value, int) and not isinstance(value, bool) and abs(value) > sys.float_info.max
 
 
 def _plain(value: Any) -> bool:
@@ -111,7 +125,7 @@ FLAGS: list[tuple[tuple[str, ...], dict[str, Any]]] = [
             "(PD or steering, per env; settings: agents/hyperparams/residual.yml), 'pure' makes the network the whole controller",
         },
     ),
-    (("--env",), {"help": f"env id (default {DEFAULT_ENV})"}),
+    (("--env",), {"help": f"env id, also module-prefixed as 'envs:{DEFAULT_ENV}' (default {DEFAULT_ENV})"}),
     (("-n", "--n-timesteps"), {"type": _positive_int, "help": "total env steps (default: YAML n_timesteps)"}),
     (("--seed",), {"type": _seed, "default": 0, "help": "first training seed (default 0)"}),
     (("--n-envs",), {"type": _positive_int, "help": "training sub-envs (default: YAML n_envs)"}),
@@ -177,11 +191,18 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         args.env_runners = args.env_runners or 1
     elif args.env_runners is not None or args.ray_address is not None:
         parser.error("--env-runners and --ray-address are for --backend rllib.")
+    if ":" in args.env:  # Gymnasium's module-prefixed id ("envs:AttitudeGym/OrbitAxisSpin-v0"): import, then the bare id
+        module, _, bare = args.env.partition(":")
+        try:
+            importlib.import_module(module)
+        except ImportError as exc:
+            parser.error(f"--env {args.env}: cannot import {module!r} ({exc}).")
+        args.env = bare
     if args.env not in gym.registry:
         parser.error(f"unknown env id {args.env!r}; registered AttitudeGym ids: {list(envs.ENV_IDS)}")
     try:
         gym.make(args.env, **args.env_kwargs_dict).close()
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         parser.error(f"bad --env-kwargs for {args.env}: {exc}")
     return args
 
