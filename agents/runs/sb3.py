@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import ast
 import copy
+import importlib
 import json
 import math
 import pickle
@@ -423,9 +424,27 @@ def check_settings(algo: str, hyperparams: dict[str, Any], env_runners: int | No
     _check_algo(algo)
 
 
+#: Modules renamed by the split of agents/ (0.2.0): old name -> new name. A model.zip pickles its
+#: schedules by module path (``agents.sb3_agents.LinearSchedule``), so a run folder made before the
+#: split loads only with the old name pointing at the new module.
+LEGACY_MODULES = {"agents.sb3_agents": "agents.runs.sb3"}
+
+
+def _alias_legacy_modules() -> None:
+    """Make the pre-0.2.0 module paths of :data:`LEGACY_MODULES` importable for unpickling."""
+    for old, new in LEGACY_MODULES.items():
+        sys.modules.setdefault(old, importlib.import_module(new))
+
+
+def load_algorithm(algo: str, path: str | Path, **kwargs: Any) -> BaseAlgorithm:
+    """``ALGOS[algo].load(path, **kwargs)``, also for models saved before the split of agents/."""
+    _alias_legacy_modules()
+    return ALGOS[algo].load(str(path), **kwargs)
+
+
 def load_policy(model_path: str | Path, cfg: dict[str, Any]) -> tuple[BaseAlgorithm, NormalizedPolicy]:
     """Load a model of the run ``cfg`` (CPU) and wrap it with the observation normalisation saved beside it, if any."""
-    model = ALGOS[cfg["algo"]].load(str(model_path), device="cpu")
+    model = load_algorithm(cfg["algo"], model_path, device="cpu")
     stats = rf.vecnormalize_path_for(model_path)
     if not stats.is_file():
         return model, NormalizedPolicy(model)
@@ -462,7 +481,7 @@ def train(run_dir: Path, cfg: dict[str, Any], signals: bk.Signals, resume: bool,
     env = make_training_env(env_id, cfg["n_envs"], seeds.train[0], norm, kw, training=True, stats_path=stats, residual=residual)
     eval_env = make_training_env(env_id, len(seeds.eval_callback), seeds.eval_callback[0], norm, kw, training=False, residual=residual)
     if ckpt:
-        model = ALGOS[algo].load(str(ckpt[0]), env=env, device="cpu", tensorboard_log=cfg["tensorboard_log"], verbose=options.verbose)
+        model = load_algorithm(algo, ckpt[0], env=env, device="cpu", tensorboard_log=cfg["tensorboard_log"], verbose=options.verbose)
         last = run_dir / rf.CHECKPOINTS / "last.json"
         buffer = run_dir / rf.CHECKPOINTS / "replay_buffer.pkl"
         if buffer.is_file() and last.is_file() and json.loads(last.read_text()).get("replay_buffer_steps") == ckpt[1]:
