@@ -134,6 +134,7 @@ def staged_folder(parent: str | Path) -> Iterator[Path]:
     parent = Path(parent)
     parent.mkdir(parents=True, exist_ok=True)
     stage = Path(tempfile.mkdtemp(prefix=".partial-", dir=parent))
+    os.chmod(stage, 0o777 & ~_UMASK)  # mkdtemp makes 0700 folders; give the usual permissions
     try:
         yield stage
     finally:
@@ -567,6 +568,13 @@ class EvalOnSeeds(EvalCallback):
                 return
             self.evaluations_timesteps, self.evaluations_results, self.evaluations_length = timesteps, results, lengths
             self.best_mean_reward = max((float(np.mean(r)) for r in self.evaluations_results), default=-np.inf)
+
+    def evaluate_final(self) -> None:
+        """Evaluate at the model's step unless the last evaluation was there (a run shorter than ``eval_every`` gets a point)."""
+        if self.evaluations_timesteps and self.evaluations_timesteps[-1] == self.model.num_timesteps:
+            return
+        self.next_eval = 0
+        self.on_step()
 
     def _on_step(self) -> bool:
         if self.num_timesteps < self.next_eval:

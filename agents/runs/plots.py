@@ -20,7 +20,7 @@ from agents.runs.folder import atomic_save
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
-__all__ = ["STYLES", "plot_attitude_error", "plot_chatter", "plot_learning_curve", "plot_torques"]
+__all__ = ["STYLES", "chatter_labels", "plot_attitude_error", "plot_chatter", "plot_learning_curve", "plot_torques"]
 
 #: line styles of the controllers in the plots
 STYLES = {"agent": ("-", "C0", 2.5), "pd": ("--", "C1", 1.5), "steering": (":", "C2", 1.5)}
@@ -65,16 +65,28 @@ def plot_torques(path: str | Path, cmp: Comparison, index: int = 0) -> None:
     _save_figure(fig, path)
 
 
+def chatter_labels(cmp: Comparison) -> dict[str, str]:
+    """The legend of ``chatter.png``: each controller's chatter metric as report.md gives it (worst axis, mean over seeds)."""
+    return {
+        name: f"{NAMES[name]}: chatter {100 * float(np.mean(cmp.metrics[name]['chatter'])):.4g} % (worst axis)" for name in cmp.rollouts
+    }
+
+
 def plot_chatter(path: str | Path, cmp: Comparison) -> None:
-    """Histogram of the per-step torque changes ``|u_k - u_(k-1)|`` / limit over the second half, every axis and seed."""
+    """Histogram of the per-step torque changes ``|u_k - u_(k-1)|`` / limit over the second half, every axis and seed.
+
+    The legend gives the chatter metric of report.md (the worst axis' mean change, mean over seeds),
+    so the figure and the table say the same number; the histogram shows every axis.
+    """
     fig, ax = plt.subplots(figsize=(8, 4.5))
     floor = 1e-7
     bins = np.logspace(np.log10(floor), np.log10(2.0), 61)
+    labels = chatter_labels(cmp)
     for name in cmp.rollouts:
         style, color, width = STYLES[name]
         du = cmp.rollouts[name].torque_changes
         du = du[du.shape[0] // 2 :].ravel()
-        label = f"{NAMES[name]}: mean {100 * float(du.mean()):.3g} %"
+        label = labels[name]
         ax.hist(np.clip(du, floor, 2.0), bins=bins, histtype="step", lw=width, ls=style, color=color, label=label)
     ax.axvline(TARGETS["chatter"], color="grey", ls=":", label=f"{100 * TARGETS['chatter']:g} % of the limit")
     ax.set(
@@ -93,8 +105,14 @@ def plot_learning_curve(path: str | Path, evaluations: str | Path, baselines: di
     """EvalCallback mean return (± std) against env steps, each baseline's mean return (label -> return) as a line; False if no data."""
     if not Path(evaluations).is_file():
         return False
-    with np.load(evaluations) as data:
-        steps, results = data["timesteps"], data["results"]
+    try:
+        with np.load(evaluations) as data:
+            steps, results = np.asarray(data["timesteps"]), np.asarray(data["results"], dtype=np.float64)
+        if results.ndim != 2 or results.shape[0] != steps.size:
+            raise ValueError(f"results of shape {results.shape} for {steps.size} evaluations")
+    except Exception as exc:  # truncated or foreign: zipfile, pickle, key or value errors
+        print(f"warning: {evaluations} is unreadable ({type(exc).__name__}: {exc}); the report has no learning curve.")
+        return False
     if steps.size == 0:
         return False
     mean, std = results.mean(axis=1), results.std(axis=1)

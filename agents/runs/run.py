@@ -216,6 +216,13 @@ def _train_and_report(
                     print(f"error: cannot resume {run_dir}: {exc}", file=sys.stderr)
                     return 2
                 backend = bk.get(cfg)
+                if (run_dir / backend.MODEL).exists():
+                    try:
+                        fits_env(backend, run_dir / backend.MODEL, cfg, run_dir / "config.yml")
+                    except rf.RunFolderError:
+                        raise
+                    except Exception:  # an unreadable model: training resumes from the newest readable checkpoint
+                        pass
                 if (steps := completed_steps(run_dir, cfg)) is not None:
                     if not (run_dir / "report.md").is_file():  # trained, not yet evaluated: evaluate only
                         print(f"{run_dir}: training completed at step {steps}; evaluating it.")
@@ -227,8 +234,6 @@ def _train_and_report(
                         "to train longer, start a new run with a larger -n."
                     )
                     return 0
-                if (run_dir / backend.MODEL).exists():
-                    fits_env(backend, run_dir / backend.MODEL, cfg, run_dir / "config.yml")
             else:
                 run_dir, cfg = make()
                 held.enter_context(rf.RunLock(run_dir))

@@ -497,6 +497,7 @@ def train(run_dir: Path, cfg: dict[str, Any], signals: bk.Signals, resume: bool,
     try:
         if remaining > 0:
             model.learn(remaining, callback=[checkpoint, evaluator], progress_bar=options.progress, reset_num_timesteps=ckpt is None)
+            evaluator.evaluate_final()  # the learning curve ends at the final step, and a short run has one
     except KeyboardInterrupt:
         return bk.note_interruption(_SELF, run_dir, signals, model.num_timesteps, cfg["n_timesteps"], start_steps, t0)
     finally:
