@@ -403,15 +403,15 @@ def test_disk_full_at_the_final_save_keeps_the_checkpoint_and_resume_continues(t
     monkeypatch.setattr(run, "evaluate_run", lambda *a, **k: None)
     monkeypatch.setattr(rf, "save_final", disk_full)
     log = tmp_path / "logs"
-    argv = [*TINY, "--save-freq", "256", "--eval-freq", "100000", "-f", str(log)]
+    argv = ["-n", "1024", *TINY[2:], "--save-freq", "512", "--eval-freq", "100000", "-f", str(log)]  # rollouts of 512 steps
     assert train.main(argv) == 2
     err = capsys.readouterr().err
     run_dir = log / "ppo" / "OrbitAxisSpin-v0_1"
-    assert "No space left on device" in err and f"--resume {run_dir}" in err and "step 256" in err
+    assert "No space left on device" in err and f"--resume {run_dir}" in err and "checkpoint (step 512) is kept" in err, err
     segments = rf.training_segments(run_dir)
-    assert segments[-1]["end_steps"] == 256 and segments[-1]["status"].startswith("final save failed (OSError: No space left")
+    assert segments[-1]["end_steps"] == 512 and segments[-1]["status"].startswith("final save failed (OSError: No space left")
     with np.load(run_dir / "evaluations.npz") as data:  # a run shorter than --eval-freq still gets its learning curve point
-        assert list(data["timesteps"]) == [512]
+        assert list(data["timesteps"]) == [1024]
     monkeypatch.undo()
     monkeypatch.setattr(run, "evaluate_run", lambda *a, **k: None)
     assert train.main(["--resume", str(run_dir), "--no-progress"]) == 0
