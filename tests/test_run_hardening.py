@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import errno
+import json
 import os
 import shutil
 import signal
@@ -418,3 +419,31 @@ def test_disk_full_at_the_final_save_keeps_the_checkpoint_and_resume_continues(t
     statuses = [s["status"] for s in rf.training_segments(run_dir)]
     assert statuses[-1] == "completed" and not any("killed" in s for s in statuses), statuses
     assert (run_dir / "model.zip").is_file()
+
+
+# ------------------------------------------------------------------- 9: RLlib checkpoints
+def _fake_rllib_checkpoint(ckpt: Path, steps: int, progress: str | None = None, broken: str | None = None) -> None:
+    import pickle
+
+    d = ckpt / f"rllib_{steps}_steps"
+    (d / "learner_group" / "learner").mkdir(parents=True)
+    for name in ("algorithm_state.pkl", "learner_group/learner/state.pkl"):
+        data = pickle.dumps({"weights": np.arange(100.0)})
+        (d / name).write_bytes(data[: len(data) // 2] if name == broken else data)
+    (d / "attitude_gym_progress.json").write_text(progress or json.dumps({"steps": steps, "iteration": steps // 256}))
+
+
+def test_rllib_resume_falls_back_from_truncated_state_and_incomplete_progress(tmp_path: Path, capsys, monkeypatch) -> None:
+    from agents.runs import rllib as rb
+
+    monkeypatch.setattr(rb, "load_rllib_policy", lambda path: (None, None))  # the policy module is not what is damaged here
+    ckpt = tmp_path / "checkpoints"
+    _fake_rllib_checkpoint(ckpt, 256)
+    _fake_rllib_checkpoint(ckpt, 512, broken="learner_group/learner/state.pkl")
+    _fake_rllib_checkpoint(ckpt, 768, broken="algorithm_state.pkl")
+    _fake_rllib_checkpoint(ckpt, 1024, progress='{"steps": 1024}')  # no iteration: incomplete, never a KeyError
+    assert [s for _, s in rb.complete_checkpoints(tmp_path)] == [768, 512, 256]
+    assert rb.restorable_checkpoint(tmp_path) == (ckpt / "rllib_256_steps", 256)
+    out = capsys.readouterr().out
+    assert "rllib_768_steps cannot be restored (algorithm_state.pkl" in out
+    assert "rllib_512_steps cannot be restored (learner_group/learner/state.pkl" in out

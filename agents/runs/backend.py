@@ -178,7 +178,7 @@ def note_interruption(backend: Backend, run_dir: Path, signals: Signals, at_step
 
 
 def note_save_failure(backend: Backend, run_dir: Path, exc: OSError, at_step: int, start_steps: int, t0: float) -> int:
-    """The final save failed (``exc``: disk full, read-only): log the segment to the newest complete checkpoint, say what to do; exit 2.
+    """A save failed (``exc``: disk full, read-only): log the segment to the newest complete checkpoint, say what to do; exit 2.
 
     The segment ends at that checkpoint, so ``--resume`` continues from it and does not call the
     segment killed; a record that cannot be written either is reported, not raised.
@@ -190,7 +190,7 @@ def note_save_failure(backend: Backend, run_dir: Path, exc: OSError, at_step: in
         rf.log_training_segment(run_dir, start_steps, end, time.perf_counter() - t0, f"final save failed ({reason}); kept to step {end}")
     what = f"the newest complete checkpoint (step {end}) is kept" if kept else "no checkpoint was kept"
     print(
-        f"error: training reached step {at_step}, but saving the final model in {run_dir} failed ({reason}); {what}. "
+        f"error: training reached step {at_step}, but saving the model in {run_dir} failed ({reason}); {what}. "
         f"Free space (or make the folder writable), then: python train.py --resume {run_dir}",
         file=sys.stderr,
     )

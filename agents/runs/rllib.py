@@ -90,7 +90,9 @@ __all__ = [
     "load_rllib_policy",
     "make_runner_env",
     "policy_from_algorithm",
+    "read_progress",
     "require_ray",
+    "restorable_checkpoint",
     "start_ray",
     "train",
 ]
@@ -395,11 +397,41 @@ def policy_from_algorithm(algo: Any, steps: int) -> RLlibPolicy:
     return RLlibPolicy(module, _filter_from_state(state.get("MeanStdFilter")), module.action_space, steps)
 
 
+def read_progress(ckpt: Path) -> dict[str, int] | None:
+    """A checkpoint's progress file (``steps`` and ``iteration``, integers), or None if missing, unreadable or incomplete."""
+    try:
+        progress = json.loads((ckpt / _PROGRESS).read_text())
+        return {key: int(progress[key]) for key in ("steps", "iteration")}
+    except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError):
+        return None
+
+
 def complete_checkpoints(run_dir: str | Path) -> list[tuple[Path, int]]:
-    """Every complete checkpoint directory of an RLlib run, newest first, with its step count."""
+    """Every complete checkpoint directory of an RLlib run (its progress file whole), newest first, with its step count."""
     ckpt = Path(run_dir) / rf.CHECKPOINTS
-    found = [(int(m.group(1)), p) for p in ckpt.glob("rllib_*_steps") if (m := _CKPT_RE.match(p.name)) and (p / _PROGRESS).is_file()]
+    found = [(int(m.group(1)), p) for p in ckpt.glob("rllib_*_steps") if (m := _CKPT_RE.match(p.name)) and read_progress(p) is not None]
     return [(p, s) for s, p in sorted(found, reverse=True)]
+
+
+def restorable_checkpoint(run_dir: Path) -> tuple[Path, int] | None:
+    """The newest checkpoint whose every pickled state (``algorithm_state.pkl``, the learner's ``state.pkl``, ...) loads.
+
+    RLlib's restore reads them all; one truncated by a crash or a full disk is reported and the
+    previous checkpoint tried (``agents.runs.backend.readable_checkpoint`` checks the policy module only).
+    """
+    for path, steps in complete_checkpoints(run_dir):
+        where = "its policy module"
+        try:
+            for file in sorted(path.rglob("*.pkl")):
+                where = str(file.relative_to(path))
+                with file.open("rb") as f:
+                    pickle.load(f)
+            where = "its policy module"
+            load_rllib_policy(path)
+            return path, steps
+        except Exception as exc:  # truncated pickles: EOFError, UnpicklingError, ValueError, ...
+            print(f"warning: checkpoint {path.name} cannot be restored ({where}: {type(exc).__name__}: {exc}); trying the previous one.")
+    return None
 
 
 def _point_model(run_dir: Path, ckpt: Path) -> None:
@@ -476,7 +508,7 @@ def train(run_dir: Path, cfg: dict[str, Any], signals: bk.Signals, resume: bool,
     import ray
 
     seeds = rf.RunSeeds.from_config(cfg["seeds"])
-    ckpt = bk.readable_checkpoint(_SELF, run_dir, cfg) if resume else None
+    ckpt = restorable_checkpoint(run_dir) if resume else None
     if resume and ckpt is None:
         print(f"{run_dir}: no complete checkpoint; starting the run from step 0.")
     residual = None
@@ -501,7 +533,7 @@ def train(run_dir: Path, cfg: dict[str, Any], signals: bk.Signals, resume: bool,
         algo = build_algorithm(cfg, base_gains)
         if ckpt:
             algo.restore_from_path(str(ckpt[0].resolve()))
-            iteration = json.loads((ckpt[0] / _PROGRESS).read_text())["iteration"]
+            iteration = (read_progress(ckpt[0]) or {"iteration": 0})["iteration"]
             print(f"resuming {run_dir} from step {steps} of {cfg['n_timesteps']} ({ckpt[0].name})")
             bk.note_killed_segment(run_dir, steps)
         save_every, eval_every = int(cfg["save_freq"]), int(cfg["eval_freq"])
@@ -529,6 +561,8 @@ def train(run_dir: Path, cfg: dict[str, Any], signals: bk.Signals, resume: bool,
         save_checkpoint(algo, run_dir, steps, iteration)
     except KeyboardInterrupt:
         return bk.note_interruption(_SELF, run_dir, signals, steps, cfg["n_timesteps"], start_steps, t0)
+    except OSError as exc:  # a checkpoint could not be written (disk full, read-only): keep the newest complete one
+        return bk.note_save_failure(_SELF, run_dir, exc, steps, start_steps, t0)
     finally:
         with contextlib.suppress(Exception):
             if algo is not None:
