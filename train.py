@@ -136,7 +136,13 @@ FLAGS: list[tuple[tuple[str, ...], dict[str, Any]]] = [
     (("--env-kwargs",), {"type": env_kwarg, "nargs": "+", "metavar": "KEY:VALUE", "help": "env arguments, values as Python literals"}),
     (("--tensorboard-log",), {"help": "TensorBoard folder (default: run folder/tb; '' disables)"}),
     (("--hyperparams",), {"type": Path, "help": "YAML override: zoo schema keyed by env id, or a flat mapping over the defaults"}),
-    (("--no-progress",), {"action": "store_true", "help": "no progress bar (default: shown when stdout is a terminal)"}),
+    (
+        ("--no-progress",),
+        {
+            "action": "store_true",
+            "help": "no progress bars (default: shown when stdout is a terminal, in training, the grid search and the evaluation)",
+        },
+    ),
     (
         ("--baseline-tuning", "--pd-tuning"),
         {
@@ -234,9 +240,10 @@ def main(argv: list[str] | None = None) -> int:
     """Run the command line ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
     args = parse_args(argv)
     torch.set_num_threads(args.num_threads)
+    progress = not args.no_progress and sys.stdout.isatty()  # bars during training, the grid search and the held-out evaluation
     if args.eval_only is not None:
-        return run.eval_only(args.eval_only, args.log_folder, args.eval_episodes, args.baseline_tuning, _command(args.argv))
-    options = TrainOptions(verbose=args.verbose, progress=not args.no_progress and sys.stdout.isatty(), ray_address=args.ray_address)
+        return run.eval_only(args.eval_only, args.log_folder, args.eval_episodes, args.baseline_tuning, _command(args.argv), progress)
+    options = TrainOptions(verbose=args.verbose, progress=progress, ray_address=args.ray_address)
     if args.resume is not None:
         return run.resume(args.resume, options, args.eval_episodes, args.baseline_tuning)
     return run.start(spec_from_args(args), options)

@@ -110,9 +110,14 @@ class NormalizedPolicy:
 
 
 def rollout(
-    policy: Any, env_id: str, seeds: Sequence[int], env_kwargs: dict[str, Any] | None = None, deterministic: bool = True
+    policy: Any,
+    env_id: str,
+    seeds: Sequence[int],
+    env_kwargs: dict[str, Any] | None = None,
+    deterministic: bool = True,
+    progress: str | None = None,
 ) -> Rollout:
-    """Run one episode per seed, all at once, with the registered time limit."""
+    """Run one episode per seed, all at once, with the registered time limit; ``progress``: a progress bar with that label (stderr)."""
     seeds = tuple(int(s) for s in seeds)
     if not seeds:
         raise ValueError("seeds must contain at least one seed.")
@@ -128,7 +133,12 @@ def rollout(
         state, episode_start = None, np.ones(len(seeds), dtype=bool)
         next_step = env.metadata.get("autoreset_mode", AutoresetMode.NEXT_STEP) is AutoresetMode.NEXT_STEP
         done = np.zeros(len(seeds), dtype=bool)
-        for _ in range(steps):
+        ticks: Any = range(steps)
+        if progress is not None:
+            from tqdm import tqdm
+
+            ticks = tqdm(ticks, desc=progress, unit="step", leave=False)
+        for _ in ticks:
             action, state = policy.predict(obs, state=state, episode_start=episode_start, deterministic=deterministic)
             obs, reward, terminated, truncated, info = env.step(action)
             # SAME_STEP autoreset: obs already starts the next episode; NEXT_STEP: the step after the reset step
@@ -192,8 +202,13 @@ def summarize(metrics: dict[str, NDArray[np.float64]]) -> dict[str, dict[str, fl
 
 
 def evaluate(
-    policy: Any, env_id: str, seeds: Sequence[int], env_kwargs: dict[str, Any] | None = None, tolerance_deg: float = 1.0
+    policy: Any,
+    env_id: str,
+    seeds: Sequence[int],
+    env_kwargs: dict[str, Any] | None = None,
+    tolerance_deg: float = 1.0,
+    progress: str | None = None,
 ) -> tuple[Rollout, dict[str, NDArray[np.float64]]]:
-    """:func:`rollout` then :func:`episode_metrics`."""
-    ro = rollout(policy, env_id, seeds, env_kwargs)
+    """:func:`rollout` (``progress``: its progress bar's label) then :func:`episode_metrics`."""
+    ro = rollout(policy, env_id, seeds, env_kwargs, progress=progress)
     return ro, episode_metrics(ro, tolerance_deg)

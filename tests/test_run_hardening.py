@@ -447,3 +447,25 @@ def test_rllib_resume_falls_back_from_truncated_state_and_incomplete_progress(tm
     out = capsys.readouterr().out
     assert "rllib_768_steps cannot be restored (algorithm_state.pkl" in out
     assert "rllib_512_steps cannot be restored (learner_group/learner/state.pkl" in out
+
+
+# ------------------------------------------------------------------------- progress bars
+def test_progress_bars_in_the_grid_search_and_the_held_out_evaluation(capsys) -> None:
+    from dataclasses import replace
+
+    from agents.control.families import PD
+    from agents.control.tuning import grid_search
+    from agents.runs.comparison import compare
+
+    small = replace(PD, axes={"settling_time": (20.0, 30.0), "damping_ratio": (0.9,)})
+    tuning = grid_search(small, ENV, [0], progress=True)
+    assert "pd grid search" in capsys.readouterr().err
+    import gymnasium as gym
+
+    env = gym.make(ENV)
+    law = tuning.controller(env)
+    env.close()
+    compare({"pd": law}, ENV, [10_000_000], progress=True)
+    assert "held-out PD" in capsys.readouterr().err
+    compare({"pd": law}, ENV, [10_000_000])
+    assert capsys.readouterr().err == ""  # off unless asked (train.py: a terminal, no --no-progress)

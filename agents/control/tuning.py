@@ -61,14 +61,24 @@ class GridTuning:
         }
 
 
-def grid_search(family: ControllerFamily, env_id: str, seeds: Sequence[int], env_kwargs: dict[str, Any] | None = None) -> GridTuning:
-    """The design point of ``family`` maximising the mean return over ``seeds`` (training seeds), one episode each."""
+def grid_search(
+    family: ControllerFamily, env_id: str, seeds: Sequence[int], env_kwargs: dict[str, Any] | None = None, progress: bool = False
+) -> GridTuning:
+    """The design point of ``family`` maximising the mean return over ``seeds`` (training seeds), one episode each.
+
+    ``progress``: a progress bar over the grid points (tqdm, on stderr).
+    """
     if len(seeds) == 0:
         raise ValueError("seeds must hold at least one training seed.")
     probe = gym.make(env_id, **(env_kwargs or {}))
     try:
         rows = []
-        for point in family.points():
+        points = family.points()
+        if progress:
+            from tqdm import tqdm
+
+            points = tqdm(points, desc=f"{family.name} grid search", unit="point", leave=False)
+        for point in points:
             gains = family.gains(probe.unwrapped, point)
             ret = float(rollout(family.build(probe, gains), env_id, seeds, env_kwargs).reward.sum(axis=0).mean())
             rows.append({**point, **gains, "mean_return": ret})

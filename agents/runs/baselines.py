@@ -50,8 +50,9 @@ def classical_baseline(
     mode: str,
     tuning_seeds: Sequence[int],
     record: dict[str, Any] | None = None,
+    progress: bool = False,
 ) -> tuple[Any, dict[str, Any]]:
-    """A classical baseline and its ``{family}_tuning.json`` record.
+    """A classical baseline and its ``{family}_tuning.json`` record (``progress``: a progress bar over the grid).
 
     Args:
         family: the controller family (``agents.control.families.PD`` or ``agents.control.families.STEERING``).
@@ -61,6 +62,7 @@ def classical_baseline(
             seeds only) or ``"rule"`` (the family's rule design point, no search).
         tuning_seeds: training-side seeds for the grid search.
         record: a previous record (its gains; nested or, from an older folder, flat); reused without searching.
+        progress: a progress bar over the grid points (tqdm, stderr).
 
     The record returned is in the nested form (``agents.control.families.read_record``).
     """
@@ -70,7 +72,7 @@ def classical_baseline(
             record = read_record(family, record)
             return family.build(env, record["gains"]), record
         if mode == "grid":
-            tuning = grid_search(family, env_id, list(tuning_seeds), env_kwargs)
+            tuning = grid_search(family, env_id, list(tuning_seeds), env_kwargs, progress=progress)
             return tuning.controller(env), {"mode": "grid", "seeds": list(tuning_seeds), **tuning.as_dict()}
         if mode == "rule":
             gains = family.gains(env.unwrapped, dict(family.rule))
@@ -121,7 +123,13 @@ def read_tuning_file(family: ControllerFamily, file: Path) -> dict[str, Any]:
 
 
 def load_or_tune(
-    family: ControllerFamily, src: Path, out: Path | None, cfg: dict[str, Any], seeds: RunSeeds, mode: str | None = None
+    family: ControllerFamily,
+    src: Path,
+    out: Path | None,
+    cfg: dict[str, Any],
+    seeds: RunSeeds,
+    mode: str | None = None,
+    progress: bool = False,
 ) -> tuple[Any, dict[str, Any]]:
     """A run's classical baseline: the gains in ``src/{family}_tuning.json`` if present (and ``mode`` is None), else tuned.
 
@@ -138,7 +146,7 @@ def load_or_tune(
         how += f"; {src} has no {rec_file.name} (evaluated before this baseline existed), so it is tuned now"
     print(f"{NAMES[family.name]} baseline: {how}")
     try:
-        controller, record = classical_baseline(family, cfg["env_id"], cfg["env_kwargs"] or {}, mode, seeds.tuning, record)
+        controller, record = classical_baseline(family, cfg["env_id"], cfg["env_kwargs"] or {}, mode, seeds.tuning, record, progress)
     except (TypeError, ValueError) as exc:
         if record is None:
             raise

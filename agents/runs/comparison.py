@@ -71,12 +71,18 @@ class Comparison:
 
 
 def compare(
-    policies: dict[str, Any], env_id: str, seeds: Sequence[int], env_kwargs: dict[str, Any] | None = None, tolerance_deg: float = 1.0
+    policies: dict[str, Any],
+    env_id: str,
+    seeds: Sequence[int],
+    env_kwargs: dict[str, Any] | None = None,
+    tolerance_deg: float = 1.0,
+    progress: bool = False,
 ) -> Comparison:
-    """Evaluate every policy (SB3 ``predict`` signature) on one episode per seed, deterministically."""
+    """Evaluate every policy (SB3 ``predict`` signature) on one episode per seed, deterministically; ``progress``: a bar per policy."""
     cmp = Comparison(env_id, dict(env_kwargs or {}), tuple(int(s) for s in seeds), tolerance_deg)
     for name, policy in policies.items():
-        cmp.rollouts[name], cmp.metrics[name] = evaluate(policy, env_id, cmp.seeds, cmp.env_kwargs, tolerance_deg)
+        label = f"held-out {NAMES.get(name, name)}" if progress else None
+        cmp.rollouts[name], cmp.metrics[name] = evaluate(policy, env_id, cmp.seeds, cmp.env_kwargs, tolerance_deg, progress=label)
     return cmp
 
 

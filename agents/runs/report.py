@@ -76,6 +76,7 @@ def evaluate_run(
     n_held_out: int | None = None,
     tuning: str | None = None,
     command: str | None = None,
+    progress: bool = False,
 ) -> Comparison:
     """Compare a saved model with PD and steering on held-out seeds; write the tunings, metrics.json, plots and report.md.
 
@@ -88,15 +89,16 @@ def evaluate_run(
         tuning: ``"grid"`` or ``"rule"`` for both baselines; default: reuse ``src/{pd,steering}_tuning.json``
             where present, else the config's mode.
         command: the evaluation command line, when it is not the training command.
+        progress: progress bars during the baselines' grid search and the held-out rollouts.
     """
     env_id, kw = cfg["env_id"], cfg["env_kwargs"] or {}
     seeds = RunSeeds.from_config(cfg["seeds"], n_held_out)
     baselines, records = {}, {}
     for family in BASELINES:
-        baselines[family.name], records[family.name] = load_or_tune(family, src, out, cfg, seeds, tuning)
+        baselines[family.name], records[family.name] = load_or_tune(family, src, out, cfg, seeds, tuning, progress)
     model, agent = agent_policy(src, cfg, model_path, seeds, baselines if tuning is None else None)
     print(f"evaluating agent, PD and steering on held-out seeds {seed_span(seeds.held_out)}")
-    cmp = compare({"agent": agent, **baselines}, env_id, seeds.held_out, kw)
+    cmp = compare({"agent": agent, **baselines}, env_id, seeds.held_out, kw, progress=progress)
     callback = {name: float(rollout(c, env_id, seeds.eval_callback, kw).reward.sum(axis=0).mean()) for name, c in baselines.items()}
     pd = baselines["pd"]
     extra = {

@@ -515,7 +515,7 @@ def train(run_dir: Path, cfg: dict[str, Any], signals: bk.Signals, resume: bool,
     base_gains = None
     if cfg.get("kind", "pure") == "residual":
         settings = ResidualConfig.from_dict(cfg["residual"])
-        base, record = load_or_tune(settings.family, run_dir, run_dir, cfg, seeds)
+        base, record = load_or_tune(settings.family, run_dir, run_dir, cfg, seeds, progress=options.progress)
         residual = (base, settings)
         base_gains = record["gains"]  # the base's tuned gains, which each runner rebuilds its law from
     build_ppo_config(cfg, base_gains)  # a bad setting fails here, before Ray starts
@@ -538,10 +538,18 @@ def train(run_dir: Path, cfg: dict[str, Any], signals: bk.Signals, resume: bool,
             bk.note_killed_segment(run_dir, steps)
         save_every, eval_every = int(cfg["save_freq"]), int(cfg["eval_freq"])
         next_save, next_eval = (steps // save_every + 1) * save_every, (steps // eval_every + 1) * eval_every
+        bar = None
+        if options.progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=int(cfg["n_timesteps"]), initial=steps, desc="RLlib training", unit="step", leave=False)
         while steps < cfg["n_timesteps"]:
             result = algo.train()
             iteration += 1
-            steps += int(result["env_runners"]["num_env_steps_sampled"])
+            sampled = int(result["env_runners"]["num_env_steps_sampled"])
+            steps += sampled
+            if bar is not None:
+                bar.update(sampled)
             if options.verbose:
                 lifetime = int(result["env_runners"].get("num_env_steps_sampled_lifetime", -1))  # RLlib's count: drives the lr schedule
                 ret = result["env_runners"].get("episode_return_mean")
@@ -558,6 +566,8 @@ def train(run_dir: Path, cfg: dict[str, Any], signals: bk.Signals, resume: bool,
                 path = save_checkpoint(algo, run_dir, steps, iteration)
                 if options.verbose:
                     print(f"checkpoint: {path}")
+        if bar is not None:
+            bar.close()
         save_checkpoint(algo, run_dir, steps, iteration)
     except KeyboardInterrupt:
         return bk.note_interruption(_SELF, run_dir, signals, steps, cfg["n_timesteps"], start_steps, t0)

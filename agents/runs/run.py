@@ -185,10 +185,12 @@ def fits_env(backend: bk.Backend, model_path: Path, cfg: dict[str, Any], file: P
     return policy
 
 
-def _evaluate_into(run_dir: Path, cfg: dict[str, Any], model: Path, n_held_out: int | None, tuning: str | None) -> None:
+def _evaluate_into(
+    run_dir: Path, cfg: dict[str, Any], model: Path, n_held_out: int | None, tuning: str | None, progress: bool = False
+) -> None:
     """Evaluate into a hidden folder of ``run_dir``, then move the finished files in: a failure leaves the old ones."""
     with rf.staged_folder(run_dir) as stage:
-        evaluate_run(run_dir, stage, cfg, model, n_held_out, tuning)
+        evaluate_run(run_dir, stage, cfg, model, n_held_out, tuning, progress=progress)
         rf.move_files(stage, run_dir)
     print(f"report: {run_dir / 'report.md'}")
 
@@ -226,7 +228,7 @@ def _train_and_report(
                 if (steps := completed_steps(run_dir, cfg)) is not None:
                     if not (run_dir / "report.md").is_file():  # trained, not yet evaluated: evaluate only
                         print(f"{run_dir}: training completed at step {steps}; evaluating it.")
-                        _evaluate_into(run_dir, cfg, run_dir / backend.MODEL, n_held_out, tuning)
+                        _evaluate_into(run_dir, cfg, run_dir / backend.MODEL, n_held_out, tuning, options.progress)
                         return 0
                     print(
                         f"{run_dir} is complete: trained {steps} of {cfg['n_timesteps']} steps and evaluated; nothing to resume, "
@@ -242,7 +244,7 @@ def _train_and_report(
             code = backend.train(run_dir, cfg, signals, resuming, options)
             if code:
                 return code
-            _evaluate_into(run_dir, cfg, run_dir / backend.MODEL, n_held_out, tuning)
+            _evaluate_into(run_dir, cfg, run_dir / backend.MODEL, n_held_out, tuning, options.progress)
             return 0
         except rf.RunFolderError as exc:
             print(f"error: {exc}", file=sys.stderr)
@@ -281,7 +283,12 @@ def _run_folder_of(path: Path) -> Path | None:
 
 
 def eval_only(
-    path: str | Path, log_folder: str | Path = "logs", n_held_out: int | None = None, tuning: str | None = None, command: str | None = None
+    path: str | Path,
+    log_folder: str | Path = "logs",
+    n_held_out: int | None = None,
+    tuning: str | None = None,
+    command: str | None = None,
+    progress: bool = False,
 ) -> int:
     """``--eval-only PATH``: a run folder, its model or a checkpoint in it, of either backend, evaluated into ``{log_folder}/eval/``.
 
@@ -325,7 +332,7 @@ def eval_only(
                 doc = {**cfg, "evaluated_model": str(model_path), "eval_command": command}
                 rf.atomic_write_text(stage / "config.yml", yaml.safe_dump(doc, sort_keys=False))
                 rf.atomic_write_text(stage / "versions.json", json.dumps(rf.versions(), indent=2) + "\n")
-                evaluate_run(src, stage, cfg, model_path, n_held_out, tuning, command)
+                evaluate_run(src, stage, cfg, model_path, n_held_out, tuning, command, progress)
                 out = rf.new_run_folder(Path(log_folder) / "eval", cfg["algo"], cfg["env_id"])
                 os.replace(stage, out)  # onto the empty folder that claimed the number
         except KeyboardInterrupt:

@@ -460,12 +460,12 @@ complete_checkpoints = rf.complete_checkpoints
 keep_checkpoint = rf.restore_last_checkpoint
 
 
-def residual_base(run_dir: Path, cfg: dict[str, Any], seeds: rf.RunSeeds) -> tuple[Any, ResidualConfig] | None:
+def residual_base(run_dir: Path, cfg: dict[str, Any], seeds: rf.RunSeeds, progress: bool = False) -> tuple[Any, ResidualConfig] | None:
     """``(tuned baseline, settings)`` of a residual run (tuned now on the training-side seeds, or its record reused); None if pure."""
     if cfg.get("kind", "pure") != "residual":
         return None
     settings = ResidualConfig.from_dict(cfg["residual"])
-    return load_or_tune(settings.family, run_dir, run_dir, cfg, seeds)[0], settings
+    return load_or_tune(settings.family, run_dir, run_dir, cfg, seeds, progress=progress)[0], settings
 
 
 def train(run_dir: Path, cfg: dict[str, Any], signals: bk.Signals, resume: bool, options: bk.TrainOptions) -> int:
@@ -476,7 +476,7 @@ def train(run_dir: Path, cfg: dict[str, Any], signals: bk.Signals, resume: bool,
     if resume and ckpt is None:
         print(f"{run_dir}: no complete checkpoint; starting the run from step 0.")
     stats = rf.vecnormalize_path_for(ckpt[0]) if ckpt and hp.get("normalize") else None
-    residual = residual_base(run_dir, cfg, seeds)
+    residual = residual_base(run_dir, cfg, seeds, options.progress)
     norm = hp.get("normalize", False)
     env = make_training_env(env_id, cfg["n_envs"], seeds.train[0], norm, kw, training=True, stats_path=stats, residual=residual)
     eval_env = make_training_env(env_id, len(seeds.eval_callback), seeds.eval_callback[0], norm, kw, training=False, residual=residual)
