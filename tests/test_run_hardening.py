@@ -413,6 +413,9 @@ def test_disk_full_at_the_final_save_keeps_the_checkpoint_and_resume_continues(t
     assert segments[-1]["end_steps"] == 512 and segments[-1]["status"].startswith("final save failed (OSError: No space left")
     with np.load(run_dir / "evaluations.npz") as data:  # a run shorter than --eval-freq still gets its learning curve point
         assert list(data["timesteps"]) == [1024]
+    from agents.runs.plots import plot_learning_curve
+
+    assert plot_learning_curve(tmp_path / "curve.png", run_dir / "evaluations.npz") and (tmp_path / "curve.png").is_file()
     monkeypatch.undo()
     monkeypatch.setattr(run, "evaluate_run", lambda *a, **k: None)
     assert train.main(["--resume", str(run_dir), "--no-progress"]) == 0
@@ -469,3 +472,14 @@ def test_progress_bars_in_the_grid_search_and_the_held_out_evaluation(capsys) ->
     assert "held-out PD" in capsys.readouterr().err
     compare({"pd": law}, ENV, [10_000_000])
     assert capsys.readouterr().err == ""  # off unless asked (train.py: a terminal, no --no-progress)
+
+
+def test_resume_sets_a_truncated_evaluations_file_aside_and_starts_a_new_record(tmp_path: Path, capsys) -> None:
+    env = sb3.make_training_env(ENV, 1, seed=0)
+    model = sb3.build_model("ppo", env, {"policy": "MlpPolicy", "n_steps": 64, "batch_size": 64}, seed=0)
+    model.num_timesteps = 512  # as a model resumed from a checkpoint
+    (tmp_path / "evaluations.npz").write_bytes((PRETRAINED / "evaluations.npz").read_bytes()[:300])
+    callback = rf.EvalOnSeeds(sb3.make_training_env(ENV, 1, seed=16), tmp_path, 256, (16,))
+    callback.init_callback(model)
+    assert callback.evaluations_timesteps == [] and (tmp_path / "evaluations.npz.corrupt").is_file()
+    assert "evaluations.npz is unreadable" in capsys.readouterr().out

@@ -500,6 +500,8 @@ def train(run_dir: Path, cfg: dict[str, Any], signals: bk.Signals, resume: bool,
             evaluator.evaluate_final()  # the learning curve ends at the final step, and a short run has one
     except KeyboardInterrupt:
         return bk.note_interruption(_SELF, run_dir, signals, model.num_timesteps, cfg["n_timesteps"], start_steps, t0)
+    except OSError as exc:  # a checkpoint or evaluation could not be written (disk full, read-only)
+        return bk.note_save_failure(_SELF, run_dir, exc, model.num_timesteps, start_steps, t0)
     finally:
         env.close()
         eval_env.close()
