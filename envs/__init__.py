@@ -18,6 +18,8 @@ lookup), which the first kernel call would otherwise do. Worker processes forked
 inherit it instead of each paying it: ``bench/subproc_startup.py`` measures it.
 """
 
+from typing import Any
+
 from gymnasium.envs.registration import register, registry
 
 from envs.opnav_point_env import OpNavPointEnv, OpNavPointVectorEnv
@@ -26,12 +28,22 @@ from guidance.kinematics import _dot
 
 __all__ = ["ENV_IDS", "WHEEL_ENV_IDS", "OpNavPointEnv", "OpNavPointVectorEnv", "OrbitAxisSpinEnv", "OrbitAxisSpinVectorEnv"]
 
+
+def __getattr__(name: str):
+    """``envs.sb3`` without ``import envs.sb3``: imported (with Stable-Baselines3) when first used, not at ``import envs``."""
+    if name == "sb3":
+        import importlib
+
+        return importlib.import_module("envs.sb3")
+    raise AttributeError(f"module 'envs' has no attribute {name!r}")
+
+
 #: the registered environment ids
 ENV_IDS = ("AttitudeGym/OrbitAxisSpin-v0", "AttitudeGym/OpNavPoint-v0", "AttitudeGym/OpNavSearch-v0")
 #: the registered ids of the tasks on reaction wheels (the first two of ``ENV_IDS`` with ``actuator="wheels"``)
 WHEEL_ENV_IDS = ("AttitudeGym/OrbitAxisSpinWheels-v0", "AttitudeGym/OpNavPointWheels-v0")
 
-_SPECS = {
+_SPECS: dict[str, tuple[str, str, int, dict[str, Any]]] = {
     "AttitudeGym/OrbitAxisSpin-v0": ("envs:OrbitAxisSpinEnv", "envs:OrbitAxisSpinVectorEnv", 300, {}),
     "AttitudeGym/OpNavPoint-v0": ("envs:OpNavPointEnv", "envs:OpNavPointVectorEnv", 300, {}),
     "AttitudeGym/OpNavSearch-v0": ("envs:OpNavPointEnv", "envs:OpNavPointVectorEnv", 600, {"fov_deg": 40.0, "search_pattern": "spiral"}),

@@ -11,10 +11,11 @@ from numpy.typing import NDArray
 
 from envs import noise
 from envs.base import AttitudeEnv, AttitudeVectorEnv
-from envs.core import AttitudeCore
+from envs.core import LIMITS, AttitudeCore
 from envs.orbit import OrbitSampler
 from envs.step import (
     BLOCK,
+    C_NAV,
     CFG_TASK,
     OMEGA,
     OUT_TASK,
@@ -28,16 +29,19 @@ from envs.step import (
     _const3,
     _finish,
     _get3,
+    _nav_state,
+    _navigate,
     _reset_common,
     _set3,
     _set_guidance,
+    _set_true_error,
     pack_constants,
 )
 from guidance._jit import jit, jit_parallel
-from guidance._validation import as_bounded_scalar, as_nonnegative_scalar, as_vector3
+from guidance._validation import as_bounded_scalar, as_finite_scalar, as_nonnegative_scalar, as_positive_scalar, as_vector3
 from guidance.kinematics import _cross, _dot, _matTvec, _matvec, _mrp_to_dcm, _norm, _scale
 from guidance.opnav_point import OpNavPoint, _heading_available, _hold, _opnav_error
-from guidance.search_scan import TABLE_SIZE, SpiralScan, _spiral_rate
+from guidance.search_scan import MIN_SPACING_DEG, TABLE_SIZE, SpiralScan, _spiral_rate
 
 __all__ = ["OpNavPointEnv", "OpNavPointVectorEnv"]
 
@@ -88,12 +92,20 @@ def _camera_dcm(cfg):
 
 @jit
 def _guidance(x, y, n, cfg, key, step):
-    """Camera measurement -> opNavPoint (with the heading hold when ``time_out > 0``): held heading in ``x``, message in ``y``."""
+    """Camera measurement -> opNavPoint (with the heading hold when ``time_out > 0``): held heading in ``x``, message in ``y``.
+
+    The camera measures with the true attitude; the hold and the rate are the navigated state's (``_nav_state``). With
+    a navigation option the same chain on the true state (same measurement) gives the true errors, stored too.
+    """
     h_C, in_view, BN = _measure_heading(x, n, cfg, key, step)
-    h_B = _matTvec(_camera_dcm(cfg), h_C)
-    available = _heading_available(h_B, in_view, cfg[K_MIN_MAG])
+    h_cam = _matTvec(_camera_dcm(cfg), h_C)
+    available_cam = _heading_available(h_cam, in_view, cfg[K_MIN_MAG])
+    nav = cfg[C_NAV] > 0.0
+    sigma_nav, omega_nav = _nav_state(x, y, n, cfg)
+    h_B, available = h_cam, available_cam
     if cfg[K_TIME_OUT] > 0.0:
-        h_B, available, held_N, held_time = _hold(h_B, available, BN, y[TIME, n], _get3(x, n, HELD_N), x[n, HELD_TIME], cfg[K_TIME_OUT])
+        BN_nav = _mrp_to_dcm(sigma_nav) if nav else BN
+        h_B, available, held_N, held_time = _hold(h_B, available, BN_nav, y[TIME, n], _get3(x, n, HELD_N), x[n, HELD_TIME], cfg[K_TIME_OUT])
         _set3(x, n, HELD_N, held_N)
         x[n, HELD_TIME] = held_time
     search_rate, search_accel, phase = _const3(cfg, K_SEARCH), (0.0, 0.0, 0.0), 0.0
@@ -108,9 +120,18 @@ def _guidance(x, y, n, cfg, key, step):
             tau, cfg[K_SCAN_SPEED], period, _const3(cfg, K_SCAN_E1), _const3(cfg, K_SCAN_B), kappa, dkappa
         )
         phase = (tau % period) / period
+    if nav:
+        h_true, available_true = h_cam, available_cam
+        if cfg[K_TIME_OUT] > 0.0:
+            h_true, available_true, _, _ = _hold(
+                h_cam, available_cam, BN, y[TIME, n], _get3(x, n, HELD_N), x[n, HELD_TIME], cfg[K_TIME_OUT]
+            )
+        h_c, e_180 = _const3(cfg, K_H_C), _const3(cfg, K_E_180)
+        spin = cfg[K_SPIN]
+        _set_true_error(y, n, cfg, _opnav_error(h_true, _get3(x, n, OMEGA), available_true, h_c, e_180, cfg[K_SMALL], search_rate, spin))
     g = _opnav_error(
         h_B,
-        _get3(x, n, OMEGA),
+        omega_nav,
         available,
         _const3(cfg, K_H_C),
         _const3(cfg, K_E_180),
@@ -145,6 +166,7 @@ def _step_block(x, p, y, keys, steps, cfg, actions, obs, start, stop):
     out = _advance_block(x, p, y, keys, steps, cfg, actions, start, stop)
     for n in range(start, stop):
         steps[n] += 1
+        _navigate(x, p, y, keys, steps[n], cfg, n)
         _guidance(x, y, n, cfg, keys[n], steps[n])
     for n in range(start, stop):
         _finish_opnav(y, n, cfg, obs)
@@ -182,6 +204,7 @@ def _reset(mask, x, p, y, keys, steps, cfg, obs):
             _reset_common(x, y, steps, n)
             x[n, HELD_TIME] = -math.inf
             x[n, SEARCH_FROM] = 0.0
+            _navigate(x, p, y, keys, 0, cfg, n)
             _guidance(x, y, n, cfg, keys[n], 0)
             _finish_opnav(y, n, cfg, obs)
 
@@ -268,6 +291,12 @@ class OpNavPointCore(AttitudeCore):
             raise ValueError(f"search_pattern must be one of {SEARCH_PATTERNS}, got {search_pattern!r}.")
         self.search_pattern = search_pattern
         self.scan: SpiralScan | None = None
+        # checked whatever the pattern, so that a bad value is refused even where it is not used
+        as_positive_scalar(scan_speed, "scan_speed")
+        if scan_spacing_deg is not None and not MIN_SPACING_DEG <= as_finite_scalar(scan_spacing_deg, "scan_spacing_deg") < 180.0:
+            raise ValueError(
+                f"scan_spacing_deg must be in [{MIN_SPACING_DEG:g}, 180) degrees or None (0.8 fov_deg), got {scan_spacing_deg!r}."
+            )
         if search_pattern == "spiral":
             spacing = (0.8 * (fov_deg if fov_deg is not None else 40.0)) if scan_spacing_deg is None else scan_spacing_deg
             try:
@@ -279,9 +308,27 @@ class OpNavPointCore(AttitudeCore):
         super().__init__(num_envs, **kwargs)
         self._check_rate("search_rate_B", float(np.linalg.norm(self.nav.omega_RN_B)))
         if self.scan is not None:
-            name = "the spiral scan's largest rate (scan_speed / sin(scan_spacing_deg / 2), spacing 0.8 fov_deg by default)"
-            self._check_rate(name, self.scan.max_rate)
+            self._check_scan_rate()
         self._check_rate("opnav_axis_spin_rate", self.nav.opnav_axis_spin_rate)
+
+    def _check_scan_rate(self) -> None:
+        """Refuse a spiral whose largest rate exceeds the commanded-rate limit, saying which arguments set it and what to change."""
+        assert self.scan is not None
+        bound_dt = LIMITS["commanded_rate_dt"]
+        bound, rate = bound_dt / self.dt, self.scan.max_rate
+        if rate * self.dt <= bound_dt:
+            return
+        speed, spacing = self.scan.speed, math.degrees(self.scan.spacing)
+        # the largest rate is speed / sin(spacing / 2) (at the start of a pass): proportional to the speed, and
+        # about that at a wider spacing (the ramps of the pitch change it slightly, hence "about", with 1 % margin)
+        min_spacing = 1.01 * math.degrees(2.0 * math.asin(min(1.0, speed / bound)))
+        spacing_hint = f"a scan_spacing_deg of about {min_spacing:.3g} deg or more, " if min_spacing < 180.0 else ""
+        raise ValueError(
+            f"scan_speed={speed:g} rad/s with scan_spacing_deg={spacing:g} (0.8 fov_deg by default) gives the spiral scan a "
+            f"largest rate of {rate:.4g} rad/s (about scan_speed / sin(scan_spacing_deg / 2)), beyond the commanded-rate limit "
+            f"{bound:g} rad/s ({bound_dt} / dt, half the RK4's accurate range, at dt={self.dt:g} s): give "
+            f"{spacing_hint}a scan_speed of at most {speed * bound / rate:.4g} rad/s, or a dt of at most {bound_dt / rate:.4g} s."
+        )
 
     def _task_config(self) -> list[float]:
         nav = self.nav
@@ -413,6 +460,14 @@ class OpNavPointEnv(AttitudeEnv):
     Actuator: ``actuator`` ("torque" or "wheels"), ``wheel_axes`` (n_wheels, 3), ``wheel_inertia`` [kg m^2],
     ``wheel_max_torque`` [N m], ``wheel_max_speed`` [rad/s], ``max_initial_wheel_speed`` [rad/s] (ranges in
     ``envs.core.AttitudeCore``); reset option ``"wheel_speeds"`` (n_wheels,) [rad/s].
+
+    Uncertainty (``envs.uncertainty``, all 0 by default, hidden from the controllers; ranges in ``envs.core.AttitudeCore``):
+    ``inertia_randomization`` (principal moments scaled by U(1 - a, 1 + a) per episode), ``disturbance_torque_randomization``
+    [N m] (a constant body torque per episode, uniform in a ball), ``attitude_noise_deg`` [deg] and ``gyro_noise_std``
+    [rad/s] (per step), ``gyro_bias_std`` [rad/s] (per episode): the guidance and the observation see the navigated state,
+    the reward and ``info["attitude_error_deg"]`` the true one; ``actuator_misalignment_deg`` [deg] (torque or wheel axes,
+    per episode), ``control_delay`` (0 to 3 control periods), ``wheel_failure_probability`` and ``wheel_failure_window`` [s]
+    (wheel mode only).
 
     ``camera_axis_C`` ((0, 0, 1)), ``sigma_CB``, ``heading_noise_deg`` (0.01),
     ``fov_deg`` (None), ``search_rate_B`` [rad/s] ((0.02, 0, 0)), ``opnav_axis_spin_rate``,

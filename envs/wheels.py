@@ -127,7 +127,8 @@ class WheelConfig:
         n = self.axes.shape[0]
         self.count = n
         js = DEFAULT_WHEEL_INERTIA if wheel_inertia is None else wheel_inertia
-        self.inertia = _per_wheel(js, "wheel_inertia", n, *WHEEL_LIMITS["wheel_inertia"], "kg m^2", open_low=False)
+        js_low, js_high = WHEEL_LIMITS["wheel_inertia"]
+        self.inertia = _per_wheel(js, "wheel_inertia", n, js_low, js_high, "kg m^2", open_low=False)
         u = DEFAULT_WHEEL_MAX_TORQUE if wheel_max_torque is None else wheel_max_torque
         self.max_torque = _per_wheel(u, "wheel_max_torque", n, 0.0, WHEEL_LIMITS["wheel_max_torque"], "N m", open_low=True)
         w = DEFAULT_WHEEL_MAX_SPEED if wheel_max_speed is None else wheel_max_speed

@@ -12,7 +12,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
-from hypothesis import HealthCheck, event, given, settings
+from hypothesis import HealthCheck, assume, event, given, settings
 from hypothesis import strategies as st
 
 import envs
@@ -195,6 +195,41 @@ def test_an_env_step_at_the_edge_of_the_reset_rates_is_accurate(moments):
         assert np.linalg.norm(core.omega_BN_B - w_ref) <= 7.5e-4 * np.linalg.norm(w_ref)
 
 
+EPS = np.finfo(float).eps
+# principal moments at the edges of LIMITS["inertia"] (the smallest or largest moment exactly on an edge)
+EDGE_MOMENTS = [(1e-4, 1e5, 1e5), (1e-4, 1e-4, 1e-4), (5e4, 5e4, 1e5), (1e5, 1e5, 1e5)]
+
+
+@pytest.mark.parametrize("moments", EDGE_MOMENTS, ids=lambda m: ":".join(f"{x:g}" for x in m))
+def test_inertia_on_the_edge_of_the_moment_range_passes_round_off_of_any_blas(moments):
+    """Issue 20 A: eigvalsh's round-off is a few eps x the largest moment; a tensor on an edge must pass whatever the BLAS.
+
+    Not one lucky rotation: the moments shifted past their edge by up to 16 eps x the largest moment (more than any
+    LAPACK's eigvalsh loses on a 3x3), and many rotations with a symmetric perturbation of 4 eps x the largest moment.
+    """
+    lo, hi = LIMITS["inertia"]
+    m = np.array(moments)
+    scale = m.max()
+    for k in (1.0, 4.0, 16.0):
+        for sign in (-1.0, 1.0):
+            shifted = m + sign * k * EPS * scale * ((m == lo) * -1.0 + (m == hi) * 1.0)  # past the edge it sits on
+            envs.OrbitAxisSpinEnv(inertia=np.diag(shifted)).close()
+    rng = np.random.default_rng(0)
+    for _ in range(100):
+        E = rng.uniform(-1.0, 1.0, (3, 3)) * 4.0 * EPS * scale
+        envs.OrbitAxisSpinEnv(inertia=_rotated(m, rng) + 0.5 * (E + E.T)).close()
+    # a real excess is still refused, relative to the edge it passes
+    beyond = np.where(m == lo, m * (1.0 - 1e-3), np.where(m == hi, m * (1.0 + 1e-6), m))
+    refused = r"inertia: principal moments must be in \[0.0001, 100000\] kg m\^2|inertia is not a physical inertia"  # flat plate
+    with pytest.raises(ValueError, match=refused):
+        envs.OrbitAxisSpinEnv(inertia=np.diag(beyond))
+
+
+def test_inertia_checks_refuse_nan_moments():
+    with pytest.raises(ValueError, match="inertia"):
+        envs.OrbitAxisSpinEnv(inertia=np.diag([np.nan, 1.0, 1.0]))
+
+
 def test_commanded_and_initial_rates_have_room_below_the_bound():
     with pytest.raises(ValueError, match=r"omega_spin must be at most 2.5 rad/s in magnitude \(0.25 / dt"):
         gym.make(SPIN, omega_spin=3.0)
@@ -297,14 +332,16 @@ def _dt_and_period(draw):
     rate_fraction=st.floats(0.0, 1.0),
     seed=st.integers(0, 2**16),
     wheels=st.booleans(),
+    uncertain=st.booleans(),
 )
 def test_saturated_tumble_fuzz_over_extreme_inertia_and_torque(
-    env_id, inertia, log_torque, timing, gravity_gradient, rate_fraction, seed, wheels
+    env_id, inertia, log_torque, timing, gravity_gradient, rate_fraction, seed, wheels, uncertain
 ):
     """Any accepted inertia/torque ratio and step, tumbling up to the edge under saturated torque: finite, in bounds, accurate range.
 
     With ``wheels``: the default pyramid, wheels of 1e-3 of the smallest principal moment each, the torque as their
-    motor limit, spinning at up to their speed limit at reset.
+    motor limit, spinning at up to their speed limit at reset. With ``uncertain``: every uncertainty option on
+    (``envs.uncertainty``), sensor errors large enough to matter at the drawn torque and step.
     """
     dt, period = timing
     kwargs = {
@@ -316,10 +353,24 @@ def test_saturated_tumble_fuzz_over_extreme_inertia_and_torque(
         "max_initial_rate": LIMITS["commanded_rate_dt"] / dt,
     }
     if wheels:
-        kwargs |= {"actuator": "wheels", "wheel_inertia": 1e-3 * float(np.linalg.eigvalsh(inertia)[0]), "wheel_max_speed": 600.0}
+        moments = np.linalg.eigvalsh(inertia)
+        # the wheel check refuses [I] - sum Js g g^T below 1e-6 of the largest moment: a rod at that ratio holds no wheel
+        assume(moments[0] >= 2e-6 * moments[-1])
+        kwargs |= {"actuator": "wheels", "wheel_inertia": float(np.clip(1e-3 * moments[0], 1e-7, 10.0)), "wheel_max_speed": 600.0}
         kwargs |= {"wheel_max_torque": kwargs.pop("max_torque"), "max_initial_wheel_speed": 600.0}
     if env_id == SEARCH:  # the spiral's default speed (0.05 rad/s) scaled to the step, inside the commanded rates
         kwargs["scan_speed"] = 0.05 * min(1.0, 0.1 / dt)
+    if uncertain:
+        kwargs |= {
+            "disturbance_torque_randomization": min(10.0**log_torque, 100.0),
+            "attitude_noise_deg": 10.0,
+            "gyro_noise_std": 0.1,
+            "gyro_bias_std": 0.1,
+            "actuator_misalignment_deg": 20.0,
+            "control_delay": seed % 4,
+        }
+        if wheels:
+            kwargs |= {"wheel_failure_probability": 0.8, "wheel_failure_window": 10.0 * period}
     n = 6
     vec = _make_vec(env_id, n, max_episode_steps=15, **kwargs)
     core = vec.unwrapped.core
@@ -436,6 +487,15 @@ _SPACECRAFT_KWARGS = {
     "wheel_max_torque": st.one_of(_log_uniform(1e-7, 120.0), st.lists(_log_uniform(1e-7, 120.0), min_size=4, max_size=4)),
     "wheel_max_speed": _log_uniform(1e-3, 2e4),
     "max_initial_wheel_speed": st.one_of(st.just(0.0), _log_uniform(1e-3, 2e4)),
+    # the uncertainty options (envs.uncertainty), inside and outside their ranges
+    "disturbance_torque_randomization": st.floats(0.0, 110.0),
+    "attitude_noise_deg": st.floats(0.0, 190.0),
+    "gyro_noise_std": st.floats(0.0, 1.2),
+    "gyro_bias_std": st.floats(0.0, 1.2),
+    "actuator_misalignment_deg": st.floats(0.0, 190.0),
+    "control_delay": st.one_of(st.integers(-1, 4), st.just(10**400), st.just(2.0)),
+    "wheel_failure_probability": st.floats(0.0, 1.1),
+    "wheel_failure_window": st.one_of(st.none(), _log_uniform(1e-3, 2e7)),
 }
 #: dt and control_period: the default, a consistent pair in range, or either alone (any value, in range or not)
 _TIMING = st.one_of(
