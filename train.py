@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import ast
+import importlib
 import math
 import shlex
 import sys
@@ -86,7 +87,20 @@ def env_kwarg(text: str) -> tuple[str, Any]:
         ) from None
     if not _plain(value):
         raise argparse.ArgumentTypeError(f"{key}: only numbers, bools, None, strings, lists, tuples and dicts are allowed, got {raw!r}")
+    if _too_large(value):
+        raise argparse.ArgumentTypeError(
+            f"{key}: {raw[:30]!r}... holds an integer beyond a float's range (about 1.8e308); give a finite number"
+        )
     return key, rf.yaml_safe(value)
+
+
+def _too_large(value: Any) -> bool:
+    """An int that no float can hold (``10**400``): the env would convert it with an OverflowError."""
+    if isinstance(value, list | tuple):
+        return any(_too_large(v) for v in value)
+    if isinstance(value, dict):
+        return any(_too_large(v) for v in value.values())
+    return isinstance(value, int) and not isinstance(value, bool) and abs(value) > sys.float_info.max
 
 
 def _plain(value: Any) -> bool:
@@ -111,7 +125,7 @@ FLAGS: list[tuple[tuple[str, ...], dict[str, Any]]] = [
             "(PD or steering, per env; settings: agents/hyperparams/residual.yml), 'pure' makes the network the whole controller",
         },
     ),
-    (("--env",), {"help": f"env id (default {DEFAULT_ENV})"}),
+    (("--env",), {"help": f"env id, also module-prefixed as 'envs:{DEFAULT_ENV}' (default {DEFAULT_ENV})"}),
     (("-n", "--n-timesteps"), {"type": _positive_int, "help": "total env steps (default: YAML n_timesteps)"}),
     (("--seed",), {"type": _seed, "default": 0, "help": "first training seed (default 0)"}),
     (("--n-envs",), {"type": _positive_int, "help": "training sub-envs (default: YAML n_envs)"}),
@@ -122,7 +136,13 @@ FLAGS: list[tuple[tuple[str, ...], dict[str, Any]]] = [
     (("--env-kwargs",), {"type": env_kwarg, "nargs": "+", "metavar": "KEY:VALUE", "help": "env arguments, values as Python literals"}),
     (("--tensorboard-log",), {"help": "TensorBoard folder (default: run folder/tb; '' disables)"}),
     (("--hyperparams",), {"type": Path, "help": "YAML override: zoo schema keyed by env id, or a flat mapping over the defaults"}),
-    (("--no-progress",), {"action": "store_true", "help": "no progress bar (default: shown when stdout is a terminal)"}),
+    (
+        ("--no-progress",),
+        {
+            "action": "store_true",
+            "help": "no progress bars (default: shown when stdout is a terminal, in training, the grid search and the evaluation)",
+        },
+    ),
     (
         ("--baseline-tuning", "--pd-tuning"),
         {
@@ -177,11 +197,18 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         args.env_runners = args.env_runners or 1
     elif args.env_runners is not None or args.ray_address is not None:
         parser.error("--env-runners and --ray-address are for --backend rllib.")
+    if ":" in args.env:  # Gymnasium's module-prefixed id ("envs:AttitudeGym/OrbitAxisSpin-v0"): import, then the bare id
+        module, _, bare = args.env.partition(":")
+        try:
+            importlib.import_module(module)
+        except ImportError as exc:
+            parser.error(f"--env {args.env}: cannot import {module!r} ({exc}).")
+        args.env = bare
     if args.env not in gym.registry:
         parser.error(f"unknown env id {args.env!r}; registered AttitudeGym ids: {list(envs.ENV_IDS)}")
     try:
         gym.make(args.env, **args.env_kwargs_dict).close()
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         parser.error(f"bad --env-kwargs for {args.env}: {exc}")
     return args
 
@@ -213,9 +240,10 @@ def main(argv: list[str] | None = None) -> int:
     """Run the command line ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
     args = parse_args(argv)
     torch.set_num_threads(args.num_threads)
+    progress = not args.no_progress and sys.stdout.isatty()  # bars during training, the grid search and the held-out evaluation
     if args.eval_only is not None:
-        return run.eval_only(args.eval_only, args.log_folder, args.eval_episodes, args.baseline_tuning, _command(args.argv))
-    options = TrainOptions(verbose=args.verbose, progress=not args.no_progress and sys.stdout.isatty(), ray_address=args.ray_address)
+        return run.eval_only(args.eval_only, args.log_folder, args.eval_episodes, args.baseline_tuning, _command(args.argv), progress)
+    options = TrainOptions(verbose=args.verbose, progress=progress, ray_address=args.ray_address)
     if args.resume is not None:
         return run.resume(args.resume, options, args.eval_episodes, args.baseline_tuning)
     return run.start(spec_from_args(args), options)
