@@ -9,7 +9,20 @@ Families (:class:`ControllerFamily`), searched by :func:`agents.control.tuning.g
   small-error loop is that PD), times the slew rate limit ``omega_max_deg`` [deg/s] and the servo's
   integral time ``integral_time`` [s] (``Ki = P / T_i`` [N m]; ``None``: no integral), with the
   integral's torque bounded to ``INTEGRAL_TORQUE_FRACTION`` of the smallest torque limit
-  (``integral_limit = 0.2 max_torque / Ki`` [rad]); ``K3 = 0``.
+  (``integral_limit = 0.2 min_j tau_j / Ki`` [rad], ``tau`` from :func:`torque_authority`); ``K3 = 0``.
+
+Reaction wheels (decisions). The gains come from the inertia the law itself assumes,
+``agents.control.mrp_feedback.wheel_setup(env)[1]`` (``[I_env] - sum Js g g^T`` on a wheel env, the
+nominal inertia in torque mode), so the design point means the same closed loop as the law's own
+model. The torque limit the steering integral is bounded against is what the wheels can exert on
+each body axis ``j``, ``tau_j = sum_i u_max,i |g_ij|`` [N m] (every motor at its limit with the sign of
+its axis' component: the largest body torque along ``j``); the env's ``max_torque`` is unused in
+wheel mode. PD's grid is the torque mode's (its best point on the wheel ids is inside it). Steering's
+torque-mode grid put the best wheel point on three edges (settling time 25 s, damping 0.7, rate limit
+8 deg/s on OrbitAxisSpinWheels: the wheels' torque authority is about half the torque mode's and their
+momentum caps the slew near 0.05 rad/s, so softer, less damped loops win), so on a wheel env it searches
+``wheel_axes``: settling times 15 .. 60 s, damping ratios 0.4 .. 0.9, rate limits 4, 8, 16 deg/s
+(``experiments/wheel_baselines.py`` prints the best points and their edges).
 
 Units of ``Ki``: PD's integral gain (mrpFeedback) is in [1/s], steering's (rateServoFullNonlinear)
 in [N m]; each family's gains carry their own law's units.
@@ -30,10 +43,21 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from agents.control.mrp_feedback import MRPFeedback, gains_from_settling_time
+import numpy as np
+
+from agents.control.mrp_feedback import MRPFeedback, gains_from_settling_time, wheel_setup
 from agents.control.mrp_steering import MRPSteering, steering_gains_from_settling_time
 
-__all__ = ["FAMILIES", "INTEGRAL_TORQUE_FRACTION", "PD", "RECORD_KEYS", "STEERING", "ControllerFamily", "read_record"]
+__all__ = [
+    "FAMILIES",
+    "INTEGRAL_TORQUE_FRACTION",
+    "PD",
+    "RECORD_KEYS",
+    "STEERING",
+    "ControllerFamily",
+    "read_record",
+    "torque_authority",
+]
 
 #: bound of the steering servo's integral torque ``Ki |z_i|`` as a fraction of the smallest torque limit
 INTEGRAL_TORQUE_FRACTION = 0.2
@@ -54,6 +78,7 @@ class ControllerFamily:
         rule: the design point of the ``rule`` mode (no search).
         gains: ``(spacecraft, point) -> gains`` for an env's nominal spacecraft (``envs.base``: inertia, torque limit).
         build: ``(env, gains) -> controller`` for an env; the gains may come from a saved record.
+        wheel_axes: the grid on a wheel env (``actuator == "wheels"``), the same axis names; ``None``: ``axes``.
     """
 
     name: str
@@ -61,15 +86,22 @@ class ControllerFamily:
     rule: Mapping[str, Any]
     gains: Callable[[Any, Point], Gains]
     build: Callable[[Any, Mapping[str, Any]], Any]
+    wheel_axes: Mapping[str, Sequence[Any]] | None = None
+
+    def axes_for(self, env: Any = None) -> Mapping[str, Sequence[Any]]:
+        """The grid axes for ``env``: :attr:`wheel_axes` on a wheel env when set, else :attr:`axes`."""
+        wheels = getattr(getattr(env, "unwrapped", env), "actuator", "torque") == "wheels"
+        return self.wheel_axes if wheels and self.wheel_axes is not None else self.axes
 
     def controller(self, env: Any, point: Mapping[str, Any]) -> Any:
         """The controller of a design point for ``env``."""
         return self.build(env, self.gains(getattr(env, "unwrapped", env), dict(point)))
 
-    def points(self) -> list[Point]:
-        """Every grid point, in a fixed order."""
-        names = list(self.axes)
-        return [dict(zip(names, values, strict=True)) for values in itertools.product(*(self.axes[n] for n in names))]
+    def points(self, env: Any = None) -> list[Point]:
+        """Every grid point (of :meth:`axes_for` ``env``), in a fixed order."""
+        axes = self.axes_for(env)
+        names = list(axes)
+        return [dict(zip(names, values, strict=True)) for values in itertools.product(*(axes[n] for n in names))]
 
 
 def read_record(family: ControllerFamily, record: Mapping[str, Any]) -> dict[str, Any]:
@@ -82,9 +114,18 @@ def read_record(family: ControllerFamily, record: Mapping[str, Any]) -> dict[str
     return out
 
 
+def torque_authority(env: Any) -> Any:
+    """The largest body torque [N m] per body axis, (3,): the env's ``max_torque``, or with wheels ``sum_i u_max,i |g_ij|``."""
+    sc = getattr(env, "unwrapped", env)
+    if getattr(sc, "actuator", "torque") != "wheels":
+        return np.asarray(sc.max_torque, dtype=np.float64)
+    axes = np.asarray(sc.wheel_axes, dtype=np.float64)
+    return np.broadcast_to(np.asarray(sc.wheel_max_torque, dtype=np.float64), (axes.shape[0],)) @ np.abs(axes)
+
+
 # ------------------------------------------------------------------------------ PD
 def _pd_gains(sc: Any, point: Point) -> Gains:
-    K, P = gains_from_settling_time(sc.inertia, point["settling_time"], point["damping_ratio"])
+    K, P = gains_from_settling_time(wheel_setup(sc)[1], point["settling_time"], point["damping_ratio"])
     return {"K": K, "P": P}
 
 
@@ -103,10 +144,10 @@ PD = ControllerFamily(
 
 # ------------------------------------------------------------------------ steering
 def _steering_gains(sc: Any, point: Point) -> Gains:
-    K1, P = steering_gains_from_settling_time(sc.inertia, point["settling_time"], point["damping_ratio"])
+    K1, P = steering_gains_from_settling_time(wheel_setup(sc)[1], point["settling_time"], point["damping_ratio"])
     t_i = point["integral_time"]
     Ki = 0.0 if t_i is None else P / t_i
-    limit = None if t_i is None else INTEGRAL_TORQUE_FRACTION * float(sc.max_torque.min()) / Ki
+    limit = None if t_i is None else INTEGRAL_TORQUE_FRACTION * float(torque_authority(sc).min()) / Ki
     return {"K1": K1, "K3": 0.0, "omega_max": math.radians(point["omega_max_deg"]), "P": P, "Ki": Ki, "integral_limit": limit}
 
 
@@ -134,6 +175,12 @@ STEERING = ControllerFamily(
     rule={"settling_time": 20.0, "damping_ratio": 0.9, "omega_max_deg": 4.0, "integral_time": None},
     gains=_steering_gains,
     build=_steering_build,
+    wheel_axes={
+        "settling_time": (15.0, 25.0, 40.0, 60.0),
+        "damping_ratio": (0.4, 0.55, 0.7, 0.9),
+        "omega_max_deg": (4.0, 8.0, 16.0),
+        "integral_time": (None, 10.0, 30.0),
+    },
 )
 
 #: the classical families by name

@@ -33,6 +33,12 @@ The better remedy for that lag is classical: ``integral_gain`` (``Ki`` [1/s]) gi
 residual mrpFeedback's integral term, on the env's gated error integral (``observe_error_integral``),
 which removes the lag while the residual stays exactly zero at the reference.
 
+Reaction wheels (an env with ``actuator="wheels"``): the actions are the N wheels' motor torques as
+fractions of ``wheel_max_torque``, so ``a_base`` is the wheel-aware law's rwMotorTorque output
+(``MRPFeedback``/``MRPSteering`` built by ``from_env`` on the wheel env, which decode the wheel speeds
+from the observation) and ``a_res`` has N entries, one per wheel; ``scale`` is then a fraction of
+the wheel torque limit and the schedule ``g`` is unchanged (it reads only the guidance errors).
+
 This is "residual RL", a different claim from "pure RL": the classical law supplies the
 structure and the precision; the learned part is measured by what it adds to it.
 
@@ -168,7 +174,7 @@ def _schedule(guid: AttGuidMsg, cfg: ResidualConfig) -> NDArray[np.float64]:
 def residual_step(
     obs: NDArray[Any], residual: NDArray[Any], base: Any, cfg: ResidualConfig, state: Any = None, episode_start: Any = None
 ) -> tuple[NDArray[np.float32], Any]:
-    """The action the env receives, ``clip(a_base + scale g a_res, -1, 1)``, (N, 3), and the base law's new state.
+    """The action the env receives, ``clip(a_base + scale g a_res, -1, 1)``, (N, 3) or (N, n_wheels), and the base law's new state.
 
     ``obs``: raw observations (N, obs_dim). ``base`` is the classical law itself (``cfg.base_law``
     of the tuned baseline): an ``MRPFeedback`` (stateless: its integral is in the observation) or
@@ -176,10 +182,19 @@ def residual_step(
     where ``episode_start`` is True restart it).
     """
     obs = np.atleast_2d(np.asarray(obs, dtype=np.float64))
-    res = np.clip(np.asarray(residual, dtype=np.float64).reshape(obs.shape[0], 3), -1.0, 1.0)
+    wheels = getattr(base, "wheels", None)
+    n_actions = 3 if wheels is None else wheels.n
+    res = np.asarray(residual, dtype=np.float64)
+    if res.size != obs.shape[0] * n_actions:
+        raise ValueError(
+            f"residual must hold {n_actions} entries per observation row ({'one per wheel' if wheels else 'one per body axis'}), "
+            f"got shape {res.shape} for {obs.shape[0]} rows."
+        )
+    res = np.clip(res.reshape(obs.shape[0], n_actions), -1.0, 1.0)
     guid = base.observation_scaling.decode(obs)  # once, for the base action and the schedule
     if isinstance(base, MRPFeedback):
-        a_base = base.action(guid, base.integral_from_observation(obs))
+        speeds = None if wheels is None else wheels.speeds_from_observation(obs)
+        a_base = base.action(guid, base.integral_from_observation(obs), speeds)
     else:
         a_base, state = base.predict(obs, state=state, episode_start=episode_start)
     g = _schedule(guid, cfg)

@@ -6,7 +6,9 @@ protocol for every controller family (:func:`grid_search`; the families are in
 the env's nominal spacecraft, every candidate is scored by its mean return over the training seeds
 (never the held-out evaluation seeds), and the best is returned with the whole table.
 Grids: PD 7 x 5 points (settling time x damping ratio); steering 4 x 3 x 4 x 3 (times the rate
-limit and the servo's integral time).
+limit and the servo's integral time), on a wheel env 4 x 4 x 3 x 3 (``STEERING.wheel_axes``:
+softer and less damped, see :mod:`agents.control.families`). Gains come from the inertia the law
+assumes (on a wheel env ``[I_env] - sum Js g g^T``).
 """
 
 from __future__ import annotations
@@ -67,16 +69,16 @@ def grid_search(family: ControllerFamily, env_id: str, seeds: Sequence[int], env
         raise ValueError("seeds must hold at least one training seed.")
     probe = gym.make(env_id, **(env_kwargs or {}))
     try:
-        rows = []
-        for point in family.points():
+        rows, axes = [], family.axes_for(probe)
+        for point in family.points(probe):
             gains = family.gains(probe.unwrapped, point)
             ret = float(rollout(family.build(probe, gains), env_id, seeds, env_kwargs).reward.sum(axis=0).mean())
             rows.append({**point, **gains, "mean_return": ret})
     finally:
         probe.close()
     best = max(rows, key=lambda row: row["mean_return"])
-    point = {k: best[k] for k in family.axes}
-    gains = {k: v for k, v in best.items() if k not in family.axes and k != "mean_return"}
+    point = {k: best[k] for k in axes}
+    gains = {k: v for k, v in best.items() if k not in point and k != "mean_return"}
     return GridTuning(family, point, gains, best["mean_return"], tuple(rows))
 
 

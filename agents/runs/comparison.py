@@ -55,7 +55,8 @@ TARGETS = {
     "effort_ratio": 1.5,  # control effort / PD's, at most
     "chatter": 0.01,  # fraction of the torque limit per step, at most
 }
-NAMES = {"agent": "agent", "pd": "PD", "steering": "steering"}
+#: controller -> its name in the tables; ``"base"``: a residual's own base law alone, where it is neither PD nor steering
+NAMES = {"agent": "agent", "pd": "PD", "steering": "steering", "base": "base"}
 
 
 @dataclass

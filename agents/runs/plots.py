@@ -1,8 +1,9 @@
 """The plots of a run's report: PNG files drawn with matplotlib's Agg backend, written atomically.
 
 The attitude error against time (log scale) for a few seeds, the torque histories of one seed, the
-torque changes, and the learning curve (``EvalCallback`` mean return against env steps) with the
-baselines' mean returns on the same episodes as horizontal lines.
+torque changes (with reaction wheels: the motor torques'), the wheel speeds of one seed against their
+limit (``wheels.png``, wheel envs only), and the learning curve (``EvalCallback`` mean return against
+env steps) with the baselines' mean returns on the same episodes as horizontal lines.
 """
 
 from __future__ import annotations
@@ -20,10 +21,10 @@ from agents.runs.folder import atomic_save
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
-__all__ = ["STYLES", "plot_attitude_error", "plot_chatter", "plot_learning_curve", "plot_torques"]
+__all__ = ["STYLES", "plot_attitude_error", "plot_chatter", "plot_learning_curve", "plot_torques", "plot_wheels"]
 
 #: line styles of the controllers in the plots
-STYLES = {"agent": ("-", "C0", 2.5), "pd": ("--", "C1", 1.5), "steering": (":", "C2", 1.5)}
+STYLES = {"agent": ("-", "C0", 2.5), "pd": ("--", "C1", 1.5), "steering": (":", "C2", 1.5), "base": ("-.", "C3", 1.5)}
 
 
 def _save_figure(fig: Any, path: str | Path) -> None:
@@ -63,6 +64,33 @@ def plot_torques(path: str | Path, cmp: Comparison, index: int = 0) -> None:
     axes[-1].set_xlabel("time [s]")
     fig.tight_layout()
     _save_figure(fig, path)
+
+
+def plot_wheels(path: str | Path, cmp: Comparison, index: int = 0) -> bool:
+    """Wheel speeds [rpm] of every controller for seed ``cmp.seeds[index]``, a panel per wheel, with the limit; False in torque mode."""
+    first = next(iter(cmp.rollouts.values()))
+    if first.wheel_speeds is None or first.wheel_max_speed is None:
+        return False
+    n = first.wheel_speeds.shape[2]
+    rpm = 60.0 / (2.0 * np.pi)
+    fig, axes = plt.subplots(n, 1, figsize=(8, 1.6 * n + 1.2), sharex=True)
+    panels = np.atleast_1d(axes)
+    for wheel, ax in enumerate(panels):
+        for name, ro in cmp.rollouts.items():
+            if ro.wheel_speeds is not None:
+                style, color, _ = STYLES[name]
+                ax.plot(ro.time, ro.wheel_speeds[:, index, wheel] * rpm, style, color=color, label=NAMES[name], lw=1.0)
+        limit = float(first.wheel_max_speed[wheel]) * rpm
+        for sign in (1.0, -1.0):
+            ax.axhline(sign * limit, color="grey", lw=0.8, ls="-.", label="speed limit" if sign > 0 else None)
+        ax.set_ylabel(f"wheel {wheel + 1} [rpm]")
+        ax.grid(True, alpha=0.3)
+    panels[0].legend(fontsize=7, ncol=len(cmp.rollouts) + 1, loc="lower right")
+    panels[0].set_title(f"Wheel speeds (relative to the body), seed {cmp.seeds[index]}, {cmp.env_id}")
+    panels[-1].set_xlabel("time [s]")
+    fig.tight_layout()
+    _save_figure(fig, path)
+    return True
 
 
 def plot_chatter(path: str | Path, cmp: Comparison) -> None:

@@ -3,6 +3,13 @@
 :func:`evaluate_run` loads the agent through its backend (``agents.runs.backend``), the baselines
 through :mod:`agents.runs.baselines`, compares them (:mod:`agents.runs.comparison`) and writes the
 files (:mod:`agents.runs.plots` draws the figures).
+
+A residual whose base law is neither baseline (PD with the residual's integral gain ``Ki > 0``) gets
+its base law alone as a column too (``"base"``), so the table shows what the learned part adds to
+it. On a wheel env the report has a "Reaction wheels" section: per controller the fraction of
+steps with a wheel at its speed limit (momentum saturated) and with a motor at its torque limit
+(``agents.evaluation.wheel_saturation``), over the episode and over its second half, and the peak
+wheel speed; ``wheels.png`` shows the wheel speeds of one seed against their limit.
 """
 
 from __future__ import annotations
@@ -12,15 +19,17 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from agents.control.residual import ResidualConfig, ResidualPolicy
-from agents.evaluation import SUCCESS_HOLD_S, rollout
+from agents.evaluation import SUCCESS_HOLD_S, WHEEL_LIMIT_MARGIN, Rollout, rollout
 from agents.runs import backend
 from agents.runs.baselines import BASELINES, gains_line, load_or_tune, seed_span
 from agents.runs.comparison import NAMES, Comparison, compare, comparison_table, metrics_document, target_lines, verdict_lines
 from agents.runs.folder import RunSeeds, atomic_write_text, training_segments
-from agents.runs.plots import plot_attitude_error, plot_chatter, plot_learning_curve, plot_torques
+from agents.runs.plots import plot_attitude_error, plot_chatter, plot_learning_curve, plot_torques, plot_wheels
 
-__all__ = ["agent_policy", "evaluate_run", "write_json", "write_report"]
+__all__ = ["agent_policy", "evaluate_run", "residual_base", "wheel_lines", "wheel_summary", "write_json", "write_report"]
 
 
 def write_report(path: str | Path, cmp: Comparison, title: str, sections: dict[str, list[str]], plots: Sequence[str] = ()) -> str:
@@ -35,6 +44,11 @@ def write_report(path: str | Path, cmp: Comparison, title: str, sections: dict[s
         "torque change over the second half of the episode as a fraction of the torque limit, on the worst axis "
         "(`chatter.png` shows them all)."
     )
+    if next(iter(cmp.rollouts.values())).wheel_torques is not None:
+        intro += (
+            " Reaction wheels: the effort is the motor torques' sum over wheels of |u_i| dt, the chatter that of each "
+            "wheel's motor torque as a fraction of `wheel_max_torque`, on the worst wheel."
+        )
     text = [f"# {title}", "", intro, "", comparison_table(cmp), "", "## Verdict", "", *verdict_lines(cmp), ""]
     text += ["## Quality targets", "", *target_lines(cmp), ""]
     for heading, lines in sections.items():
@@ -68,6 +82,54 @@ def agent_policy(
     return model, agent
 
 
+def residual_base(cfg: dict[str, Any], baselines: dict[str, Any]) -> Any | None:
+    """A residual run's base law alone, when it is neither of ``baselines`` (PD with the residual's ``Ki > 0``); else None."""
+    if cfg.get("kind", "pure") != "residual":
+        return None
+    settings = ResidualConfig.from_dict(cfg["residual"])
+    if settings.integral_gain == 0.0:
+        return None  # the tuned PD or steering baseline itself
+    return settings.base_law(baselines[settings.family.name])
+
+
+def wheel_summary(ro: Rollout) -> dict[str, float] | None:
+    """Wheel saturation figures of a rollout (means over seeds), None in torque mode.
+
+    ``speed_saturation``: fraction of steps with a wheel at its speed limit; ``..._second_half``: over the
+    episode's second half; ``torque_saturation``: with a motor at its torque limit; ``episodes_at_speed_limit``:
+    fraction of seeds that ever reach it; ``peak_speed_fraction``: the largest ``|Omega_i| / wheel_max_speed``, mean over seeds.
+    """
+    if ro.wheel_speeds is None or ro.wheel_torques is None or ro.wheel_max_speed is None or ro.wheel_max_torque is None:
+        return None
+    frac = np.abs(ro.wheel_speeds) / ro.wheel_max_speed  # (T, S, N)
+    at_speed = (frac >= 1.0 - WHEEL_LIMIT_MARGIN).any(axis=2)  # (T, S)
+    at_torque = (np.abs(ro.wheel_torques) >= (1.0 - WHEEL_LIMIT_MARGIN) * ro.wheel_max_torque).any(axis=2)
+    half = at_speed.shape[0] // 2
+    return {
+        "speed_saturation": float(at_speed.mean()),
+        "speed_saturation_second_half": float(at_speed[half:].mean()),
+        "torque_saturation": float(at_torque.mean()),
+        "episodes_at_speed_limit": float(at_speed.any(axis=0).mean()),
+        "peak_speed_fraction": float(frac.max(axis=(0, 2)).mean()),
+    }
+
+
+def wheel_lines(cmp: Comparison) -> list[str]:
+    """The report's wheel-saturation lines, one per controller; [] in torque mode."""
+    lines = []
+    for name, ro in cmp.rollouts.items():
+        w = wheel_summary(ro)
+        if w is None:
+            return []
+        lines.append(
+            f"- {NAMES.get(name, name)}: a wheel at its speed limit in {100 * w['speed_saturation']:.3g} % of the steps "
+            f"({100 * w['speed_saturation_second_half']:.3g} % in the second half; {100 * w['episodes_at_speed_limit']:.3g} % of the "
+            f"episodes reach it), a motor at its torque limit in {100 * w['torque_saturation']:.3g} %, "
+            f"peak wheel speed {100 * w['peak_speed_fraction']:.3g} % of the limit (mean over seeds)"
+        )
+    return lines
+
+
 def evaluate_run(
     src: Path,
     out: Path,
@@ -95,8 +157,10 @@ def evaluate_run(
     for family in BASELINES:
         baselines[family.name], records[family.name] = load_or_tune(family, src, out, cfg, seeds, tuning)
     model, agent = agent_policy(src, cfg, model_path, seeds, baselines if tuning is None else None)
-    print(f"evaluating agent, PD and steering on held-out seeds {seed_span(seeds.held_out)}")
-    cmp = compare({"agent": agent, **baselines}, env_id, seeds.held_out, kw)
+    base = residual_base(cfg, baselines)
+    others = {**baselines, **({"base": base} if base is not None else {})}
+    print(f"evaluating agent, {', '.join(NAMES[n] for n in others)} on held-out seeds {seed_span(seeds.held_out)}")
+    cmp = compare({"agent": agent, **others}, env_id, seeds.held_out, kw)
     callback = {name: float(rollout(c, env_id, seeds.eval_callback, kw).reward.sum(axis=0).mean()) for name, c in baselines.items()}
     pd = baselines["pd"]
     extra = {
@@ -108,12 +172,16 @@ def evaluate_run(
         "steering_point": records["steering"].get("point", {}),
         "steering_eval_callback_return": callback["steering"],
         "run_seeds": seeds.as_dict(),
+        **({"base_law": repr(base)} if base is not None else {}),
+        **({"wheels": {n: wheel_summary(ro) for n, ro in cmp.rollouts.items()}} if wheel_lines(cmp) else {}),
     }
     write_json(out / "metrics.json", metrics_document(cmp, extra))
     plot_attitude_error(out / "attitude_error.png", cmp)
     plot_torques(out / "torques.png", cmp)
     plot_chatter(out / "chatter.png", cmp)
     plots = ["attitude_error.png", "torques.png", "chatter.png"]
+    if plot_wheels(out / "wheels.png", cmp):
+        plots.insert(2, "wheels.png")
     n_cb = len(seeds.eval_callback)
     lines = {f"{NAMES[name]} on the same {n_cb} episodes": ret for name, ret in callback.items()}
     if plot_learning_curve(out / "learning_curve.png", src / "evaluations.npz", lines):
@@ -143,8 +211,15 @@ def evaluate_run(
                 f"- {NAMES[name]}: mean return on the EvalCallback episodes {ret:.4g} (a line in the learning curve)"
                 for name, ret in callback.items()
             ),
+            *(
+                [f"- base: the residual's own base law alone, {base!r} (the tuned PD with the residual's integral gain)"]
+                if base is not None
+                else []
+            ),
         ],
     }
+    if wheel_lines(cmp):
+        sections["Reaction wheels"] = wheel_lines(cmp)
     kind = cfg.get("kind", "pure")
     title = f"{'residual ' if kind == 'residual' else ''}{cfg['algo'].upper()} vs MRP PD and MRP steering on {env_id}"
     write_report(out / "report.md", cmp, title, sections, plots)

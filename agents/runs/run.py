@@ -8,7 +8,9 @@ compares the trained agent with the classical baselines on held-out seeds.
 Decisions: everything that can be wrong with the hyperparameters is found before the run folder
 exists (the model is built once on a copy of the training env), so a bad file leaves no orphan
 folder; a residual's required env options (``ResidualConfig.env_kwargs``) are added to the run's
-``env_kwargs`` before the config is written, so the folder records the env it trained on.
+``env_kwargs`` before the config is written, so the folder records the env it trained on; so are
+the keyword arguments the id is registered with (``actuator: wheels`` on the wheel ids), under the
+user's ``--env-kwargs``.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import yaml
 
 from agents.control.residual import ResidualConfig
@@ -72,9 +75,17 @@ def resolve_hyperparams(spec: RunSpec) -> tuple[dict[str, Any], str]:
     return rf.yaml_safe(hp), source
 
 
+def registered_env_kwargs(env_id: str) -> dict[str, Any]:
+    """The keyword arguments ``env_id`` is registered with (e.g. ``actuator: wheels`` of the wheel ids); {} if unknown."""
+    try:
+        return dict(gym.spec(env_id).kwargs)
+    except gym.error.Error:
+        return {}
+
+
 def new_run(spec: RunSpec) -> tuple[Path, dict[str, Any]]:
     """Check the settings, then create the run folder and write ``config.yml`` and ``versions.json``; ``SystemExit`` on a bad setting."""
-    env_kwargs = dict(spec.env_kwargs)
+    env_kwargs = {**registered_env_kwargs(spec.env), **spec.env_kwargs}  # the folder records the env it ran on
     try:
         hp, source = resolve_hyperparams(spec)
         bk.get(spec.backend).check_settings(spec.algo, hp, spec.env_runners)

@@ -1,0 +1,94 @@
+"""The classical baselines on the wheel ids: the grid search's best points (on the grid's edge or not) and the residual's base.
+
+For each wheel id, on the run's tuning seeds (24 .. 39 of a default ``train.py`` run, never the held-out ones):
+
+1. :func:`agents.control.tuning.grid_search` of PD and of MRP steering (the families of
+   ``agents.control.families``, gains from the wheel law's own inertia); prints the best point and
+   which of its coordinates sit on the grid's edge;
+2. the residual base candidates of ``agents/hyperparams/residual.yml``: the tuned PD with the
+   integral gain ``Ki`` [1/s] of ``KI`` (``observe_error_integral=True``) and the tuned steering law,
+   each by its mean return, steady-state RMS error [deg] and the fraction of steps with a wheel at
+   its speed limit.
+
+    python experiments/wheel_baselines.py [env id ...]   (default: both wheel ids; JSON to stdout at the end)
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import envs
+from agents.control.families import PD, STEERING
+from agents.control.tuning import grid_search
+from agents.evaluation import evaluate
+
+SEEDS = list(range(24, 40))  # RunSeeds.make(0, 16, ...).tuning
+KI = (0.0, 0.005, 0.01, 0.02)  # [1/s]
+
+
+def edges(family, point):
+    """The axes on which ``point`` is the first or last grid value."""
+    out = []
+    for k, values in family.axes.items():
+        vals = list(values)
+        if len(vals) > 1 and point[k] in (vals[0], vals[-1]):
+            out.append(f"{k}={point[k]} ({'low' if point[k] == vals[0] else 'high'} edge)")
+    return out
+
+
+def summary(metrics):
+    """Means over seeds of the figures the base is chosen by."""
+    return {k: float(np.mean(metrics[k])) for k in ("return", "steady_state_rms_error_deg", "control_effort", "wheel_speed_saturation")}
+
+
+def main(ids):
+    """Search and compare on each id; print a line per result, then the JSON."""
+    doc = {}
+    for env_id in ids:
+        t0 = time.perf_counter()
+        rec = {}
+        tuned = {}
+        for family in (PD, STEERING):
+            tuning = grid_search(family, env_id, SEEDS)
+            tuned[family.name] = tuning
+            rec[family.name] = {
+                "point": tuning.point,
+                "gains": tuning.gains,
+                "mean_return": tuning.mean_return,
+                "edges": edges(family, tuning.point),
+            }
+            print(
+                env_id,
+                family.name,
+                tuning.point,
+                f"return {tuning.mean_return:.4f}",
+                "edges:",
+                rec[family.name]["edges"] or "none",
+                flush=True,
+            )
+        bases = {}
+        for ki in KI:
+            kw = {"observe_error_integral": True} if ki > 0 else {}
+            env = gym.make(env_id, **kw)
+            law = tuned["pd"].controller(env)
+            law = law.with_integral_gain(ki) if ki > 0 else law
+            env.close()
+            bases[f"pd Ki={ki:g}"] = summary(evaluate(law, env_id, SEEDS, kw)[1])
+        env = gym.make(env_id)
+        bases["steering"] = summary(evaluate(tuned["steering"].controller(env), env_id, SEEDS)[1])
+        env.close()
+        for name, s in bases.items():
+            print(env_id, name, {k: round(v, 6) for k, v in s.items()}, flush=True)
+        rec["bases"] = bases
+        rec["seconds"] = time.perf_counter() - t0
+        doc[env_id] = rec
+    print(json.dumps(doc, indent=1, default=str))
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:] or list(envs.WHEEL_ENV_IDS))
