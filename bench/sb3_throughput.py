@@ -18,6 +18,10 @@ Our env is the project's training env (``agents.runs.sb3.make_training_env``: th
 settings, the same n_envs and the same ``VecNormalize`` arguments on SB3's
 ``make_vec_env`` (a ``DummyVecEnv`` of ``Monitor``-wrapped envs, stepped one by one in
 Python), so the env is the only difference.
+
+Reaction wheels: the default run also measures ``AttitudeGym/OrbitAxisSpinWheels-v0`` (4 wheels, the
+same PPO settings, pure PPO on the wheels' motor torques) and prints its fps over the torque id's,
+both from the same run; the target (issue 18) is within 10 % (:data:`WHEEL_FPS_TARGET`).
 """
 
 from __future__ import annotations
@@ -39,13 +43,19 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepR
 import envs  # registers the AttitudeGym ids
 from agents.runs.sb3 import build_model, load_hyperparams, make_training_env
 
-__all__ = ["DEFAULT_TIMESTEPS", "PENDULUM_ID", "REFERENCE_ID", "TimedVecEnv", "make_env", "ppo_fps"]
+__all__ = ["DEFAULT_IDS", "DEFAULT_TIMESTEPS", "PENDULUM_ID", "REFERENCE_ID", "WHEEL_FPS_TARGET", "TimedVecEnv", "make_env", "ppo_fps"]
 
 PENDULUM_ID = "Pendulum-v1"
 #: the ppo.yml entry whose settings envs without an entry of their own (Pendulum-v1) use
 REFERENCE_ID = "AttitudeGym/OrbitAxisSpin-v0"
 #: 12 rollouts of the ppo.yml settings (16 envs x 256 steps, 80 minibatch updates each): 6-20 s per learn on 2 shared cores
 DEFAULT_TIMESTEPS = 49_152
+#: the envs of a default run: the first two tasks and the first on reaction wheels
+DEFAULT_IDS = (*envs.ENV_IDS[:2], envs.WHEEL_ENV_IDS[0])
+#: a wheel id's PPO fps over its torque id's, at least
+WHEEL_FPS_TARGET = 0.9
+#: every id this bench knows
+_OUR_IDS = (*envs.ENV_IDS, *envs.WHEEL_ENV_IDS)
 
 
 class TimedVecEnv(VecEnvWrapper):
@@ -75,13 +85,13 @@ class TimedVecEnv(VecEnvWrapper):
 
 def _hyperparams(env_id: str) -> dict[str, Any]:
     """The PPO hyperparameters of ``env_id``, or of :data:`REFERENCE_ID` for an env without a ppo.yml entry."""
-    return load_hyperparams("ppo", env_id if env_id in envs.ENV_IDS else REFERENCE_ID)
+    return load_hyperparams("ppo", env_id if env_id in _OUR_IDS else REFERENCE_ID)
 
 
 def make_env(env_id: str, hp: dict[str, Any], seed: int) -> VecEnv:
     """The training VecEnv of ``env_id`` with ``hp``'s n_envs and normalisation: the project's for ours, ``make_vec_env`` otherwise."""
     normalize = hp.get("normalize", False)
-    if env_id in envs.ENV_IDS:
+    if env_id in _OUR_IDS:
         return make_training_env(env_id, hp["n_envs"], seed, normalize)
     venv: VecEnv = make_vec_env(env_id, n_envs=hp["n_envs"], seed=seed)
     if normalize:
@@ -138,7 +148,9 @@ def main(argv: list[str] | None = None) -> None:
     """Print the throughput table; the envs take turns in each repetition, so slow spells of the machine hit all of them."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="one repetition of one rollout (a smoke run, not for quoting)")
-    parser.add_argument("--env", nargs="+", default=list(envs.ENV_IDS[:2]), choices=envs.ENV_IDS, help="our envs (default the first two)")
+    parser.add_argument(
+        "--env", nargs="+", default=list(DEFAULT_IDS), choices=_OUR_IDS, help="our envs (default the first two and the first wheel id)"
+    )
     args = parser.parse_args(argv)
     total, repeats = (4_096, 1) if args.quick else (DEFAULT_TIMESTEPS, 3)
     hp = _hyperparams(args.env[0])
@@ -162,6 +174,13 @@ def main(argv: list[str] | None = None) -> None:
     for env_id in ids:
         r = results[env_id]
         print(f"{env_id:32} {r['fps']:8.0f} {r['env_share']:10.1%} {r['fps'] / pendulum:15.2f}")
+    for wheel_id in (i for i in ids if i in envs.WHEEL_ENV_IDS):
+        torque_id = wheel_id.replace("Wheels-", "-")
+        if torque_id in results:
+            ratio = results[wheel_id]["fps"] / results[torque_id]["fps"]
+            verdict = "met" if ratio >= WHEEL_FPS_TARGET else "missed"
+            print(f"\n{wheel_id} fps / {torque_id} fps = {ratio:.3f} (target >= {WHEEL_FPS_TARGET:g}: {verdict})")
+    print(f"load average at the end (1, 5, 15 min): {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 
 if __name__ == "__main__":

@@ -176,10 +176,10 @@ STEERING = ControllerFamily(
     gains=_steering_gains,
     build=_steering_build,
     wheel_axes={
-        "settling_time": (15.0, 25.0, 40.0, 60.0),
-        "damping_ratio": (0.4, 0.55, 0.7, 0.9),
-        "omega_max_deg": (4.0, 8.0, 16.0),
-        "integral_time": (None, 10.0, 30.0),
+        "settling_time": (15.0, 25.0, 40.0),
+        "damping_ratio": (0.55, 0.7, 0.9),
+        "omega_max_deg": (8.0, 16.0, 32.0, 64.0),
+        "integral_time": (None, 2.5, 5.0, 10.0, 30.0),
     },
 )
 

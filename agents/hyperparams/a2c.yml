@@ -15,3 +15,7 @@ AttitudeGym/OrbitAxisSpin-v0: &attitude
 
 AttitudeGym/OpNavPoint-v0: *attitude
 AttitudeGym/OpNavSearch-v0: *attitude
+
+# the wheel ids: the torque ids' settings (the action has one entry per wheel instead of per axis)
+AttitudeGym/OrbitAxisSpinWheels-v0: *attitude
+AttitudeGym/OpNavPointWheels-v0: *attitude

@@ -22,3 +22,7 @@ AttitudeGym/OpNavPoint-v0: *attitude
 AttitudeGym/OpNavSearch-v0:
   <<: *attitude
   n_timesteps: !!float 2e6
+
+# the wheel ids: the torque ids' settings (the action has one entry per wheel instead of per axis)
+AttitudeGym/OrbitAxisSpinWheels-v0: *attitude
+AttitudeGym/OpNavPointWheels-v0: *attitude

@@ -12,3 +12,9 @@ AttitudeGym/OrbitAxisSpin-v0: {<<: *residual, base: steering}
 # seeds 24-39 (true pointing error at steady state 0.0040 deg, against 0.043 deg without).
 AttitudeGym/OpNavPoint-v0: {<<: *residual, integral_gain: 0.01}
 AttitudeGym/OpNavSearch-v0: {<<: *residual, integral_gain: 0.01}  # the same lag once the planet is found
+# The wheel ids (experiments/wheel_baselines.py, tuning seeds 24-39, mean return of the tuned laws alone):
+# OrbitAxisSpinWheels: steering -40.93 against PD -41.95 (PD with Ki 0.005 .. 0.02: -43.9 .. -44.6), so steering.
+AttitudeGym/OrbitAxisSpinWheels-v0: {<<: *residual, base: steering}
+# OpNavPointWheels: PD with Ki = 0.01 -26.99 (steady-state RMS 0.0033 deg) against steering -27.09 (0.033 deg: the
+# memo's zero reference rate lags it as it lags PD) and PD alone -27.86 (0.063 deg); Ki 0.005 / 0.02: -27.45 / -27.81.
+AttitudeGym/OpNavPointWheels-v0: {<<: *residual, integral_gain: 0.01}

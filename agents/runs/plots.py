@@ -86,7 +86,7 @@ def plot_wheels(path: str | Path, cmp: Comparison, index: int = 0) -> bool:
         ax.set_ylabel(f"wheel {wheel + 1} [rpm]")
         ax.grid(True, alpha=0.3)
     panels[0].legend(fontsize=7, ncol=len(cmp.rollouts) + 1, loc="lower right")
-    panels[0].set_title(f"Wheel speeds (relative to the body), seed {cmp.seeds[index]}, {cmp.env_id}")
+    panels[0].set_title(f"Wheel speeds (relative to the body), seed {cmp.seeds[index]}, {cmp.env_id}", fontsize=10)
     panels[-1].set_xlabel("time [s]")
     fig.tight_layout()
     _save_figure(fig, path)

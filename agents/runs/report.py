@@ -102,7 +102,7 @@ def wheel_summary(ro: Rollout) -> dict[str, float] | None:
     if ro.wheel_speeds is None or ro.wheel_torques is None or ro.wheel_max_speed is None or ro.wheel_max_torque is None:
         return None
     frac = np.abs(ro.wheel_speeds) / ro.wheel_max_speed  # (T, S, N)
-    at_speed = (frac >= 1.0 - WHEEL_LIMIT_MARGIN).any(axis=2)  # (T, S)
+    at_speed = np.asarray((frac >= 1.0 - WHEEL_LIMIT_MARGIN).any(axis=2))  # (T, S)
     at_torque = (np.abs(ro.wheel_torques) >= (1.0 - WHEEL_LIMIT_MARGIN) * ro.wheel_max_torque).any(axis=2)
     half = at_speed.shape[0] // 2
     return {
