@@ -31,10 +31,13 @@ SEEDS = list(range(24, 40))  # RunSeeds.make(0, 16, ...).tuning
 KI = (0.0, 0.005, 0.01, 0.02)  # [1/s]
 
 
-def edges(family, point):
-    """The axes on which ``point`` is the first or last grid value."""
+def edges(family, point, env_id):
+    """The axes on which ``point`` is the first or last value of the family's grid on ``env_id``."""
     out = []
-    for k, values in family.axes.items():
+    env = gym.make(env_id)
+    axes = family.axes_for(env)
+    env.close()
+    for k, values in axes.items():
         vals = list(values)
         if len(vals) > 1 and point[k] in (vals[0], vals[-1]):
             out.append(f"{k}={point[k]} ({'low' if point[k] == vals[0] else 'high'} edge)")

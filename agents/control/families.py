@@ -17,12 +17,18 @@ nominal inertia in torque mode), so the design point means the same closed loop 
 model. The torque limit the steering integral is bounded against is what the wheels can exert on
 each body axis ``j``, ``tau_j = sum_i u_max,i |g_ij|`` [N m] (every motor at its limit with the sign of
 its axis' component: the largest body torque along ``j``); the env's ``max_torque`` is unused in
-wheel mode. PD's grid is the torque mode's (its best point on the wheel ids is inside it). Steering's
-torque-mode grid put the best wheel point on three edges (settling time 25 s, damping 0.7, rate limit
-8 deg/s on OrbitAxisSpinWheels: the wheels' torque authority is about half the torque mode's and their
-momentum caps the slew near 0.05 rad/s, so softer, less damped loops win), so on a wheel env it searches
-``wheel_axes``: settling times 15 .. 60 s, damping ratios 0.4 .. 0.9, rate limits 4, 8, 16 deg/s
-(``experiments/wheel_baselines.py`` prints the best points and their edges).
+wheel mode. PD's grid is the torque mode's (its best point on both wheel ids, 30 s and 0.9, is inside
+it). Steering's torque-mode grid put the best wheel point on three edges (settling time 25 s, damping
+0.7, rate limit 8 deg/s: the wheels' torque authority is about half the torque mode's and their momentum
+caps the slew near 0.05 rad/s, so softer, less damped loops win), so on a wheel env it searches
+``wheel_axes`` (3 x 3 x 4 x 5): settling times 15 .. 40 s, damping ratios 0.55 .. 0.9, rate limits
+8 .. 64 deg/s, integral times none, 2.5 .. 30 s. Measured (``experiments/wheel_baselines.py``): 25 s and
+0.7 are inside on both ids, the integral time is 5 s on OpNavPointWheels and 2.5 s on
+OrbitAxisSpinWheels (the low edge, but flat: 5 s returns 0.004 less); the rate limit is still at the
+grid's top, 64 deg/s, on both (OrbitAxisSpinWheels: -41.29, -40.74, -40.55, -40.02 at 8, 16, 32, 64
+deg/s with a 2.5 s integral time). The wheels cap the body rate near 3 deg/s, so the limit does not bind
+in the slew; it shapes the small-error part of ``omega_max atan(K1 sigma / omega_max)``, and a larger
+one tends to the unlimited law ``K1 sigma``. An unlimited rate (``omega_max = inf``) is not a point yet.
 
 Units of ``Ki``: PD's integral gain (mrpFeedback) is in [1/s], steering's (rateServoFullNonlinear)
 in [N m]; each family's gains carry their own law's units.

@@ -12,9 +12,13 @@ AttitudeGym/OrbitAxisSpin-v0: {<<: *residual, base: steering}
 # seeds 24-39 (true pointing error at steady state 0.0040 deg, against 0.043 deg without).
 AttitudeGym/OpNavPoint-v0: {<<: *residual, integral_gain: 0.01}
 AttitudeGym/OpNavSearch-v0: {<<: *residual, integral_gain: 0.01}  # the same lag once the planet is found
-# The wheel ids (experiments/wheel_baselines.py, tuning seeds 24-39, mean return of the tuned laws alone):
-# OrbitAxisSpinWheels: steering -40.93 against PD -41.95 (PD with Ki 0.005 .. 0.02: -43.9 .. -44.6), so steering.
+# The wheel ids (python experiments/wheel_baselines.py: the tuned laws alone on the tuning seeds 24-39, mean return and
+# steady-state RMS error; the residual fades out at the reference, so the agent's steady state is its base's):
+# OrbitAxisSpinWheels: steering -40.02 (2.4e-05 deg) against PD -41.95 (0.00087 deg); PD with Ki 0.005 .. 0.02 is
+# worse (-43.9 .. -44.6), so steering, as on the torque id.
 AttitudeGym/OrbitAxisSpinWheels-v0: {<<: *residual, base: steering}
-# OpNavPointWheels: PD with Ki = 0.01 -26.99 (steady-state RMS 0.0033 deg) against steering -27.09 (0.033 deg: the
-# memo's zero reference rate lags it as it lags PD) and PD alone -27.86 (0.063 deg); Ki 0.005 / 0.02: -27.45 / -27.81.
+# OpNavPointWheels: steering has the best return, -26.24, but the memo's zero reference rate lags it by 0.033 deg at
+# steady state (its integral time of 5 s does not remove it), past the 0.005 deg target; PD with Ki = 0.01 returns
+# -26.99 at 0.0033 deg (PD alone -27.86 at 0.063 deg; Ki 0.005 / 0.02: -27.45 at 0.021 deg / -27.81 at 0.0058 deg),
+# so PD with Ki = 0.01, as on the torque id.
 AttitudeGym/OpNavPointWheels-v0: {<<: *residual, integral_gain: 0.01}
