@@ -27,7 +27,7 @@ caps the slew near 0.05 rad/s, so softer, less damped loops win), so on a wheel 
 OrbitAxisSpinWheels (the low edge, but flat: 5 s returns 0.004 less); the rate limit is still at the
 grid's top, 64 deg/s, on both (OrbitAxisSpinWheels: -41.29, -40.74, -40.55, -40.02 at 8, 16, 32, 64
 deg/s with a 2.5 s integral time). The wheels cap the body rate near 3 deg/s, so the limit does not bind
-in the slew; it shapes the small-error part of ``omega_max atan(K1 sigma / omega_max)``, and a larger
+in the slew; it shapes ``(2 omega_max / pi) atan(pi K1 sigma / (2 omega_max))`` at large errors, and a larger
 one tends to the unlimited law ``K1 sigma``. An unlimited rate (``omega_max = inf``) is not a point yet.
 
 Units of ``Ki``: PD's integral gain (mrpFeedback) is in [1/s], steering's (rateServoFullNonlinear)
