@@ -5,6 +5,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 import train
 from agents.evaluation import METRICS
@@ -16,6 +17,11 @@ REQUIRED = ("model.zip", "config.yml", "metrics.json", "report.md", "COMMAND.txt
 #: search env is judged by its success rate instead (a search's return is mostly the time to find)
 TARGET_ENVS = ("AttitudeGym/OrbitAxisSpin-v0", "AttitudeGym/OpNavPoint-v0")
 SEARCH_SUCCESS = 0.9
+#: the wheel ids' folders and the targets against PD their README section says they meet (the others it reports missed)
+WHEEL_TARGETS_MET = {
+    "AttitudeGym/OrbitAxisSpinWheels-v0": {"return", "steady_state_rms_error_deg", "effort_ratio", "chatter"},
+    "AttitudeGym/OpNavPointWheels-v0": {"return", "steady_state_rms_error_deg", "effort_ratio", "chatter"},
+}
 
 
 def _metrics(folder: Path) -> dict:
@@ -24,7 +30,7 @@ def _metrics(folder: Path) -> dict:
 
 def test_a_pretrained_policy_per_env():
     envs_covered = {_metrics(p)["env_id"] for p in PRETRAINED}
-    assert {*TARGET_ENVS, "AttitudeGym/OpNavSearch-v0"} <= envs_covered
+    assert {*TARGET_ENVS, "AttitudeGym/OpNavSearch-v0", *WHEEL_TARGETS_MET} <= envs_covered
 
 
 @pytest.mark.parametrize("folder", PRETRAINED, ids=lambda p: p.name)
@@ -42,6 +48,13 @@ def test_committed_policies_meet_the_quality_targets(folder):
     if metrics["env_id"] in TARGET_ENVS:
         missed = {k for k, v in metrics["targets"].items() if not v["met"]}
         assert not missed, f"{folder.name} misses {missed}"
+    elif metrics["env_id"] in WHEEL_TARGETS_MET:  # the default job of a wheel id: on wheels, and the targets the README claims
+        config = yaml.safe_load((folder / "config.yml").read_text())
+        assert config["env_kwargs"]["actuator"] == "wheels" and metrics["env_kwargs"]["actuator"] == "wheels"
+        assert config["n_timesteps"] == 1_000_000 and config["kind"] == "residual"
+        met = {k for k, v in metrics["targets"].items() if v["met"]}
+        assert met == WHEEL_TARGETS_MET[metrics["env_id"]], f"{folder.name} meets {met}"
+        assert not (folder / "checkpoints").exists()
     else:  # the search: it finds and holds the planet
         assert metrics["agent"]["summary"]["success"]["mean"] >= SEARCH_SUCCESS
 
