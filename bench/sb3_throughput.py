@@ -170,10 +170,10 @@ def main(argv: list[str] | None = None) -> None:
             samples[env_id].append(ppo_fps(env_id, total, repeats=1))
     results = {k: {m: statistics.median(s[m] for s in v) for m in ("fps", "env_share")} for k, v in samples.items()}
     pendulum = results[PENDULUM_ID]["fps"]
-    print(f"{'env':32} {'fps':>8} {'env share':>10} {'fps / Pendulum':>15}")
+    print(f"{'env':36} {'fps':>8} {'env share':>10} {'fps / Pendulum':>15}")
     for env_id in ids:
         r = results[env_id]
-        print(f"{env_id:32} {r['fps']:8.0f} {r['env_share']:10.1%} {r['fps'] / pendulum:15.2f}")
+        print(f"{env_id:36} {r['fps']:8.0f} {r['env_share']:10.1%} {r['fps'] / pendulum:15.2f}")
     for wheel_id in (i for i in ids if i in envs.WHEEL_ENV_IDS):
         torque_id = wheel_id.replace("Wheels-", "-")
         if torque_id in results:

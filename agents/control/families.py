@@ -21,14 +21,16 @@ wheel mode. PD's grid is the torque mode's (its best point on both wheel ids, 30
 it). Steering's torque-mode grid put the best wheel point on three edges (settling time 25 s, damping
 0.7, rate limit 8 deg/s: the wheels' torque authority is about half the torque mode's and their momentum
 caps the slew near 0.05 rad/s, so softer, less damped loops win), so on a wheel env it searches
-``wheel_axes`` (3 x 3 x 4 x 5): settling times 15 .. 40 s, damping ratios 0.55 .. 0.9, rate limits
-8 .. 64 deg/s, integral times none, 2.5 .. 30 s. Measured (``experiments/wheel_baselines.py``): 25 s and
-0.7 are inside on both ids, the integral time is 5 s on OpNavPointWheels and 2.5 s on
-OrbitAxisSpinWheels (the low edge, but flat: 5 s returns 0.004 less); the rate limit is still at the
-grid's top, 64 deg/s, on both (OrbitAxisSpinWheels: -41.29, -40.74, -40.55, -40.02 at 8, 16, 32, 64
-deg/s with a 2.5 s integral time). The wheels cap the body rate near 3 deg/s, so the limit does not bind
-in the slew; it shapes ``(2 omega_max / pi) atan(pi K1 sigma / (2 omega_max))`` at large errors, and a larger
-one tends to the unlimited law ``K1 sigma``. An unlimited rate (``omega_max = inf``) is not a point yet.
+``wheel_axes`` (3 x 3 x 6 x 5): settling times 15 .. 40 s, damping ratios 0.55 .. 0.9, rate limits
+16 .. 512 deg/s, integral times none, 2.5 .. 30 s. Measured (``experiments/wheel_baselines.py``; the
+rate-limit line at 25 s, 0.7 and the best integral time by hand): 25 s and 0.7 are inside on both ids,
+the integral time is 5 s on OpNavPointWheels and 2.5 s on OrbitAxisSpinWheels (the low edge, but flat:
+5 s returns 0.004 less). The rate limit kept rising to the top of the narrower grids: on
+OrbitAxisSpinWheels -40.55, -40.02, -39.76, -39.69, -39.81 at 32, 64, 128, 256 and 1e4 deg/s
+(OpNavPointWheels -26.36, -26.24, -26.21, -26.20, -26.20), so the grid goes to 512 deg/s, past the
+maximum. The wheels cap the body rate near 3 deg/s, so the limit does not bind in the slew; it shapes
+``(2 omega_max / pi) atan(pi K1 sigma / (2 omega_max))`` at large errors, which tends to the unlimited
+law ``K1 sigma``.
 
 Units of ``Ki``: PD's integral gain (mrpFeedback) is in [1/s], steering's (rateServoFullNonlinear)
 in [N m]; each family's gains carry their own law's units.
@@ -184,7 +186,7 @@ STEERING = ControllerFamily(
     wheel_axes={
         "settling_time": (15.0, 25.0, 40.0),
         "damping_ratio": (0.55, 0.7, 0.9),
-        "omega_max_deg": (8.0, 16.0, 32.0, 64.0),
+        "omega_max_deg": (16.0, 32.0, 64.0, 128.0, 256.0, 512.0),
         "integral_time": (None, 2.5, 5.0, 10.0, 30.0),
     },
 )

@@ -6,7 +6,7 @@ protocol for every controller family (:func:`grid_search`; the families are in
 the env's nominal spacecraft, every candidate is scored by its mean return over the training seeds
 (never the held-out evaluation seeds), and the best is returned with the whole table.
 Grids: PD 7 x 5 points (settling time x damping ratio); steering 4 x 3 x 4 x 3 (times the rate
-limit and the servo's integral time), on a wheel env 4 x 4 x 3 x 3 (``STEERING.wheel_axes``:
+limit and the servo's integral time), on a wheel env 3 x 3 x 6 x 5 (``STEERING.wheel_axes``:
 softer and less damped, see :mod:`agents.control.families`). Gains come from the inertia the law
 assumes (on a wheel env ``[I_env] - sum Js g g^T``).
 """
