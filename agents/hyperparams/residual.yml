@@ -14,10 +14,10 @@ AttitudeGym/OpNavPoint-v0: {<<: *residual, integral_gain: 0.01}
 AttitudeGym/OpNavSearch-v0: {<<: *residual, integral_gain: 0.01}  # the same lag once the planet is found
 # The wheel ids (python experiments/wheel_baselines.py: the tuned laws alone on the tuning seeds 24-39, mean return and
 # steady-state RMS error; the residual fades out at the reference, so the agent's steady state is its base's):
-# OrbitAxisSpinWheels: steering -40.02 (2.4e-05 deg) against PD -41.95 (0.00087 deg); PD with Ki 0.005 .. 0.02 is
+# OrbitAxisSpinWheels: steering -39.69 against PD -41.95 (0.00087 deg); PD with Ki 0.005 .. 0.02 is
 # worse (-43.9 .. -44.6), so steering, as on the torque id.
 AttitudeGym/OrbitAxisSpinWheels-v0: {<<: *residual, base: steering}
-# OpNavPointWheels: steering has the best return, -26.24, but the memo's zero reference rate lags it by 0.033 deg at
+# OpNavPointWheels: steering has the best return, -26.20, but the memo's zero reference rate lags it by 0.033 deg at
 # steady state (its integral time of 5 s does not remove it), past the 0.005 deg target; PD with Ki = 0.01 returns
 # -26.99 at 0.0033 deg (PD alone -27.86 at 0.063 deg; Ki 0.005 / 0.02: -27.45 at 0.021 deg / -27.81 at 0.0058 deg),
 # so PD with Ki = 0.01, as on the torque id.

@@ -41,7 +41,7 @@ eval_episodes: 20
 eval_callback_episodes: 8
 save_freq: 100000
 baseline_tuning: grid
-tensorboard_log: /tmp/wt/final/ppo/OrbitAxisSpinWheels-v0_1/tb
+tensorboard_log: /tmp/wt/final2/ppo/OrbitAxisSpinWheels-v0_1/tb
 seeds:
   train:
   - 0
@@ -108,6 +108,6 @@ seeds:
   - 10000018
   - 10000019
 command: python train.py --env AttitudeGym/OrbitAxisSpinWheels-v0 --no-progress -f
-  /tmp/wt/final
-run_folder: /tmp/wt/final/ppo/OrbitAxisSpinWheels-v0_1
-created: '2026-12-18T14:27:55+00:00'
+  /tmp/wt/final2
+run_folder: /tmp/wt/final2/ppo/OrbitAxisSpinWheels-v0_1
+created: '2026-12-18T14:53:45+00:00'
