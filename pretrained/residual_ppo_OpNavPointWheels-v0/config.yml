@@ -42,7 +42,7 @@ eval_episodes: 20
 eval_callback_episodes: 8
 save_freq: 100000
 baseline_tuning: grid
-tensorboard_log: /tmp/wt/final/ppo/OpNavPointWheels-v0_1/tb
+tensorboard_log: /tmp/wt/final2/ppo/OpNavPointWheels-v0_1/tb
 seeds:
   train:
   - 0
@@ -108,6 +108,6 @@ seeds:
   - 10000017
   - 10000018
   - 10000019
-command: python train.py --env AttitudeGym/OpNavPointWheels-v0 --no-progress -f /tmp/wt/final
-run_folder: /tmp/wt/final/ppo/OpNavPointWheels-v0_1
-created: '2026-12-18T14:38:23+00:00'
+command: python train.py --env AttitudeGym/OpNavPointWheels-v0 --no-progress -f /tmp/wt/final2
+run_folder: /tmp/wt/final2/ppo/OpNavPointWheels-v0_1
+created: '2026-12-18T15:01:06+00:00'
