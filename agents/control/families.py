@@ -28,7 +28,8 @@ the integral time is 5 s on OpNavPointWheels and 2.5 s on OrbitAxisSpinWheels (t
 5 s returns 0.004 less). The rate limit kept rising to the top of the narrower grids: on
 OrbitAxisSpinWheels -40.55, -40.02, -39.76, -39.69, -39.81 at 32, 64, 128, 256 and 1e4 deg/s
 (OpNavPointWheels -26.36, -26.24, -26.21, -26.20, -26.20: flat from 128 deg/s, within 0.01), so the
-grid goes to 512 deg/s, past OrbitAxisSpinWheels' maximum. The wheels cap the body rate near 3 deg/s, so the limit does not bind in the slew; it shapes
+grid goes to 512 deg/s, past OrbitAxisSpinWheels' maximum (the grid's best there: 256 deg/s). The
+wheels cap the body rate near 3 deg/s, so the limit does not bind in the slew; it shapes
 ``(2 omega_max / pi) atan(pi K1 sigma / (2 omega_max))`` at large errors, which tends to the unlimited
 law ``K1 sigma``.
 
