@@ -6,7 +6,9 @@ protocol for every controller family (:func:`grid_search`; the families are in
 the env's nominal spacecraft, every candidate is scored by its mean return over the training seeds
 (never the held-out evaluation seeds), and the best is returned with the whole table.
 Grids: PD 7 x 5 points (settling time x damping ratio); steering 4 x 3 x 4 x 3 (times the rate
-limit and the servo's integral time).
+limit and the servo's integral time), on a wheel env 3 x 3 x 6 x 5 (``STEERING.wheel_axes``:
+softer and less damped, see :mod:`agents.control.families`). Gains come from the inertia the law
+assumes (on a wheel env ``[I_env] - sum Js g g^T``).
 """
 
 from __future__ import annotations
@@ -72,8 +74,8 @@ def grid_search(
         raise ValueError("seeds must hold at least one training seed.")
     probe = gym.make(env_id, **(env_kwargs or {}))
     try:
-        rows = []
-        points = family.points()
+        rows, axes = [], family.axes_for(probe)
+        points = family.points(probe)
         if progress:
             from tqdm import tqdm
 
@@ -85,8 +87,8 @@ def grid_search(
     finally:
         probe.close()
     best = max(rows, key=lambda row: row["mean_return"])
-    point = {k: best[k] for k in family.axes}
-    gains = {k: v for k, v in best.items() if k not in family.axes and k != "mean_return"}
+    point = {k: best[k] for k in axes}
+    gains = {k: v for k, v in best.items() if k not in point and k != "mean_return"}
     return GridTuning(family, point, gains, best["mean_return"], tuple(rows))
 
 
