@@ -60,7 +60,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from agents.control.rw_motor_torque import RWMotorTorque, WheelArray
+from agents.control.rw_motor_torque import RWMotorTorque, WheelArray, system_momentum
 from envs.observation import ObservationScaling
 from guidance._validation import as_matrix33, as_positive_scalar, as_vector3
 from guidance.messages import AttGuidMsg
@@ -232,13 +232,7 @@ class MRPFeedback:
 
     def momentum(self, omega_BN_B: ArrayLike, wheel_speeds: ArrayLike | None = None) -> Array:
         """The momentum [N m s] the law's gyroscopic term acts on: ``[I] omega_BN_B`` (+ the wheels'), (3,) or (N, 3)."""
-        omega = np.asarray(omega_BN_B, dtype=np.float64)
-        H = omega @ self.inertia.T
-        if self.wheels is None:
-            return H
-        if wheel_speeds is None:
-            raise ValueError("this law has wheels: pass wheel_speeds (Omega relative to the body [rad/s], one per wheel).")
-        return H + self.wheels.momentum(omega, wheel_speeds)
+        return system_momentum(self.inertia, self.wheels, omega_BN_B, wheel_speeds)
 
     def unsaturated_torque(self, guid: AttGuidMsg, int_sigma: ArrayLike | None = None, wheel_speeds: ArrayLike | None = None) -> Array:
         """``-L_r`` [N m] before saturation, (3,) or (N, 3).

@@ -77,7 +77,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from agents.control.mrp_feedback import gains_from_settling_time, wheel_setup
-from agents.control.rw_motor_torque import RWMotorTorque, WheelArray
+from agents.control.rw_motor_torque import RWMotorTorque, WheelArray, system_momentum
 from envs.observation import ObservationScaling
 from guidance._validation import as_matrix33, as_nonnegative_scalar, as_positive_scalar, as_vector3
 from guidance.kinematics import mrp_rate
@@ -249,13 +249,7 @@ class MRPSteering:
 
     def momentum(self, omega_BN_B: ArrayLike, wheel_speeds: ArrayLike | None = None) -> Array:
         """The momentum [N m s] the servo's gyroscopic term acts on: ``[I] omega_BN_B`` (+ the wheels'), (3,) or (N, 3)."""
-        omega = np.asarray(omega_BN_B, dtype=np.float64)
-        H = omega @ self.inertia.T
-        if self.wheels is None:
-            return H
-        if wheel_speeds is None:
-            raise ValueError("this law has wheels: pass wheel_speeds (Omega relative to the body [rad/s], one per wheel).")
-        return H + self.wheels.momentum(omega, wheel_speeds)
+        return system_momentum(self.inertia, self.wheels, omega_BN_B, wheel_speeds)
 
     def step(
         self, guid: AttGuidMsg, z: Array, episode_start: NDArray[np.bool_], wheel_speeds: ArrayLike | None = None

@@ -39,7 +39,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from guidance._validation import as_matrix33, as_vector3
 
-__all__ = ["RWMotorTorque", "WheelArray"]
+__all__ = ["RWMotorTorque", "WheelArray", "system_momentum"]
 
 Array = NDArray[np.float64]
 
@@ -171,6 +171,17 @@ class WheelArray:
 
     def __repr__(self) -> str:
         return f"WheelArray(n={self.n}, available={self.available.tolist()})"
+
+
+def system_momentum(inertia: Array, wheels: WheelArray | None, omega_BN_B: ArrayLike, wheel_speeds: ArrayLike | None) -> Array:
+    """The momentum [N m s] a law's gyroscopic term acts on: ``[I] omega_BN_B``, plus the wheels' when it has wheels; (3,) or (N, 3)."""
+    omega = np.asarray(omega_BN_B, dtype=np.float64)
+    H: Array = omega @ inertia.T
+    if wheels is None:
+        return H
+    if wheel_speeds is None:
+        raise ValueError("this law has wheels: pass wheel_speeds (Omega relative to the body [rad/s], one per wheel).")
+    return H + wheels.momentum(omega, wheel_speeds)
 
 
 class RWMotorTorque:
