@@ -1,0 +1,464 @@
+"""The robustness benchmark (issue 19 part 2): every committed pointing agent and the classical laws under uncertainty.
+
+    python experiments/robustness.py [--env ID ...] [--seeds 200] [--rows KEY ...] [--baseline-tuning row|nominal]
+                                     [--out experiments/robustness] [--quick]
+
+Writes ``table.md`` (the tables), ``robustness.png`` (the figure) and ``results.json`` (summaries, paired
+differences and the gains of every row) to ``--out``.
+
+Agents: every folder of ``pretrained/`` whose ``config.yml`` is a pointing task (``POINTING_IDS``: OrbitAxisSpin,
+OpNavPoint and their wheel ids; the search task is left to ``experiments/search.py``), discovered when the script
+runs. Each is loaded as ``train.py --eval-only`` loads it (``agents.runs.report.agent_policy``: the backend's
+``load_policy``, and a residual on its base law rebuilt from the folder's own tuning record). The committed agents
+were trained on the nominal env: this table is the baseline the robust policies (issue 19 part 3) must beat.
+
+Columns: the agent; PD (mrpFeedback) and MRP steering, each tuned by the grid protocol of
+``agents.control.tuning`` on the run's training-side tuning seeds; with ``--baseline-tuning row`` (the default)
+that search runs on each row's own randomised env (the row's env kwargs), so the classical laws get their best
+chance on every row; ``nominal`` keeps the run's own gains (``pd_tuning.json``, ``steering_tuning.json``) on every
+row. ``base``: the residual's base law alone, exactly as the agent uses it (the run's own gains, with its integral
+gain ``Ki`` where it has one: PD + Ki on the opNav envs), so agent - base is what the learned residual adds; it is
+left out where it is the PD or steering column itself (no integral gain and ``--baseline-tuning nominal``).
+
+Rows (``ROWS``; ``--rows`` takes row keys or family names), each at two levels chosen from the physics of this
+50 kg class spacecraft (inertia 7-10 kg m^2, torque limit 0.05 N m, control period 1 s, LEO at 400-800 km for
+OrbitAxisSpin):
+
+* nominal: the env as trained.
+* inertia (``inertia_randomization``): principal moments x U(1 - a, 1 + a); +-10 % (a mass model before the
+  spacecraft is measured), +-20 % (propellant, deployed appendages, a grossly wrong model; near the largest spread
+  for which every draw of these moments, 7.0, 9.0 and 10.0 kg m^2, stays a physical body: (I1 + I2)(1 - a) >=
+  I3 (1 + a) holds up to a = 0.23, so the env refuses +-30 %).
+* disturbance (``disturbance_torque_randomization``): a constant unknown body torque per episode in a ball of
+  radius 1e-5 N m (the gravity gradient in this orbit, ``1.5 n^2 |I_i - I_j|`` ~ 6e-6 N m with n = 1.1e-3 rad/s
+  and a 3 kg m^2 spread, plus ~1e-6 N m of solar pressure, drag and residual magnetic torque) and 1e-4 N m (10x:
+  a 1 A m^2 residual dipole, a leaking thruster). 1e-4 N m is 0.2 % of the torque limit.
+* sensor noise (``attitude_noise_deg`` + ``gyro_noise_std`` + ``gyro_bias_std``, one navigation suite per level):
+  moderate, a 10 arcsec star tracker (0.00278 deg per axis) with a tactical-grade gyro (1e-5 rad/s per 1 s sample,
+  an ARW of 0.034 deg/sqrt(h); bias 5e-6 rad/s, 1 deg/h); severe, a 1 arcmin tracker (0.0167 deg) with a MEMS gyro
+  (5e-5 rad/s per sample, ARW 0.17 deg/sqrt(h); bias 5e-5 rad/s, 10 deg/h). On the opNav envs the camera measures
+  the heading in the body frame, so the star tracker enters only through the heading hold and the gyro dominates.
+* misalignment (``actuator_misalignment_deg``): 0.5 deg 1-sigma per axis (a mounting tolerance), 2 deg (an
+  uncalibrated or shifted actuator).
+* delay (``control_delay``): 1 and 2 control periods (1 s, 2 s) between the measurement and the torque.
+* wheel failure (``wheel_failure_probability`` 1.0, wheel ids only: every episode loses one wheel): moderate, at a
+  time U(0, 150 s) (the env's default window, during or after the slew); severe, within the first second
+  (``wheel_failure_window`` 1 s), so the whole slew is flown on three wheels.
+
+Metrics (``agents.evaluation``): return; steady-state RMS true error over the last 100 s [deg] (the opNav envs:
+``info["pointing_error_deg"]``, the camera axis against the real planet); success (true error < 1 deg over the
+last 30 s); chatter (mean torque change per step over the second half / limit, worst axis). One deterministic
+episode per seed on seeds ``EVAL_BASE + k`` = 60,000,000 + k: disjoint from training and tuning (below
+9,900,000), the held-out seeds (10,000,000 + k) and the fresh seeds of ``generalization.py`` and ``search.py``
+(50,000,000 + k). Paired differences agent - each classical law, with the standard error of the mean paired
+difference; "better" needs a difference beyond two standard errors and beyond 0.1 % of the values
+(``agents.runs.comparison.verdict``, as in the README).
+
+``--quick`` (the test's setting): 2 seeds, the rows nominal and delay-moderate, the first agent, the classical
+laws tuned on 2 of the tuning seeds; explicit flags override it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import json
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+import envs
+from agents.control.families import PD, STEERING, ControllerFamily
+from agents.control.residual import ResidualConfig, ResidualPolicy
+from agents.evaluation import METRICS
+from agents.runs import baselines, comparison, report
+from agents.runs import folder as rf
+
+ROOT = Path(__file__).resolve().parents[1]
+OUT = ROOT / "experiments" / "robustness"
+#: the pointing tasks (the search task, OpNavSearch, has its own benchmark, ``experiments/search.py``)
+POINTING_IDS = ("AttitudeGym/OrbitAxisSpin-v0", "AttitudeGym/OpNavPoint-v0", *envs.WHEEL_ENV_IDS)
+#: first evaluation seed (see the module docstring)
+EVAL_BASE = 60_000_000
+#: the metrics of the table: key -> (heading, format of a value)
+TABLE_METRICS = {
+    "return": "return (higher is better)",
+    "steady_state_rms_error_deg": "steady-state RMS true error, last 100 s [deg] (lower is better)",
+    "success": "success rate [%] (true error < 1 deg over the last 30 s)",
+    "chatter": "chatter, mean torque change per step / limit, worst axis [%] (lower is better)",
+}
+PERCENT = ("success", "chatter")
+TUNING_MODES = ("row", "nominal")
+CLASSICAL: tuple[ControllerFamily, ...] = (PD, STEERING)
+
+
+@dataclass(frozen=True)
+class Row:
+    """One perturbation row: its key, family, level, the env kwargs it adds and what the level stands for."""
+
+    key: str
+    family: str
+    level: str
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    meaning: str = ""
+    wheels_only: bool = False
+
+
+ROWS: tuple[Row, ...] = (
+    Row("nominal", "nominal", "", {}, "the env as trained"),
+    Row("inertia-moderate", "inertia", "moderate", {"inertia_randomization": 0.1}, "moments +-10 %"),
+    Row("inertia-severe", "inertia", "severe", {"inertia_randomization": 0.2}, "moments +-20 %"),
+    Row(
+        "disturbance-moderate",
+        "disturbance",
+        "moderate",
+        {"disturbance_torque_randomization": 1e-5},
+        "|d| <= 1e-5 N m (gravity gradient class)",
+    ),
+    Row("disturbance-severe", "disturbance", "severe", {"disturbance_torque_randomization": 1e-4}, "|d| <= 1e-4 N m (10x)"),
+    Row(
+        "sensor-moderate",
+        "sensor noise",
+        "moderate",
+        {"attitude_noise_deg": 10.0 / 3600.0, "gyro_noise_std": 1e-5, "gyro_bias_std": 5e-6},
+        "10 arcsec tracker, tactical gyro (1e-5 rad/s noise, 5e-6 rad/s bias)",
+    ),
+    Row(
+        "sensor-severe",
+        "sensor noise",
+        "severe",
+        {"attitude_noise_deg": 1.0 / 60.0, "gyro_noise_std": 5e-5, "gyro_bias_std": 5e-5},
+        "1 arcmin tracker, MEMS gyro (5e-5 rad/s noise, 5e-5 rad/s bias)",
+    ),
+    Row("misalignment-moderate", "misalignment", "moderate", {"actuator_misalignment_deg": 0.5}, "0.5 deg per axis"),
+    Row("misalignment-severe", "misalignment", "severe", {"actuator_misalignment_deg": 2.0}, "2 deg per axis"),
+    Row("delay-moderate", "delay", "moderate", {"control_delay": 1}, "1 control period (1 s)"),
+    Row("delay-severe", "delay", "severe", {"control_delay": 2}, "2 control periods (2 s)"),
+    Row(
+        "wheel-failure-moderate",
+        "wheel failure",
+        "moderate",
+        {"wheel_failure_probability": 1.0},
+        "one wheel lost at U(0, 150 s)",
+        wheels_only=True,
+    ),
+    Row(
+        "wheel-failure-severe",
+        "wheel failure",
+        "severe",
+        {"wheel_failure_probability": 1.0, "wheel_failure_window": 1.0},
+        "one wheel lost within the first second",
+        wheels_only=True,
+    ),
+)
+ROW_BY_KEY = {r.key: r for r in ROWS}
+QUICK_ROWS = ("nominal", "delay-moderate")
+
+
+def select_rows(names: list[str] | None) -> list[Row]:
+    """The rows of ``--rows`` (row keys or family names, e.g. ``inertia`` for both levels), in table order."""
+    if not names:
+        return list(ROWS)
+    families = {r.family.replace(" ", "-") for r in ROWS}
+    unknown = [n for n in names if n not in ROW_BY_KEY and n not in families]
+    if unknown:
+        raise SystemExit(f"--rows: unknown {unknown}; give row keys {list(ROW_BY_KEY)} or families {sorted(families)}.")
+    return [r for r in ROWS if r.key in names or r.family.replace(" ", "-") in names]
+
+
+def discover(pretrained: Path, env_ids: list[str] | None) -> list[tuple[Path, dict[str, Any]]]:
+    """The pretrained folders of a pointing task (their ``config.yml``), sorted by env id then name; ``env_ids`` filters."""
+    found = []
+    for cfg_file in sorted(pretrained.glob("*/config.yml")):
+        cfg = rf.read_config(cfg_file.parent)
+        if cfg.get("env_id") in POINTING_IDS and (not env_ids or cfg["env_id"] in env_ids):
+            found.append((cfg_file.parent, cfg))
+    return sorted(found, key=lambda fc: (POINTING_IDS.index(fc[1]["env_id"]), fc[0].name))
+
+
+def is_wheel_env(env_id: str, env_kwargs: dict[str, Any]) -> bool:
+    """Whether the env runs on reaction wheels (a wheel id, or ``actuator="wheels"``)."""
+    return env_id in envs.WHEEL_ENV_IDS or env_kwargs.get("actuator") == "wheels"
+
+
+class Agent:
+    """A pretrained folder's agent, its residual base (if any), its seeds and the run's own classical gains."""
+
+    def __init__(self, run: Path, cfg: dict[str, Any]) -> None:
+        self.run, self.cfg, self.env_id = run, cfg, cfg["env_id"]
+        self.env_kwargs = dict(cfg["env_kwargs"] or {})
+        self.seeds = rf.RunSeeds.from_config(cfg["seeds"])
+        _, self.policy = report.agent_policy(run, cfg, run / "model.zip", self.seeds)
+        self.residual = ResidualConfig.from_dict(cfg["residual"]) if cfg.get("kind", "pure") == "residual" else None
+        self._own: dict[str, Any] = {}
+
+    @property
+    def kind(self) -> str:
+        """``residual PPO on PD + Ki`` and the like."""
+        algo = str(self.cfg.get("algo", "?")).upper()
+        return f"residual {algo} on {self.base_label}" if self.residual else f"pure {algo}"
+
+    @property
+    def base_label(self) -> str:
+        """The base law's name: ``PD``, ``PD + Ki`` or ``steering`` (the run's own gains)."""
+        assert self.residual is not None
+        name = baselines.NAMES[self.residual.base]
+        return f"{name} + Ki" if self.residual.integral_gain > 0.0 else name
+
+    def base(self, tuning: str) -> Any | None:
+        """The residual's base law alone, or None (a pure agent, or a base that is a classical column itself)."""
+        if not isinstance(self.policy, ResidualPolicy) or self.residual is None:
+            return None
+        if self.residual.integral_gain == 0.0 and tuning == "nominal":
+            return None
+        return self.policy.base
+
+    def own(self, family: ControllerFamily) -> tuple[Any, dict[str, Any]]:
+        """The run's own tuned law of ``family`` (its record in the folder), loaded once."""
+        if family.name not in self._own:
+            self._own[family.name] = baselines.load_or_tune(family, self.run, None, self.cfg, self.seeds)
+        return self._own[family.name]
+
+
+def classical(agent: Agent, row_kwargs: dict[str, Any], tuning: str, tuning_seeds: list[int], cache: dict[str, Any]) -> dict[str, Any]:
+    """The PD and steering laws of a row with their records: retuned on the row's env (``row``) or the run's own (``nominal``)."""
+    out = {}
+    for family in CLASSICAL:
+        if tuning == "nominal":
+            out[family.name] = agent.own(family)
+            continue
+        key = json.dumps([family.name, agent.env_id, row_kwargs, tuning_seeds], sort_keys=True)
+        if key not in cache:  # two folders of one env id share the search
+            cache[key] = baselines.classical_baseline(family, agent.env_id, row_kwargs, "grid", tuning_seeds)
+        out[family.name] = cache[key]
+    return out
+
+
+def summary_of(cmp: comparison.Comparison, pairs: list[str]) -> dict[str, Any]:
+    """Means, standard deviations and the paired verdicts agent - each of ``pairs``, JSON-friendly."""
+    doc: dict[str, Any] = {"summary": {}, "paired": {}}
+    for name, m in cmp.metrics.items():
+        doc["summary"][name] = {k: {"mean": float(np.mean(m[k])), "std": float(np.std(m[k]))} for k in METRICS}
+    for b in pairs:
+        doc["paired"][b] = comparison.verdict(cmp, "agent", b)
+    return doc
+
+
+def _num(x: float, metric: str) -> str:
+    if metric in PERCENT:
+        x *= 100.0
+    return f"{x:.4g}"
+
+
+def _cell(s: dict[str, float], metric: str) -> str:
+    if metric == "success":
+        return f"{_num(s['mean'], metric)}"
+    return f"{_num(s['mean'], metric)} ± {_num(s['std'], metric)}"
+
+
+def _diff(v: dict[str, Any], metric: str, b: str, label: str) -> str:
+    mean, se = v["mean_difference"], v["standard_error"]
+    sign = "+" if mean >= 0 else "-"
+    text = f"{sign}{_num(abs(mean), metric)} ({_num(se, metric)})"
+    who = "agent" if v["better"] == "agent" else "tie" if v["better"] == "tie" else label
+    return f"**{text} agent**" if who == "agent" else f"{text} {who}"
+
+
+def column_labels(agent: Agent, names: list[str]) -> dict[str, str]:
+    """Column label of every controller of a section."""
+    labels = {"agent": "agent", "pd": "PD", "steering": "steering"}
+    if "base" in names:
+        labels["base"] = f"base ({agent.base_label}, run's gains)"
+    return labels
+
+
+def section(agent: Agent, results: dict[str, Any], rows: list[Row], tuning: str) -> list[str]:
+    """The markdown section of one agent: a table per metric, rows x controllers and paired differences."""
+    first = results[rows[0].key]
+    names = list(first["summary"])
+    labels = column_labels(agent, names)
+    pairs = [n for n in names if n != "agent"]
+    how = "retuned by the grid protocol on each row's env" if tuning == "row" else "the run's own gains on every row"
+    lines = [
+        f"## {agent.env_id}",
+        "",
+        f"`{agent.run.relative_to(ROOT) if agent.run.is_relative_to(ROOT) else agent.run}`: {agent.kind}. "
+        f"PD and steering: {how} (tuning seeds {baselines.seed_span(results['_tuning_seeds'])}).",
+        "",
+    ]
+    lines += summary_lines(results, rows, pairs, labels)
+    for metric, heading in TABLE_METRICS.items():
+        head = "| row | " + " | ".join(labels[n] for n in names) + " | " + " | ".join(f"agent - {labels[b].split(' (')[0]}" for b in pairs)
+        lines += [f"### {heading}", "", head + " |", "|---|" + "---|" * (len(names) + len(pairs))]
+        for row in rows:
+            r = results[row.key]
+            cells = [_cell(r["summary"][n][metric], metric) for n in names]
+            cells += [_diff(r["paired"][b][metric], metric, b, labels[b].split(" (")[0]) for b in pairs]
+            lines.append(f"| {row.key} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return lines
+
+
+def summary_lines(results: dict[str, Any], rows: list[Row], pairs: list[str], labels: dict[str, str]) -> list[str]:
+    """Where the agent's return is better, where a classical law's is, per compared law."""
+    out = []
+    for b in pairs:
+        wins: dict[str, list[str]] = {"agent": [], "tie": [], b: []}
+        for row in rows:
+            wins[results[row.key]["paired"][b]["return"]["better"]].append(row.key)
+        name = labels[b].split(" (")[0]
+        out.append(
+            f"- return against {name}: agent better on {len(wins['agent'])} of {len(rows)} rows"
+            + (f"; {name} better on {', '.join(wins[b])}" if wins[b] else "")
+            + (f"; tie on {', '.join(wins['tie'])}" if wins["tie"] else "")
+            + "."
+        )
+    return [*out, ""]
+
+
+def levels_table(rows: list[Row]) -> list[str]:
+    """The perturbation levels: family, row, env kwargs and what they stand for."""
+    lines = ["| row | env kwargs added | stands for |", "|---|---|---|"]
+    for r in rows:
+        kw = ", ".join(f"`{k}={v:.6g}`" if isinstance(v, float) else f"`{k}={v}`" for k, v in r.env_kwargs.items()) or "none"
+        lines.append(f"| {r.key} | {kw}{' (wheel ids only)' if r.wheels_only else ''} | {r.meaning} |")
+    return lines
+
+
+def plot(path: Path, sections: list[tuple[Agent, dict[str, Any], list[Row]]]) -> None:
+    """Per agent: the paired return difference agent - each law (2 s.e. bars), and every controller's steady-state error."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    colors = {"pd": "C1", "steering": "C2", "base": "C3", "agent": "C0"}
+    fig, axes = plt.subplots(len(sections), 2, figsize=(13, 3.6 * len(sections)), squeeze=False)
+    for (agent, res, rows), (ax_d, ax_e) in zip(sections, axes, strict=True):
+        x = np.arange(len(rows))
+        names = list(res[rows[0].key]["summary"])
+        labels = column_labels(agent, names)
+        pairs = [n for n in names if n != "agent"]
+        for j, b in enumerate(pairs):
+            off = (j - (len(pairs) - 1) / 2) * 0.2
+            d = np.array([res[r.key]["paired"][b]["return"]["mean_difference"] for r in rows])
+            se = np.array([res[r.key]["paired"][b]["return"]["standard_error"] for r in rows])
+            ax_d.errorbar(x + off, d, yerr=2 * se, fmt="o", color=colors[b], capsize=3, label=f"agent - {labels[b]}")
+        ax_d.axhline(0.0, color="grey", lw=0.8)
+        ax_d.set(ylabel="return difference", title=f"{agent.env_id}: agent - law (±2 s.e.; > 0: agent better)")
+        for j, n in enumerate(names):
+            off = (j - (len(names) - 1) / 2) * 0.15
+            e = np.array([res[r.key]["summary"][n]["steady_state_rms_error_deg"]["mean"] for r in rows])
+            ax_e.plot(x + off, np.maximum(e, 1e-7), "o", color=colors[n], label=labels[n])
+        ax_e.set(yscale="log", ylabel="steady-state true error [deg]", title=f"{agent.env_id}: steady-state RMS true error (mean)")
+        for ax in (ax_d, ax_e):
+            ax.set_xticks(x, [r.key for r in rows], rotation=35, ha="right", fontsize=8)
+            ax.grid(True, alpha=0.3)
+            ax.legend(fontsize=7)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=100)
+    plt.close(fig)
+    rf.atomic_save(path, lambda tmp: tmp.write_bytes(buf.getvalue()))
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Evaluate every agent and law on every row; write table.md, robustness.png and results.json."""
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--env", nargs="+", default=None, help="env ids (default: every pointing id with a pretrained folder)")
+    p.add_argument("--seeds", type=int, default=None, help="evaluation seeds per row, from 60,000,000 (default 200)")
+    p.add_argument("--rows", nargs="+", default=None, help=f"row keys or families (default: all): {', '.join(ROW_BY_KEY)}")
+    p.add_argument(
+        "--baseline-tuning", choices=TUNING_MODES, default="row", help="row: retuned per row (default); nominal: the run's gains"
+    )
+    p.add_argument("--out", type=Path, default=OUT)
+    p.add_argument("--pretrained", type=Path, default=ROOT / "pretrained", help="where the agents' folders are")
+    p.add_argument("--quick", action="store_true", help="2 seeds, rows nominal and delay-moderate, one agent, tuning on 2 seeds")
+    a = p.parse_args(argv)
+    n_seeds = a.seeds if a.seeds is not None else 2 if a.quick else 200
+    if not 1 <= n_seeds <= 10_000_000:
+        raise SystemExit(f"--seeds must be in [1, 10,000,000] (the block from {EVAL_BASE:,} stays its own), got {n_seeds}.")
+    rows = select_rows(a.rows if a.rows is not None else list(QUICK_ROWS) if a.quick else None)
+    found = discover(a.pretrained, a.env)
+    if a.quick and a.env is None:
+        found = found[:1]
+    if not found:
+        raise SystemExit(f"no pretrained folder of a pointing task {a.env or POINTING_IDS} in {a.pretrained}.")
+    seeds = list(range(EVAL_BASE, EVAL_BASE + n_seeds))
+    t0 = time.perf_counter()
+    sections, doc, cache = [], {}, {}  # type: ignore[var-annotated]
+    plan = [
+        (run, cfg, [r for r in rows if not r.wheels_only or is_wheel_env(cfg["env_id"], cfg["env_kwargs"] or {})]) for run, cfg in found
+    ]
+    bar = tqdm(total=sum(len(r) for _, _, r in plan), desc="robustness", unit="row", file=sys.stderr)
+    for run, cfg, env_rows in plan:
+        agent = Agent(run, cfg)
+        tuning_seeds = list(agent.seeds.tuning[:2] if a.quick else agent.seeds.tuning)
+        res: dict[str, Any] = {"_tuning_seeds": tuning_seeds}
+        for row in env_rows:
+            bar.set_postfix_str(f"{agent.env_id.split('/')[-1]}: {row.key}")
+            kw = {**agent.env_kwargs, **row.env_kwargs}
+            laws = classical(agent, kw, a.baseline_tuning, tuning_seeds, cache)
+            policies = {"agent": agent.policy, **{k: law for k, (law, _) in laws.items()}}
+            if (base := agent.base(a.baseline_tuning)) is not None:
+                policies["base"] = base
+            cmp = comparison.compare(policies, agent.env_id, seeds, kw)
+            res[row.key] = {
+                "env_kwargs": kw,
+                "gains": {k: rec["gains"] for k, (_, rec) in laws.items()},
+                "points": {k: rec.get("point", {}) for k, (_, rec) in laws.items()},
+                **summary_of(cmp, [n for n in policies if n != "agent"]),
+            }
+            bar.update()
+        sections.append((agent, res, env_rows))
+        doc[str(run.name)] = {"env_id": agent.env_id, "kind": agent.kind, "rows": res}
+    bar.close()
+    elapsed = time.perf_counter() - t0
+    cmd = "python experiments/robustness.py " + " ".join(sys.argv[1:] if argv is None else argv)
+    text = [
+        "# Robustness benchmark: the committed agents and the classical laws under uncertainty",
+        "",
+        f"`{cmd.strip()}` ({elapsed:.0f} s). {n_seeds} seeds per row, {baselines.seed_span(seeds)}: fresh (disjoint from "
+        "training, tuning, the held-out seeds and the 50,000,000 block), one deterministic episode each, the same initial "
+        "conditions and the same perturbation draws for every controller. The agents were trained on the nominal env: "
+        "this is the baseline the robust policies of issue 19 part 3 must beat. PD and steering are tuned by the grid "
+        "protocol of `agents.control.tuning` "
+        + (
+            "on each row's own randomised env (`--baseline-tuning row`)."
+            if a.baseline_tuning == "row"
+            else "once, on the nominal env (`--baseline-tuning nominal`)."
+        )
+        + " Mean ± std over the seeds; the difference columns give the mean paired difference agent - law and its "
+        "standard error in parentheses; **bold**: the agent better (beyond two standard errors and 0.1 % of the values), "
+        "else the better law or a tie. Errors are true (the opNav envs: the camera axis against the real planet).",
+        "",
+        "## Perturbation levels (moderate, severe; why: `experiments/robustness.py`'s docstring)",
+        "",
+        *levels_table(rows),
+        "",
+        "![robustness](robustness.png)",
+        "",
+    ]
+    for agent, res, env_rows in sections:
+        text += section(agent, res, env_rows, a.baseline_tuning)
+    a.out.mkdir(parents=True, exist_ok=True)
+    rf.atomic_write_text(a.out / "table.md", "\n".join(text))
+    rf.atomic_write_text(
+        a.out / "results.json",
+        json.dumps(
+            {"command": cmd.strip(), "seeds": baselines.seed_span(seeds), "baseline_tuning": a.baseline_tuning, "agents": doc}, indent=1
+        )
+        + "\n",
+    )
+    plot(a.out / "robustness.png", sections)
+    print("\n".join(text))
+    print(f"\nwrote {a.out / 'table.md'}, {a.out / 'robustness.png'}, {a.out / 'results.json'} in {elapsed:.0f} s")
+
+
+if __name__ == "__main__":
+    main()

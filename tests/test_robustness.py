@@ -1,0 +1,100 @@
+"""experiments/robustness.py on a tiny setting: the table's structure, finite numbers, and one cell against a direct evaluation."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import math
+import re
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from agents.control.families import PD
+from agents.evaluation import evaluate
+from agents.runs import folder as rf
+from agents.runs import report
+
+ROOT = Path(__file__).resolve().parents[1]
+RUN = ROOT / "pretrained" / "residual_ppo_OrbitAxisSpin-v0"
+ENV_ID = "AttitudeGym/OrbitAxisSpin-v0"
+
+
+def _script():
+    spec = importlib.util.spec_from_file_location("robustness", ROOT / "experiments" / "robustness.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["robustness"] = module  # dataclasses look their module up there
+    spec.loader.exec_module(module)
+    return module
+
+
+def _tables(text: str) -> dict[str, list[list[str]]]:
+    """Every ``### heading`` table of the markdown: its data rows as lists of cells."""
+    out, heading = {}, None
+    for line in text.splitlines():
+        if line.startswith("### "):
+            heading = line[4:]
+            out[heading] = []
+        elif heading and line.startswith("|") and not line.startswith("|---") and not line.startswith("| row |"):
+            out[heading].append([c.strip() for c in line.strip("|").split("|")])
+    return out
+
+
+def test_levels_are_valid_env_options():
+    """Every row's env kwargs make a valid env of its kind (a wheel row on a wheel id), and --rows takes keys and families."""
+    rb = _script()
+    for row in rb.ROWS:
+        env_id = "AttitudeGym/OrbitAxisSpinWheels-v0" if row.wheels_only else ENV_ID
+        gym.make(env_id, **row.env_kwargs).close()
+    assert [r.key for r in rb.select_rows(["inertia", "nominal"])] == ["nominal", "inertia-moderate", "inertia-severe"]
+    with pytest.raises(SystemExit, match="unknown"):
+        rb.select_rows(["gravity"])
+
+
+@pytest.mark.slow
+def test_quick_table_matches_a_direct_evaluation(tmp_path):
+    """--quick (2 seeds, nominal and delay-moderate, OrbitAxisSpin): structure, finite numbers, the agent's and PD's cells."""
+    if not (RUN / "config.yml").is_file():
+        pytest.skip("no pretrained OrbitAxisSpin folder")
+    rb = _script()
+    rb.main(["--quick", "--env", ENV_ID, "--out", str(tmp_path)])
+    text = (tmp_path / "table.md").read_text()
+    assert (tmp_path / "robustness.png").stat().st_size > 1000
+    assert f"## {ENV_ID}" in text and "| delay-moderate | `control_delay=1` |" in text
+    tables = _tables(text)
+    assert len(tables) == len(rb.TABLE_METRICS)
+    for heading, rows in tables.items():
+        assert [r[0] for r in rows] == list(rb.QUICK_ROWS), heading
+        # agent, PD, steering, base (steering with the run's gains: retuned laws differ from it), three differences
+        assert all(len(r) == 1 + 4 + 3 for r in rows), heading
+        for cell in (c for r in rows for c in r[1:]):
+            numbers = [float(x) for x in re.findall(r"[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?", cell.replace("**", ""))]
+            assert numbers and all(math.isfinite(x) for x in numbers), (heading, cell)
+
+    doc = json.loads((tmp_path / "results.json").read_text())
+    res = doc["agents"][RUN.name]["rows"]["delay-moderate"]
+    for ctrl in res["summary"].values():
+        assert all(math.isfinite(s["mean"]) and math.isfinite(s["std"]) for s in ctrl.values())
+    # the agent's and PD's cells, evaluated directly on the same seeds and env
+    seeds = list(range(rb.EVAL_BASE, rb.EVAL_BASE + 2))
+    cfg = rf.read_config(RUN)
+    _, agent = report.agent_policy(RUN, cfg, RUN / "model.zip", rf.RunSeeds.from_config(cfg["seeds"]))
+    kw = res["env_kwargs"]
+    assert kw == {**(cfg["env_kwargs"] or {}), "control_delay": 1}
+    _, m_agent = evaluate(agent, ENV_ID, seeds, kw)
+    env = gym.make(ENV_ID, **kw)
+    _, m_pd = evaluate(PD.build(env, res["gains"]["pd"]), ENV_ID, seeds, kw)
+    env.close()
+    for name, m in (("agent", m_agent), ("pd", m_pd)):
+        for key in rb.TABLE_METRICS:
+            assert res["summary"][name][key]["mean"] == pytest.approx(float(np.mean(m[key])), rel=1e-9, abs=1e-12), (name, key)
+    diff = res["paired"]["pd"]["return"]["mean_difference"]
+    assert diff == pytest.approx(float(np.mean(m_agent["return"] - m_pd["return"])), rel=1e-9)
+    returns = next(v for k, v in tables.items() if k.startswith("return"))
+    delay = next(r for r in returns if r[0] == "delay-moderate")
+    assert delay[1].startswith(f"{np.mean(m_agent['return']):.4g} ± ")
+    assert delay[2].startswith(f"{np.mean(m_pd['return']):.4g} ± ")
