@@ -43,7 +43,8 @@ OrbitAxisSpin):
 * delay (``control_delay``): 1 and 2 control periods (1 s, 2 s) between the measurement and the torque.
 * wheel failure (``wheel_failure_probability`` 1.0, wheel ids only: every episode loses one wheel): moderate, at a
   time U(0, 150 s) (the env's default window, during or after the slew); severe, within the first second
-  (``wheel_failure_window`` 1 s), so the whole slew is flown on three wheels.
+  (``wheel_failure_window`` 1 s), so the whole slew is flown on three wheels. (Measured, the early failure is the
+  milder one for every controller, 80-98 % success against 64-87 %: "severe" is the a-priori label.)
 
 Metrics (``agents.evaluation``): return; steady-state RMS true error over the last 100 s [deg] (the opNav envs:
 ``info["pointing_error_deg"]``, the camera axis against the real planet); success (true error < 1 deg over the
