@@ -8,7 +8,9 @@ the network the whole controller), then the trained agent and the two classical 
 and MRP steering (``agents.MRPSteering``), are evaluated on the same held-out seeds and compared
 (columns agent | PD | steering). A residual agent's base law is tuned before training, the other
 baseline at evaluation, both on the training-side seeds; ``--baseline-tuning`` (old name
-``--pd-tuning``) chooses grid or rule gains for both baselines.
+``--pd-tuning``) chooses grid or rule gains for both baselines. ``--robust`` trains with domain
+randomisation (``envs.perturbations.robust_env_kwargs``: the moderate level of every unknown at once), and the
+baselines are tuned and compared on that same distribution; the run records the kwargs in its config.
 Flags follow rl-baselines3-zoo; see ``python train.py --help``. Everything goes to
 the run folder ``{log folder}/{algo}/{env short}_{run}/`` (see ``agents.runs.folder``).
 
@@ -43,6 +45,7 @@ from agents.runs import run
 from agents.runs.backend import TrainOptions
 from agents.runs.rllib import require_ray
 from agents.runs.sb3 import ALGOS
+from envs import perturbations
 
 DEFAULT_ENV = "AttitudeGym/OrbitAxisSpin-v0"
 KINDS = ("residual", "pure")  # residual RL on a tuned classical law (agents.control.residual) or pure RL (the network is the controller)
@@ -134,6 +137,15 @@ FLAGS: list[tuple[tuple[str, ...], dict[str, Any]]] = [
     (("--save-freq",), {"type": _positive_int, "default": 100_000, "help": "env steps between checkpoints (default 100000)"}),
     (("-f", "--log-folder"), {"default": "logs", "help": "log folder (default logs)"}),
     (("--env-kwargs",), {"type": env_kwarg, "nargs": "+", "metavar": "KEY:VALUE", "help": "env arguments, values as Python literals"}),
+    (
+        ("--robust",),
+        {
+            "action": "store_true",
+            "help": "train with domain randomisation: the moderate level of every unknown (inertia, disturbance, sensor noise, "
+            "misalignment, on wheels a failure in half the episodes; envs.perturbations.robust_env_kwargs) under --env-kwargs; "
+            "the classical baselines are tuned on the same distribution",
+        },
+    ),
     (("--tensorboard-log",), {"help": "TensorBoard folder (default: run folder/tb; '' disables)"}),
     (("--hyperparams",), {"type": Path, "help": "YAML override: zoo schema keyed by env id, or a flat mapping over the defaults"}),
     (
@@ -185,7 +197,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         parser.error(f"--hyperparams {args.hyperparams}: no such file; give a YAML file (zoo schema or a flat mapping).")
     source = args.eval_only or args.resume
     if source is not None:
-        if clash := [f"--{k.replace('_', '-')}" for k in FROM_CONFIG if getattr(args, k) is not None]:
+        clash = [f"--{k.replace('_', '-')}" for k in FROM_CONFIG if getattr(args, k) is not None] + ["--robust"] * args.robust
+        if clash:
             parser.error(f"{', '.join(clash)}: with --eval-only/--resume these come from the run folder's config; drop them.")
         if not source.exists():
             parser.error(f"{source} does not exist.")
@@ -206,6 +219,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         args.env = bare
     if args.env not in gym.registry:
         parser.error(f"unknown env id {args.env!r}; registered AttitudeGym ids: {list(envs.ENV_IDS)}")
+    if args.robust:  # the robust distribution under the user's own kwargs (an explicit value wins)
+        args.env_kwargs_dict = {**perturbations.robust_env_kwargs(args.env, args.env_kwargs_dict), **args.env_kwargs_dict}
     try:
         gym.make(args.env, **args.env_kwargs_dict).close()
     except (TypeError, ValueError, OverflowError) as exc:

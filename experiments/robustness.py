@@ -9,8 +9,9 @@ differences and the gains of every row) to ``--out``.
 Agents: every folder of ``pretrained/`` whose ``config.yml`` is a pointing task (``POINTING_IDS``: OrbitAxisSpin,
 OpNavPoint and their wheel ids; the search task is left to ``experiments/search.py``), discovered when the script
 runs. Each is loaded as ``train.py --eval-only`` loads it (``agents.runs.report.agent_policy``: the backend's
-``load_policy``, and a residual on its base law rebuilt from the folder's own tuning record). The committed agents
-were trained on the nominal env: this table is the baseline the robust policies (issue 19 part 3) must beat.
+``load_policy``, and a residual on its base law rebuilt from the folder's own tuning record). Agents trained on the
+nominal env and ``--robust`` ones (domain randomisation, ``envs.perturbations.robust_env_kwargs``) have a section
+each; the section says which.
 
 Columns: the agent; PD (mrpFeedback) and MRP steering, each tuned by the grid protocol of
 ``agents.control.tuning`` on the run's training-side tuning seeds; with ``--baseline-tuning row`` (the default)
@@ -20,31 +21,12 @@ row. ``base``: the residual's base law alone, exactly as the agent uses it (the 
 gain ``Ki`` where it has one: PD + Ki on the opNav envs), so agent - base is what the learned residual adds; it is
 left out where it is the PD or steering column itself (no integral gain and ``--baseline-tuning nominal``).
 
-Rows (``ROWS``; ``--rows`` takes row keys or family names), each at two levels chosen from the physics of this
-50 kg class spacecraft (inertia 7-10 kg m^2, torque limit 0.05 N m, control period 1 s, LEO at 400-800 km for
-OrbitAxisSpin):
-
-* nominal: the env as trained.
-* inertia (``inertia_randomization``): principal moments x U(1 - a, 1 + a); +-10 % (a mass model before the
-  spacecraft is measured), +-20 % (propellant, deployed appendages, a grossly wrong model; near the largest spread
-  for which every draw of these moments, 7.0, 9.0 and 10.0 kg m^2, stays a physical body: (I1 + I2)(1 - a) >=
-  I3 (1 + a) holds up to a = 0.23, so the env refuses +-30 %).
-* disturbance (``disturbance_torque_randomization``): a constant unknown body torque per episode in a ball of
-  radius 1e-5 N m (the gravity gradient in this orbit, ``1.5 n^2 |I_i - I_j|`` ~ 6e-6 N m with n = 1.1e-3 rad/s
-  and a 3 kg m^2 spread, plus ~1e-6 N m of solar pressure, drag and residual magnetic torque) and 1e-4 N m (10x:
-  a 1 A m^2 residual dipole, a leaking thruster). 1e-4 N m is 0.2 % of the torque limit.
-* sensor noise (``attitude_noise_deg`` + ``gyro_noise_std`` + ``gyro_bias_std``, one navigation suite per level):
-  moderate, a 10 arcsec star tracker (0.00278 deg per axis) with a tactical-grade gyro (1e-5 rad/s per 1 s sample,
-  an ARW of 0.034 deg/sqrt(h); bias 5e-6 rad/s, 1 deg/h); severe, a 1 arcmin tracker (0.0167 deg) with a MEMS gyro
-  (5e-5 rad/s per sample, ARW 0.17 deg/sqrt(h); bias 5e-5 rad/s, 10 deg/h). On the opNav envs the camera measures
-  the heading in the body frame, so the star tracker enters only through the heading hold and the gyro dominates.
-* misalignment (``actuator_misalignment_deg``): 0.5 deg 1-sigma per axis (a mounting tolerance), 2 deg (an
-  uncalibrated or shifted actuator).
-* delay (``control_delay``): 1 and 2 control periods (1 s, 2 s) between the measurement and the torque.
-* wheel failure (``wheel_failure_probability`` 1.0, wheel ids only: every episode loses one wheel): moderate, at a
-  time U(0, 150 s) (the env's default window, during or after the slew); severe, within the first second
-  (``wheel_failure_window`` 1 s), so the whole slew is flown on three wheels. (Measured, the early failure is the
-  milder one for every controller, 80-98 % success against 64-87 %: "severe" is the a-priori label.)
+Rows (``ROWS``; ``--rows`` takes row keys or family names): nominal (the env as trained), then every family of
+``envs.perturbations`` at its two levels, moderate and severe (the levels and why they were chosen: that module's
+docstring). Measured, the "severe" wheel failure (within the first second) is the milder one for every
+controller, 80-98 % success against 64-87 %: "severe" is the a-priori label. An agent flies each row on its
+run's task kwargs (``envs.perturbations.task_kwargs``: without the uncertainty options a ``--robust`` run was
+trained under) plus the row's own.
 
 Metrics (``agents.evaluation``): return; steady-state RMS true error over the last 100 s [deg] (the opNav envs:
 ``info["pointing_error_deg"]``, the camera axis against the real planet); success (true error < 1 deg over the
@@ -79,6 +61,7 @@ from agents.control.residual import ResidualConfig, ResidualPolicy
 from agents.evaluation import METRICS
 from agents.runs import baselines, comparison, report
 from agents.runs import folder as rf
+from envs import perturbations
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "experiments" / "robustness"
@@ -112,49 +95,10 @@ class Row:
 
 ROWS: tuple[Row, ...] = (
     Row("nominal", "nominal", "", {}, "the env as trained"),
-    Row("inertia-moderate", "inertia", "moderate", {"inertia_randomization": 0.1}, "moments +-10 %"),
-    Row("inertia-severe", "inertia", "severe", {"inertia_randomization": 0.2}, "moments +-20 %"),
-    Row(
-        "disturbance-moderate",
-        "disturbance",
-        "moderate",
-        {"disturbance_torque_randomization": 1e-5},
-        "|d| <= 1e-5 N m (gravity gradient class)",
-    ),
-    Row("disturbance-severe", "disturbance", "severe", {"disturbance_torque_randomization": 1e-4}, "|d| <= 1e-4 N m (10x)"),
-    Row(
-        "sensor-moderate",
-        "sensor noise",
-        "moderate",
-        {"attitude_noise_deg": 10.0 / 3600.0, "gyro_noise_std": 1e-5, "gyro_bias_std": 5e-6},
-        "10 arcsec tracker, tactical gyro (1e-5 rad/s noise, 5e-6 rad/s bias)",
-    ),
-    Row(
-        "sensor-severe",
-        "sensor noise",
-        "severe",
-        {"attitude_noise_deg": 1.0 / 60.0, "gyro_noise_std": 5e-5, "gyro_bias_std": 5e-5},
-        "1 arcmin tracker, MEMS gyro (5e-5 rad/s noise, 5e-5 rad/s bias)",
-    ),
-    Row("misalignment-moderate", "misalignment", "moderate", {"actuator_misalignment_deg": 0.5}, "0.5 deg per axis"),
-    Row("misalignment-severe", "misalignment", "severe", {"actuator_misalignment_deg": 2.0}, "2 deg per axis"),
-    Row("delay-moderate", "delay", "moderate", {"control_delay": 1}, "1 control period (1 s)"),
-    Row("delay-severe", "delay", "severe", {"control_delay": 2}, "2 control periods (2 s)"),
-    Row(
-        "wheel-failure-moderate",
-        "wheel failure",
-        "moderate",
-        {"wheel_failure_probability": 1.0},
-        "one wheel lost at U(0, 150 s)",
-        wheels_only=True,
-    ),
-    Row(
-        "wheel-failure-severe",
-        "wheel failure",
-        "severe",
-        {"wheel_failure_probability": 1.0, "wheel_failure_window": 1.0},
-        "one wheel lost within the first second",
-        wheels_only=True,
+    *(
+        Row(f"{f.key}-{level}", f.name, level, dict(f.levels[level]), f.meaning[level], f.wheels_only)
+        for f in perturbations.FAMILIES
+        for level in perturbations.LEVELS
     ),
 )
 ROW_BY_KEY = {r.key: r for r in ROWS}
@@ -182,17 +126,14 @@ def discover(pretrained: Path, env_ids: list[str] | None) -> list[tuple[Path, di
     return sorted(found, key=lambda fc: (POINTING_IDS.index(fc[1]["env_id"]), fc[0].name))
 
 
-def is_wheel_env(env_id: str, env_kwargs: dict[str, Any]) -> bool:
-    """Whether the env runs on reaction wheels (a wheel id, or ``actuator="wheels"``)."""
-    return env_id in envs.WHEEL_ENV_IDS or env_kwargs.get("actuator") == "wheels"
-
-
 class Agent:
     """A pretrained folder's agent, its residual base (if any), its seeds and the run's own classical gains."""
 
     def __init__(self, run: Path, cfg: dict[str, Any]) -> None:
         self.run, self.cfg, self.env_id = run, cfg, cfg["env_id"]
-        self.env_kwargs = dict(cfg["env_kwargs"] or {})
+        #: the task the run flies, without the uncertainty options it was trained under (each row adds its own)
+        self.env_kwargs = perturbations.task_kwargs(dict(cfg["env_kwargs"] or {}))
+        self.robust = self.env_kwargs != dict(cfg["env_kwargs"] or {})
         self.seeds = rf.RunSeeds.from_config(cfg["seeds"])
         _, self.policy = report.agent_policy(run, cfg, run / "model.zip", self.seeds)
         self.residual = ResidualConfig.from_dict(cfg["residual"]) if cfg.get("kind", "pure") == "residual" else None
@@ -288,7 +229,8 @@ def section(agent: Agent, results: dict[str, Any], rows: list[Row], tuning: str)
     lines = [
         f"## {agent.env_id}",
         "",
-        f"`{agent.run.relative_to(ROOT) if agent.run.is_relative_to(ROOT) else agent.run}`: {agent.kind}. "
+        f"`{agent.run.relative_to(ROOT) if agent.run.is_relative_to(ROOT) else agent.run}`: {agent.kind}"
+        f"{', trained with --robust' if agent.robust else ', trained on the nominal env'}. "
         f"PD and steering: {how} (tuning seeds {baselines.seed_span(results['_tuning_seeds'])}).",
         "",
     ]
@@ -394,7 +336,8 @@ def main(argv: list[str] | None = None) -> None:
     t0 = time.perf_counter()
     sections, doc, cache = [], {}, {}  # type: ignore[var-annotated]
     plan = [
-        (run, cfg, [r for r in rows if not r.wheels_only or is_wheel_env(cfg["env_id"], cfg["env_kwargs"] or {})]) for run, cfg in found
+        (run, cfg, [r for r in rows if not r.wheels_only or perturbations.is_wheel_env(cfg["env_id"], cfg["env_kwargs"] or {})])
+        for run, cfg in found
     ]
     bar = tqdm(total=sum(len(r) for _, _, r in plan), desc="robustness", unit="row", file=sys.stderr)
     for run, cfg, env_rows in plan:
@@ -426,8 +369,8 @@ def main(argv: list[str] | None = None) -> None:
         "",
         f"`{cmd.strip()}` ({elapsed:.0f} s). {n_seeds} seeds per row, {baselines.seed_span(seeds)}: fresh (disjoint from "
         "training, tuning, the held-out seeds and the 50,000,000 block), one deterministic episode each, the same initial "
-        "conditions and the same perturbation draws for every controller. The agents were trained on the nominal env: "
-        "this is the baseline the robust policies of issue 19 part 3 must beat. PD and steering are tuned by the grid "
+        "conditions and the same perturbation draws for every controller. Each agent flies the row's env alone (a robust "
+        "agent's training randomisation is replaced by the row's). PD and steering are tuned by the grid "
         "protocol of `agents.control.tuning` "
         + (
             "on each row's own randomised env (`--baseline-tuning row`)."
@@ -438,7 +381,7 @@ def main(argv: list[str] | None = None) -> None:
         "standard error in parentheses; **bold**: the agent better (beyond two standard errors and 0.1 % of the values), "
         "else the better law or a tie. Errors are true (the opNav envs: the camera axis against the real planet).",
         "",
-        "## Perturbation levels (moderate, severe; why: `experiments/robustness.py`'s docstring)",
+        "## Perturbation levels (moderate, severe; why: `envs/perturbations.py`'s docstring)",
         "",
         *levels_table(rows),
         "",
