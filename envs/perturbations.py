@@ -30,7 +30,9 @@ sensor noise and misalignment, and on wheels a failure in half of the episodes (
 * The control delay is not in it. A latency is a property of the avionics that the designer measures and designs
   for (a classical law is tuned for it, as the benchmark's retuned laws are), not an unknown of the flight; and the
   env's delay is one value per env, so a mixture would need per-episode delays. A controller for a known latency is
-  trained with it: ``--robust --env-kwargs control_delay:1``.
+  trained with it, seeing the commands still in flight: ``--robust --env-kwargs control_delay:1 observe_action:True``
+  (the previous command is the one applied next with a one-period delay, so the state is Markov again); the
+  benchmark flies such a run on its own delay row only.
 * All families at once, not one per episode: a real spacecraft has all these errors together, and each benchmark
   row (one family alone) is then a milder case than the training one.
 """

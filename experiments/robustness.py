@@ -3,8 +3,9 @@
     python experiments/robustness.py [--env ID ...] [--seeds 200] [--rows KEY ...] [--baseline-tuning row|nominal]
                                      [--out experiments/robustness] [--quick]
 
-Writes ``table.md`` (the tables), ``robustness.png`` (the figure) and ``results.json`` (summaries, paired
-differences and the gains of every row) to ``--out``.
+Writes ``table.md`` (the tables), ``summary.md`` (the README's compact tables: return differences, success and
+chatter per row and env id, nominal and robust agents apart), ``robustness.png`` (the figure) and ``results.json``
+(summaries, paired differences and the gains of every row) to ``--out``.
 
 Agents: every folder of ``pretrained/`` whose ``config.yml`` is a pointing task (``POINTING_IDS``: OrbitAxisSpin,
 OpNavPoint and their wheel ids; the search task is left to ``experiments/search.py``), discovered when the script
@@ -116,6 +117,15 @@ def select_rows(names: list[str] | None) -> list[Row]:
     return [r for r in ROWS if r.key in names or r.family.replace(" ", "-") in names]
 
 
+def applies(row: Row, cfg: dict[str, Any]) -> bool:
+    """Whether a run flies ``row``: wheel rows need wheels; a run trained for a latency flies only its own delay row."""
+    kwargs = cfg.get("env_kwargs") or {}
+    if row.wheels_only and not perturbations.is_wheel_env(cfg["env_id"], kwargs):
+        return False
+    delay = int(kwargs.get("control_delay", 0))
+    return not delay or row.env_kwargs.get("control_delay") == delay
+
+
 def discover(pretrained: Path, env_ids: list[str] | None) -> list[tuple[Path, dict[str, Any]]]:
     """The pretrained folders of a pointing task (their ``config.yml``), sorted by env id then name; ``env_ids`` filters."""
     found = []
@@ -134,6 +144,8 @@ class Agent:
         #: the task the run flies, without the uncertainty options it was trained under (each row adds its own)
         self.env_kwargs = perturbations.task_kwargs(dict(cfg["env_kwargs"] or {}))
         self.robust = self.env_kwargs != dict(cfg["env_kwargs"] or {})
+        #: the latency the run was trained for [control periods] (it flies only that delay row)
+        self.delay = int((cfg["env_kwargs"] or {}).get("control_delay", 0))
         self.seeds = rf.RunSeeds.from_config(cfg["seeds"])
         _, self.policy = report.agent_policy(run, cfg, run / "model.zip", self.seeds)
         self.residual = ResidualConfig.from_dict(cfg["residual"]) if cfg.get("kind", "pure") == "residual" else None
@@ -230,7 +242,8 @@ def section(agent: Agent, results: dict[str, Any], rows: list[Row], tuning: str)
         f"## {agent.env_id}",
         "",
         f"`{agent.run.relative_to(ROOT) if agent.run.is_relative_to(ROOT) else agent.run}`: {agent.kind}"
-        f"{', trained with --robust' if agent.robust else ', trained on the nominal env'}. "
+        f"{', trained with --robust' if agent.robust else ', trained on the nominal env'}"
+        f"{f' for a latency of {agent.delay} control period(s)' if agent.delay else ''}. "
         f"PD and steering: {how} (tuning seeds {baselines.seed_span(results['_tuning_seeds'])}).",
         "",
     ]
@@ -270,6 +283,79 @@ def levels_table(rows: list[Row]) -> list[str]:
     for r in rows:
         kw = ", ".join(f"`{k}={v:.6g}`" if isinstance(v, float) else f"`{k}={v}`" for k, v in r.env_kwargs.items()) or "none"
         lines.append(f"| {r.key} | {kw}{' (wheel ids only)' if r.wheels_only else ''} | {r.meaning} |")
+    return lines
+
+
+#: the moderate-level goal of a robust policy (issue 19 part 3): success and chatter bounds
+GOAL_SUCCESS, GOAL_CHATTER = 0.99, 0.01
+
+
+def _signed(v: dict[str, Any]) -> str:
+    text = f"{v['mean_difference']:+.2f}"
+    return f"**{text}**" if v["better"] == "agent" else text if v["better"] == "tie" else f"*{text}*"
+
+
+def goal_met(res: dict[str, Any]) -> bool:
+    """A row meets the robust goal: return better than PD and steering, success >= 99 %, chatter <= 1 %."""
+    agent = res["summary"]["agent"]
+    wins = all(res["paired"][b]["return"]["better"] == "agent" for b in ("pd", "steering"))
+    return wins and agent["success"]["mean"] >= GOAL_SUCCESS and agent["chatter"]["mean"] <= GOAL_CHATTER
+
+
+def nominal_targets(res: dict[str, Any]) -> dict[str, tuple[float, bool]]:
+    """The four quality targets on a row (the README's, against PD): return, steady-state error, effort ratio, chatter."""
+    agent, pd = res["summary"]["agent"], res["summary"]["pd"]
+    ret = res["paired"]["pd"]["return"]
+    effort = agent["control_effort"]["mean"] / pd["control_effort"]["mean"]
+    error, chatter = agent["steady_state_rms_error_deg"]["mean"], agent["chatter"]["mean"]
+    return {
+        "return - PD": (ret["mean_difference"], ret["better"] == "agent"),
+        "steady-state error [deg]": (error, error <= 0.005),
+        "effort / PD's": (effort, effort <= 1.5),
+        "chatter": (chatter, chatter <= 0.01),
+    }
+
+
+def targets_lines(doc: dict[str, Any]) -> list[str]:
+    """The robust agents' four quality targets on the nominal row, one line each."""
+    out = []
+    for name, a in doc.items():
+        if not a.get("robust") or "nominal" not in a["rows"]:
+            continue
+        t = nominal_targets(a["rows"]["nominal"])
+        cells = ", ".join(f"{k} {v:.3g} ({'met' if ok else 'MISSED'})" for k, (v, ok) in t.items())
+        out.append(f"- `{name}` on the nominal env: {cells}.")
+    return out
+
+
+def summary_table(doc: dict[str, Any], robust: bool, delay: bool = False) -> list[str]:
+    """The README's compact table of the nominal (``robust`` False) or the robust agents (``delay``: those trained for a latency).
+
+    A cell: return difference agent - PD / agent - steering (**bold** agent better, *italic* the law better, plain a
+    tie), then the agent's success and chatter; a moderate row that meets the goal of ``goal_met`` is marked "goal".
+    """
+    agents = [a for a in doc.values() if a.get("robust", False) == robust and bool(a.get("delay", 0)) == delay]
+    if not agents:
+        return []
+    keys = [r.key for r in ROWS if any(r.key in a["rows"] for a in agents)]
+    lines = [
+        "| row | " + " | ".join(a["env_id"].split("/")[-1] for a in agents) + " |",
+        "|---|" + "---|" * len(agents),
+    ]
+    for key in keys:
+        cells = []
+        for a in agents:
+            res = a["rows"].get(key)
+            if res is None:
+                cells.append("n/a")
+                continue
+            agent = res["summary"]["agent"]
+            cell = (
+                f"{_signed(res['paired']['pd']['return'])} / {_signed(res['paired']['steering']['return'])} "
+                f"({100 * agent['success']['mean']:.0f} %, {100 * agent['chatter']['mean']:.2f} %)"
+            )
+            cells.append(cell + (" goal" if key.endswith("-moderate") and goal_met(res) else ""))
+        lines.append(f"| {key} | " + " | ".join(cells) + " |")
     return lines
 
 
@@ -335,10 +421,7 @@ def main(argv: list[str] | None = None) -> None:
     seeds = list(range(EVAL_BASE, EVAL_BASE + n_seeds))
     t0 = time.perf_counter()
     sections, doc, cache = [], {}, {}  # type: ignore[var-annotated]
-    plan = [
-        (run, cfg, [r for r in rows if not r.wheels_only or perturbations.is_wheel_env(cfg["env_id"], cfg["env_kwargs"] or {})])
-        for run, cfg in found
-    ]
+    plan = [(run, cfg, [r for r in rows if applies(r, cfg)]) for run, cfg in found]
     bar = tqdm(total=sum(len(r) for _, _, r in plan), desc="robustness", unit="row", file=sys.stderr)
     for run, cfg, env_rows in plan:
         agent = Agent(run, cfg)
@@ -360,7 +443,7 @@ def main(argv: list[str] | None = None) -> None:
             }
             bar.update()
         sections.append((agent, res, env_rows))
-        doc[str(run.name)] = {"env_id": agent.env_id, "kind": agent.kind, "rows": res}
+        doc[str(run.name)] = {"env_id": agent.env_id, "kind": agent.kind, "robust": agent.robust, "delay": agent.delay, "rows": res}
     bar.close()
     elapsed = time.perf_counter() - t0
     cmd = "python experiments/robustness.py " + " ".join(sys.argv[1:] if argv is None else argv)
@@ -399,9 +482,20 @@ def main(argv: list[str] | None = None) -> None:
         )
         + "\n",
     )
+    summary = ["# The robustness benchmark in brief (the README's tables)", ""]
+    for robust, delay, title in (
+        (False, False, "agents trained on the nominal env"),
+        (True, False, "agents trained with --robust"),
+        (True, True, "agents trained with --robust for a known latency (--env-kwargs control_delay:1 observe_action:True)"),
+    ):
+        if table := summary_table(doc, robust, delay):
+            summary += [f"## {title}", "", *table, ""]
+    if lines := targets_lines(doc):
+        summary += ["## The robust agents' four quality targets on the nominal env (200 seeds; effort: ratio of means)", "", *lines, ""]
+    rf.atomic_write_text(a.out / "summary.md", "\n".join(summary))
     plot(a.out / "robustness.png", sections)
     print("\n".join(text))
-    print(f"\nwrote {a.out / 'table.md'}, {a.out / 'robustness.png'}, {a.out / 'results.json'} in {elapsed:.0f} s")
+    print(f"\nwrote {a.out / 'table.md'}, summary.md, robustness.png and results.json to {a.out} in {elapsed:.0f} s")
 
 
 if __name__ == "__main__":

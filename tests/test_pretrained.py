@@ -9,6 +9,7 @@ import yaml
 
 import train
 from agents.evaluation import METRICS
+from envs import perturbations
 
 ROOT = Path(__file__).resolve().parents[1]
 PRETRAINED = sorted(p for p in (ROOT / "pretrained").glob("*") if p.is_dir())
@@ -24,8 +25,34 @@ WHEEL_TARGETS_MET = {
 }
 
 
+#: the domain-randomised policies (issue 19 part 3): ``python train.py --env <id> --robust`` (and, for a known
+#: latency, ``--env-kwargs control_delay:1 observe_action:True``)
+ROBUST = [p for p in PRETRAINED if p.name.startswith("robust_")]
+
+
 def _metrics(folder: Path) -> dict:
     return json.loads((folder / "metrics.json").read_text())
+
+
+def _config(folder: Path) -> dict:
+    return yaml.safe_load((folder / "config.yml").read_text())
+
+
+def test_a_robust_policy_per_pointing_id():
+    plain = {_config(p)["env_id"] for p in ROBUST if not _config(p)["env_kwargs"].get("control_delay")}
+    assert plain == {*TARGET_ENVS, *WHEEL_TARGETS_MET}
+
+
+@pytest.mark.parametrize("folder", ROBUST, ids=lambda p: p.name)
+def test_robust_folders_are_the_robust_default_job(folder):
+    config, metrics = _config(folder), _metrics(folder)
+    expected = perturbations.robust_env_kwargs(config["env_id"], config["env_kwargs"])
+    assert {k: config["env_kwargs"].get(k) for k in expected} == expected
+    assert metrics["env_kwargs"] == config["env_kwargs"]  # the held-out comparison ran on the randomised distribution
+    command = (folder / "COMMAND.txt").read_text().split()
+    assert command[:4] == ["python", "train.py", "--env", config["env_id"]] and "--robust" in command
+    assert config["n_timesteps"] == 1_000_000 and config["kind"] == "residual"
+    assert not (folder / "checkpoints").exists()
 
 
 def test_a_pretrained_policy_per_env():

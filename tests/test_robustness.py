@@ -64,6 +64,8 @@ def test_quick_table_matches_a_direct_evaluation(tmp_path):
     rb.main(["--quick", "--env", ENV_ID, "--out", str(tmp_path)])
     text = (tmp_path / "table.md").read_text()
     assert (tmp_path / "robustness.png").stat().st_size > 1000
+    summary = (tmp_path / "summary.md").read_text()
+    assert "## agents trained on the nominal env" in summary and "| nominal | " in summary and "| delay-moderate | " in summary
     assert f"## {ENV_ID}" in text and "| delay-moderate | `control_delay=1` |" in text
     tables = _tables(text)
     assert len(tables) == len(rb.TABLE_METRICS)
@@ -98,3 +100,57 @@ def test_quick_table_matches_a_direct_evaluation(tmp_path):
     delay = next(r for r in returns if r[0] == "delay-moderate")
     assert delay[1].startswith(f"{np.mean(m_agent['return']):.4g} ± ")
     assert delay[2].startswith(f"{np.mean(m_pd['return']):.4g} ± ")
+
+
+def test_a_run_for_a_latency_flies_only_its_delay_row_and_wheel_rows_need_wheels():
+    rb = _script()
+    torque = {"env_id": ENV_ID, "env_kwargs": {}}
+    latency = {"env_id": ENV_ID, "env_kwargs": {"control_delay": 1, "observe_action": True}}
+    wheels = {"env_id": "AttitudeGym/OpNavPointWheels-v0", "env_kwargs": {"actuator": "wheels"}}
+    assert [r.key for r in rb.ROWS if rb.applies(r, latency)] == ["delay-moderate"]
+    assert not any(r.wheels_only for r in rb.ROWS if rb.applies(r, torque))
+    assert [r for r in rb.ROWS if rb.applies(r, wheels)] == list(rb.ROWS)
+
+
+def test_summary_table_cells_follow_the_verdicts_and_the_goal():
+    """The README's compact cells from a results document: bold, italic or plain by the verdict; "goal" by all three bounds."""
+    rb = _script()
+
+    def row(pd: str, steering: str, success: float, chatter: float) -> dict:
+        paired = {
+            b: {"return": {"better": who, "mean_difference": 1.0 if who == "agent" else -1.0 if who != "tie" else 0.0}}
+            for b, who in (("pd", pd), ("steering", steering))
+        }
+        summary = {"agent": {"success": {"mean": success}, "chatter": {"mean": chatter}}}
+        return {"paired": paired, "summary": summary}
+
+    doc = {
+        "robust_a": {
+            "env_id": ENV_ID,
+            "robust": True,
+            "delay": 0,
+            "rows": {
+                "inertia-moderate": row("agent", "agent", 1.0, 0.005),
+                "sensor-moderate": row("agent", "agent", 1.0, 0.02),  # chatter past 1 %
+                "disturbance-moderate": row("agent", "steering", 1.0, 0.0),
+                "misalignment-moderate": row("agent", "tie", 0.98, 0.0),
+            },
+        }
+    }
+    lines = rb.summary_table(doc, robust=True)
+    cells = {line.split("|")[1].strip(): line.split("|")[2].strip() for line in lines[2:]}
+    assert cells["inertia-moderate"] == "**+1.00** / **+1.00** (100 %, 0.50 %) goal"
+    assert cells["sensor-moderate"] == "**+1.00** / **+1.00** (100 %, 2.00 %)"
+    assert cells["disturbance-moderate"] == "**+1.00** / *-1.00* (100 %, 0.00 %)"
+    assert cells["misalignment-moderate"] == "**+1.00** / +0.00 (98 %, 0.00 %)"
+    assert rb.summary_table(doc, robust=False) == []
+
+
+def test_the_readme_tables_are_the_committed_summary():
+    """Every compact table of experiments/robustness/summary.md appears in the README as it was written."""
+    summary = (ROOT / "experiments" / "robustness" / "summary.md").read_text()
+    readme = (ROOT / "README.md").read_text()
+    tables = [block for block in summary.split("\n\n") if block.startswith("| row |")]
+    assert tables
+    for table in tables:
+        assert table.strip() in readme
