@@ -18,10 +18,14 @@ REQUIRED = ("model.zip", "config.yml", "metrics.json", "report.md", "COMMAND.txt
 #: search env is judged by its success rate instead (a search's return is mostly the time to find)
 TARGET_ENVS = ("AttitudeGym/OrbitAxisSpin-v0", "AttitudeGym/OpNavPoint-v0")
 SEARCH_SUCCESS = 0.9
+ALL_FOUR = {"return", "steady_state_rms_error_deg", "effort_ratio", "chatter"}
 #: the wheel ids' folders and the targets against PD their README section says they meet (the others it reports missed)
-WHEEL_TARGETS_MET = {
-    "AttitudeGym/OrbitAxisSpinWheels-v0": {"return", "steady_state_rms_error_deg", "effort_ratio", "chatter"},
-    "AttitudeGym/OpNavPointWheels-v0": {"return", "steady_state_rms_error_deg", "effort_ratio", "chatter"},
+WHEEL_TARGETS_MET = {"AttitudeGym/OrbitAxisSpinWheels-v0": ALL_FOUR, "AttitudeGym/OpNavPointWheels-v0": ALL_FOUR}
+#: the robust wheel folders on their randomised distribution (a wheel lost in half the episodes): the README reports
+#: the return and the steady-state error missed (a tie with PD; the failed episodes' error dominates the mean)
+ROBUST_WHEEL_TARGETS_MET = {
+    "AttitudeGym/OrbitAxisSpinWheels-v0": {"effort_ratio", "chatter"},
+    "AttitudeGym/OpNavPointWheels-v0": {"effort_ratio", "chatter"},
 }
 
 
@@ -80,7 +84,8 @@ def test_committed_policies_meet_the_quality_targets(folder):
         assert config["env_kwargs"]["actuator"] == "wheels" and metrics["env_kwargs"]["actuator"] == "wheels"
         assert config["n_timesteps"] == 1_000_000 and config["kind"] == "residual"
         met = {k for k, v in metrics["targets"].items() if v["met"]}
-        assert met == WHEEL_TARGETS_MET[metrics["env_id"]], f"{folder.name} meets {met}"
+        claims = ROBUST_WHEEL_TARGETS_MET if folder in ROBUST else WHEEL_TARGETS_MET
+        assert met == claims[metrics["env_id"]], f"{folder.name} meets {met}"
         assert not (folder / "checkpoints").exists()
     else:  # the search: it finds and holds the planet
         assert metrics["agent"]["summary"]["success"]["mean"] >= SEARCH_SUCCESS
