@@ -32,6 +32,11 @@ ROBUST_WHEEL_TARGETS_MET = {
 #: the domain-randomised policies (issue 19 part 3): ``python train.py --env <id> --robust`` (and, for a known
 #: latency, ``--env-kwargs control_delay:1 observe_action:True``)
 ROBUST = [p for p in PRETRAINED if p.name.startswith("robust_")]
+#: the robust folders trained for a 1 s latency and the targets against PD they meet on it (README "Robust policies")
+LATENCY_TARGETS_MET = {
+    "robust_delay1_residual_ppo_OrbitAxisSpin-v0": {"steady_state_rms_error_deg", "effort_ratio", "chatter"},
+    "robust_delay1_residual_ppo_OpNavPoint-v0": {"return", "effort_ratio", "chatter"},
+}
 
 
 def _metrics(folder: Path) -> dict:
@@ -76,7 +81,10 @@ def test_committed_policies_meet_the_quality_targets(folder):
     """What the README claims for each committed policy, from the numbers it was published with (the test below re-runs them)."""
     metrics = _metrics(folder)
     assert metrics["seeds"] == list(range(10_000_000, 10_000_020))
-    if metrics["env_id"] in TARGET_ENVS:
+    if folder.name in LATENCY_TARGETS_MET:  # trained for a 1 s latency: the targets the README claims
+        met = {k for k, v in metrics["targets"].items() if v["met"]}
+        assert met == LATENCY_TARGETS_MET[folder.name], f"{folder.name} meets {met}"
+    elif metrics["env_id"] in TARGET_ENVS:
         missed = {k for k, v in metrics["targets"].items() if not v["met"]}
         assert not missed, f"{folder.name} misses {missed}"
     elif metrics["env_id"] in WHEEL_TARGETS_MET:  # the default job of a wheel id: on wheels, and the targets the README claims
