@@ -36,6 +36,8 @@ ROBUST = [p for p in PRETRAINED if p.name.startswith("robust_")]
 LATENCY_TARGETS_MET = {
     "robust_delay1_residual_ppo_OrbitAxisSpin-v0": {"steady_state_rms_error_deg", "effort_ratio", "chatter"},
     "robust_delay1_residual_ppo_OpNavPoint-v0": {"return", "effort_ratio", "chatter"},
+    "robust_delay1_residual_ppo_OrbitAxisSpinWheels-v0": {"effort_ratio", "chatter"},
+    "robust_delay1_residual_ppo_OpNavPointWheels-v0": {"effort_ratio", "chatter"},
 }
 
 
