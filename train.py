@@ -39,13 +39,13 @@ from typing import Any
 import gymnasium as gym
 import torch
 
-import envs  # registers the AttitudeGym ids
-from agents.runs import folder as rf
-from agents.runs import run
-from agents.runs.backend import TrainOptions
-from agents.runs.rllib import require_ray
-from agents.runs.sb3 import ALGOS
-from envs import perturbations
+from attitude_gym import envs  # registers the AttitudeGym ids
+from attitude_gym.agents.runs import folder as rf
+from attitude_gym.agents.runs import run
+from attitude_gym.agents.runs.backend import TrainOptions
+from attitude_gym.agents.runs.rllib import require_ray
+from attitude_gym.agents.runs.sb3 import ALGOS
+from attitude_gym.envs import perturbations
 
 DEFAULT_ENV = "AttitudeGym/OrbitAxisSpin-v0"
 KINDS = ("residual", "pure")  # residual RL on a tuned classical law (agents.control.residual) or pure RL (the network is the controller)
@@ -128,7 +128,7 @@ FLAGS: list[tuple[tuple[str, ...], dict[str, Any]]] = [
             "(PD or steering, per env; settings: agents/hyperparams/residual.yml), 'pure' makes the network the whole controller",
         },
     ),
-    (("--env",), {"help": f"env id, also module-prefixed as 'envs:{DEFAULT_ENV}' (default {DEFAULT_ENV})"}),
+    (("--env",), {"help": f"env id, also module-prefixed as 'attitude_gym.envs:{DEFAULT_ENV}' (default {DEFAULT_ENV})"}),
     (("-n", "--n-timesteps"), {"type": _positive_int, "help": "total env steps (default: YAML n_timesteps)"}),
     (("--seed",), {"type": _seed, "default": 0, "help": "first training seed (default 0)"}),
     (("--n-envs",), {"type": _positive_int, "help": "training sub-envs (default: YAML n_envs)"}),
@@ -210,7 +210,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         args.env_runners = args.env_runners or 1
     elif args.env_runners is not None or args.ray_address is not None:
         parser.error("--env-runners and --ray-address are for --backend rllib.")
-    if ":" in args.env:  # Gymnasium's module-prefixed id ("envs:AttitudeGym/OrbitAxisSpin-v0"): import, then the bare id
+    if ":" in args.env:  # Gymnasium's module-prefixed id ("attitude_gym.envs:AttitudeGym/OrbitAxisSpin-v0"): import, then the bare id
         module, _, bare = args.env.partition(":")
         try:
             importlib.import_module(module)

@@ -6,12 +6,12 @@
   contract and its SB3 and RLlib backends.
 * :mod:`agents.evaluation`: rollouts, metrics and the policy protocol, shared by both.
 
-The public controller names are re-exported here (``from agents import MRPFeedback``).
+The public controller names are re-exported here (``from attitude_gym.agents import MRPFeedback``).
 """
 
-from agents.control.mrp_feedback import MRPFeedback, gains_from_settling_time
-from agents.control.mrp_steering import MRPSteering
-from agents.control.residual import ResidualConfig, ResidualPolicy
-from agents.control.rw_motor_torque import RWMotorTorque, WheelArray
+from attitude_gym.agents.control.mrp_feedback import MRPFeedback, gains_from_settling_time
+from attitude_gym.agents.control.mrp_steering import MRPSteering
+from attitude_gym.agents.control.residual import ResidualConfig, ResidualPolicy
+from attitude_gym.agents.control.rw_motor_torque import RWMotorTorque, WheelArray
 
 __all__ = ["MRPFeedback", "MRPSteering", "RWMotorTorque", "ResidualConfig", "ResidualPolicy", "WheelArray", "gains_from_settling_time"]

@@ -18,8 +18,8 @@ import time
 import numba
 import numpy as np
 
-from envs.core import DEFAULT_INERTIA
-from envs.dynamics import (
+from attitude_gym.envs.core import DEFAULT_INERTIA
+from attitude_gym.envs.dynamics import (
     L_ACCEL,
     L_GYRO,
     L_IN_RANGE,
@@ -32,8 +32,8 @@ from envs.dynamics import (
     _rk4_combine,
     _rk4_lanes,
 )
-from guidance._jit import jit_parallel
-from guidance.kinematics import _add, _mrp_shadow, _scale
+from attitude_gym.guidance._jit import jit_parallel
+from attitude_gym.guidance.kinematics import _add, _mrp_shadow, _scale
 
 __all__ = ["physics_floor"]
 

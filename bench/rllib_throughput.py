@@ -37,13 +37,13 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 from stable_baselines3.common.callbacks import BaseCallback  # noqa: E402
 
-import envs  # noqa: E402, F401  (registers the ids)
-from agents.control.residual import ResidualConfig, ResidualPolicy  # noqa: E402
-from agents.evaluation import NormalizedPolicy, rollout  # noqa: E402
-from agents.runs import folder as rf  # noqa: E402
-from agents.runs import rllib as rb  # noqa: E402
-from agents.runs.baselines import pd_baseline  # noqa: E402
-from agents.runs.sb3 import build_model, load_hyperparams, load_residual_settings, make_training_env  # noqa: E402
+from attitude_gym import envs  # noqa: E402, F401  (registers the ids)
+from attitude_gym.agents.control.residual import ResidualConfig, ResidualPolicy  # noqa: E402
+from attitude_gym.agents.evaluation import NormalizedPolicy, rollout  # noqa: E402
+from attitude_gym.agents.runs import folder as rf  # noqa: E402
+from attitude_gym.agents.runs import rllib as rb  # noqa: E402
+from attitude_gym.agents.runs.baselines import pd_baseline  # noqa: E402
+from attitude_gym.agents.runs.sb3 import build_model, load_hyperparams, load_residual_settings, make_training_env  # noqa: E402
 from bench.sb3_throughput import ppo_fps  # noqa: E402
 
 ENV_ID = "AttitudeGym/OrbitAxisSpin-v0"

@@ -47,7 +47,7 @@ if str(REPO_ROOT) not in sys.path:
 import gymnasium as gym  # noqa: E402
 import numpy as np  # noqa: E402
 
-import envs  # noqa: E402  (registers the ids)
+from attitude_gym import envs  # noqa: E402  (registers the ids)
 from bench.basilisk_step import run_isolated  # noqa: E402
 
 SPIN, POINT = envs.ENV_IDS[:2]
@@ -121,7 +121,7 @@ def vector_env_memory(env_id: str, n: int) -> tuple[float, float]:
 _WARM_SCRIPT = """
 import time
 t0 = time.perf_counter()
-import gymnasium as gym, numpy as np, envs
+import gymnasium as gym, numpy as np; from attitude_gym import envs
 t_import = time.perf_counter() - t0
 for env_id in envs.ENV_IDS[:2]:
     env = gym.make(env_id); env.reset(seed=0); env.step(np.zeros(3, dtype=np.float32))
@@ -253,7 +253,7 @@ def main(argv: list[str] | None = None) -> None:
             print(f"| {env_id} | {r['fps']:.0f} | {100 * r['env_share']:.0f} % | {r['fps'] / pendulum:.2f} |", flush=True)
 
     print("\n## 5. Import and compile time (fresh interpreter; every default kernel compiled or loaded) [s]\n")
-    print("| numba cache | import envs | import + first reset/step of both envs and a 256-env vector env |")
+    print("| numba cache | from attitude_gym import envs | import + first reset/step of both envs and a 256-env vector env |")
     print("|---|---|---|")
     with tempfile.TemporaryDirectory() as cache:
         cold = startup(cache)

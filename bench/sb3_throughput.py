@@ -40,8 +40,8 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecNormalize
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
 
-import envs  # registers the AttitudeGym ids
-from agents.runs.sb3 import build_model, load_hyperparams, make_training_env
+from attitude_gym import envs  # registers the AttitudeGym ids
+from attitude_gym.agents.runs.sb3 import build_model, load_hyperparams, make_training_env
 
 __all__ = ["DEFAULT_IDS", "DEFAULT_TIMESTEPS", "PENDULUM_ID", "REFERENCE_ID", "WHEEL_FPS_TARGET", "TimedVecEnv", "make_env", "ppo_fps"]
 

@@ -10,7 +10,7 @@ Importing this package registers:
 
 Each has a native vector env: ``gym.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point")``.
 In a process that never imports this package (a ``SubprocVecEnv`` or RLlib worker), the id
-``"envs:AttitudeGym/OrbitAxisSpin-v0"`` imports it first.
+``"attitude_gym.envs:AttitudeGym/OrbitAxisSpin-v0"`` imports it first.
 
 Importing also starts numba's compiler (about 0.5 s, once per process: its registries and the BLAS
 lookup), which the first kernel call would otherwise do. Worker processes forked after the import
@@ -22,20 +22,20 @@ from typing import Any
 
 from gymnasium.envs.registration import register, registry
 
-from envs.opnav_point_env import OpNavPointEnv, OpNavPointVectorEnv
-from envs.orbit_axis_spin_env import OrbitAxisSpinEnv, OrbitAxisSpinVectorEnv
-from guidance.kinematics import _dot
+from attitude_gym.envs.opnav_point_env import OpNavPointEnv, OpNavPointVectorEnv
+from attitude_gym.envs.orbit_axis_spin_env import OrbitAxisSpinEnv, OrbitAxisSpinVectorEnv
+from attitude_gym.guidance.kinematics import _dot
 
 __all__ = ["ENV_IDS", "WHEEL_ENV_IDS", "OpNavPointEnv", "OpNavPointVectorEnv", "OrbitAxisSpinEnv", "OrbitAxisSpinVectorEnv"]
 
 
 def __getattr__(name: str):
-    """``envs.sb3`` without ``import envs.sb3``: imported (with Stable-Baselines3) when first used, not at ``import envs``."""
+    """``envs.sb3`` without ``import attitude_gym.envs.sb3``: imported (with Stable-Baselines3) when first used, not at ``from attitude_gym import envs``."""
     if name == "sb3":
         import importlib
 
-        return importlib.import_module("envs.sb3")
-    raise AttributeError(f"module 'envs' has no attribute {name!r}")
+        return importlib.import_module("attitude_gym.envs.sb3")
+    raise AttributeError(f"module 'attitude_gym.envs' has no attribute {name!r}")
 
 
 #: the registered environment ids
@@ -44,11 +44,26 @@ ENV_IDS = ("AttitudeGym/OrbitAxisSpin-v0", "AttitudeGym/OpNavPoint-v0", "Attitud
 WHEEL_ENV_IDS = ("AttitudeGym/OrbitAxisSpinWheels-v0", "AttitudeGym/OpNavPointWheels-v0")
 
 _SPECS: dict[str, tuple[str, str, int, dict[str, Any]]] = {
-    "AttitudeGym/OrbitAxisSpin-v0": ("envs:OrbitAxisSpinEnv", "envs:OrbitAxisSpinVectorEnv", 300, {}),
-    "AttitudeGym/OpNavPoint-v0": ("envs:OpNavPointEnv", "envs:OpNavPointVectorEnv", 300, {}),
-    "AttitudeGym/OpNavSearch-v0": ("envs:OpNavPointEnv", "envs:OpNavPointVectorEnv", 600, {"fov_deg": 40.0, "search_pattern": "spiral"}),
-    "AttitudeGym/OrbitAxisSpinWheels-v0": ("envs:OrbitAxisSpinEnv", "envs:OrbitAxisSpinVectorEnv", 300, {"actuator": "wheels"}),
-    "AttitudeGym/OpNavPointWheels-v0": ("envs:OpNavPointEnv", "envs:OpNavPointVectorEnv", 300, {"actuator": "wheels"}),
+    "AttitudeGym/OrbitAxisSpin-v0": ("attitude_gym.envs:OrbitAxisSpinEnv", "attitude_gym.envs:OrbitAxisSpinVectorEnv", 300, {}),
+    "AttitudeGym/OpNavPoint-v0": ("attitude_gym.envs:OpNavPointEnv", "attitude_gym.envs:OpNavPointVectorEnv", 300, {}),
+    "AttitudeGym/OpNavSearch-v0": (
+        "attitude_gym.envs:OpNavPointEnv",
+        "attitude_gym.envs:OpNavPointVectorEnv",
+        600,
+        {"fov_deg": 40.0, "search_pattern": "spiral"},
+    ),
+    "AttitudeGym/OrbitAxisSpinWheels-v0": (
+        "attitude_gym.envs:OrbitAxisSpinEnv",
+        "attitude_gym.envs:OrbitAxisSpinVectorEnv",
+        300,
+        {"actuator": "wheels"},
+    ),
+    "AttitudeGym/OpNavPointWheels-v0": (
+        "attitude_gym.envs:OpNavPointEnv",
+        "attitude_gym.envs:OpNavPointVectorEnv",
+        300,
+        {"actuator": "wheels"},
+    ),
 }
 
 _dot((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))  # the first kernel call of a process initialises numba's CPU target

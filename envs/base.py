@@ -37,8 +37,8 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
-from envs.core import AttitudeCore
-from envs.observation import ObservationScaling
+from attitude_gym.envs.core import AttitudeCore
+from attitude_gym.envs.observation import ObservationScaling
 
 __all__ = ["AttitudeEnv", "AttitudeVectorEnv"]
 
@@ -236,7 +236,7 @@ class AttitudeEnv(_EnvArguments, _NominalSpacecraft, gym.Env[NDArray[np.float32]
             return None
         if not self._has_reset:
             raise RuntimeError("reset() must be called before render().")
-        from envs.rendering import Renderer
+        from attitude_gym.envs.rendering import Renderer
 
         if self._renderer is None:
             self._renderer = Renderer(self.render_mode, title=type(self).__name__, fps=self.metadata["render_fps"])
@@ -354,7 +354,7 @@ class AttitudeVectorEnv(_EnvArguments, _NominalSpacecraft, VectorEnv):
             return None
         if not self._rngs:  # set by the first reset(); before it the state is all zeros (as the single env)
             raise RuntimeError("reset() must be called before render().")
-        from envs.rendering import Renderer
+        from attitude_gym.envs.rendering import Renderer
 
         if self._renderer is None:
             self._renderer = Renderer(self.render_mode, title=type(self).__name__, fps=self.metadata["render_fps"])

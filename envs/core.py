@@ -78,14 +78,21 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from envs import noise
-from envs import step as _layout  # the constant vector's C_* indices and its packing check
-from envs import uncertainty as _uncertainty
-from envs import wheels as _wheels
-from envs.dynamics import MAX_RATE_DT, MOMENT_ROUNDOFF, _gyroscopic_coefficients, _whole_steps, check_inertia, wheel_mass_properties
-from envs.observation import ObservationScaling
-from envs.orbit import OrbitSampler
-from envs.step import (
+from attitude_gym.envs import noise
+from attitude_gym.envs import step as _layout  # the constant vector's C_* indices and its packing check
+from attitude_gym.envs import uncertainty as _uncertainty
+from attitude_gym.envs import wheels as _wheels
+from attitude_gym.envs.dynamics import (
+    MAX_RATE_DT,
+    MOMENT_ROUNDOFF,
+    _gyroscopic_coefficients,
+    _whole_steps,
+    check_inertia,
+    wheel_mass_properties,
+)
+from attitude_gym.envs.observation import ObservationScaling
+from attitude_gym.envs.orbit import OrbitSampler
+from attitude_gym.envs.step import (
     ACTION,
     ATT_ERR_DEG,
     GUID,
@@ -130,9 +137,16 @@ from envs.step import (
     _advance_wheels_serial,
     _initial_states,
 )
-from guidance._validation import as_bounded_scalar, as_finite_scalar, as_nonnegative_scalar, as_positive_scalar, as_vector3, check_magnitude
-from guidance.kinematics import mrp_shadow, mrp_to_dcm
-from guidance.messages import AttGuidMsg
+from attitude_gym.guidance._validation import (
+    as_bounded_scalar,
+    as_finite_scalar,
+    as_nonnegative_scalar,
+    as_positive_scalar,
+    as_vector3,
+    check_magnitude,
+)
+from attitude_gym.guidance.kinematics import mrp_shadow, mrp_to_dcm
+from attitude_gym.guidance.messages import AttGuidMsg
 
 __all__ = ["DEFAULT_INERTIA", "LIMITS", "TERMINATION_HORIZON", "AttitudeCore"]
 

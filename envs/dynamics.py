@@ -79,9 +79,23 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from guidance._jit import jit
-from guidance._validation import as_matrix33, as_positive_scalar, as_vector3
-from guidance.kinematics import _add, _cross, _dot, _mat, _matvec, _mrp_rate, _mrp_shadow, _mrp_to_dcm, _put, _scale, _sub, _unit, _vec
+from attitude_gym.guidance._jit import jit
+from attitude_gym.guidance._validation import as_matrix33, as_positive_scalar, as_vector3
+from attitude_gym.guidance.kinematics import (
+    _add,
+    _cross,
+    _dot,
+    _mat,
+    _matvec,
+    _mrp_rate,
+    _mrp_shadow,
+    _mrp_to_dcm,
+    _put,
+    _scale,
+    _sub,
+    _unit,
+    _vec,
+)
 
 __all__ = ["MAX_RATE_DT", "MOMENT_ROUNDOFF", "check_inertia", "propagate", "propagate_wheels", "wheel_mass_properties"]
 
@@ -610,7 +624,7 @@ def propagate_wheels(
         ``(sigma_BN, omega_BN_B, wheel_speeds, applied)``: the state after ``duration`` and each wheel's motor torque
         [N m] averaged over it (after clipping and the speed limit).
     """
-    from envs.wheels import check_wheel_axes
+    from attitude_gym.envs.wheels import check_wheel_axes
 
     sigma = as_vector3(sigma_BN, "sigma_BN", batch=False)
     omega = as_vector3(omega_BN_B, "omega_BN_B", batch=False)

@@ -9,11 +9,11 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from envs import noise
-from envs.base import AttitudeEnv, AttitudeVectorEnv
-from envs.core import LIMITS, AttitudeCore
-from envs.orbit import OrbitSampler
-from envs.step import (
+from attitude_gym.envs import noise
+from attitude_gym.envs.base import AttitudeEnv, AttitudeVectorEnv
+from attitude_gym.envs.core import LIMITS, AttitudeCore
+from attitude_gym.envs.orbit import OrbitSampler
+from attitude_gym.envs.step import (
     BLOCK,
     C_NAV,
     CFG_TASK,
@@ -37,11 +37,11 @@ from envs.step import (
     _set_true_error,
     pack_constants,
 )
-from guidance._jit import jit, jit_parallel
-from guidance._validation import as_bounded_scalar, as_finite_scalar, as_nonnegative_scalar, as_positive_scalar, as_vector3
-from guidance.kinematics import _cross, _dot, _matTvec, _matvec, _mrp_to_dcm, _norm, _scale
-from guidance.opnav_point import OpNavPoint, _heading_available, _hold, _opnav_error
-from guidance.search_scan import MIN_SPACING_DEG, TABLE_SIZE, SpiralScan, _spiral_rate
+from attitude_gym.guidance._jit import jit, jit_parallel
+from attitude_gym.guidance._validation import as_bounded_scalar, as_finite_scalar, as_nonnegative_scalar, as_positive_scalar, as_vector3
+from attitude_gym.guidance.kinematics import _cross, _dot, _matTvec, _matvec, _mrp_to_dcm, _norm, _scale
+from attitude_gym.guidance.opnav_point import OpNavPoint, _heading_available, _hold, _opnav_error
+from attitude_gym.guidance.search_scan import MIN_SPACING_DEG, TABLE_SIZE, SpiralScan, _spiral_rate
 
 __all__ = ["OpNavPointEnv", "OpNavPointVectorEnv"]
 
@@ -480,7 +480,7 @@ class OpNavPointEnv(AttitudeEnv):
 
     ## Example
 
-    >>> import gymnasium as gym, envs
+    >>> import gymnasium as gym; from attitude_gym import envs
     >>> env = gym.make("AttitudeGym/OpNavPoint-v0")
     >>> obs, info = env.reset(seed=0)
     >>> obs.shape, bool(info["heading_valid"])

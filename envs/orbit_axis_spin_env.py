@@ -8,10 +8,10 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from envs.base import AttitudeEnv, AttitudeVectorEnv
-from envs.core import AttitudeCore
-from envs.orbit import OrbitSampler
-from envs.step import (
+from attitude_gym.envs.base import AttitudeEnv, AttitudeVectorEnv
+from attitude_gym.envs.core import AttitudeCore
+from attitude_gym.envs.orbit import OrbitSampler
+from attitude_gym.envs.step import (
     BLOCK,
     C_MU,
     C_NAV,
@@ -34,11 +34,11 @@ from envs.step import (
     _set_true_error,
     pack_constants,
 )
-from guidance._jit import jit, jit_parallel
-from guidance.kinematics import _dcm_to_mrp
-from guidance.orbit_axis_spin import OrbitAxisSpin, _initial_spin_angle, _spun_reference
-from guidance.orbit_frames import _orbit_frame, orbit_frame_arrays
-from guidance.tracking_error import _tracking_error
+from attitude_gym.guidance._jit import jit, jit_parallel
+from attitude_gym.guidance.kinematics import _dcm_to_mrp
+from attitude_gym.guidance.orbit_axis_spin import OrbitAxisSpin, _initial_spin_angle, _spun_reference
+from attitude_gym.guidance.orbit_frames import _orbit_frame, orbit_frame_arrays
+from attitude_gym.guidance.tracking_error import _tracking_error
 
 __all__ = ["OrbitAxisSpinEnv", "OrbitAxisSpinVectorEnv"]
 
@@ -294,7 +294,7 @@ class OrbitAxisSpinEnv(AttitudeEnv):
 
     ## Example
 
-    >>> import gymnasium as gym, envs
+    >>> import gymnasium as gym; from attitude_gym import envs
     >>> env = gym.make("AttitudeGym/OrbitAxisSpin-v0")
     >>> obs, info = env.reset(seed=0)
     >>> obs.shape

@@ -40,7 +40,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from envs.uncertainty import UNCERTAINTY_LIMITS
+from attitude_gym.envs.uncertainty import UNCERTAINTY_LIMITS
 
 __all__ = ["FAMILIES", "LEVELS", "ROBUST_FAMILIES", "Family", "is_wheel_env", "robust_env_kwargs", "task_kwargs"]
 
@@ -116,7 +116,7 @@ ROBUST_WHEEL_FAILURE_PROBABILITY = 0.5
 
 def is_wheel_env(env_id: str, env_kwargs: dict[str, Any] | None = None) -> bool:
     """Whether ``env_id`` with ``env_kwargs`` flies reaction wheels (a wheel id, or ``actuator="wheels"``)."""
-    from envs import WHEEL_ENV_IDS
+    from attitude_gym.envs import WHEEL_ENV_IDS
 
     return env_id in WHEEL_ENV_IDS or (env_kwargs or {}).get("actuator") == "wheels"
 

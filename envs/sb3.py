@@ -7,8 +7,8 @@ adapter runs the vector env in ``AutoresetMode.SAME_STEP`` and translates; it
 adds no physics. ``make_sb3_vec_env`` wraps it in ``VecMonitor`` (``monitor=False`` to leave it out), so SB3
 logs ``rollout/ep_rew_mean`` and ``evaluate_policy`` finds the episode statistics it expects.
 
-``import envs`` gives this module as ``envs.sb3`` without importing SB3 (or torch) until an attribute of
-it is first used (``envs.__getattr__``); ``import envs.sb3`` imports SB3 at once.
+``from attitude_gym import envs`` gives this module as ``envs.sb3`` without importing SB3 (or torch) until an attribute of
+it is first used (``envs.__getattr__``); ``import attitude_gym.envs.sb3`` imports SB3 at once.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env import VecMonitor
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
-from envs.base import AttitudeVectorEnv
+from attitude_gym.envs.base import AttitudeVectorEnv
 
 __all__ = ["SB3VecEnv", "make_sb3_vec_env"]
 

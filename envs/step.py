@@ -24,8 +24,8 @@ from typing import Any
 import numba
 import numpy as np
 
-from envs import noise
-from envs.dynamics import (
+from attitude_gym.envs import noise
+from attitude_gym.envs.dynamics import (
     L_OMEGA,
     L_SIGMA,
     LANES,
@@ -43,10 +43,10 @@ from envs.dynamics import (
     _rk4_lanes_wheels,
     _wheel_value,
 )
-from envs.observation import _encode_into
-from envs.orbit import _kepler_propagate, _orbit_from_uniforms
-from guidance._jit import jit, jit_parallel
-from guidance.kinematics import _compose_mrp, _dot, _mrp_principal_angle, _norm
+from attitude_gym.envs.observation import _encode_into
+from attitude_gym.envs.orbit import _kepler_propagate, _orbit_from_uniforms
+from attitude_gym.guidance._jit import jit, jit_parallel
+from attitude_gym.guidance.kinematics import _compose_mrp, _dot, _mrp_principal_angle, _norm
 
 __all__ = ["BLOCK", "PARALLEL_MIN_ENVS"]
 

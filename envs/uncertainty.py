@@ -54,8 +54,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from envs import noise
-from guidance._validation import as_bounded_scalar
+from attitude_gym.envs import noise
+from attitude_gym.guidance._validation import as_bounded_scalar
 
 __all__ = ["UNCERTAINTY_LIMITS", "Uncertainty", "rotation_matrices"]
 

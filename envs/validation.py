@@ -3,8 +3,8 @@
 Changed a kwarg, a reward weight, or registered a variant of an env under your own
 id? Check that it is still a valid Gymnasium env with one line of pytest::
 
-    import envs
-    from envs.validation import check_env_suite
+    from attitude_gym import envs
+    from attitude_gym.envs.validation import check_env_suite
 
     def test_my_variant():
         check_env_suite("AttitudeGym/OpNavPoint-v0", fov_deg=60.0, rate_weight=0.5)
@@ -52,7 +52,7 @@ from gymnasium.utils.env_checker import check_env as gym_check_env
 from gymnasium.vector import AutoresetMode, VectorEnv
 from numpy.typing import NDArray
 
-from envs.core import LIMITS
+from attitude_gym.envs.core import LIMITS
 
 __all__ = [
     "DEFAULT_ALLOWED_WARNINGS",

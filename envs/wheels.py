@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from guidance._validation import as_bounded_scalar
+from attitude_gym.guidance._validation import as_bounded_scalar
 
 __all__ = [
     "ACTUATORS",

@@ -7,8 +7,8 @@ and the opNavPoint guidance for a planet heading seen from a camera.
 
 import numpy as np
 
-from guidance import OpNavPoint, OrbitAxisSpin, attitude_tracking_error, hill_point
-from guidance.kinematics import mrp_principal_angle
+from attitude_gym.guidance import OpNavPoint, OrbitAxisSpin, attitude_tracking_error, hill_point
+from attitude_gym.guidance.kinematics import mrp_principal_angle
 
 MU_EARTH = 3.986004418e14  # [m^3/s^2]
 

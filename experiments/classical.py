@@ -13,10 +13,10 @@ from __future__ import annotations
 import argparse
 import time
 
-import envs
-from agents.control.tuning import PD, STEERING
-from agents.runs import baselines, comparison
-from agents.runs import folder as rf
+from attitude_gym import envs
+from attitude_gym.agents.control.tuning import PD, STEERING
+from attitude_gym.agents.runs import baselines, comparison
+from attitude_gym.agents.runs import folder as rf
 
 N_CALLBACK, N_TUNING = 8, 16  # as train.py: EvalCallback episodes (at most 8) and tuning seeds
 

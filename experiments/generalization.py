@@ -17,8 +17,8 @@ import argparse
 import json
 from pathlib import Path
 
-from agents.runs import baselines, comparison, report
-from agents.runs import folder as rf
+from attitude_gym.agents.runs import baselines, comparison, report
+from attitude_gym.agents.runs import folder as rf
 
 VARIANTS: dict[str, dict[str, dict]] = {
     "AttitudeGym/OrbitAxisSpin-v0": {

@@ -55,13 +55,13 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-import envs
-from agents.control.families import PD, STEERING, ControllerFamily
-from agents.control.residual import ResidualConfig, ResidualPolicy
-from agents.evaluation import METRICS
-from agents.runs import baselines, comparison, report
-from agents.runs import folder as rf
-from envs import perturbations
+from attitude_gym import envs
+from attitude_gym.agents.control.families import PD, STEERING, ControllerFamily
+from attitude_gym.agents.control.residual import ResidualConfig, ResidualPolicy
+from attitude_gym.agents.evaluation import METRICS
+from attitude_gym.agents.runs import baselines, comparison, report
+from attitude_gym.agents.runs import folder as rf
+from attitude_gym.envs import perturbations
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "experiments" / "robustness"

@@ -17,10 +17,10 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.control.tuning import PD, STEERING
-from agents.evaluation import evaluate
-from agents.runs import baselines, report
-from agents.runs import folder as rf
+from attitude_gym.agents.control.tuning import PD, STEERING
+from attitude_gym.agents.evaluation import evaluate
+from attitude_gym.agents.runs import baselines, report
+from attitude_gym.agents.runs import folder as rf
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "experiments" / "search"

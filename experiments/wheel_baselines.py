@@ -22,10 +22,10 @@ import time
 import gymnasium as gym
 import numpy as np
 
-import envs
-from agents.control.families import PD, STEERING
-from agents.control.tuning import grid_search
-from agents.evaluation import evaluate
+from attitude_gym import envs
+from attitude_gym.agents.control.families import PD, STEERING
+from attitude_gym.agents.control.tuning import grid_search
+from attitude_gym.agents.evaluation import evaluate
 
 SEEDS = list(range(24, 40))  # RunSeeds.make(0, 16, ...).tuning
 KI = (0.0, 0.005, 0.01, 0.02)  # [1/s]

@@ -13,7 +13,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 
-import envs  # registers the ids
+from attitude_gym import envs  # registers the ids
 
 
 def pd_gains(inertia: np.ndarray, settling_time: float = 20.0, zeta: float = 0.9) -> tuple[float, float]:

@@ -13,11 +13,11 @@ Modules, one concept each:
 Every function takes one spacecraft, ``(3,)``, or a batch, ``(N, 3)``.
 """
 
-from guidance.messages import AttGuidMsg, AttRefMsg
-from guidance.opnav_point import OpNavPoint
-from guidance.orbit_axis_spin import OrbitAxisSpin
-from guidance.orbit_frames import hill_point, velocity_point
-from guidance.tracking_error import attitude_tracking_error
+from attitude_gym.guidance.messages import AttGuidMsg, AttRefMsg
+from attitude_gym.guidance.opnav_point import OpNavPoint
+from attitude_gym.guidance.orbit_axis_spin import OrbitAxisSpin
+from attitude_gym.guidance.orbit_frames import hill_point, velocity_point
+from attitude_gym.guidance.tracking_error import attitude_tracking_error
 
 __all__ = [
     "AttGuidMsg",

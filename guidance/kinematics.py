@@ -29,8 +29,8 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from guidance._jit import jit
-from guidance._validation import as_axis_index, as_matrix33, as_vector3
+from attitude_gym.guidance._jit import jit
+from attitude_gym.guidance._validation import as_axis_index, as_matrix33, as_vector3
 
 __all__ = [
     "Mi",

@@ -65,10 +65,23 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from guidance._jit import jit
-from guidance._validation import as_finite_scalar, as_nonnegative_scalar, as_vector3
-from guidance.kinematics import _cross, _dot, _matTvec, _matvec, _mrp_to_dcm, _norm, _put, _scale, _sub, _vec, mrp_shadow, mrp_to_dcm
-from guidance.messages import AttGuidMsg
+from attitude_gym.guidance._jit import jit
+from attitude_gym.guidance._validation import as_finite_scalar, as_nonnegative_scalar, as_vector3
+from attitude_gym.guidance.kinematics import (
+    _cross,
+    _dot,
+    _matTvec,
+    _matvec,
+    _mrp_to_dcm,
+    _norm,
+    _put,
+    _scale,
+    _sub,
+    _vec,
+    mrp_shadow,
+    mrp_to_dcm,
+)
+from attitude_gym.guidance.messages import AttGuidMsg
 
 __all__ = ["OpNavPoint"]
 

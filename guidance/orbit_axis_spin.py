@@ -42,9 +42,9 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from guidance._jit import jit
-from guidance._validation import as_axis_index, as_finite_scalar, as_nonnegative_scalar, as_vector3
-from guidance.kinematics import (
+from attitude_gym.guidance._jit import jit
+from attitude_gym.guidance._validation import as_axis_index, as_finite_scalar, as_nonnegative_scalar, as_vector3
+from attitude_gym.guidance.kinematics import (
     _add,
     _cross,
     _dcm_to_mrp,
@@ -61,7 +61,7 @@ from guidance.kinematics import (
     _unit,
     _vec,
 )
-from guidance.messages import AttRefMsg
+from attitude_gym.guidance.messages import AttRefMsg
 
 __all__ = ["OrbitAxisSpin"]
 

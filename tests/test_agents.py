@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 import torch
 
-from agents.control.mrp_feedback import MRPFeedback
-from agents.evaluation import NormalizedPolicy, Rollout, chatter_per_axis, episode_metrics, evaluate
-from agents.runs.sb3 import ALGOS, build_model, load_hyperparams, make_training_env
-from guidance.messages import AttGuidMsg
+from attitude_gym.agents.control.mrp_feedback import MRPFeedback
+from attitude_gym.agents.evaluation import NormalizedPolicy, Rollout, chatter_per_axis, episode_metrics, evaluate
+from attitude_gym.agents.runs.sb3 import ALGOS, build_model, load_hyperparams, make_training_env
+from attitude_gym.guidance.messages import AttGuidMsg
 
 ORBIT = "AttitudeGym/OrbitAxisSpin-v0"
 OPNAV = "AttitudeGym/OpNavPoint-v0"
@@ -196,8 +196,8 @@ def test_pd_is_smooth_and_precise_by_the_new_metrics() -> None:
 
 
 def _comparison(agent: dict[str, np.ndarray], pd: dict[str, np.ndarray]):
-    from agents.evaluation import METRICS
-    from agents.runs.comparison import Comparison
+    from attitude_gym.agents.evaluation import METRICS
+    from attitude_gym.agents.runs.comparison import Comparison
 
     base = {k: np.ones(len(next(iter(agent.values())))) for k in METRICS}
     cmp = Comparison("x", {}, tuple(range(len(base["return"]))), 1.0)
@@ -206,7 +206,7 @@ def _comparison(agent: dict[str, np.ndarray], pd: dict[str, np.ndarray]):
 
 
 def test_verdict_counts_round_off_and_noise_as_ties_and_real_differences_as_wins() -> None:
-    from agents.runs.comparison import targets, verdict
+    from attitude_gym.agents.runs.comparison import targets, verdict
 
     rng = np.random.default_rng(0)
     noise = rng.normal(0.0, 1.0, 20)
@@ -251,9 +251,9 @@ def test_pd_without_a_torque_limit_says_what_predict_and_action_need() -> None:
 def test_grid_search_scores_every_point_on_the_training_seeds_and_returns_the_best() -> None:
     from dataclasses import replace
 
-    from agents.control.mrp_steering import MRPSteering
-    from agents.control.tuning import PD, STEERING, grid_search, tune_pd_gains
-    from agents.evaluation import rollout
+    from attitude_gym.agents.control.mrp_steering import MRPSteering
+    from attitude_gym.agents.control.tuning import PD, STEERING, grid_search, tune_pd_gains
+    from attitude_gym.agents.evaluation import rollout
 
     small = replace(
         STEERING, axes={"settling_time": (10.0, 60.0), "damping_ratio": (0.9,), "omega_max_deg": (1.0, 6.0), "integral_time": (None, 10.0)}
@@ -285,7 +285,7 @@ def test_grid_search_scores_every_point_on_the_training_seeds_and_returns_the_be
 
 
 def test_three_controller_report_compares_the_agent_with_each_baseline() -> None:
-    from agents.runs.comparison import comparison_table, metrics_document
+    from attitude_gym.agents.runs.comparison import comparison_table, metrics_document
 
     rng = np.random.default_rng(1)
     cmp = _comparison({"return": -17.0 + rng.normal(0, 0.1, 20)}, {"return": -18.0 + rng.normal(0, 0.1, 20)})

@@ -9,9 +9,9 @@ pytest.importorskip("Basilisk")
 from Basilisk.architecture import messaging
 from Basilisk.fswAlgorithms import mrpFeedback, mrpSteering, rateServoFullNonlinear
 
-from agents.control.mrp_feedback import MRPFeedback
-from agents.control.mrp_steering import MRPSteering
-from guidance.messages import AttGuidMsg
+from attitude_gym.agents.control.mrp_feedback import MRPFeedback
+from attitude_gym.agents.control.mrp_steering import MRPSteering
+from attitude_gym.guidance.messages import AttGuidMsg
 
 pytestmark = pytest.mark.basilisk
 
@@ -154,7 +154,7 @@ def test_steering_matches_basilisk_mrp_steering_and_rate_servo_over_steps(integr
 
 def test_steering_predict_matches_basilisk_row_by_row():
     """The policy form: batch observations (one Basilisk module pair per row), the integral carried as SB3 state."""
-    from envs.observation import ObservationScaling
+    from attitude_gym.envs.observation import ObservationScaling
 
     rng = np.random.default_rng(3)
     gains = _random_steering_gains(rng)

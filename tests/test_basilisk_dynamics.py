@@ -33,8 +33,8 @@ from Basilisk.architecture import messaging
 from Basilisk.simulation import extForceTorque, spacecraft
 from Basilisk.utilities import SimulationBaseClass, macros, orbitalMotion
 
-from envs.dynamics import propagate
-from envs.orbit import elements_to_rv
+from attitude_gym.envs.dynamics import propagate
+from attitude_gym.envs.orbit import elements_to_rv
 
 pytestmark = pytest.mark.basilisk
 

@@ -23,11 +23,11 @@ pytest.importorskip("Basilisk")
 from Basilisk.architecture import messaging
 from Basilisk.fswAlgorithms import attTrackingError, hillPoint, opNavPoint, velocityPoint
 
-from guidance.kinematics import mrp_to_dcm
-from guidance.messages import AttRefMsg
-from guidance.opnav_point import OpNavPoint
-from guidance.orbit_frames import hill_point, velocity_point
-from guidance.tracking_error import attitude_tracking_error
+from attitude_gym.guidance.kinematics import mrp_to_dcm
+from attitude_gym.guidance.messages import AttRefMsg
+from attitude_gym.guidance.opnav_point import OpNavPoint
+from attitude_gym.guidance.orbit_frames import hill_point, velocity_point
+from attitude_gym.guidance.tracking_error import attitude_tracking_error
 
 pytestmark = pytest.mark.basilisk
 

@@ -10,10 +10,10 @@ pytest.importorskip("Basilisk")
 from Basilisk.architecture import messaging
 from Basilisk.fswAlgorithms import mrpFeedback, mrpSteering, rateServoFullNonlinear, rwMotorTorque
 
-from agents.control.mrp_feedback import MRPFeedback
-from agents.control.mrp_steering import MRPSteering
-from agents.control.rw_motor_torque import RWMotorTorque, WheelArray
-from guidance.messages import AttGuidMsg
+from attitude_gym.agents.control.mrp_feedback import MRPFeedback
+from attitude_gym.agents.control.mrp_steering import MRPSteering
+from attitude_gym.agents.control.rw_motor_torque import RWMotorTorque, WheelArray
+from attitude_gym.guidance.messages import AttGuidMsg
 
 pytestmark = pytest.mark.basilisk
 
@@ -293,7 +293,7 @@ def test_steering_with_wheels_matches_basilisk_over_steps(layout, integral):
 
 def test_steering_predict_with_wheels_matches_basilisk_row_by_row():
     """The policy form on a batch: wheel speeds decoded from the observation, the integral as SB3 state, wheel actions."""
-    from envs.observation import ObservationScaling
+    from attitude_gym.envs.observation import ObservationScaling
 
     rng = np.random.default_rng(5)
     n_env, scaling, dt = 5, ObservationScaling(), 0.5

@@ -27,8 +27,8 @@ from Basilisk.architecture import messaging
 from Basilisk.simulation import extForceTorque, reactionWheelStateEffector, spacecraft
 from Basilisk.utilities import SimulationBaseClass, macros, simIncludeRW
 
-from envs.dynamics import propagate_wheels
-from envs.wheels import DEFAULT_WHEEL_AXES
+from attitude_gym.envs.dynamics import propagate_wheels
+from attitude_gym.envs.wheels import DEFAULT_WHEEL_AXES
 
 pytestmark = pytest.mark.basilisk
 

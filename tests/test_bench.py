@@ -5,7 +5,7 @@ import os
 
 import pytest
 
-import envs
+from attitude_gym import envs
 from bench import run
 
 

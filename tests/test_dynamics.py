@@ -8,9 +8,9 @@ from hypothesis.extra.numpy import arrays
 from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
 
-from envs.dynamics import _gyroscopic_coefficients, check_inertia, propagate
-from envs.orbit import elements_to_rv, kepler_propagate
-from guidance.kinematics import mrp_to_dcm, prv_to_dcm
+from attitude_gym.envs.dynamics import _gyroscopic_coefficients, check_inertia, propagate
+from attitude_gym.envs.orbit import elements_to_rv, kepler_propagate
+from attitude_gym.guidance.kinematics import mrp_to_dcm, prv_to_dcm
 
 # A full (non-diagonal) physical inertia [kg m^2], principal moments ~ (6.5, 9.2, 12.3).
 INERTIA = np.array([[12.0, 1.1, -0.6], [1.1, 9.0, 0.4], [-0.6, 0.4, 7.0]])

@@ -19,11 +19,11 @@ import numpy as np
 import pytest
 from torch import nn, optim
 
-import envs
-from agents.runs import sb3 as sb3_agents
-from agents.runs.sb3 import ALGOS, HYPERPARAMS_DIR, _algo_kwargs, build_model, load_hyperparams, make_training_env
-from envs.opnav_point_env import OpNavPointCore
-from envs.orbit_axis_spin_env import OrbitAxisSpinCore
+from attitude_gym import envs
+from attitude_gym.agents.runs import sb3 as sb3_agents
+from attitude_gym.agents.runs.sb3 import ALGOS, HYPERPARAMS_DIR, _algo_kwargs, build_model, load_hyperparams, make_training_env
+from attitude_gym.envs.opnav_point_env import OpNavPointCore
+from attitude_gym.envs.orbit_axis_spin_env import OrbitAxisSpinCore
 
 ROOT = Path(__file__).resolve().parents[1]
 ORBIT, POINT = envs.ENV_IDS[:2]
@@ -107,7 +107,7 @@ def _zoo(args: list[str], timeout: float = 600) -> subprocess.CompletedProcess[s
     # not imported here: importing rl_zoo3 patches gymnasium's TimeLimit for the whole process
     if importlib.util.find_spec("rl_zoo3") is None:
         pytest.skip("rl-zoo3 is not installed (pip install -e '.[dev]')")
-    cmd = [sys.executable, "-m", "rl_zoo3.train", "--gym-packages", "envs", "--seed", "0", *args]
+    cmd = [sys.executable, "-m", "rl_zoo3.train", "--gym-packages", "attitude_gym.envs", "--seed", "0", *args]
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
     return subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=timeout)
 
@@ -154,7 +154,7 @@ def test_check_env_passes_headless_and_human_mode_draws_off_screen() -> None:
     code = textwrap.dedent(
         """
         import warnings
-        import gymnasium as gym, envs
+        import gymnasium as gym; from attitude_gym import envs
         from gymnasium.utils.env_checker import check_env
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
@@ -212,7 +212,7 @@ def test_vector_env_pickles_after_render() -> None:
     venv.close()
 
 
-# ------------------------------------------------------------- 5. workers that never import envs
+# ------------------------------------------------------------- 5. workers that never from attitude_gym import envs
 @pytest.mark.slow
 @pytest.mark.parametrize("start_method", ["spawn", "forkserver"])
 def test_subproc_vec_env_with_the_envs_prefix_in_workers_that_never_import_envs(start_method: str) -> None:
@@ -223,8 +223,8 @@ def test_subproc_vec_env_with_the_envs_prefix_in_workers_that_never_import_envs(
         from stable_baselines3.common.vec_env import SubprocVecEnv
 
         def make():
-            imported_before = "envs" in sys.modules
-            env = gym.make("envs:{ORBIT}")
+            imported_before = "attitude_gym.envs" in sys.modules
+            env = gym.make("attitude_gym.envs:{ORBIT}")
             env.unwrapped.imported_before = imported_before
             return env
 
@@ -233,7 +233,7 @@ def test_subproc_vec_env_with_the_envs_prefix_in_workers_that_never_import_envs(
             obs = venv.reset()
             assert obs.shape == (2, 18), obs.shape
             assert venv.get_attr("imported_before") == [False, False]
-            assert "envs" not in sys.modules
+            assert "attitude_gym.envs" not in sys.modules
             venv.close()
             print("ok")
         """
@@ -264,18 +264,18 @@ def _readme_section(title: str) -> str:
 def test_readme_subproc_vec_env_example_runs() -> None:
     section = _readme_section("Using with rl-zoo3 / SB3 SubprocVecEnv / Optuna")
     (example,) = [b for b in re.findall(r"```python\n(.*?)```", section, re.S) if "SubprocVecEnv" in b]
-    assert '"envs:AttitudeGym/' in example and "import envs" not in example
+    assert '"attitude_gym.envs:AttitudeGym/' in example and "from attitude_gym import envs" not in example
     out = _python_file(example)
     assert out.returncode == 0, out.stderr[-3000:]
 
 
 # ------------------------------------------------------------- 6. SubprocVecEnv start-up
 def test_forked_workers_inherit_numba_started_at_import() -> None:
-    """After ``import envs`` a forked worker's first ``gym.make`` imports nothing of numba (5 s -> 0.5 s for 16 workers)."""
+    """After ``from attitude_gym import envs`` a forked worker's first ``gym.make`` imports nothing of numba (5 s -> 0.5 s for 16 workers)."""
     code = textwrap.dedent(
         """
         import multiprocessing as mp, sys
-        import gymnasium as gym, envs
+        import gymnasium as gym; from attitude_gym import envs
 
         def first_make(queue):
             before = set(sys.modules)
@@ -301,7 +301,7 @@ def test_subproc_startup_bench_runs() -> None:
     from bench import subproc_startup
 
     steps = subproc_startup.startup_steps()
-    assert set(steps) == {"import envs", "first kernel call", "first gym.make", "second gym.make"}
+    assert set(steps) == {"from attitude_gym import envs", "first kernel call", "first gym.make", "second gym.make"}
     assert all(0.0 <= v < 120.0 for v in steps.values())
     r = subproc_startup.subproc_startup(ORBIT, 2, "fork")
     assert 0.0 < r["create"] < 120.0 and 0.0 < r["first_reset"] < 120.0
@@ -358,7 +358,7 @@ def _is_number_or_array(value: object) -> bool:
 @pytest.mark.parametrize("env_id", envs.ENV_IDS)
 def test_every_info_value_is_a_number_or_a_numpy_array(env_id: str) -> None:
     """``info["guidance"]`` was an ``AttGuidMsg``: TorchRL's vector envs failed on it. Now its four fields are info keys."""
-    from guidance.messages import AttGuidMsg
+    from attitude_gym.guidance.messages import AttGuidMsg
 
     env = gym.make(env_id)
     vec = gym.make_vec(env_id, num_envs=3, vectorization_mode="vector_entry_point")
@@ -376,11 +376,11 @@ def test_every_info_value_is_a_number_or_a_numpy_array(env_id: str) -> None:
 @pytest.mark.slow
 @pytest.mark.parametrize("env_id", envs.ENV_IDS)
 def test_torchrl_gym_env_with_num_envs_rolls_out(env_id: str) -> None:
-    """TorchRL's ``GymEnv(id, num_envs=4)`` (a gymnasium AsyncVectorEnv in spawned workers, hence the ``envs:`` id)."""
+    """TorchRL's ``GymEnv(id, num_envs=4)`` (a gymnasium AsyncVectorEnv in spawned workers, hence the ``attitude_gym.envs:`` id)."""
     pytest.importorskip("torchrl")
     from torchrl.envs import GymEnv
 
-    env = GymEnv(f"envs:{env_id}", num_envs=4)
+    env = GymEnv(f"attitude_gym.envs:{env_id}", num_envs=4)
     try:
         td = env.rollout(5, break_when_any_done=False)
         assert td.batch_size == (4, 5)
@@ -449,7 +449,7 @@ def test_training_envs_have_one_vec_monitor() -> None:
     """The agents' training env gets its VecMonitor from the adapter, not a second one on top."""
     from stable_baselines3.common.vec_env import VecEnvWrapper, VecMonitor
 
-    from envs.sb3 import SB3VecEnv
+    from attitude_gym.envs.sb3 import SB3VecEnv
 
     for kwargs in ({}, {"normalize": True}):
         venv = make_training_env(ORBIT, 2, seed=0, **kwargs)
@@ -464,13 +464,13 @@ def test_training_envs_have_one_vec_monitor() -> None:
 @pytest.mark.parametrize(
     "code",
     [
-        "import envs; assert 'stable_baselines3' not in sys.modules and 'torch' not in sys.modules; envs.sb3.make_sb3_vec_env",
-        "import envs.sb3; envs.sb3.make_sb3_vec_env",
+        "from attitude_gym import envs; assert 'stable_baselines3' not in sys.modules and 'torch' not in sys.modules; envs.sb3.make_sb3_vec_env",
+        "import attitude_gym.envs.sb3; attitude_gym.envs.sb3.make_sb3_vec_env",
     ],
     ids=["import-envs", "import-envs-sb3"],
 )
 def test_import_envs_alone_gives_envs_sb3_without_importing_sb3_at_import(code: str) -> None:
-    """The README's ``envs.sb3.make_sb3_vec_env`` after ``import envs``; SB3 (and torch) load on first use only."""
+    """The README's ``envs.sb3.make_sb3_vec_env`` after ``from attitude_gym import envs``; SB3 (and torch) load on first use only."""
     check = f"import sys; {code}; assert 'stable_baselines3' in sys.modules; print('ok')"
     out = subprocess.run([sys.executable, "-c", check], cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr[-2000:]

@@ -11,13 +11,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-import envs
-from envs import validation
-from envs.opnav_point_env import OpNavPointCore, OpNavPointEnv, OpNavPointVectorEnv
-from envs.orbit_axis_spin_env import OrbitAxisSpinCore, OrbitAxisSpinEnv, OrbitAxisSpinVectorEnv
-from envs.validation import EnvValidationError
-from guidance.kinematics import dcm_to_mrp, mrp_to_dcm
-from guidance.messages import AttGuidMsg
+from attitude_gym import envs
+from attitude_gym.envs import validation
+from attitude_gym.envs.opnav_point_env import OpNavPointCore, OpNavPointEnv, OpNavPointVectorEnv
+from attitude_gym.envs.orbit_axis_spin_env import OrbitAxisSpinCore, OrbitAxisSpinEnv, OrbitAxisSpinVectorEnv
+from attitude_gym.envs.validation import EnvValidationError
+from attitude_gym.guidance.kinematics import dcm_to_mrp, mrp_to_dcm
+from attitude_gym.guidance.messages import AttGuidMsg
 
 SPIN, POINT, SEARCH = envs.ENV_IDS
 OPNAV_IDS = (POINT, SEARCH)
@@ -697,7 +697,7 @@ def test_vector_matches_single_with_staggered_terminations(register_env, task, m
 # ========================================================================== render
 @pytest.mark.parametrize("env_id", envs.ENV_IDS)
 def test_render_rgb_array(env_id):
-    import envs.rendering  # noqa: F401  (render() imports it: a failure here is a failure, not a skip)
+    import attitude_gym.envs.rendering  # noqa: F401  (render() imports it: a failure here is a failure, not a skip)
 
     env = gym.make(env_id, render_mode="rgb_array")
     env.reset(seed=0)
@@ -709,7 +709,7 @@ def test_render_rgb_array(env_id):
 @pytest.mark.parametrize("env_id", [SPIN, POINT])
 def test_parallel_vector_env_gives_single_env_bits(env_id):
     # 300 sub-envs: the parallel kernel (>= PARALLEL_MIN_ENVS), four full SIMD blocks of 64 and a partial one
-    from envs.step import BLOCK, PARALLEL_MIN_ENVS
+    from attitude_gym.envs.step import BLOCK, PARALLEL_MIN_ENVS
 
     n = 300
     assert n >= PARALLEL_MIN_ENVS and n % BLOCK
@@ -734,7 +734,7 @@ def test_parallel_vector_env_gives_single_env_bits(env_id):
 def test_kernel_cache_is_keyed_by_the_kernel_sources():
     import numba
 
-    from guidance import _jit
+    from attitude_gym.guidance import _jit
 
     assert str(_jit.CACHE_DIR) == numba.config.CACHE_DIR
     assert _jit._source_hash() in _jit.CACHE_DIR.name
@@ -744,7 +744,7 @@ def test_the_cache_hash_changes_with_any_kernel_source(tmp_path, monkeypatch):
     """An edit anywhere in the compiled packages (a callee numba would not see) gives a new cache directory."""
     import shutil
 
-    from guidance import _jit
+    from attitude_gym.guidance import _jit
 
     copies = []
     for package in _jit._PACKAGES:
@@ -787,7 +787,7 @@ def test_error_integral_runs_inside_its_gate_and_restarts_outside(env_id):
     env = gym.make(env_id, observe_error_integral=True, integral_gate_deg=gate_deg, integral_time=T)
     core = env.unwrapped.core
     scale = T * np.tan(np.radians(gate_deg) / 4.0)
-    from agents.control.mrp_feedback import MRPFeedback
+    from attitude_gym.agents.control.mrp_feedback import MRPFeedback
 
     pd = MRPFeedback.from_env(env)
     obs, info = env.reset(seed=1)

@@ -66,5 +66,8 @@ def test_the_import_graph_has_no_cycle() -> None:
 
 def test_the_graph_sees_the_imports() -> None:  # the check above would pass on an empty graph
     graph = _graph()
-    assert "agents.runs.backend" in graph["agents.runs.report"] and "agents.runs.baselines" in graph["agents.runs.rllib"]
-    assert "agents.runs.rllib" not in graph["agents.runs.report"]
+    assert (
+        "attitude_gym.agents.runs.backend" in graph["attitude_gym.agents.runs.report"]
+        and "attitude_gym.agents.runs.baselines" in graph["attitude_gym.agents.runs.rllib"]
+    )
+    assert "attitude_gym.agents.runs.rllib" not in graph["attitude_gym.agents.runs.report"]

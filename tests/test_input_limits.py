@@ -15,10 +15,10 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-import envs
-from envs.core import LIMITS
-from guidance import _validation
-from guidance.search_scan import SpiralScan
+from attitude_gym import envs
+from attitude_gym.envs.core import LIMITS
+from attitude_gym.guidance import _validation
+from attitude_gym.guidance.search_scan import SpiralScan
 
 SPIN, POINT, SEARCH = envs.ENV_IDS
 HUGE = 10**400  # a Python int beyond float64's range: float(HUGE) raises OverflowError

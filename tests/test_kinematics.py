@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from scipy.spatial.transform import Rotation
 
-from guidance import kinematics as kin
+from attitude_gym.guidance import kinematics as kin
 
 finite = st.floats(-20.0, 20.0, allow_nan=False, allow_infinity=False)
 vec3 = arrays(np.float64, 3, elements=finite)

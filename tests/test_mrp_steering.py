@@ -8,11 +8,11 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from agents.control.mrp_feedback import MRPFeedback, gains_from_settling_time
-from agents.control.mrp_steering import MRPSteering, steering_gains_from_settling_time, steering_rate_command
-from agents.evaluation import evaluate
-from guidance.kinematics import mrp_rate
-from guidance.messages import AttGuidMsg
+from attitude_gym.agents.control.mrp_feedback import MRPFeedback, gains_from_settling_time
+from attitude_gym.agents.control.mrp_steering import MRPSteering, steering_gains_from_settling_time, steering_rate_command
+from attitude_gym.agents.evaluation import evaluate
+from attitude_gym.guidance.kinematics import mrp_rate
+from attitude_gym.guidance.messages import AttGuidMsg
 
 ORBIT = "AttitudeGym/OrbitAxisSpin-v0"
 INERTIA = np.array([[10.0, 0.2, -0.1], [0.2, 9.0, 0.15], [-0.1, 0.15, 7.0]])

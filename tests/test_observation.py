@@ -6,8 +6,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from envs.observation import ObservationScaling
-from guidance.messages import AttGuidMsg
+from attitude_gym.envs.observation import ObservationScaling
+from attitude_gym.guidance.messages import AttGuidMsg
 
 vec = arrays(np.float64, (4, 3), elements=st.floats(-3.0, 3.0, allow_nan=False))
 

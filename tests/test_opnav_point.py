@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from guidance import OpNavPoint
-from guidance.kinematics import mrp_principal_angle, mrp_to_dcm
+from attitude_gym.guidance import OpNavPoint
+from attitude_gym.guidance.kinematics import mrp_principal_angle, mrp_to_dcm
 
 TOL = 1e-12  # memo, table 2
 H_C = np.array([0.0, 0.0, 1.0])

@@ -5,8 +5,8 @@ import itertools
 import numpy as np
 import pytest
 
-from guidance import AttRefMsg, OrbitAxisSpin, attitude_tracking_error, hill_point
-from guidance.kinematics import dcm_to_mrp, mrp_principal_angle, mrp_to_dcm, prv_to_dcm, tilde
+from attitude_gym.guidance import AttRefMsg, OrbitAxisSpin, attitude_tracking_error, hill_point
+from attitude_gym.guidance.kinematics import dcm_to_mrp, mrp_principal_angle, mrp_to_dcm, prv_to_dcm, tilde
 
 PAIRS = list(itertools.product(range(3), range(3)))
 MU = 3.986004418e14

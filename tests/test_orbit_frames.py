@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from guidance import AttRefMsg, attitude_tracking_error, hill_point, velocity_point
-from guidance.kinematics import mrp_to_dcm
+from attitude_gym.guidance import AttRefMsg, attitude_tracking_error, hill_point, velocity_point
+from attitude_gym.guidance.kinematics import mrp_to_dcm
 
 MU_EARTH = 3.986004418e14  # [m^3/s^2]
 

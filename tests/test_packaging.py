@@ -30,7 +30,7 @@ def _extra(name: str) -> set[str]:
     return out
 
 
-# everything `import envs` / `import guidance` must not need (the training stack, rendering, RLlib)
+# everything `from attitude_gym import envs` / `from attitude_gym import guidance` must not need (the training stack, rendering, RLlib)
 NOT_IN_THE_BASE = ("torch", "stable_baselines3", "tensorboard", "matplotlib", "yaml", "tqdm", "rich", "ray", "scipy", "torchrl")
 
 
@@ -49,7 +49,7 @@ import sys
 for name in {NOT_IN_THE_BASE!r}:
     sys.modules[name] = None  # import name -> ImportError, as if not installed
 import gymnasium as gym, numpy as np
-import envs, guidance
+from attitude_gym import envs, guidance
 for env_id in envs.ENV_IDS:
     env = gym.make(env_id)
     env.reset(seed=0)

@@ -1,4 +1,4 @@
-"""envs.perturbations: the documented levels, the robust training distribution, and train.py --robust."""
+"""attitude_gym.envs.perturbations: the documented levels, the robust training distribution, and train.py --robust."""
 
 from __future__ import annotations
 
@@ -9,10 +9,9 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-import envs
-import train
-from envs import perturbations
-from envs.uncertainty import UNCERTAINTY_LIMITS
+from attitude_gym import envs, train
+from attitude_gym.envs import perturbations
+from attitude_gym.envs.uncertainty import UNCERTAINTY_LIMITS
 
 ROOT = Path(__file__).resolve().parents[1]
 TORQUE_ID, WHEEL_ID = "AttitudeGym/OrbitAxisSpin-v0", "AttitudeGym/OpNavPointWheels-v0"

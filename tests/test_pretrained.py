@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 import yaml
 
-import train
-from agents.evaluation import METRICS
+from attitude_gym import train
+from attitude_gym.agents.evaluation import METRICS
 
 ROOT = Path(__file__).resolve().parents[1]
 PRETRAINED = sorted(p for p in (ROOT / "pretrained").glob("*") if p.is_dir())

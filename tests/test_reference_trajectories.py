@@ -14,8 +14,8 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-import envs  # noqa: F401
-from guidance.messages import AttGuidMsg
+from attitude_gym import envs  # noqa: F401
+from attitude_gym.guidance.messages import AttGuidMsg
 
 DATA = np.load(Path(__file__).parent / "data" / "reference_trajectories.npz")
 CASES = sorted({key.split("/")[0] for key in DATA.files})

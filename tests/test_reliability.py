@@ -15,13 +15,13 @@ from gymnasium.vector import AutoresetMode
 from hypothesis import HealthCheck, assume, event, given, settings
 from hypothesis import strategies as st
 
-import envs
-from envs import validation
-from envs.core import LIMITS, TERMINATION_HORIZON
-from envs.dynamics import MAX_RATE_DT, _batch_rk4_attitude, propagate
-from envs.orbit_axis_spin_env import OrbitAxisSpinCore, OrbitAxisSpinEnv, OrbitAxisSpinVectorEnv
-from envs.validation import EnvValidationError
-from guidance.kinematics import mrp_to_dcm
+from attitude_gym import envs
+from attitude_gym.envs import validation
+from attitude_gym.envs.core import LIMITS, TERMINATION_HORIZON
+from attitude_gym.envs.dynamics import MAX_RATE_DT, _batch_rk4_attitude, propagate
+from attitude_gym.envs.orbit_axis_spin_env import OrbitAxisSpinCore, OrbitAxisSpinEnv, OrbitAxisSpinVectorEnv
+from attitude_gym.envs.validation import EnvValidationError
+from attitude_gym.guidance.kinematics import mrp_to_dcm
 
 SPIN, POINT, SEARCH = envs.ENV_IDS
 CUBESAT = np.diag([0.01, 0.009, 0.008])  # [kg m^2]: with the default 0.05 N m it spins up by ~6 rad/s per second

@@ -14,8 +14,8 @@ import pytest
 
 pytest.importorskip("matplotlib")
 
-import envs  # noqa: F401  (registers the ids)
-from envs.rendering import Renderer, view_matrix
+from attitude_gym import envs  # noqa: F401  (registers the ids)
+from attitude_gym.envs.rendering import Renderer, view_matrix
 
 ROOT = Path(__file__).resolve().parents[1]
 POINT_IDS = ["AttitudeGym/OrbitAxisSpin-v0", "AttitudeGym/OpNavPoint-v0"]
@@ -254,8 +254,8 @@ def test_human_without_display_warns_once_and_draws_off_screen():
     """With a non-interactive backend (as on a headless machine) human mode warns once, draws, and returns None."""
     code = (
         "import warnings\n"
-        "import gymnasium as gym, envs\n"
-        "from envs.rendering import Renderer\n"
+        "import gymnasium as gym; from attitude_gym import envs\n"
+        "from attitude_gym.envs.rendering import Renderer\n"
         "with warnings.catch_warnings(record=True) as caught:\n"
         "    warnings.simplefilter('always')\n"
         "    r = Renderer('human')\n"
@@ -280,8 +280,8 @@ import warnings
 import matplotlib
 warnings.simplefilter("error", DeprecationWarning)
 warnings.simplefilter("error", matplotlib.MatplotlibDeprecationWarning)
-import gymnasium as gym, envs
-from envs.rendering import Renderer
+import gymnasium as gym; from attitude_gym import envs
+from attitude_gym.envs.rendering import Renderer
 for env_id in envs.ENV_IDS[:2]:
     env = gym.make(env_id, render_mode="rgb_array")
     env.reset(seed=0)

@@ -8,10 +8,10 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from agents.control.mrp_feedback import MRPFeedback
-from agents.control.residual import ResidualConfig, ResidualPolicy, ResidualVectorWrapper, gain_schedule, residual_action
-from agents.evaluation import evaluate
-from agents.runs.sb3 import make_training_env
+from attitude_gym.agents.control.mrp_feedback import MRPFeedback
+from attitude_gym.agents.control.residual import ResidualConfig, ResidualPolicy, ResidualVectorWrapper, gain_schedule, residual_action
+from attitude_gym.agents.evaluation import evaluate
+from attitude_gym.agents.runs.sb3 import make_training_env
 
 ORBIT = "AttitudeGym/OrbitAxisSpin-v0"
 OPNAV = "AttitudeGym/OpNavPoint-v0"
@@ -37,7 +37,7 @@ def _pd(env_id: str = ORBIT) -> MRPFeedback:
 
 def _obs_for(sigma_BR, omega_BR_B, omega_RN_B=(0.0, 0.0, 0.0)) -> np.ndarray:
     """A raw observation (18 entries, hybrid scaling) of the given guidance errors."""
-    from guidance.messages import AttGuidMsg
+    from attitude_gym.guidance.messages import AttGuidMsg
 
     g = AttGuidMsg(np.atleast_2d(sigma_BR), np.atleast_2d(omega_BR_B), np.atleast_2d(omega_RN_B), np.zeros((1, 3)))
     return _pd().observation_scaling.encode(g).astype(np.float32)
@@ -160,7 +160,7 @@ def test_the_integral_gain_makes_the_base_law_a_pid_on_the_env_integral() -> Non
 
 
 def _steering(env_id: str = ORBIT, Ki: float = 0.05):
-    from agents.control.mrp_steering import MRPSteering
+    from attitude_gym.agents.control.mrp_steering import MRPSteering
 
     env = gym.make(env_id)
     law = MRPSteering.from_env(env, Ki=Ki, integral_limit=0.5)

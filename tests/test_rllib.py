@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 import yaml
 
-import train
-from agents.runs import rllib as rb
+from attitude_gym import train
+from attitude_gym.agents.runs import rllib as rb
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV = "AttitudeGym/OrbitAxisSpin-v0"
@@ -40,7 +40,7 @@ def test_rllib_backend_without_ray_says_how_to_install(monkeypatch: pytest.Monke
 
 
 def test_the_sb3_path_does_not_import_ray() -> None:
-    code = "import sys, train; train.parse_args(['-n', '512']); print('ray' in sys.modules)"
+    code = "import sys; from attitude_gym import train; train.parse_args(['-n', '512']); print('ray' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0 and out.stdout.strip() == "False", out.stderr
 
@@ -77,7 +77,7 @@ def test_runner_env_gives_each_runner_its_block_of_training_seeds() -> None:
 
 
 def test_runner_env_residual_applies_pd_in_the_runner() -> None:
-    from agents.control.mrp_feedback import MRPFeedback
+    from attitude_gym.agents.control.mrp_feedback import MRPFeedback
 
     ctx = {"env_id": ENV, "env_kwargs": {}, "train_seeds": [0, 1], "residual": {"gate_angle_deg": None}, "pd_gains": None, "num_envs": 2}
     probe = gym.make(ENV)

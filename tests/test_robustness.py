@@ -13,10 +13,10 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from agents.control.families import PD
-from agents.evaluation import evaluate
-from agents.runs import folder as rf
-from agents.runs import report
+from attitude_gym.agents.control.families import PD
+from attitude_gym.agents.evaluation import evaluate
+from attitude_gym.agents.runs import folder as rf
+from attitude_gym.agents.runs import report
 
 ROOT = Path(__file__).resolve().parents[1]
 RUN = ROOT / "pretrained" / "residual_ppo_OrbitAxisSpin-v0"

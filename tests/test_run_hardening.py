@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 import yaml
 
-import train
-from agents.evaluation import rollout
-from agents.runs import folder as rf
-from agents.runs import report, run, sb3
+from attitude_gym import train
+from attitude_gym.agents.evaluation import rollout
+from attitude_gym.agents.runs import folder as rf
+from attitude_gym.agents.runs import report, run, sb3
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV = "AttitudeGym/OrbitAxisSpin-v0"
@@ -126,7 +126,7 @@ def test_residual_settings_that_are_not_a_mapping_are_refused(tmp_path: Path, ya
 
 
 def test_residual_config_from_a_list_names_the_settings() -> None:
-    from agents.control.residual import ResidualConfig
+    from attitude_gym.agents.control.residual import ResidualConfig
 
     with pytest.raises(ValueError, match="residual settings must be a mapping of scale, gate_angle_deg"):
         ResidualConfig.from_dict([1, 2])  # type: ignore[arg-type]
@@ -291,7 +291,7 @@ def test_a_corrupt_tuning_record_is_one_line_and_leaves_no_eval_folder(
 
 
 def test_a_truncated_evaluations_file_gives_no_learning_curve_and_a_warning(tmp_path: Path, capsys) -> None:
-    from agents.runs.plots import plot_learning_curve
+    from attitude_gym.agents.runs.plots import plot_learning_curve
 
     bad = tmp_path / "evaluations.npz"
     bad.write_bytes((PRETRAINED / "evaluations.npz").read_bytes()[:200])
@@ -374,16 +374,16 @@ def test_resume_of_a_completed_run_not_yet_evaluated_evaluates_only(pretrained: 
 
 # ------------------------------------------------------------------------- client gaps
 def test_the_module_prefixed_env_id_is_accepted_and_the_folder_uses_the_bare_id() -> None:
-    args = train.parse_args(["--env", f"envs:{ENV}"])
+    args = train.parse_args(["--env", f"attitude_gym.envs:{ENV}"])
     assert args.env == ENV and rf.env_short(args.env) == "OrbitAxisSpin-v0"
 
 
 def test_the_chatter_legend_gives_the_reports_worst_axis_number() -> None:
     import gymnasium as gym
 
-    from agents.control.families import PD
-    from agents.runs.comparison import compare, comparison_table
-    from agents.runs.plots import chatter_labels
+    from attitude_gym.agents.control.families import PD
+    from attitude_gym.agents.runs.comparison import compare, comparison_table
+    from attitude_gym.agents.runs.plots import chatter_labels
 
     env = gym.make(ENV)
     law = PD.controller(env, PD.rule)
@@ -413,7 +413,7 @@ def test_disk_full_at_the_final_save_keeps_the_checkpoint_and_resume_continues(t
     assert segments[-1]["end_steps"] == 512 and segments[-1]["status"].startswith("final save failed (OSError: No space left")
     with np.load(run_dir / "evaluations.npz") as data:  # a run shorter than --eval-freq still gets its learning curve point
         assert list(data["timesteps"]) == [1024]
-    from agents.runs.plots import plot_learning_curve
+    from attitude_gym.agents.runs.plots import plot_learning_curve
 
     assert plot_learning_curve(tmp_path / "curve.png", run_dir / "evaluations.npz") and (tmp_path / "curve.png").is_file()
     monkeypatch.undo()
@@ -437,7 +437,7 @@ def _fake_rllib_checkpoint(ckpt: Path, steps: int, progress: str | None = None, 
 
 
 def test_rllib_resume_falls_back_from_truncated_state_and_incomplete_progress(tmp_path: Path, capsys, monkeypatch) -> None:
-    from agents.runs import rllib as rb
+    from attitude_gym.agents.runs import rllib as rb
 
     monkeypatch.setattr(rb, "load_rllib_policy", lambda path: (None, None))  # the policy module is not what is damaged here
     ckpt = tmp_path / "checkpoints"
@@ -456,9 +456,9 @@ def test_rllib_resume_falls_back_from_truncated_state_and_incomplete_progress(tm
 def test_progress_bars_in_the_grid_search_and_the_held_out_evaluation(capsys) -> None:
     from dataclasses import replace
 
-    from agents.control.families import PD
-    from agents.control.tuning import grid_search
-    from agents.runs.comparison import compare
+    from attitude_gym.agents.control.families import PD
+    from attitude_gym.agents.control.tuning import grid_search
+    from attitude_gym.agents.runs.comparison import compare
 
     small = replace(PD, axes={"settling_time": (20.0, 30.0), "damping_ratio": (0.9,)})
     tuning = grid_search(small, ENV, [0], progress=True)

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-import envs
-from agents.control.mrp_feedback import MRPFeedback
-from agents.evaluation import rollout
-from guidance.search_scan import SpiralScan
+from attitude_gym import envs
+from attitude_gym.agents.control.mrp_feedback import MRPFeedback
+from attitude_gym.agents.evaluation import rollout
+from attitude_gym.guidance.search_scan import SpiralScan
 
 SEARCH = envs.ENV_IDS[2]
 

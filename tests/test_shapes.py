@@ -9,10 +9,10 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from envs.dynamics import propagate
-from envs.orbit import kepler_propagate
-from guidance import AttRefMsg, OpNavPoint, OrbitAxisSpin, attitude_tracking_error, hill_point, velocity_point
-from guidance.kinematics import compose_mrp, mrp_rate, relative_mrp
+from attitude_gym.envs.dynamics import propagate
+from attitude_gym.envs.orbit import kepler_propagate
+from attitude_gym.guidance import AttRefMsg, OpNavPoint, OrbitAxisSpin, attitude_tracking_error, hill_point, velocity_point
+from attitude_gym.guidance.kinematics import compose_mrp, mrp_rate, relative_mrp
 
 MU = 3.986004418e14
 INERTIA = np.diag([10.0, 9.0, 7.0])

@@ -19,12 +19,12 @@ import yaml
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecNormalize
 
-import train
-from agents.runs import backend as bk
-from agents.runs import folder as rf
-from agents.runs import sb3
-from agents.runs.comparison import METRIC_LABELS
-from agents.runs.sb3 import make_training_env
+from attitude_gym import train
+from attitude_gym.agents.runs import backend as bk
+from attitude_gym.agents.runs import folder as rf
+from attitude_gym.agents.runs import sb3
+from attitude_gym.agents.runs.comparison import METRIC_LABELS
+from attitude_gym.agents.runs.sb3 import make_training_env
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV = "AttitudeGym/OrbitAxisSpin-v0"
@@ -175,8 +175,8 @@ def test_eval_only_with_corrupt_statistics_is_a_clear_error_and_leaves_no_folder
 
 
 def test_a_flat_tuning_record_of_an_older_folder_reads_as_the_nested_one() -> None:
-    from agents.control.families import PD, STEERING, read_record
-    from agents.runs.baselines import classical_baseline
+    from attitude_gym.agents.control.families import PD, STEERING, read_record
+    from attitude_gym.agents.runs.baselines import classical_baseline
 
     for family in (PD, STEERING):
         law, nested = classical_baseline(family, ENV, {}, "rule", ())
@@ -187,8 +187,8 @@ def test_a_flat_tuning_record_of_an_older_folder_reads_as_the_nested_one() -> No
 
 
 def test_rule_gains_are_recorded_with_the_settling_time_they_come_from() -> None:
-    from agents.control.mrp_feedback import gains_from_settling_time
-    from agents.runs.baselines import pd_baseline
+    from attitude_gym.agents.control.mrp_feedback import gains_from_settling_time
+    from attitude_gym.agents.runs.baselines import pd_baseline
 
     pd, record = pd_baseline(ENV, {}, "rule", ())
     K, P = gains_from_settling_time(pd.inertia, record["point"]["settling_time"], record["point"]["damping_ratio"])

@@ -9,13 +9,13 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-import envs
-from agents.control.mrp_feedback import MRPFeedback
-from agents.control.mrp_steering import MRPSteering
-from agents.control.rw_motor_torque import WheelArray
-from envs.validation import check_determinism, check_env_suite, check_vector_matches_single
-from envs.wheels import DEFAULT_WHEEL_AXES
-from guidance.kinematics import mrp_to_dcm
+from attitude_gym import envs
+from attitude_gym.agents.control.mrp_feedback import MRPFeedback
+from attitude_gym.agents.control.mrp_steering import MRPSteering
+from attitude_gym.agents.control.rw_motor_torque import WheelArray
+from attitude_gym.envs.validation import check_determinism, check_env_suite, check_vector_matches_single
+from attitude_gym.envs.wheels import DEFAULT_WHEEL_AXES
+from attitude_gym.guidance.kinematics import mrp_to_dcm
 
 SPIN, POINT, SEARCH = envs.ENV_IDS
 SPIN_WHEELS, POINT_WHEELS = envs.WHEEL_ENV_IDS

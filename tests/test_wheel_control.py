@@ -10,11 +10,11 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from agents.control.mrp_feedback import MRPFeedback
-from agents.control.mrp_steering import MRPSteering
-from agents.control.rw_motor_torque import RWMotorTorque, WheelArray
-from envs.observation import ObservationScaling
-from guidance.messages import AttGuidMsg
+from attitude_gym.agents.control.mrp_feedback import MRPFeedback
+from attitude_gym.agents.control.mrp_steering import MRPSteering
+from attitude_gym.agents.control.rw_motor_torque import RWMotorTorque, WheelArray
+from attitude_gym.envs.observation import ObservationScaling
+from attitude_gym.guidance.messages import AttGuidMsg
 
 
 def _rotation(rng):

@@ -6,15 +6,15 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from agents import MRPFeedback, MRPSteering
-from agents.control.families import INTEGRAL_TORQUE_FRACTION, PD, STEERING, torque_authority
-from agents.control.mrp_feedback import wheel_setup
-from agents.control.residual import ResidualConfig, ResidualPolicy, residual_step
-from agents.evaluation import episode_metrics, evaluate
-from agents.runs.comparison import compare
-from agents.runs.report import residual_base, wheel_lines, wheel_summary
-from agents.runs.run import registered_env_kwargs
-from agents.runs.sb3 import make_training_env
+from attitude_gym.agents import MRPFeedback, MRPSteering
+from attitude_gym.agents.control.families import INTEGRAL_TORQUE_FRACTION, PD, STEERING, torque_authority
+from attitude_gym.agents.control.mrp_feedback import wheel_setup
+from attitude_gym.agents.control.residual import ResidualConfig, ResidualPolicy, residual_step
+from attitude_gym.agents.evaluation import episode_metrics, evaluate
+from attitude_gym.agents.runs.comparison import compare
+from attitude_gym.agents.runs.report import residual_base, wheel_lines, wheel_summary
+from attitude_gym.agents.runs.run import registered_env_kwargs
+from attitude_gym.agents.runs.sb3 import make_training_env
 
 WHEELS = "AttitudeGym/OrbitAxisSpinWheels-v0"
 OPNAV_WHEELS = "AttitudeGym/OpNavPointWheels-v0"
@@ -131,7 +131,7 @@ def test_wheel_tuning_uses_the_laws_inertia_and_the_wheels_torque_authority() ->
     point = {"settling_time": 25.0, "damping_ratio": 0.7, "omega_max_deg": 8.0, "integral_time": 10.0}
     g = STEERING.gains(sc, point)
     assert g["integral_limit"] * g["Ki"] == pytest.approx(INTEGRAL_TORQUE_FRACTION * authority.min(), rel=1e-12)
-    from agents.control.mrp_feedback import gains_from_settling_time
+    from attitude_gym.agents.control.mrp_feedback import gains_from_settling_time
 
     assert PD.gains(sc, {"settling_time": 30.0, "damping_ratio": 0.9}) == dict(
         zip("KP", gains_from_settling_time(inertia, 30.0, 0.9), strict=True)

@@ -7,13 +7,13 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-import envs
-from envs.core import DEFAULT_INERTIA
-from envs.dynamics import propagate_wheels
-from envs.step import _advance_wheels_serial
-from envs.validation import check_env_suite, check_vector_matches_single
-from envs.wheels import DEFAULT_WHEEL_AXES, DEFAULT_WHEEL_INERTIA, DEFAULT_WHEEL_MAX_SPEED, DEFAULT_WHEEL_MAX_TORQUE
-from guidance.kinematics import mrp_to_dcm
+from attitude_gym import envs
+from attitude_gym.envs.core import DEFAULT_INERTIA
+from attitude_gym.envs.dynamics import propagate_wheels
+from attitude_gym.envs.step import _advance_wheels_serial
+from attitude_gym.envs.validation import check_env_suite, check_vector_matches_single
+from attitude_gym.envs.wheels import DEFAULT_WHEEL_AXES, DEFAULT_WHEEL_INERTIA, DEFAULT_WHEEL_MAX_SPEED, DEFAULT_WHEEL_MAX_TORQUE
+from attitude_gym.guidance.kinematics import mrp_to_dcm
 
 SPIN_WHEELS, POINT_WHEELS = envs.WHEEL_ENV_IDS
 JS = np.full(4, DEFAULT_WHEEL_INERTIA)

@@ -54,8 +54,8 @@ from typing import Any
 
 import numpy as np
 
-from agents.control.mrp_feedback import MRPFeedback, gains_from_settling_time, wheel_setup
-from agents.control.mrp_steering import MRPSteering, steering_gains_from_settling_time
+from attitude_gym.agents.control.mrp_feedback import MRPFeedback, gains_from_settling_time, wheel_setup
+from attitude_gym.agents.control.mrp_steering import MRPSteering, steering_gains_from_settling_time
 
 __all__ = [
     "FAMILIES",

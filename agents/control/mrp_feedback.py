@@ -60,10 +60,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from agents.control.rw_motor_torque import RWMotorTorque, WheelArray, system_momentum
-from envs.observation import ObservationScaling
-from guidance._validation import as_matrix33, as_positive_scalar, as_vector3
-from guidance.messages import AttGuidMsg
+from attitude_gym.agents.control.rw_motor_torque import RWMotorTorque, WheelArray, system_momentum
+from attitude_gym.envs.observation import ObservationScaling
+from attitude_gym.guidance._validation import as_matrix33, as_positive_scalar, as_vector3
+from attitude_gym.guidance.messages import AttGuidMsg
 
 __all__ = ["MRPFeedback", "gains_from_settling_time", "wheel_setup"]
 

@@ -76,12 +76,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from agents.control.mrp_feedback import gains_from_settling_time, wheel_setup
-from agents.control.rw_motor_torque import RWMotorTorque, WheelArray, system_momentum
-from envs.observation import ObservationScaling
-from guidance._validation import as_matrix33, as_nonnegative_scalar, as_positive_scalar, as_vector3
-from guidance.kinematics import mrp_rate
-from guidance.messages import AttGuidMsg
+from attitude_gym.agents.control.mrp_feedback import gains_from_settling_time, wheel_setup
+from attitude_gym.agents.control.rw_motor_torque import RWMotorTorque, WheelArray, system_momentum
+from attitude_gym.envs.observation import ObservationScaling
+from attitude_gym.guidance._validation import as_matrix33, as_nonnegative_scalar, as_positive_scalar, as_vector3
+from attitude_gym.guidance.kinematics import mrp_rate
+from attitude_gym.guidance.messages import AttGuidMsg
 
 __all__ = ["MRPSteering", "steering_gains_from_settling_time", "steering_rate_command"]
 

@@ -61,9 +61,9 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 from numpy.typing import NDArray
 
-from agents.control.families import FAMILIES, ControllerFamily
-from agents.control.mrp_feedback import MRPFeedback
-from guidance.messages import AttGuidMsg
+from attitude_gym.agents.control.families import FAMILIES, ControllerFamily
+from attitude_gym.agents.control.mrp_feedback import MRPFeedback
+from attitude_gym.guidance.messages import AttGuidMsg
 
 __all__ = ["BASES", "ResidualConfig", "ResidualPolicy", "ResidualVectorWrapper", "residual_action", "residual_step"]
 

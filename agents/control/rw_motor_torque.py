@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from guidance._validation import as_matrix33, as_vector3
+from attitude_gym.guidance._validation import as_matrix33, as_vector3
 
 __all__ = ["RWMotorTorque", "WheelArray", "system_momentum"]
 

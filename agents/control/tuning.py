@@ -19,8 +19,8 @@ from typing import Any
 
 import gymnasium as gym
 
-from agents.control.families import FAMILIES, INTEGRAL_TORQUE_FRACTION, PD, STEERING, ControllerFamily, Gains, Point
-from agents.evaluation import rollout
+from attitude_gym.agents.control.families import FAMILIES, INTEGRAL_TORQUE_FRACTION, PD, STEERING, ControllerFamily, Gains, Point
+from attitude_gym.agents.evaluation import rollout
 
 __all__ = [
     "DEFAULT_DAMPING_RATIOS",

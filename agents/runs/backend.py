@@ -28,7 +28,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any, Protocol, cast
 
-from agents.runs import folder as rf
+from attitude_gym.agents.runs import folder as rf
 
 __all__ = [
     "BACKENDS",
@@ -46,7 +46,7 @@ __all__ = [
 ]
 
 #: backend name -> module implementing the contract
-BACKENDS = {"sb3": "agents.runs.sb3", "rllib": "agents.runs.rllib"}
+BACKENDS = {"sb3": "attitude_gym.agents.runs.sb3", "rllib": "attitude_gym.agents.runs.rllib"}
 EXIT_CODES: dict[int, int] = {signal.SIGINT: 130, signal.SIGTERM: 143}
 
 

@@ -19,10 +19,10 @@ from typing import Any
 
 import gymnasium as gym
 
-from agents.control.families import PD, STEERING, ControllerFamily, read_record
-from agents.control.mrp_feedback import MRPFeedback
-from agents.control.tuning import grid_search
-from agents.runs.folder import RunFolderError, RunSeeds, atomic_write_text, baseline_tuning_mode
+from attitude_gym.agents.control.families import PD, STEERING, ControllerFamily, read_record
+from attitude_gym.agents.control.mrp_feedback import MRPFeedback
+from attitude_gym.agents.control.tuning import grid_search
+from attitude_gym.agents.runs.folder import RunFolderError, RunSeeds, atomic_write_text, baseline_tuning_mode
 
 __all__ = [
     "BASELINES",

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from agents.evaluation import METRICS, Rollout, chatter_per_axis, evaluate, summarize
+from attitude_gym.agents.evaluation import METRICS, Rollout, chatter_per_axis, evaluate, summarize
 
 __all__ = [
     "EQUIVALENCE",

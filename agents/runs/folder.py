@@ -240,7 +240,7 @@ def check_config(cfg: Any, file: str | Path) -> dict[str, Any]:
         raise RunFolderError(f"{file}: not a run config (a YAML mapping), got {type(cfg).__name__} {str(cfg)[:40]!r}; {fix}.")
     if missing := [k for k in CONFIG_KEYS if k not in cfg]:
         raise RunFolderError(f"{file}: lacks {', '.join(missing)}; {fix}.")
-    import envs  # noqa: F401  (registers the AttitudeGym ids)
+    from attitude_gym import envs  # noqa: F401  (registers the AttitudeGym ids)
 
     if not isinstance(cfg["env_id"], str) or cfg["env_id"] not in gym.registry:
         raise RunFolderError(f"{file}: env_id {cfg['env_id']!r} is not a registered env id; {fix}.")
@@ -257,7 +257,7 @@ def check_config(cfg: Any, file: str | Path) -> dict[str, Any]:
     if kind not in ("residual", "pure"):
         raise RunFolderError(f"{file}: kind must be 'residual' or 'pure', got {kind!r}; {fix}.")
     if kind == "residual":
-        from agents.control.residual import ResidualConfig
+        from attitude_gym.agents.control.residual import ResidualConfig
 
         if not isinstance(cfg.get("residual"), dict):
             got = cfg.get("residual")

@@ -15,8 +15,8 @@ from typing import Any
 import matplotlib
 import numpy as np
 
-from agents.runs.comparison import NAMES, TARGETS, Comparison
-from agents.runs.folder import atomic_save
+from attitude_gym.agents.runs.comparison import NAMES, TARGETS, Comparison
+from attitude_gym.agents.runs.folder import atomic_save
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt

@@ -21,13 +21,13 @@ from typing import Any
 
 import numpy as np
 
-from agents.control.residual import ResidualConfig, ResidualPolicy
-from agents.evaluation import SUCCESS_HOLD_S, WHEEL_LIMIT_MARGIN, Rollout, rollout
-from agents.runs import backend
-from agents.runs.baselines import BASELINES, gains_line, load_or_tune, seed_span
-from agents.runs.comparison import NAMES, Comparison, compare, comparison_table, metrics_document, target_lines, verdict_lines
-from agents.runs.folder import RunSeeds, atomic_write_text, training_segments
-from agents.runs.plots import plot_attitude_error, plot_chatter, plot_learning_curve, plot_torques, plot_wheels
+from attitude_gym.agents.control.residual import ResidualConfig, ResidualPolicy
+from attitude_gym.agents.evaluation import SUCCESS_HOLD_S, WHEEL_LIMIT_MARGIN, Rollout, rollout
+from attitude_gym.agents.runs import backend
+from attitude_gym.agents.runs.baselines import BASELINES, gains_line, load_or_tune, seed_span
+from attitude_gym.agents.runs.comparison import NAMES, Comparison, compare, comparison_table, metrics_document, target_lines, verdict_lines
+from attitude_gym.agents.runs.folder import RunSeeds, atomic_write_text, training_segments
+from attitude_gym.agents.runs.plots import plot_attitude_error, plot_chatter, plot_learning_curve, plot_torques, plot_wheels
 
 __all__ = ["agent_policy", "evaluate_run", "residual_base", "wheel_lines", "wheel_summary", "write_json", "write_report"]
 

@@ -66,12 +66,12 @@ import numpy as np
 from numpy.typing import NDArray
 from torch import nn
 
-from agents.control.residual import ResidualConfig, ResidualPolicy, ResidualVectorWrapper
-from agents.evaluation import rollout
-from agents.runs import backend as bk
-from agents.runs import folder as rf
-from agents.runs.baselines import load_or_tune
-from agents.runs.sb3 import parse_kwargs, resolve_policy_names
+from attitude_gym.agents.control.residual import ResidualConfig, ResidualPolicy, ResidualVectorWrapper
+from attitude_gym.agents.evaluation import rollout
+from attitude_gym.agents.runs import backend as bk
+from attitude_gym.agents.runs import folder as rf
+from attitude_gym.agents.runs.baselines import load_or_tune
+from attitude_gym.agents.runs.sb3 import parse_kwargs, resolve_policy_names
 
 __all__ = [
     "ENV_NAME",
@@ -151,7 +151,7 @@ class RunnerVectorEnv(gym.vector.VectorWrapper):
 def make_runner_env(ctx: dict[str, Any]) -> RunnerVectorEnv:
     """Env creator of ``tune.register_env``: ``ctx`` is RLlib's EnvContext (``env_config``, ``worker_index``, ``num_envs``)."""
     num_envs, worker = int(ctx["num_envs"]), max(1, int(getattr(ctx, "worker_index", 1) or 1))
-    import envs  # noqa: F401  (registers the ids in this worker)
+    from attitude_gym import envs  # noqa: F401  (registers the ids in this worker)
 
     env = gym.make_vec(ctx["env_id"], num_envs=num_envs, vectorization_mode="vector_entry_point", **(ctx["env_kwargs"] or {}))
     train_seeds = list(ctx["train_seeds"])

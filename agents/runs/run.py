@@ -28,11 +28,18 @@ from typing import Any
 import gymnasium as gym
 import yaml
 
-from agents.control.residual import ResidualConfig
-from agents.runs import backend as bk
-from agents.runs import folder as rf
-from agents.runs.report import evaluate_run
-from agents.runs.sb3 import HYPERPARAMS_DIR, build_model, count_setting, load_hyperparams, load_residual_settings, make_training_env
+from attitude_gym.agents.control.residual import ResidualConfig
+from attitude_gym.agents.runs import backend as bk
+from attitude_gym.agents.runs import folder as rf
+from attitude_gym.agents.runs.report import evaluate_run
+from attitude_gym.agents.runs.sb3 import (
+    HYPERPARAMS_DIR,
+    build_model,
+    count_setting,
+    load_hyperparams,
+    load_residual_settings,
+    make_training_env,
+)
 
 __all__ = ["MAX_CALLBACK_EPISODES", "N_TUNING_SEEDS", "RunSpec", "eval_only", "new_run", "resolve_hyperparams", "resume", "start"]
 

@@ -5,7 +5,7 @@ The training loop (:func:`train`), checkpoints at rollout boundaries (``agents.r
 
 Hyperparameters live in ``agents/hyperparams/{algo}.yml`` keyed by env id, in
 rl-baselines3-zoo's schema, so that the same file trains with ``python train.py`` and with
-``python -m rl_zoo3.train --gym-packages envs -conf agents/hyperparams/ppo.yml``: ``n_envs``,
+``python -m rl_zoo3.train --gym-packages attitude_gym.envs -conf agents/hyperparams/ppo.yml``: ``n_envs``,
 ``n_timesteps``, ``policy``, ``normalize`` (bool, a mapping of ``VecNormalize`` arguments or the
 zoo's ``"dict(norm_obs=True, ...)"`` string), ``noise_type``/``noise_std`` for off-policy
 exploration, ``policy_kwargs`` as the zoo's Python string (``"dict(net_arch=[128, 128],
@@ -51,12 +51,12 @@ from stable_baselines3.common.sb2_compat.rmsprop_tf_like import RMSpropTFLike
 from stable_baselines3.common.vec_env import VecEnv, VecMonitor, VecNormalize
 from torch import nn, optim
 
-from agents.control.residual import ResidualConfig, ResidualVectorWrapper
-from agents.evaluation import NormalizedPolicy
-from agents.runs import backend as bk
-from agents.runs import folder as rf
-from agents.runs.baselines import load_or_tune
-from envs.sb3 import SB3VecEnv, make_sb3_vec_env
+from attitude_gym.agents.control.residual import ResidualConfig, ResidualVectorWrapper
+from attitude_gym.agents.evaluation import NormalizedPolicy
+from attitude_gym.agents.runs import backend as bk
+from attitude_gym.agents.runs import folder as rf
+from attitude_gym.agents.runs.baselines import load_or_tune
+from attitude_gym.envs.sb3 import SB3VecEnv, make_sb3_vec_env
 
 __all__ = [
     "ACTIVATIONS",
@@ -427,7 +427,7 @@ def check_settings(algo: str, hyperparams: dict[str, Any], env_runners: int | No
 #: Modules renamed by the split of agents/ (0.2.0): old name -> new name. A model.zip pickles its
 #: schedules by module path (``agents.sb3_agents.LinearSchedule``), so a run folder made before the
 #: split loads only with the old name pointing at the new module.
-LEGACY_MODULES = {"agents.sb3_agents": "agents.runs.sb3"}
+LEGACY_MODULES = {"attitude_gym.agents.sb3_agents": "attitude_gym.agents.runs.sb3"}
 
 
 def _alias_legacy_modules() -> None:
