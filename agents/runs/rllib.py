@@ -71,6 +71,7 @@ from attitude_gym.agents.evaluation import rollout
 from attitude_gym.agents.runs import backend as bk
 from attitude_gym.agents.runs import folder as rf
 from attitude_gym.agents.runs.baselines import load_or_tune
+from attitude_gym.agents.runs.legacy import old_module_names
 from attitude_gym.agents.runs.sb3 import parse_kwargs, resolve_policy_names
 
 __all__ = [
@@ -363,7 +364,7 @@ def _connector_filter_state(connector_dir: Path) -> dict[str, Any] | None:
     file = connector_dir / "MeanStdFilter" / "state.pkl"
     if not file.is_file():
         return None
-    with file.open("rb") as f:
+    with file.open("rb") as f, old_module_names():
         return pickle.load(f)
 
 
@@ -380,7 +381,8 @@ def load_rllib_policy(model_path: str | Path) -> tuple[RLlibPolicy, RLlibPolicy]
     module_dir = ckpt / "learner_group" / "learner" / "rl_module" / "default_policy"
     if not module_dir.is_dir():
         raise ValueError(f"{model_path} is not an RLlib checkpoint of this project (no {module_dir.relative_to(ckpt)}).")
-    module = RLModule.from_checkpoint(str(module_dir))
+    with old_module_names():  # a checkpoint saved before attitude_gym may name envs.* or agents.* classes
+        module = RLModule.from_checkpoint(str(module_dir))
     obs_filter = _filter_from_state(_connector_filter_state(ckpt / "env_runner" / "env_to_module_connector"))
     progress = json.loads((ckpt / _PROGRESS).read_text()) if (ckpt / _PROGRESS).is_file() else {}
     policy = RLlibPolicy(module, obs_filter, module.action_space, progress.get("steps", 0))
@@ -424,7 +426,7 @@ def restorable_checkpoint(run_dir: Path) -> tuple[Path, int] | None:
         try:
             for file in sorted(path.rglob("*.pkl")):
                 where = str(file.relative_to(path))
-                with file.open("rb") as f:
+                with file.open("rb") as f, old_module_names():
                     pickle.load(f)
             where = "its policy module"
             load_rllib_policy(path)
@@ -532,7 +534,8 @@ def train(run_dir: Path, cfg: dict[str, Any], signals: bk.Signals, resume: bool,
     try:
         algo = build_algorithm(cfg, base_gains)
         if ckpt:
-            algo.restore_from_path(str(ckpt[0].resolve()))
+            with old_module_names():
+                algo.restore_from_path(str(ckpt[0].resolve()))
             iteration = (read_progress(ckpt[0]) or {"iteration": 0})["iteration"]
             print(f"resuming {run_dir} from step {steps} of {cfg['n_timesteps']} ({ckpt[0].name})")
             bk.note_killed_segment(run_dir, steps)

@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import ast
 import copy
-import importlib
 import json
 import math
 import pickle
@@ -56,6 +55,7 @@ from attitude_gym.agents.evaluation import NormalizedPolicy
 from attitude_gym.agents.runs import backend as bk
 from attitude_gym.agents.runs import folder as rf
 from attitude_gym.agents.runs.baselines import load_or_tune
+from attitude_gym.agents.runs.legacy import old_module_names
 from attitude_gym.envs.sb3 import SB3VecEnv, make_sb3_vec_env
 
 __all__ = [
@@ -290,7 +290,8 @@ def make_training_env(
         sb3.seed(seed)
     venv: VecEnv = VecMonitor(sb3)
     if stats_path is not None:
-        venv = VecNormalize.load(str(stats_path), venv)
+        with old_module_names():
+            venv = VecNormalize.load(str(stats_path), venv)
         venv.training = training
         return venv
     norm = _normalize_kwargs(normalize)
@@ -424,22 +425,10 @@ def check_settings(algo: str, hyperparams: dict[str, Any], env_runners: int | No
     _check_algo(algo)
 
 
-#: Modules renamed by the split of agents/ (0.2.0): old name -> new name. A model.zip pickles its
-#: schedules by module path (``agents.sb3_agents.LinearSchedule``), so a run folder made before the
-#: split loads only with the old name pointing at the new module.
-LEGACY_MODULES = {"attitude_gym.agents.sb3_agents": "attitude_gym.agents.runs.sb3"}
-
-
-def _alias_legacy_modules() -> None:
-    """Make the pre-0.2.0 module paths of :data:`LEGACY_MODULES` importable for unpickling."""
-    for old, new in LEGACY_MODULES.items():
-        sys.modules.setdefault(old, importlib.import_module(new))
-
-
 def load_algorithm(algo: str, path: str | Path, **kwargs: Any) -> BaseAlgorithm:
-    """``ALGOS[algo].load(path, **kwargs)``, also for models saved before the split of agents/."""
-    _alias_legacy_modules()
-    return ALGOS[algo].load(str(path), **kwargs)
+    """``ALGOS[algo].load(path, **kwargs)``, also for a model saved under the old module paths (``agents.runs.sb3``, ...)."""
+    with old_module_names():
+        return ALGOS[algo].load(str(path), **kwargs)
 
 
 def load_policy(model_path: str | Path, cfg: dict[str, Any]) -> tuple[BaseAlgorithm, NormalizedPolicy]:
@@ -448,7 +437,7 @@ def load_policy(model_path: str | Path, cfg: dict[str, Any]) -> tuple[BaseAlgori
     stats = rf.vecnormalize_path_for(model_path)
     if not stats.is_file():
         return model, NormalizedPolicy(model)
-    with stats.open("rb") as f:
+    with stats.open("rb") as f, old_module_names():
         vn = pickle.load(f)  # the pickled VecNormalize without its venv
     obs_rms = vn.obs_rms if vn.norm_obs else None
     return model, NormalizedPolicy(model, obs_rms, clip_obs=vn.clip_obs, epsilon=vn.epsilon)
