@@ -253,7 +253,7 @@ def main(argv: list[str] | None = None) -> None:
             print(f"| {env_id} | {r['fps']:.0f} | {100 * r['env_share']:.0f} % | {r['fps'] / pendulum:.2f} |", flush=True)
 
     print("\n## 5. Import and compile time (fresh interpreter; every default kernel compiled or loaded) [s]\n")
-    print("| numba cache | from attitude_gym import envs | import + first reset/step of both envs and a 256-env vector env |")
+    print("| numba cache | import attitude_gym.envs | import + first reset/step of both envs and a 256-env vector env |")
     print("|---|---|---|")
     with tempfile.TemporaryDirectory() as cache:
         cold = startup(cache)

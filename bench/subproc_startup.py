@@ -2,10 +2,10 @@
 
 Run: ``python bench/subproc_startup.py [--n 16] [--repeats 5] [--start-methods fork forkserver spawn]
 [--envs ID ...] [--compare OTHER_CHECKOUT]``. Every figure is the median over fresh interpreters (numba's state is per
-process), each running what a user's training script runs: ``import gymnasium; from attitude_gym import envs`` at the top, then
+process), each running what a user's training script runs: ``import gymnasium`` and ``attitude_gym.envs`` at the top, then
 ``SubprocVecEnv([lambda: gym.make(env_id)] * n, start_method=...)`` and its first ``reset()``.
 
-1. One process, step by step: ``from attitude_gym import envs``; the first numba kernel call of the process (numba
+1. One process, step by step: ``import attitude_gym.envs``; the first numba kernel call of the process (numba
    starting its compiler: its registries and the BLAS lookup, paid once per process); the first
    ``gym.make`` (its kernels loaded from the cache); a second ``gym.make``.
 2. ``SubprocVecEnv(n)`` creation and its first ``reset()`` [s], for Pendulum-v1 and both envs, per
@@ -68,7 +68,8 @@ env = gym.make("AttitudeGym/OrbitAxisSpin-v0")
 t3 = time.perf_counter()
 gym.make("AttitudeGym/OrbitAxisSpin-v0")
 t4 = time.perf_counter()
-print(json.dumps({"from attitude_gym import envs": t1 - t0, "first kernel call": t2 - t1, "first gym.make": t3 - t2, "second gym.make": t4 - t3}))
+steps = {"import attitude_gym.envs": t1 - t0, "first kernel call": t2 - t1, "first gym.make": t3 - t2, "second gym.make": t4 - t3}
+print(json.dumps(steps))
 """
 
 
@@ -89,7 +90,7 @@ def _run(tree: Path, script: str, args: list[str]) -> dict[str, float]:
 
 
 def startup_steps(tree: Path = REPO_ROOT) -> dict[str, float]:
-    """Item 1: ``from attitude_gym import envs``, the first kernel call, the first and the second ``gym.make`` [s]."""
+    """Item 1: ``import attitude_gym.envs``, the first kernel call, the first and the second ``gym.make`` [s]."""
     return _run(tree, _STEPS_SCRIPT, [])
 
 

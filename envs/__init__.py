@@ -30,7 +30,7 @@ __all__ = ["ENV_IDS", "WHEEL_ENV_IDS", "OpNavPointEnv", "OpNavPointVectorEnv", "
 
 
 def __getattr__(name: str):
-    """``envs.sb3`` without ``import attitude_gym.envs.sb3``: imported (with Stable-Baselines3) when first used, not at ``from attitude_gym import envs``."""
+    """``envs.sb3`` without importing it: imported (with Stable-Baselines3) when first used, not at ``import attitude_gym.envs``."""
     if name == "sb3":
         import importlib
 

@@ -480,7 +480,7 @@ class OpNavPointEnv(AttitudeEnv):
 
     ## Example
 
-    >>> import gymnasium as gym; from attitude_gym import envs
+    >>> import gymnasium as gym, attitude_gym.envs
     >>> env = gym.make("AttitudeGym/OpNavPoint-v0")
     >>> obs, info = env.reset(seed=0)
     >>> obs.shape, bool(info["heading_valid"])

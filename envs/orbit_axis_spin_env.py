@@ -294,7 +294,7 @@ class OrbitAxisSpinEnv(AttitudeEnv):
 
     ## Example
 
-    >>> import gymnasium as gym; from attitude_gym import envs
+    >>> import gymnasium as gym, attitude_gym.envs
     >>> env = gym.make("AttitudeGym/OrbitAxisSpin-v0")
     >>> obs, info = env.reset(seed=0)
     >>> obs.shape

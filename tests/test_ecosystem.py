@@ -264,14 +264,14 @@ def _readme_section(title: str) -> str:
 def test_readme_subproc_vec_env_example_runs() -> None:
     section = _readme_section("Using with rl-zoo3 / SB3 SubprocVecEnv / Optuna")
     (example,) = [b for b in re.findall(r"```python\n(.*?)```", section, re.S) if "SubprocVecEnv" in b]
-    assert '"attitude_gym.envs:AttitudeGym/' in example and "from attitude_gym import envs" not in example
+    assert '"attitude_gym.envs:AttitudeGym/' in example and "import attitude_gym" not in example and "from attitude_gym" not in example
     out = _python_file(example)
     assert out.returncode == 0, out.stderr[-3000:]
 
 
 # ------------------------------------------------------------- 6. SubprocVecEnv start-up
 def test_forked_workers_inherit_numba_started_at_import() -> None:
-    """After ``from attitude_gym import envs`` a forked worker's first ``gym.make`` imports nothing of numba (5 s -> 0.5 s for 16 workers)."""
+    """After ``import attitude_gym.envs`` a forked worker's first ``gym.make`` imports nothing of numba (5 s -> 0.5 s for 16 workers)."""
     code = textwrap.dedent(
         """
         import multiprocessing as mp, sys
@@ -301,7 +301,7 @@ def test_subproc_startup_bench_runs() -> None:
     from bench import subproc_startup
 
     steps = subproc_startup.startup_steps()
-    assert set(steps) == {"from attitude_gym import envs", "first kernel call", "first gym.make", "second gym.make"}
+    assert set(steps) == {"import attitude_gym.envs", "first kernel call", "first gym.make", "second gym.make"}
     assert all(0.0 <= v < 120.0 for v in steps.values())
     r = subproc_startup.subproc_startup(ORBIT, 2, "fork")
     assert 0.0 < r["create"] < 120.0 and 0.0 < r["first_reset"] < 120.0
@@ -464,7 +464,7 @@ def test_training_envs_have_one_vec_monitor() -> None:
 @pytest.mark.parametrize(
     "code",
     [
-        "from attitude_gym import envs; assert 'stable_baselines3' not in sys.modules and 'torch' not in sys.modules; envs.sb3.make_sb3_vec_env",
+        "from attitude_gym import envs; assert not {'stable_baselines3', 'torch'} & set(sys.modules); envs.sb3.make_sb3_vec_env",
         "import attitude_gym.envs.sb3; attitude_gym.envs.sb3.make_sb3_vec_env",
     ],
     ids=["import-envs", "import-envs-sb3"],

@@ -1,15 +1,33 @@
-"""The project's import graph: no cycle among guidance/, envs/ and agents/, and no module imports train.py (the CLI)."""
+"""The project's import graph: no cycle among guidance/, envs/ and agents/, no module imports train.py (the CLI), and every
+import of the project's own modules goes through ``attitude_gym`` (issue 20: the bare names are PyPI packages too)."""
 
 import ast
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("guidance", "envs", "agents")
+OLD_NAMES = {*PACKAGES, "train"}  # the top-level names the distribution installed before attitude_gym
+TRAIN = "attitude_gym.train"
 
 
 def _module(path: Path) -> str:
-    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    """``envs/core.py`` -> ``attitude_gym.envs.core`` (attitude_gym/envs links to envs/)."""
+    parts = ["attitude_gym", *path.relative_to(ROOT).with_suffix("").parts]
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _imports(path: Path, package: str = "") -> list[str]:
+    """The absolute names ``path`` imports anywhere in its body (``from pkg import name`` gives ``pkg.name``)."""
+    out: list[str] = []
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            out += [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                base = ".".join([*package.split(".")[: len(package.split(".")) - node.level + 1], *([base] if base else [])])
+            out += [f"{base}.{a.name}" for a in node.names]
+    return out
 
 
 def _graph() -> dict[str, set[str]]:
@@ -19,29 +37,19 @@ def _graph() -> dict[str, set[str]]:
     for name, path in files.items():
         deps: set[str] = set()
         package = name if path.name == "__init__.py" else name.rpartition(".")[0]
-        for node in ast.walk(ast.parse(path.read_text(), str(path))):
-            targets: list[str] = []
-            if isinstance(node, ast.Import):
-                targets = [a.name for a in node.names]
-            elif isinstance(node, ast.ImportFrom):
-                base = node.module or ""
-                if node.level:
-                    base = ".".join([*package.split(".")[: len(package.split(".")) - node.level + 1], *([base] if base else [])])
-                # ``from pkg import module`` depends on the module; ``from module import name`` on the module
-                targets = [f"{base}.{a.name}" if f"{base}.{a.name}" in files else base for a in node.names]
-            for t in targets:
-                if t == "train":
-                    deps.add("train")
-                while t and t not in files:  # a name imported from a module: the module itself
-                    t = t.rpartition(".")[0]
-                if t and t != name:
-                    deps.add(t)
+        for t in _imports(path, package):
+            if t == TRAIN:
+                deps.add(TRAIN)
+            while t and t not in files:  # a name imported from a module: the module itself
+                t = t.rpartition(".")[0]
+            if t and t != name:
+                deps.add(t)
         graph[name] = deps
     return graph
 
 
 def test_no_module_of_the_project_imports_train_py() -> None:
-    assert not [m for m, deps in _graph().items() if "train" in deps]
+    assert not [m for m, deps in _graph().items() if TRAIN in deps]
 
 
 def test_the_import_graph_has_no_cycle() -> None:
@@ -64,10 +72,18 @@ def test_the_import_graph_has_no_cycle() -> None:
     assert not cycles, f"import cycles: {cycles}"
 
 
-def test_the_graph_sees_the_imports() -> None:  # the check above would pass on an empty graph
+def test_the_graph_sees_the_imports() -> None:  # the checks above would pass on an empty graph
     graph = _graph()
-    assert (
-        "attitude_gym.agents.runs.backend" in graph["attitude_gym.agents.runs.report"]
-        and "attitude_gym.agents.runs.baselines" in graph["attitude_gym.agents.runs.rllib"]
-    )
+    assert "attitude_gym.agents.runs.backend" in graph["attitude_gym.agents.runs.report"]
+    assert "attitude_gym.agents.runs.baselines" in graph["attitude_gym.agents.runs.rllib"]
     assert "attitude_gym.agents.runs.rllib" not in graph["attitude_gym.agents.runs.report"]
+    assert "attitude_gym.guidance.kinematics" in graph["attitude_gym.envs.core"]
+
+
+def test_nothing_imports_the_bare_top_level_names() -> None:
+    """An import of the bare ``envs``, ``agents``, ``guidance`` or ``train`` anywhere would load a module a second time under
+    another name (class identity breaks), or PyPI's package of that name where one is installed."""
+    files = [p for p in ROOT.rglob("*.py") if not ({".venv", ".venv-rllib", "build", "attitude_gym"} & set(p.relative_to(ROOT).parts))]
+    assert len(files) > 50 and ROOT / "train.py" in files
+    bare = sorted(f"{p.relative_to(ROOT)}: {t}" for p in files for t in _imports(p) if t.split(".")[0] in OLD_NAMES)
+    assert not bare, bare
