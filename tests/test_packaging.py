@@ -210,8 +210,8 @@ def test_a_pre_rename_pickle_loads_and_leaves_no_old_name_behind(monkeypatch: py
         monkeypatch.delitem(sys.modules, name)
     monkeypatch.setitem(sys.modules, "envs", theirs)
     for folder, old in (
-        ("residual_ppo_OpNavPoint-v0", b"attitude_gym.agents.sb3_agents"),
-        ("residual_ppo_OrbitAxisSpinWheels-v0", b"attitude_gym.agents.runs.sb3"),
+        ("residual_ppo_OpNavPoint-v0", b"agents.sb3_agents"),  # rename: keep (the path as saved)
+        ("residual_ppo_OrbitAxisSpinWheels-v0", b"agents.runs.sb3"),  # rename: keep
     ):
         with zipfile.ZipFile(ROOT / "pretrained" / folder / "model.zip") as z:
             assert old in z.read("data")  # the schedule's module path, as saved
