@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 import yaml
 
-import train
-from agents.evaluation import METRICS
-from envs import perturbations
+from attitude_gym import train
+from attitude_gym.agents.evaluation import METRICS
+from attitude_gym.envs import perturbations
 
 ROOT = Path(__file__).resolve().parents[1]
 PRETRAINED = sorted(p for p in (ROOT / "pretrained").glob("*") if p.is_dir())

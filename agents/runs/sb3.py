@@ -5,7 +5,7 @@ The training loop (:func:`train`), checkpoints at rollout boundaries (``agents.r
 
 Hyperparameters live in ``agents/hyperparams/{algo}.yml`` keyed by env id, in
 rl-baselines3-zoo's schema, so that the same file trains with ``python train.py`` and with
-``python -m rl_zoo3.train --gym-packages envs -conf agents/hyperparams/ppo.yml``: ``n_envs``,
+``python -m rl_zoo3.train --gym-packages attitude_gym.envs -conf agents/hyperparams/ppo.yml``: ``n_envs``,
 ``n_timesteps``, ``policy``, ``normalize`` (bool, a mapping of ``VecNormalize`` arguments or the
 zoo's ``"dict(norm_obs=True, ...)"`` string), ``noise_type``/``noise_std`` for off-policy
 exploration, ``policy_kwargs`` as the zoo's Python string (``"dict(net_arch=[128, 128],
@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import ast
 import copy
-import importlib
 import json
 import math
 import pickle
@@ -51,12 +50,13 @@ from stable_baselines3.common.sb2_compat.rmsprop_tf_like import RMSpropTFLike
 from stable_baselines3.common.vec_env import VecEnv, VecMonitor, VecNormalize
 from torch import nn, optim
 
-from agents.control.residual import ResidualConfig, ResidualVectorWrapper
-from agents.evaluation import NormalizedPolicy
-from agents.runs import backend as bk
-from agents.runs import folder as rf
-from agents.runs.baselines import load_or_tune
-from envs.sb3 import SB3VecEnv, make_sb3_vec_env
+from attitude_gym.agents.control.residual import ResidualConfig, ResidualVectorWrapper
+from attitude_gym.agents.evaluation import NormalizedPolicy
+from attitude_gym.agents.runs import backend as bk
+from attitude_gym.agents.runs import folder as rf
+from attitude_gym.agents.runs.baselines import load_or_tune
+from attitude_gym.agents.runs.legacy import old_module_names
+from attitude_gym.envs.sb3 import SB3VecEnv, make_sb3_vec_env
 
 __all__ = [
     "ACTIVATIONS",
@@ -290,7 +290,8 @@ def make_training_env(
         sb3.seed(seed)
     venv: VecEnv = VecMonitor(sb3)
     if stats_path is not None:
-        venv = VecNormalize.load(str(stats_path), venv)
+        with old_module_names():
+            venv = VecNormalize.load(str(stats_path), venv)
         venv.training = training
         return venv
     norm = _normalize_kwargs(normalize)
@@ -424,22 +425,10 @@ def check_settings(algo: str, hyperparams: dict[str, Any], env_runners: int | No
     _check_algo(algo)
 
 
-#: Modules renamed by the split of agents/ (0.2.0): old name -> new name. A model.zip pickles its
-#: schedules by module path (``agents.sb3_agents.LinearSchedule``), so a run folder made before the
-#: split loads only with the old name pointing at the new module.
-LEGACY_MODULES = {"agents.sb3_agents": "agents.runs.sb3"}
-
-
-def _alias_legacy_modules() -> None:
-    """Make the pre-0.2.0 module paths of :data:`LEGACY_MODULES` importable for unpickling."""
-    for old, new in LEGACY_MODULES.items():
-        sys.modules.setdefault(old, importlib.import_module(new))
-
-
 def load_algorithm(algo: str, path: str | Path, **kwargs: Any) -> BaseAlgorithm:
-    """``ALGOS[algo].load(path, **kwargs)``, also for models saved before the split of agents/."""
-    _alias_legacy_modules()
-    return ALGOS[algo].load(str(path), **kwargs)
+    """``ALGOS[algo].load(path, **kwargs)``, also for a model saved under the old module paths (``agents.runs.sb3``, ...)."""
+    with old_module_names():
+        return ALGOS[algo].load(str(path), **kwargs)
 
 
 def load_policy(model_path: str | Path, cfg: dict[str, Any]) -> tuple[BaseAlgorithm, NormalizedPolicy]:
@@ -448,7 +437,7 @@ def load_policy(model_path: str | Path, cfg: dict[str, Any]) -> tuple[BaseAlgori
     stats = rf.vecnormalize_path_for(model_path)
     if not stats.is_file():
         return model, NormalizedPolicy(model)
-    with stats.open("rb") as f:
+    with stats.open("rb") as f, old_module_names():
         vn = pickle.load(f)  # the pickled VecNormalize without its venv
     obs_rms = vn.obs_rms if vn.norm_obs else None
     return model, NormalizedPolicy(model, obs_rms, clip_obs=vn.clip_obs, epsilon=vn.epsilon)
