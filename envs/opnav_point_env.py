@@ -457,17 +457,9 @@ class OpNavPointEnv(AttitudeEnv):
 
     ## Arguments
 
-    Actuator: ``actuator`` ("torque" or "wheels"), ``wheel_axes`` (n_wheels, 3), ``wheel_inertia`` [kg m^2],
-    ``wheel_max_torque`` [N m], ``wheel_max_speed`` [rad/s], ``max_initial_wheel_speed`` [rad/s] (ranges in
-    ``envs.core.AttitudeCore``); reset option ``"wheel_speeds"`` (n_wheels,) [rad/s].
-
-    Uncertainty (``envs.uncertainty``, all 0 by default, hidden from the controllers; ranges in ``envs.core.AttitudeCore``):
-    ``inertia_randomization`` (principal moments scaled by U(1 - a, 1 + a) per episode), ``disturbance_torque_randomization``
-    [N m] (a constant body torque per episode, uniform in a ball), ``attitude_noise_deg`` [deg] and ``gyro_noise_std``
-    [rad/s] (per step), ``gyro_bias_std`` [rad/s] (per episode): the guidance and the observation see the navigated state,
-    the reward and ``info["attitude_error_deg"]`` the true one; ``actuator_misalignment_deg`` [deg] (torque or wheel axes,
-    per episode), ``control_delay`` (0 to 3 control periods), ``wheel_failure_probability`` and ``wheel_failure_window`` [s]
-    (wheel mode only).
+    Actuator (``actuator`` "torque" or "wheels", the wheel set, reset option ``"wheel_speeds"``) and uncertainty
+    options (all off by default, hidden from the controllers): every id takes them; their ranges are in
+    ``envs.core.AttitudeCore``, what each models in ``envs.uncertainty``, their documented levels in ``envs.perturbations``.
 
     ``camera_axis_C`` ((0, 0, 1)), ``sigma_CB``, ``heading_noise_deg`` (0.01),
     ``fov_deg`` (None), ``search_rate_B`` [rad/s] ((0.02, 0, 0)), ``opnav_axis_spin_rate``,

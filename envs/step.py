@@ -229,10 +229,7 @@ def _advance_block(x, p, y, keys, steps, cfg, actions, start, stop):
         else:  # keep the attitude and rate the step started from, the last ones inside the accurate range
             y[OUT_OF_RANGE, n] = 1.0
             out += 1
-        r, v = _kepler_propagate(_get3(x, n, R), _get3(x, n, V), cfg[C_MU], cfg[C_PERIOD])
-        _set3(x, n, R, r)
-        _set3(x, n, V, v)
-        y[TIME, n] = y[TIME, n] + cfg[C_PERIOD]
+        _advance_orbit_and_time(x, y, cfg, n)
     return out
 
 
@@ -424,11 +421,17 @@ def _advance_block_wheels(x, p, y, keys, steps, cfg, actions, start, stop):
             y[wy + nw + i, n] = u
             y[wy + 2 * nw + i, n] = x[n, wx + i]
         _set3_rows(y, TORQUE, n, torque)
-        r, v = _kepler_propagate(_get3(x, n, R), _get3(x, n, V), cfg[C_MU], cfg[C_PERIOD])
-        _set3(x, n, R, r)
-        _set3(x, n, V, v)
-        y[TIME, n] = y[TIME, n] + cfg[C_PERIOD]
+        _advance_orbit_and_time(x, y, cfg, n)
     return out
+
+
+@jit
+def _advance_orbit_and_time(x, y, cfg, n):
+    """The end of spacecraft ``n``'s control period, both modes: its orbit by Kepler, then its time [s]."""
+    r, v = _kepler_propagate(_get3(x, n, R), _get3(x, n, V), cfg[C_MU], cfg[C_PERIOD])
+    _set3(x, n, R, r)
+    _set3(x, n, V, v)
+    y[TIME, n] = y[TIME, n] + cfg[C_PERIOD]
 
 
 @jit

@@ -71,6 +71,11 @@ class RunSpec:
     command: str = "python train.py"
 
 
+def _unwritable(what: str, exc: OSError, fix: str) -> str:
+    """The one-line error of a run folder that cannot be written: what failed, the system's reason, the fix."""
+    return f"error: cannot {what} ({exc.strerror or exc}); {fix}"
+
+
 def resolve_hyperparams(spec: RunSpec) -> tuple[dict[str, Any], str]:
     """Hyperparameters from the YAML (``--hyperparams`` entry or flat override) with -n and --n-envs applied, and their source."""
     source = str((HYPERPARAMS_DIR / f"{spec.algo}.yml").relative_to(_ROOT))
@@ -131,7 +136,7 @@ def new_run(spec: RunSpec) -> tuple[Path, dict[str, Any]]:
     try:
         run_dir = rf.new_run_folder(spec.log_folder, spec.algo, spec.env)
     except OSError as exc:
-        raise SystemExit(f"error: cannot create a run folder in {spec.log_folder} ({exc.strerror}); give a writable -f folder.") from None
+        raise SystemExit(_unwritable(f"create a run folder in {spec.log_folder}", exc, "give a writable -f folder.")) from None
     # absolute, so that resuming from another working directory writes the events to the same place
     tb = (
         str(run_dir.resolve() / "tb")
@@ -166,7 +171,7 @@ def new_run(spec: RunSpec) -> tuple[Path, dict[str, Any]]:
         rf.atomic_write_text(run_dir / "versions.json", json.dumps(rf.versions(), indent=2) + "\n")
     except OSError as exc:
         shutil.rmtree(run_dir, ignore_errors=True)  # nothing of the user's in it yet
-        raise SystemExit(f"error: cannot write in {run_dir} ({exc.strerror}); free space or give a writable -f folder.") from None
+        raise SystemExit(_unwritable(f"write in {run_dir}", exc, "free space or give a writable -f folder.")) from None
     return run_dir, rf.read_config(run_dir)
 
 
@@ -268,10 +273,7 @@ def _train_and_report(
             print(f"error: {exc}", file=sys.stderr)
             return 2
         except OSError as exc:
-            print(
-                f"error: cannot write in {run_dir} ({exc.strerror or exc}); free space or make the folder writable, then --resume.",
-                file=sys.stderr,
-            )
+            print(_unwritable(f"write in {run_dir}", exc, "free space or make the folder writable, then --resume."), file=sys.stderr)
             return 2
         except KeyboardInterrupt:
             if run_dir is not None:
@@ -360,10 +362,7 @@ def eval_only(
             print(f"error: cannot evaluate the run in {src}: {exc}", file=sys.stderr)
             return 2
         except OSError as exc:
-            print(
-                f"error: cannot write the evaluation in {parent} ({exc.strerror or exc}); free space or give a writable -f folder.",
-                file=sys.stderr,
-            )
+            print(_unwritable(f"write the evaluation in {parent}", exc, "free space or give a writable -f folder."), file=sys.stderr)
             return 2
     print(f"evaluation: {out}\nreport: {out / 'report.md'}")
     return 0
