@@ -7,6 +7,8 @@ import json
 import os
 import shutil
 import signal
+import subprocess
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -483,3 +485,23 @@ def test_resume_sets_a_truncated_evaluations_file_aside_and_starts_a_new_record(
     callback.init_callback(model)
     assert callback.evaluations_timesteps == [] and (tmp_path / "evaluations.npz.corrupt").is_file()
     assert "evaluations.npz is unreadable" in capsys.readouterr().out
+
+
+def test_a_stage_left_by_a_killed_evaluation_is_swept_by_the_next(tmp_path):
+    """SIGKILL cannot run the stage's cleanup; the next staged folder in the same parent removes it, and only it."""
+    code = (
+        "import os, signal, sys; from attitude_gym.agents.runs import folder as rf\n"
+        "with rf.staged_folder(sys.argv[1]) as stage:\n"
+        "    (stage / 'metrics.json').write_text('{}')\n"
+        "    os.kill(os.getpid(), signal.SIGKILL)\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code, str(tmp_path)], check=False)
+    assert proc.returncode == -signal.SIGKILL
+    (left,) = tmp_path.glob(".partial-*")
+    assert (left / "metrics.json").is_file()
+    other_host = tmp_path / ".partial-elsewhere-1-abc"  # another host's (a shared file system): not ours to judge
+    other_host.mkdir()
+    with rf.staged_folder(tmp_path) as stage:
+        alive = set(tmp_path.glob(".partial-*"))
+        assert not left.exists() and stage in alive and other_host in alive
+    assert set(tmp_path.glob(".partial-*")) == {other_host}

@@ -124,16 +124,51 @@ def atomic_write_text(path: str | Path, text: str) -> Path:
     return atomic_save(path, lambda tmp: tmp.write_text(text))
 
 
+def _stage_prefix(pid: int) -> str:
+    """The name prefix of a staging folder of process ``pid`` on this host: ``.partial-<host>-<pid>-``."""
+    host = re.sub(r"[^A-Za-z0-9_.]", "_", platform.node() or "host")
+    return f".partial-{host}-{pid}-"
+
+
+def _process_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # alive, another user's
+        return True
+    return True
+
+
+def sweep_stale_stages(parent: Path) -> list[Path]:
+    """Remove the staging folders in ``parent`` that a process of this host left when it was killed (SIGKILL, power loss).
+
+    A stage is stale when its process (the pid in its name) no longer runs; stages of live processes and of
+    other hosts (a shared file system) are kept. Returns the folders removed.
+    """
+    removed = []
+    head = _stage_prefix(0)[: -len("0-")]
+    for stage in parent.glob(".partial-*"):
+        rest = stage.name[len(head) :] if stage.name.startswith(head) else ""
+        pid = rest.split("-", 1)[0]
+        if stage.is_dir() and not stage.is_symlink() and pid.isdigit() and not _process_alive(int(pid)):
+            shutil.rmtree(stage, ignore_errors=True)
+            removed.append(stage)
+    return removed
+
+
 @contextlib.contextmanager
 def staged_folder(parent: str | Path) -> Iterator[Path]:
     """A new hidden temporary folder in ``parent`` to write outputs into; removed, with what it holds, when the block raises.
 
     On success the caller moves it (or its files) into place, so an interrupted or failed
-    evaluation leaves nothing half-written; a folder still there after the block is removed.
+    evaluation leaves nothing half-written; a folder still there after the block is removed. A killed process
+    cannot remove its stage: the next staged folder in ``parent`` sweeps it (``sweep_stale_stages``).
     """
     parent = Path(parent)
     parent.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=".partial-", dir=parent))
+    sweep_stale_stages(parent)
+    stage = Path(tempfile.mkdtemp(prefix=f"{_stage_prefix(os.getpid())}", dir=parent))
     os.chmod(stage, 0o777 & ~_UMASK)  # mkdtemp makes 0700 folders; give the usual permissions
     try:
         yield stage
