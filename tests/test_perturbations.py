@@ -84,9 +84,10 @@ def test_the_benchmark_rows_are_the_committed_tables_rows():
     sys.modules["robustness_rows"] = module
     spec.loader.exec_module(module)
     results = json.loads((ROOT / "experiments" / "robustness" / "results.json").read_text())
-    for agent in results["agents"].values():
-        cfg_kwargs = perturbations.task_kwargs(next(iter(r for k, r in agent["rows"].items() if k == "nominal"))["env_kwargs"])
-        for key, row in agent["rows"].items():
-            if key.startswith("_"):
-                continue
-            assert {**cfg_kwargs, **module.ROW_BY_KEY[key].env_kwargs} == row["env_kwargs"], key
+    for name, agent in results["agents"].items():
+        rows = {k: r for k, r in agent["rows"].items() if not k.startswith("_")}
+        assert rows, name
+        tasks = {json.dumps(perturbations.task_kwargs(r["env_kwargs"]), sort_keys=True) for r in rows.values()}
+        assert len(tasks) == 1, f"{name}: one task on every row"
+        for key, row in rows.items():  # the row's options exactly, none of a robust run's training randomisation left
+            assert {**perturbations.task_kwargs(row["env_kwargs"]), **module.ROW_BY_KEY[key].env_kwargs} == row["env_kwargs"], key

@@ -61,7 +61,10 @@ def test_quick_table_matches_a_direct_evaluation(tmp_path):
     if not (RUN / "config.yml").is_file():
         pytest.skip("no pretrained OrbitAxisSpin folder")
     rb = _script()
-    rb.main(["--quick", "--env", ENV_ID, "--out", str(tmp_path)])
+    only = tmp_path / "pretrained"  # this one folder (the id has robust and latency folders too)
+    only.mkdir()
+    (only / RUN.name).symlink_to(RUN, target_is_directory=True)
+    rb.main(["--quick", "--env", ENV_ID, "--out", str(tmp_path), "--pretrained", str(only)])
     text = (tmp_path / "table.md").read_text()
     assert (tmp_path / "robustness.png").stat().st_size > 1000
     summary = (tmp_path / "summary.md").read_text()
