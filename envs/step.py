@@ -198,13 +198,7 @@ def _advance_block(x, p, y, keys, steps, cfg, actions, start, stop):
         y[R_DU, n] = cfg[C_W_DU] * du / 3.0
         if cfg[C_DELAY] > 0.0 or cfg[C_MISALIGN] > 0.0:
             _delayed_misaligned_torque(x, p, y, cfg, n)
-        total = (y[TORQUE, n] + cfg[C_DIST], y[TORQUE + 1, n] + cfg[C_DIST + 1], y[TORQUE + 2, n] + cfg[C_DIST + 2])
-        if cfg[C_DIST_STD] > 0.0:
-            z = noise._normal3(keys[n], steps[n], _NOISE_DISTURBANCE)
-            std = cfg[C_DIST_STD]
-            total = (total[0] + std * z[0], total[1] + std * z[1], total[2] + std * z[2])
-        if cfg[C_DIST_EPISODE] > 0.0:
-            total = _add_episode_disturbance(p, cfg, n, total)
+        total = _add_disturbances(p, keys, steps, cfg, n, _get3_rows(y, TORQUE, n))
         G = (
             *(p[q, P_GYRO], p[q, P_GYRO + 1], p[q, P_GYRO + 2], p[q, P_GYRO + 3], p[q, P_GYRO + 4], p[q, P_GYRO + 5]),
             *(p[q, P_GYRO + 6], p[q, P_GYRO + 7], p[q, P_GYRO + 8], p[q, P_GYRO + 9], p[q, P_GYRO + 10], p[q, P_GYRO + 11]),
@@ -234,9 +228,12 @@ def _advance_block(x, p, y, keys, steps, cfg, actions, start, stop):
 
 
 @jit
-def _external_torque(p, keys, steps, cfg, n):
-    """The constant disturbance plus the step's random one [N m] (wheel mode; torque mode adds the command first)."""
-    total = _const3(cfg, C_DIST)
+def _add_disturbances(p, keys, steps, cfg, n, torque):
+    """``torque`` [N m] plus spacecraft ``n``'s disturbances: the constant one, the step's random one, the episode's.
+
+    Torque mode passes the commanded body torque, wheel mode zero (its wheels' torque is integrated in the RK4).
+    """
+    total = (torque[0] + cfg[C_DIST], torque[1] + cfg[C_DIST + 1], torque[2] + cfg[C_DIST + 2])
     if cfg[C_DIST_STD] > 0.0:
         z = noise._normal3(keys[n], steps[n], _NOISE_DISTURBANCE)
         std = cfg[C_DIST_STD]
@@ -395,7 +392,7 @@ def _advance_block_wheels(x, p, y, keys, steps, cfg, actions, start, stop):
             u = x[n, int(cfg[C_DELAY_X]) + i] if delay else y[wy + i, n]
             command = u * p[n, k + PW_MAX_TORQUE] * p[n, k + PW_AVAILABLE]
             _load_wheel(w, lane, i, x[n, wx + i], g, command, p[n, k + PW_MAX_SPEED], 1.0 / js)
-        _load_wheel_lane(w, lane, _external_torque(p, keys, steps, cfg, n), M_inv, momentum)
+        _load_wheel_lane(w, lane, _add_disturbances(p, keys, steps, cfg, n, (0.0, 0.0, 0.0)), M_inv, momentum)
     n_sub = int(cfg[C_SUBSTEPS])
     if gg:
         _rk4_lanes_wheels(w, stop - start, n_sub, cfg[C_DT], cfg[C_MU], True, nw)
