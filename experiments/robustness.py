@@ -286,8 +286,8 @@ def levels_table(rows: list[Row]) -> list[str]:
     return lines
 
 
-#: the moderate-level goal of a robust policy (issue 19 part 3): success and chatter bounds
-GOAL_SUCCESS, GOAL_CHATTER = 0.99, 0.01
+#: the moderate-level goal of a robust policy (issue 19 part 3): success and chatter bounds (chatter: the quality target's)
+GOAL_SUCCESS, GOAL_CHATTER = 0.99, comparison.TARGETS["chatter"]
 
 
 def _signed(v: dict[str, Any]) -> str:
@@ -303,16 +303,17 @@ def goal_met(res: dict[str, Any]) -> bool:
 
 
 def nominal_targets(res: dict[str, Any]) -> dict[str, tuple[float, bool]]:
-    """The four quality targets on a row (the README's, against PD): return, steady-state error, effort ratio, chatter."""
+    """The four quality targets on a row against PD, from its summary (``agents.runs.comparison.targets``' definitions)."""
     agent, pd = res["summary"]["agent"], res["summary"]["pd"]
     ret = res["paired"]["pd"]["return"]
     effort = agent["control_effort"]["mean"] / pd["control_effort"]["mean"]
     error, chatter = agent["steady_state_rms_error_deg"]["mean"], agent["chatter"]["mean"]
+    at_most = comparison.TARGETS
     return {
         "return - PD": (ret["mean_difference"], ret["better"] == "agent"),
-        "steady-state error [deg]": (error, error <= 0.005),
-        "effort / PD's": (effort, effort <= 1.5),
-        "chatter": (chatter, chatter <= 0.01),
+        "steady-state error [deg]": (error, error <= at_most["steady_state_rms_error_deg"]),
+        "effort / PD's": (effort, effort <= at_most["effort_ratio"]),
+        "chatter": (chatter, chatter <= at_most["chatter"]),
     }
 
 
