@@ -124,10 +124,9 @@ def atomic_write_text(path: str | Path, text: str) -> Path:
     return atomic_save(path, lambda tmp: tmp.write_text(text))
 
 
-def _stage_prefix(pid: int) -> str:
-    """The name prefix of a staging folder of process ``pid`` on this host: ``.partial-<host>-<pid>-``."""
-    host = re.sub(r"[^A-Za-z0-9_.]", "_", platform.node() or "host")
-    return f".partial-{host}-{pid}-"
+def _host_stage_prefix() -> str:
+    """The name prefix of this host's staging folders, ``.partial-<host>-`` (then ``<pid>-`` and a random part)."""
+    return ".partial-" + re.sub(r"[^A-Za-z0-9_.]", "_", platform.node() or "host") + "-"
 
 
 def _process_alive(pid: int) -> bool:
@@ -147,10 +146,9 @@ def sweep_stale_stages(parent: Path) -> list[Path]:
     other hosts (a shared file system) are kept. Returns the folders removed.
     """
     removed = []
-    head = _stage_prefix(0)[: -len("0-")]
-    for stage in parent.glob(".partial-*"):
-        rest = stage.name[len(head) :] if stage.name.startswith(head) else ""
-        pid = rest.split("-", 1)[0]
+    head = _host_stage_prefix()
+    for stage in parent.glob(head + "*"):
+        pid = stage.name[len(head) :].split("-", 1)[0]
         if stage.is_dir() and not stage.is_symlink() and pid.isdigit() and not _process_alive(int(pid)):
             shutil.rmtree(stage, ignore_errors=True)
             removed.append(stage)
@@ -168,7 +166,7 @@ def staged_folder(parent: str | Path) -> Iterator[Path]:
     parent = Path(parent)
     parent.mkdir(parents=True, exist_ok=True)
     sweep_stale_stages(parent)
-    stage = Path(tempfile.mkdtemp(prefix=f"{_stage_prefix(os.getpid())}", dir=parent))
+    stage = Path(tempfile.mkdtemp(prefix=f"{_host_stage_prefix()}{os.getpid()}-", dir=parent))
     os.chmod(stage, 0o777 & ~_UMASK)  # mkdtemp makes 0700 folders; give the usual permissions
     try:
         yield stage
