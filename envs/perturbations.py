@@ -117,9 +117,17 @@ ROBUST_WHEEL_FAILURE_PROBABILITY = 0.5
 
 
 def is_wheel_env(env_id: str, env_kwargs: dict[str, Any] | None = None) -> bool:
-    """Whether ``env_id`` with ``env_kwargs`` flies reaction wheels (a wheel id, or ``actuator="wheels"``)."""
+    """Whether ``env_id`` with ``env_kwargs`` flies reaction wheels (a wheel id, or ``actuator="wheels"``).
+
+    Raises:
+        ValueError: ``env_id`` is not a registered Gymnasium id.
+    """
+    import gymnasium as gym
+
     from attitude_gym.envs import WHEEL_ENV_IDS
 
+    if env_id not in gym.registry:
+        raise ValueError(f"env_id: {env_id!r} is not a registered env id; give one of attitude_gym.envs.ENV_IDS or your own registered id.")
     return env_id in WHEEL_ENV_IDS or (env_kwargs or {}).get("actuator") == "wheels"
 
 

@@ -51,6 +51,11 @@ def test_the_robust_distribution_is_every_moderate_unknown_and_no_delay():
     assert "wheel_failure_probability" in perturbations.robust_env_kwargs(TORQUE_ID, {"actuator": "wheels"})
 
 
+def test_an_unknown_env_id_is_refused():
+    with pytest.raises(ValueError, match="not a registered env id"):
+        perturbations.robust_env_kwargs("AttitudeGym/OrbitAxisSpn-v0")
+
+
 def test_task_kwargs_strips_exactly_the_uncertainty_options():
     task = {"actuator": "wheels", "max_torque": 0.04, "orbit_frame": "velocity"}
     full = {**task, **perturbations.robust_env_kwargs(WHEEL_ID), "control_delay": 2, "wheel_failure_window": 3.0}

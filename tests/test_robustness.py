@@ -150,10 +150,30 @@ def test_summary_table_cells_follow_the_verdicts_and_the_goal():
 
 
 def test_the_readme_tables_are_the_committed_summary():
-    """Every compact table of experiments/robustness/summary.md appears in the README as it was written."""
+    """Every compact table and target line of experiments/robustness/summary.md appears in the README as it was written."""
     summary = (ROOT / "experiments" / "robustness" / "summary.md").read_text()
     readme = (ROOT / "README.md").read_text()
     tables = [block for block in summary.split("\n\n") if block.startswith("| row |")]
-    assert tables
-    for table in tables:
-        assert table.strip() in readme
+    targets = [line for line in summary.splitlines() if line.startswith("- `")]
+    assert tables and targets
+    for text in (*tables, *targets):
+        assert text.strip() in readme
+
+
+def test_nominal_targets_use_the_quality_targets_bounds():
+    rb = _script()
+
+    def res(ret_better: str, error: float, effort: float, chatter: float) -> dict:
+        summary = {
+            "agent": {"steady_state_rms_error_deg": {"mean": error}, "control_effort": {"mean": effort}, "chatter": {"mean": chatter}},
+            "pd": {"control_effort": {"mean": 1.0}},
+        }
+        return {"summary": summary, "paired": {"pd": {"return": {"better": ret_better, "mean_difference": 0.5}}}}
+
+    met = rb.nominal_targets(res("agent", 0.005, 1.5, 0.01))  # every bound is inclusive
+    assert all(ok for _, ok in met.values())
+    missed = rb.nominal_targets(res("pd", 0.0051, 1.51, 0.0101))
+    assert not any(ok for _, ok in missed.values())
+    doc = {"robust_x": {"robust": True, "rows": {"nominal": res("agent", 0.001, 1.2, 0.002)}}, "plain": {"robust": False, "rows": {}}}
+    (line,) = rb.targets_lines(doc)
+    assert line.startswith("- `robust_x` on the nominal env: return - PD 0.5 (met)") and "MISSED" not in line
