@@ -9,7 +9,7 @@ RLLIB_VENV ?= .venv-rllib
 RLLIB_BIN := $(RLLIB_VENV)/bin
 RLLIB_STAMP := $(RLLIB_VENV)/.installed
 
-.PHONY: setup setup-rllib run run-rllib test test-fast bench lint typecheck clean
+.PHONY: setup setup-rllib run run-rllib test test-fast bench lint typecheck docs docs-serve clean
 
 setup: $(STAMP)
 
@@ -54,6 +54,15 @@ test-fast: setup
 bench: setup
 	$(BIN)/python bench/run.py
 
+# The documentation site (mkdocs.yml) into site/: the env cards regenerated from the envs, then a strict build
+# (a broken link, a missing page or a docstring mkdocstrings cannot read is an error).
+docs: setup
+	$(BIN)/python docs/gen_env_cards.py
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
+
+docs-serve: setup
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs serve
+
 lint: setup
 	$(BIN)/ruff check . && $(BIN)/ruff format --check .
 
@@ -61,4 +70,4 @@ typecheck: setup
 	$(BIN)/mypy
 
 clean:
-	rm -rf $(VENV) $(RLLIB_VENV) build *.egg-info .pytest_cache .ruff_cache .hypothesis
+	rm -rf $(VENV) $(RLLIB_VENV) build site *.egg-info .pytest_cache .ruff_cache .hypothesis

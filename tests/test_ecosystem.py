@@ -253,16 +253,14 @@ def _python_file(code: str, timeout: float = 300) -> subprocess.CompletedProcess
         return subprocess.run([sys.executable, str(file)], cwd=tmp, env=env, capture_output=True, text=True, timeout=timeout)
 
 
-def _readme_section(title: str) -> str:
-    text = (ROOT / "README.md").read_text()
-    start = text.index(f"## {title}")
-    end = text.find("\n## ", start + 1)
-    return text[start : end if end >= 0 else None]
+def _docs_page(name: str) -> str:
+    """A guide page of the documentation site (``docs/guide/<name>.md``), where the README's long sections live."""
+    return (ROOT / "docs" / "guide" / f"{name}.md").read_text()
 
 
 @pytest.mark.slow
-def test_readme_subproc_vec_env_example_runs() -> None:
-    section = _readme_section("Using with rl-zoo3 / SB3 SubprocVecEnv / Optuna")
+def test_docs_subproc_vec_env_example_runs() -> None:
+    section = _docs_page("ecosystem")
     (example,) = [b for b in re.findall(r"```python\n(.*?)```", section, re.S) if "SubprocVecEnv" in b]
     assert '"attitude_gym.envs:AttitudeGym/' in example and "import attitude_gym" not in example and "from attitude_gym" not in example
     out = _python_file(example)

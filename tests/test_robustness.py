@@ -149,10 +149,10 @@ def test_summary_table_cells_follow_the_verdicts_and_the_goal():
     assert rb.summary_table(doc, robust=False) == []
 
 
-def test_the_readme_tables_are_the_committed_summary():
-    """Every compact table and target line of experiments/robustness/summary.md appears in the README as it was written."""
+def test_the_docs_tables_are_the_committed_summary():
+    """Every compact table and target line of experiments/robustness/summary.md appears in the docs' results page as written."""
     summary = (ROOT / "experiments" / "robustness" / "summary.md").read_text()
-    readme = (ROOT / "README.md").read_text()
+    readme = (ROOT / "docs" / "results" / "robustness.md").read_text()
     tables = [block for block in summary.split("\n\n") if block.startswith("| row |")]
     targets = [line for line in summary.splitlines() if line.startswith("- `")]
     assert tables and targets

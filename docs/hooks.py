@@ -1,0 +1,65 @@
+"""MkDocs hooks: the pages the site generates at build time.
+
+* The API reference, one page per room (``api/guidance.md``, ``api/envs.md``, ``api/agents_control.md``,
+  ``api/agents_runs.md``): every public module of the room's directory, rendered by mkdocstrings from its
+  docstrings. The list is read from the directories at build time, so a new or renamed module is never missing.
+* The repository's committed figures (run folders, experiments): a page links them relative to the docs folder as
+  if they lived in it, e.g. ``../pretrained/<run>/wheels.png`` from ``docs/results/``; the strict build checks every
+  such link, and the files stay where the runs wrote them.
+
+The env cards (``docs/envs/``) are not made here: they need the envs themselves (``docs/gen_env_cards.py``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from mkdocs.structure.files import File, Files
+
+ROOT = Path(__file__).resolve().parents[1]
+#: the folders of the repository whose figures the pages show
+FIGURE_DIRS = ("pretrained", "experiments")
+#: API page -> (title, the import packages whose public modules it documents, what the room is)
+API_PAGES = {
+    "api/guidance.md": ("guidance", ("attitude_gym.guidance",), "Basilisk's attitude guidance, kinematics and messages."),
+    "api/envs.md": ("envs", ("attitude_gym.envs",), "The Gymnasium environments, their batched core, dynamics and checks."),
+    "api/agents_control.md": (
+        "agents.control",
+        ("attitude_gym.agents.control",),
+        "The classical controllers, their tuning and residual RL.",
+    ),
+    "api/agents_runs.md": (
+        "agents.runs and agents.evaluation",
+        ("attitude_gym.agents.runs", "attitude_gym.agents.evaluation"),
+        "The run machinery (run folder, backends, baselines, reports) and the shared evaluation.",
+    ),
+}
+
+
+def _modules(package: str) -> list[str]:
+    """``package`` itself if it is a module, else its public submodules (files not starting with ``_``), sorted."""
+    path = ROOT.joinpath(*package.split("."))
+    if path.with_suffix(".py").is_file():
+        return [package]
+    return [f"{package}.{p.stem}" for p in sorted(path.glob("*.py")) if not p.stem.startswith("_")]
+
+
+def api_page(title: str, packages: tuple[str, ...], about: str) -> str:
+    """The Markdown of one API page: a heading and a mkdocstrings block per module."""
+    lines = [f"# {title}", "", about, ""]
+    for package in packages:
+        for module in _modules(package):
+            lines += [f"::: {module}", "    options:", "      heading_level: 2", "      show_root_full_path: true", ""]
+    return "\n".join(lines)
+
+
+def on_files(files: Files, config: Any) -> Files:
+    """Add the API pages and every PNG under ``FIGURE_DIRS`` at its repository path."""
+    for uri, (title, packages, about) in API_PAGES.items():
+        files.append(File.generated(config, uri, content=api_page(title, packages, about)))
+    for folder in FIGURE_DIRS:
+        for path in sorted((ROOT / folder).rglob("*.png")):
+            uri = path.relative_to(ROOT).as_posix()
+            files.append(File(uri, src_dir=str(ROOT), dest_dir=config["site_dir"], use_directory_urls=config["use_directory_urls"]))
+    return files
