@@ -1,10 +1,10 @@
 """Write the environment cards of the documentation site: one page per registered id, ``docs/envs/<name>.md``.
 
-A card is what ``gym.make(id)`` makes, in Gymnasium's order: the registration (entry points, episode length, the
-id's own kwargs), the spaces and the info keys as the env reports them after a reset and one step, the reward range,
-every constructor argument with its default, then the env class's docstring (Description, Action Space, Observation
-Space, Rewards, Starting State, Episode End, Arguments, Version History). Nothing is typed twice: a changed docstring,
-default or space changes the card. ``tests/test_docs.py`` checks that the committed cards are what this script writes.
+A card is what ``gym.make(id)`` makes: the registration (entry points, episode length, the id's own kwargs), the
+spaces and the reward range as the env reports them; the env class's docstring in Gymnasium's order (Description,
+Action Space, Observation Space, Rewards, Starting State, Episode End, Arguments, Version History); then the info keys
+after a reset and one step, and every constructor argument with its default. Nothing is typed twice: a changed
+docstring, default or space changes the card. ``tests/test_docs.py`` checks that the committed cards are what this script writes.
 
 Run: ``python docs/gen_env_cards.py`` (``make docs`` runs it), or ``--check`` to exit 1 if a card is stale.
 """
@@ -52,10 +52,9 @@ def _info_table(info: dict[str, Any]) -> list[str]:
 
 
 def _docstring_body(cls: type) -> list[str]:
-    """The class docstring below its summary line, its ``##`` sections one level down (under the card's title)."""
+    """The class docstring below its summary line: its ``##`` sections are the card's (Description, Action Space, ...)."""
     doc = inspect.getdoc(cls) or ""
-    lines = doc.splitlines()[1:]
-    return [("#" + line) if line.startswith("## ") else line for line in lines]
+    return doc.splitlines()[1:]
 
 
 def card(env_id: str) -> str:
@@ -90,13 +89,15 @@ def card(env_id: str) -> str:
             f"a step that leaves the accurate range: {unwrapped.core.terminal_reward:g} |",
             f"| render modes | {', '.join(f'`{m}`' for m in cls.metadata.get('render_modes', []))} |",
             "",
+            *_docstring_body(cls),
+            "",
             "## Info keys",
             "",
             "After `reset` (the same keys after every `step`):" if set(info_reset) == set(info_step) else "After one `step`:",
             "",
             *_info_table(info_step),
             "",
-            "## Constructor arguments",
+            "## Every argument and its default",
             "",
             "| argument | default |",
             "|---|---|",
@@ -105,8 +106,6 @@ def card(env_id: str) -> str:
                 for name, p in signature.parameters.items()
                 if p.default is not inspect.Parameter.empty
             ),
-            "",
-            *_docstring_body(cls),
         ]
     finally:
         env.close()
