@@ -1,0 +1,40 @@
+"""Fly any policy in Basilisk: the env's episode rebuilt as a Basilisk scenario, the policy as a flight-software module.
+
+``pip install "attitude-gym[bsk]"`` installs Basilisk (``bsk``); without it this package does not import.
+
+* :mod:`attitude_gym.basilisk.policy_module`: :class:`PolicyModule`, a Basilisk Python ``SysModel`` that wraps a
+  policy (the project's policy protocol ``predict``, an SB3 model, a residual policy, or a plain callable). Each
+  control period it reads ``NavAttMsg``, ``AttGuidMsg`` (and on wheels ``RWSpeedMsg`` and ``RWArrayConfigMsg``),
+  builds the env's observation (:mod:`attitude_gym.basilisk.observation`) and writes ``CmdTorqueBodyMsg`` or
+  ``ArrayMotorTorqueMsg``.
+* :mod:`attitude_gym.basilisk.guidance_modules`: the guidance Basilisk does not ship as the env runs it:
+  ``orbitAxisSpin`` (dropped from Basilisk) and the env's opNav camera (heading measurement, noise, field of view).
+* :mod:`attitude_gym.basilisk.scenario`: :func:`build_scenario` and :func:`fly`: for a registered id, its kwargs
+  and a seed, the Basilisk simulation of that episode (Spacecraft, ExtForceTorque or ReactionWheelStateEffector,
+  SimpleNav, guidance, attTrackingError, the orbit, the initial state of the seed), and :func:`env_rollout`, the
+  same episode in the env, logged the same way.
+* :mod:`attitude_gym.basilisk.env_state`: the one function that reads what the scenario needs from an env.
+
+Example::
+
+    from attitude_gym.agents import MRPFeedback
+    from attitude_gym.basilisk import env_rollout, fly
+
+    flown = fly(lambda env: MRPFeedback.from_env(env), "AttitudeGym/OrbitAxisSpin-v0", seed=3, n_steps=60)
+    ref = env_rollout(lambda env: MRPFeedback.from_env(env), "AttitudeGym/OrbitAxisSpin-v0", seed=3, n_steps=60)
+    print(abs(flown.sigma_BN - ref.sigma_BN).max())  # ~1e-15
+"""
+
+from __future__ import annotations
+
+INSTALL_HINT = 'attitude_gym.basilisk needs Basilisk: pip install "attitude-gym[bsk]" (the bsk wheel).'
+
+try:
+    from Basilisk.architecture import messaging as _messaging  # noqa: F401
+except ImportError as _exc:  # pragma: no cover - exercised by tests/test_basilisk_flight.py with Basilisk hidden
+    raise ImportError(INSTALL_HINT) from _exc
+
+from attitude_gym.basilisk.policy_module import PolicyModule
+from attitude_gym.basilisk.scenario import FlightLog, Scenario, build_scenario, env_rollout, fly
+
+__all__ = ["INSTALL_HINT", "FlightLog", "PolicyModule", "Scenario", "build_scenario", "env_rollout", "fly"]

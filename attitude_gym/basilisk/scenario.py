@@ -1,0 +1,323 @@
+"""An env episode as a Basilisk scenario: :func:`build_scenario`, :func:`fly`, and the env's own :func:`env_rollout`.
+
+For a registered id, its kwargs and a seed, the env is made and reset with that seed, and the episode is read
+from it (:func:`attitude_gym.basilisk.env_state.read_env`); the Basilisk simulation is then built as the env runs:
+
+* process ``"process"`` with the dynamics task (period ``dt``, priority 200) and the flight-software task (period
+  ``control_period``, priority 100: at a shared tick it runs after the dynamics, so it sees the state at the end of
+  the integration);
+* dynamics task, in this order: ``ExtForceTorque`` (torque mode: the policy's ``CmdTorqueBodyMsg``; both modes: the
+  episode's constant disturbance as ``extTorquePntB_B``) or ``ReactionWheelStateEffector`` (``BalancedWheels`` at the
+  centre of mass, the episode's true ``gsHat_B``, ``Js``, ``u_max``, ``Omega_max`` and initial ``Omega``), then the
+  ``Spacecraft`` hub (``r_BcB_B = 0``, ``IHubPntBc_B`` the episode's true inertia, wheels included, the default RK4,
+  point-mass gravity of the central body with the env's ``mu``, the env's initial attitude, rate and orbit), then
+  ``SimpleNav`` (no noise). The actuator runs before the hub: at tick ``t_k + dt`` it reads the command the flight
+  software wrote at ``t_k`` before the hub integrates ``[t_k, t_k + dt]``, so the command is held over
+  ``[t_k, t_k+1]`` exactly as the env's zero-order hold (``tests/test_basilisk_dynamics.py``);
+* flight-software task: OrbitAxisSpin ids: ``hillPoint`` or ``velocityPoint`` -> our ``orbitAxisSpin``
+  (:class:`~attitude_gym.basilisk.guidance_modules.OrbitAxisSpinModule`) -> ``attTrackingError``; opNav ids: the env's
+  camera (:class:`~attitude_gym.basilisk.guidance_modules.OpNavCamera`) -> ``opNavPoint`` (``timeOut`` half a control
+  period: each fresh measurement is used, none is held, as the env's ``time_out = 0``); then the
+  :class:`~attitude_gym.basilisk.policy_module.PolicyModule`, fed the nominal wheel set as ``RWArrayConfigMsg``.
+
+Message timing. ``RWSpeedMsg`` (``rwSpeedOutMsg``) is written by the hub after it integrates (Basilisk 2.12), so the
+flight software at ``t_k`` reads the speeds at ``t_k``, as the env's observation holds them. The per-wheel
+``rwOutMsgs`` are written by the effector in its own update, before the hub integrates: they lag one dynamics tick
+(``tests/test_basilisk_flight.py`` shows it), so neither the policy module nor the log reads them; the log reads
+the wheel speeds from the hub's state (``getStateObject``).
+
+What is mirrored, and what is not (an env with an option that is not is refused by ``read_env`` with a
+``ValueError`` naming it):
+
+| env option | in Basilisk |
+| --- | --- |
+| ``inertia``, ``inertia_randomization`` | the hub's ``IHubPntBc_B``: the episode's true inertia |
+| ``max_torque``, ``max_torque_randomization`` | the policy module's torque scale: the episode's true limits |
+| ``disturbance_torque``, ``disturbance_torque_randomization`` | ``ExtForceTorque.extTorquePntB_B``: the constant plus the episode's draw |
+| ``actuator="wheels"``, ``wheel_*`` | ``ReactionWheelStateEffector`` (``BalancedWheels``) |
+| ``actuator_misalignment_deg`` (wheels) | each wheel's ``gsHat_B``: the episode's true axes; the FSW's ``RWArrayConfigMsg`` keeps the nominal |
+| ``heading_noise_deg``, ``fov_deg``, ``camera_axis_C``, ``sigma_CB`` | ``OpNavCamera`` (the env's draws) + ``opNavPoint`` ``cameraConfigInMsg`` |
+| ``search_rate_B``, ``small_angle`` | ``opNavPoint.omega_RN_B``, ``smallAngle`` |
+| ``orbit_frame``, ``o_spin``, ``b_spin``, ``omega_spin``, orbit ranges | ``hillPoint``/``velocityPoint``, ``OrbitAxisSpinModule``; the seed's orbit |
+| observation and reward options | ``ObservationBuilder`` in the policy module |
+| ``attitude_noise_deg``, ``gyro_noise_std``, ``gyro_bias_std`` | not mirrored: ``SimpleNav`` has the mechanism (``PMatrix``, ``walkBounds``) but draws its own Gauss-Markov noise, so the episode cannot equal the env's; its bias is a random walk, not a constant |
+| ``disturbance_torque_std`` | not mirrored: a per-step random torque from the env's noise stream; ``ExtForceTorque`` has no random torque |
+| ``wheel_failure_probability`` | not mirrored: ``ReactionWheelStateEffector`` has no availability (only the FSW's ``rwMotorTorque`` has ``rwAvailInMsg``) |
+| ``actuator_misalignment_deg`` (torque) | not mirrored: ``ExtForceTorque`` has no axis misalignment |
+| ``control_delay`` | not mirrored: Basilisk messages have no delay |
+| ``gravity_gradient`` | not mirrored yet: Basilisk's ``GravityGradientEffector`` is not wired |
+| ``search_pattern="spiral"`` (``OpNavSearch-v0``) | not mirrored: the spiral scan is the env's guidance, not Basilisk's |
+| ``time_out > 0``, ``opnav_axis_spin_rate != 0`` | not mirrored: Basilisk 2.12's ``opNavPoint`` differs there (``tests/test_basilisk_guidance.py``) |
+| the termination when the rate leaves the RK4's range | not mirrored: Basilisk integrates on |
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from Basilisk.architecture import messaging
+from Basilisk.fswAlgorithms import attTrackingError, hillPoint, opNavPoint, velocityPoint
+from Basilisk.simulation import extForceTorque, reactionWheelStateEffector, simpleNav, spacecraft
+from Basilisk.utilities import SimulationBaseClass, macros, simIncludeGravBody, simIncludeRW
+from numpy.typing import NDArray
+
+import attitude_gym.envs  # noqa: F401  (registers the ids)
+from attitude_gym.basilisk.env_state import EnvState, read_env
+from attitude_gym.basilisk.guidance_modules import OpNavCamera, OrbitAxisSpinModule
+from attitude_gym.basilisk.policy_module import MAX_EFF_CNT, PolicyModule, as_policy_function
+
+__all__ = ["FlightLog", "Scenario", "build_scenario", "env_rollout", "fly"]
+
+Array = NDArray[np.float64]
+
+HUB_MASS = 50.0  # [kg]; with r_BcB_B = 0 and point-mass gravity it affects neither the attitude nor the orbit
+
+
+@dataclass(frozen=True)
+class FlightLog:
+    """One episode at every control period: ``T + 1`` states (index 0 the reset), ``T`` actions and rewards.
+
+    Attributes:
+        times [s]; sigma_BN; omega_BN_B [rad/s]; wheel_speeds [rad/s] ((T + 1, 0) in torque mode): the true state;
+        observations (T + 1, obs_dim) float32; actions (T, k), clipped; rewards (T,).
+    """
+
+    times: Array
+    sigma_BN: Array
+    omega_BN_B: Array
+    wheel_speeds: Array
+    observations: NDArray[np.float32]
+    actions: Array
+    rewards: Array
+
+    def max_differences(self, other: FlightLog) -> dict[str, float]:
+        """``max |self - other|`` of each logged quantity (same length)."""
+        keys = ("sigma_BN", "omega_BN_B", "wheel_speeds", "observations", "actions", "rewards")
+        out = {}
+        for key in keys:
+            a, b = np.asarray(getattr(self, key), dtype=np.float64), np.asarray(getattr(other, key), dtype=np.float64)
+            if a.shape != b.shape:
+                raise ValueError(f"{key}: shapes {a.shape} and {b.shape} differ; compare logs of the same episode length.")
+            out[key] = float(np.max(np.abs(a - b))) if a.size else 0.0
+        return out
+
+
+def _col(v: Any) -> list[list[float]]:
+    return [[float(x)] for x in np.ravel(v)]
+
+
+def _padded(values: Any, length: int) -> list[float]:
+    flat = np.ravel(np.asarray(values, dtype=np.float64)).tolist()
+    return flat + [0.0] * (length - len(flat))
+
+
+def _make_env(env_id: str, env_kwargs: dict[str, Any]) -> gym.Env[Any, Any]:
+    if env_id not in gym.registry:
+        raise ValueError(f"env_id {env_id!r} is not registered; the ids are attitude_gym.envs.ENV_IDS and WHEEL_ENV_IDS.")
+    return gym.make(env_id, **env_kwargs)
+
+
+class Scenario:
+    """The Basilisk simulation of one env episode, flown by ``policy`` (see the module docstring).
+
+    Every Basilisk object is kept as an attribute: the C++ side holds raw pointers to them.
+
+    Args:
+        state: the episode (:func:`attitude_gym.basilisk.env_state.read_env`).
+        policy: the policy (``predict`` or a callable), see :class:`~attitude_gym.basilisk.policy_module.PolicyModule`.
+    """
+
+    def __init__(self, state: EnvState, policy: Any) -> None:
+        self.state = s = state
+        sim = self.sim = SimulationBaseClass.SimBaseClass()
+        self.dt_ns, self.period_ns = macros.sec2nano(s.dt), macros.sec2nano(s.control_period)
+        if self.period_ns % self.dt_ns:
+            raise ValueError(f"control_period ({s.control_period} s) must be a whole number of dt ({s.dt} s) in nanoseconds.")
+        proc = self.proc = sim.CreateNewProcess("process")
+        proc.addTask(sim.CreateNewTask("dynTask", self.dt_ns), 200)
+        proc.addTask(sim.CreateNewTask("fswTask", self.period_ns), 100)
+
+        sc = self.sc = spacecraft.Spacecraft()
+        sc.ModelTag = "spacecraft"
+        sc.hub.mHub = HUB_MASS
+        sc.hub.r_BcB_B = _col((0.0, 0.0, 0.0))
+        sc.hub.IHubPntBc_B = s.inertia.tolist()
+        sc.hub.sigma_BNInit = _col(s.sigma_BN)
+        sc.hub.omega_BN_BInit = _col(s.omega_BN_B)
+        sc.hub.r_CN_NInit = _col(s.r_BN_N)
+        sc.hub.v_CN_NInit = _col(s.v_BN_N)
+        self.grav = simIncludeGravBody.gravBodyFactory()
+        self.planet = self.grav.createCustomGravObject("planet", s.mu)
+        self.planet.isCentralBody = True
+        self.grav.addBodiesTo(sc)
+
+        self.policy = PolicyModule(policy, s)
+        self.ext = extForceTorque.ExtForceTorque()
+        self.ext.ModelTag = "extForceTorque"
+        self.ext.extTorquePntB_B = _col(s.disturbance_B)
+        sc.addDynamicEffector(self.ext)
+        sim.AddModelToTask("dynTask", self.ext, None, 300)
+        if s.wheels:
+            self._add_wheels()
+        else:
+            self.ext.cmdTorqueInMsg.subscribeTo(self.policy.cmdTorqueOutMsg)
+        sim.AddModelToTask("dynTask", sc, None, 200)
+        self.nav = simpleNav.SimpleNav()
+        self.nav.ModelTag = "simpleNav"
+        self.nav.scStateInMsg.subscribeTo(sc.scStateOutMsg)
+        sim.AddModelToTask("dynTask", self.nav, None, 100)
+
+        self.policy.attNavInMsg.subscribeTo(self.nav.attOutMsg)
+        fsw = self._orbit_axis_spin() if s.task == "orbit_axis_spin" else self._opnav_point()
+        for i, model in enumerate([*fsw, self.policy]):  # the guidance chain, then the policy, in this order
+            sim.AddModelToTask("fswTask", model, None, 100 * (len(fsw) + 1 - i))
+        sim.InitializeSimulation()
+        self.steps = 0
+
+    def _add_wheels(self) -> None:
+        s = self.state
+        self.rw_factory = simIncludeRW.rwFactory()
+        for g, js, u_max, w_max, w0 in zip(s.wheel_axes, s.wheel_inertia, s.wheel_max_torque, s.wheel_max_speed, s.wheel_speeds, strict=True):
+            rw = self.rw_factory.create("custom", list(g), Js=float(js), u_max=float(u_max), RWModel=messaging.BalancedWheels)
+            rw.gsHat_B = _col(g)  # exactly the env's unit axes (the factory renormalises)
+            rw.Omega, rw.Omega_max = float(w0), float(w_max)  # [rad/s] exactly (the factory takes rpm)
+        self.rw = reactionWheelStateEffector.ReactionWheelStateEffector()
+        self.rw.ModelTag = "reactionWheels"
+        self.rw_factory.addToSpacecraft("wheels", self.rw, self.sc)
+        self.rw.rwMotorCmdInMsg.subscribeTo(self.policy.rwMotorTorqueOutMsg)
+        self.sim.AddModelToTask("dynTask", self.rw, None, 300)
+        config = messaging.RWArrayConfigMsgPayload()  # what the flight software knows: the nominal wheel set
+        config.GsMatrix_B = _padded(s.wheel_axes_nominal, 3 * MAX_EFF_CNT)
+        config.JsList = _padded(s.wheel_inertia, MAX_EFF_CNT)
+        config.uMax = _padded(s.wheel_max_torque, MAX_EFF_CNT)
+        config.numRW = len(s.wheel_inertia)
+        self.rw_config_msg = messaging.RWArrayConfigMsg().write(config)
+        self.policy.rwParamsInMsg.subscribeTo(self.rw_config_msg)
+        self.policy.rwSpeedsInMsg.subscribeTo(self.rw.rwSpeedOutMsg)
+        self.wheel_state = self.sc.dynManager.getStateObject(self.rw.nameOfReactionWheelOmegasState)
+
+    def _orbit_axis_spin(self) -> list[Any]:
+        s = self.state
+        if s.orbit_frame == "hill":
+            self.orbit_ref = hillPoint.hillPoint()
+        else:
+            self.orbit_ref = velocityPoint.velocityPoint()
+            self.orbit_ref.mu = s.mu
+        self.orbit_ref.ModelTag = f"{s.orbit_frame}Point"
+        self.orbit_ref.transNavInMsg.subscribeTo(self.nav.transOutMsg)
+        self.spin = OrbitAxisSpinModule(s.o_spin, s.b_spin, s.omega_spin)
+        self.spin.attRefInMsg.subscribeTo(self.orbit_ref.attRefOutMsg)
+        self.spin.attNavInMsg.subscribeTo(self.nav.attOutMsg)
+        self.tracking = attTrackingError.attTrackingError()
+        self.tracking.ModelTag = "attTrackingError"
+        self.tracking.attNavInMsg.subscribeTo(self.nav.attOutMsg)
+        self.tracking.attRefInMsg.subscribeTo(self.spin.attRefOutMsg)
+        self.policy.attGuidInMsg.subscribeTo(self.tracking.attGuidOutMsg)
+        return [self.orbit_ref, self.spin, self.tracking]
+
+    def _opnav_point(self) -> list[Any]:
+        s = self.state
+        cam = s.camera
+        assert cam is not None
+        self.camera = OpNavCamera(cam, s.control_period)
+        self.camera.scStateInMsg.subscribeTo(self.sc.scStateOutMsg)
+        config = messaging.CameraConfigMsgPayload()
+        config.sigma_CB = cam.sigma_CB.tolist()
+        self.camera_config_msg = messaging.CameraConfigMsg().write(config)
+        g = self.guidance = opNavPoint.opNavPoint()
+        g.ModelTag = "opNavPoint"
+        g.alignAxis_C = cam.axis_C.tolist()
+        g.smallAngle = cam.small_angle
+        g.omega_RN_B = cam.search_rate_B.tolist()
+        g.opNavAxisSpinRate = 0.0
+        g.timeOut = 0.5 * s.control_period  # [s]: each fresh measurement is used, none is held (the env's time_out = 0)
+        g.opnavDataInMsg.subscribeTo(self.camera.opnavOutMsg)
+        g.imuInMsg.subscribeTo(self.nav.attOutMsg)
+        g.cameraConfigInMsg.subscribeTo(self.camera_config_msg)
+        self.policy.attGuidInMsg.subscribeTo(g.attGuidanceOutMsg)
+        self.policy.opnavInMsg.subscribeTo(self.camera.opnavOutMsg)
+        return [self.camera, g]
+
+    def _true_state(self) -> tuple[Array, Array, Array]:
+        state = self.sc.scStateOutMsg.read()
+        speeds = np.ravel(self.wheel_state.getState()).copy() if self.state.wheels else np.zeros(0)
+        return np.array(state.sigma_BN), np.array(state.omega_BN_B), speeds
+
+    def run(self, n_steps: int) -> FlightLog:
+        """Fly ``n_steps`` control periods from the reset state; the log of the whole episode so far."""
+        if isinstance(n_steps, bool) or not isinstance(n_steps, int | np.integer) or n_steps < 1:
+            raise ValueError(f"n_steps must be a positive integer (control periods), got {n_steps!r}.")
+        if self.steps == 0:
+            self._states = [self._true_state()]  # the reset state, before the t = 0 tick
+            self.sim.ConfigureStopTime(0)
+            self.sim.ExecuteSimulation()  # the t = 0 tick: guidance and the first command
+        for _ in range(int(n_steps)):
+            self.steps += 1
+            self.sim.ConfigureStopTime(self.steps * self.period_ns)
+            self.sim.ExecuteSimulation()
+            self._states.append(self._true_state())
+        log = self.policy.log
+        sigma, omega, speeds = (np.array(x) for x in zip(*self._states, strict=True))
+        return FlightLog(
+            times=np.arange(self.steps + 1) * self.state.control_period,
+            sigma_BN=sigma,
+            omega_BN_B=omega,
+            wheel_speeds=speeds.reshape(self.steps + 1, -1),
+            observations=np.array(log.observations, dtype=np.float32),
+            actions=np.array(log.actions[: self.steps]),
+            rewards=np.array(log.rewards),
+        )
+
+
+def build_scenario(policy: Any, env_id: str, seed: int, **env_kwargs: Any) -> Scenario:
+    """The Basilisk scenario of ``env_id`` (with ``env_kwargs``) reset with ``seed``, flown by ``policy``.
+
+    Raises:
+        ValueError: an unregistered id, or an env option that is not mirrored (``read_env``, named in the message).
+    """
+    env = _make_env(env_id, env_kwargs)
+    try:
+        _, info = env.reset(seed=seed)
+        return Scenario(read_env(env, info), policy)
+    finally:
+        env.close()
+
+
+def fly(policy: Any, env_id: str, seed: int, n_steps: int, **env_kwargs: Any) -> FlightLog:
+    """``n_steps`` control periods of the episode ``(env_id, env_kwargs, seed)`` flown by ``policy`` in Basilisk."""
+    return build_scenario(policy, env_id, seed, **env_kwargs).run(n_steps)
+
+
+def env_rollout(policy: Any, env_id: str, seed: int, n_steps: int, **env_kwargs: Any) -> FlightLog:
+    """The same episode in the env, logged as :func:`fly` logs it (the policy called the same way, a batch of one)."""
+    env = _make_env(env_id, {**env_kwargs, "max_episode_steps": max(n_steps, 1)})
+    try:
+        obs, info = env.reset(seed=seed)
+        act = as_policy_function(policy)
+        wheels = "wheel_speeds" in info
+        states = [(info["sigma_BN"], info["omega_BN_B"], info["wheel_speeds"] if wheels else np.zeros(0))]
+        observations, actions, rewards = [obs], [], []
+        for k in range(n_steps):
+            action = np.clip(act(obs, k == 0), -1.0, 1.0)
+            obs, reward, terminated, _, info = env.step(action)
+            if terminated:
+                raise RuntimeError(f"the env episode terminated at step {k + 1} (rate out of the RK4's range); Basilisk does not mirror that.")
+            states.append((info["sigma_BN"], info["omega_BN_B"], info["wheel_speeds"] if wheels else np.zeros(0)))
+            observations.append(obs)
+            actions.append(action)
+            rewards.append(reward)
+        sigma, omega, speeds = (np.array(x, dtype=np.float64) for x in zip(*states, strict=True))
+        return FlightLog(
+            times=np.arange(n_steps + 1) * float(env.unwrapped.control_period),
+            sigma_BN=sigma,
+            omega_BN_B=omega,
+            wheel_speeds=speeds.reshape(n_steps + 1, -1),
+            observations=np.array(observations, dtype=np.float32),
+            actions=np.array(actions),
+            rewards=np.array(rewards),
+        )
+    finally:
+        env.close()
