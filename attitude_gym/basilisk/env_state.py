@@ -225,6 +225,8 @@ def read_env(env: Any, info: dict[str, Any]) -> EnvState:
     nav = core.nav
     if core.scan is not None:
         _refuse("search_pattern", "spiral", "the spiral search scan is the env's guidance, not Basilisk's opNavPoint")
+    if core.half_fov < np.pi:
+        _refuse("fov_deg", float(np.rad2deg(2.0 * core.half_fov)), "Basilisk's opNavPoint would hold a lost heading for a period")
     if nav.time_out > 0.0:
         _refuse("time_out", nav.time_out, "Basilisk's opNavPoint holds a heading differently at t = 0 and when a hold expires")
     if nav.opnav_axis_spin_rate != 0.0:

@@ -16,8 +16,9 @@ from it (:func:`attitude_gym.basilisk.env_state.read_env`); the Basilisk simulat
   ``[t_k, t_k+1]`` exactly as the env's zero-order hold (``tests/test_basilisk_dynamics.py``);
 * flight-software task: OrbitAxisSpin ids: ``hillPoint`` or ``velocityPoint`` -> our ``orbitAxisSpin``
   (:class:`~attitude_gym.basilisk.guidance_modules.OrbitAxisSpinModule`) -> ``attTrackingError``; opNav ids: the env's
-  camera (:class:`~attitude_gym.basilisk.guidance_modules.OpNavCamera`) -> ``opNavPoint`` (``timeOut`` half a control
-  period: each fresh measurement is used, none is held, as the env's ``time_out = 0``); then the
+  camera (:class:`~attitude_gym.basilisk.guidance_modules.OpNavCamera`) -> ``opNavPoint`` (``timeOut`` 1.5 control
+  periods: Basilisk 2.12 refuses a valid measurement whose predecessor is at least ``timeOut`` old, so it must exceed
+  the period; with every measurement valid none is held, as the env's ``time_out = 0``); then the
   :class:`~attitude_gym.basilisk.policy_module.PolicyModule`, fed the nominal wheel set as ``RWArrayConfigMsg``.
 
 Message timing. ``RWSpeedMsg`` (``rwSpeedOutMsg``) is written by the hub after it integrates (Basilisk 2.12), so the
@@ -36,7 +37,8 @@ What is mirrored, and what is not (an env with an option that is not is refused 
 | ``disturbance_torque``, ``disturbance_torque_randomization`` | ``ExtForceTorque.extTorquePntB_B``: the constant plus the episode's draw |
 | ``actuator="wheels"``, ``wheel_*`` | ``ReactionWheelStateEffector`` (``BalancedWheels``) |
 | ``actuator_misalignment_deg`` (wheels) | each wheel's ``gsHat_B``: the episode's true axes; the FSW's ``RWArrayConfigMsg`` keeps the nominal |
-| ``heading_noise_deg``, ``fov_deg``, ``camera_axis_C``, ``sigma_CB`` | ``OpNavCamera`` (the env's draws) + ``opNavPoint`` ``cameraConfigInMsg`` |
+| ``heading_noise_deg``, ``camera_axis_C``, ``sigma_CB`` | ``OpNavCamera`` (the env's draws) + ``opNavPoint`` ``cameraConfigInMsg`` |
+| ``fov_deg`` | not mirrored: with a measurement every period ``opNavPoint``'s ``timeOut`` must exceed the period, so it would hold a lost heading for a period where the env (``time_out = 0``) searches at once |
 | ``search_rate_B``, ``small_angle`` | ``opNavPoint.omega_RN_B``, ``smallAngle`` |
 | ``orbit_frame``, ``o_spin``, ``b_spin``, ``omega_spin``, orbit ranges | ``hillPoint``/``velocityPoint``, ``OrbitAxisSpinModule``; the seed's orbit |
 | observation and reward options | ``ObservationBuilder`` in the policy module |
@@ -175,6 +177,7 @@ class Scenario:
         for i, model in enumerate([*fsw, self.policy]):  # the guidance chain, then the policy, in this order
             sim.AddModelToTask("fswTask", model, None, 100 * (len(fsw) + 1 - i))
         sim.InitializeSimulation()
+        self.wheel_state = self.sc.dynManager.getStateObject(self.rw.nameOfReactionWheelOmegasState) if s.wheels else None
         self.steps = 0
 
     def _add_wheels(self) -> None:
@@ -197,7 +200,6 @@ class Scenario:
         self.rw_config_msg = messaging.RWArrayConfigMsg().write(config)
         self.policy.rwParamsInMsg.subscribeTo(self.rw_config_msg)
         self.policy.rwSpeedsInMsg.subscribeTo(self.rw.rwSpeedOutMsg)
-        self.wheel_state = self.sc.dynManager.getStateObject(self.rw.nameOfReactionWheelOmegasState)
 
     def _orbit_axis_spin(self) -> list[Any]:
         s = self.state
@@ -233,7 +235,10 @@ class Scenario:
         g.smallAngle = cam.small_angle
         g.omega_RN_B = cam.search_rate_B.tolist()
         g.opNavAxisSpinRate = 0.0
-        g.timeOut = 0.5 * s.control_period  # [s]: each fresh measurement is used, none is held (the env's time_out = 0)
+        # [s]: Basilisk 2.12 refuses a valid measurement when the last one is at least timeOut old (and treats one at
+        # t = 0 as none), so with a measurement every period it must exceed the period; read_env refuses a field of
+        # view, so no measurement is ever invalid and none is held (the env's time_out = 0)
+        g.timeOut = 1.5 * s.control_period
         g.opnavDataInMsg.subscribeTo(self.camera.opnavOutMsg)
         g.imuInMsg.subscribeTo(self.nav.attOutMsg)
         g.cameraConfigInMsg.subscribeTo(self.camera_config_msg)
@@ -243,7 +248,7 @@ class Scenario:
 
     def _true_state(self) -> tuple[Array, Array, Array]:
         state = self.sc.scStateOutMsg.read()
-        speeds = np.ravel(self.wheel_state.getState()).copy() if self.state.wheels else np.zeros(0)
+        speeds = np.ravel(self.wheel_state.getState()).copy() if self.wheel_state is not None else np.zeros(0)
         return np.array(state.sigma_BN), np.array(state.omega_BN_B), speeds
 
     def run(self, n_steps: int) -> FlightLog:
