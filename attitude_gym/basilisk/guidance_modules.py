@@ -10,8 +10,9 @@
   state (``scStateInMsg``) the heading to the planet centre ``h_C = [CB][BN](-r_BN_N)`` [m], its direction turned by
   the env's angular noise (1-sigma ``heading_noise`` per axis, from the episode's noise stream: key, step, stream 0
   of ``envs.noise``, so the draws are the env's), valid while the noisy direction is inside half the field of view
-  of the boresight. It writes ``OpNavMsg`` with ``r_BN_C = -h_C`` (Basilisk's convention: target to craft) for
-  Basilisk's ``opNavPoint``.
+  of the boresight. It writes ``OpNavMsg`` with ``r_BN_C = -[BC] h_C`` (Basilisk's convention: target to craft),
+  in body components (the scenario gives ``opNavPoint`` the boresight in body components too, see
+  ``attitude_gym.basilisk.scenario``).
 """
 
 from __future__ import annotations
@@ -114,7 +115,7 @@ class OpNavCamera(sysModel.SysModel):
         step = round(CurrentSimNanos * 1e-9 / self.control_period)
         h_C, in_view = self.measure(np.array(s.sigma_BN), np.array(s.r_BN_N), step)
         payload = messaging.OpNavMsgPayload()
-        payload.r_BN_C = (-h_C).tolist()
+        payload.r_BN_C = (-(self.camera.CB.T @ h_C)).tolist()  # in B components
         payload.valid = int(in_view)
         payload.timeTag = CurrentSimNanos * 1e-9
         self.opnavOutMsg.write(payload, CurrentSimNanos, self.moduleID)

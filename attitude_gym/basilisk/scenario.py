@@ -37,7 +37,7 @@ What is mirrored, and what is not (an env with an option that is not is refused 
 | ``disturbance_torque``, ``disturbance_torque_randomization`` | ``ExtForceTorque.extTorquePntB_B``: the constant plus the episode's draw |
 | ``actuator="wheels"``, ``wheel_*`` | ``ReactionWheelStateEffector`` (``BalancedWheels``) |
 | ``actuator_misalignment_deg`` (wheels) | each wheel's ``gsHat_B``: the episode's true axes; the FSW's ``RWArrayConfigMsg`` keeps the nominal |
-| ``heading_noise_deg``, ``camera_axis_C``, ``sigma_CB`` | ``OpNavCamera`` (the env's draws) + ``opNavPoint`` ``cameraConfigInMsg`` |
+| ``heading_noise_deg``, ``camera_axis_C``, ``sigma_CB`` | ``OpNavCamera`` (the env's draws), its heading written in body components, and ``opNavPoint.alignAxis_C`` the boresight in body components (Basilisk 2.12's ``opNavPoint`` ignored ``cameraConfigInMsg.sigma_CB`` in our runs) |
 | ``fov_deg`` | not mirrored: with a measurement every period ``opNavPoint``'s ``timeOut`` must exceed the period, so it would hold a lost heading for a period where the env (``time_out = 0``) searches at once |
 | ``search_rate_B``, ``small_angle`` | ``opNavPoint.omega_RN_B``, ``smallAngle`` |
 | ``orbit_frame``, ``o_spin``, ``b_spin``, ``omega_spin``, orbit ranges | ``hillPoint``/``velocityPoint``, ``OrbitAxisSpinModule``; the seed's orbit |
@@ -226,12 +226,15 @@ class Scenario:
         assert cam is not None
         self.camera = OpNavCamera(cam, s.control_period)
         self.camera.scStateInMsg.subscribeTo(self.sc.scStateOutMsg)
+        # Basilisk 2.12's opNavPoint leaves the heading as it reads it whatever cameraConfigInMsg's sigma_CB says (a
+        # non-zero sigma_CB changed nothing in our runs), so the camera writes the heading in body components, the
+        # boresight is given in body components, and the camera message says C = B
         config = messaging.CameraConfigMsgPayload()
-        config.sigma_CB = cam.sigma_CB.tolist()
+        config.sigma_CB = [0.0, 0.0, 0.0]
         self.camera_config_msg = messaging.CameraConfigMsg().write(config)
         g = self.guidance = opNavPoint.opNavPoint()
         g.ModelTag = "opNavPoint"
-        g.alignAxis_C = cam.axis_C.tolist()
+        g.alignAxis_C = cam.h_c_B.tolist()
         g.smallAngle = cam.small_angle
         g.omega_RN_B = cam.search_rate_B.tolist()
         g.opNavAxisSpinRate = 0.0
