@@ -99,6 +99,8 @@ class PolicyModule(sysModel.SysModel):
         self.log = PolicyLog()
         self._first = True
         self._u_max = np.zeros(0)
+        #: the exception raised in the last update, if any (Basilisk re-raises it as a bare SWIG director error)
+        self.error: Exception | None = None
 
     def Reset(self, CurrentSimNanos: int) -> None:
         """Check the inputs, zero the outputs, start an episode."""
@@ -123,6 +125,13 @@ class PolicyModule(sysModel.SysModel):
 
     def UpdateState(self, CurrentSimNanos: int) -> None:
         """One control period: price the last one, build the observation, ask the policy, write the command."""
+        try:
+            self._update(CurrentSimNanos)
+        except Exception as exc:
+            self.error = exc
+            raise
+
+    def _update(self, CurrentSimNanos: int) -> None:
         g = self.attGuidInMsg()
         guid = AttGuidMsg(g.sigma_BR, g.omega_BR_B, g.omega_RN_B, g.domega_RN_B)
         valid = bool(self.opnavInMsg().valid) if self.state.heading_flag_index >= 0 else True

@@ -254,18 +254,26 @@ class Scenario:
         speeds = np.ravel(self.wheel_state.getState()).copy() if self.wheel_state is not None else np.zeros(0)
         return np.array(state.sigma_BN), np.array(state.omega_BN_B), speeds
 
+    def _execute_until(self, t_ns: int) -> None:
+        """Run the simulation to ``t_ns``; an error of the policy module is raised as itself, not as SWIG's wrapper."""
+        self.sim.ConfigureStopTime(t_ns)
+        try:
+            self.sim.ExecuteSimulation()
+        except RuntimeError:
+            if self.policy.error is not None:
+                raise self.policy.error from None
+            raise
+
     def run(self, n_steps: int) -> FlightLog:
         """Fly ``n_steps`` control periods from the reset state; the log of the whole episode so far."""
         if isinstance(n_steps, bool) or not isinstance(n_steps, int | np.integer) or n_steps < 1:
             raise ValueError(f"n_steps must be a positive integer (control periods), got {n_steps!r}.")
         if self.steps == 0:
             self._states = [self._true_state()]  # the reset state, before the t = 0 tick
-            self.sim.ConfigureStopTime(0)
-            self.sim.ExecuteSimulation()  # the t = 0 tick: guidance and the first command
+            self._execute_until(0)  # the t = 0 tick: guidance and the first command
         for _ in range(int(n_steps)):
             self.steps += 1
-            self.sim.ConfigureStopTime(self.steps * self.period_ns)
-            self.sim.ExecuteSimulation()
+            self._execute_until(self.steps * self.period_ns)
             self._states.append(self._true_state())
         log = self.policy.log
         sigma, omega, speeds = (np.array(x) for x in zip(*self._states, strict=True))

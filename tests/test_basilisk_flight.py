@@ -1,0 +1,163 @@
+"""Policies flown in Basilisk (``attitude_gym.basilisk``) reproduce the env's rollout: the true sigma_BN, omega_BN_B and
+wheel speeds at every control period to 1e-9, the observations the policy saw, its actions, and the reward
+recomputed from Basilisk's messages. PD and MRP steering on every mirrored id, a committed learned policy per id
+(slow: it loads torch), the mirrored uncertainty options, the refused ones, and the wheel messages' timing."""
+
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+pytest.importorskip("Basilisk")
+
+from attitude_gym.agents import MRPFeedback
+from attitude_gym.agents.control.mrp_steering import MRPSteering
+from attitude_gym.basilisk import build_scenario, env_rollout, fly
+
+pytestmark = pytest.mark.basilisk
+
+IDS = (
+    "AttitudeGym/OrbitAxisSpin-v0",
+    "AttitudeGym/OpNavPoint-v0",
+    "AttitudeGym/OrbitAxisSpinWheels-v0",
+    "AttitudeGym/OpNavPointWheels-v0",
+)
+N_STEPS = 40  # control periods per episode [1 s each]
+TOL = 1e-9
+LAWS = {"pd": MRPFeedback, "steering": MRPSteering}
+PRETRAINED = Path(__file__).resolve().parents[1] / "pretrained"
+
+
+def _assert_equal_episode(flown, ref):
+    diff = flown.max_differences(ref)
+    for key in ("sigma_BN", "omega_BN_B", "wheel_speeds", "actions", "rewards"):
+        assert diff[key] <= TOL, (key, diff)
+    assert diff["observations"] <= 1e-6, diff  # float32 entries: equal unless a message sits on a rounding boundary
+    assert np.abs(ref.sigma_BN[-1] - ref.sigma_BN[0]).max() > 1e-3  # the episode moved: the comparison can fail
+    return diff
+
+
+@pytest.mark.parametrize("law", list(LAWS))
+@pytest.mark.parametrize("env_id", IDS)
+def test_classical_law_flown_in_basilisk_equals_the_env(env_id, law):
+    policy = LAWS[law].from_env(gym.make(env_id))
+    seed = 11 + IDS.index(env_id)
+    flown = fly(policy, env_id, seed, N_STEPS)
+    ref = env_rollout(policy, env_id, seed, N_STEPS)
+    assert flown.actions.shape == (N_STEPS, ref.actions.shape[1]) and flown.rewards.shape == (N_STEPS,)
+    _assert_equal_episode(flown, ref)
+    if "Wheels" in env_id:
+        assert np.abs(ref.wheel_speeds[-1] - ref.wheel_speeds[0]).max() > 1.0  # the wheels worked [rad/s]
+
+
+MIRRORED = [
+    (
+        "AttitudeGym/OrbitAxisSpin-v0",
+        {
+            "inertia_randomization": 0.1,
+            "max_torque_randomization": 0.2,
+            "disturbance_torque": (1e-4, 0.0, -2e-4),
+            "disturbance_torque_randomization": 1e-3,
+            "orbit_frame": "velocity",
+            "o_spin": 1,
+            "b_spin": 0,
+        },
+    ),
+    (
+        "AttitudeGym/OrbitAxisSpinWheels-v0",
+        {"inertia_randomization": 0.1, "disturbance_torque_randomization": 1e-3, "actuator_misalignment_deg": 2.0, "max_initial_wheel_speed": 200.0},
+    ),
+    (
+        "AttitudeGym/OpNavPointWheels-v0",
+        {"sigma_CB": (0.1, -0.2, 0.05), "camera_axis_C": (0.0, 1.0, 0.0), "heading_noise_deg": 0.1, "observe_action": True},
+    ),
+    ("AttitudeGym/OpNavPoint-v0", {"observation_scaling": "sqrt", "observe_error_integral": True, "action_rate_weight": 0.5}),
+]
+
+
+@pytest.mark.parametrize(("env_id", "kwargs"), MIRRORED, ids=[f"{i}-{'-'.join(k)[:40]}" for i, k in MIRRORED])
+def test_mirrored_options_flown_in_basilisk_equal_the_env(env_id, kwargs):
+    policy = MRPFeedback.from_env(gym.make(env_id, **kwargs))
+    flown = fly(policy, env_id, 7, N_STEPS, **kwargs)
+    _assert_equal_episode(flown, env_rollout(policy, env_id, 7, N_STEPS, **kwargs))
+
+
+def test_a_plain_callable_flies_too():
+    env_id = "AttitudeGym/OrbitAxisSpin-v0"
+
+    def policy(obs):
+        return -2.0 * obs[0:3] - 4.0 * obs[3:6]  # a crude PD on the scaled guidance entries
+
+    flown = fly(policy, env_id, 2, N_STEPS)
+    _assert_equal_episode(flown, env_rollout(policy, env_id, 2, N_STEPS))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("env_id", IDS)
+def test_committed_learned_policy_flown_in_basilisk_equals_the_env(env_id):
+    from attitude_gym.agents.runs import folder as rf
+    from attitude_gym.agents.runs.report import agent_policy
+
+    src = PRETRAINED / f"residual_ppo_{env_id.split('/')[1]}"
+    cfg = rf.read_config(src)
+    model, policy = agent_policy(src, cfg, src / "model.zip", rf.RunSeeds.from_config(cfg["seeds"]))
+    kwargs = cfg["env_kwargs"] or {}
+    seed = rf.RunSeeds.from_config(cfg["seeds"]).held_out[0]
+    flown = fly(policy, env_id, seed, N_STEPS, **kwargs)
+    _assert_equal_episode(flown, env_rollout(policy, env_id, seed, N_STEPS, **kwargs))
+    if env_id == IDS[0]:  # the bare SB3 model (on raw observations): the same path through predict
+        flown = fly(model, env_id, seed, 10, **kwargs)
+        diff = flown.max_differences(env_rollout(model, env_id, seed, 10, **kwargs))
+        assert diff["sigma_BN"] <= TOL and diff["omega_BN_B"] <= TOL and diff["actions"] <= TOL, diff
+
+
+REFUSED = [
+    ("AttitudeGym/OpNavSearch-v0", {}, "search_pattern"),
+    ("AttitudeGym/OpNavPoint-v0", {"fov_deg": 60.0}, "fov_deg"),
+    ("AttitudeGym/OpNavPoint-v0", {"time_out": 5.0}, "time_out"),
+    ("AttitudeGym/OrbitAxisSpin-v0", {"gyro_noise_std": 1e-4}, "gyro_noise_std"),
+    ("AttitudeGym/OrbitAxisSpin-v0", {"attitude_noise_deg": 0.01}, "attitude_noise_deg"),
+    ("AttitudeGym/OrbitAxisSpin-v0", {"control_delay": 1}, "control_delay"),
+    ("AttitudeGym/OrbitAxisSpin-v0", {"actuator_misalignment_deg": 1.0}, "actuator_misalignment_deg"),
+    ("AttitudeGym/OrbitAxisSpin-v0", {"disturbance_torque_std": 1e-4}, "disturbance_torque_std"),
+    ("AttitudeGym/OrbitAxisSpin-v0", {"gravity_gradient": True}, "gravity_gradient"),
+    ("AttitudeGym/OrbitAxisSpinWheels-v0", {"wheel_failure_probability": 0.5}, "wheel_failure_probability"),
+]
+
+
+@pytest.mark.parametrize(("env_id", "kwargs", "option"), REFUSED, ids=[r[2] for r in REFUSED])
+def test_options_not_mirrored_are_refused_by_name(env_id, kwargs, option):
+    with pytest.raises(ValueError, match=f"{option}.*not mirrored in Basilisk"):
+        build_scenario(lambda obs: np.zeros(3), env_id, 0, **kwargs)
+
+
+def test_unregistered_id_and_bad_actions_are_clear_errors():
+    with pytest.raises(ValueError, match="not registered"):
+        fly(lambda obs: np.zeros(3), "AttitudeGym/Nope-v0", 0, 3)
+    with pytest.raises(ValueError, match=r"action of shape \(2,\)"):
+        fly(lambda obs: np.zeros(2), "AttitudeGym/OrbitAxisSpin-v0", 0, 3)
+    with pytest.raises(ValueError, match="n_steps"):
+        build_scenario(lambda obs: np.zeros(3), "AttitudeGym/OrbitAxisSpin-v0", 0).run(0)
+
+
+def test_wheel_messages_timing():
+    """rwSpeedOutMsg read by the flight software at t_k holds the speeds at t_k (the hub writes it after integrating);
+    the per-wheel rwOutMsgs are written by the effector before the hub integrates, so they hold those of t_k - dt."""
+    env_id = IDS[2]
+    scenario = build_scenario(MRPFeedback.from_env(gym.make(env_id)), env_id, 4)
+    scenario.run(2)
+    period, dt, sim = scenario.period_ns, scenario.dt_ns, scenario.sim
+    sim.ConfigureStopTime(3 * period - dt)
+    sim.ExecuteSimulation()
+    before = np.ravel(scenario.wheel_state.getState()).copy()
+    sim.ConfigureStopTime(3 * period)
+    sim.ExecuteSimulation()
+    now = np.ravel(scenario.wheel_state.getState()).copy()
+    n = len(now)
+    speed_msg = np.array(scenario.rw.rwSpeedOutMsg.read().wheelSpeeds[:n])
+    out_msgs = np.array([scenario.rw.rwOutMsgs[i].read().Omega for i in range(n)])
+    assert np.abs(now - before).max() > 1e-3  # the wheels turned within the tick
+    np.testing.assert_array_equal(speed_msg, now)
+    np.testing.assert_array_equal(out_msgs, before)
+    np.testing.assert_array_equal(scenario.policy.log.wheel_speeds[-1], now)  # what the policy module read at t_3
