@@ -66,7 +66,12 @@ MIRRORED = [
     ),
     (
         "AttitudeGym/OrbitAxisSpinWheels-v0",
-        {"inertia_randomization": 0.1, "disturbance_torque_randomization": 1e-3, "actuator_misalignment_deg": 2.0, "max_initial_wheel_speed": 200.0},
+        {
+            "inertia_randomization": 0.1,
+            "disturbance_torque_randomization": 1e-3,
+            "actuator_misalignment_deg": 2.0,
+            "max_initial_wheel_speed": 200.0,
+        },
     ),
     (
         "AttitudeGym/OpNavPointWheels-v0",

@@ -142,10 +142,11 @@ def test_the_wheel_installs_one_top_level_name_with_real_files(tmp_path: Path):
     names = {i.filename for i in infos}
     assert {n.split("/")[0] for n in names} == {"attitude_gym", wheel.name.split("-py")[0] + ".dist-info"}
     assert not [i.filename for i in infos if (i.external_attr >> 16) & 0o170000 == 0o120000]  # no symlink in the zip
-    for package in ("", "envs/", "guidance/", "agents/"):
+    for package in ("", "envs/", "guidance/", "agents/", "basilisk/"):
         assert f"attitude_gym/{package}__init__.py" in names and f"attitude_gym/{package}py.typed" in names
     modules = {n for n in names if n.endswith(".py")}
     expected = {f"attitude_gym/{p.relative_to(ROOT)}" for d in ("envs", "guidance", "agents") for p in (ROOT / d).rglob("*.py")}
+    expected |= {str(p.relative_to(ROOT)) for p in (ROOT / "attitude_gym" / "basilisk").glob("*.py")}  # a real directory
     assert expected | {"attitude_gym/__init__.py", "attitude_gym/train.py"} == modules
     assert "attitude-gym-train = attitude_gym.train:main" in entry_points
 

@@ -20,9 +20,13 @@ Example::
     from attitude_gym.agents import MRPFeedback
     from attitude_gym.basilisk import env_rollout, fly
 
-    flown = fly(lambda env: MRPFeedback.from_env(env), "AttitudeGym/OrbitAxisSpin-v0", seed=3, n_steps=60)
-    ref = env_rollout(lambda env: MRPFeedback.from_env(env), "AttitudeGym/OrbitAxisSpin-v0", seed=3, n_steps=60)
-    print(abs(flown.sigma_BN - ref.sigma_BN).max())  # ~1e-15
+    import gymnasium as gym
+
+    env_id = "AttitudeGym/OrbitAxisSpin-v0"
+    pd = MRPFeedback.from_env(gym.make(env_id))
+    flown = fly(pd, env_id, seed=3, n_steps=60)  # in Basilisk
+    ref = env_rollout(pd, env_id, seed=3, n_steps=60)  # in the env
+    print(flown.max_differences(ref))  # sigma_BN, omega_BN_B ~1e-16
 """
 
 from __future__ import annotations
@@ -34,7 +38,7 @@ try:
 except ImportError as _exc:  # pragma: no cover - exercised by tests/test_basilisk_flight.py with Basilisk hidden
     raise ImportError(INSTALL_HINT) from _exc
 
-from attitude_gym.basilisk.policy_module import PolicyModule
-from attitude_gym.basilisk.scenario import FlightLog, Scenario, build_scenario, env_rollout, fly
+from attitude_gym.basilisk.policy_module import PolicyModule  # noqa: E402  (after the install check)
+from attitude_gym.basilisk.scenario import FlightLog, Scenario, build_scenario, env_rollout, fly  # noqa: E402
 
 __all__ = ["INSTALL_HINT", "FlightLog", "PolicyModule", "Scenario", "build_scenario", "env_rollout", "fly"]

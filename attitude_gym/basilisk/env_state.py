@@ -150,7 +150,9 @@ class EnvState:
 
 
 def _refuse(option: str, value: Any, why: str) -> None:
-    raise ValueError(f"{option}={value!r} is not mirrored in Basilisk ({why}); fly the env without it (see attitude_gym.basilisk.scenario).")
+    raise ValueError(
+        f"{option}={value!r} is not mirrored in Basilisk ({why}); fly the env without it (see attitude_gym.basilisk.scenario)."
+    )
 
 
 def read_env(env: Any, info: dict[str, Any]) -> EnvState:

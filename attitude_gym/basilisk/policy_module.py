@@ -70,7 +70,9 @@ def as_policy_function(policy: Any, deterministic: bool = True) -> Callable[[NDA
         return act
     if callable(policy):
         return lambda obs, start: np.asarray(policy(obs), dtype=np.float64).reshape(-1)
-    raise TypeError(f"policy must have SB3's predict(observation, state, episode_start, deterministic) or be callable, got {type(policy).__name__}.")
+    raise TypeError(
+        f"policy must have SB3's predict(observation, state, episode_start, deterministic) or be callable, got {type(policy).__name__}."
+    )
 
 
 class PolicyModule(sysModel.SysModel):

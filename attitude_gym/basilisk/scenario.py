@@ -30,27 +30,42 @@ the wheel speeds from the hub's state (``getStateObject``).
 What is mirrored, and what is not (an env with an option that is not is refused by ``read_env`` with a
 ``ValueError`` naming it):
 
-| env option | in Basilisk |
-| --- | --- |
-| ``inertia``, ``inertia_randomization`` | the hub's ``IHubPntBc_B``: the episode's true inertia |
-| ``max_torque``, ``max_torque_randomization`` | the policy module's torque scale: the episode's true limits |
-| ``disturbance_torque``, ``disturbance_torque_randomization`` | ``ExtForceTorque.extTorquePntB_B``: the constant plus the episode's draw |
-| ``actuator="wheels"``, ``wheel_*`` | ``ReactionWheelStateEffector`` (``BalancedWheels``) |
-| ``actuator_misalignment_deg`` (wheels) | each wheel's ``gsHat_B``: the episode's true axes; the FSW's ``RWArrayConfigMsg`` keeps the nominal |
-| ``heading_noise_deg``, ``camera_axis_C``, ``sigma_CB`` | ``OpNavCamera`` (the env's draws), its heading written in body components, and ``opNavPoint.alignAxis_C`` the boresight in body components (Basilisk 2.12's ``opNavPoint`` ignored ``cameraConfigInMsg.sigma_CB`` in our runs) |
-| ``fov_deg`` | not mirrored: with a measurement every period ``opNavPoint``'s ``timeOut`` must exceed the period, so it would hold a lost heading for a period where the env (``time_out = 0``) searches at once |
-| ``search_rate_B``, ``small_angle`` | ``opNavPoint.omega_RN_B``, ``smallAngle`` |
-| ``orbit_frame``, ``o_spin``, ``b_spin``, ``omega_spin``, orbit ranges | ``hillPoint``/``velocityPoint``, ``OrbitAxisSpinModule``; the seed's orbit |
-| observation and reward options | ``ObservationBuilder`` in the policy module |
-| ``attitude_noise_deg``, ``gyro_noise_std``, ``gyro_bias_std`` | not mirrored: ``SimpleNav`` has the mechanism (``PMatrix``, ``walkBounds``) but draws its own Gauss-Markov noise, so the episode cannot equal the env's; its bias is a random walk, not a constant |
-| ``disturbance_torque_std`` | not mirrored: a per-step random torque from the env's noise stream; ``ExtForceTorque`` has no random torque |
-| ``wheel_failure_probability`` | not mirrored: ``ReactionWheelStateEffector`` has no availability (only the FSW's ``rwMotorTorque`` has ``rwAvailInMsg``) |
-| ``actuator_misalignment_deg`` (torque) | not mirrored: ``ExtForceTorque`` has no axis misalignment |
-| ``control_delay`` | not mirrored: Basilisk messages have no delay |
-| ``gravity_gradient`` | not mirrored yet: Basilisk's ``GravityGradientEffector`` is not wired |
-| ``search_pattern="spiral"`` (``OpNavSearch-v0``) | not mirrored: the spiral scan is the env's guidance, not Basilisk's |
-| ``time_out > 0``, ``opnav_axis_spin_rate != 0`` | not mirrored: Basilisk 2.12's ``opNavPoint`` differs there (``tests/test_basilisk_guidance.py``) |
-| the termination when the rate leaves the RK4's range | not mirrored: Basilisk integrates on |
+==========================================  ==============================================================================
+env option                                  in Basilisk
+==========================================  ==============================================================================
+``inertia``, ``inertia_randomization``      the hub's ``IHubPntBc_B``: the episode's true inertia
+``max_torque``,                             the policy module's torque scale: the episode's true limits (ExtForceTorque
+``max_torque_randomization``                has no limit of its own)
+``disturbance_torque``,                     ``ExtForceTorque.extTorquePntB_B``: the constant plus the episode's draw
+``disturbance_torque_randomization``
+``actuator="wheels"``, ``wheel_*``          ``ReactionWheelStateEffector`` (``BalancedWheels``)
+``actuator_misalignment_deg`` (wheels)      each wheel's ``gsHat_B``: the episode's true axes (the flight software's
+                                            ``RWArrayConfigMsg`` keeps the nominal ones)
+``heading_noise_deg``, ``camera_axis_C``,   ``OpNavCamera`` (the env's draws); the heading and ``opNavPoint.alignAxis_C``
+``sigma_CB``                                in body components (Basilisk 2.12's ``opNavPoint`` left the heading as read
+                                            whatever ``cameraConfigInMsg.sigma_CB`` said)
+``search_rate_B``, ``small_angle``          ``opNavPoint.omega_RN_B``, ``smallAngle``
+``orbit_frame``, ``o_spin``, ``b_spin``,    ``hillPoint`` / ``velocityPoint``, ``OrbitAxisSpinModule``; the seed's orbit
+``omega_spin``, the orbit ranges
+observation and reward options              ``ObservationBuilder`` in the policy module
+``attitude_noise_deg``, ``gyro_noise_std``, NOT MIRRORED: ``SimpleNav`` has the mechanism (``PMatrix``, ``walkBounds``)
+``gyro_bias_std``                           but draws its own Gauss-Markov noise, so no episode can equal the env's;
+                                            its bias is a random walk, the env's a constant
+``disturbance_torque_std``                  NOT MIRRORED: a per-step random torque of the env's noise stream;
+                                            ``ExtForceTorque`` has no random torque
+``wheel_failure_probability``               NOT MIRRORED: ``ReactionWheelStateEffector`` has no availability (only the
+                                            flight software's ``rwMotorTorque`` reads ``rwAvailInMsg``)
+``actuator_misalignment_deg`` (torque)      NOT MIRRORED: ``ExtForceTorque`` has no axis misalignment
+``control_delay``                           NOT MIRRORED: Basilisk's messages have no delay
+``gravity_gradient``                        NOT MIRRORED yet: Basilisk's ``GravityGradientEffector`` is not wired
+``fov_deg``                                 NOT MIRRORED: with a measurement every period ``opNavPoint``'s ``timeOut``
+                                            must exceed the period, so it would hold a lost heading for a period where
+                                            the env (``time_out = 0``) searches at once
+``search_pattern="spiral"``                 NOT MIRRORED (``OpNavSearch-v0``): the spiral scan is the env's guidance
+``time_out > 0``,                           NOT MIRRORED: Basilisk 2.12's ``opNavPoint`` differs there
+``opnav_axis_spin_rate != 0``               (``tests/test_basilisk_guidance.py``)
+termination (rate beyond the RK4's range)   NOT MIRRORED: Basilisk integrates on (``env_rollout`` raises if it happens)
+==========================================  ==============================================================================
 """
 
 from __future__ import annotations
@@ -183,7 +198,8 @@ class Scenario:
     def _add_wheels(self) -> None:
         s = self.state
         self.rw_factory = simIncludeRW.rwFactory()
-        for g, js, u_max, w_max, w0 in zip(s.wheel_axes, s.wheel_inertia, s.wheel_max_torque, s.wheel_max_speed, s.wheel_speeds, strict=True):
+        per_wheel = (s.wheel_axes, s.wheel_inertia, s.wheel_max_torque, s.wheel_max_speed, s.wheel_speeds)
+        for g, js, u_max, w_max, w0 in zip(*per_wheel, strict=True):
             rw = self.rw_factory.create("custom", list(g), Js=float(js), u_max=float(u_max), RWModel=messaging.BalancedWheels)
             rw.gsHat_B = _col(g)  # exactly the env's unit axes (the factory renormalises)
             rw.Omega, rw.Omega_max = float(w0), float(w_max)  # [rad/s] exactly (the factory takes rpm)
@@ -278,7 +294,7 @@ class Scenario:
         log = self.policy.log
         sigma, omega, speeds = (np.array(x) for x in zip(*self._states, strict=True))
         return FlightLog(
-            times=np.arange(self.steps + 1) * self.state.control_period,
+            times=np.arange(self.steps + 1, dtype=np.float64) * self.state.control_period,
             sigma_BN=sigma,
             omega_BN_B=omega,
             wheel_speeds=speeds.reshape(self.steps + 1, -1),
@@ -320,14 +336,16 @@ def env_rollout(policy: Any, env_id: str, seed: int, n_steps: int, **env_kwargs:
             action = np.clip(act(obs, k == 0), -1.0, 1.0)
             obs, reward, terminated, _, info = env.step(action)
             if terminated:
-                raise RuntimeError(f"the env episode terminated at step {k + 1} (rate out of the RK4's range); Basilisk does not mirror that.")
+                raise RuntimeError(
+                    f"the env episode terminated at step {k + 1} (rate beyond the RK4's range); Basilisk does not mirror it."
+                )
             states.append((info["sigma_BN"], info["omega_BN_B"], info["wheel_speeds"] if wheels else np.zeros(0)))
             observations.append(obs)
             actions.append(action)
             rewards.append(reward)
         sigma, omega, speeds = (np.array(x, dtype=np.float64) for x in zip(*states, strict=True))
         return FlightLog(
-            times=np.arange(n_steps + 1) * float(env.unwrapped.control_period),
+            times=np.arange(n_steps + 1, dtype=np.float64) * float(env.unwrapped.control_period),  # type: ignore[attr-defined]
             sigma_BN=sigma,
             omega_BN_B=omega,
             wheel_speeds=speeds.reshape(n_steps + 1, -1),
