@@ -1,7 +1,8 @@
 """Policies flown in Basilisk (``attitude_gym.basilisk``) reproduce the env's rollout: the true sigma_BN, omega_BN_B and
 wheel speeds at every control period to 1e-9, the observations the policy saw, its actions, and the reward
 recomputed from Basilisk's messages. PD and MRP steering on every mirrored id, a committed learned policy per id
-(slow: it loads torch), the mirrored uncertainty options, the refused ones, and the wheel messages' timing."""
+(slow: it loads torch), the mirrored uncertainty options (a wheel failure too), the refused ones, and the wheel
+messages' timing."""
 
 from pathlib import Path
 
@@ -88,6 +89,18 @@ def test_mirrored_options_flown_in_basilisk_equal_the_env(env_id, kwargs):
     _assert_equal_episode(flown, env_rollout(policy, env_id, 7, N_STEPS, **kwargs))
 
 
+@pytest.mark.parametrize("env_id", IDS[2:])
+def test_a_wheel_failure_flown_in_basilisk_equals_the_env(env_id):
+    kwargs = {"wheel_failure_probability": 1.0, "wheel_failure_window": 20.0}  # a failure in the first 20 s
+    policy = MRPFeedback.from_env(gym.make(env_id, **kwargs))
+    scenario = build_scenario(policy, env_id, 5, **kwargs)
+    assert scenario.state.failed_wheel >= 0 and 0.0 < scenario.state.failure_time < 20.0
+    ref = env_rollout(policy, env_id, 5, N_STEPS, **kwargs)
+    _assert_equal_episode(scenario.run(N_STEPS), ref)
+    intact = env_rollout(policy, env_id, 5, N_STEPS)  # the same episode without the failure
+    assert np.abs(intact.omega_BN_B - ref.omega_BN_B).max() > 1e-4  # the failure acted
+
+
 def test_a_plain_callable_flies_too():
     env_id = "AttitudeGym/OrbitAxisSpin-v0"
 
@@ -127,7 +140,6 @@ REFUSED = [
     ("AttitudeGym/OrbitAxisSpin-v0", {"actuator_misalignment_deg": 1.0}, "actuator_misalignment_deg"),
     ("AttitudeGym/OrbitAxisSpin-v0", {"disturbance_torque_std": 1e-4}, "disturbance_torque_std"),
     ("AttitudeGym/OrbitAxisSpin-v0", {"gravity_gradient": True}, "gravity_gradient"),
-    ("AttitudeGym/OrbitAxisSpinWheels-v0", {"wheel_failure_probability": 0.5}, "wheel_failure_probability"),
 ]
 
 

@@ -99,6 +99,8 @@ class EnvState:
         disturbance_B: the constant body disturbance torque of the episode [N m] (``extTorquePntB_B``).
         wheel_axes: TRUE spin axes (n, 3) (``gsHat_B``); wheel_axes_nominal: what the flight software knows.
         wheel_inertia [kg m^2], wheel_max_torque [N m], wheel_max_speed [rad/s]: per wheel (nominal = true).
+        failed_wheel: the wheel that fails in this episode (-1: none), from the first control period that starts at
+            or after failure_time [s].
         scaling: the observation scaling; obs_dim: observation length.
         heading_flag_index: observation entry of the "heading available" flag, or -1.
         action_index: first observation entry of the previous action, or -1.
@@ -125,6 +127,8 @@ class EnvState:
     wheel_inertia: Array
     wheel_max_torque: Array
     wheel_max_speed: Array
+    failed_wheel: int
+    failure_time: float
     scaling: ObservationScaling
     obs_dim: int
     heading_flag_index: int
@@ -179,8 +183,6 @@ def read_env(env: Any, info: dict[str, Any]) -> EnvState:
         _refuse("control_delay", u.delay, "Basilisk has no message delay")
     if u.misalignment > 0.0 and base.actuator == "torque":
         _refuse("actuator_misalignment_deg", np.rad2deg(u.misalignment), "ExtForceTorque has no torque-axis misalignment")
-    if u.failures:
-        _refuse("wheel_failure_probability", u.failure_probability, "ReactionWheelStateEffector has no wheel availability")
     episode = core.episode_uncertainty
     wheels = base.actuator == "wheels"
     n = len(base.wheel_axes) if wheels else 0
@@ -204,6 +206,8 @@ def read_env(env: Any, info: dict[str, Any]) -> EnvState:
         "wheel_inertia": np.array(base.wheel_inertia) if wheels else np.zeros(0),
         "wheel_max_torque": np.array(base.wheel_max_torque) if wheels else np.zeros(0),
         "wheel_max_speed": np.array(base.wheel_max_speed) if wheels else np.zeros(0),
+        "failed_wheel": int(episode["failed_wheel"][0]),
+        "failure_time": float(episode["failure_time"][0]),
         "scaling": scaling,
         "obs_dim": int(base.observation_space.shape[0]),
         "action_index": scaling.size + core.extra_obs if core.observe_action else -1,

@@ -53,11 +53,14 @@ observation and reward options              ``ObservationBuilder`` in the policy
                                             its bias is a random walk, the env's a constant
 ``disturbance_torque_std``                  NOT MIRRORED: a per-step random torque of the env's noise stream;
                                             ``ExtForceTorque`` has no random torque
-``wheel_failure_probability``               NOT MIRRORED: ``ReactionWheelStateEffector`` has no availability (only the
-                                            flight software's ``rwMotorTorque`` reads ``rwAvailInMsg``)
+``wheel_failure_probability``               the failed wheel's ``u_max`` (``ReactionWheelData``) set to ``FAILED_U_MAX``
+                                            from the episode's failure period (the effector has no availability flag;
+                                            the flight software's ``RWArrayConfigMsg`` is not told, as in the env)
 ``actuator_misalignment_deg`` (torque)      NOT MIRRORED: ``ExtForceTorque`` has no axis misalignment
 ``control_delay``                           NOT MIRRORED: Basilisk's messages have no delay
-``gravity_gradient``                        NOT MIRRORED yet: Basilisk's ``GravityGradientEffector`` is not wired
+``gravity_gradient``                        NOT MIRRORED: the env holds the position over a control period
+                                            (``envs.dynamics``), Basilisk's ``GravityGradientEffector`` takes it at
+                                            every RK4 stage: ~1e-3 of the torque in LEO, far above 1e-9
 ``fov_deg``                                 NOT MIRRORED: with a measurement every period ``opNavPoint``'s ``timeOut``
                                             must exceed the period, so it would hold a lost heading for a period where
                                             the env (``time_out = 0``) searches at once
@@ -91,6 +94,9 @@ __all__ = ["FlightLog", "Scenario", "build_scenario", "env_rollout", "fly"]
 Array = NDArray[np.float64]
 
 HUB_MASS = 50.0  # [kg]; with r_BcB_B = 0 and point-mass gravity it affects neither the attitude nor the orbit
+#: the motor torque limit [N m] a failed wheel is given: the smallest positive normal float (Basilisk's effector has no
+#: availability flag, and a u_max of 0 or less means no limit to it), so its motor torque is 2e-308 N m, not 0
+FAILED_U_MAX = float(np.finfo(np.float64).tiny)
 
 
 @dataclass(frozen=True)
@@ -194,6 +200,7 @@ class Scenario:
         sim.InitializeSimulation()
         self.wheel_state = self.sc.dynManager.getStateObject(self.rw.nameOfReactionWheelOmegasState) if s.wheels else None
         self.steps = 0
+        self._period_start = 0.0  # [s], summed as the env sums its time
 
     def _add_wheels(self) -> None:
         s = self.state
@@ -270,6 +277,12 @@ class Scenario:
         speeds = np.ravel(self.wheel_state.getState()).copy() if self.wheel_state is not None else np.zeros(0)
         return np.array(state.sigma_BN), np.array(state.omega_BN_B), speeds
 
+    def _fail_wheel(self) -> None:
+        """From the period that starts at or after the episode's failure time, the failed wheel's motor gives no torque."""
+        f = self.state.failed_wheel
+        if f >= 0 and self._period_start >= self.state.failure_time and self.rw.ReactionWheelData[f].u_max != FAILED_U_MAX:
+            self.rw.ReactionWheelData[f].u_max = FAILED_U_MAX  # read by the effector from the next tick on, [t_k, t_k+1]
+
     def _execute_until(self, t_ns: int) -> None:
         """Run the simulation to ``t_ns``; an error of the policy module is raised as itself, not as SWIG's wrapper."""
         self.sim.ConfigureStopTime(t_ns)
@@ -288,7 +301,9 @@ class Scenario:
             self._states = [self._true_state()]  # the reset state, before the t = 0 tick
             self._execute_until(0)  # the t = 0 tick: guidance and the first command
         for _ in range(int(n_steps)):
+            self._fail_wheel()
             self.steps += 1
+            self._period_start += self.state.control_period
             self._execute_until(self.steps * self.period_ns)
             self._states.append(self._true_state())
         log = self.policy.log
