@@ -79,6 +79,8 @@ MIRRORED = [
         {"sigma_CB": (0.1, -0.2, 0.05), "camera_axis_C": (0.0, 1.0, 0.0), "heading_noise_deg": 0.1, "observe_action": True},
     ),
     ("AttitudeGym/OpNavPoint-v0", {"observation_scaling": "sqrt", "observe_error_integral": True, "action_rate_weight": 0.5}),
+    ("AttitudeGym/OpNavPointWheels-v0", {"dt": 0.2, "control_period": 2.0}),  # other task periods
+    ("AttitudeGym/OrbitAxisSpin-v0", {"dt": 0.1, "control_period": 0.3}),
 ]
 
 
