@@ -14,6 +14,14 @@
   SimpleNav, guidance, attTrackingError, the orbit, the initial state of the seed), and :func:`env_rollout`, the
   same episode in the env, logged the same way.
 * :mod:`attitude_gym.basilisk.env_state`: the one function that reads what the scenario needs from an env.
+* ``python -m attitude_gym.basilisk fly RUN_FOLDER --seeds S ...`` (:mod:`attitude_gym.basilisk.__main__`): a run
+  folder's policy flown in Basilisk and in the env, compared (``flight.json``, ``trajectories.png``).
+
+Equality and its limit: with the messages equal to round-off (~1e-16), the float32 observation has the same bits
+and so the policy the same action, and the trajectories agree to ~1e-13 or better. Rarely an observation entry
+sits within round-off of a float32 rounding boundary and rounds the other way (seen once in 240 steps of a learned
+policy): the action then differs by one float32 ulp and the trajectories by ~1e-12 (attitude) and ~1e-7 rad/s
+(wheel speeds, 1e-10 of their limit) over the rest of a 120 s episode.
 
 Example::
 
