@@ -1,8 +1,8 @@
 """Policies flown in Basilisk (``attitude_gym.basilisk``) reproduce the env's rollout: the true sigma_BN, omega_BN_B and
 wheel speeds at every control period to 1e-9, the observations the policy saw, its actions, and the reward
 recomputed from Basilisk's messages. PD and MRP steering on every mirrored id, a committed learned policy per id
-(slow: it loads torch), the mirrored uncertainty options (a wheel failure too), the refused ones, and the wheel
-messages' timing."""
+(slow: it loads torch; the nominal, robust and delay-trained folders), the mirrored uncertainty options (sensor
+noise and bias, misalignment, delay, a wheel failure), the refused ones, and the wheel messages' timing."""
 
 from pathlib import Path
 
@@ -79,6 +79,9 @@ MIRRORED = [
         {"sigma_CB": (0.1, -0.2, 0.05), "camera_axis_C": (0.0, 1.0, 0.0), "heading_noise_deg": 0.1, "observe_action": True},
     ),
     ("AttitudeGym/OpNavPoint-v0", {"observation_scaling": "sqrt", "observe_error_integral": True, "action_rate_weight": 0.5}),
+    ("AttitudeGym/OrbitAxisSpin-v0", {"control_delay": 2, "actuator_misalignment_deg": 1.0}),
+    ("AttitudeGym/OpNavPoint-v0", {"control_delay": 3, "attitude_noise_deg": 0.01, "gyro_noise_std": 1e-4, "gyro_bias_std": 1e-4}),
+    ("AttitudeGym/OrbitAxisSpinWheels-v0", {"attitude_noise_deg": 0.01, "gyro_bias_std": 1e-4, "control_delay": 1}),
     ("AttitudeGym/OpNavPointWheels-v0", {"dt": 0.2, "control_period": 2.0}),  # other task periods
     ("AttitudeGym/OrbitAxisSpin-v0", {"dt": 0.1, "control_period": 0.3}),
 ]
@@ -113,35 +116,42 @@ def test_a_plain_callable_flies_too():
     _assert_equal_episode(flown, env_rollout(policy, env_id, 2, N_STEPS))
 
 
+#: every committed policy folder whose id and options Basilisk mirrors (OpNavSearch's spiral scan is not)
+FOLDERS = sorted(p.name for p in PRETRAINED.iterdir() if (p / "model.zip").is_file() and "OpNavSearch" not in p.name)
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("env_id", IDS)
-def test_committed_learned_policy_flown_in_basilisk_equals_the_env(env_id):
+@pytest.mark.parametrize("name", FOLDERS)
+def test_committed_learned_policy_flown_in_basilisk_equals_the_env(name):
+    """The nominal, robust (sensor noise, bias, misalignment, failures, randomised inertia) and delay-trained policies."""
     from attitude_gym.agents.runs import folder as rf
     from attitude_gym.agents.runs.report import agent_policy
 
-    src = PRETRAINED / f"residual_ppo_{env_id.split('/')[1]}"
+    src = PRETRAINED / name
     cfg = rf.read_config(src)
-    model, policy = agent_policy(src, cfg, src / "model.zip", rf.RunSeeds.from_config(cfg["seeds"]))
-    kwargs = cfg["env_kwargs"] or {}
-    seed = rf.RunSeeds.from_config(cfg["seeds"]).held_out[0]
+    seeds = rf.RunSeeds.from_config(cfg["seeds"])
+    model, policy = agent_policy(src, cfg, src / "model.zip", seeds)
+    env_id, kwargs, seed = cfg["env_id"], cfg["env_kwargs"] or {}, seeds.held_out[0]
     flown = fly(policy, env_id, seed, N_STEPS, **kwargs)
     _assert_equal_episode(flown, env_rollout(policy, env_id, seed, N_STEPS, **kwargs))
-    if env_id == IDS[0]:  # the bare SB3 model (on raw observations): the same path through predict
+    if name == "residual_ppo_OrbitAxisSpin-v0":  # the bare SB3 model (on raw observations): the same path through predict
         flown = fly(model, env_id, seed, 10, **kwargs)
         diff = flown.max_differences(env_rollout(model, env_id, seed, 10, **kwargs))
         assert diff["sigma_BN"] <= TOL and diff["omega_BN_B"] <= TOL and diff["actions"] <= TOL, diff
+
+
+def test_every_pointing_id_has_a_committed_policy_to_fly():
+    assert {f"residual_ppo_{i.split('/')[1]}" for i in IDS} <= set(FOLDERS)
+    assert len(FOLDERS) == 12  # nominal, robust and robust with a 1 s delay, on the four pointing ids
 
 
 REFUSED = [
     ("AttitudeGym/OpNavSearch-v0", {}, "search_pattern"),
     ("AttitudeGym/OpNavPoint-v0", {"fov_deg": 60.0}, "fov_deg"),
     ("AttitudeGym/OpNavPoint-v0", {"time_out": 5.0}, "time_out"),
-    ("AttitudeGym/OrbitAxisSpin-v0", {"gyro_noise_std": 1e-4}, "gyro_noise_std"),
-    ("AttitudeGym/OrbitAxisSpin-v0", {"attitude_noise_deg": 0.01}, "attitude_noise_deg"),
-    ("AttitudeGym/OrbitAxisSpin-v0", {"control_delay": 1}, "control_delay"),
-    ("AttitudeGym/OrbitAxisSpin-v0", {"actuator_misalignment_deg": 1.0}, "actuator_misalignment_deg"),
     ("AttitudeGym/OrbitAxisSpin-v0", {"disturbance_torque_std": 1e-4}, "disturbance_torque_std"),
     ("AttitudeGym/OrbitAxisSpin-v0", {"gravity_gradient": True}, "gravity_gradient"),
+    ("AttitudeGym/OpNavPoint-v0", {"opnav_axis_spin_rate": 0.01}, "opnav_axis_spin_rate"),
 ]
 
 

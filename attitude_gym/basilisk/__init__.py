@@ -9,6 +9,8 @@
   ``ArrayMotorTorqueMsg``.
 * :mod:`attitude_gym.basilisk.guidance_modules`: the guidance Basilisk does not ship as the env runs it:
   ``orbitAxisSpin`` (dropped from Basilisk) and the env's opNav camera (heading measurement, noise, field of view).
+* :mod:`attitude_gym.basilisk.errors`: the env's sensor and actuator errors with the env's draws (star tracker and
+  gyro, command delay, torque-axis misalignment), which Basilisk's modules cannot reproduce.
 * :mod:`attitude_gym.basilisk.scenario`: :func:`build_scenario` and :func:`fly`: for a registered id, its kwargs
   and a seed, the Basilisk simulation of that episode (Spacecraft, ExtForceTorque or ReactionWheelStateEffector,
   SimpleNav, guidance, attTrackingError, the orbit, the initial state of the seed), and :func:`env_rollout`, the

@@ -7,7 +7,9 @@ speeds), and, where no public accessor exists, a short list of attributes of ``e
 :data:`CORE_ATTRIBUTES`). When the core's internals change, this function is the one place to follow them.
 
 It also refuses, with a ``ValueError`` naming the option, an env configured with an option the scenario does not
-mirror (the table in :mod:`attitude_gym.basilisk.scenario`).
+mirror (the table in :mod:`attitude_gym.basilisk.scenario`). Besides the core's attributes it reads three
+constants of the env's modules: the noise stream ids ``envs.step._NOISE_ATTITUDE``, ``_NOISE_GYRO`` and
+``envs.opnav_point_env._NOISE_HEADING``, so that the Basilisk sensors draw the env's numbers.
 """
 
 from __future__ import annotations
@@ -69,7 +71,7 @@ class CameraModel:
         sigma_CB: MRP of C relative to B.
         heading_noise: 1-sigma angular heading noise [rad].
         cos_half_fov: cosine of half the field of view; -1: the planet is measured in every attitude.
-        noise_key: the episode's noise stream key (``envs.noise``).
+        noise_stream: the env's noise stream id of the heading noise (``envs.noise``; the key is the episode's).
         small_angle: ``opNavPoint``'s collinearity angle [rad].
         search_rate_B: reference rate while no heading is available [rad/s].
     """
@@ -80,7 +82,7 @@ class CameraModel:
     sigma_CB: Array
     heading_noise: float
     cos_half_fov: float
-    noise_key: int
+    noise_stream: int
     small_angle: float
     search_rate_B: Array
 
@@ -99,6 +101,10 @@ class EnvState:
         disturbance_B: the constant body disturbance torque of the episode [N m] (``extTorquePntB_B``).
         wheel_axes: TRUE spin axes (n, 3) (``gsHat_B``); wheel_axes_nominal: what the flight software knows.
         wheel_inertia [kg m^2], wheel_max_torque [N m], wheel_max_speed [rad/s]: per wheel (nominal = true).
+        attitude_noise [rad], gyro_noise [rad/s], gyro_bias [rad/s] (3,): the navigation errors (``envs.uncertainty``),
+            drawn from the episode's noise_key on the env's nav_noise_streams ``(attitude, gyro)``.
+        torque_misalignment: the episode's rotation of the torque axes (3, 3) (torque mode; the identity without).
+        control_delay: whole control periods by which a command reaches the actuator.
         failed_wheel: the wheel that fails in this episode (-1: none), from the first control period that starts at
             or after failure_time [s].
         scaling: the observation scaling; obs_dim: observation length.
@@ -127,6 +133,13 @@ class EnvState:
     wheel_inertia: Array
     wheel_max_torque: Array
     wheel_max_speed: Array
+    attitude_noise: float
+    gyro_noise: float
+    gyro_bias: Array
+    nav_noise_streams: tuple[int, int]
+    noise_key: int
+    torque_misalignment: Array
+    control_delay: int
     failed_wheel: int
     failure_time: float
     scaling: ObservationScaling
@@ -146,6 +159,16 @@ class EnvState:
     def wheels(self) -> bool:
         """Whether the spacecraft flies reaction wheels."""
         return self.wheel_axes.shape[0] > 0
+
+    @property
+    def navigation(self) -> bool:
+        """Whether the guidance sees a navigated state with sensor errors (the reward then uses the true one)."""
+        return self.attitude_noise > 0.0 or self.gyro_noise > 0.0 or bool(np.any(self.gyro_bias != 0.0))
+
+    @property
+    def misaligned(self) -> bool:
+        """Whether the torque axes are misaligned (torque mode)."""
+        return not np.array_equal(self.torque_misalignment, np.eye(3))
 
     @property
     def action_dim(self) -> int:
@@ -172,17 +195,9 @@ def read_env(env: Any, info: dict[str, Any]) -> EnvState:
         _refuse("gravity_gradient", True, "the env's gravity-gradient torque is not wired to Basilisk's GravityGradientEffector")
     if core.disturbance_torque_std > 0.0:
         _refuse("disturbance_torque_std", core.disturbance_torque_std, "a per-step random torque from the env's noise stream")
-    for option, value in (
-        ("attitude_noise_deg", u.attitude_noise),
-        ("gyro_noise_std", u.gyro_noise),
-        ("gyro_bias_std", u.gyro_bias),
-    ):
-        if value > 0.0:
-            _refuse(option, value, "simpleNav draws its own Gauss-Markov noise, not the env's counter-based stream")
-    if u.delay:
-        _refuse("control_delay", u.delay, "Basilisk has no message delay")
-    if u.misalignment > 0.0 and base.actuator == "torque":
-        _refuse("actuator_misalignment_deg", np.rad2deg(u.misalignment), "ExtForceTorque has no torque-axis misalignment")
+    from attitude_gym.envs.opnav_point_env import _NOISE_HEADING
+    from attitude_gym.envs.step import _NOISE_ATTITUDE, _NOISE_GYRO
+
     episode = core.episode_uncertainty
     wheels = base.actuator == "wheels"
     n = len(base.wheel_axes) if wheels else 0
@@ -206,6 +221,13 @@ def read_env(env: Any, info: dict[str, Any]) -> EnvState:
         "wheel_inertia": np.array(base.wheel_inertia) if wheels else np.zeros(0),
         "wheel_max_torque": np.array(base.wheel_max_torque) if wheels else np.zeros(0),
         "wheel_max_speed": np.array(base.wheel_max_speed) if wheels else np.zeros(0),
+        "attitude_noise": float(u.attitude_noise),
+        "gyro_noise": float(u.gyro_noise),
+        "gyro_bias": np.array(episode["gyro_bias"][0]),
+        "nav_noise_streams": (int(_NOISE_ATTITUDE), int(_NOISE_GYRO)),
+        "noise_key": int(core.noise_keys[0]),
+        "torque_misalignment": np.array(episode["torque_misalignment"][0]),
+        "control_delay": int(u.delay),
         "failed_wheel": int(episode["failed_wheel"][0]),
         "failure_time": float(episode["failure_time"][0]),
         "scaling": scaling,
@@ -246,7 +268,7 @@ def read_env(env: Any, info: dict[str, Any]) -> EnvState:
         sigma_CB=dcm_to_mrp(nav.CB),
         heading_noise=float(core.heading_noise),
         cos_half_fov=-1.0 if core.half_fov >= np.pi else float(np.cos(core.half_fov)),
-        noise_key=int(core.noise_keys[0]),
+        noise_stream=int(_NOISE_HEADING),
         small_angle=float(nav.small_angle),
         search_rate_B=np.array(nav.omega_RN_B),
     )

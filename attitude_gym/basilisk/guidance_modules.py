@@ -8,8 +8,8 @@
   ``attTrackingError``. The spin angle advances by ``omega_spin (t - t_prev)``, the memo's eq. (4).
 * :class:`OpNavCamera`: the opNav tasks' camera, the env's heading model (``envs.opnav_point_env``): from the true
   state (``scStateInMsg``) the heading to the planet centre ``h_C = [CB][BN](-r_BN_N)`` [m], its direction turned by
-  the env's angular noise (1-sigma ``heading_noise`` per axis, from the episode's noise stream: key, step, stream 0
-  of ``envs.noise``, so the draws are the env's), valid while the noisy direction is inside half the field of view
+  the env's angular noise (1-sigma ``heading_noise`` per axis, from the episode's noise key, the step and the env's
+  heading stream of ``envs.noise``, so the draws are the env's), valid while the noisy direction is inside half the field of view
   of the boresight. It writes ``OpNavMsg`` with ``r_BN_C = -[BC] h_C`` (Basilisk's convention: target to craft),
   in body components (the scenario gives ``opNavPoint`` the boresight in body components too, see
   ``attitude_gym.basilisk.scenario``).
@@ -26,10 +26,7 @@ from attitude_gym.guidance.kinematics import mrp_to_dcm
 from attitude_gym.guidance.messages import AttRefMsg
 from attitude_gym.guidance.orbit_axis_spin import OrbitAxisSpin
 
-__all__ = ["HEADING_NOISE_STREAM", "OpNavCamera", "OrbitAxisSpinModule"]
-
-#: the noise stream of the env's heading measurement (``envs.opnav_point_env``)
-HEADING_NOISE_STREAM = 0
+__all__ = ["OpNavCamera", "OrbitAxisSpinModule"]
 
 
 class OrbitAxisSpinModule(sysModel.SysModel):
@@ -79,16 +76,17 @@ class OpNavCamera(sysModel.SysModel):
         camera: the camera of the episode (:class:`attitude_gym.basilisk.env_state.CameraModel`).
         control_period: the env step [s]; the noise of the measurement at time ``t`` is that of env step
             ``round(t / control_period)`` (0 at reset).
+        noise_key: the episode's noise key (``envs.noise``).
     """
 
-    def __init__(self, camera: CameraModel, control_period: float) -> None:
+    def __init__(self, camera: CameraModel, control_period: float, noise_key: int) -> None:
         super().__init__()
         self.ModelTag = "opNavCamera"
         self.scStateInMsg = messaging.SCStatesMsgReader()
         self.opnavOutMsg = messaging.OpNavMsg()
         self.camera = camera
         self.control_period = control_period
-        self._key = np.array([camera.noise_key], dtype=np.uint64)
+        self._key = np.array([noise_key], dtype=np.uint64)
 
     def Reset(self, CurrentSimNanos: int) -> None:
         """Check the input; write an invalid measurement until the first update."""
@@ -103,7 +101,7 @@ class OpNavCamera(sysModel.SysModel):
         dist = float(np.sqrt(h_C @ h_C))
         u = h_C / dist
         if cam.heading_noise > 0.0:
-            z = noise.standard_normal(self._key, np.array([step], dtype=np.int64), HEADING_NOISE_STREAM, 3)[0]
+            z = noise.standard_normal(self._key, np.array([step], dtype=np.int64), cam.noise_stream, 3)[0]
             z = z - (z @ u) * u
             u = u + cam.heading_noise * z
             u = u / np.sqrt(u @ u)

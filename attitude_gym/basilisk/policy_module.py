@@ -4,6 +4,8 @@ Inputs, read every control period (the module's task period):
 
 * ``attNavInMsg`` (``NavAttMsg``): the navigated attitude and rate (kept in :attr:`PolicyModule.log`);
 * ``attGuidInMsg`` (``AttGuidMsg``): the guidance message the observation is built from;
+* ``trueGuidInMsg`` (``AttGuidMsg``, optional): the same guidance on the true state, which the reward then prices
+  (with the env's sensor errors on, its reward uses the true errors);
 * ``opnavInMsg`` (``OpNavMsg``, opNav tasks): whether the guidance has a heading (its ``valid`` flag);
 * wheels: ``rwSpeedsInMsg`` (``RWSpeedMsg``, the speeds relative to the body) and ``rwParamsInMsg``
   (``RWArrayConfigMsg``, the nominal wheel set the flight software knows: ``numRW`` and ``uMax``).
@@ -90,6 +92,7 @@ class PolicyModule(sysModel.SysModel):
         self.ModelTag = "policyModule"
         self.attNavInMsg = messaging.NavAttMsgReader()
         self.attGuidInMsg = messaging.AttGuidMsgReader()
+        self.trueGuidInMsg = messaging.AttGuidMsgReader()
         self.opnavInMsg = messaging.OpNavMsgReader()
         self.rwSpeedsInMsg = messaging.RWSpeedMsgReader()
         self.rwParamsInMsg = messaging.RWArrayConfigMsgReader()
@@ -139,7 +142,11 @@ class PolicyModule(sysModel.SysModel):
         valid = bool(self.opnavInMsg().valid) if self.state.heading_flag_index >= 0 else True
         speeds = np.array(self.rwSpeedsInMsg().wheelSpeeds[: self.state.action_dim], dtype=np.float64) if self.state.wheels else np.zeros(0)
         if not self._first:
-            self.log.rewards.append(self.builder.reward(guid, valid, self.log.actions[-1]))
+            priced = guid
+            if self.trueGuidInMsg.isLinked():
+                t = self.trueGuidInMsg()
+                priced = AttGuidMsg(t.sigma_BR, t.omega_BR_B, t.omega_RN_B, t.domega_RN_B)
+            self.log.rewards.append(self.builder.reward(priced, valid, self.log.actions[-1]))
         obs = self.builder.observation(guid, valid, speeds, self._first)
         action = np.clip(self.act(obs, self._first), -1.0, 1.0)
         if action.shape != (self.state.action_dim,):

@@ -14,7 +14,8 @@ from it (:func:`attitude_gym.basilisk.env_state.read_env`); the Basilisk simulat
   ``SimpleNav`` (no noise). The actuator runs before the hub: at tick ``t_k + dt`` it reads the command the flight
   software wrote at ``t_k`` before the hub integrates ``[t_k, t_k + dt]``, so the command is held over
   ``[t_k, t_k+1]`` exactly as the env's zero-order hold (``tests/test_basilisk_dynamics.py``);
-* flight-software task: OrbitAxisSpin ids: ``hillPoint`` or ``velocityPoint`` -> our ``orbitAxisSpin``
+* flight-software task: with the env's sensor errors on, first ``NavErrors`` (the env's star tracker and gyro);
+  OrbitAxisSpin ids: ``hillPoint`` or ``velocityPoint`` -> our ``orbitAxisSpin``
   (:class:`~attitude_gym.basilisk.guidance_modules.OrbitAxisSpinModule`) -> ``attTrackingError``; opNav ids: the env's
   camera (:class:`~attitude_gym.basilisk.guidance_modules.OpNavCamera`) -> ``opNavPoint`` (``timeOut`` 1.5 control
   periods: Basilisk 2.12 refuses a valid measurement whose predecessor is at least ``timeOut`` old, so it must exceed
@@ -48,16 +49,19 @@ env option                                  in Basilisk
 ``orbit_frame``, ``o_spin``, ``b_spin``,    ``hillPoint`` / ``velocityPoint``, ``OrbitAxisSpinModule``; the seed's orbit
 ``omega_spin``, the orbit ranges
 observation and reward options              ``ObservationBuilder`` in the policy module
-``attitude_noise_deg``, ``gyro_noise_std``, NOT MIRRORED: ``SimpleNav`` has the mechanism (``PMatrix``, ``walkBounds``)
-``gyro_bias_std``                           but draws its own Gauss-Markov noise, so no episode can equal the env's;
-                                            its bias is a random walk, the env's a constant
+``attitude_noise_deg``, ``gyro_noise_std``, ``NavErrors`` (``attitude_gym.basilisk.errors``) on the noise-free ``SimpleNav``,
+``gyro_bias_std``                           with the env's draws (``SimpleNav``'s own ``PMatrix`` noise is a Gauss-Markov
+                                            walk of its own numbers: no episode could equal the env's); the reward
+                                            prices a second guidance chain on the true state, as the env's does
 ``disturbance_torque_std``                  NOT MIRRORED: a per-step random torque of the env's noise stream;
                                             ``ExtForceTorque`` has no random torque
 ``wheel_failure_probability``               the failed wheel's ``u_max`` (``ReactionWheelData``) set to ``FAILED_U_MAX``
                                             from the episode's failure period (the effector has no availability flag;
                                             the flight software's ``RWArrayConfigMsg`` is not told, as in the env)
-``actuator_misalignment_deg`` (torque)      NOT MIRRORED: ``ExtForceTorque`` has no axis misalignment
-``control_delay``                           NOT MIRRORED: Basilisk's messages have no delay
+``actuator_misalignment_deg`` (torque)      ``TorqueMisalignment``: the episode's ``[R]`` on the commanded torque, into
+                                            ``ExtForceTorque`` (which has no misalignment of its own)
+``control_delay``                           ``CommandDelay``: the command reaches the actuator ``k`` periods late, zero
+                                            before (Basilisk's messages have no delay of their own)
 ``gravity_gradient``                        NOT MIRRORED: the env holds the position over a control period
                                             (``envs.dynamics``), Basilisk's ``GravityGradientEffector`` takes it at
                                             every RK4 stage: ~1e-3 of the torque in LEO, far above 1e-9
@@ -86,6 +90,7 @@ from numpy.typing import NDArray
 
 import attitude_gym.envs  # noqa: F401  (registers the ids)
 from attitude_gym.basilisk.env_state import EnvState, read_env
+from attitude_gym.basilisk.errors import CommandDelay, NavErrors, TorqueMisalignment
 from attitude_gym.basilisk.guidance_modules import OpNavCamera, OrbitAxisSpinModule
 from attitude_gym.basilisk.policy_module import MAX_EFF_CNT, PolicyModule, as_policy_function
 
@@ -183,26 +188,46 @@ class Scenario:
         self.ext.extTorquePntB_B = _col(s.disturbance_B)
         sc.addDynamicEffector(self.ext)
         sim.AddModelToTask("dynTask", self.ext, None, 300)
+        after_policy: list[Any] = []  # the actuator errors, in the order the env applies them: delay, then misalignment
+        command = self.policy.rwMotorTorqueOutMsg if s.wheels else self.policy.cmdTorqueOutMsg
+        if s.control_delay:
+            self.delay = CommandDelay(s.control_delay, s.wheels)
+            self.delay.cmdInMsg.subscribeTo(command)
+            command = self.delay.cmdOutMsg
+            after_policy.append(self.delay)
+        if s.misaligned and not s.wheels:
+            self.misalignment = TorqueMisalignment(s.torque_misalignment)
+            self.misalignment.cmdTorqueInMsg.subscribeTo(command)
+            command = self.misalignment.cmdTorqueOutMsg
+            after_policy.append(self.misalignment)
         if s.wheels:
-            self._add_wheels()
+            self._add_wheels(command)
         else:
-            self.ext.cmdTorqueInMsg.subscribeTo(self.policy.cmdTorqueOutMsg)
+            self.ext.cmdTorqueInMsg.subscribeTo(command)
         sim.AddModelToTask("dynTask", sc, None, 200)
         self.nav = simpleNav.SimpleNav()
         self.nav.ModelTag = "simpleNav"
         self.nav.scStateInMsg.subscribeTo(sc.scStateOutMsg)
         sim.AddModelToTask("dynTask", self.nav, None, 100)
 
-        self.policy.attNavInMsg.subscribeTo(self.nav.attOutMsg)
+        sensors: list[Any] = []
+        self.att_msg = self.nav.attOutMsg  # the attitude and rate the flight software sees
+        if s.navigation:
+            self.nav_errors = NavErrors(s.attitude_noise, s.gyro_noise, s.gyro_bias, s.noise_key, s.nav_noise_streams, s.control_period)
+            self.nav_errors.attInMsg.subscribeTo(self.nav.attOutMsg)
+            self.att_msg = self.nav_errors.attOutMsg
+            sensors.append(self.nav_errors)
+        self.policy.attNavInMsg.subscribeTo(self.att_msg)
         fsw = self._orbit_axis_spin() if s.task == "orbit_axis_spin" else self._opnav_point()
-        for i, model in enumerate([*fsw, self.policy]):  # the guidance chain, then the policy, in this order
-            sim.AddModelToTask("fswTask", model, None, 100 * (len(fsw) + 1 - i))
+        chain = [*sensors, *fsw, self.policy, *after_policy]  # sensors, guidance, policy, actuator errors, in this order
+        for i, model in enumerate(chain):
+            sim.AddModelToTask("fswTask", model, None, 100 * (len(chain) - i))
         sim.InitializeSimulation()
         self.wheel_state = self.sc.dynManager.getStateObject(self.rw.nameOfReactionWheelOmegasState) if s.wheels else None
         self.steps = 0
         self._period_start = 0.0  # [s], summed as the env sums its time
 
-    def _add_wheels(self) -> None:
+    def _add_wheels(self, command: Any) -> None:
         s = self.state
         self.rw_factory = simIncludeRW.rwFactory()
         per_wheel = (s.wheel_axes, s.wheel_inertia, s.wheel_max_torque, s.wheel_max_speed, s.wheel_speeds)
@@ -213,7 +238,7 @@ class Scenario:
         self.rw = reactionWheelStateEffector.ReactionWheelStateEffector()
         self.rw.ModelTag = "reactionWheels"
         self.rw_factory.addToSpacecraft("wheels", self.rw, self.sc)
-        self.rw.rwMotorCmdInMsg.subscribeTo(self.policy.rwMotorTorqueOutMsg)
+        self.rw.rwMotorCmdInMsg.subscribeTo(command)
         self.sim.AddModelToTask("dynTask", self.rw, None, 300)
         config = messaging.RWArrayConfigMsgPayload()  # what the flight software knows: the nominal wheel set
         config.GsMatrix_B = _padded(s.wheel_axes_nominal, 3 * MAX_EFF_CNT)
@@ -235,19 +260,27 @@ class Scenario:
         self.orbit_ref.transNavInMsg.subscribeTo(self.nav.transOutMsg)
         self.spin = OrbitAxisSpinModule(s.o_spin, s.b_spin, s.omega_spin)
         self.spin.attRefInMsg.subscribeTo(self.orbit_ref.attRefOutMsg)
-        self.spin.attNavInMsg.subscribeTo(self.nav.attOutMsg)
+        self.spin.attNavInMsg.subscribeTo(self.att_msg)
         self.tracking = attTrackingError.attTrackingError()
         self.tracking.ModelTag = "attTrackingError"
-        self.tracking.attNavInMsg.subscribeTo(self.nav.attOutMsg)
+        self.tracking.attNavInMsg.subscribeTo(self.att_msg)
         self.tracking.attRefInMsg.subscribeTo(self.spin.attRefOutMsg)
         self.policy.attGuidInMsg.subscribeTo(self.tracking.attGuidOutMsg)
-        return [self.orbit_ref, self.spin, self.tracking]
+        models = [self.orbit_ref, self.spin, self.tracking]
+        if s.navigation:  # the same reference against the true state, for the reward
+            self.true_tracking = attTrackingError.attTrackingError()
+            self.true_tracking.ModelTag = "trueAttTrackingError"
+            self.true_tracking.attNavInMsg.subscribeTo(self.nav.attOutMsg)
+            self.true_tracking.attRefInMsg.subscribeTo(self.spin.attRefOutMsg)
+            self.policy.trueGuidInMsg.subscribeTo(self.true_tracking.attGuidOutMsg)
+            models.append(self.true_tracking)
+        return models
 
     def _opnav_point(self) -> list[Any]:
         s = self.state
         cam = s.camera
         assert cam is not None
-        self.camera = OpNavCamera(cam, s.control_period)
+        self.camera = OpNavCamera(cam, s.control_period, s.noise_key)
         self.camera.scStateInMsg.subscribeTo(self.sc.scStateOutMsg)
         # Basilisk 2.12's opNavPoint leaves the heading as it reads it whatever cameraConfigInMsg's sigma_CB says (a
         # non-zero sigma_CB changed nothing in our runs), so the camera writes the heading in body components, the
@@ -255,7 +288,22 @@ class Scenario:
         config = messaging.CameraConfigMsgPayload()
         config.sigma_CB = [0.0, 0.0, 0.0]
         self.camera_config_msg = messaging.CameraConfigMsg().write(config)
-        g = self.guidance = opNavPoint.opNavPoint()
+        self.guidance = self._opnav_guidance(self.att_msg)
+        self.policy.attGuidInMsg.subscribeTo(self.guidance.attGuidanceOutMsg)
+        self.policy.opnavInMsg.subscribeTo(self.camera.opnavOutMsg)
+        models = [self.camera, self.guidance]
+        if s.navigation:  # the same measurement with the true rate, for the reward
+            self.true_guidance = self._opnav_guidance(self.nav.attOutMsg)
+            self.policy.trueGuidInMsg.subscribeTo(self.true_guidance.attGuidanceOutMsg)
+            models.append(self.true_guidance)
+        return models
+
+    def _opnav_guidance(self, att_msg: Any) -> Any:
+        """An ``opNavPoint`` on the camera's measurement and the rates of ``att_msg``."""
+        s = self.state
+        cam = s.camera
+        assert cam is not None
+        g = opNavPoint.opNavPoint()
         g.ModelTag = "opNavPoint"
         g.alignAxis_C = cam.h_c_B.tolist()
         g.smallAngle = cam.small_angle
@@ -266,11 +314,9 @@ class Scenario:
         # view, so no measurement is ever invalid and none is held (the env's time_out = 0)
         g.timeOut = 1.5 * s.control_period
         g.opnavDataInMsg.subscribeTo(self.camera.opnavOutMsg)
-        g.imuInMsg.subscribeTo(self.nav.attOutMsg)
+        g.imuInMsg.subscribeTo(att_msg)
         g.cameraConfigInMsg.subscribeTo(self.camera_config_msg)
-        self.policy.attGuidInMsg.subscribeTo(g.attGuidanceOutMsg)
-        self.policy.opnavInMsg.subscribeTo(self.camera.opnavOutMsg)
-        return [self.camera, g]
+        return g
 
     def _true_state(self) -> tuple[Array, Array, Array]:
         state = self.sc.scStateOutMsg.read()
