@@ -79,7 +79,8 @@ MIRRORED = [
         {"sigma_CB": (0.1, -0.2, 0.05), "camera_axis_C": (0.0, 1.0, 0.0), "heading_noise_deg": 0.1, "observe_action": True},
     ),
     ("AttitudeGym/OpNavPoint-v0", {"observation_scaling": "sqrt", "observe_error_integral": True, "action_rate_weight": 0.5}),
-    ("AttitudeGym/OrbitAxisSpin-v0", {"control_delay": 2, "actuator_misalignment_deg": 1.0}),
+    ("AttitudeGym/OrbitAxisSpin-v0", {"control_delay": 2, "actuator_misalignment_deg": 1.0, "disturbance_torque_std": 1e-3}),
+    ("AttitudeGym/OpNavPointWheels-v0", {"disturbance_torque_std": 1e-3}),
     ("AttitudeGym/OpNavPoint-v0", {"control_delay": 3, "attitude_noise_deg": 0.01, "gyro_noise_std": 1e-4, "gyro_bias_std": 1e-4}),
     ("AttitudeGym/OrbitAxisSpinWheels-v0", {"attitude_noise_deg": 0.01, "gyro_bias_std": 1e-4, "control_delay": 1}),
     ("AttitudeGym/OpNavPointWheels-v0", {"dt": 0.2, "control_period": 2.0}),  # other task periods
@@ -149,7 +150,6 @@ REFUSED = [
     ("AttitudeGym/OpNavSearch-v0", {}, "search_pattern"),
     ("AttitudeGym/OpNavPoint-v0", {"fov_deg": 60.0}, "fov_deg"),
     ("AttitudeGym/OpNavPoint-v0", {"time_out": 5.0}, "time_out"),
-    ("AttitudeGym/OrbitAxisSpin-v0", {"disturbance_torque_std": 1e-4}, "disturbance_torque_std"),
     ("AttitudeGym/OrbitAxisSpin-v0", {"gravity_gradient": True}, "gravity_gradient"),
     ("AttitudeGym/OpNavPoint-v0", {"opnav_axis_spin_rate": 0.01}, "opnav_axis_spin_rate"),
 ]

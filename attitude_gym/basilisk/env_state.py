@@ -8,7 +8,7 @@ speeds), and, where no public accessor exists, a short list of attributes of ``e
 
 It also refuses, with a ``ValueError`` naming the option, an env configured with an option the scenario does not
 mirror (the table in :mod:`attitude_gym.basilisk.scenario`). Besides the core's attributes it reads three
-constants of the env's modules: the noise stream ids ``envs.step._NOISE_ATTITUDE``, ``_NOISE_GYRO`` and
+constants of the env's modules: the noise stream ids ``envs.step._NOISE_ATTITUDE``, ``_NOISE_GYRO``, ``_NOISE_DISTURBANCE`` and
 ``envs.opnav_point_env._NOISE_HEADING``, so that the Basilisk sensors draw the env's numbers.
 """
 
@@ -105,6 +105,7 @@ class EnvState:
             drawn from the episode's noise_key on the env's nav_noise_streams ``(attitude, gyro)``.
         torque_misalignment: the episode's rotation of the torque axes (3, 3) (torque mode; the identity without).
         control_delay: whole control periods by which a command reaches the actuator.
+        random_torque: ``(std [N m], the env's stream id)`` of the per-period random body torque (std 0: none).
         failed_wheel: the wheel that fails in this episode (-1: none), from the first control period that starts at
             or after failure_time [s].
         scaling: the observation scaling; obs_dim: observation length.
@@ -140,6 +141,7 @@ class EnvState:
     noise_key: int
     torque_misalignment: Array
     control_delay: int
+    random_torque: tuple[float, int]
     failed_wheel: int
     failure_time: float
     scaling: ObservationScaling
@@ -193,10 +195,8 @@ def read_env(env: Any, info: dict[str, Any]) -> EnvState:
     u = core.uncertainty
     if core.gravity_gradient:
         _refuse("gravity_gradient", True, "the env's gravity-gradient torque is not wired to Basilisk's GravityGradientEffector")
-    if core.disturbance_torque_std > 0.0:
-        _refuse("disturbance_torque_std", core.disturbance_torque_std, "a per-step random torque from the env's noise stream")
     from attitude_gym.envs.opnav_point_env import _NOISE_HEADING
-    from attitude_gym.envs.step import _NOISE_ATTITUDE, _NOISE_GYRO
+    from attitude_gym.envs.step import _NOISE_ATTITUDE, _NOISE_DISTURBANCE, _NOISE_GYRO
 
     episode = core.episode_uncertainty
     wheels = base.actuator == "wheels"
@@ -228,6 +228,7 @@ def read_env(env: Any, info: dict[str, Any]) -> EnvState:
         "noise_key": int(core.noise_keys[0]),
         "torque_misalignment": np.array(episode["torque_misalignment"][0]),
         "control_delay": int(u.delay),
+        "random_torque": (float(core.disturbance_torque_std), int(_NOISE_DISTURBANCE)),
         "failed_wheel": int(episode["failed_wheel"][0]),
         "failure_time": float(episode["failure_time"][0]),
         "scaling": scaling,

@@ -14,6 +14,9 @@ keeps ``SimpleNav`` noise-free (the true state) and puts these modules after it:
   (Basilisk's messages have no delay of their own).
 * :class:`TorqueMisalignment` (flight-software task, after the policy module; torque mode): the body torque the
   misaligned torque axes apply, ``[R] torque_B``, with the episode's rotation ``[R]``, into ``ExtForceTorque``.
+* :class:`RandomTorque` (flight-software task): the env's ``disturbance_torque_std``, a body torque ``std z`` held
+  over each control period, ``z`` the env's standard normal numbers of that period (its step count, from 0), into
+  a second ``ExtForceTorque`` (Basilisk's has no random torque of its own).
 """
 
 from __future__ import annotations
@@ -28,7 +31,7 @@ from numpy.typing import NDArray
 from attitude_gym.envs import noise
 from attitude_gym.guidance.kinematics import compose_mrp, dcm_to_mrp, prv_to_dcm
 
-__all__ = ["CommandDelay", "NavErrors", "TorqueMisalignment"]
+__all__ = ["CommandDelay", "NavErrors", "RandomTorque", "TorqueMisalignment"]
 
 Array = NDArray[np.float64]
 
@@ -152,3 +155,31 @@ class CommandDelay(sysModel.SysModel):
         self._queue.append(list(cmd.motorTorque) if self.wheels else list(cmd.torqueRequestBody))
         out = self._queue.popleft() if len(self._queue) > self.periods else None
         self.cmdOutMsg.write(self._payload(out), CurrentSimNanos, self.moduleID)
+
+
+class RandomTorque(sysModel.SysModel):
+    """The env's per-period random body torque [N m] as a ``CmdTorqueBodyMsg``.
+
+    Args:
+        std: its standard deviation per axis [N m]; noise_key: the episode's key; stream: the env's stream id;
+        control_period: the env step [s] (the torque written at ``t`` is that of period ``round(t / control_period)``).
+    """
+
+    def __init__(self, std: float, noise_key: int, stream: int, control_period: float) -> None:
+        super().__init__()
+        self.ModelTag = "randomTorque"
+        self.cmdTorqueOutMsg = messaging.CmdTorqueBodyMsg()
+        self.std, self.stream, self.control_period = std, stream, control_period
+        self._key = np.array([noise_key], dtype=np.uint64)
+
+    def Reset(self, CurrentSimNanos: int) -> None:
+        """Zero torque until the first update."""
+        self.cmdTorqueOutMsg.write(messaging.CmdTorqueBodyMsgPayload(), CurrentSimNanos, self.moduleID)
+
+    def UpdateState(self, CurrentSimNanos: int) -> None:
+        """The random torque of the period that starts now."""
+        period = round(CurrentSimNanos * 1e-9 / self.control_period)
+        z = noise.standard_normal(self._key, np.array([period], dtype=np.int64), self.stream, 3)[0]
+        payload = messaging.CmdTorqueBodyMsgPayload()
+        payload.torqueRequestBody = (self.std * z).tolist()
+        self.cmdTorqueOutMsg.write(payload, CurrentSimNanos, self.moduleID)

@@ -53,8 +53,8 @@ observation and reward options              ``ObservationBuilder`` in the policy
 ``gyro_bias_std``                           with the env's draws (``SimpleNav``'s own ``PMatrix`` noise is a Gauss-Markov
                                             walk of its own numbers: no episode could equal the env's); the reward
                                             prices a second guidance chain on the true state, as the env's does
-``disturbance_torque_std``                  NOT MIRRORED: a per-step random torque of the env's noise stream;
-                                            ``ExtForceTorque`` has no random torque
+``disturbance_torque_std``                  ``RandomTorque`` (the env's draws) into a second ``ExtForceTorque`` (which has
+                                            no random torque of its own)
 ``wheel_failure_probability``               the failed wheel's ``u_max`` (``ReactionWheelData``) set to ``FAILED_U_MAX``
                                             from the episode's failure period (the effector has no availability flag;
                                             the flight software's ``RWArrayConfigMsg`` is not told, as in the env)
@@ -90,7 +90,7 @@ from numpy.typing import NDArray
 
 import attitude_gym.envs  # noqa: F401  (registers the ids)
 from attitude_gym.basilisk.env_state import EnvState, read_env
-from attitude_gym.basilisk.errors import CommandDelay, NavErrors, TorqueMisalignment
+from attitude_gym.basilisk.errors import CommandDelay, NavErrors, RandomTorque, TorqueMisalignment
 from attitude_gym.basilisk.guidance_modules import OpNavCamera, OrbitAxisSpinModule
 from attitude_gym.basilisk.policy_module import MAX_EFF_CNT, PolicyModule, as_policy_function
 
@@ -211,6 +211,14 @@ class Scenario:
         sim.AddModelToTask("dynTask", self.nav, None, 100)
 
         sensors: list[Any] = []
+        if s.random_torque[0] > 0.0:  # the env's per-period random torque, through an effector of its own
+            self.random_torque = RandomTorque(s.random_torque[0], s.noise_key, s.random_torque[1], s.control_period)
+            self.random_ext = extForceTorque.ExtForceTorque()
+            self.random_ext.ModelTag = "randomTorque"
+            self.random_ext.cmdTorqueInMsg.subscribeTo(self.random_torque.cmdTorqueOutMsg)
+            sc.addDynamicEffector(self.random_ext)
+            sim.AddModelToTask("dynTask", self.random_ext, None, 300)
+            sensors.append(self.random_torque)
         self.att_msg = self.nav.attOutMsg  # the attitude and rate the flight software sees
         if s.navigation:
             self.nav_errors = NavErrors(s.attitude_noise, s.gyro_noise, s.gyro_bias, s.noise_key, s.nav_noise_streams, s.control_period)
