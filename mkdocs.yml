@@ -82,6 +82,7 @@ nav:
       - rl-zoo3, SubprocVecEnv, Optuna and other clients: guide/ecosystem.md
       - The RLlib backend: guide/rllib.md
       - The guidance library: guide/guidance.md
+      - Flying a policy in Basilisk: guide/basilisk.md
   - Results:
       - results/index.md
       - The committed policies: results/policies.md
@@ -94,6 +95,7 @@ nav:
       - envs: api/envs.md
       - agents.control: api/agents_control.md
       - agents.runs and evaluation: api/agents_runs.md
+      - basilisk: api/basilisk.md
   - Architecture: architecture.md
   - Layout: layout.md
   - Changelog: changelog.md

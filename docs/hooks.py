@@ -34,6 +34,7 @@ API_PAGES = {
         ("attitude_gym.agents.runs", "attitude_gym.agents.evaluation"),
         "The run machinery (run folder, backends, baselines, reports) and the shared evaluation.",
     ),
+    "api/basilisk.md": ("basilisk", ("attitude_gym.basilisk",), "Policies flown in Basilisk (the bsk extra)."),
 }
 
 
