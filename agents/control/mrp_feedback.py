@@ -60,7 +60,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from attitude_gym.agents.control.rw_motor_torque import RWMotorTorque, WheelArray, system_momentum
+from attitude_gym.agents.control.rw_motor_torque import ALLOCATIONS, RWMotorTorque, WheelArray, system_momentum
 from attitude_gym.envs.observation import ObservationScaling
 from attitude_gym.guidance._validation import as_matrix33, as_positive_scalar, as_vector3
 from attitude_gym.guidance.messages import AttGuidMsg
@@ -121,6 +121,8 @@ class MRPFeedback:
             call); ``None``: torque mode.
         control_axes: the body axes the wheels control, (k, 3) (Basilisk rwMotorTorque's
             ``controlAxes_B``); ``None``: all three. Only with ``wheels``.
+        allocation: the wheel map, ``"min_norm"`` (rwMotorTorque) or ``"minimax"`` (L-infinity,
+            :mod:`agents.control.allocation`). Only with ``wheels``.
     """
 
     def __init__(
@@ -136,6 +138,7 @@ class MRPFeedback:
         control_law_type: int = 0,
         wheels: WheelArray | None = None,
         control_axes: ArrayLike | None = None,
+        allocation: str = "min_norm",
     ) -> None:
         self.K = as_positive_scalar(K, "K")
         self.P = as_positive_scalar(P, "P")
@@ -169,11 +172,20 @@ class MRPFeedback:
             raise ValueError("control_axes needs wheels (they are the axes the wheels control); pass wheels=WheelArray(...).")
         self.wheels = wheels
         self.control_axes = control_axes
-        self.motor_map = None if wheels is None else RWMotorTorque(wheels, control_axes)
+        if allocation not in ALLOCATIONS or (wheels is None and allocation != "min_norm"):
+            raise ValueError(f"allocation must be one of {ALLOCATIONS} ('minimax' needs wheels), got {allocation!r}.")
+        self.allocation = allocation
+        self.motor_map = None if wheels is None else RWMotorTorque(wheels, control_axes, allocation)
 
     @classmethod
     def from_env(
-        cls, env: Any, K: float | None = None, P: float | None = None, settling_time: float = 20.0, Ki: float = 0.0
+        cls,
+        env: Any,
+        K: float | None = None,
+        P: float | None = None,
+        settling_time: float = 20.0,
+        Ki: float = 0.0,
+        allocation: str = "min_norm",
     ) -> MRPFeedback:
         """The baseline for an env (single, vector or wrapped): its nominal inertia, torque limit and scaling.
 
@@ -185,7 +197,7 @@ class MRPFeedback:
         (20 s: on OpNavPoint the heading turns with the orbit while the memo's reference
         rate is zero, so softer gains leave a steady lag of ``~4 P |omega_orbit| / K`` rad).
         Also ``Ki`` [1/s] (default 0); an env with ``observe_error_integral=True`` supplies the
-        integral the term needs.
+        integral the term needs. ``allocation``: the wheel map (``"min_norm"`` or ``"minimax"``), wheel envs only.
         """
         sc = getattr(env, "unwrapped", env)  # the nominal-spacecraft contract of envs.base
         wheels, inertia = wheel_setup(env)
@@ -196,7 +208,16 @@ class MRPFeedback:
         integral = sc.error_integral_observation
         max_torque = sc.max_torque if wheels is None else None
         scaling = sc.observation_scaling
-        pd = cls(K, P, inertia, max_torque=max_torque, observation_scaling=scaling, integral_observation=integral, wheels=wheels)
+        pd = cls(
+            K,
+            P,
+            inertia,
+            max_torque=max_torque,
+            observation_scaling=scaling,
+            integral_observation=integral,
+            wheels=wheels,
+            allocation=allocation,
+        )
         return pd.with_integral_gain(Ki) if Ki > 0.0 else pd
 
     def with_integral_gain(self, Ki: float, integral_observation: tuple[int, float] | None = None) -> MRPFeedback:
@@ -216,6 +237,7 @@ class MRPFeedback:
             self.control_law_type,
             self.wheels,
             self.control_axes,
+            self.allocation,
         )
 
     def integral_from_observation(self, observation: ArrayLike) -> Array | None:

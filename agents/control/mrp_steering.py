@@ -77,7 +77,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from attitude_gym.agents.control.mrp_feedback import gains_from_settling_time, wheel_setup
-from attitude_gym.agents.control.rw_motor_torque import RWMotorTorque, WheelArray, system_momentum
+from attitude_gym.agents.control.rw_motor_torque import ALLOCATIONS, RWMotorTorque, WheelArray, system_momentum
 from attitude_gym.envs.observation import ObservationScaling
 from attitude_gym.guidance._validation import as_matrix33, as_nonnegative_scalar, as_positive_scalar, as_vector3
 from attitude_gym.guidance.kinematics import mrp_rate
@@ -154,6 +154,8 @@ class MRPSteering:
             call); ``None``: torque mode.
         control_axes: the body axes the wheels control, (k, 3) (rwMotorTorque's ``controlAxes_B``);
             ``None``: all three. Only with ``wheels``.
+        allocation: the wheel map, ``"min_norm"`` (rwMotorTorque) or ``"minimax"`` (L-infinity,
+            :mod:`agents.control.allocation`). Only with ``wheels``.
     """
 
     def __init__(
@@ -173,6 +175,7 @@ class MRPSteering:
         observation_scaling: ObservationScaling | None = None,
         wheels: WheelArray | None = None,
         control_axes: ArrayLike | None = None,
+        allocation: str = "min_norm",
     ) -> None:
         self.K1 = as_positive_scalar(K1, "K1")
         self.omega_max = as_positive_scalar(omega_max, "omega_max")
@@ -196,7 +199,10 @@ class MRPSteering:
         if wheels is None and control_axes is not None:
             raise ValueError("control_axes needs wheels (they are the axes the wheels control); pass wheels=WheelArray(...).")
         self.wheels = wheels
-        self.motor_map = None if wheels is None else RWMotorTorque(wheels, control_axes)
+        if allocation not in ALLOCATIONS or (wheels is None and allocation != "min_norm"):
+            raise ValueError(f"allocation must be one of {ALLOCATIONS} ('minimax' needs wheels), got {allocation!r}.")
+        self.allocation = allocation
+        self.motor_map = None if wheels is None else RWMotorTorque(wheels, control_axes, allocation)
         self._z: Array | None = None  # the integral of torque()/action(); None: the next call starts an episode
 
     @classmethod

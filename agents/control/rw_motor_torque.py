@@ -28,6 +28,12 @@ refused here with a ``ValueError`` when the map is built. Basilisk counts the le
 rows of its 3x3 ``controlAxes_B``; here ``control_axes`` is the ``(k, 3)`` array of those rows.
 The map is fixed (availability is a constructor argument, Basilisk reads its availability
 message at every call), so it is precomputed once as an ``(N, 3)`` matrix.
+
+``allocation="minimax"`` replaces the minimum-norm solution by the L-infinity (minimax) one of the
+same equations, ``u_avail = argmin max_i |u_i|`` subject to ``[CG] u_avail = C (-L_r)``
+(:mod:`agents.control.allocation`: closed form for a one-dimensional null space such as the
+4-wheel pyramid's, an exact vertex enumeration beyond); it is not linear in ``L_r``, so
+:attr:`RWMotorTorque.matrix` stays the minimum-norm map.
 """
 
 from __future__ import annotations
@@ -37,9 +43,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from attitude_gym.agents.control.allocation import MinimaxAllocation
 from attitude_gym.guidance._validation import as_matrix33, as_vector3
 
-__all__ = ["RWMotorTorque", "WheelArray", "system_momentum"]
+__all__ = ["ALLOCATIONS", "RWMotorTorque", "WheelArray", "system_momentum"]
+
+#: the wheel maps: Basilisk's minimum-norm solution, or the L-infinity (minimax) one
+ALLOCATIONS = ("min_norm", "minimax")
 
 Array = NDArray[np.float64]
 
@@ -191,9 +201,13 @@ class RWMotorTorque:
         wheels: the wheel array (its axes, availability and motor torque limits).
         control_axes: the body axes whose torque the wheels must produce, (k, 3) rows with
             ``1 <= k <= 3`` (Basilisk's ``controlAxes_B``); ``None``: the three body axes.
+        allocation: ``"min_norm"`` (Basilisk's) or ``"minimax"`` (the L-infinity solution of the same equations).
     """
 
-    def __init__(self, wheels: WheelArray, control_axes: ArrayLike | None = None) -> None:
+    def __init__(self, wheels: WheelArray, control_axes: ArrayLike | None = None, allocation: str = "min_norm") -> None:
+        if allocation not in ALLOCATIONS:
+            raise ValueError(f"allocation must be one of {ALLOCATIONS}, got {allocation!r}.")
+        self.allocation = allocation
         if not isinstance(wheels, WheelArray):
             raise ValueError(f"wheels must be an agents.control.rw_motor_torque.WheelArray, got {type(wheels).__name__}.")
         self.wheels = wheels
@@ -216,15 +230,21 @@ class RWMotorTorque:
                     "[CG][CG]^T is singular; pass wheel_axes that span them or fewer control_axes."
                 )
             self.matrix[wheels.available] = -CG.T @ np.linalg.solve(M, C)
+        self._minimax = MinimaxAllocation(C @ G.T) if allocation == "minimax" and G.shape[0] >= C.shape[0] else None
 
     @classmethod
-    def from_env(cls, env: Any, control_axes: ArrayLike | None = None) -> RWMotorTorque:
+    def from_env(cls, env: Any, control_axes: ArrayLike | None = None, allocation: str = "min_norm") -> RWMotorTorque:
         """The map for a wheel env's nominal wheels (all available, three control axes by default)."""
-        return cls(WheelArray.from_env(env), control_axes)
+        return cls(WheelArray.from_env(env), control_axes, allocation)
 
     def motor_torque(self, torque_B: ArrayLike) -> Array:
         """Motor torques ``u`` [N m] of every wheel for the requested body torque ``L_r`` [N m]: (N,) or (M, N), unclipped."""
-        return as_vector3(torque_B, "torque_B") @ self.matrix.T
+        L_r = as_vector3(torque_B, "torque_B")
+        if self._minimax is None:
+            return L_r @ self.matrix.T
+        u = np.zeros((*L_r.shape[:-1], self.wheels.n))
+        u[..., self.wheels.available] = self._minimax(-(L_r @ self.control_axes.T))
+        return u
 
     def body_torque(self, motor_torque: ArrayLike) -> Array:
         """The torque [N m] the wheels exert on the body for motor torques ``u``: ``-sum u_i g_i``, (3,) or (M, 3)."""
@@ -238,4 +258,5 @@ class RWMotorTorque:
         return np.clip(self.motor_torque(torque_B) / self.wheels.max_torque, -1.0, 1.0).astype(np.float32)
 
     def __repr__(self) -> str:
-        return f"RWMotorTorque(n={self.wheels.n}, control_axes={self.control_axes.shape[0]})"
+        extra = "" if self.allocation == "min_norm" else f", allocation={self.allocation!r}"
+        return f"RWMotorTorque(n={self.wheels.n}, control_axes={self.control_axes.shape[0]}{extra})"
