@@ -177,3 +177,29 @@ def test_reallocation_matches_basilisk_mrp_feedback_and_rw_motor_torque_with_rw_
         applied[dead] = 0.0  # the dead wheel's motor gives nothing; its speed stays
         speeds = speeds + applied * dt / js
     assert isolated_at == 3 and np.flatnonzero(state.isolated[0]).tolist() == [dead]
+
+
+# ------------------------------------------------------------------ the families and the report's columns
+def test_fdi_families_reuse_their_base_gains_and_show_as_report_columns():
+    from attitude_gym.agents.control.families import ALL_FAMILIES, FAMILIES, FDI_FAMILIES, PD, STEERING
+    from attitude_gym.agents.runs.baselines import NAMES, fdi_baselines, gains_line
+    from attitude_gym.agents.runs.comparison import compare, comparison_table
+
+    assert set(FAMILIES) == {"pd", "steering"} and set(ALL_FAMILIES) == {"pd", "steering", "pd_fdi", "steering_fdi"}
+    env = gym.make(WHEEL_ID)
+    records = {}
+    for family in (PD, STEERING):
+        gains = family.gains(env.unwrapped, dict(family.rule))
+        records[family.name] = {"mode": "rule", "gains": gains, "point": dict(family.rule)}
+    laws = fdi_baselines(WHEEL_ID, {}, records)
+    assert set(laws) == set(FDI_FAMILIES)
+    for name, law in laws.items():
+        assert isinstance(law, WheelFaultDetection) and law.law.motor_map.allocation == "minimax"
+        base = FDI_FAMILIES[name].gains_of
+        assert FDI_FAMILIES[name].axes_for(env) == ALL_FAMILIES[base].axes_for(env)
+        assert NAMES[base] in gains_line(name, {})
+    assert laws["pd_fdi"].law.K == PD.build(env, records["pd"]["gains"]).K
+    assert fdi_baselines("AttitudeGym/OrbitAxisSpin-v0", {}, records) == {}
+    cmp = compare({"pd": PD.build(env, records["pd"]["gains"]), **laws}, WHEEL_ID, range(2), {"wheel_failure_probability": 1.0})
+    table = comparison_table(cmp)
+    assert "PD+FDI" in table and "steering+FDI" in table

@@ -33,6 +33,15 @@ wheels cap the body rate near 3 deg/s, so the limit does not bind in the slew; i
 ``(2 omega_max / pi) atan(pi K1 sigma / (2 omega_max))`` at large errors, which tends to the unlimited
 law ``K1 sigma``.
 
+Fault-tolerant wheel laws (:data:`FDI_FAMILIES`, wheel envs only): :data:`PD_FDI` and :data:`STEERING_FDI`
+are PD and steering on the L-infinity (minimax) wheel map (``allocation="minimax"``,
+:mod:`agents.control.allocation`) inside the wheel fault detection, isolation and reallocation of
+:class:`agents.control.fault_detection.WheelFaultDetection` (its default threshold and persistence). They
+have their base family's design parameters and gains (``gains_of``): a run reuses its tuned PD or
+steering record for them, so a column shows what FDI and L-infinity add to the same loop; a grid search
+of them searches the base's grid with the FDI in the loop. :data:`FAMILIES` stays the two base laws (the
+bases a residual may sit on).
+
 Units of ``Ki``: PD's integral gain (mrpFeedback) is in [1/s], steering's (rateServoFullNonlinear)
 in [N m]; each family's gains carry their own law's units.
 
@@ -54,15 +63,20 @@ from typing import Any
 
 import numpy as np
 
+from attitude_gym.agents.control.fault_detection import WheelFaultDetection
 from attitude_gym.agents.control.mrp_feedback import MRPFeedback, gains_from_settling_time, wheel_setup
 from attitude_gym.agents.control.mrp_steering import MRPSteering, steering_gains_from_settling_time
 
 __all__ = [
+    "ALL_FAMILIES",
     "FAMILIES",
+    "FDI_FAMILIES",
     "INTEGRAL_TORQUE_FRACTION",
     "PD",
+    "PD_FDI",
     "RECORD_KEYS",
     "STEERING",
+    "STEERING_FDI",
     "ControllerFamily",
     "read_record",
     "torque_authority",
@@ -88,6 +102,8 @@ class ControllerFamily:
         gains: ``(spacecraft, point) -> gains`` for an env's nominal spacecraft (``envs.base``: inertia, torque limit).
         build: ``(env, gains) -> controller`` for an env; the gains may come from a saved record.
         wheel_axes: the grid on a wheel env (``actuator == "wheels"``), the same axis names; ``None``: ``axes``.
+        wheels_only: the family needs a wheel env (``build`` refuses a torque env).
+        gains_of: the family whose tuned record gives this one's gains (the FDI laws: their base); ``None``: its own.
     """
 
     name: str
@@ -96,6 +112,8 @@ class ControllerFamily:
     gains: Callable[[Any, Point], Gains]
     build: Callable[[Any, Mapping[str, Any]], Any]
     wheel_axes: Mapping[str, Sequence[Any]] | None = None
+    wheels_only: bool = False
+    gains_of: str | None = None
 
     def axes_for(self, env: Any = None) -> Mapping[str, Sequence[Any]]:
         """The grid axes for ``env``: :attr:`wheel_axes` on a wheel env when set, else :attr:`axes`."""
@@ -138,8 +156,8 @@ def _pd_gains(sc: Any, point: Point) -> Gains:
     return {"K": K, "P": P}
 
 
-def _pd_build(env: Any, gains: Mapping[str, Any]) -> MRPFeedback:
-    return MRPFeedback.from_env(env, K=float(gains["K"]), P=float(gains["P"]))
+def _pd_build(env: Any, gains: Mapping[str, Any], allocation: str = "min_norm") -> MRPFeedback:
+    return MRPFeedback.from_env(env, K=float(gains["K"]), P=float(gains["P"]), allocation=allocation)
 
 
 PD = ControllerFamily(
@@ -160,7 +178,7 @@ def _steering_gains(sc: Any, point: Point) -> Gains:
     return {"K1": K1, "K3": 0.0, "omega_max": math.radians(point["omega_max_deg"]), "P": P, "Ki": Ki, "integral_limit": limit}
 
 
-def _steering_build(env: Any, gains: Mapping[str, Any]) -> MRPSteering:
+def _steering_build(env: Any, gains: Mapping[str, Any], allocation: str = "min_norm") -> MRPSteering:
     limit = gains.get("integral_limit")
     return MRPSteering.from_env(
         env,
@@ -170,6 +188,7 @@ def _steering_build(env: Any, gains: Mapping[str, Any]) -> MRPSteering:
         K3=float(gains.get("K3", 0.0)),
         Ki=float(gains.get("Ki", 0.0)),
         integral_limit=math.inf if limit is None else float(limit),  # None (JSON null): no limit, for no integral
+        allocation=allocation,
     )
 
 
@@ -192,5 +211,32 @@ STEERING = ControllerFamily(
     },
 )
 
-#: the classical families by name
+#: the classical families by name (the bases a residual may sit on)
 FAMILIES = {f.name: f for f in (PD, STEERING)}
+
+
+# ------------------------------------------------------------- FDI + L-infinity
+def _fdi(base: ControllerFamily, build: Callable[..., Any]) -> ControllerFamily:
+    """``base`` on the minimax wheel map inside the wheel FDI (module docstring), with ``base``'s grid, rule and gains."""
+
+    def build_fdi(env: Any, gains: Mapping[str, Any]) -> WheelFaultDetection:
+        return WheelFaultDetection.from_env(env, build(env, gains, allocation="minimax"))
+
+    return ControllerFamily(
+        name=f"{base.name}_fdi",
+        axes=base.axes,
+        rule=base.rule,
+        gains=base.gains,
+        build=build_fdi,
+        wheel_axes=base.wheel_axes,
+        wheels_only=True,
+        gains_of=base.name,
+    )
+
+
+PD_FDI = _fdi(PD, _pd_build)
+STEERING_FDI = _fdi(STEERING, _steering_build)
+#: the fault-tolerant wheel laws by name (wheel envs only)
+FDI_FAMILIES = {f.name: f for f in (PD_FDI, STEERING_FDI)}
+#: every classical family by name
+ALL_FAMILIES = {**FAMILIES, **FDI_FAMILIES}

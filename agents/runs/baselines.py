@@ -7,6 +7,10 @@ mrpSteering + rateServoFullNonlinear). A run folder keeps each baseline's record
 flat records are read too) and reuses it on ``--eval-only`` and ``--resume``; a folder from before
 the steering baseline has no ``steering_tuning.json``, and its steering baseline is tuned then (and
 said so). ``--baseline-tuning`` (alias ``--pd-tuning``) chooses grid or rule for both.
+
+On a wheel env the report adds the fault-tolerant laws (``agents.control.families.FDI_FAMILIES``: PD and
+steering on the L-infinity wheel map inside wheel FDI and reallocation) on the same tuned gains
+(:func:`fdi_baselines`); they keep no record of their own.
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ from typing import Any
 
 import gymnasium as gym
 
-from attitude_gym.agents.control.families import PD, STEERING, ControllerFamily, read_record
+from attitude_gym.agents.control.families import FDI_FAMILIES, PD, STEERING, ControllerFamily, read_record
 from attitude_gym.agents.control.mrp_feedback import MRPFeedback
 from attitude_gym.agents.control.tuning import grid_search
 from attitude_gym.agents.runs.folder import RunFolderError, RunSeeds, atomic_write_text, baseline_tuning_mode
@@ -28,6 +32,7 @@ __all__ = [
     "BASELINES",
     "NAMES",
     "classical_baseline",
+    "fdi_baselines",
     "gains_line",
     "load_or_tune",
     "load_or_tune_pd",
@@ -36,7 +41,7 @@ __all__ = [
     "seed_span",
 ]
 
-NAMES = {"pd": "PD", "steering": "steering"}
+NAMES = {"pd": "PD", "steering": "steering", "pd_fdi": "PD+FDI", "steering_fdi": "steering+FDI"}
 #: settling time [s] of the ``--baseline-tuning rule`` PD gains (``agents.control.mrp_feedback.gains_from_settling_time``, damping 0.9)
 RULE_SETTLING_TIME = PD.rule["settling_time"]
 #: the classical baselines every run is compared with, in report order
@@ -87,6 +92,17 @@ def pd_baseline(
 ) -> tuple[MRPFeedback, dict[str, Any]]:
     """The PD baseline and its ``pd_tuning.json`` record: :func:`classical_baseline` of ``agents.control.families.PD``."""
     return classical_baseline(PD, env_id, env_kwargs, mode, tuning_seeds, record)
+
+
+def fdi_baselines(env_id: str, env_kwargs: dict[str, Any], records: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """The FDI + L-infinity laws on the gains of their base's record (``records[name]``, nested); ``{}`` off wheels."""
+    env = gym.make(env_id, **env_kwargs)
+    try:
+        if getattr(env.unwrapped, "actuator", "torque") != "wheels":
+            return {}
+        return {f.name: f.build(env, records[f.gains_of or f.name]["gains"]) for f in FDI_FAMILIES.values()}
+    finally:
+        env.close()
 
 
 def seed_span(seeds: Sequence[int]) -> str:
@@ -165,6 +181,9 @@ def load_or_tune_pd(
 
 def gains_line(name: str, record: dict[str, Any]) -> str:
     """How a baseline's gains came about, for the report (``record`` nested, as :func:`classical_baseline` returns it)."""
+    if name in FDI_FAMILIES:
+        base = FDI_FAMILIES[name].gains_of or name
+        return f"- {NAMES[name]}: the {NAMES[base]} gains on the L-infinity wheel map, with wheel FDI and reallocation"
     mode, g = record.get("mode", "given"), record["gains"]
     if name == "pd":
         line = f"- PD, {mode} gains: K = {g['K']:.6g} N m, P = {g['P']:.6g} N m s"

@@ -56,7 +56,7 @@ TARGETS = {
     "chatter": 0.01,  # fraction of the torque limit per step, at most
 }
 #: controller -> its name in the tables; ``"base"``: a residual's own base law alone, where it is neither PD nor steering
-NAMES = {"agent": "agent", "pd": "PD", "steering": "steering", "base": "base"}
+NAMES = {"agent": "agent", "pd": "PD", "steering": "steering", "pd_fdi": "PD+FDI", "steering_fdi": "steering+FDI", "base": "base"}
 
 
 @dataclass

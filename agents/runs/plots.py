@@ -24,7 +24,14 @@ import matplotlib.pyplot as plt
 __all__ = ["STYLES", "chatter_labels", "plot_attitude_error", "plot_chatter", "plot_learning_curve", "plot_torques", "plot_wheels"]
 
 #: line styles of the controllers in the plots
-STYLES = {"agent": ("-", "C0", 2.5), "pd": ("--", "C1", 1.5), "steering": (":", "C2", 1.5), "base": ("-.", "C3", 1.5)}
+STYLES = {
+    "agent": ("-", "C0", 2.5),
+    "pd": ("--", "C1", 1.5),
+    "steering": (":", "C2", 1.5),
+    "base": ("-.", "C3", 1.5),
+    "pd_fdi": ("--", "C4", 1.0),
+    "steering_fdi": (":", "C5", 1.0),
+}
 
 
 def _save_figure(fig: Any, path: str | Path) -> None:

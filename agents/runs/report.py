@@ -24,7 +24,7 @@ import numpy as np
 from attitude_gym.agents.control.residual import ResidualConfig, ResidualPolicy
 from attitude_gym.agents.evaluation import SUCCESS_HOLD_S, WHEEL_LIMIT_MARGIN, Rollout, rollout
 from attitude_gym.agents.runs import backend
-from attitude_gym.agents.runs.baselines import BASELINES, gains_line, load_or_tune, seed_span
+from attitude_gym.agents.runs.baselines import BASELINES, fdi_baselines, gains_line, load_or_tune, seed_span
 from attitude_gym.agents.runs.comparison import NAMES, Comparison, compare, comparison_table, metrics_document, target_lines, verdict_lines
 from attitude_gym.agents.runs.folder import RunSeeds, atomic_write_text, training_segments
 from attitude_gym.agents.runs.plots import plot_attitude_error, plot_chatter, plot_learning_curve, plot_torques, plot_wheels
@@ -160,7 +160,8 @@ def evaluate_run(
         baselines[family.name], records[family.name] = load_or_tune(family, src, out, cfg, seeds, tuning, progress)
     model, agent = agent_policy(src, cfg, model_path, seeds, baselines if tuning is None else None)
     base = residual_base(cfg, baselines)
-    others = {**baselines, **({"base": base} if base is not None else {})}
+    fdi = fdi_baselines(env_id, kw, records)  # wheel envs: the same gains with FDI and L-infinity
+    others = {**baselines, **fdi, **({"base": base} if base is not None else {})}
     print(f"evaluating agent, {', '.join(NAMES[n] for n in others)} on held-out seeds {seed_span(seeds.held_out)}")
     cmp = compare({"agent": agent, **others}, env_id, seeds.held_out, kw, progress=progress)
     callback = {name: float(rollout(c, env_id, seeds.eval_callback, kw).reward.sum(axis=0).mean()) for name, c in baselines.items()}
@@ -209,6 +210,7 @@ def evaluate_run(
         ],
         "Classical baselines": [
             *(gains_line(name, records[name]) for name in baselines),
+            *(gains_line(name, {}) for name in fdi),
             *(
                 f"- {NAMES[name]}: mean return on the EvalCallback episodes {ret:.4g} (a line in the learning curve)"
                 for name, ret in callback.items()
