@@ -43,6 +43,43 @@ the wheel then produces no torque that would spin it further, so momentum is sat
 ``wheel_torque_saturation``, the fraction of steps with at least one motor at its torque limit
 (``|u_i| >= (1 - 1e-3) wheel_max_torque``).
 
+GNC acceptance metrics (:data:`GNC_METRICS`, per seed beside :data:`METRICS`; wheel ones in
+:data:`WHEEL_GNC_METRICS`). With ``e(t)`` the attitude error [deg] above (the true one), ``theta(t) =
+4 atan(|sigma_BR|) sigma_BR / |sigma_BR|`` the true error's principal rotation vector [rad] and ``T_2`` the
+second half of the episode:
+
+* ``settling_time_band_s``: the time after which ``e`` stays within ``SETTLING_BAND_FRACTION`` (2 %) of
+  its first recorded value ``e(dt)`` [s] (the classical 2 % settling time; never settled: the duration).
+* ``overshoot_deg``: ``max(0, max_t -theta(t) . theta_hat(t_90))`` [deg] over the steps from ``t_90`` on with
+  ``|theta| < 90 deg``, ``t_90`` the first step with ``|theta| < 90 deg``: how far the attitude passes through
+  the target along the axis it approached it on (a second-order loop of damping ratio ``zeta`` overshoots by
+  ``exp(-pi zeta / sqrt(1 - zeta^2))`` of the initial angle). Near 180 deg the MRP's shadow set flips the error
+  vector, which is no overshoot, hence the 90 deg.
+* ``peak_rate_deg_s``: ``max_t |omega_BN_B|`` [deg/s], the true body rate.
+* ``chatter_episode``: ``chatter`` over the whole episode: the mean ``|u_k - u_(k-1)|`` over the steps
+  ``k >= 2`` (the first command's step from rest is not chatter), worst axis or wheel.
+* ``ape_deg``: the absolute pointing error in the sense of ECSS-E-ST-60-10C (the difference between the
+  target and the actual attitude at an instant), ``max over T_2 of e(t)`` [deg]: the worst instant of the
+  settled phase (across seeds, :func:`summarize`'s ``p99`` and ``worst`` give the ensemble statistics).
+* ``rpe_deg``: the relative pointing error in the ECSS sense (the error at an instant against the error's
+  mean over a window ``Delta t`` containing it), ``Delta t = RPE_WINDOW_S`` (10 s): ``T_2`` is tiled from
+  its first step into consecutive windows of ``Delta t`` (a partial last window dropped) and
+  ``rpe = max over windows W, t in W of |theta(t) - mean_W theta|`` [deg], the vector error, so a slow
+  drift or offset is APE, not RPE; jitter and limit cycles within 10 s are RPE.
+
+Wheel rollouts add:
+
+* ``wheel_speed_margin``: ``min over steps and wheels of 1 - |Omega_i| / Omega_max,i`` (0: a wheel at its
+  limit; negative: past it, as the limiter allows by one step).
+* ``wheel_speed_excess``: with ``x_i = |Omega_i| / Omega_max,i`` and ``x*`` the L-infinity distribution of the
+  same wheel momentum ``sum_i Js_i Omega_i g_i`` (:func:`agents.control.allocation.momentum_distribution`, on
+  the nominal axes, over every wheel), ``max_i x_i - max_i x*_i`` (>= 0, a fraction of the limit), the mean
+  over the steps with a wheel above half its limit (0 if none: no margin is at stake below it);
+  ``wheel_speed_excess_steps``: the fraction of those steps in which it exceeds ``WHEEL_EXCESS_TOLERANCE``
+  (1 % of the limit): the null-space momentum a law leaves unused.
+* ``peak_motor_power_w``: ``max over steps of sum_i |u_i Omega_i|`` [W], the motors' mechanical power with
+  the step's mean torque ``u`` and the speed at the step's end (no regeneration credited).
+
 The attitude error is the true one: where the env reports ``pointing_error_deg`` (the opNav
 envs: the angle between the camera axis and the real planet direction) that is the error, so
 the metrics judge the control and not the camera's noise (the guidance's own error, from the
@@ -63,15 +100,22 @@ from gymnasium.vector import AutoresetMode
 from numpy.typing import NDArray
 
 __all__ = [
+    "GNC_METRICS",
+    "HIGHER_IS_BETTER",
     "METRICS",
+    "RPE_WINDOW_S",
+    "SETTLING_BAND_FRACTION",
     "STEADY_STATE_S",
     "SUCCESS_HOLD_S",
+    "WHEEL_GNC_METRICS",
     "WHEEL_METRICS",
     "NormalizedPolicy",
     "Rollout",
     "chatter_per_axis",
     "episode_metrics",
     "evaluate",
+    "gnc_metrics",
+    "relative_pointing_error",
     "rollout",
     "summarize",
     "wheel_saturation",
@@ -94,6 +138,18 @@ WHEEL_LIMIT_MARGIN = 1e-3
 #: length of the steady-state window of ``steady_state_rms_error_deg`` [s]
 STEADY_STATE_S = 100.0
 SUCCESS_HOLD_S = 30.0  # [s] success: the error stays below tolerance over the last 30 s
+#: the GNC acceptance metrics of every rollout (module docstring), per seed beside :data:`METRICS`
+GNC_METRICS = ("settling_time_band_s", "overshoot_deg", "peak_rate_deg_s", "chatter_episode", "ape_deg", "rpe_deg")
+#: the GNC acceptance metrics of a wheel rollout
+WHEEL_GNC_METRICS = ("wheel_speed_margin", "wheel_speed_excess", "wheel_speed_excess_steps", "peak_motor_power_w")
+#: the band of ``settling_time_band_s``, a fraction of the episode's first recorded error
+SETTLING_BAND_FRACTION = 0.02
+#: the window of the relative pointing error ``rpe_deg`` [s]
+RPE_WINDOW_S = 10.0
+#: an excess over the L-infinity distribution above this fraction of the speed limit counts in ``wheel_speed_excess_steps``
+WHEEL_EXCESS_TOLERANCE = 0.01
+#: the metrics for which a larger value is better (the worst case of :func:`summarize` is then the smallest)
+HIGHER_IS_BETTER = frozenset({"return", "success", "wheel_speed_margin"})
 
 
 @dataclass(frozen=True)
@@ -112,6 +168,10 @@ class Rollout:
     wheel_speeds: NDArray[np.float64] | None = None  # (T, S, n_wheels) [rad/s], relative to the body
     wheel_max_torque: NDArray[np.float64] | None = None  # (n_wheels,) [N m]
     wheel_max_speed: NDArray[np.float64] | None = None  # (n_wheels,) [rad/s]
+    sigma_BR: NDArray[np.float64] | None = None  # (T, S, 3), the TRUE attitude error MRP after each step
+    omega_BN_B: NDArray[np.float64] | None = None  # (T, S, 3) [rad/s], the TRUE body rate after each step
+    wheel_axes: NDArray[np.float64] | None = None  # (n_wheels, 3), the nominal spin axes
+    wheel_inertia: NDArray[np.float64] | None = None  # (n_wheels,) [kg m^2], the spin inertias Js
 
     @property
     def actuator_torques(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -157,15 +217,17 @@ def rollout(
     if not seeds:
         raise ValueError("seeds must contain at least one seed.")
     env = gym.make_vec(env_id, num_envs=len(seeds), vectorization_mode="vector_entry_point", **(env_kwargs or {}))
+    base: Any = env.unwrapped  # the native vector env: its core and the nominal-spacecraft contract (envs.base)
     try:
-        core = env.unwrapped.core
-        steps = env.unwrapped.max_episode_steps
+        core = base.core
+        steps = base.max_episode_steps
         if steps is None:
             raise ValueError(f"{env_id} has no time limit; give max_episode_steps in env_kwargs.")
-        obs, _ = env.reset(seed=list(seeds))
+        obs, _ = env.reset(seed=list(seeds))  # type: ignore[arg-type]  # a vector env takes one seed per sub-env
         max_torque = core.max_torque.copy()
-        wheels = getattr(env.unwrapped, "actuator", "torque") == "wheels"
-        rec: dict[str, list[NDArray[np.float64]]] = {k: [] for k in ("time", "reward", "att", "rate", "torque", "wheel_u", "wheel_w")}
+        wheels = getattr(base, "actuator", "torque") == "wheels"
+        keys = ("time", "reward", "att", "rate", "torque", "wheel_u", "wheel_w", "sigma", "omega")
+        rec: dict[str, list[NDArray[np.float64]]] = {k: [] for k in keys}
         state, episode_start = None, np.ones(len(seeds), dtype=bool)
         next_step = env.metadata.get("autoreset_mode", AutoresetMode.NEXT_STEP) is AutoresetMode.NEXT_STEP
         done = np.zeros(len(seeds), dtype=bool)
@@ -187,6 +249,8 @@ def rollout(
             rec["att"].append(np.where(info["reference_valid"], error, 180.0))
             rec["rate"].append(info["rate_error"])
             rec["torque"].append(info["torque_B"])
+            rec["sigma"].append(info.get("true_sigma_BR", info["sigma_BR"]))  # the true error (navigation options: not the seen one)
+            rec["omega"].append(info["omega_BN_B"])
             if wheels:
                 rec["wheel_u"].append(info["wheel_torques"])
                 rec["wheel_w"].append(info["wheel_speeds"])
@@ -201,8 +265,12 @@ def rollout(
             max_torque=max_torque,
             wheel_torques=np.array(rec["wheel_u"]) if wheels else None,
             wheel_speeds=np.array(rec["wheel_w"]) if wheels else None,
-            wheel_max_torque=np.array(env.unwrapped.wheel_max_torque, dtype=np.float64) if wheels else None,
-            wheel_max_speed=np.array(env.unwrapped.wheel_max_speed, dtype=np.float64) if wheels else None,
+            wheel_max_torque=np.array(base.wheel_max_torque, dtype=np.float64) if wheels else None,
+            wheel_max_speed=np.array(base.wheel_max_speed, dtype=np.float64) if wheels else None,
+            sigma_BR=np.array(rec["sigma"]),
+            omega_BN_B=np.array(rec["omega"]),
+            wheel_axes=np.array(base.wheel_axes, dtype=np.float64) if wheels else None,
+            wheel_inertia=np.array(base.wheel_inertia, dtype=np.float64) if wheels else None,
         )
     finally:
         env.close()
@@ -235,7 +303,7 @@ def episode_metrics(ro: Rollout, tolerance_deg: float = 1.0) -> dict[str, NDArra
         "chatter": chatter_per_axis(ro).max(axis=1),
         "success": (err[hold] < tolerance_deg).all(axis=0).astype(np.float64),
     }
-    return {**out, **wheel_saturation(ro)}
+    return {**out, **wheel_saturation(ro), **gnc_metrics(ro)}
 
 
 def wheel_saturation(ro: Rollout) -> dict[str, NDArray[np.float64]]:
@@ -250,6 +318,85 @@ def wheel_saturation(ro: Rollout) -> dict[str, NDArray[np.float64]]:
     }
 
 
+def _error_vector(sigma_BR: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The principal rotation vector ``Phi e_hat`` [rad] of MRPs ``sigma_BR`` (..., 3)."""
+    norm = np.linalg.norm(sigma_BR, axis=-1, keepdims=True)
+    scale = np.divide(4.0 * np.arctan(norm), norm, out=np.full_like(norm, 4.0), where=norm > 0.0)
+    out: NDArray[np.float64] = scale * sigma_BR
+    return out
+
+
+def _settling_time(err: NDArray[np.float64], band: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
+    """Per seed, the time [s] after which ``err`` (T, S) stays below ``band`` (S,); the duration if it never does."""
+    T = err.shape[0]
+    outside = err >= band
+    last = np.where(outside.any(axis=0), T - 1 - np.argmax(outside[::-1], axis=0), -1)
+    out: NDArray[np.float64] = np.where(last == T - 1, T * dt, (last + 1) * dt)
+    return out
+
+
+def relative_pointing_error(theta: NDArray[np.float64], window: int) -> NDArray[np.float64]:
+    """``max over windows W, t in W of |theta(t) - mean_W theta|`` per seed, (S,), in theta's unit.
+
+    ``theta`` is (T, S, 3), tiled from its first step into windows of ``window`` steps (a partial last one dropped).
+    """
+    n = theta.shape[0] // window
+    if n == 0:
+        return np.zeros(theta.shape[1])
+    blocks = theta[: n * window].reshape(n, window, *theta.shape[1:])  # (n, w, S, 3)
+    out: NDArray[np.float64] = np.linalg.norm(blocks - blocks.mean(axis=1, keepdims=True), axis=-1).max(axis=(0, 1))
+    return out
+
+
+def gnc_metrics(ro: Rollout) -> dict[str, NDArray[np.float64]]:
+    """Per seed (S,) each, the GNC acceptance metrics of the module docstring.
+
+    :data:`GNC_METRICS`, with wheels also :data:`WHEEL_GNC_METRICS`; ``{}`` for a rollout without the true
+    error and rate (one built by hand without them).
+    """
+    if ro.sigma_BR is None or ro.omega_BN_B is None:
+        return {}
+    T, dt, err = ro.reward.shape[0], ro.control_period, ro.attitude_error_deg
+    theta = _error_vector(ro.sigma_BR)
+    half = slice(T // 2, T)
+    near = np.linalg.norm(theta, axis=-1) < 0.5 * np.pi  # (T, S): away from the shadow-set switch
+    t_90 = np.argmax(near, axis=0)  # (S,), 0 where never near (then no step counts)
+    approach = theta[t_90, np.arange(theta.shape[1])]
+    e0 = approach / np.maximum(np.linalg.norm(approach, axis=-1, keepdims=True), 1e-300)
+    near &= np.arange(T)[:, None] >= t_90
+    du = ro.torque_changes
+    out = {
+        "settling_time_band_s": _settling_time(err, SETTLING_BAND_FRACTION * err[0], dt),
+        "overshoot_deg": np.degrees(np.maximum(0.0, -np.where(near, np.einsum("tsi,si->ts", theta, e0), 0.0).min(axis=0))),
+        "peak_rate_deg_s": np.degrees(np.linalg.norm(ro.omega_BN_B, axis=-1).max(axis=0)),
+        "chatter_episode": (du[1:].mean(axis=0) if T > 1 else np.zeros_like(du[0])).max(axis=1),
+        "ape_deg": err[half].max(axis=0),
+        "rpe_deg": np.degrees(relative_pointing_error(theta[half], max(1, round(RPE_WINDOW_S / dt)))),
+    }
+    return {**out, **_wheel_gnc_metrics(ro)}
+
+
+def _wheel_gnc_metrics(ro: Rollout) -> dict[str, NDArray[np.float64]]:
+    w, u, w_max, axes, js = ro.wheel_speeds, ro.wheel_torques, ro.wheel_max_speed, ro.wheel_axes, ro.wheel_inertia
+    if w is None or u is None or w_max is None or axes is None or js is None:
+        return {}
+    from attitude_gym.agents.control.allocation import momentum_distribution
+
+    x = np.abs(w) / w_max  # (T, S, N)
+    best = momentum_distribution(axes, js, (w * js) @ axes, w_max)  # the same momentum, L-infinity
+    excess = np.maximum(0.0, x.max(axis=2) - (np.abs(best) / w_max).max(axis=2))  # (T, S); >= 0 up to round-off
+    loaded = x.max(axis=2) > 0.5
+    count = loaded.sum(axis=0)
+    per_step = np.where(loaded, excess, 0.0).sum(axis=0)
+    over = (loaded & (excess > WHEEL_EXCESS_TOLERANCE)).sum(axis=0)
+    return {
+        "wheel_speed_margin": (1.0 - x).min(axis=(0, 2)),
+        "wheel_speed_excess": np.divide(per_step, count, out=np.zeros(count.shape), where=count > 0),
+        "wheel_speed_excess_steps": np.divide(over, count, out=np.zeros(count.shape), where=count > 0),
+        "peak_motor_power_w": np.abs(u * w).sum(axis=2).max(axis=0),
+    }
+
+
 def chatter_per_axis(ro: Rollout) -> NDArray[np.float64]:
     """Mean ``|u_k - u_(k-1)|`` over the second half of the episode, per axis (per wheel), as a fraction of the limit, (S, 3 or N)."""
     du = ro.torque_changes
@@ -257,8 +404,19 @@ def chatter_per_axis(ro: Rollout) -> NDArray[np.float64]:
 
 
 def summarize(metrics: dict[str, NDArray[np.float64]]) -> dict[str, dict[str, float]]:
-    """Mean and standard deviation of each metric over seeds."""
-    return {k: {"mean": float(np.mean(v)), "std": float(np.std(v)), "n": int(np.size(v))} for k, v in metrics.items()}
+    """Per metric over seeds: mean, standard deviation, n, and the tail: ``p99`` and ``worst``.
+
+    ``p99`` is the 99th percentile of the bad side (numpy's linear interpolation): the 99th percentile of a
+    metric where lower is better, the 1st where higher is (:data:`HIGHER_IS_BETTER`); ``worst`` is the
+    largest or the smallest value. With fewer than 100 seeds ``p99`` interpolates towards the worst seed.
+    """
+    out = {}
+    for k, v in metrics.items():
+        high = k in HIGHER_IS_BETTER
+        tail = float(np.percentile(v, 1.0 if high else 99.0))
+        worst = float(np.min(v) if high else np.max(v))
+        out[k] = {"mean": float(np.mean(v)), "std": float(np.std(v)), "n": int(np.size(v)), "p99": tail, "worst": worst}
+    return out
 
 
 def evaluate(

@@ -85,12 +85,12 @@ def null_space(A: ArrayLike) -> Array:
 
 
 def minimax_on_line(u0: ArrayLike, n: ArrayLike) -> Array:
-    """The ``u0 + t n`` of least ``max_i |u_i|`` (ties: least ``|t|``), (n,) or (M, n) for ``u0`` (n,) or (M, n); module docstring."""
+    """The ``u0 + t n`` of least ``max_i |u_i|`` (ties: least ``|t|``), (..., n) for ``u0`` (..., n); module docstring."""
     a = np.asarray(u0, dtype=np.float64)
     v = np.asarray(n, dtype=np.float64)
     if v.ndim != 1 or a.shape[-1:] != v.shape or not np.all(np.isfinite(v)) or not np.any(v != 0.0):
         raise ValueError(f"n must be a nonzero finite (n,) vector matching u0's last axis; got shapes {a.shape} and {v.shape}.")
-    flat = np.atleast_2d(a)
+    flat = a.reshape(-1, v.shape[0])
     w_all = np.abs(v)
     on = w_all > _ZERO_COMPONENT * w_all.max()
     w, c = w_all[on], flat[:, on] / v[on]  # (m,), (M, m)
@@ -148,11 +148,11 @@ class MinimaxAllocation:
         return np.stack(maps)
 
     def __call__(self, b: ArrayLike) -> Array:
-        """The minimax ``u`` (n,) or (M, n) for ``b`` (k,) or (M, k)."""
+        """The minimax ``u`` (..., n) for ``b`` (..., k)."""
         rhs = np.asarray(b, dtype=np.float64)
         k = self.A.shape[0]
-        if rhs.shape[-1:] != (k,) or rhs.ndim > 2:
-            raise ValueError(f"b must have shape ({k},) or (M, {k}), got shape {rhs.shape}.")
+        if rhs.shape[-1:] != (k,):
+            raise ValueError(f"b must have shape ({k},) or (..., {k}), got shape {rhs.shape}.")
         if not np.all(np.isfinite(rhs)):
             raise ValueError(f"b must be finite, got {rhs.tolist()}.")
         u_mn = rhs @ self.min_norm.T
@@ -160,7 +160,7 @@ class MinimaxAllocation:
             return u_mn
         if self.dimension == 1:
             return minimax_on_line(u_mn, self.null[:, 0])
-        flat = np.atleast_2d(rhs)
+        flat = rhs.reshape(-1, k)
         out = np.empty((flat.shape[0], self.A.shape[1]))
         assert self.candidates is not None
         for start in range(0, flat.shape[0], _CHUNK):
@@ -184,10 +184,10 @@ def momentum_distribution(axes: ArrayLike, inertia: ArrayLike, momentum_B: Array
     Args:
         axes: spin axes ``g_i`` (n, 3) in body components (unit vectors), spanning 3D.
         inertia: spin inertias ``Js`` [kg m^2], scalar or (n,).
-        momentum_B: the body-frame wheel momentum ``sum_i Js_i Omega_i g_i`` [N m s], (3,) or (M, 3).
+        momentum_B: the body-frame wheel momentum ``sum_i Js_i Omega_i g_i`` [N m s], (..., 3).
         max_speed: speed limits ``Omega_max`` [rad/s], scalar or (n,); ``None``: equal limits (least ``max |Omega|``).
 
-    Returns the speeds (n,) or (M, n): the L-infinity distribution (Markley et al. 2010's momentum
+    Returns the speeds (..., n): the L-infinity distribution (Markley et al. 2010's momentum
     envelope) of the normalised speeds ``x_i = Omega_i / Omega_max,i`` with ``sum_i Js_i Omega_max,i g_i x_i = h``.
     """
     g = np.asarray(axes, dtype=np.float64)

@@ -289,13 +289,14 @@ class MRPSteering:
         if not isinstance(guid, AttGuidMsg):
             raise ValueError(f"guid must be an AttGuidMsg, got {type(guid).__name__}.")
         shape = np.shape(guid.sigma_BR)
-        start = self._z is None
-        if not start and self._z.shape != shape:  # type: ignore[union-attr]
+        previous = self._z
+        if previous is not None and previous.shape != shape:
             raise ValueError(
-                f"guid has shape {shape} but the controller's integral has shape {self._z.shape}; "  # type: ignore[union-attr]
+                f"guid has shape {shape} but the controller's integral has shape {previous.shape}; "
                 "call reset() before switching to another batch."
             )
-        z = np.zeros(shape) if start else self._z
+        start = previous is None
+        z = np.zeros(shape) if previous is None else previous
         if self.wheels is not None:  # checked before the integral advances
             if wheel_speeds is None:
                 raise ValueError("this law has wheels: pass wheel_speeds (Omega relative to the body [rad/s], one per wheel).")
@@ -336,6 +337,8 @@ class MRPSteering:
     def _normalise(self, u: Array) -> NDArray[np.float32]:
         if self.motor_map is not None:
             return self.motor_map.action(self._saturate(u))
+        if self.max_torque is None:
+            raise ValueError("action() needs max_torque (the torque that action 1 maps to); build with MRPSteering.from_env(env).")
         return np.clip(u / self.max_torque, -1.0, 1.0).astype(np.float32)
 
     # ------------------------------------------------------------------ policy form
