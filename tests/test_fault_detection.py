@@ -125,7 +125,8 @@ def test_errors_name_the_argument():
 @pytest.mark.parametrize("dead", [0, 3])
 def test_reallocation_matches_basilisk_mrp_feedback_and_rw_motor_torque_with_rw_availability(dead):
     """Speeds that follow the commands except wheel ``dead``'s: isolated after ``persistence`` calls, and every action
-    (before: all wheels; after: ``dead`` unavailable) is Basilisk's mrpFeedback -> rwMotorTorque with that rwAvailability."""
+    (before: all wheels; after: ``dead`` unavailable) is Basilisk's mrpFeedback (every wheel's momentum: no
+    rwAvailInMsg) -> rwMotorTorque with that rwAvailability."""
     pytest.importorskip("Basilisk")
     from Basilisk.architecture import messaging
     from Basilisk.fswAlgorithms import mrpFeedback
@@ -151,7 +152,8 @@ def test_reallocation_matches_basilisk_mrp_feedback_and_rw_motor_torque_with_rw_
         module.guidInMsg.subscribeTo(guid_msg)
         module.vehConfigInMsg.subscribeTo(config_msg)
         bsk = _BasiliskWheels(WheelArray(wheels.axes, js, u_max, available), np.eye(3), module.cmdTorqueOutMsg)
-        bsk.connect(module)
+        module.rwParamsInMsg.subscribeTo(bsk.config_msg)  # the law: every wheel's momentum (a failed wheel spins on)
+        module.rwSpeedsInMsg.subscribeTo(bsk.speed_msg)
         return module, bsk, (config_msg, guid_msg)
 
     omega_BR_B, omega_RN_B = rng.normal(size=3) * 0.01, rng.normal(size=3) * 0.005  # constant: g . d omega = 0
@@ -173,6 +175,14 @@ def test_reallocation_matches_basilisk_mrp_feedback_and_rw_motor_torque_with_rw_
         u_bsk = bsk.motor_torque(0)
         np.testing.assert_allclose(action[0], np.clip(u_bsk / u_max, -1.0, 1.0), rtol=1e-6, atol=1e-7)
         assert u_bsk[~available].tolist() == [0.0] * int((~available).sum())
+        if not available.all():  # Basilisk's law with its own rwAvailInMsg drops the wheel's momentum: another torque
+            module2, bsk2, (_, guid_msg2) = basilisk(available)
+            module2.rwAvailInMsg.subscribeTo(bsk2.avail_msg)
+            guid_msg2.write(_guid_payload(decoded), 0)
+            bsk2.write_speeds(obs[index:] * w_max, 0)
+            module2.SelfInit(), module2.Reset(0), bsk2.motor.Reset(0)
+            module2.UpdateState(0)
+            assert np.abs(bsk2.motor_torque(0) - u_bsk).max() > 1e-6
         applied = np.clip(action[0].astype(np.float64), -1.0, 1.0) * u_max
         applied[dead] = 0.0  # the dead wheel's motor gives nothing; its speed stays
         speeds = speeds + applied * dt / js
