@@ -193,7 +193,7 @@ def test_reallocation_matches_basilisk_mrp_feedback_and_rw_motor_torque_with_rw_
 def test_fdi_families_reuse_their_base_gains_and_show_as_report_columns():
     from attitude_gym.agents.control.families import ALL_FAMILIES, FAMILIES, FDI_FAMILIES, PD, STEERING
     from attitude_gym.agents.runs.baselines import NAMES, fdi_baselines, gains_line
-    from attitude_gym.agents.runs.comparison import compare, comparison_table
+    from attitude_gym.agents.runs.comparison import compare, comparison_table, gnc_table
 
     assert set(FAMILIES) == {"pd", "steering"} and set(ALL_FAMILIES) == {"pd", "steering", "pd_fdi", "steering_fdi"}
     env = gym.make(WHEEL_ID)
@@ -213,3 +213,5 @@ def test_fdi_families_reuse_their_base_gains_and_show_as_report_columns():
     cmp = compare({"pd": PD.build(env, records["pd"]["gains"]), **laws}, WHEEL_ID, range(2), {"wheel_failure_probability": 1.0})
     table = comparison_table(cmp)
     assert "PD+FDI" in table and "steering+FDI" in table
+    gnc = gnc_table(cmp)
+    assert "APE, second half [deg]" in gnc and "speed excess over L-infinity" in gnc and gnc.count("\n") == 11

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from attitude_gym.agents.evaluation import METRICS, Rollout, chatter_per_axis, evaluate, summarize
+from attitude_gym.agents.evaluation import GNC_METRICS, METRICS, WHEEL_GNC_METRICS, Rollout, chatter_per_axis, evaluate, summarize
 
 __all__ = [
     "EQUIVALENCE",
@@ -160,6 +160,35 @@ def comparison_table(cmp: Comparison) -> str:
                 cells.append(f"{_fmt(s['mean'])} ± {_fmt(s['std'])}")
         cells += [NAMES.get(v[key]["better"], v[key]["better"]) for v in verdicts.values()]
         rows.append(f"| {METRIC_LABELS[key][0]} | " + " | ".join(cells) + " |")
+    return "\n".join(rows)
+
+
+#: the GNC acceptance metrics in the report's table (``agents.evaluation``'s module docstring), with their units
+GNC_LABELS = {
+    "settling_time_band_s": "settling time to 2 % [s]",
+    "overshoot_deg": "overshoot [deg]",
+    "peak_rate_deg_s": "peak body rate [deg/s]",
+    "chatter_episode": "chatter, whole episode",
+    "ape_deg": "APE, second half [deg]",
+    "rpe_deg": "RPE, 10 s windows [deg]",
+    "wheel_speed_margin": "wheel speed margin",
+    "wheel_speed_excess": "speed excess over L-infinity",
+    "wheel_speed_excess_steps": "steps with an excess > 1 %",
+    "peak_motor_power_w": "peak motor power [W]",
+}
+
+
+def gnc_table(cmp: Comparison) -> str:
+    """Markdown table of the GNC acceptance metrics: mean / 99th percentile of the bad tail / worst seed, per controller."""
+    names = list(cmp.metrics)
+    keys = [k for k in (*GNC_METRICS, *WHEEL_GNC_METRICS) if all(k in cmp.metrics[n] for n in names)]
+    rows = ["| metric | " + " | ".join(f"{NAMES.get(n, n)} (mean / p99 / worst)" for n in names) + " |", "|" + "---|" * (len(names) + 1)]
+    for key in keys:
+        cells = []
+        for n in names:
+            s = summarize({key: cmp.metrics[n][key]})[key]
+            cells.append(f"{_fmt(s['mean'])} / {_fmt(s['p99'])} / {_fmt(s['worst'])}")
+        rows.append(f"| {GNC_LABELS.get(key, key)} | " + " | ".join(cells) + " |")
     return "\n".join(rows)
 
 

@@ -25,7 +25,16 @@ from attitude_gym.agents.control.residual import ResidualConfig, ResidualPolicy
 from attitude_gym.agents.evaluation import SUCCESS_HOLD_S, WHEEL_LIMIT_MARGIN, Rollout, rollout
 from attitude_gym.agents.runs import backend
 from attitude_gym.agents.runs.baselines import BASELINES, fdi_baselines, gains_line, load_or_tune, seed_span
-from attitude_gym.agents.runs.comparison import NAMES, Comparison, compare, comparison_table, metrics_document, target_lines, verdict_lines
+from attitude_gym.agents.runs.comparison import (
+    NAMES,
+    Comparison,
+    compare,
+    comparison_table,
+    gnc_table,
+    metrics_document,
+    target_lines,
+    verdict_lines,
+)
 from attitude_gym.agents.runs.folder import RunSeeds, atomic_write_text, training_segments
 from attitude_gym.agents.runs.plots import plot_attitude_error, plot_chatter, plot_learning_curve, plot_torques, plot_wheels
 
@@ -224,6 +233,11 @@ def evaluate_run(
     }
     if wheel_lines(cmp):
         sections["Reaction wheels"] = wheel_lines(cmp)
+    sections["GNC acceptance metrics"] = [
+        "Per seed as `agents.evaluation` defines them; across the seeds the mean, the 99th percentile of the bad side and the worst seed.",
+        "",
+        gnc_table(cmp),
+    ]
     kind = cfg.get("kind", "pure")
     title = f"{'residual ' if kind == 'residual' else ''}{cfg['algo'].upper()} vs MRP PD and MRP steering on {env_id}"
     write_report(out / "report.md", cmp, title, sections, plots)
