@@ -21,6 +21,8 @@ chance on every row; ``nominal`` keeps the run's own gains (``pd_tuning.json``, 
 row. ``base``: the residual's base law alone, exactly as the agent uses it (the run's own gains, with its integral
 gain ``Ki`` where it has one: PD + Ki on the opNav envs), so agent - base is what the learned residual adds; it is
 left out where it is the PD or steering column itself (no integral gain and ``--baseline-tuning nominal``).
+On the wheel ids, ``PD+FDI`` and ``steering+FDI``: the same tuned gains on the L-infinity wheel map inside wheel
+fault detection and reallocation (``agents.control.families.FDI_FAMILIES``).
 
 Rows (``ROWS``; ``--rows`` takes row keys or family names): nominal (the env as trained), then every family of
 ``envs.perturbations`` at its two levels, moderate and severe (the levels and why they were chosen: that module's
@@ -57,7 +59,7 @@ import numpy as np
 from tqdm import tqdm
 
 from attitude_gym import envs
-from attitude_gym.agents.control.families import PD, STEERING, ControllerFamily
+from attitude_gym.agents.control.families import FDI_FAMILIES, PD, STEERING, ControllerFamily
 from attitude_gym.agents.control.residual import ResidualConfig, ResidualPolicy
 from attitude_gym.agents.evaluation import METRICS
 from attitude_gym.agents.runs import baselines, comparison, report
@@ -180,7 +182,11 @@ class Agent:
 
 
 def classical(agent: Agent, row_kwargs: dict[str, Any], tuning: str, tuning_seeds: list[int], cache: dict[str, Any]) -> dict[str, Any]:
-    """The PD and steering laws of a row with their records: retuned on the row's env (``row``) or the run's own (``nominal``)."""
+    """The PD and steering laws of a row with their records: retuned on the row's env (``row``) or the run's own (``nominal``).
+
+    On a wheel id also PD and steering with FDI and L-infinity (``agents.control.families.FDI_FAMILIES``) on the same
+    gains and records as their bases.
+    """
     out = {}
     for family in CLASSICAL:
         if tuning == "nominal":
@@ -190,6 +196,9 @@ def classical(agent: Agent, row_kwargs: dict[str, Any], tuning: str, tuning_seed
         if key not in cache:  # two folders of one env id share the search
             cache[key] = baselines.classical_baseline(family, agent.env_id, row_kwargs, "grid", tuning_seeds)
         out[family.name] = cache[key]
+    if perturbations.is_wheel_env(agent.env_id, row_kwargs):
+        for name, law in baselines.fdi_baselines(agent.env_id, row_kwargs, {k: rec for k, (_, rec) in out.items()}).items():
+            out[name] = (law, out[FDI_FAMILIES[name].gains_of or name][1])
     return out
 
 
@@ -225,7 +234,7 @@ def _diff(v: dict[str, Any], metric: str, b: str, label: str) -> str:
 
 def column_labels(agent: Agent, names: list[str]) -> dict[str, str]:
     """Column label of every controller of a section."""
-    labels = {"agent": "agent", "pd": "PD", "steering": "steering"}
+    labels = {"agent": "agent", "pd": "PD", "steering": "steering", **{n: baselines.NAMES[n] for n in FDI_FAMILIES}}
     if "base" in names:
         labels["base"] = f"base ({agent.base_label}, run's gains)"
     return labels
@@ -367,7 +376,7 @@ def plot(path: Path, sections: list[tuple[Agent, dict[str, Any], list[Row]]]) ->
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    colors = {"pd": "C1", "steering": "C2", "base": "C3", "agent": "C0"}
+    colors = {"pd": "C1", "steering": "C2", "base": "C3", "agent": "C0", "pd_fdi": "C4", "steering_fdi": "C5"}
     fig, axes = plt.subplots(len(sections), 2, figsize=(13, 3.6 * len(sections)), squeeze=False)
     for (agent, res, rows), (ax_d, ax_e) in zip(sections, axes, strict=True):
         x = np.arange(len(rows))
