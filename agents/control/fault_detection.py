@@ -30,7 +30,12 @@ a wheel whose command exceeds ``threshold u_max`` in ``persistence`` consecutive
 failure is isolated at the call after the last of them, and the next command is reallocated: a
 latency of exactly ``persistence`` control periods. A failed wheel commanded below the threshold is
 not detectable (its missing torque is below it too); it is isolated once the loop's response asks
-it for more.
+it for more. Measured (200 moderate-failure episodes per id and law, the default threshold and
+persistence, seeds 40,000,000 on): isolated on OrbitAxisSpinWheels in 187 (PD) and 190 (steering) of 200,
+OpNavPointWheels 188 and 133, never the wrong wheel, 52-91 % of them after exactly 3 periods (median 3); the
+rest failed at their speed limit while commanded into it (then a healthy wheel would give nothing
+either) or at a small command. No false alarm in 1,000 episodes per id with the robust distribution's
+errors and the severe sensor noise.
 
 Where the quantities come from (decisions):
 
