@@ -34,7 +34,9 @@ it for more. Measured (200 moderate-failure episodes per id and law, the default
 persistence, seeds 40,000,000 on): isolated on OrbitAxisSpinWheels in 187 (PD) and 190 (steering) of 200,
 OpNavPointWheels 188 and 133, never the wrong wheel, 52-91 % of them after exactly 3 periods (median 3); the
 rest failed at their speed limit while commanded into it (then a healthy wheel would give nothing
-either) or at a small command. No false alarm in 1,000 episodes per id with the robust distribution's
+either) or in the settled phase, where the command stays near the threshold (OpNavPointWheels with
+steering: 58 of its 67, commands below 1.3 % of the limit, above 0.5 % in fewer than 3 consecutive
+periods). No false alarm in 1,000 episodes per id with the robust distribution's
 errors and the severe sensor noise.
 
 Where the quantities come from (decisions):
