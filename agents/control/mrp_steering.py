@@ -77,7 +77,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from attitude_gym.agents.control.mrp_feedback import gains_from_settling_time, wheel_setup
-from attitude_gym.agents.control.rw_motor_torque import RWMotorTorque, WheelArray, system_momentum
+from attitude_gym.agents.control.rw_motor_torque import ALLOCATIONS, RWMotorTorque, WheelArray, system_momentum
 from attitude_gym.envs.observation import ObservationScaling
 from attitude_gym.guidance._validation import as_matrix33, as_nonnegative_scalar, as_positive_scalar, as_vector3
 from attitude_gym.guidance.kinematics import mrp_rate
@@ -154,6 +154,8 @@ class MRPSteering:
             call); ``None``: torque mode.
         control_axes: the body axes the wheels control, (k, 3) (rwMotorTorque's ``controlAxes_B``);
             ``None``: all three. Only with ``wheels``.
+        allocation: the wheel map, ``"min_norm"`` (rwMotorTorque) or ``"minimax"`` (L-infinity,
+            :mod:`agents.control.allocation`). Only with ``wheels``.
     """
 
     def __init__(
@@ -173,6 +175,7 @@ class MRPSteering:
         observation_scaling: ObservationScaling | None = None,
         wheels: WheelArray | None = None,
         control_axes: ArrayLike | None = None,
+        allocation: str = "min_norm",
     ) -> None:
         self.K1 = as_positive_scalar(K1, "K1")
         self.omega_max = as_positive_scalar(omega_max, "omega_max")
@@ -196,7 +199,10 @@ class MRPSteering:
         if wheels is None and control_axes is not None:
             raise ValueError("control_axes needs wheels (they are the axes the wheels control); pass wheels=WheelArray(...).")
         self.wheels = wheels
-        self.motor_map = None if wheels is None else RWMotorTorque(wheels, control_axes)
+        if allocation not in ALLOCATIONS or (wheels is None and allocation != "min_norm"):
+            raise ValueError(f"allocation must be one of {ALLOCATIONS} ('minimax' needs wheels), got {allocation!r}.")
+        self.allocation = allocation
+        self.motor_map = None if wheels is None else RWMotorTorque(wheels, control_axes, allocation)
         self._z: Array | None = None  # the integral of torque()/action(); None: the next call starts an episode
 
     @classmethod
@@ -283,13 +289,14 @@ class MRPSteering:
         if not isinstance(guid, AttGuidMsg):
             raise ValueError(f"guid must be an AttGuidMsg, got {type(guid).__name__}.")
         shape = np.shape(guid.sigma_BR)
-        start = self._z is None
-        if not start and self._z.shape != shape:  # type: ignore[union-attr]
+        previous = self._z
+        if previous is not None and previous.shape != shape:
             raise ValueError(
-                f"guid has shape {shape} but the controller's integral has shape {self._z.shape}; "  # type: ignore[union-attr]
+                f"guid has shape {shape} but the controller's integral has shape {previous.shape}; "
                 "call reset() before switching to another batch."
             )
-        z = np.zeros(shape) if start else self._z
+        start = previous is None
+        z = np.zeros(shape) if previous is None else previous
         if self.wheels is not None:  # checked before the integral advances
             if wheel_speeds is None:
                 raise ValueError("this law has wheels: pass wheel_speeds (Omega relative to the body [rad/s], one per wheel).")
@@ -330,6 +337,8 @@ class MRPSteering:
     def _normalise(self, u: Array) -> NDArray[np.float32]:
         if self.motor_map is not None:
             return self.motor_map.action(self._saturate(u))
+        if self.max_torque is None:
+            raise ValueError("action() needs max_torque (the torque that action 1 maps to); build with MRPSteering.from_env(env).")
         return np.clip(u / self.max_torque, -1.0, 1.0).astype(np.float32)
 
     # ------------------------------------------------------------------ policy form

@@ -24,8 +24,17 @@ import numpy as np
 from attitude_gym.agents.control.residual import ResidualConfig, ResidualPolicy
 from attitude_gym.agents.evaluation import SUCCESS_HOLD_S, WHEEL_LIMIT_MARGIN, Rollout, rollout
 from attitude_gym.agents.runs import backend
-from attitude_gym.agents.runs.baselines import BASELINES, gains_line, load_or_tune, seed_span
-from attitude_gym.agents.runs.comparison import NAMES, Comparison, compare, comparison_table, metrics_document, target_lines, verdict_lines
+from attitude_gym.agents.runs.baselines import BASELINES, fdi_baselines, gains_line, load_or_tune, seed_span
+from attitude_gym.agents.runs.comparison import (
+    NAMES,
+    Comparison,
+    compare,
+    comparison_table,
+    gnc_table,
+    metrics_document,
+    target_lines,
+    verdict_lines,
+)
 from attitude_gym.agents.runs.folder import RunSeeds, atomic_write_text, training_segments
 from attitude_gym.agents.runs.plots import plot_attitude_error, plot_chatter, plot_learning_curve, plot_torques, plot_wheels
 
@@ -160,7 +169,8 @@ def evaluate_run(
         baselines[family.name], records[family.name] = load_or_tune(family, src, out, cfg, seeds, tuning, progress)
     model, agent = agent_policy(src, cfg, model_path, seeds, baselines if tuning is None else None)
     base = residual_base(cfg, baselines)
-    others = {**baselines, **({"base": base} if base is not None else {})}
+    fdi = fdi_baselines(env_id, kw, records)  # wheel envs: the same gains with FDI and L-infinity
+    others = {**baselines, **fdi, **({"base": base} if base is not None else {})}
     print(f"evaluating agent, {', '.join(NAMES[n] for n in others)} on held-out seeds {seed_span(seeds.held_out)}")
     cmp = compare({"agent": agent, **others}, env_id, seeds.held_out, kw, progress=progress)
     callback = {name: float(rollout(c, env_id, seeds.eval_callback, kw).reward.sum(axis=0).mean()) for name, c in baselines.items()}
@@ -209,6 +219,7 @@ def evaluate_run(
         ],
         "Classical baselines": [
             *(gains_line(name, records[name]) for name in baselines),
+            *(gains_line(name, {}) for name in fdi),
             *(
                 f"- {NAMES[name]}: mean return on the EvalCallback episodes {ret:.4g} (a line in the learning curve)"
                 for name, ret in callback.items()
@@ -222,6 +233,11 @@ def evaluate_run(
     }
     if wheel_lines(cmp):
         sections["Reaction wheels"] = wheel_lines(cmp)
+    sections["GNC acceptance metrics"] = [
+        "Per seed as `agents.evaluation` defines them; across the seeds the mean, the 99th percentile of the bad side and the worst seed.",
+        "",
+        gnc_table(cmp),
+    ]
     kind = cfg.get("kind", "pure")
     title = f"{'residual ' if kind == 'residual' else ''}{cfg['algo'].upper()} vs MRP PD and MRP steering on {env_id}"
     write_report(out / "report.md", cmp, title, sections, plots)
