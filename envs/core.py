@@ -79,6 +79,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from attitude_gym.envs import noise
+from attitude_gym.envs import stiffness as _stiffness
 from attitude_gym.envs import step as _layout  # the constant vector's C_* indices and its packing check
 from attitude_gym.envs import uncertainty as _uncertainty
 from attitude_gym.envs import wheels as _wheels
@@ -142,6 +143,7 @@ from attitude_gym.guidance._validation import (
     as_finite_scalar,
     as_nonnegative_scalar,
     as_positive_scalar,
+    as_real_array,
     as_vector3,
     check_magnitude,
 )
@@ -367,7 +369,6 @@ class AttitudeCore(ABC):
         if self.wheels is not None:
             if self.max_torque_randomization > 0.0:
                 raise ValueError("max_torque_randomization applies to actuator='torque' only; with wheels it must be 0.")
-            self.wheels.check_inertia((1.0 - self.inertia_randomization) * self.inertia_nominal)
         self.disturbance_torque = check_magnitude(
             as_vector3(disturbance_torque, "disturbance_torque", batch=False).copy(), "disturbance_torque", LIMITS["max_torque"], "N m"
         )
@@ -405,6 +406,8 @@ class AttitudeCore(ABC):
             wheels=self.wheels is not None,
             control_period=self.control_period,
         )
+        if self.wheels is not None:  # [M] positive definite in every episode, the wheels' nutation inside the RK4's range
+            _stiffness.check_wheel_configuration(self.wheels, self.inertia_nominal, self.dt, self.inertia_randomization, self.uncertainty)
 
         n, nw = self.num_envs, self.n_wheels
         self._wheel_x = TASK + self.task_state_size  # first state column of the wheel speeds
@@ -808,7 +811,7 @@ class AttitudeCore(ABC):
         row = self._parameters(0.5 * (J + J.T), self._p[i, P_MAX_TORQUE : P_MAX_TORQUE + 3].copy())
         self._p[i, : row.size] = row
         if self.wheels is not None:
-            self._set_wheel_parameters(i, self.wheel_axes[i], self.wheel_available[i])
+            self._set_wheel_parameters(i, *self._true_wheels(i))
 
     def _draw_episode(self, idx: NDArray[np.intp]) -> None:
         """The per-episode uncertainty values of spacecraft ``idx`` from their new noise keys (``envs.uncertainty``)."""
@@ -853,6 +856,16 @@ class AttitudeCore(ABC):
             "failure_time": p[:, r + PR_FAIL_TIME].copy(),
         }
 
+    def _true_wheels(self, i: int) -> tuple[Array, NDArray[np.bool_]]:
+        """Spacecraft ``i``'s TRUE wheel axes (nw, 3) and availability (nw,): ``wheel_axes[i]``, ``wheel_available[i]``, one row read."""
+        cols = self._p[i, P_WHEEL : P_WHEEL + P_WHEEL_STRIDE * self.n_wheels].reshape(self.n_wheels, P_WHEEL_STRIDE)
+        return cols[:, 0:3].copy(), cols[:, PW_AVAILABLE] > 0.0
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Unpickle (and ``copy.deepcopy``): the constant vector stays read-only, as the compiled kernels were specialised for."""
+        self.__dict__.update(state)
+        self._cfg.flags.writeable = False
+
     def _set_wheel_parameters(self, i: int, axes: Array, available: NDArray[np.bool_]) -> None:
         """Give spacecraft ``i`` the TRUE wheel axes ``axes`` (nw, 3), unit vectors, and availability mask (nw,).
 
@@ -869,10 +882,7 @@ class AttitudeCore(ABC):
     def _check_wheel_speeds(self, value: ArrayLike) -> Array:
         """The reset option ``wheel_speeds`` [rad/s], (n_wheels,) or (N, n_wheels), finite and within the speed limits."""
         nw = self.n_wheels
-        try:
-            arr = np.array(value, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise TypeError(f"options['wheel_speeds'] must be numbers [rad/s], shape ({nw},) or ({self.num_envs}, {nw}).") from None
+        arr = as_real_array(value, "options['wheel_speeds']", f"numbers [rad/s], shape ({nw},) or ({self.num_envs}, {nw})")
         if arr.shape not in ((nw,), (self.num_envs, nw)):
             raise ValueError(f"options['wheel_speeds'] has shape {arr.shape}; give ({nw},) or ({self.num_envs}, {nw}) [rad/s].")
         if not np.all(np.isfinite(arr)) or np.any(np.abs(arr) > self.wheels.max_speed * (1.0 + 1e-12)):

@@ -55,7 +55,8 @@ Decisions:
   which changes ``L_gg`` by the same relative amount. Propagate the orbit
   (``envs.orbit``) between calls to refresh ``r_BN_N``.
 * Accurate range: every RK4 step must keep ``|omega_BN_B| dt <= MAX_RATE_DT`` (0.5 rad, measured
-  below). The kernel flags a spacecraft whose rate ends any step beyond it (or is NaN) with a select,
+  below); with wheels ``(|omega_BN_B| + nu) dt <= MAX_RATE_DT``, ``nu`` the nutation frequency of the wheels'
+  stored momentum (``envs.stiffness``, which derives it). The kernel flags a spacecraft whose rate ends any step beyond it (or is NaN) with a select,
   not a branch, so the SIMD lanes are kept; ``propagate`` then raises ``ValueError`` (so does a start
   beyond it), and the envs end the episode (``envs.core``). Subdividing the step instead would make the
   cost of a step unbounded (a body under constant torque spins up without limit).
@@ -378,11 +379,25 @@ def _wheel_step_torques(w, slots, lanes):
 
 
 @jit
+def _nutation_rate2(M_inv, p):
+    """``nu^2 = p^T adj([M]^-1) p = p^T [M] p / det[M]`` [rad^2/s^2]: the nutation of wheel momentum ``p`` (``envs.stiffness``)."""
+    a = M_inv
+    c00 = a[1][1] * a[2][2] - a[1][2] * a[2][1]
+    c11 = a[0][0] * a[2][2] - a[0][2] * a[2][0]
+    c22 = a[0][0] * a[1][1] - a[0][1] * a[1][0]
+    c01 = a[0][2] * a[2][1] - a[0][1] * a[2][2]
+    c02 = a[0][1] * a[1][2] - a[0][2] * a[1][1]
+    c12 = a[0][2] * a[1][0] - a[0][0] * a[1][2]
+    return c00 * p[0] * p[0] + c11 * p[1] * p[1] + c22 * p[2] * p[2] + 2.0 * (c01 * p[0] * p[1] + c02 * p[0] * p[2] + c12 * p[1] * p[2])
+
+
+@jit
 def _wheel_step_update(w, slots, dt, lanes):
     """End of an RK4 step: the wheel speeds and momentum from the step's rate increment (left in the k1 rate rows).
 
     RK4 is linear in the wheel-speed equations ``dOmega_i/dt = u_i / Js_i - g_i . d omega/dt``, so the RK4 result
-    is exactly ``Omega_i + dt u_i / Js_i - g_i . delta_omega`` and ``p + dt s``.
+    is exactly ``Omega_i + dt u_i / Js_i - g_i . delta_omega`` and ``p + dt s``. Then the accurate range with the
+    wheels' nutation ``nu`` (``envs.stiffness``): a lane whose ``(|omega| + nu) dt`` exceeds ``MAX_RATE_DT`` is marked out.
     """
     for i in range(len(slots)):
         base = (L_WHEEL + W_STRIDE * i) * LANES
@@ -391,8 +406,14 @@ def _wheel_step_update(w, slots, dt, lanes):
             g = (w[base + W_AXIS * LANES + lane], w[base + (W_AXIS + 1) * LANES + lane], w[base + (W_AXIS + 2) * LANES + lane])
             spin = dt * w[base + W_APPLIED * LANES + lane] * w[base + W_INV_JS * LANES + lane]
             w[base + W_OMEGA * LANES + lane] = w[base + W_OMEGA * LANES + lane] + (spin - _dot(g, d))
+    max_rate = MAX_RATE_DT / dt
     for lane in range(len(lanes)):
-        _set_lane3(w, L_P, lane, _add(_lane3(w, L_P, lane), _scale(dt, _lane3(w, L_S, lane))))
+        p = _add(_lane3(w, L_P, lane), _scale(dt, _lane3(w, L_S, lane)))
+        _set_lane3(w, L_P, lane, p)
+        omega = _lane3(w, L_OMEGA, lane)
+        room = max_rate - math.sqrt(max(_nutation_rate2(_lane_matrix(w, L_MINV, lane), p), 0.0))
+        f = L_IN_RANGE * LANES + lane
+        w[f] = w[f] if (room >= 0.0) & (_dot(omega, omega) <= room * room) else 0.0  # no short circuit: SIMD; NaN fails
 
 
 @jit
@@ -652,7 +673,10 @@ def propagate_wheels(
     per_one = (commands[None], J[None], M_inv[None], np.array(G)[None], axes[None], js[None], max_speed[None], extra[None])
     first_out = _batch_rk4_wheels(s, o, w, *per_one, n_steps, dt, applied)
     if first_out >= 0:
-        raise ValueError(f"the rate left the RK4's accurate range |omega| dt <= {MAX_RATE_DT}: use a smaller dt.")
+        raise ValueError(
+            f"the rate left the RK4's accurate range (|omega| + nu) dt <= {MAX_RATE_DT}, nu the nutation of the wheels' stored "
+            "momentum (envs.stiffness): use a smaller dt, or slower or lighter wheels."
+        )
     return s[0], o[0], w[0], applied[0]
 
 

@@ -44,7 +44,7 @@ from typing import Any
 
 from attitude_gym.envs.uncertainty import UNCERTAINTY_LIMITS
 
-__all__ = ["FAMILIES", "LEVELS", "ROBUST_FAMILIES", "Family", "is_wheel_env", "robust_env_kwargs", "task_kwargs"]
+__all__ = ["FAMILIES", "LEVELS", "ROBUST_FAMILIES", "Family", "is_wheel_env", "registered_id", "robust_env_kwargs", "task_kwargs"]
 
 #: the two documented levels of every family, mildest first
 LEVELS = ("moderate", "severe")
@@ -116,19 +116,39 @@ ROBUST_FAMILIES = ("inertia", "disturbance", "sensor noise", "misalignment", "wh
 ROBUST_WHEEL_FAILURE_PROBABILITY = 0.5
 
 
+def registered_id(env_id: str) -> str:
+    """``env_id`` without the ``"module:"`` prefix that ``gymnasium.make`` accepts (the module imported first, as it does).
+
+    Raises:
+        ValueError: ``env_id`` is not a registered Gymnasium id (or its module cannot be imported).
+    """
+    import importlib
+
+    import gymnasium as gym
+
+    name = env_id
+    if isinstance(env_id, str) and ":" in env_id:
+        module, name = env_id.split(":", 1)
+        try:
+            importlib.import_module(module)
+        except ImportError as exc:
+            raise ValueError(f"env_id: {env_id!r} names module {module!r}, which cannot be imported ({exc}).") from None
+    if name not in gym.registry:
+        raise ValueError(f"env_id: {env_id!r} is not a registered env id; give one of attitude_gym.envs.ENV_IDS or your own registered id.")
+    return name
+
+
 def is_wheel_env(env_id: str, env_kwargs: dict[str, Any] | None = None) -> bool:
     """Whether ``env_id`` with ``env_kwargs`` flies reaction wheels (a wheel id, or ``actuator="wheels"``).
+
+    ``env_id`` may carry the ``"module:"`` prefix ``gymnasium.make`` accepts (``"attitude_gym.envs:AttitudeGym/..."``).
 
     Raises:
         ValueError: ``env_id`` is not a registered Gymnasium id.
     """
-    import gymnasium as gym
-
     from attitude_gym.envs import WHEEL_ENV_IDS
 
-    if env_id not in gym.registry:
-        raise ValueError(f"env_id: {env_id!r} is not a registered env id; give one of attitude_gym.envs.ENV_IDS or your own registered id.")
-    return env_id in WHEEL_ENV_IDS or (env_kwargs or {}).get("actuator") == "wheels"
+    return registered_id(env_id) in WHEEL_ENV_IDS or (env_kwargs or {}).get("actuator") == "wheels"
 
 
 def robust_env_kwargs(env_id: str, env_kwargs: dict[str, Any] | None = None) -> dict[str, Any]:

@@ -19,7 +19,15 @@ Decisions:
   limit in a third of the settled phase and some episodes unfinished; CubeSat wheels (10-30 mN m s) could not even
   absorb the default initial rates.
 * Wheel axes are normalised; an axis set that does not span 3D (the body torque would be confined to a plane or
-  a line) is refused, since no task can be done with it.
+  a line) is refused, since no task can be done with it. "Spans 3D" is one threshold, ``MAX_AXIS_CONDITION``
+  (``cond(G^T G) <= 1e10``, singular values of the axes no more than 1e5 apart), shared with the baselines'
+  allocation (``agents.control.rw_motor_torque.RWMotorTorque``): a set the env accepts, they accept.
+* ``[M]`` must be positive definite in every episode, not only the nominal one: with ``inertia_randomization`` a
+  the principal moments may shrink to ``(1 - a)`` of themselves, so ``(1 - a) [I] - sum Js g g^T`` must be; with
+  ``actuator_misalignment_deg`` > 0 each wheel's true axis is a Gaussian rotation of its nominal one, which can
+  point anywhere, and the worst case (every wheel along the body's least-inertia axis) needs
+  ``(1 - a) lambda_min([I]) > sum_i Js_i`` (``WheelConfig.smallest_moment_bound``). Both are refused with the bound
+  in the message; a real wheel set (spin inertia 1e-4 of the body's) is far from either.
 * ``MAX_WHEELS`` (8) bounds the wheel count: the compiled step keeps the wheels in fixed-size scratch rows.
 """
 
@@ -30,7 +38,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from attitude_gym.guidance._validation import as_bounded_scalar
+from attitude_gym.guidance._validation import as_bounded_scalar, as_real_array
 
 __all__ = [
     "ACTUATORS",
@@ -38,6 +46,7 @@ __all__ = [
     "DEFAULT_WHEEL_INERTIA",
     "DEFAULT_WHEEL_MAX_SPEED",
     "DEFAULT_WHEEL_MAX_TORQUE",
+    "MAX_AXIS_CONDITION",
     "MAX_WHEELS",
     "WHEEL_LIMITS",
     "WheelConfig",
@@ -51,6 +60,10 @@ Array = NDArray[np.float64]
 ACTUATORS = ("torque", "wheels")
 #: Most wheels a spacecraft may have.
 MAX_WHEELS = 8
+#: The largest condition number of ``G^T G = sum_i g_i g_i^T`` (unit axes ``g_i``) of a wheel set that spans 3D, the
+#: one threshold of the env's axis check and of ``RWMotorTorque``'s: the smallest singular value of the axes at
+#: least 1e-5 of the largest.
+MAX_AXIS_CONDITION = 1e10
 #: Accepted ranges: wheel spin inertia Js [kg m^2], motor torque limit [N m], speed limit [rad/s] (95,000 rpm).
 WHEEL_LIMITS: dict[str, Any] = {"wheel_inertia": (1e-7, 10.0), "wheel_max_torque": 100.0, "wheel_max_speed": 1e4}
 
@@ -69,10 +82,7 @@ def _per_wheel(value: Any, name: str, n: int, low: float, high: float, unit: str
     """A scalar or (n,) argument as an (n,) array, every entry checked in its range."""
     if np.ndim(value) == 0:
         return np.full(n, as_bounded_scalar(value, name, low, high, unit, open_low=open_low))
-    try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise TypeError(f"{name} must be a number or a sequence of {n} numbers [{unit}], got {value!r}.") from None
+    arr = as_real_array(value, name, f"a number or a sequence of {n} numbers [{unit}]")
     if arr.shape != (n,):
         raise ValueError(f"{name} must be a scalar or have shape ({n},) (one per wheel), got shape {arr.shape}.")
     for i, v in enumerate(arr):
@@ -82,10 +92,7 @@ def _per_wheel(value: Any, name: str, n: int, low: float, high: float, unit: str
 
 def check_wheel_axes(wheel_axes: ArrayLike, name: str = "wheel_axes") -> Array:
     """(N, 3) spin axes as unit vectors; ``ValueError`` unless 3 <= N <= MAX_WHEELS, all finite, non-zero, spanning 3D."""
-    try:
-        axes = np.array(wheel_axes, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise TypeError(f"{name} must be an (N, 3) array of numbers (one body-frame spin axis per wheel), got {wheel_axes!r}.") from None
+    axes = as_real_array(wheel_axes, name, "an (N, 3) array of numbers (one body-frame spin axis per wheel)")
     if axes.ndim != 2 or axes.shape[1] != 3 or not 3 <= axes.shape[0] <= MAX_WHEELS:
         raise ValueError(f"{name} must have shape (N, 3) with 3 <= N <= {MAX_WHEELS} wheels, got shape {axes.shape}.")
     if not np.all(np.isfinite(axes)):
@@ -95,11 +102,12 @@ def check_wheel_axes(wheel_axes: ArrayLike, name: str = "wheel_axes") -> Array:
         k = int(np.flatnonzero((norms == 0.0) | ~np.isfinite(norms))[0])
         raise ValueError(f"{name}[{k}] must be a non-zero vector (a spin axis), got {axes[k].tolist()}.")
     axes = axes / norms[:, None]
-    singular = np.linalg.svd(axes, compute_uv=False)
-    if singular[2] < 1e-6 * singular[0]:
+    if not np.linalg.cond(axes.T @ axes) <= MAX_AXIS_CONDITION:  # the same test as RWMotorTorque's; NaN (singular) fails
+        singular = np.linalg.svd(axes, compute_uv=False)
         raise ValueError(
             f"{name} must span 3D (the wheels must be able to torque the body about every axis), but its singular values "
-            f"are {singular.tolist()}: tilt an axis out of the plane or line the others lie in."
+            f"are {singular.tolist()} (at least 1e-5 of the largest needed, cond(G^T G) <= {MAX_AXIS_CONDITION:g}): tilt an "
+            "axis out of the plane or line the others lie in."
         )
     return axes
 
@@ -141,16 +149,50 @@ class WheelConfig:
         g = self.axes if axes is None else axes
         return (g.T * self.inertia) @ g
 
-    def check_inertia(self, inertia: Array, name: str = "inertia") -> None:
-        """Refuse a spacecraft inertia that does not contain the wheels' spin inertia (``[I] - sum Js g g^T`` not positive definite)."""
-        rest = inertia - self.spin_inertia()
-        low = float(np.linalg.eigvalsh(0.5 * (rest + rest.T))[0])
-        if low <= 1e-9 * float(np.linalg.eigvalsh(inertia)[-1]):  # not positive definite beyond round-off
+    def smallest_moment_bound(self, inertia: Array, inertia_randomization: float = 0.0, *, any_axes: bool = False) -> float:
+        """A lower bound [kg m^2] of the smallest eigenvalue of ``[M] = [I] - sum Js g g^T`` over every episode.
+
+        ``inertia_randomization`` a: the moments are scaled by at least ``1 - a`` (so ``[I] >= (1 - a) [I]_nominal``);
+        ``any_axes`` (misalignment on): the true axes may point anywhere, and ``sum Js g g^T <= sum Js`` is reached
+        with every wheel along the least-inertia axis: ``(1 - a) lambda_min([I]) - sum Js``.
+        """
+        low_inertia = (1.0 - inertia_randomization) * inertia
+        if any_axes:
+            return float(np.linalg.eigvalsh(low_inertia)[0] - np.sum(self.inertia))
+        rest = low_inertia - self.spin_inertia()
+        return float(np.linalg.eigvalsh(0.5 * (rest + rest.T))[0])
+
+    def check_inertia(self, inertia: Array, name: str = "inertia", *, inertia_randomization: float = 0.0, misaligned: bool = False) -> None:
+        """Refuse a spacecraft inertia that does not contain the wheels' spin inertia in every episode (module docstring).
+
+        ``inertia`` is the nominal tensor [kg m^2]; ``inertia_randomization`` and ``misaligned`` (actuator misalignment
+        on) the options that change ``[M]`` per episode.
+        """
+        a = inertia_randomization
+        low = self.smallest_moment_bound(inertia, a, any_axes=misaligned)
+        if low > 1e-9 * float(np.linalg.eigvalsh(inertia)[-1]):  # positive definite beyond round-off; NaN fails
+            return
+        fix = "give a smaller wheel_inertia or a larger inertia"
+        if misaligned:
+            scaled = f"(1 - inertia_randomization) lambda_min([I]) = {(1.0 - a) * float(np.linalg.eigvalsh(inertia)[0]):.4g}"
             raise ValueError(
-                f"{name} is the whole spacecraft's inertia, wheels included, so it must exceed the wheels' spin inertia "
-                f"sum Js g g^T; [I] - sum Js g g^T has smallest eigenvalue {low:.3g} kg m^2: give a smaller wheel_inertia "
-                "or a larger inertia."
+                "actuator_misalignment_deg > 0 turns each wheel's true axis by a Gaussian rotation, which can point it "
+                "anywhere, so [I] - sum Js g g^T stays positive definite in every episode only if the smallest principal "
+                f"moment exceeds the wheels' total spin inertia: {scaled} kg m^2 against sum Js = {float(np.sum(self.inertia)):.4g} "
+                f"kg m^2 (margin {low:.3g} kg m^2): {fix}, or actuator_misalignment_deg=0."
             )
+        if a > 0.0:
+            S = self.spin_inertia()
+            a_max = 1.0 - float(np.max(np.linalg.eigvals(np.linalg.solve(inertia, S)).real))  # (1 - a) [I] > S
+            raise ValueError(
+                f"inertia_randomization={a:g} may scale the principal moments of {name} down to (1 - {a:g}) of themselves, and "
+                "the scaled inertia must still exceed the wheels' spin inertia: (1 - inertia_randomization) [I] - sum Js g g^T "
+                f"has smallest eigenvalue {low:.3g} kg m^2: use inertia_randomization < {a_max:.4g}, or {fix}."
+            )
+        raise ValueError(
+            f"{name} is the whole spacecraft's inertia, wheels included, so it must exceed the wheels' spin inertia "
+            f"sum Js g g^T; [I] - sum Js g g^T has smallest eigenvalue {low:.3g} kg m^2: {fix}."
+        )
 
 
 def as_actuator(actuator: object) -> str:

@@ -19,6 +19,7 @@ __all__ = [
     "as_matrix33",
     "as_nonnegative_scalar",
     "as_positive_scalar",
+    "as_real_array",
     "as_vector3",
     "check_magnitude",
 ]
@@ -37,6 +38,35 @@ def _no_strings(x: object, name: str, what: str) -> None:
         return  # the common case, at no cost
     if isinstance(x, str | bytes) or np.asarray(x).dtype.kind in "US":
         raise ValueError(f"{name} must be {what} of numbers, not text, got {x!r}.")
+
+
+def _leaves(x: object) -> list[object]:
+    """The scalars of a nested sequence (a numpy array's are the array itself: its dtype says what they are)."""
+    if isinstance(x, list | tuple):
+        return [leaf for item in x for leaf in _leaves(item)]
+    return [x]
+
+
+def as_real_array(x: object, name: str, what: str) -> NDArray[np.float64]:
+    """``x`` as a float64 array, refusing what ``as_finite_scalar`` refuses of a scalar.
+
+    Text, bools and complex numbers are a ``ValueError`` naming ``name`` (numpy would parse ``"1e-3"``, turn
+    ``True`` into 1.0 and drop an imaginary part with only a warning); so is a Python int beyond float64's range
+    (numpy's ``OverflowError``). ``what`` describes the expected value, e.g. ``"a number or a sequence of 4 numbers
+    [kg m^2]"``. Shape and range are the caller's to check; a ragged or otherwise unparsable value is a ``TypeError``.
+    """
+    for leaf in _leaves(x):
+        kind = leaf.dtype.kind if isinstance(leaf, np.ndarray | np.generic) else None
+        if isinstance(leaf, bool | str | bytes | complex) or kind in ("b", "U", "S", "c"):
+            raise ValueError(f"{name} must be {what}, real numbers only (no text, bools or complex numbers), got {x!r}.")
+        if kind == "O":
+            as_real_array(leaf.tolist(), name, what)
+    try:
+        return np.array(x, dtype=np.float64)
+    except OverflowError as exc:  # a Python int beyond float64's range, e.g. 10**400
+        raise ValueError(f"{name} must be {what} within float64's range (|x| < 1.8e308), got an integer too large for a float.") from exc
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be {what}, got {x!r}.") from None
 
 
 def as_vector3(x: ArrayLike, name: str, *, batch: bool = True) -> NDArray[np.float64]:

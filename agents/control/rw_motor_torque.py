@@ -37,14 +37,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from attitude_gym.envs.wheels import MAX_AXIS_CONDITION
 from attitude_gym.guidance._validation import as_matrix33, as_vector3
 
 __all__ = ["RWMotorTorque", "WheelArray", "system_momentum"]
 
 Array = NDArray[np.float64]
 
-#: a ``[CG][CG]^T`` whose condition number exceeds this does not span the control axes
-_MAX_CONDITION = 1e10
+#: a ``[CG][CG]^T`` whose condition number exceeds this does not span the control axes (the envs' threshold, owned by envs.wheels)
+_MAX_CONDITION = MAX_AXIS_CONDITION
 
 
 def _float_array(x: ArrayLike, name: str, shape_text: str) -> Array:
