@@ -86,10 +86,10 @@ from attitude_gym.envs import wheels as _wheels
 from attitude_gym.envs.dynamics import (
     MAX_RATE_DT,
     MOMENT_ROUNDOFF,
-    _gyroscopic_coefficients,
     _whole_steps,
     check_inertia,
-    wheel_mass_properties,
+    gyroscopic_coefficient_rows,
+    wheel_mass_property_rows,
 )
 from attitude_gym.envs.observation import ObservationScaling
 from attitude_gym.envs.orbit import OrbitSampler
@@ -420,7 +420,7 @@ class AttitudeCore(ABC):
         self._p = np.tile(self._parameters(self.inertia_nominal, self.max_torque_nominal), (n, 1))
         if self.wheels is not None:
             self._p = np.concatenate([self._p, np.zeros((n, P_WHEEL + P_WHEEL_STRIDE * nw - self._p.shape[1]))], axis=1)
-            self._set_wheel_parameters(0, self.wheels.axes, np.ones(nw, dtype=bool))
+            self._set_wheel_parameters(np.zeros(1, dtype=np.intp), self.wheels.axes[None], np.ones((1, nw), dtype=bool))
             self._p[1:] = self._p[0]
         self._robust_p = self._p.shape[1]  # first parameter column of the per-episode uncertainty values
         self._p = np.concatenate([self._p, np.zeros((n, PR_SIZE))], axis=1)
@@ -611,9 +611,8 @@ class AttitudeCore(ABC):
             self.max_torque_nominal,
             self.max_torque_randomization,
         )
-        if self.inertia_randomization > 0.0:
-            for i in idx:
-                self._randomize_inertia(i, uniforms[i, U_INERTIA : U_INERTIA + 3])
+        if self.inertia_randomization > 0.0 and idx.size:
+            self._randomize_inertia(idx, uniforms[idx, U_INERTIA : U_INERTIA + 3])
         self._draw_episode(idx)
         for key, column in (("sigma_BN", SIGMA), ("omega_BN_B", OMEGA)):
             if key in given:
@@ -798,20 +797,21 @@ class AttitudeCore(ABC):
     @staticmethod
     def _parameters(J: Array, max_torque: Array) -> Array:
         """One row of the parameter array for inertia ``J`` [kg m^2] and torque limits [N m]."""
-        J_inv = np.linalg.inv(J)
-        G = _gyroscopic_coefficients(tuple(map(tuple, J)), tuple(map(tuple, J_inv)))
-        return np.concatenate([J.ravel(), J_inv.ravel(), max_torque, G])
+        return AttitudeCore._parameter_rows(J[None], max_torque[None])[0]
 
-    def _randomize_inertia(self, i: int, u: Array) -> None:
-        """Scale the principal moments of spacecraft ``i`` by U(1 - a, 1 + a) (from the uniform numbers ``u``)."""
-        a = self.inertia_randomization
-        f_inertia = (1.0 - a) + ((1.0 + a) - (1.0 - a)) * u
-        moments, axes = np.linalg.eigh(self.inertia_nominal)
-        J = (axes * (moments * f_inertia)) @ axes.T
-        row = self._parameters(0.5 * (J + J.T), self._p[i, P_MAX_TORQUE : P_MAX_TORQUE + 3].copy())
-        self._p[i, : row.size] = row
+    @staticmethod
+    def _parameter_rows(J: Array, max_torque: Array) -> Array:
+        """The parameter rows (k, P_GYRO + 18) of inertias ``J`` (k, 3, 3) [kg m^2] and torque limits (k, 3) [N m]."""
+        J_inv = np.linalg.inv(J)
+        return np.concatenate([J.reshape(-1, 9), J_inv.reshape(-1, 9), max_torque, gyroscopic_coefficient_rows(J, J_inv)], axis=1)
+
+    def _randomize_inertia(self, idx: NDArray[np.intp], u: Array) -> None:
+        """Scale the principal moments of spacecraft ``idx`` by U(1 - a, 1 + a) (from their uniform numbers ``u``, (k, 3))."""
+        J = _uncertainty.randomized_inertias(self.inertia_nominal, self.inertia_randomization, u)
+        rows = self._parameter_rows(J, self._p[idx, P_MAX_TORQUE : P_MAX_TORQUE + 3])
+        self._p[idx, : rows.shape[1]] = rows
         if self.wheels is not None:
-            self._set_wheel_parameters(i, *self._true_wheels(i))
+            self._set_wheel_parameters(idx, *self._true_wheels(idx))
 
     def _draw_episode(self, idx: NDArray[np.intp]) -> None:
         """The per-episode uncertainty values of spacecraft ``idx`` from their new noise keys (``envs.uncertainty``)."""
@@ -832,12 +832,12 @@ class AttitudeCore(ABC):
             if "misalignment" in values:
                 p[idx, r + PR_MISALIGN : r + PR_MISALIGN + 9] = values["misalignment"].reshape(-1, 9)
         elif "misalignment" in values or u.failures:  # every wheel available again, on this episode's true axes
-            ones = np.ones(self.n_wheels, dtype=bool)
-            for j, i in enumerate(idx):
-                axes = (
-                    np.einsum("wij,wj->wi", values["misalignment"][j], self.wheels.axes) if "misalignment" in values else self.wheels.axes
-                )
-                self._set_wheel_parameters(i, axes, ones)
+            ones = np.ones((idx.size, self.n_wheels), dtype=bool)
+            if "misalignment" in values:
+                axes = np.einsum("kwij,wj->kwi", values["misalignment"], self.wheels.axes)
+            else:
+                axes = np.broadcast_to(self.wheels.axes, (idx.size, self.n_wheels, 3))
+            self._set_wheel_parameters(idx, axes, ones)
 
     @property
     def episode_uncertainty(self) -> dict[str, Array]:
@@ -856,28 +856,29 @@ class AttitudeCore(ABC):
             "failure_time": p[:, r + PR_FAIL_TIME].copy(),
         }
 
-    def _true_wheels(self, i: int) -> tuple[Array, NDArray[np.bool_]]:
-        """Spacecraft ``i``'s TRUE wheel axes (nw, 3) and availability (nw,): ``wheel_axes[i]``, ``wheel_available[i]``, one row read."""
-        cols = self._p[i, P_WHEEL : P_WHEEL + P_WHEEL_STRIDE * self.n_wheels].reshape(self.n_wheels, P_WHEEL_STRIDE)
-        return cols[:, 0:3].copy(), cols[:, PW_AVAILABLE] > 0.0
+    def _true_wheels(self, idx: NDArray[np.intp]) -> tuple[Array, NDArray[np.bool_]]:
+        """The TRUE wheel axes (k, nw, 3) and availability (k, nw) of spacecraft ``idx`` (only their rows read)."""
+        cols = self._p[idx, P_WHEEL : P_WHEEL + P_WHEEL_STRIDE * self.n_wheels].reshape(len(idx), self.n_wheels, P_WHEEL_STRIDE)
+        return cols[:, :, 0:3].copy(), cols[:, :, PW_AVAILABLE] > 0.0
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         """Unpickle (and ``copy.deepcopy``): the constant vector stays read-only, as the compiled kernels were specialised for."""
         self.__dict__.update(state)
         self._cfg.flags.writeable = False
 
-    def _set_wheel_parameters(self, i: int, axes: Array, available: NDArray[np.bool_]) -> None:
-        """Give spacecraft ``i`` the TRUE wheel axes ``axes`` (nw, 3), unit vectors, and availability mask (nw,).
+    def _set_wheel_parameters(self, idx: NDArray[np.intp], axes: Array, available: NDArray[np.bool_]) -> None:
+        """Give spacecraft ``idx`` (k,) the TRUE wheel axes ``axes`` (k, nw, 3), unit vectors, and availability masks (k, nw).
 
         The hook for per-episode misalignment and wheel failures: ``[M]`` and its gyroscopic coefficients follow
         the axes; the nominal ones (``wheels.axes``) stay what a controller is told.
         """
-        cfg = self.wheels
-        J = self._p[i, P_INERTIA : P_INERTIA + 9].reshape(3, 3)
-        _, M_inv, G = wheel_mass_properties(J, axes, cfg.inertia)
-        self._p[i, P_WHEEL_MINV : P_WHEEL_MINV + 27] = np.concatenate([M_inv.ravel(), G])
-        per_wheel = np.column_stack([axes, cfg.inertia, cfg.max_torque, cfg.max_speed, np.asarray(available, dtype=np.float64)])
-        self._p[i, P_WHEEL : P_WHEEL + P_WHEEL_STRIDE * self.n_wheels] = per_wheel.ravel()
+        cfg, k, nw = self.wheels, len(idx), self.n_wheels
+        J = self._p[idx, P_INERTIA : P_INERTIA + 9].reshape(k, 3, 3)
+        _, M_inv, G = wheel_mass_property_rows(J, axes, cfg.inertia)
+        self._p[idx, P_WHEEL_MINV : P_WHEEL_MINV + 27] = np.concatenate([M_inv.reshape(k, 9), G], axis=1)
+        limits = np.broadcast_to(np.column_stack([cfg.inertia, cfg.max_torque, cfg.max_speed]), (k, nw, 3))
+        per_wheel = np.concatenate([axes, limits, np.asarray(available, dtype=np.float64)[:, :, None]], axis=2)
+        self._p[idx, P_WHEEL : P_WHEEL + P_WHEEL_STRIDE * nw] = per_wheel.reshape(k, P_WHEEL_STRIDE * nw)
 
     def _check_wheel_speeds(self, value: ArrayLike) -> Array:
         """The reset option ``wheel_speeds`` [rad/s], (n_wheels,) or (N, n_wheels), finite and within the speed limits."""

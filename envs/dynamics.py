@@ -598,12 +598,34 @@ def _batch_rk4_wheels(sigma, omega, speeds, commands, J, M_inv, G, axes, js, max
     return first_out
 
 
+@jit
+def _gyroscopic_coefficient_rows(J, J_inv, out):
+    """``_gyroscopic_coefficients`` of every (3, 3) row of ``J`` and ``J_inv`` (k, 3, 3) into ``out`` (k, 18)."""
+    for n in range(J.shape[0]):
+        G = _gyroscopic_coefficients(_mat(J[n]), _mat(J_inv[n]))
+        for k in range(18):
+            out[n, k] = G[k]
+
+
+def gyroscopic_coefficient_rows(J: Array, J_inv: Array) -> Array:
+    """The 18 gyroscopic coefficients (``_gyroscopic_coefficients``) of each of k inertias ``J`` [kg m^2] and inverses, (k, 18)."""
+    out = np.empty((J.shape[0], 18))
+    _gyroscopic_coefficient_rows(np.ascontiguousarray(J), np.ascontiguousarray(J_inv), out)
+    return out
+
+
+def wheel_mass_property_rows(inertia: Array, axes: Array, wheel_inertia: Array) -> tuple[Array, Array, Array]:
+    """``wheel_mass_properties`` of k spacecraft at once: inertias (k, 3, 3), axes (k, nw, 3); ``[M]``, ``[M]^-1``, coefficients (k, 18)."""
+    M = inertia - (np.swapaxes(axes, 1, 2) * wheel_inertia) @ axes
+    M = 0.5 * (M + np.swapaxes(M, 1, 2))
+    M_inv = np.linalg.inv(M)
+    return M, M_inv, gyroscopic_coefficient_rows(M, M_inv)
+
+
 def wheel_mass_properties(inertia: Array, axes: Array, wheel_inertia: Array) -> tuple[Array, Array, tuple[float, ...]]:
     """``[M] = [I] - sum Js g g^T`` [kg m^2], its inverse, and the gyroscopic coefficients of ``[M]^-1 (omega x [M] omega)``."""
-    M = inertia - (axes.T * wheel_inertia) @ axes
-    M = 0.5 * (M + M.T)
-    M_inv = np.linalg.inv(M)
-    return M, M_inv, _gyroscopic_coefficients(tuple(map(tuple, M)), tuple(map(tuple, M_inv)))
+    M, M_inv, G = wheel_mass_property_rows(np.asarray(inertia)[None], np.asarray(axes)[None], wheel_inertia)
+    return M[0], M_inv[0], tuple(G[0].tolist())
 
 
 def propagate_wheels(

@@ -57,7 +57,7 @@ from numpy.typing import NDArray
 from attitude_gym.envs import noise
 from attitude_gym.guidance._validation import as_bounded_scalar
 
-__all__ = ["UNCERTAINTY_LIMITS", "Uncertainty", "rotation_matrices"]
+__all__ = ["UNCERTAINTY_LIMITS", "Uncertainty", "randomized_inertias", "rotation_matrices"]
 
 Array = NDArray[np.float64]
 
@@ -94,6 +94,17 @@ def rotation_matrices(theta: Array) -> Array:
     outer = e[..., :, None] * e[..., None, :]
     eye = np.broadcast_to(np.eye(3), skew.shape)
     return np.where((angle > 0.0)[..., None, None], c * eye + (1.0 - c) * outer + s * skew, eye)
+
+
+def randomized_inertias(inertia: Array, spread: float, u: Array) -> Array:
+    """``inertia`` [kg m^2] with its principal moments scaled by U(1 - a, 1 + a) (``inertia_randomization`` a), (k, 3, 3).
+
+    ``u`` (k, 3): uniform numbers in [0, 1) (``Generator.uniform``'s arithmetic); the principal axes stay the nominal ones.
+    """
+    f = (1.0 - spread) + ((1.0 + spread) - (1.0 - spread)) * u
+    moments, axes = np.linalg.eigh(inertia)
+    J = (axes[None] * (moments * f)[:, None, :]) @ axes.T
+    return 0.5 * (J + np.swapaxes(J, 1, 2))
 
 
 def _control_delay(value: object) -> int:
