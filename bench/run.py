@@ -25,6 +25,9 @@ repetitions throughout; timed unit tests are flaky on shared machines, so figure
    vector envs in torque and wheel mode at N = 16384 as a fraction of it, measured alternately in this
    process. The machine's load (``os.getloadavg``) is printed with the table: the ratios are same-run
    figures, the absolute ones move with the load.
+7. Vector-env reset [s] at N = 16384 on the wheel id, with every option on (``every_option``: the robust
+   distribution's uncertainty options, inertia randomisation, a control delay and random initial wheel speeds)
+   and without options, alternating in this process; the ratio is the figure (issue 26: at most 2x).
 """
 
 from __future__ import annotations
@@ -99,6 +102,41 @@ def vector_env(env_id: str, n: int, repeats: int, env_kwargs: dict | None = None
         samples.append(n * EPISODE / (time.perf_counter() - t0))
     venv.close()
     return statistics.median(samples)
+
+
+def every_option(env_id: str) -> dict:
+    """The env kwargs with every option that changes a reset on: the robust distribution, a delay, random wheel speeds."""
+    from attitude_gym.envs.perturbations import is_wheel_env, robust_env_kwargs
+
+    kwargs = robust_env_kwargs(env_id) | {"control_delay": 1}
+    return kwargs | ({"max_initial_wheel_speed": 100.0} if is_wheel_env(env_id) else {})
+
+
+def vector_reset(env_id: str, n: int, repeats: int, env_kwargs: dict | None = None) -> float:
+    """Seconds per ``reset(seed=...)`` of every sub-env of the native vector env with ``n`` sub-envs (median)."""
+    venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **(env_kwargs or {}))
+    venv.reset(seed=0)
+    samples = []
+    for k in range(repeats):
+        t0 = time.perf_counter()
+        venv.reset(seed=k + 1)
+        samples.append(time.perf_counter() - t0)
+    venv.close()
+    return statistics.median(samples)
+
+
+def reset_rows(repeats: int, n: int = 16384) -> None:
+    """Section 7: vector-env reset at ``n`` with every option on against none, alternating."""
+    env_id = envs.WHEEL_ENV_IDS[0]
+    print(f"\n## 7. Vector-env reset at N = {n}, {env_id}, every option on and none, alternating [s]\n")
+    none, every = [], []
+    for _ in range(repeats):
+        none.append(vector_reset(env_id, n, 1))
+        every.append(vector_reset(env_id, n, 1, every_option(env_id)))
+    a, b = statistics.median(none), statistics.median(every)
+    print("| no options | every option | every / none |")
+    print("|---|---|---|")
+    print(f"| {a:.2f} | {b:.2f} | {b / a:.2f}x |", flush=True)
 
 
 def vector_env_memory(env_id: str, n: int) -> tuple[float, float]:
@@ -201,6 +239,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--no-basilisk", action="store_true", help="skip the Basilisk comparison (needs the bsk extra)")
     parser.add_argument("--no-ppo", action="store_true", help="skip the PPO training throughput")
     parser.add_argument("--only-wheels", action="store_true", help="only section 6 (reaction wheels and the physics floor)")
+    parser.add_argument("--only-reset", action="store_true", help="only section 7 (vector-env reset with every option on)")
     args = parser.parse_args(argv)
     repeats = 3 if args.quick else 7
     inner = 300 if args.quick else 3000
@@ -208,6 +247,9 @@ def main(argv: list[str] | None = None) -> None:
     print(f"medians over {repeats} repetitions; command: python bench/run.py{' --quick' if args.quick else ''}\n")
     if args.only_wheels:
         wheel_rows(repeats, inner, 1 if args.quick else 3)
+        return
+    if args.only_reset:
+        reset_rows(repeats)
         return
 
     print("## 1-2. Single env step (gym.make, wrappers included) and Basilisk doing the same work [us]\n")
@@ -261,6 +303,7 @@ def main(argv: list[str] | None = None) -> None:
     print(f"| cold (empty) | {cold[0]:.2f} | {cold[1]:.2f} |")
     print(f"| cached | {statistics.median(c[0] for c in cached):.2f} | {statistics.median(c[1] for c in cached):.2f} |")
     wheel_rows(repeats, inner, 1 if args.quick else 3)
+    reset_rows(repeats)
 
 
 if __name__ == "__main__":

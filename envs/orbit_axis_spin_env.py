@@ -1,4 +1,16 @@
-"""``AttitudeGym/OrbitAxisSpin-v0``: put a body axis on an orbit-frame axis and spin about it."""
+"""``AttitudeGym/OrbitAxisSpin-v0``: put a body axis on an orbit-frame axis and spin about it.
+
+Decision (issue 26): the reference is initialised from the navigated attitude. The memo
+(AVS-SIM-orbitAxisSpin, section 4) initialises the spin angle ``phi_spin,0`` from "the actual body frame"
+``[BN]``, which in flight is what navigation says: Basilisk's ``orbitAxisSpin`` reads it from its
+``attNavInMsg``, and a flight reference cannot start from a truth it never sees. So at reset the spin angle is
+initialised the short way from the navigated attitude (``sigma_BN_nav``, equal to the true one without
+``attitude_noise_deg``), and that one reference is used twice: by the guidance on the navigated state (the
+observation) and on the true state (the reward, ``info["attitude_error_deg"]``, ``true_sigma_BR``). With
+star-tracker noise the reference therefore starts up to the noise's rotation about the spin axis away from where
+the true attitude would have put it; the true error is measured against the reference the spacecraft flies.
+``tests/test_hardening.py`` checks the spin angle against the navigated attitude of the reset.
+"""
 
 from __future__ import annotations
 
@@ -189,9 +201,10 @@ class OrbitAxisSpinEnv(AttitudeEnv):
     defines the task: the Hill frame (``orbit_frame="hill"``: i_r, i_theta, i_h) or the
     velocity frame (``"velocity"``: i_n, i_v, i_h) feeds ``OrbitAxisSpin``, which asks
     body axis ``b_spin`` to lie on orbit axis ``o_spin`` and spin about it at
-    ``omega_spin``. The spin angle is initialised the short way from the attitude at
-    every reset. The observation is the attitude tracking error of the body relative
-    to that reference; the reward is computed from it.
+    ``omega_spin``. The spin angle is initialised the short way from the navigated attitude at
+    every reset (with star-tracker noise, ``attitude_noise_deg``, what navigation says, as Basilisk's
+    ``orbitAxisSpin`` reads ``navAttMsg``: see the module docstring). The observation is the attitude
+    tracking error of the body relative to that reference; the reward is computed from it.
 
     Dynamics: Euler's equations and MRP kinematics by RK4 (``dt``, default 0.1 s), the
     torque held over each control period (one env step, default 1 s); Kepler orbit.

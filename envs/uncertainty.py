@@ -32,7 +32,8 @@ Decisions:
 * The guidance runs on the navigated state (attitude and rate with the sensor errors above), the simpleNav
   picture; the observation is built from its message. The reward, ``info["attitude_error_deg"]``,
   ``info["rate_error"]`` and ``info["pointing_error_deg"]`` use the true state: the same guidance chain evaluated
-  on the true attitude and rate (the same reference; in the OpNav tasks the same camera measurement, whose noise
+  on the true attitude and rate (the same reference, in OrbitAxisSpin initialised at reset from the navigated
+  attitude, as a flight reference is: ``envs.orbit_axis_spin_env``; in the OpNav tasks the same camera measurement, whose noise
   ``heading_noise_deg`` is the task's own sensor, as before). With a navigation option on, ``info`` adds
   ``sigma_BN_nav`` and ``omega_BN_B_nav`` (what the guidance saw) and ``true_sigma_BR``, ``true_omega_BR_B``
   (the true errors); ``info["sigma_BR"]`` etc. stay the guidance's (navigated) message, the observation's.
