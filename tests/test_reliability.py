@@ -356,8 +356,10 @@ def test_saturated_tumble_fuzz_over_extreme_inertia_and_torque(
         moments = np.linalg.eigvalsh(inertia)
         # the wheel check refuses [I] - sum Js g g^T below 1e-6 of the largest moment: a rod at that ratio holds no wheel
         assume(moments[0] >= 2e-6 * moments[-1])
-        kwargs |= {"actuator": "wheels", "wheel_inertia": float(np.clip(1e-3 * moments[0], 1e-7, 10.0)), "wheel_max_speed": 600.0}
-        kwargs |= {"wheel_max_torque": kwargs.pop("max_torque"), "max_initial_wheel_speed": 600.0}
+        # wheel speeds inside the stored momentum's nutation bound (envs.stiffness): 4 Js / I_min x speed x dt <= 0.25
+        speed = min(600.0, 50.0 / dt)
+        kwargs |= {"actuator": "wheels", "wheel_inertia": float(np.clip(1e-3 * moments[0], 1e-7, 10.0)), "wheel_max_speed": speed}
+        kwargs |= {"wheel_max_torque": kwargs.pop("max_torque"), "max_initial_wheel_speed": speed}
     if env_id == SEARCH:  # the spiral's default speed (0.05 rad/s) scaled to the step, inside the commanded rates
         kwargs["scan_speed"] = 0.05 * min(1.0, 0.1 / dt)
     if uncertain:
