@@ -79,8 +79,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from attitude_gym.envs import noise
-from attitude_gym.envs import stiffness as _stiffness
 from attitude_gym.envs import step as _layout  # the constant vector's C_* indices and its packing check
+from attitude_gym.envs import stiffness as _stiffness
 from attitude_gym.envs import uncertainty as _uncertainty
 from attitude_gym.envs import wheels as _wheels
 from attitude_gym.envs.dynamics import (
@@ -366,9 +366,8 @@ class AttitudeCore(ABC):
         self.inertia_randomization = self._fraction(inertia_randomization, "inertia_randomization")
         self.max_torque_randomization = self._fraction(max_torque_randomization, "max_torque_randomization")
         self._check_randomized_inertia_is_physical()
-        if self.wheels is not None:
-            if self.max_torque_randomization > 0.0:
-                raise ValueError("max_torque_randomization applies to actuator='torque' only; with wheels it must be 0.")
+        if self.wheels is not None and self.max_torque_randomization > 0.0:
+            raise ValueError("max_torque_randomization applies to actuator='torque' only; with wheels it must be 0.")
         self.disturbance_torque = check_magnitude(
             as_vector3(disturbance_torque, "disturbance_torque", batch=False).copy(), "disturbance_torque", LIMITS["max_torque"], "N m"
         )

@@ -56,10 +56,11 @@ Decisions:
   (``envs.orbit``) between calls to refresh ``r_BN_N``.
 * Accurate range: every RK4 step must keep ``|omega_BN_B| dt <= MAX_RATE_DT`` (0.5 rad, measured
   below); with wheels ``(|omega_BN_B| + nu) dt <= MAX_RATE_DT``, ``nu`` the nutation frequency of the wheels'
-  stored momentum (``envs.stiffness``, which derives it). The kernel flags a spacecraft whose rate ends any step beyond it (or is NaN) with a select,
-  not a branch, so the SIMD lanes are kept; ``propagate`` then raises ``ValueError`` (so does a start
-  beyond it), and the envs end the episode (``envs.core``). Subdividing the step instead would make the
-  cost of a step unbounded (a body under constant torque spins up without limit).
+  stored momentum (``envs.stiffness``, which derives it). The kernel flags a spacecraft whose rate ends any
+  step beyond it (or is NaN) with a select, not a branch, so the SIMD lanes are kept; ``propagate`` then
+  raises ``ValueError`` (so does a start beyond it), and the envs end the episode (``envs.core``).
+  Subdividing the step instead would make the cost of a step unbounded (a body under constant torque spins
+  up without limit).
 * ``propagate`` checks everything and then runs the compiled kernel ``_rk4_attitude``
   (one spacecraft, tuples, no checks; ``guidance._jit``) over the batch. The envs
   call the same kernel from their fused step. ``propagate`` inverts the inertia once

@@ -95,7 +95,9 @@ def check_wheel_stiffness(wheels: WheelConfig, smallest_moment: float, dt: float
         )
 
 
-def check_wheel_configuration(wheels: WheelConfig, inertia: Array, dt: float, inertia_randomization: float, uncertainty: Uncertainty) -> None:
+def check_wheel_configuration(
+    wheels: WheelConfig, inertia: Array, dt: float, inertia_randomization: float, uncertainty: Uncertainty
+) -> None:
     """An env's wheel checks that need the whole configuration: ``[M]`` positive definite in every episode, then the stiffness.
 
     ``inertia`` [kg m^2] the nominal tensor, ``dt`` [s] the RK4 step; ``ValueError`` naming the option and the fix.

@@ -16,7 +16,9 @@ Basilisk counterpart:
   axes (torque mode: the body torque applied is ``R`` times the commanded one, one ``R`` for the whole triad) or of
   each wheel's spin axis (wheel mode: wheel ``i``'s true axis is ``R_i g_i``, each wheel mounted on its own, so
   ``R_i``'s component about ``g_i`` does nothing and the tilt of an axis has ``E[tilt^2] = 2 s^2`` for small ``s``);
-  the dynamics use the true axes, the controllers the nominal ones (Basilisk's ``gsHat_B`` of each wheel).
+  the dynamics use the true axes, the controllers the nominal ones (Basilisk's ``gsHat_B`` of each wheel). A
+  Gaussian axis can point anywhere, so with wheels ``(1 - inertia_randomization) I_min > sum Js`` is required
+  (``envs.wheels``: else ``[I] - sum Js g g^T`` could be indefinite in some episode); no draw is ever redone.
 * ``control_delay`` [control periods], 0 to 3: the action is applied ``k`` periods late. The core keeps the last
   ``k`` actions (clipped) in its state, zero at reset, so the first ``k`` steps of an episode apply zero torque
   (wheel mode: zero motor torque) and step ``t`` applies the action of step ``t - k``.

@@ -59,7 +59,7 @@ def as_real_array(x: object, name: str, what: str) -> NDArray[np.float64]:
         kind = leaf.dtype.kind if isinstance(leaf, np.ndarray | np.generic) else None
         if isinstance(leaf, bool | str | bytes | complex) or kind in ("b", "U", "S", "c"):
             raise ValueError(f"{name} must be {what}, real numbers only (no text, bools or complex numbers), got {x!r}.")
-        if kind == "O":
+        if isinstance(leaf, np.ndarray) and kind == "O":
             as_real_array(leaf.tolist(), name, what)
     try:
         return np.array(x, dtype=np.float64)
