@@ -34,16 +34,25 @@ def _vec(env_id, n, **kwargs):
 
 
 # ------------------------------------------------------------------ 1. stiffness of stored wheel momentum
-def _cubesat_reference(omega0, speeds, duration):
-    """The torque-free CubeSat's rate after ``duration`` [s], converged (DOP853, rtol 1e-12): ``[M] w' = -w x ([M] w + p)``."""
+@pytest.fixture(scope="module")
+def cubesat_coast():
+    """The issue's coast: initial rate, wheel speeds, 300 s, and the converged final rate (DOP853, rtol 1e-11).
+
+    The torque-free body with wheels, ``[M] w' = -w x ([M] w + p)``, ``p`` the wheels' absolute momentum (constant
+    without motor torque): an independent integration of the model of ``envs.dynamics``.
+    """
     scipy_integrate = pytest.importorskip("scipy.integrate")
+    omega0, speeds, duration = np.array([0.02, 0.0, 0.0]), np.full(4, 628.0), 300.0
     M = CUBESAT - (DEFAULT_WHEEL_AXES.T * JS) @ DEFAULT_WHEEL_AXES
-    p = (JS * (speeds + DEFAULT_WHEEL_AXES @ omega0)) @ DEFAULT_WHEEL_AXES  # constant without motor torque
+    M_inv = np.linalg.inv(M)
+    p = (JS * (speeds + DEFAULT_WHEEL_AXES @ omega0)) @ DEFAULT_WHEEL_AXES
 
     def rhs(_t, w):
-        return np.linalg.solve(M, -np.cross(w, M @ w + p))
+        h = M @ w + p
+        return M_inv @ np.array([h[1] * w[2] - h[2] * w[1], h[2] * w[0] - h[0] * w[2], h[0] * w[1] - h[1] * w[0]])
 
-    return scipy_integrate.solve_ivp(rhs, (0.0, duration), omega0, method="DOP853", rtol=1e-12, atol=1e-15).y[:, -1]
+    sol = scipy_integrate.solve_ivp(rhs, (0.0, duration), omega0, method="DOP853", rtol=1e-11, atol=1e-14)
+    return omega0, speeds, sol.y[:, -1]
 
 
 def _cubesat_env_rate(dt, omega0, speeds, steps):
@@ -55,10 +64,9 @@ def _cubesat_env_rate(dt, omega0, speeds, steps):
     return info["omega_BN_B"]
 
 
-def test_cubesat_with_fast_wheels_matches_the_converged_reference_at_dt_0_001():
+def test_cubesat_with_fast_wheels_matches_the_converged_reference_at_dt_0_001(cubesat_coast):
     """The issue's silent case: 300 s torque-free with 628 rad/s wheels; at dt = 0.001 the env is the converged answer."""
-    omega0, speeds = np.array([0.02, 0.0, 0.0]), np.full(4, 628.0)
-    ref = _cubesat_reference(omega0, speeds, 300.0)
+    omega0, speeds, ref = cubesat_coast
     np.testing.assert_allclose(ref[:2], [-0.0172, -0.0093], atol=1e-4)  # the issue's figures: the wobble is real
     omega = _cubesat_env_rate(0.001, omega0, speeds, 300)
     assert np.linalg.norm(omega - ref) < 1e-5 * np.linalg.norm(ref), (omega, ref)  # measured 1.1e-7
@@ -73,10 +81,9 @@ def test_cubesat_with_fast_wheels_is_refused_at_dt_0_1_with_the_dt_that_works():
         propagate_wheels(np.zeros(3), [0.02, 0.0, 0.0], np.full(4, 628.0), np.zeros(4), CUBESAT, DEFAULT_WHEEL_AXES, JS, 1.0, 0.1)
 
 
-def test_cubesat_just_inside_the_construction_bound_stays_near_the_reference():
+def test_cubesat_just_inside_the_construction_bound_stays_near_the_reference(cubesat_coast):
     """dt = 0.025 s (the bound says <= 0.0268): accepted, and within 5 % of the converged rate after 12,000 RK4 steps."""
-    omega0, speeds = np.array([0.02, 0.0, 0.0]), np.full(4, 628.0)
-    ref = _cubesat_reference(omega0, speeds, 300.0)
+    omega0, speeds, ref = cubesat_coast
     omega = _cubesat_env_rate(0.025, omega0, speeds, 300)
     assert np.linalg.norm(omega - ref) < 0.05 * np.linalg.norm(ref), (omega, ref)  # measured 4.1 %
 
