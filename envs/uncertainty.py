@@ -16,7 +16,9 @@ Basilisk counterpart:
   axes (torque mode: the body torque applied is ``R`` times the commanded one, one ``R`` for the whole triad) or of
   each wheel's spin axis (wheel mode: wheel ``i``'s true axis is ``R_i g_i``, each wheel mounted on its own, so
   ``R_i``'s component about ``g_i`` does nothing and the tilt of an axis has ``E[tilt^2] = 2 s^2`` for small ``s``);
-  the dynamics use the true axes, the controllers the nominal ones (Basilisk's ``gsHat_B`` of each wheel).
+  the dynamics use the true axes, the controllers the nominal ones (Basilisk's ``gsHat_B`` of each wheel). A
+  Gaussian axis can point anywhere, so with wheels ``(1 - inertia_randomization) I_min > sum Js`` is required
+  (``envs.wheels``: else ``[I] - sum Js g g^T`` could be indefinite in some episode); no draw is ever redone.
 * ``control_delay`` [control periods], 0 to 3: the action is applied ``k`` periods late. The core keeps the last
   ``k`` actions (clipped) in its state, zero at reset, so the first ``k`` steps of an episode apply zero torque
   (wheel mode: zero motor torque) and step ``t`` applies the action of step ``t - k``.
@@ -32,7 +34,8 @@ Decisions:
 * The guidance runs on the navigated state (attitude and rate with the sensor errors above), the simpleNav
   picture; the observation is built from its message. The reward, ``info["attitude_error_deg"]``,
   ``info["rate_error"]`` and ``info["pointing_error_deg"]`` use the true state: the same guidance chain evaluated
-  on the true attitude and rate (the same reference; in the OpNav tasks the same camera measurement, whose noise
+  on the true attitude and rate (the same reference, in OrbitAxisSpin initialised at reset from the navigated
+  attitude, as a flight reference is: ``envs.orbit_axis_spin_env``; in the OpNav tasks the same camera measurement, whose noise
   ``heading_noise_deg`` is the task's own sensor, as before). With a navigation option on, ``info`` adds
   ``sigma_BN_nav`` and ``omega_BN_B_nav`` (what the guidance saw) and ``true_sigma_BR``, ``true_omega_BR_B``
   (the true errors); ``info["sigma_BR"]`` etc. stay the guidance's (navigated) message, the observation's.
@@ -57,7 +60,7 @@ from numpy.typing import NDArray
 from attitude_gym.envs import noise
 from attitude_gym.guidance._validation import as_bounded_scalar
 
-__all__ = ["UNCERTAINTY_LIMITS", "Uncertainty", "rotation_matrices"]
+__all__ = ["UNCERTAINTY_LIMITS", "Uncertainty", "randomized_inertias", "rotation_matrices"]
 
 Array = NDArray[np.float64]
 
@@ -94,6 +97,17 @@ def rotation_matrices(theta: Array) -> Array:
     outer = e[..., :, None] * e[..., None, :]
     eye = np.broadcast_to(np.eye(3), skew.shape)
     return np.where((angle > 0.0)[..., None, None], c * eye + (1.0 - c) * outer + s * skew, eye)
+
+
+def randomized_inertias(inertia: Array, spread: float, u: Array) -> Array:
+    """``inertia`` [kg m^2] with its principal moments scaled by U(1 - a, 1 + a) (``inertia_randomization`` a), (k, 3, 3).
+
+    ``u`` (k, 3): uniform numbers in [0, 1) (``Generator.uniform``'s arithmetic); the principal axes stay the nominal ones.
+    """
+    f = (1.0 - spread) + ((1.0 + spread) - (1.0 - spread)) * u
+    moments, axes = np.linalg.eigh(inertia)
+    J = (axes[None] * (moments * f)[:, None, :]) @ axes.T
+    return 0.5 * (J + np.swapaxes(J, 1, 2))
 
 
 def _control_delay(value: object) -> int:

@@ -44,6 +44,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from attitude_gym.agents.control.allocation import MinimaxAllocation
+from attitude_gym.envs.wheels import MAX_AXIS_CONDITION
 from attitude_gym.guidance._validation import as_matrix33, as_vector3
 
 __all__ = ["ALLOCATIONS", "RWMotorTorque", "WheelArray", "system_momentum"]
@@ -53,8 +54,8 @@ ALLOCATIONS = ("min_norm", "minimax")
 
 Array = NDArray[np.float64]
 
-#: a ``[CG][CG]^T`` whose condition number exceeds this does not span the control axes
-_MAX_CONDITION = 1e10
+#: a ``[CG][CG]^T`` whose condition number exceeds this does not span the control axes (the envs' threshold, owned by envs.wheels)
+_MAX_CONDITION = MAX_AXIS_CONDITION
 
 
 def _float_array(x: ArrayLike, name: str, shape_text: str) -> Array:
