@@ -9,7 +9,7 @@ Subpackages: :mod:`attitude_gym.envs` (the Gymnasium envs; importing it register
 Why one package: the distribution used to install the top-level names ``envs``, ``agents``,
 ``guidance`` and ``train``, which PyPI's ``envs``, ``agents``/``openai-agents`` and Microsoft's
 ``guidance`` install too; one shadowed the other, and uninstalling one deleted the other's files.
-Docstrings and the README still write ``envs.core``, ``agents.runs.sb3`` ...: those are the
+Docstrings and the README still write ``envs.core``, ``agents.runs.run`` ...: those are the
 subpackages of this package (``from attitude_gym import envs``), never the top-level names.
 
 Why symlinks: the repository keeps its layout (``envs/``, ``guidance/``, ``agents/`` and

@@ -40,10 +40,11 @@ from stable_baselines3.common.callbacks import BaseCallback  # noqa: E402
 from attitude_gym import envs  # noqa: E402, F401  (registers the ids)
 from attitude_gym.agents.control.residual import ResidualConfig, ResidualPolicy  # noqa: E402
 from attitude_gym.agents.evaluation import NormalizedPolicy, rollout  # noqa: E402
-from attitude_gym.agents.runs import folder as rf  # noqa: E402
+from attitude_gym.agents.runs import config, files  # noqa: E402
 from attitude_gym.agents.runs import rllib as rb  # noqa: E402
 from attitude_gym.agents.runs.baselines import pd_baseline  # noqa: E402
-from attitude_gym.agents.runs.sb3 import build_model, load_hyperparams, load_residual_settings, make_training_env  # noqa: E402
+from attitude_gym.agents.runs.hyperparams import load_hyperparams, load_residual_settings  # noqa: E402
+from attitude_gym.agents.runs.sb3_backend import build_model, make_training_env  # noqa: E402
 from bench.sb3_throughput import ppo_fps  # noqa: E402
 
 ENV_ID = "AttitudeGym/OrbitAxisSpin-v0"
@@ -52,9 +53,9 @@ CHUNK_ITERATIONS = 4  # iterations (rollouts of 4096 env steps) between evaluati
 
 def run_config(kind: str, env_runners: int, n_timesteps: int, seed: int = 0) -> dict[str, Any]:
     """A train.py-like run config of the project's PPO settings (the fields ``agents.runs.rllib`` reads)."""
-    hp = rf.yaml_safe(load_hyperparams("ppo", ENV_ID))
+    hp = files.yaml_safe(load_hyperparams("ppo", ENV_ID))
     hp["n_timesteps"] = n_timesteps
-    seeds = rf.RunSeeds.make(seed, hp["n_envs"], 8, 16, 1)
+    seeds = config.RunSeeds.make(seed, hp["n_envs"], 8, 16, 1)
     cfg = {"algo": "ppo", "kind": kind, "env_id": ENV_ID, "env_kwargs": {}, "seed": seed, "n_timesteps": n_timesteps}
     cfg |= {"n_envs": hp["n_envs"], "hyperparams": hp, "env_runners": env_runners, "seeds": seeds.as_dict()}
     if kind == "residual":
@@ -70,7 +71,7 @@ def rllib_fps(env_runners: int, iterations: int) -> float:
     cfg = run_config("pure", env_runners, 10**9)
     rb.start_ray(None, env_runners)
     try:
-        algo = rb.build_algorithm(cfg)
+        algo = rb.build_algorithm(config.RunConfig.from_dict(cfg))
         algo.train()  # untimed: actors, kernels, first sample
         steps, t0 = 0, time.perf_counter()
         for _ in range(iterations):
@@ -82,7 +83,7 @@ def rllib_fps(env_runners: int, iterations: int) -> float:
     return fps
 
 
-def _eval_return(policy: Any, seeds: rf.RunSeeds) -> float:
+def _eval_return(policy: Any, seeds: config.RunSeeds) -> float:
     return float(rollout(policy, ENV_ID, seeds.eval_callback).reward.sum(axis=0).mean())
 
 
@@ -116,7 +117,7 @@ class _UntilPD(BaseCallback):
 
 def sb3_time_to_pd(cfg: dict[str, Any], pd: Any, target: float, cap: float) -> tuple[bool, float, int, float]:
     """SB3 residual PPO, one ``learn`` of the run's total as in train.py: (reached ``target``, training seconds, env steps, best return)."""
-    seeds, hp = rf.RunSeeds.from_config(cfg["seeds"]), cfg["hyperparams"]
+    seeds, hp = config.RunSeeds.from_config(cfg["seeds"]), cfg["hyperparams"]
     residual = ResidualConfig.from_dict(cfg["residual"])
     env = make_training_env(ENV_ID, hp["n_envs"], seeds.train[0], hp.get("normalize", False), residual=(pd, residual))
     model = build_model("ppo", env, hp, cfg["seed"])
@@ -136,11 +137,11 @@ def rllib_time_to_pd(cfg: dict[str, Any], pd: Any, target: float, cap: float) ->
     """RLlib residual PPO on ``cfg["env_runners"]`` runners: (reached ``target``, training seconds, env steps, best mean return)."""
     import ray
 
-    seeds, residual = rf.RunSeeds.from_config(cfg["seeds"]), ResidualConfig.from_dict(cfg["residual"])
+    seeds, residual = config.RunSeeds.from_config(cfg["seeds"]), ResidualConfig.from_dict(cfg["residual"])
     rb.start_ray(None, cfg["env_runners"])
     trained, steps, best, algo = 0.0, 0, -np.inf, None
     try:
-        algo = rb.build_algorithm(cfg, {"K": pd.K, "P": pd.P})
+        algo = rb.build_algorithm(config.RunConfig.from_dict(cfg), {"K": pd.K, "P": pd.P})
         while trained < cap:
             t0 = time.perf_counter()
             for _ in range(CHUNK_ITERATIONS):
@@ -183,7 +184,7 @@ def main(argv: list[str] | None = None) -> None:
 
     print(f"\nwall time to PD's return, residual PPO, evaluation every {CHUNK_ITERATIONS} iterations, cap {cap:g} s of training each")
     cfg = run_config("residual", 1, 10**6)
-    seeds = rf.RunSeeds.from_config(cfg["seeds"])
+    seeds = config.RunSeeds.from_config(cfg["seeds"])
     pd, _ = pd_baseline(ENV_ID, {}, "grid", seeds.tuning)
     target = _eval_return(pd, seeds)
     results = [("SB3 PPO", sb3_time_to_pd(cfg, pd, target, cap))]

@@ -13,7 +13,7 @@ as medians over repetitions:
   calls, so the env time includes ``VecNormalize`` and the episode monitor; the rest is
   the policy forward passes during rollouts, GAE and the gradient updates.
 
-Our env is the project's training env (``agents.runs.sb3.make_training_env``: the batched
+Our env is the project's training env (``attitude_gym.agents.runs.sb3_backend.make_training_env``: the batched
 ``SB3VecEnv`` in ``VecMonitor`` and ``VecNormalize``). ``Pendulum-v1`` gets the same PPO
 settings, the same n_envs and the same ``VecNormalize`` arguments on SB3's
 ``make_vec_env`` (a ``DummyVecEnv`` of ``Monitor``-wrapped envs, stepped one by one in
@@ -41,7 +41,8 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecNormalize
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
 
 from attitude_gym import envs  # registers the AttitudeGym ids
-from attitude_gym.agents.runs.sb3 import build_model, load_hyperparams, make_training_env
+from attitude_gym.agents.runs.hyperparams import load_hyperparams
+from attitude_gym.agents.runs.sb3_backend import build_model, make_training_env
 
 __all__ = ["DEFAULT_IDS", "DEFAULT_TIMESTEPS", "PENDULUM_ID", "REFERENCE_ID", "WHEEL_FPS_TARGET", "TimedVecEnv", "make_env", "ppo_fps"]
 

@@ -15,8 +15,7 @@ import time
 
 from attitude_gym import envs
 from attitude_gym.agents.control.tuning import PD, STEERING
-from attitude_gym.agents.runs import baselines, comparison
-from attitude_gym.agents.runs import folder as rf
+from attitude_gym.agents.runs import baselines, comparison, config
 
 N_CALLBACK, N_TUNING = 8, 16  # as train.py: EvalCallback episodes (at most 8) and tuning seeds
 
@@ -29,7 +28,7 @@ def main() -> None:
     p.add_argument("--n-envs", type=int, default=16)
     p.add_argument("--eval-episodes", type=int, default=20)
     a = p.parse_args()
-    seeds = rf.RunSeeds.make(a.seed, a.n_envs, min(a.eval_episodes, N_CALLBACK), N_TUNING, a.eval_episodes)
+    seeds = config.RunSeeds.make(a.seed, a.n_envs, min(a.eval_episodes, N_CALLBACK), N_TUNING, a.eval_episodes)
     for env_id in a.env:
         t0 = time.perf_counter()
         pd, pd_rec = baselines.classical_baseline(PD, env_id, {}, "grid", seeds.tuning)

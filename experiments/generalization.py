@@ -17,8 +17,7 @@ import argparse
 import json
 from pathlib import Path
 
-from attitude_gym.agents.runs import baselines, comparison, report
-from attitude_gym.agents.runs import folder as rf
+from attitude_gym.agents.runs import baselines, comparison, config, report
 
 VARIANTS: dict[str, dict[str, dict]] = {
     "AttitudeGym/OrbitAxisSpin-v0": {
@@ -36,8 +35,8 @@ VARIANTS: dict[str, dict[str, dict]] = {
 
 def evaluate(run: Path, seeds: list[int], env_kwargs: dict | None = None) -> dict:
     """Targets of the run's policy against PD on ``seeds``; ``env_kwargs`` replace the run's (PD re-tuned then)."""
-    cfg = rf.read_config(run)
-    run_seeds = rf.RunSeeds.from_config(cfg["seeds"])
+    cfg = config.read_config(run)
+    run_seeds = config.RunSeeds.from_config(cfg["seeds"])
     trained_pd, _ = baselines.load_or_tune_pd(run, None, cfg, run_seeds)
     _, agent = report.agent_policy(run, cfg, run / "model.zip", run_seeds)
     kw = dict(cfg["env_kwargs"] or {})
@@ -58,7 +57,7 @@ def main() -> None:
     p.add_argument("--variants", action="store_true")
     a = p.parse_args()
     seeds = list(range(a.base, a.base + a.seeds))
-    cfg = rf.read_config(a.run)
+    cfg = config.read_config(a.run)
     cases = {"as trained": None}
     if a.variants:
         cases.update(VARIANTS.get(cfg["env_id"], {}))

@@ -60,8 +60,7 @@ from attitude_gym import envs
 from attitude_gym.agents.control.families import PD, STEERING, ControllerFamily
 from attitude_gym.agents.control.residual import ResidualConfig, ResidualPolicy
 from attitude_gym.agents.evaluation import METRICS
-from attitude_gym.agents.runs import baselines, comparison, report
-from attitude_gym.agents.runs import folder as rf
+from attitude_gym.agents.runs import baselines, comparison, config, files, report
 from attitude_gym.envs import perturbations
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -130,7 +129,7 @@ def discover(pretrained: Path, env_ids: list[str] | None) -> list[tuple[Path, di
     """The pretrained folders of a pointing task (their ``config.yml``), sorted by env id then name; ``env_ids`` filters."""
     found = []
     for cfg_file in sorted(pretrained.glob("*/config.yml")):
-        cfg = rf.read_config(cfg_file.parent)
+        cfg = config.read_config(cfg_file.parent)
         if cfg.get("env_id") in POINTING_IDS and (not env_ids or cfg["env_id"] in env_ids):
             found.append((cfg_file.parent, cfg))
     return sorted(found, key=lambda fc: (POINTING_IDS.index(fc[1]["env_id"]), fc[0].name))
@@ -146,7 +145,7 @@ class Agent:
         self.robust = self.env_kwargs != dict(cfg["env_kwargs"] or {})
         #: the latency the run was trained for [control periods] (it flies only that delay row)
         self.delay = int((cfg["env_kwargs"] or {}).get("control_delay", 0))
-        self.seeds = rf.RunSeeds.from_config(cfg["seeds"])
+        self.seeds = config.RunSeeds.from_config(cfg["seeds"])
         _, self.policy = report.agent_policy(run, cfg, run / "model.zip", self.seeds)
         self.residual = ResidualConfig.from_dict(cfg["residual"]) if cfg.get("kind", "pure") == "residual" else None
         self._own: dict[str, Any] = {}
@@ -394,7 +393,7 @@ def plot(path: Path, sections: list[tuple[Agent, dict[str, Any], list[Row]]]) ->
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=100)
     plt.close(fig)
-    rf.atomic_save(path, lambda tmp: tmp.write_bytes(buf.getvalue()))
+    files.atomic_save(path, lambda tmp: tmp.write_bytes(buf.getvalue()))
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -475,8 +474,8 @@ def main(argv: list[str] | None = None) -> None:
     for agent, res, env_rows in sections:
         text += section(agent, res, env_rows, a.baseline_tuning)
     a.out.mkdir(parents=True, exist_ok=True)
-    rf.atomic_write_text(a.out / "table.md", "\n".join(text))
-    rf.atomic_write_text(
+    files.atomic_write_text(a.out / "table.md", "\n".join(text))
+    files.atomic_write_text(
         a.out / "results.json",
         json.dumps(
             {"command": cmd.strip(), "seeds": baselines.seed_span(seeds), "baseline_tuning": a.baseline_tuning, "agents": doc}, indent=1
@@ -493,7 +492,7 @@ def main(argv: list[str] | None = None) -> None:
             summary += [f"## {title}", "", *table, ""]
     if lines := targets_lines(doc):
         summary += ["## The robust agents' four quality targets on the nominal env (200 seeds; effort: ratio of means)", "", *lines, ""]
-    rf.atomic_write_text(a.out / "summary.md", "\n".join(summary))
+    files.atomic_write_text(a.out / "summary.md", "\n".join(summary))
     plot(a.out / "robustness.png", sections)
     print("\n".join(text))
     print(f"\nwrote {a.out / 'table.md'}, summary.md, robustness.png and results.json to {a.out} in {elapsed:.0f} s")

@@ -19,8 +19,7 @@ import numpy as np
 
 from attitude_gym.agents.control.tuning import PD, STEERING
 from attitude_gym.agents.evaluation import evaluate
-from attitude_gym.agents.runs import baselines, report
-from attitude_gym.agents.runs import folder as rf
+from attitude_gym.agents.runs import baselines, config, report
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "experiments" / "search"
@@ -33,8 +32,8 @@ def main() -> None:
     p.add_argument("--fresh", type=int, default=200)
     p.add_argument("--base", type=int, default=50_000_000)
     a = p.parse_args()
-    cfg = rf.read_config(a.run)
-    seeds = rf.RunSeeds.from_config(cfg["seeds"])
+    cfg = config.read_config(a.run)
+    seeds = config.RunSeeds.from_config(cfg["seeds"])
     env_id, kw = cfg["env_id"], dict(cfg["env_kwargs"] or {})
     pd, _ = baselines.load_or_tune(PD, a.run, None, cfg, seeds)
     steering, _ = baselines.load_or_tune(STEERING, a.run, None, cfg, seeds)

@@ -12,7 +12,8 @@ import torch
 
 from attitude_gym.agents.control.mrp_feedback import MRPFeedback
 from attitude_gym.agents.evaluation import NormalizedPolicy, Rollout, chatter_per_axis, episode_metrics, evaluate
-from attitude_gym.agents.runs.sb3 import ALGOS, build_model, load_hyperparams, make_training_env
+from attitude_gym.agents.runs.hyperparams import load_hyperparams
+from attitude_gym.agents.runs.sb3_backend import ALGOS, build_model, make_training_env
 from attitude_gym.guidance.messages import AttGuidMsg
 
 ORBIT = "AttitudeGym/OrbitAxisSpin-v0"

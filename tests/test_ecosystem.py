@@ -20,8 +20,9 @@ import pytest
 from torch import nn, optim
 
 from attitude_gym import envs
-from attitude_gym.agents.runs import sb3 as sb3_agents
-from attitude_gym.agents.runs.sb3 import ALGOS, HYPERPARAMS_DIR, _algo_kwargs, build_model, load_hyperparams, make_training_env
+from attitude_gym.agents.runs import hyperparams
+from attitude_gym.agents.runs.hyperparams import HYPERPARAMS_DIR, load_hyperparams
+from attitude_gym.agents.runs.sb3_backend import ALGOS, _algo_kwargs, build_model, make_training_env
 from attitude_gym.envs.opnav_point_env import OpNavPointCore
 from attitude_gym.envs.orbit_axis_spin_env import OrbitAxisSpinCore
 
@@ -32,18 +33,18 @@ ORBIT, POINT = envs.ENV_IDS[:2]
 # ------------------------------------------------------------- 1. rl-zoo3 hyperparameter files
 def test_parse_kwargs_accepts_the_zoo_forms() -> None:
     text = "dict(net_arch=dict(pi=[64, 64], vf=(32,)), activation_fn=nn.Tanh, log_std_init=-1.5, ortho_init=False, x=None)"
-    assert sb3_agents.parse_kwargs(text) == {
+    assert hyperparams.parse_kwargs(text) == {
         "net_arch": {"pi": [64, 64], "vf": (32,)},
         "activation_fn": "nn.Tanh",
         "log_std_init": -1.5,
         "ortho_init": False,
         "x": None,
     }
-    assert sb3_agents.parse_kwargs("{'optimizer_class': th.optim.Adam, 'optimizer_kwargs': dict(eps=1e-5)}") == {
+    assert hyperparams.parse_kwargs("{'optimizer_class': th.optim.Adam, 'optimizer_kwargs': dict(eps=1e-5)}") == {
         "optimizer_class": "th.optim.Adam",
         "optimizer_kwargs": {"eps": 1e-5},
     }
-    assert sb3_agents.parse_kwargs({"net_arch": [8]}) == {"net_arch": [8]} and sb3_agents.parse_kwargs(None) == {}
+    assert hyperparams.parse_kwargs({"net_arch": [8]}) == {"net_arch": [8]} and hyperparams.parse_kwargs(None) == {}
 
 
 @pytest.mark.parametrize(
@@ -61,7 +62,7 @@ def test_parse_kwargs_accepts_the_zoo_forms() -> None:
 )
 def test_parse_kwargs_refuses_code_and_names_what_it_refused(text: str, refused: str) -> None:
     with pytest.raises(ValueError, match=re.escape(refused)):
-        sb3_agents.parse_kwargs(text)
+        hyperparams.parse_kwargs(text)
 
 
 @pytest.mark.parametrize("algo", sorted(ALGOS))
@@ -129,7 +130,7 @@ def test_rl_zoo3_trains_from_each_committed_file(algo: str, tmp_path: Path) -> N
     loaded = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert loaded.returncode == 0, loaded.stderr[-3000:]
     steps, activation, net_arch = loaded.stdout.strip().splitlines()[-1].split(" ", 2)
-    expected = sb3_agents.parse_kwargs(load_hyperparams(algo, ORBIT)["policy_kwargs"])
+    expected = hyperparams.parse_kwargs(load_hyperparams(algo, ORBIT)["policy_kwargs"])
     assert int(steps) >= n and activation == expected["activation_fn"].split(".")[-1] and net_arch == str(expected["net_arch"])
     assert "rl_zoo3" not in sys.modules
 

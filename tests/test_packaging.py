@@ -165,7 +165,7 @@ def test_attitude_gym_works_beside_colliding_envs_agents_and_guidance(tmp_path: 
     code = """
 import sys
 import gymnasium as gym, numpy as np
-import envs, agents, guidance  # rename: keep (the other packages)
+import envs, agents, guidance  # the other packages
 assert (envs.FAKE, agents.FAKE, guidance.FAKE) == ("envs", "agents", "guidance")
 import attitude_gym.envs
 for env_id in ("AttitudeGym/OrbitAxisSpin-v0", "attitude_gym.envs:AttitudeGym/OpNavPoint-v0"):
@@ -194,14 +194,16 @@ print("ok")
 
 
 def test_a_pre_rename_pickle_loads_and_leaves_no_old_name_behind(monkeypatch: pytest.MonkeyPatch):
-    """A model.zip pickles its schedule as ``agents.sb3_agents.LinearSchedule`` (before 0.2.0's split) or
-    ``agents.runs.sb3.LinearSchedule`` (before attitude_gym); both load, and an installed ``envs`` already imported is
-    the one ``sys.modules`` holds afterwards, with no ``agents`` or ``guidance`` left behind."""
+    """A model.zip pickles its schedule as ``agents.sb3_agents.LinearSchedule`` (before the split of agents/),
+    ``agents.runs.sb3.LinearSchedule`` (before attitude_gym) or ``attitude_gym.agents.runs.sb3.LinearSchedule`` (before the
+    SB3 backend's rename); all load, and an installed ``envs`` already imported is the one ``sys.modules`` holds afterwards,
+    with no ``agents``, ``guidance`` or renamed module left behind."""
     pytest.importorskip("stable_baselines3")
     import pickle
     import types
 
-    from attitude_gym.agents.runs import sb3
+    from attitude_gym.agents.runs import sb3_backend as sb3
+    from attitude_gym.agents.runs.config import read_config
     from attitude_gym.agents.runs.legacy import old_module_names
     from attitude_gym.envs.core import AttitudeCore
 
@@ -210,16 +212,20 @@ def test_a_pre_rename_pickle_loads_and_leaves_no_old_name_behind(monkeypatch: py
         monkeypatch.delitem(sys.modules, name)
     monkeypatch.setitem(sys.modules, "envs", theirs)
     for folder, old in (
-        ("residual_ppo_OpNavPoint-v0", b"agents.sb3_agents"),  # rename: keep (the path as saved)
-        ("residual_ppo_OrbitAxisSpinWheels-v0", b"agents.runs.sb3"),  # rename: keep
+        ("residual_ppo_OpNavPoint-v0", b"agents.sb3_agents"),  # the path as saved
+        ("residual_ppo_OrbitAxisSpinWheels-v0", b"agents.runs.sb3"),
     ):
         with zipfile.ZipFile(ROOT / "pretrained" / folder / "model.zip") as z:
             assert old in z.read("data")  # the schedule's module path, as saved
-        model, policy = sb3.load_policy(ROOT / "pretrained" / folder / "model.zip", {"algo": "ppo"})
+        model, policy = sb3.load_policy(ROOT / "pretrained" / folder / "model.zip", read_config(ROOT / "pretrained" / folder))
         assert type(model.lr_schedule.value_schedule) is sb3.LinearSchedule and policy.obs_rms is not None
     with old_module_names():
-        assert pickle.loads(b"cenvs.core\nAttitudeCore\n.") is AttitudeCore  # rename: keep (a pickle naming envs.core)
+        assert pickle.loads(b"cenvs.core\nAttitudeCore\n.") is AttitudeCore  # a pickle naming envs.core
+        assert pickle.loads(b"cattitude_gym.agents.runs.sb3\nLinearSchedule\n.") is sb3.LinearSchedule  # before the rename
     with pytest.raises(ModuleNotFoundError):
-        pickle.loads(b"cenvs.core\nAttitudeCore\n.")  # rename: keep (outside a load: their envs, no core)
+        pickle.loads(b"cenvs.core\nAttitudeCore\n.")  # outside a load: their envs, no core
+    with pytest.raises(ModuleNotFoundError):
+        pickle.loads(b"cattitude_gym.agents.runs.sb3\nLinearSchedule\n.")  # outside a load: the old name is gone
+    assert "attitude_gym.agents.runs.sb3" not in sys.modules
     assert sys.modules["envs"] is theirs
     assert not [n for n in sys.modules if n.split(".")[0] in ("agents", "guidance") or n.startswith("envs.")]

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from attitude_gym import envs, train
+from attitude_gym.agents.runs import cli
 from attitude_gym.envs import perturbations
 from attitude_gym.envs.uncertainty import UNCERTAINTY_LIMITS
 
@@ -67,7 +68,7 @@ def test_train_robust_merges_under_explicit_env_kwargs():
     args = train.parse_args(["--env", WHEEL_ID, "--robust", "--env-kwargs", "gyro_noise_std:2e-5", "control_delay:1"])
     expected = {**perturbations.robust_env_kwargs(WHEEL_ID), "gyro_noise_std": 2e-5, "control_delay": 1}
     assert args.env_kwargs_dict == expected
-    assert train.spec_from_args(args).env_kwargs == expected
+    assert cli.spec_from_args(args).env_kwargs == expected
     assert train.parse_args(["--env", TORQUE_ID]).env_kwargs_dict == {}
 
 

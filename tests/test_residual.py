@@ -11,7 +11,7 @@ import pytest
 from attitude_gym.agents.control.mrp_feedback import MRPFeedback
 from attitude_gym.agents.control.residual import ResidualConfig, ResidualPolicy, ResidualVectorWrapper, gain_schedule, residual_action
 from attitude_gym.agents.evaluation import evaluate
-from attitude_gym.agents.runs.sb3 import make_training_env
+from attitude_gym.agents.runs.sb3_backend import make_training_env
 
 ORBIT = "AttitudeGym/OrbitAxisSpin-v0"
 OPNAV = "AttitudeGym/OpNavPoint-v0"

@@ -15,8 +15,7 @@ import pytest
 
 from attitude_gym.agents.control.families import PD
 from attitude_gym.agents.evaluation import evaluate
-from attitude_gym.agents.runs import folder as rf
-from attitude_gym.agents.runs import report
+from attitude_gym.agents.runs import config, report
 
 ROOT = Path(__file__).resolve().parents[1]
 RUN = ROOT / "pretrained" / "residual_ppo_OrbitAxisSpin-v0"
@@ -86,8 +85,8 @@ def test_quick_table_matches_a_direct_evaluation(tmp_path):
         assert all(math.isfinite(s["mean"]) and math.isfinite(s["std"]) for s in ctrl.values())
     # the agent's and PD's cells, evaluated directly on the same seeds and env
     seeds = list(range(rb.EVAL_BASE, rb.EVAL_BASE + 2))
-    cfg = rf.read_config(RUN)
-    _, agent = report.agent_policy(RUN, cfg, RUN / "model.zip", rf.RunSeeds.from_config(cfg["seeds"]))
+    cfg = config.read_config(RUN)
+    _, agent = report.agent_policy(RUN, cfg, RUN / "model.zip", config.RunSeeds.from_config(cfg["seeds"]))
     kw = res["env_kwargs"]
     assert kw == {**(cfg["env_kwargs"] or {}), "control_delay": 1}
     _, m_agent = evaluate(agent, ENV_ID, seeds, kw)

@@ -19,8 +19,8 @@ import yaml
 
 from attitude_gym import train
 from attitude_gym.agents.evaluation import rollout
-from attitude_gym.agents.runs import folder as rf
-from attitude_gym.agents.runs import report, run, sb3
+from attitude_gym.agents.runs import config, files, hyperparams, lock, report, run, sb3_callbacks
+from attitude_gym.agents.runs import sb3_backend as sb3
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV = "AttitudeGym/OrbitAxisSpin-v0"
@@ -57,8 +57,8 @@ def test_a_symlinked_lock_is_refused_and_its_target_never_written(pretrained: Pa
     victim = tmp_path / "victim.txt"
     victim.write_text("the user's data\n")
     (pretrained / "train.lock").symlink_to(victim)
-    with pytest.raises(rf.RunLockError, match=r"train\.lock is a symlink"):
-        rf.RunLock(pretrained).__enter__()
+    with pytest.raises(lock.RunLockError, match=r"train\.lock is a symlink"):
+        lock.RunLock(pretrained).__enter__()
     assert train.main(["--resume", str(pretrained)]) == 2
     err = capsys.readouterr().err
     assert "train.lock is a symlink" in err and "remove or rename it" in err and "Traceback" not in err
@@ -74,8 +74,8 @@ def test_a_directory_named_train_lock_is_a_clear_error(pretrained: Path, capsys,
 
 def test_a_fifo_named_train_lock_is_refused_without_blocking(tmp_path: Path) -> None:
     os.mkfifo(tmp_path / "train.lock")
-    with pytest.raises(rf.RunLockError, match="not a regular file"):
-        rf.RunLock(tmp_path).__enter__()
+    with pytest.raises(lock.RunLockError, match="not a regular file"):
+        lock.RunLock(tmp_path).__enter__()
 
 
 # ---------------------------------------------------------------- 3: rollout after a termination
@@ -187,12 +187,12 @@ def test_recursive_and_exploding_yaml_aliases_are_refused_before_anything_is_bui
     assert time.perf_counter() - t0 < 30.0  # refused, not expanded (the bomb expands to 387 million values)
     assert not (tmp_path / "logs").exists()
     (tmp_path / "config.yml").write_text(yaml_text)
-    with pytest.raises(rf.RunFolderError, match=message):
-        rf.read_config(tmp_path)
+    with pytest.raises(files.RunFolderError, match=message):
+        config.read_config(tmp_path)
 
 
 def test_the_projects_own_aliases_still_load() -> None:
-    assert sb3.load_hyperparams("ppo", "AttitudeGym/OpNavPoint-v0")["n_envs"] >= 1
+    assert hyperparams.load_hyperparams("ppo", "AttitudeGym/OpNavPoint-v0")["n_envs"] >= 1
 
 
 # ----------------------------------------------------------------- 7: torch-level failures
@@ -308,21 +308,21 @@ def _read_only(*args: Any, **kwargs: Any) -> Any:
 
 
 def test_a_read_only_log_folder_is_a_clear_error(tmp_path: Path, monkeypatch) -> None:
-    monkeypatch.setattr(rf, "new_run_folder", _read_only)
+    monkeypatch.setattr(files, "new_run_folder", _read_only)
     with pytest.raises(SystemExit, match=r"cannot create a run folder in .* \(Permission denied\); give a writable -f folder"):
         train.main([*TINY, "-f", str(tmp_path / "logs")])
 
 
 def test_a_read_only_resume_folder_is_a_clear_error(pretrained: Path, capsys, monkeypatch) -> None:
-    monkeypatch.setattr(rf.RunLock, "__enter__", lambda self: _read_only())
+    monkeypatch.setattr(lock.RunLock, "__enter__", lambda self: _read_only())
     assert train.main(["--resume", str(pretrained)]) == 2
     err = capsys.readouterr().err
     assert "Permission denied" in err and "writable" in err and "Traceback" not in err
 
 
 def test_a_read_only_eval_folder_is_a_clear_error(pretrained: Path, tmp_path: Path, capsys, monkeypatch) -> None:
-    monkeypatch.setattr(rf, "new_run_folder", _read_only)
-    monkeypatch.setattr(rf.tempfile, "mkdtemp", _read_only)
+    monkeypatch.setattr(files, "new_run_folder", _read_only)
+    monkeypatch.setattr(files.tempfile, "mkdtemp", _read_only)
     assert train.main(["--eval-only", str(pretrained), "-f", str(tmp_path / "logs")]) == 2
     assert "cannot write the evaluation in" in capsys.readouterr().err
 
@@ -377,7 +377,7 @@ def test_resume_of_a_completed_run_not_yet_evaluated_evaluates_only(pretrained: 
 # ------------------------------------------------------------------------- client gaps
 def test_the_module_prefixed_env_id_is_accepted_and_the_folder_uses_the_bare_id() -> None:
     args = train.parse_args(["--env", f"attitude_gym.envs:{ENV}"])
-    assert args.env == ENV and rf.env_short(args.env) == "OrbitAxisSpin-v0"
+    assert args.env == ENV and files.env_short(args.env) == "OrbitAxisSpin-v0"
 
 
 def test_the_chatter_legend_gives_the_reports_worst_axis_number() -> None:
@@ -404,14 +404,14 @@ def test_disk_full_at_the_final_save_keeps_the_checkpoint_and_resume_continues(t
         raise OSError(errno.ENOSPC, "No space left on device")
 
     monkeypatch.setattr(run, "evaluate_run", lambda *a, **k: None)
-    monkeypatch.setattr(rf, "save_final", disk_full)
+    monkeypatch.setattr(sb3_callbacks, "save_final", disk_full)
     log = tmp_path / "logs"
     argv = ["-n", "1024", *TINY[2:], "--save-freq", "512", "--eval-freq", "100000", "-f", str(log)]  # rollouts of 512 steps
     assert train.main(argv) == 2
     err = capsys.readouterr().err
     run_dir = log / "ppo" / "OrbitAxisSpin-v0_1"
     assert "No space left on device" in err and f"--resume {run_dir}" in err and "checkpoint (step 512) is kept" in err, err
-    segments = rf.training_segments(run_dir)
+    segments = files.training_segments(run_dir)
     assert segments[-1]["end_steps"] == 512 and segments[-1]["status"].startswith("final save failed (OSError: No space left")
     with np.load(run_dir / "evaluations.npz") as data:  # a run shorter than --eval-freq still gets its learning curve point
         assert list(data["timesteps"]) == [1024]
@@ -421,7 +421,7 @@ def test_disk_full_at_the_final_save_keeps_the_checkpoint_and_resume_continues(t
     monkeypatch.undo()
     monkeypatch.setattr(run, "evaluate_run", lambda *a, **k: None)
     assert train.main(["--resume", str(run_dir), "--no-progress"]) == 0
-    statuses = [s["status"] for s in rf.training_segments(run_dir)]
+    statuses = [s["status"] for s in files.training_segments(run_dir)]
     assert statuses[-1] == "completed" and not any("killed" in s for s in statuses), statuses
     assert (run_dir / "model.zip").is_file()
 
@@ -481,7 +481,7 @@ def test_resume_sets_a_truncated_evaluations_file_aside_and_starts_a_new_record(
     model = sb3.build_model("ppo", env, {"policy": "MlpPolicy", "n_steps": 64, "batch_size": 64}, seed=0)
     model.num_timesteps = 512  # as a model resumed from a checkpoint
     (tmp_path / "evaluations.npz").write_bytes((PRETRAINED / "evaluations.npz").read_bytes()[:300])
-    callback = rf.EvalOnSeeds(sb3.make_training_env(ENV, 1, seed=16), tmp_path, 256, (16,))
+    callback = sb3_callbacks.EvalOnSeeds(sb3.make_training_env(ENV, 1, seed=16), tmp_path, 256, (16,))
     callback.init_callback(model)
     assert callback.evaluations_timesteps == [] and (tmp_path / "evaluations.npz.corrupt").is_file()
     assert "evaluations.npz is unreadable" in capsys.readouterr().out
@@ -490,8 +490,8 @@ def test_resume_sets_a_truncated_evaluations_file_aside_and_starts_a_new_record(
 def test_a_stage_left_by_a_killed_evaluation_is_swept_by_the_next(tmp_path):
     """SIGKILL cannot run the stage's cleanup; the next staged folder in the same parent removes it, and only it."""
     code = (
-        "import os, signal, sys; from attitude_gym.agents.runs import folder as rf\n"
-        "with rf.staged_folder(sys.argv[1]) as stage:\n"
+        "import os, signal, sys; from attitude_gym.agents.runs import files\n"
+        "with files.staged_folder(sys.argv[1]) as stage:\n"
         "    (stage / 'metrics.json').write_text('{}')\n"
         "    os.kill(os.getpid(), signal.SIGKILL)\n"
     )
@@ -501,7 +501,7 @@ def test_a_stage_left_by_a_killed_evaluation_is_swept_by_the_next(tmp_path):
     assert (left / "metrics.json").is_file()
     other_host = tmp_path / ".partial-elsewhere-1-abc"  # another host's (a shared file system): not ours to judge
     other_host.mkdir()
-    with rf.staged_folder(tmp_path) as stage:
+    with files.staged_folder(tmp_path) as stage:
         alive = set(tmp_path.glob(".partial-*"))
         assert not left.exists() and stage in alive and other_host in alive
     assert set(tmp_path.glob(".partial-*")) == {other_host}

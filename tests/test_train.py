@@ -21,10 +21,10 @@ from stable_baselines3.common.vec_env import VecNormalize
 
 from attitude_gym import train
 from attitude_gym.agents.runs import backend as bk
-from attitude_gym.agents.runs import folder as rf
-from attitude_gym.agents.runs import sb3
+from attitude_gym.agents.runs import cli, config, files, lock, sb3_callbacks
+from attitude_gym.agents.runs import sb3_backend as sb3
 from attitude_gym.agents.runs.comparison import METRIC_LABELS
-from attitude_gym.agents.runs.sb3 import make_training_env
+from attitude_gym.agents.runs.sb3_backend import make_training_env
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV = "AttitudeGym/OrbitAxisSpin-v0"
@@ -60,7 +60,7 @@ RUN_FILES = (
     ],
 )
 def test_env_kwarg_values_are_literals(text: str, expected: tuple) -> None:
-    assert train.env_kwarg(text) == expected
+    assert cli.env_kwarg(text) == expected
 
 
 def test_env_kwargs_flag_builds_a_dict() -> None:
@@ -197,52 +197,52 @@ def test_rule_gains_are_recorded_with_the_settling_time_they_come_from() -> None
 
 # ------------------------------------------------------------------ seeds and run folder
 def test_seed_sets_are_disjoint_and_recorded() -> None:
-    seeds = rf.RunSeeds.make(3, n_envs=16, n_callback=8, n_tuning=16, n_held_out=20)
+    seeds = config.RunSeeds.make(3, n_envs=16, n_callback=8, n_tuning=16, n_held_out=20)
     assert seeds.train == tuple(range(3, 19)) and seeds.held_out == tuple(range(10_000_000, 10_000_020))
     sets = [set(v) for v in seeds.as_dict().values()]
     assert sum(len(s) for s in sets) == len(set().union(*sets))
-    assert rf.RunSeeds.from_config(seeds.as_dict()) == seeds
-    assert rf.RunSeeds.from_config(seeds.as_dict(), 5).held_out == tuple(range(10_000_000, 10_000_005))
+    assert config.RunSeeds.from_config(seeds.as_dict()) == seeds
+    assert config.RunSeeds.from_config(seeds.as_dict(), 5).held_out == tuple(range(10_000_000, 10_000_005))
     with pytest.raises(AssertionError, match="overlap"):
-        rf.RunSeeds((0, 1), (1,), (2,), (10_000_000,)).check()
+        config.RunSeeds((0, 1), (1,), (2,), (10_000_000,)).check()
     with pytest.raises(AssertionError):
-        rf.RunSeeds((0,), (1,), (2,), (5,)).check()
+        config.RunSeeds((0,), (1,), (2,), (5,)).check()
 
 
 def test_run_folders_are_numbered(tmp_path: Path) -> None:
-    assert rf.new_run_folder(tmp_path, "ppo", ENV).name == "OrbitAxisSpin-v0_1"
-    assert rf.new_run_folder(tmp_path, "ppo", ENV).name == "OrbitAxisSpin-v0_2"
+    assert files.new_run_folder(tmp_path, "ppo", ENV).name == "OrbitAxisSpin-v0_1"
+    assert files.new_run_folder(tmp_path, "ppo", ENV).name == "OrbitAxisSpin-v0_2"
     (tmp_path / "ppo" / "OrbitAxisSpin-v0_7").mkdir()
     (tmp_path / "ppo" / "OrbitAxisSpin-v0_x").mkdir()
-    assert rf.new_run_folder(tmp_path, "ppo", ENV).name == "OrbitAxisSpin-v0_8"
-    assert rf.env_short("AttitudeGym/OpNavPoint-v0") == "OpNavPoint-v0"
+    assert files.new_run_folder(tmp_path, "ppo", ENV).name == "OrbitAxisSpin-v0_8"
+    assert files.env_short("AttitudeGym/OpNavPoint-v0") == "OpNavPoint-v0"
 
 
 def test_atomic_save_keeps_the_old_file_on_failure(tmp_path: Path) -> None:
     target = tmp_path / "report.md"
-    rf.atomic_write_text(target, "old")
+    files.atomic_write_text(target, "old")
 
     def broken(tmp: Path) -> None:
         tmp.write_text("half")
         raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
-        rf.atomic_save(target, broken)
+        files.atomic_save(target, broken)
     assert target.read_text() == "old"
     assert [p.name for p in tmp_path.iterdir()] == ["report.md"]
 
 
 def test_statistics_file_names() -> None:
-    assert rf.vecnormalize_path_for("a/model.zip") == Path("a/vecnormalize.pkl")
-    assert rf.vecnormalize_path_for("a/best_model.zip") == Path("a/best_vecnormalize.pkl")
-    assert rf.vecnormalize_path_for("a/rl_model_4096_steps.zip") == Path("a/rl_model_vecnormalize_4096_steps.pkl")
+    assert sb3_callbacks.vecnormalize_path_for("a/model.zip") == Path("a/vecnormalize.pkl")
+    assert sb3_callbacks.vecnormalize_path_for("a/best_model.zip") == Path("a/best_vecnormalize.pkl")
+    assert sb3_callbacks.vecnormalize_path_for("a/rl_model_4096_steps.zip") == Path("a/rl_model_vecnormalize_4096_steps.pkl")
 
 
 # -------------------------------------------------------------------------- end to end
 def _load_checkpoint(path: Path) -> PPO:
     model = PPO.load(path, device="cpu")
     venv = make_training_env(ENV, 2, seed=0)
-    VecNormalize.load(str(rf.vecnormalize_path_for(path)), venv)
+    VecNormalize.load(str(sb3_callbacks.vecnormalize_path_for(path)), venv)
     venv.close()
     return model
 
@@ -264,7 +264,7 @@ def test_tiny_run_writes_the_whole_run_folder(tiny_run: Path) -> None:
     cfg = yaml.safe_load((tiny_run / "config.yml").read_text())
     assert cfg["n_timesteps"] == 512 and cfg["hyperparams"]["n_envs"] == 2 and cfg["command"].startswith("python train.py -n 512")
     assert Path(cfg["tensorboard_log"]).is_absolute() and Path(cfg["run_folder"]).is_absolute()  # resumable from anywhere
-    seeds = rf.RunSeeds.from_config(cfg["seeds"])  # asserts disjointness
+    seeds = config.RunSeeds.from_config(cfg["seeds"])  # asserts disjointness
     assert seeds.train == (0, 1) and seeds.held_out == (10_000_000, 10_000_001)
     assert set(json.loads((tiny_run / "versions.json").read_text())) >= {"python", "numpy", "gymnasium", "stable-baselines3", "torch"}
     metrics = json.loads((tiny_run / "metrics.json").read_text())
@@ -291,7 +291,7 @@ def test_tiny_run_writes_the_whole_run_folder(tiny_run: Path) -> None:
     with np.load(tiny_run / "evaluations.npz") as ev:
         assert list(ev["timesteps"]) == [256, 512] and ev["results"].shape == (2, 2)
     assert PPO.load(tiny_run / "model.zip", device="cpu").num_timesteps == 512
-    ckpt = rf.latest_checkpoint(tiny_run)
+    ckpt = sb3_callbacks.latest_checkpoint(tiny_run)
     assert ckpt is not None and ckpt[1] == 512
     _load_checkpoint(ckpt[0])
 
@@ -317,13 +317,13 @@ def test_bad_residual_settings_in_the_yaml_are_a_clear_error(tmp_path: Path) -> 
 def test_an_unreadable_newest_checkpoint_falls_back_to_the_previous_one(tiny_run: Path, tmp_path: Path, capsys) -> None:
     run = tmp_path / "run"
     shutil.copytree(tiny_run, run)
-    good = rf.latest_checkpoint(run)
+    good = sb3_callbacks.latest_checkpoint(run)
     assert good is not None
     bad = run / "checkpoints" / "rl_model_99999_steps.zip"
     bad.write_bytes(b"truncated")
-    rf.vecnormalize_path_for(bad).write_bytes(b"truncated")
-    assert rf.latest_checkpoint(run)[0] == bad  # complete by its files ...
-    assert bk.readable_checkpoint(sb3, run, rf.read_config(run)) == good  # ... but unreadable: the previous one is used
+    sb3_callbacks.vecnormalize_path_for(bad).write_bytes(b"truncated")
+    assert sb3_callbacks.latest_checkpoint(run)[0] == bad  # complete by its files ...
+    assert bk.readable_checkpoint(sb3, run, config.read_config(run)) == good  # ... but unreadable: the previous one is used
     assert "rl_model_99999_steps.zip cannot be loaded" in capsys.readouterr().out
 
 
@@ -335,10 +335,10 @@ def test_resume_of_a_folder_with_an_unreadable_config_is_a_clear_error(tmp_path:
 
 def test_an_unreadable_training_record_is_kept_aside_and_a_new_one_started(tmp_path: Path, capsys) -> None:
     (tmp_path / "training.json").write_text('{"segments": [{"start_steps": 0, "end_')
-    assert rf.logged_steps(tmp_path) == 0
-    rf.log_training_segment(tmp_path, 0, 512, 1.0, "completed")
+    assert files.logged_steps(tmp_path) == 0
+    files.log_training_segment(tmp_path, 0, 512, 1.0, "completed")
     assert (tmp_path / "training.json.corrupt").read_text().startswith('{"segments"')  # nothing the user had is lost
-    assert [s["end_steps"] for s in rf.training_segments(tmp_path)] == [512]
+    assert [s["end_steps"] for s in files.training_segments(tmp_path)] == [512]
     assert "unreadable" in capsys.readouterr().out
 
 
@@ -420,7 +420,7 @@ def test_sigterm_saves_a_checkpoint_and_resume_reaches_the_total(tmp_path: Path)
     assert f"python train.py --resume {run_dir}" in out
     note = (run_dir / "INTERRUPTED.txt").read_text()
     assert "SIGTERM at step" in note and "--resume" in note
-    ckpt = rf.latest_checkpoint(run_dir)
+    ckpt = sb3_callbacks.latest_checkpoint(run_dir)
     assert ckpt is not None and 1024 <= ckpt[1] < 4096
     assert _load_checkpoint(ckpt[0]).num_timesteps == ckpt[1]
     # what the run folder keeps is a state training reached: the checkpoint's weights and statistics, bit for bit
@@ -428,7 +428,7 @@ def test_sigterm_saves_a_checkpoint_and_resume_reaches_the_total(tmp_path: Path)
     assert model.num_timesteps == ckpt[1]
     for (name, a), (_, b) in zip(model.policy.state_dict().items(), saved.policy.state_dict().items(), strict=True):
         assert torch.equal(a, b), name
-    stats = [pickle.loads(p.read_bytes()).obs_rms for p in (run_dir / "vecnormalize.pkl", rf.vecnormalize_path_for(ckpt[0]))]
+    stats = [pickle.loads(p.read_bytes()).obs_rms for p in (run_dir / "vecnormalize.pkl", sb3_callbacks.vecnormalize_path_for(ckpt[0]))]
     np.testing.assert_array_equal(stats[0].mean, stats[1].mean)
     np.testing.assert_array_equal(stats[0].var, stats[1].var)
     assert f"kept: step {ckpt[1]}" in note
@@ -462,7 +462,7 @@ def test_resume_refuses_a_run_folder_that_is_still_training(tmp_path: Path) -> N
         proc.kill()
         proc.communicate(timeout=60)
     assert not segments_before  # the refused process wrote nothing
-    with rf.RunLock(run_dir):  # the killed holder's lock went with it
+    with lock.RunLock(run_dir):  # the killed holder's lock went with it
         pass
 
 
@@ -472,7 +472,7 @@ def test_a_killed_run_leaves_a_loadable_checkpoint(tmp_path: Path) -> None:
     _wait_for_checkpoint(proc, run_dir, 2048)
     proc.kill()  # SIGKILL: no handler runs
     proc.communicate(timeout=60)
-    ckpt = rf.latest_checkpoint(run_dir)
+    ckpt = sb3_callbacks.latest_checkpoint(run_dir)
     assert ckpt is not None and ckpt[1] >= 2048
     visible = sorted((run_dir / "checkpoints").glob("rl_model_*_steps.zip"))
     assert visible

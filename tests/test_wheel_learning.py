@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+from pathlib import Path
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -12,9 +15,10 @@ from attitude_gym.agents.control.mrp_feedback import wheel_setup
 from attitude_gym.agents.control.residual import ResidualConfig, ResidualPolicy, residual_step
 from attitude_gym.agents.evaluation import episode_metrics, evaluate
 from attitude_gym.agents.runs.comparison import compare
+from attitude_gym.agents.runs.config import read_config
 from attitude_gym.agents.runs.report import residual_base, wheel_lines, wheel_summary
 from attitude_gym.agents.runs.run import registered_env_kwargs
-from attitude_gym.agents.runs.sb3 import make_training_env
+from attitude_gym.agents.runs.sb3_backend import make_training_env
 
 WHEELS = "AttitudeGym/OrbitAxisSpinWheels-v0"
 OPNAV_WHEELS = "AttitudeGym/OpNavPointWheels-v0"
@@ -111,9 +115,10 @@ def test_torque_mode_rollouts_have_no_wheel_metrics() -> None:
 def test_the_report_adds_the_residual_base_column_and_wheel_lines_only_where_they_differ() -> None:
     pd = _law(MRPFeedback, OPNAV_WHEELS, observe_error_integral=True)
     baselines = {"pd": pd, "steering": object()}
-    assert residual_base({"kind": "residual", "residual": {"base": "pd"}}, baselines) is None
-    assert residual_base({"kind": "pure"}, baselines) is None
-    base = residual_base({"kind": "residual", "residual": {"base": "pd", "integral_gain": 0.01}}, baselines)
+    run = read_config(Path(__file__).resolve().parents[1] / "pretrained" / "residual_ppo_OpNavPointWheels-v0")
+    assert residual_base(replace(run, kind="residual", residual={"base": "pd"}), baselines) is None
+    assert residual_base(replace(run, kind="pure", residual=None), baselines) is None
+    base = residual_base(replace(run, kind="residual", residual={"base": "pd", "integral_gain": 0.01}), baselines)
     assert isinstance(base, MRPFeedback) and base.Ki == 0.01 and base.wheels is not None
     cmp = compare({"agent": pd, "pd": pd, "base": base}, OPNAV_WHEELS, range(2), {"observe_error_integral": True})
     lines = wheel_lines(cmp)

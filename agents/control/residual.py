@@ -63,20 +63,13 @@ from numpy.typing import NDArray
 
 from attitude_gym.agents.control.families import FAMILIES, ControllerFamily
 from attitude_gym.agents.control.mrp_feedback import MRPFeedback
+from attitude_gym.agents.numbers import is_finite_number as _finite
 from attitude_gym.guidance.messages import AttGuidMsg
 
 __all__ = ["BASES", "ResidualConfig", "ResidualPolicy", "ResidualVectorWrapper", "residual_action", "residual_step"]
 
 #: the classical laws a residual can be added to (the controller families' names)
 BASES = tuple(FAMILIES)
-
-
-def _finite(value: float) -> bool:
-    """A finite number; an int too large for a float is not (no OverflowError)."""
-    try:
-        return math.isfinite(value)
-    except OverflowError:
-        return False
 
 
 @dataclass(frozen=True)

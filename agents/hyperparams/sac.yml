@@ -1,6 +1,6 @@
 # SAC hyperparameters keyed by env id, in rl-baselines3-zoo's schema: the same file trains with
 # `python train.py --algo sac` and `python -m rl_zoo3.train --algo sac --gym-packages attitude_gym.envs -conf agents/hyperparams/sac.yml`.
-# policy_kwargs is the zoo's Python string; this project parses it without eval (agents.runs.sb3.parse_kwargs).
+# policy_kwargs is the zoo's Python string; this project parses it without eval (attitude_gym.agents.runs.hyperparams.parse_kwargs).
 AttitudeGym/OrbitAxisSpin-v0: &attitude
   n_envs: 4
   n_timesteps: !!float 3e5

@@ -1,12 +1,14 @@
 """The backend contract: what a training engine (SB3, RLlib) provides to a run, and the run management they share.
 
-A backend is a module (``agents.runs.sb3``, ``agents.runs.rllib``) with the members of
-:class:`Backend`: its ``NAME`` and ``MODEL`` (the run folder's model: ``model.zip`` or ``model/``),
-``check_settings`` (refuses a bad setting before a folder exists), ``train`` (to the config's
+A backend is a module (``attitude_gym.agents.runs.sb3_backend``, ``attitude_gym.agents.runs.rllib``) with the members of
+:class:`Backend`: its ``MODEL`` (the run folder's model: ``model.zip`` or ``model/``) and ``MODEL_IS_DIR``,
+``check_settings`` and ``check_model`` (refuse a bad setting before a folder exists), ``train`` (to the config's
 ``n_timesteps``, from the newest readable checkpoint on resume), ``load_policy`` (a saved model as a
 policy with SB3's ``predict``), ``complete_checkpoints`` (newest first) and ``keep_checkpoint`` (after
-an interruption: make the newest complete checkpoint the run's model). :func:`get` imports one
-lazily, so the RLlib backend (and ray) loads only for an RLlib run.
+an interruption: make the newest complete checkpoint the run's model). :data:`BACKENDS` registers
+them by name (the one list of backend names: ``train.py --backend`` offers its keys, a run config's
+``backend`` names one); :func:`get` imports one lazily, so the RLlib backend (and ray) loads only
+for an RLlib run, and SB3 only for an SB3 run.
 
 Shared here, once for both: :class:`Signals` (SIGINT/SIGTERM raise ``KeyboardInterrupt`` and set
 the exit code 130/143), :func:`readable_checkpoint` (an unreadable newest checkpoint falls back to
@@ -28,10 +30,12 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any, Protocol, cast
 
-from attitude_gym.agents.runs import folder as rf
+from attitude_gym.agents.runs import files
+from attitude_gym.agents.runs.config import RunConfig
 
 __all__ = [
     "BACKENDS",
+    "DEFAULT_BACKEND",
     "EXIT_CODES",
     "Backend",
     "Signals",
@@ -45,8 +49,10 @@ __all__ = [
     "readable_checkpoint",
 ]
 
-#: backend name -> module implementing the contract
-BACKENDS = {"sb3": "attitude_gym.agents.runs.sb3", "rllib": "attitude_gym.agents.runs.rllib"}
+#: backend name -> module implementing the contract, the default first
+BACKENDS = {"sb3": "attitude_gym.agents.runs.sb3_backend", "rllib": "attitude_gym.agents.runs.rllib"}
+#: the backend of a run that names none (every run folder from before the RLlib backend)
+DEFAULT_BACKEND = next(iter(BACKENDS))
 EXIT_CODES: dict[int, int] = {signal.SIGINT: 130, signal.SIGTERM: 143}
 
 
@@ -62,16 +68,19 @@ class TrainOptions:
 class Backend(Protocol):
     """The members every backend module has (see the module docstring)."""
 
-    NAME: str
     MODEL: str
+    MODEL_IS_DIR: bool
 
     def check_settings(self, algo: str, hyperparams: dict[str, Any], env_runners: int | None) -> None:
         """Raise ValueError for a setting this backend cannot train."""
 
-    def train(self, run_dir: Path, cfg: dict[str, Any], signals: Signals, resume: bool, options: TrainOptions) -> int:
-        """Train to ``cfg["n_timesteps"]``: 0 when done, 130/143 when interrupted (the newest checkpoint kept)."""
+    def check_model(self, algo: str, hyperparams: dict[str, Any], env_id: str, env_kwargs: dict[str, Any], seed: int) -> None:
+        """Raise ValueError (or TypeError, KeyError) for hyperparameters that build no model on the env (before a folder exists)."""
 
-    def load_policy(self, model_path: Path, cfg: dict[str, Any]) -> tuple[Any, Any]:
+    def train(self, run_dir: Path, cfg: RunConfig, signals: Signals, resume: bool, options: TrainOptions) -> int:
+        """Train to ``cfg.n_timesteps``: 0 when done, 130/143 when interrupted (the newest checkpoint kept)."""
+
+    def load_policy(self, model_path: Path, cfg: RunConfig) -> tuple[Any, Any]:
         """``(model, policy)``: the saved model (with ``num_timesteps``) and the policy it makes (raw observations in)."""
 
     def complete_checkpoints(self, run_dir: str | Path) -> list[tuple[Path, int]]:
@@ -81,12 +90,12 @@ class Backend(Protocol):
         """Make the newest complete checkpoint the run's model; its steps, or None when there is none."""
 
 
-def backend_name(cfg: dict[str, Any]) -> str:
-    """The backend of a run config (``sb3`` unless it says ``backend: rllib``)."""
-    return str(cfg.get("backend") or "sb3")
+def backend_name(cfg: RunConfig) -> str:
+    """The backend of a run config (:data:`DEFAULT_BACKEND` unless it names another)."""
+    return cfg.backend or DEFAULT_BACKEND
 
 
-def get(name_or_cfg: str | dict[str, Any]) -> Backend:
+def get(name_or_cfg: str | RunConfig) -> Backend:
     """The backend module of a name or a run config, imported on first use."""
     name = name_or_cfg if isinstance(name_or_cfg, str) else backend_name(name_or_cfg)
     if name not in BACKENDS:
@@ -140,7 +149,7 @@ class Signals:
         return EXIT_CODES.get(self.received, 130)
 
 
-def readable_checkpoint(backend: Backend, run_dir: Path, cfg: dict[str, Any]) -> tuple[Path, int] | None:
+def readable_checkpoint(backend: Backend, run_dir: Path, cfg: RunConfig) -> tuple[Path, int] | None:
     """The newest checkpoint whose model loads; an unreadable one is reported and skipped."""
     for path, steps in backend.complete_checkpoints(run_dir):
         try:
@@ -153,8 +162,8 @@ def readable_checkpoint(backend: Backend, run_dir: Path, cfg: dict[str, Any]) ->
 
 def note_killed_segment(run_dir: Path, steps: int) -> None:
     """On resume from ``steps``: log the segment of a process that was killed (no handler logged it)."""
-    if (logged := rf.logged_steps(run_dir)) < steps:
-        rf.log_training_segment(run_dir, logged, steps, None, "ended without a handler (killed); kept to its last checkpoint")
+    if (logged := files.logged_steps(run_dir)) < steps:
+        files.log_training_segment(run_dir, logged, steps, None, "ended without a handler (killed); kept to its last checkpoint")
 
 
 def note_interruption(backend: Backend, run_dir: Path, signals: Signals, at_step: int, total: int, start_steps: int, t0: float) -> int:
@@ -170,9 +179,9 @@ def note_interruption(backend: Backend, run_dir: Path, signals: Signals, at_step
             f"Run interrupted by {signals.name} at step {at_step} of {total} ({datetime.now(UTC).isoformat(timespec='seconds')}); "
             f"kept: {kept}.\nResume with: python train.py --resume {run_dir}\n"
         )
-        rf.atomic_write_text(run_dir / "INTERRUPTED.txt", note)
+        files.atomic_write_text(run_dir / "INTERRUPTED.txt", note)
         end = saved if saved is not None else start_steps
-        rf.log_training_segment(run_dir, start_steps, end, time.perf_counter() - t0, f"interrupted by {signals.name}")
+        files.log_training_segment(run_dir, start_steps, end, time.perf_counter() - t0, f"interrupted by {signals.name}")
     print(f"\n{note}", end="")
     return signals.exit_code
 
@@ -187,7 +196,7 @@ def note_save_failure(backend: Backend, run_dir: Path, exc: OSError, at_step: in
     end = kept[0][1] if kept else start_steps
     reason = f"{type(exc).__name__}: {exc.strerror or exc}"
     with contextlib.suppress(OSError):
-        rf.log_training_segment(run_dir, start_steps, end, time.perf_counter() - t0, f"final save failed ({reason}); kept to step {end}")
+        files.log_training_segment(run_dir, start_steps, end, time.perf_counter() - t0, f"final save failed ({reason}); kept to step {end}")
     what = f"the newest complete checkpoint (step {end}) is kept" if kept else "no checkpoint was kept"
     print(
         f"error: training reached step {at_step}, but saving the model in {run_dir} failed ({reason}); {what}. "
@@ -199,7 +208,7 @@ def note_save_failure(backend: Backend, run_dir: Path, exc: OSError, at_step: in
 
 def note_completion(run_dir: Path, start_steps: int, end_steps: int, t0: float) -> None:
     """Log the completed segment; an earlier ``INTERRUPTED.txt`` moves into ``interruptions.log``."""
-    rf.log_training_segment(run_dir, start_steps, end_steps, time.perf_counter() - t0, "completed")
+    files.log_training_segment(run_dir, start_steps, end_steps, time.perf_counter() - t0, "completed")
     if (run_dir / "INTERRUPTED.txt").exists():
         with (run_dir / "interruptions.log").open("a") as log:
             log.write((run_dir / "INTERRUPTED.txt").read_text())

@@ -22,11 +22,12 @@ import gymnasium as gym
 from attitude_gym.agents.control.families import PD, STEERING, ControllerFamily, read_record
 from attitude_gym.agents.control.mrp_feedback import MRPFeedback
 from attitude_gym.agents.control.tuning import grid_search
-from attitude_gym.agents.runs.folder import RunFolderError, RunSeeds, atomic_write_text, baseline_tuning_mode
+from attitude_gym.agents.runs.comparison import NAMES
+from attitude_gym.agents.runs.config import RunConfig, RunSeeds
+from attitude_gym.agents.runs.files import RunFolderError, atomic_write_text
 
 __all__ = [
     "BASELINES",
-    "NAMES",
     "classical_baseline",
     "gains_line",
     "load_or_tune",
@@ -36,7 +37,6 @@ __all__ = [
     "seed_span",
 ]
 
-NAMES = {"pd": "PD", "steering": "steering"}
 #: settling time [s] of the ``--baseline-tuning rule`` PD gains (``agents.control.mrp_feedback.gains_from_settling_time``, damping 0.9)
 RULE_SETTLING_TIME = PD.rule["settling_time"]
 #: the classical baselines every run is compared with, in report order
@@ -100,7 +100,7 @@ REQUIRED_GAINS = {"pd": ("K", "P"), "steering": ("K1", "omega_max", "P")}
 
 
 def read_tuning_file(family: ControllerFamily, file: Path) -> dict[str, Any]:
-    """The tuning record in ``file`` (nested form), checked; :class:`agents.runs.folder.RunFolderError` naming what is wrong."""
+    """The tuning record in ``file`` (nested form), checked; :class:`agents.runs.files.RunFolderError` naming what is wrong."""
     fix = f"delete it to tune the {NAMES[family.name]} baseline again, or restore it from a copy"
     try:
         record = json.loads(file.read_text())
@@ -126,7 +126,7 @@ def load_or_tune(
     family: ControllerFamily,
     src: Path,
     out: Path | None,
-    cfg: dict[str, Any],
+    cfg: RunConfig,
     seeds: RunSeeds,
     mode: str | None = None,
     progress: bool = False,
@@ -140,13 +140,13 @@ def load_or_tune(
     """
     rec_file = src / f"{family.name}_tuning.json"
     record = read_tuning_file(family, rec_file) if rec_file.is_file() and mode is None else None
-    mode = mode or baseline_tuning_mode(cfg)
+    mode = mode or cfg.baseline_tuning
     how = f"gains from {rec_file}" if record else f"{mode} (search on training seeds {seed_span(seeds.tuning)})" if mode == "grid" else mode
     if record is None and not rec_file.is_file() and (src / "metrics.json").is_file():  # evaluated before, without it
         how += f"; {src} has no {rec_file.name} (evaluated before this baseline existed), so it is tuned now"
     print(f"{NAMES[family.name]} baseline: {how}")
     try:
-        controller, record = classical_baseline(family, cfg["env_id"], cfg["env_kwargs"] or {}, mode, seeds.tuning, record, progress)
+        controller, record = classical_baseline(family, cfg.env_id, cfg.env_kwargs, mode, seeds.tuning, record, progress)
     except (TypeError, ValueError) as exc:
         if record is None:
             raise
@@ -157,7 +157,7 @@ def load_or_tune(
 
 
 def load_or_tune_pd(
-    src: Path, out: Path | None, cfg: dict[str, Any], seeds: RunSeeds, pd_mode: str | None = None
+    src: Path, out: Path | None, cfg: RunConfig, seeds: RunSeeds, pd_mode: str | None = None
 ) -> tuple[MRPFeedback, dict[str, Any]]:
     """The run's PD baseline (``pd_tuning.json``): :func:`load_or_tune` of ``agents.control.families.PD``."""
     return load_or_tune(PD, src, out, cfg, seeds, pd_mode)

@@ -1,9 +1,11 @@
-"""Module paths from before the ``attitude_gym`` package, for loading old pickles (models, statistics, checkpoints).
+"""Old module paths, for loading old pickles (models, statistics, checkpoints).
 
-A ``model.zip`` pickles its schedules by module path (``agents.runs.sb3.LinearSchedule``; before the
-split of agents/ in 0.2.0 ``agents.sb3_agents.LinearSchedule``), and a ``vecnormalize.pkl`` or an
-RLlib checkpoint may name ``envs.*``, ``agents.*`` or ``guidance.*`` the same way: the top-level
-names the distribution installed before they moved under ``attitude_gym`` (issue 20).
+A ``model.zip`` pickles its schedules by module path: ``attitude_gym.agents.runs.sb3.LinearSchedule``
+before the SB3 backend was renamed ``sb3_backend`` (issue 24), ``agents.runs.sb3.LinearSchedule``
+before the ``attitude_gym`` package, ``agents.sb3_agents.LinearSchedule`` before the split of
+agents/ into ``agents.control`` and ``agents.runs``; a ``vecnormalize.pkl`` or an RLlib checkpoint
+may name ``envs.*``, ``agents.*`` or ``guidance.*`` the same way: the top-level names the
+distribution installed before they moved under ``attitude_gym`` (issue 20).
 :func:`old_module_names` makes every such path import as its ``attitude_gym`` module for the
 duration of one load, and only then.
 
@@ -19,8 +21,6 @@ Decisions:
   modules already imported are aliased at entry; the finder maps the others on demand and keeps
   their ``__spec__``, so no module is executed twice or renamed.
 * Not thread-safe against another thread importing ``envs``/``agents``/``guidance`` during the load.
-
-rename: keep-old-names (the import-name rewrite leaves this file alone: it names the old paths on purpose)
 """
 
 from __future__ import annotations
@@ -39,12 +39,16 @@ __all__ = ["OLD_TOP_LEVEL", "RENAMED", "new_module_name", "old_module_names"]
 PACKAGE = "attitude_gym"
 #: the top-level names the distribution installed before attitude_gym (now its subpackages)
 OLD_TOP_LEVEL = ("envs", "agents", "guidance")
-#: modules renamed inside the package (the split of agents/, 0.2.0): old path -> new path, both without attitude_gym
-RENAMED = {"agents.sb3_agents": "agents.runs.sb3"}
+#: modules renamed inside the package: old path -> new path, both without attitude_gym (the split of agents/, then issue 24)
+RENAMED = {"agents.sb3_agents": "agents.runs.sb3_backend", "agents.runs.sb3": "agents.runs.sb3_backend"}
 
 
 def new_module_name(old: str) -> str | None:
-    """The ``attitude_gym`` module an old path names (``"agents.sb3_agents"`` -> ``"attitude_gym.agents.runs.sb3"``), or None."""
+    """The ``attitude_gym`` module an old path names (``"agents.sb3_agents"`` -> ``"attitude_gym.agents.runs.sb3_backend"``), or None.
+
+    A renamed path under ``attitude_gym`` (``"attitude_gym.agents.runs.sb3"``) maps too.
+    """
+    old = old.removeprefix(PACKAGE + ".") if _renamed(old.removeprefix(PACKAGE + ".")) else old
     if old.partition(".")[0] not in OLD_TOP_LEVEL:
         return None
     for before, after in RENAMED.items():
@@ -82,8 +86,14 @@ class _OldNames(importlib.abc.MetaPathFinder, importlib.abc.Loader):
         module.__spec__ = self._specs.pop(module.__name__)
 
 
+def _renamed(name: str) -> bool:
+    """``name`` (without attitude_gym) is, or is inside, a module of :data:`RENAMED`."""
+    return any(name == before or name.startswith(before + ".") for before in RENAMED)
+
+
 def _is_old(name: str) -> bool:
-    return name.partition(".")[0] in OLD_TOP_LEVEL
+    """An old path: a top-level name of :data:`OLD_TOP_LEVEL`, or a renamed module under attitude_gym."""
+    return name.partition(".")[0] in OLD_TOP_LEVEL or (name.startswith(PACKAGE + ".") and _renamed(name[len(PACKAGE) + 1 :]))
 
 
 @contextmanager
@@ -99,7 +109,7 @@ def old_module_names() -> Iterator[None]:
         if name.startswith(prefix) and _is_old(old := name[len(prefix) :]):
             sys.modules[old] = module
     for before, after in RENAMED.items():
-        sys.modules[before] = sys.modules[prefix + after]
+        sys.modules[before] = sys.modules[prefix + before] = sys.modules[prefix + after]
     finder = _OldNames()
     sys.meta_path.insert(0, finder)
     try:

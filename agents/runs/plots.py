@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import io
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import matplotlib
 import numpy as np
 
 from attitude_gym.agents.runs.comparison import NAMES, TARGETS, Comparison
-from attitude_gym.agents.runs.folder import atomic_save
+from attitude_gym.agents.runs.files import atomic_save
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
@@ -81,7 +81,7 @@ def plot_wheels(path: str | Path, cmp: Comparison, index: int = 0) -> bool:
     n = first.wheel_speeds.shape[2]
     rpm = 60.0 / (2.0 * np.pi)
     fig, axes = plt.subplots(n, 1, figsize=(8, 1.6 * n + 1.2), sharex=True)
-    panels = np.atleast_1d(axes)
+    panels = np.atleast_1d(np.asarray(axes, dtype=object))
     for wheel, ax in enumerate(panels):
         for name, ro in cmp.rollouts.items():
             if ro.wheel_speeds is not None:
@@ -115,7 +115,7 @@ def plot_chatter(path: str | Path, cmp: Comparison) -> None:
         du = cmp.rollouts[name].torque_changes
         du = du[du.shape[0] // 2 :].ravel()
         label = labels[name]
-        ax.hist(np.clip(du, floor, 2.0), bins=bins, histtype="step", lw=width, ls=style, color=color, label=label)
+        ax.hist(np.clip(du, floor, 2.0), bins=cast(Any, bins), histtype="step", lw=width, ls=style, color=color, label=label)
     ax.axvline(TARGETS["chatter"], color="grey", ls=":", label=f"{100 * TARGETS['chatter']:g} % of the limit")
     ax.set(
         xscale="log",

@@ -21,12 +21,13 @@ from typing import Any
 
 import numpy as np
 
-from attitude_gym.agents.control.residual import ResidualConfig, ResidualPolicy
+from attitude_gym.agents.control.residual import ResidualPolicy
 from attitude_gym.agents.evaluation import SUCCESS_HOLD_S, WHEEL_LIMIT_MARGIN, Rollout, rollout
 from attitude_gym.agents.runs import backend
 from attitude_gym.agents.runs.baselines import BASELINES, gains_line, load_or_tune, seed_span
 from attitude_gym.agents.runs.comparison import NAMES, Comparison, compare, comparison_table, metrics_document, target_lines, verdict_lines
-from attitude_gym.agents.runs.folder import RunSeeds, atomic_write_text, training_segments
+from attitude_gym.agents.runs.config import RunConfig, RunSeeds
+from attitude_gym.agents.runs.files import atomic_write_text, training_segments
 from attitude_gym.agents.runs.plots import plot_attitude_error, plot_chatter, plot_learning_curve, plot_torques, plot_wheels
 
 __all__ = ["agent_policy", "evaluate_run", "residual_base", "wheel_lines", "wheel_summary", "write_json", "write_report"]
@@ -65,9 +66,7 @@ def write_json(path: str | Path, doc: Any) -> None:
     atomic_write_text(path, json.dumps(doc, indent=2) + "\n")
 
 
-def agent_policy(
-    src: Path, cfg: dict[str, Any], model_path: Path, seeds: RunSeeds, trained: dict[str, Any] | None = None
-) -> tuple[Any, Any]:
+def agent_policy(src: Path, cfg: RunConfig, model_path: Path, seeds: RunSeeds, trained: dict[str, Any] | None = None) -> tuple[Any, Any]:
     """The saved model and the policy it makes: normalised, and on the classical law it was trained with if it is a residual.
 
     A residual always acts on the run's own tuned gains of its base (``src/pd_tuning.json`` or
@@ -75,18 +74,17 @@ def agent_policy(
     baseline it is compared with.
     """
     model, agent = backend.get(cfg).load_policy(model_path, cfg)  # ray is imported only for an RLlib run
-    if cfg.get("kind", "pure") == "residual":
-        settings = ResidualConfig.from_dict(cfg["residual"])
+    if (settings := cfg.residual_settings) is not None:
         base = (trained or {}).get(settings.family.name) or load_or_tune(settings.family, src, None, cfg, seeds)[0]
         agent = ResidualPolicy(base, agent, settings)
     return model, agent
 
 
-def residual_base(cfg: dict[str, Any], baselines: dict[str, Any]) -> Any | None:
+def residual_base(cfg: RunConfig, baselines: dict[str, Any]) -> Any | None:
     """A residual run's base law alone, when it is neither of ``baselines`` (PD with the residual's ``Ki > 0``); else None."""
-    if cfg.get("kind", "pure") != "residual":
+    settings = cfg.residual_settings
+    if settings is None:
         return None
-    settings = ResidualConfig.from_dict(cfg["residual"])
     if settings.integral_gain == 0.0:
         return None  # the tuned PD or steering baseline itself
     return settings.base_law(baselines[settings.family.name])
@@ -133,7 +131,7 @@ def wheel_lines(cmp: Comparison) -> list[str]:
 def evaluate_run(
     src: Path,
     out: Path,
-    cfg: dict[str, Any],
+    cfg: RunConfig,
     model_path: Path,
     n_held_out: int | None = None,
     tuning: str | None = None,
@@ -153,8 +151,8 @@ def evaluate_run(
         command: the evaluation command line, when it is not the training command.
         progress: progress bars during the baselines' grid search and the held-out rollouts.
     """
-    env_id, kw = cfg["env_id"], cfg["env_kwargs"] or {}
-    seeds = RunSeeds.from_config(cfg["seeds"], n_held_out)
+    env_id, kw = cfg.env_id, cfg.env_kwargs
+    seeds = cfg.seeds.with_held_out(n_held_out)
     baselines, records = {}, {}
     for family in BASELINES:
         baselines[family.name], records[family.name] = load_or_tune(family, src, out, cfg, seeds, tuning, progress)
@@ -191,9 +189,9 @@ def evaluate_run(
     segments = training_segments(src)
     sections = {
         "Run": [
-            f"- training command: `{cfg.get('command', '?')}`",
+            f"- training command: `{'?' if cfg.command is None else cfg.command}`",
             *([f"- evaluation command: `{command}`"] if command else []),
-            f"- model: `{model_path}` ({cfg['algo']}, {model.num_timesteps} env steps of {cfg.get('n_timesteps', '?')} planned)",
+            f"- model: `{model_path}` ({cfg.algo}, {model.num_timesteps} env steps of {cfg.n_timesteps} planned)",
             *(
                 f"- training: steps {s['start_steps']} -> {s['end_steps']} in {s['wall_time_s']} s ({s['fps']} steps/s), {s['status']}"
                 if s["wall_time_s"] is not None
@@ -222,8 +220,7 @@ def evaluate_run(
     }
     if wheel_lines(cmp):
         sections["Reaction wheels"] = wheel_lines(cmp)
-    kind = cfg.get("kind", "pure")
-    title = f"{'residual ' if kind == 'residual' else ''}{cfg['algo'].upper()} vs MRP PD and MRP steering on {env_id}"
+    title = f"{'residual ' if cfg.kind == 'residual' else ''}{cfg.algo.upper()} vs MRP PD and MRP steering on {env_id}"
     write_report(out / "report.md", cmp, title, sections, plots)
     print(f"\n{title} ({len(cmp.seeds)} held-out seeds)\n\n{comparison_table(cmp)}\n")
     print("\n".join(verdict_lines(cmp)))

@@ -23,7 +23,7 @@ RLlib has no clip schedule), ``ent_coef``, ``vf_coef``, ``max_grad_norm`` (globa
 Deviation: RLlib has no return normalisation (``norm_reward``); the raw reward is used and the
 value loss is not clipped (``vf_clip_param = inf``, as SB3).
 
-Seeds: the run's training seeds (``agents.runs.folder.RunSeeds``) go to the sub-envs in order,
+Seeds: the run's training seeds (``agents.runs.config.RunSeeds``) go to the sub-envs in order,
 runner k (1-based) getting seeds ``train[(k-1) M : k M]`` with ``M = n_envs / K``; torch and the
 runners' global generators are seeded from the run's seed (RLlib's ``debugging(seed=...)``).
 The EvalCallback seeds, the PD gain search and the held-out comparison are those of the SB3 path.
@@ -69,20 +69,22 @@ from torch import nn
 from attitude_gym.agents.control.residual import ResidualConfig, ResidualPolicy, ResidualVectorWrapper
 from attitude_gym.agents.evaluation import rollout
 from attitude_gym.agents.runs import backend as bk
-from attitude_gym.agents.runs import folder as rf
 from attitude_gym.agents.runs.baselines import load_or_tune
+from attitude_gym.agents.runs.config import RunConfig, RunSeeds
+from attitude_gym.agents.runs.files import CHECKPOINTS, atomic_save, atomic_write_text
+from attitude_gym.agents.runs.hyperparams import check_hyperparams, normalize_kwargs, parse_kwargs, resolve_policy_names
 from attitude_gym.agents.runs.legacy import old_module_names
-from attitude_gym.agents.runs.sb3 import parse_kwargs, resolve_policy_names
 
 __all__ = [
     "ENV_NAME",
     "INSTALL_HINT",
     "MODEL",
-    "NAME",
+    "MODEL_IS_DIR",
     "RLlibPolicy",
     "RunnerVectorEnv",
     "build_algorithm",
     "build_ppo_config",
+    "check_model",
     "check_settings",
     "complete_checkpoints",
     "init_policy_head",
@@ -101,9 +103,8 @@ __all__ = [
 INSTALL_HINT = "the RLlib backend needs Ray RLlib: pip install -e '.[rllib]'"
 #: the name the runner env is registered under with ``tune.register_env``
 ENV_NAME = "AttitudeGym-rllib-runner"
-NAME = "rllib"
 #: the run folder's model: a symlink to the newest complete checkpoint directory
-MODEL = "model"
+MODEL, MODEL_IS_DIR = "model", True
 _CKPT_RE = re.compile(r"^rllib_(\d+)_steps$")
 _PROGRESS = "attitude_gym_progress.json"  # written into each checkpoint directory before it gets its final name
 #: seconds an env runner may take for one sample() (the first one loads the numba kernels)
@@ -139,7 +140,7 @@ class RunnerVectorEnv(gym.vector.VectorWrapper):
 
     def reset(self, *, seed: Any = None, options: dict[str, Any] | None = None) -> tuple[NDArray[Any], dict[str, Any]]:
         """The first reset uses the runner's seeds; later ones continue each sub-env's generator."""
-        obs, _ = self.env.reset(seed=self._seeds, options=options)
+        obs, _ = self.env.reset(seed=cast(Any, self._seeds), options=options)  # one seed per sub-env
         self._seeds = None
         return obs, {}
 
@@ -162,6 +163,8 @@ def make_runner_env(ctx: dict[str, Any]) -> RunnerVectorEnv:
     if ctx.get("residual") is not None:
         settings = ResidualConfig.from_dict(ctx["residual"])
         gains = ctx.get("base_gains", ctx.get("pd_gains"))  # pd_gains: the key's name before the steering base
+        if gains is None:
+            raise ValueError("a residual run's env runner needs its base law's tuned gains (env_config base_gains); none given.")
         env = ResidualVectorWrapper(env, settings.family.build(env, gains), settings)  # the run's tuned PD or steering
     return RunnerVectorEnv(env, seeds)
 
@@ -169,6 +172,16 @@ def make_runner_env(ctx: dict[str, Any]) -> RunnerVectorEnv:
 def check_settings(algo: str, hyperparams: dict[str, Any], env_runners: int | None) -> None:
     """ValueError unless PPO and ``n_envs`` a multiple of the runners (the contract's check, before a run folder exists)."""
     runner_envs(algo, int(hyperparams["n_envs"]), int(env_runners or 1))
+
+
+def check_model(algo: str, hyperparams: dict[str, Any], env_id: str, env_kwargs: dict[str, Any], seed: int) -> None:
+    """The zoo schema's checks of the hyperparameters (``agents.runs.hyperparams``) and the env made once, before a folder exists.
+
+    The PPO config itself is built when training starts (it needs Ray), before Ray starts.
+    """
+    check_hyperparams(algo, hyperparams)
+    normalize_kwargs(hyperparams.get("normalize"))
+    gym.make(env_id, **env_kwargs).close()
 
 
 def runner_envs(algo: str, n_envs: int, env_runners: int) -> int:
@@ -185,16 +198,16 @@ def _policy_kwargs(hp: dict[str, Any]) -> dict[str, Any]:
     return resolve_policy_names(parse_kwargs(hp.get("policy_kwargs")))
 
 
-def build_ppo_config(cfg: dict[str, Any], base_gains: dict[str, Any] | None = None) -> Any:
+def build_ppo_config(cfg: RunConfig, base_gains: dict[str, Any] | None = None) -> Any:
     """RLlib ``PPOConfig`` of a run config (zoo hyperparameters mapped as in the module docstring)."""
     from ray.rllib.algorithms.ppo import PPOConfig
     from ray.rllib.connectors.env_to_module import MeanStdFilter
     from ray.rllib.core.rl_module.default_model_config import DefaultModelConfig
 
-    hp = cfg["hyperparams"]
-    k = int(cfg["env_runners"])
-    per_runner = runner_envs(cfg["algo"], int(cfg["n_envs"]), k)
-    batch = int(hp["n_steps"]) * int(cfg["n_envs"])
+    hp = cfg.hyperparams
+    k = int(cfg.env_runners or 1)
+    per_runner = runner_envs(cfg.algo, cfg.n_envs, k)
+    batch = int(hp["n_steps"]) * cfg.n_envs
 
     def initial(key: str, default: float) -> float:
         value = hp.get(key, default)
@@ -202,7 +215,7 @@ def build_ppo_config(cfg: dict[str, Any], base_gains: dict[str, Any] | None = No
 
     lr: Any = initial("learning_rate", 3e-4)
     if str(hp.get("learning_rate", "")).startswith("lin_"):
-        lr = [[0, lr], [int(cfg["n_timesteps"]), 0.0]]
+        lr = [[0, lr], [cfg.n_timesteps, 0.0]]
     pk = _policy_kwargs(hp)
     net = pk.get("net_arch", [64, 64])
     if isinstance(net, dict):
@@ -210,10 +223,10 @@ def build_ppo_config(cfg: dict[str, Any], base_gains: dict[str, Any] | None = No
     norm = hp.get("normalize") or {}
     norm_obs = bool(norm) if isinstance(norm, bool) else bool(norm.get("norm_obs", True))
     env_config = {
-        "env_id": cfg["env_id"],
-        "env_kwargs": cfg["env_kwargs"] or {},
-        "train_seeds": list(cfg["seeds"]["train"]),
-        "residual": cfg.get("residual") if cfg.get("kind") == "residual" else None,
+        "env_id": cfg.env_id,
+        "env_kwargs": cfg.env_kwargs,
+        "train_seeds": list(cfg.seeds.train),
+        "residual": cfg.residual if cfg.kind == "residual" else None,
         "base_gains": base_gains,
     }
     config = (
@@ -253,7 +266,7 @@ def build_ppo_config(cfg: dict[str, Any], base_gains: dict[str, Any] | None = No
                 free_log_std=True,
             )
         )
-        .debugging(seed=int(cfg["seed"]), log_level="ERROR")
+        .debugging(seed=int(cfg.seed), log_level="ERROR")
         .reporting(metrics_num_episodes_for_smoothing=8)
     )
     return config
@@ -288,13 +301,13 @@ def init_policy_head(algo: Any, log_std: float | None) -> None:
     algo.env_runner_group.sync_weights(from_worker_or_learner_group=algo.learner_group, inference_only=True)
 
 
-def build_algorithm(cfg: dict[str, Any], base_gains: dict[str, Any] | None = None) -> Any:
+def build_algorithm(cfg: RunConfig, base_gains: dict[str, Any] | None = None) -> Any:
     """A new RLlib PPO ``Algorithm`` of a run config on the running Ray, its policy head started as SB3's (:func:`init_policy_head`)."""
     from ray.tune.registry import register_env
 
     register_env(ENV_NAME, make_runner_env)  # the registry travels to the workers through Ray
     algo = build_ppo_config(cfg, base_gains).build_algo()
-    log_std = _policy_kwargs(cfg["hyperparams"]).get("log_std_init")
+    log_std = _policy_kwargs(cfg.hyperparams).get("log_std_init")
     init_policy_head(algo, None if log_std is None else float(log_std))
     return algo
 
@@ -371,7 +384,7 @@ def _connector_filter_state(connector_dir: Path) -> dict[str, Any] | None:
 def load_rllib_policy(model_path: str | Path) -> tuple[RLlibPolicy, RLlibPolicy]:
     """``(model, policy)`` of an RLlib checkpoint directory (the run's ``model`` or ``checkpoints/rllib_N_steps``).
 
-    The pair mirrors ``agents.runs.folder.load_policy``; here both are the same object, which has
+    The pair mirrors ``agents.runs.sb3_backend.load_policy``; here both are the same object, which has
     ``num_timesteps``. Needs the ``ray`` package, not a running Ray.
     """
     require_ray()
@@ -410,7 +423,7 @@ def read_progress(ckpt: Path) -> dict[str, int] | None:
 
 def complete_checkpoints(run_dir: str | Path) -> list[tuple[Path, int]]:
     """Every complete checkpoint directory of an RLlib run (its progress file whole), newest first, with its step count."""
-    ckpt = Path(run_dir) / rf.CHECKPOINTS
+    ckpt = Path(run_dir) / CHECKPOINTS
     found = [(int(m.group(1)), p) for p in ckpt.glob("rllib_*_steps") if (m := _CKPT_RE.match(p.name)) and read_progress(p) is not None]
     return [(p, s) for s, p in sorted(found, reverse=True)]
 
@@ -446,7 +459,7 @@ def _point_model(run_dir: Path, ckpt: Path) -> None:
 
 def save_checkpoint(algo: Any, run_dir: Path, steps: int, iteration: int) -> Path:
     """Save the algorithm into ``checkpoints/rllib_{steps}_steps`` (temporary directory, then rename) and point ``model`` at it."""
-    final = run_dir / rf.CHECKPOINTS / f"rllib_{steps}_steps"
+    final = run_dir / CHECKPOINTS / f"rllib_{steps}_steps"
     if final.is_dir():
         _point_model(run_dir, final)
         return final
@@ -456,7 +469,7 @@ def save_checkpoint(algo: Any, run_dir: Path, steps: int, iteration: int) -> Pat
     algo.save_to_path(str(tmp.resolve()))
     (tmp / _PROGRESS).write_text(json.dumps({"steps": steps, "iteration": iteration}) + "\n")
     os.rename(tmp, final)
-    rf.atomic_write_text(run_dir / rf.CHECKPOINTS / "last.json", json.dumps({"steps": steps, "model": final.name}, indent=2) + "\n")
+    atomic_write_text(run_dir / CHECKPOINTS / "last.json", json.dumps({"steps": steps, "model": final.name}, indent=2) + "\n")
     _point_model(run_dir, final)
     return final
 
@@ -477,16 +490,16 @@ def _append_evaluation(run_dir: Path, steps: int, returns: NDArray[np.float64], 
         with tmp.open("wb") as f:
             np.savez(f, timesteps=np.array(t), results=np.array(r), ep_lengths=np.array(n))
 
-    rf.atomic_save(file, write)
+    atomic_save(file, write)
 
 
-def _evaluate_on_callback_seeds(policy: Any, cfg: dict[str, Any], seeds: rf.RunSeeds) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+def _evaluate_on_callback_seeds(policy: Any, cfg: RunConfig, seeds: RunSeeds) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """Returns and lengths of one deterministic episode per EvalCallback seed (the SB3 path's learning-curve episodes)."""
-    ro = rollout(policy, cfg["env_id"], seeds.eval_callback, cfg["env_kwargs"] or {})
+    ro = rollout(policy, cfg.env_id, seeds.eval_callback, cfg.env_kwargs)
     return ro.reward.sum(axis=0), np.full(len(ro.seeds), ro.reward.shape[0], dtype=np.int64)
 
 
-def load_policy(model_path: str | Path, cfg: dict[str, Any]) -> tuple[RLlibPolicy, RLlibPolicy]:
+def load_policy(model_path: str | Path, cfg: RunConfig) -> tuple[RLlibPolicy, RLlibPolicy]:
     """The contract's loader: :func:`load_rllib_policy` (the run config is not needed)."""
     return load_rllib_policy(model_path)
 
@@ -500,8 +513,8 @@ def keep_checkpoint(run_dir: Path) -> int | None:
     return latest[0][1]
 
 
-def train(run_dir: Path, cfg: dict[str, Any], signals: bk.Signals, resume: bool, options: bk.TrainOptions) -> int:
-    """Train (or continue) an RLlib run to ``cfg["n_timesteps"]``; 0 when done, 130/143 when interrupted.
+def train(run_dir: Path, cfg: RunConfig, signals: bk.Signals, resume: bool, options: bk.TrainOptions) -> int:
+    """Train (or continue) an RLlib run to ``cfg.n_timesteps``; 0 when done, 130/143 when interrupted.
 
     The contract of ``agents.runs.backend``: checkpoints at iteration boundaries, an interruption
     keeps the newest complete checkpoint as the model and notes itself in ``INTERRUPTED.txt``.
@@ -509,21 +522,20 @@ def train(run_dir: Path, cfg: dict[str, Any], signals: bk.Signals, resume: bool,
     require_ray()
     import ray
 
-    seeds = rf.RunSeeds.from_config(cfg["seeds"])
+    seeds = cfg.seeds
     ckpt = restorable_checkpoint(run_dir) if resume else None
     if resume and ckpt is None:
         print(f"{run_dir}: no complete checkpoint; starting the run from step 0.")
     residual = None
     base_gains = None
-    if cfg.get("kind", "pure") == "residual":
-        settings = ResidualConfig.from_dict(cfg["residual"])
+    if (settings := cfg.residual_settings) is not None:
         base, record = load_or_tune(settings.family, run_dir, run_dir, cfg, seeds, progress=options.progress)
         residual = (base, settings)
         base_gains = record["gains"]  # the base's tuned gains, which each runner rebuilds its law from
     build_ppo_config(cfg, base_gains)  # a bad setting fails here, before Ray starts
     # ray.init installs a SIGTERM handler that exits at once; the run's (keep the newest checkpoint, note it) go back over it
     handlers = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
-    where = start_ray(options.ray_address, int(cfg["env_runners"]))
+    where = start_ray(options.ray_address, int(cfg.env_runners or 1))
     if threading.current_thread() is threading.main_thread():
         for sig, handler in handlers.items():
             signal.signal(sig, handler)
@@ -537,16 +549,16 @@ def train(run_dir: Path, cfg: dict[str, Any], signals: bk.Signals, resume: bool,
             with old_module_names():
                 algo.restore_from_path(str(ckpt[0].resolve()))
             iteration = (read_progress(ckpt[0]) or {"iteration": 0})["iteration"]
-            print(f"resuming {run_dir} from step {steps} of {cfg['n_timesteps']} ({ckpt[0].name})")
+            print(f"resuming {run_dir} from step {steps} of {cfg.n_timesteps} ({ckpt[0].name})")
             bk.note_killed_segment(run_dir, steps)
-        save_every, eval_every = int(cfg["save_freq"]), int(cfg["eval_freq"])
+        save_every, eval_every = int(cfg.save_freq), int(cfg.eval_freq)
         next_save, next_eval = (steps // save_every + 1) * save_every, (steps // eval_every + 1) * eval_every
         bar = None
         if options.progress:
             from tqdm import tqdm
 
-            bar = tqdm(total=int(cfg["n_timesteps"]), initial=steps, desc="RLlib training", unit="step", leave=False)
-        while steps < cfg["n_timesteps"]:
+            bar = tqdm(total=cfg.n_timesteps, initial=steps, desc="RLlib training", unit="step", leave=False)
+        while steps < cfg.n_timesteps:
             result = algo.train()
             iteration += 1
             sampled = int(result["env_runners"]["num_env_steps_sampled"])
@@ -573,7 +585,7 @@ def train(run_dir: Path, cfg: dict[str, Any], signals: bk.Signals, resume: bool,
             bar.close()
         save_checkpoint(algo, run_dir, steps, iteration)
     except KeyboardInterrupt:
-        return bk.note_interruption(_SELF, run_dir, signals, steps, cfg["n_timesteps"], start_steps, t0)
+        return bk.note_interruption(_SELF, run_dir, signals, steps, cfg.n_timesteps, start_steps, t0)
     except OSError as exc:  # a checkpoint could not be written (disk full, read-only): keep the newest complete one
         return bk.note_save_failure(_SELF, run_dir, exc, steps, start_steps, t0)
     finally:

@@ -30,22 +30,18 @@ import yaml
 
 from attitude_gym.agents.control.residual import ResidualConfig
 from attitude_gym.agents.runs import backend as bk
-from attitude_gym.agents.runs import folder as rf
+from attitude_gym.agents.runs import files
+from attitude_gym.agents.runs.config import RunConfig, RunSeeds, read_config
+from attitude_gym.agents.runs.files import RunFolderError
+from attitude_gym.agents.runs.hyperparams import HYPERPARAMS_DIR, count_setting, load_hyperparams, load_residual_settings
+from attitude_gym.agents.runs.lock import RunFolderBusy, RunLock
+from attitude_gym.agents.runs.provenance import PROJECT_ROOT, versions
 from attitude_gym.agents.runs.report import evaluate_run
-from attitude_gym.agents.runs.sb3 import (
-    HYPERPARAMS_DIR,
-    build_model,
-    count_setting,
-    load_hyperparams,
-    load_residual_settings,
-    make_training_env,
-)
 
 __all__ = ["MAX_CALLBACK_EPISODES", "N_TUNING_SEEDS", "RunSpec", "eval_only", "new_run", "resolve_hyperparams", "resume", "start"]
 
 N_TUNING_SEEDS = 16  # training-side seeds of the classical baselines' gain search
 MAX_CALLBACK_EPISODES = 8  # EvalCallback episodes: min(eval_episodes, this)
-_ROOT = Path(__file__).resolve().parents[2]
 
 
 @dataclass
@@ -66,7 +62,7 @@ class RunSpec:
     tensorboard_log: str | None = None
     hyperparams: Path | None = None
     baseline_tuning: str | None = None
-    backend: str = "sb3"
+    backend: str = bk.DEFAULT_BACKEND
     env_runners: int | None = None
     command: str = "python train.py"
 
@@ -78,10 +74,10 @@ def _unwritable(what: str, exc: OSError, fix: str) -> str:
 
 def resolve_hyperparams(spec: RunSpec) -> tuple[dict[str, Any], str]:
     """Hyperparameters from the YAML (``--hyperparams`` entry or flat override) with -n and --n-envs applied, and their source."""
-    source = str((HYPERPARAMS_DIR / f"{spec.algo}.yml").relative_to(_ROOT))
+    source = str((HYPERPARAMS_DIR / f"{spec.algo}.yml").relative_to(PROJECT_ROOT))
     hp = load_hyperparams(spec.algo, spec.env)
     if spec.hyperparams is not None:
-        table = rf.load_yaml(Path(spec.hyperparams).read_text(), str(spec.hyperparams)) or {}
+        table = files.load_yaml(Path(spec.hyperparams).read_text(), str(spec.hyperparams)) or {}
         if not isinstance(table, dict):
             raise ValueError(
                 f"{spec.hyperparams} must be a YAML mapping (zoo schema keyed by env id, or flat), got {type(table).__name__}."
@@ -90,7 +86,7 @@ def resolve_hyperparams(spec: RunSpec) -> tuple[dict[str, Any], str]:
         source = str(spec.hyperparams)
     hp["n_timesteps"] = spec.n_timesteps or count_setting(hp["n_timesteps"], "n_timesteps")
     hp["n_envs"] = spec.n_envs or count_setting(hp["n_envs"], "n_envs")
-    return rf.yaml_safe(hp), source
+    return files.yaml_safe(hp), source
 
 
 def registered_env_kwargs(env_id: str) -> dict[str, Any]:
@@ -101,7 +97,7 @@ def registered_env_kwargs(env_id: str) -> dict[str, Any]:
         return {}
 
 
-def new_run(spec: RunSpec) -> tuple[Path, dict[str, Any]]:
+def new_run(spec: RunSpec) -> tuple[Path, RunConfig]:
     """Check the settings, then create the run folder and write ``config.yml`` and ``versions.json``; ``SystemExit`` on a bad setting."""
     env_kwargs = {**registered_env_kwargs(spec.env), **spec.env_kwargs}  # the folder records the env it ran on
     try:
@@ -124,17 +120,13 @@ def new_run(spec: RunSpec) -> tuple[Path, dict[str, Any]]:
         except ValueError as exc:
             raise SystemExit(f"error: {spec.env}: {exc}") from None
     try:
-        probe = make_training_env(spec.env, hp["n_envs"], 0, hp.get("normalize", False), env_kwargs)
-        try:
-            build_model(spec.algo, probe, hp, spec.seed)
-        finally:
-            probe.close()
+        bk.get(spec.backend).check_model(spec.algo, hp, spec.env, env_kwargs, spec.seed)
     except (ValueError, TypeError, KeyError, OverflowError, yaml.YAMLError) as exc:
         raise SystemExit(f"error: bad hyperparameters for {spec.algo} on {spec.env}: {exc}") from None
     n_held_out = spec.eval_episodes or 20
-    seeds = rf.RunSeeds.make(spec.seed, hp["n_envs"], min(n_held_out, MAX_CALLBACK_EPISODES), N_TUNING_SEEDS, n_held_out)
+    seeds = RunSeeds.make(spec.seed, hp["n_envs"], min(n_held_out, MAX_CALLBACK_EPISODES), N_TUNING_SEEDS, n_held_out)
     try:
-        run_dir = rf.new_run_folder(spec.log_folder, spec.algo, spec.env)
+        run_dir = files.new_run_folder(spec.log_folder, spec.algo, spec.env)
     except OSError as exc:
         raise SystemExit(_unwritable(f"create a run folder in {spec.log_folder}", exc, "give a writable -f folder.")) from None
     # absolute, so that resuming from another working directory writes the events to the same place
@@ -143,64 +135,63 @@ def new_run(spec: RunSpec) -> tuple[Path, dict[str, Any]]:
         if spec.tensorboard_log is None
         else (str(Path(spec.tensorboard_log).resolve()) if spec.tensorboard_log else None)
     )
-    cfg = {
-        "algo": spec.algo,
-        "kind": spec.kind,
-        **({"residual": residual.as_dict()} if spec.kind == "residual" else {}),
-        "env_id": spec.env,
-        "env_kwargs": env_kwargs,
-        "seed": spec.seed,
-        "n_timesteps": hp["n_timesteps"],
-        "n_envs": hp["n_envs"],
-        "hyperparams": hp,
-        "hyperparams_source": source,
-        **({"backend": "rllib", "env_runners": spec.env_runners} if spec.backend == "rllib" else {}),
-        "eval_freq": spec.eval_freq,
-        "eval_episodes": n_held_out,
-        "eval_callback_episodes": len(seeds.eval_callback),
-        "save_freq": spec.save_freq,
-        rf.BASELINE_TUNING: spec.baseline_tuning or "grid",
-        "tensorboard_log": tb,
-        "seeds": seeds.as_dict(),
-        "command": spec.command,
-        "run_folder": str(run_dir.resolve()),
-        "created": datetime.now(UTC).isoformat(timespec="seconds"),
-    }
+    cfg = RunConfig(
+        algo=spec.algo,
+        kind=spec.kind,
+        residual=residual.as_dict() if spec.kind == "residual" else None,
+        env_id=spec.env,
+        env_kwargs=env_kwargs,
+        seed=spec.seed,
+        n_timesteps=hp["n_timesteps"],
+        n_envs=hp["n_envs"],
+        hyperparams=hp,
+        hyperparams_source=source,
+        backend=None if spec.backend == bk.DEFAULT_BACKEND else spec.backend,
+        env_runners=None if spec.backend == bk.DEFAULT_BACKEND else spec.env_runners,
+        eval_freq=spec.eval_freq,
+        eval_episodes=n_held_out,
+        eval_callback_episodes=len(seeds.eval_callback),
+        save_freq=spec.save_freq,
+        baseline_tuning=spec.baseline_tuning or "grid",
+        tensorboard_log=tb,
+        seeds=seeds,
+        command=spec.command,
+        run_folder=str(run_dir.resolve()),
+        created=datetime.now(UTC).isoformat(timespec="seconds"),
+    )
     try:
-        rf.atomic_write_text(run_dir / "config.yml", yaml.safe_dump(cfg, sort_keys=False))
-        rf.atomic_write_text(run_dir / "versions.json", json.dumps(rf.versions(), indent=2) + "\n")
+        files.atomic_write_text(run_dir / "config.yml", cfg.to_yaml())
+        files.atomic_write_text(run_dir / "versions.json", json.dumps(versions(), indent=2) + "\n")
     except OSError as exc:
         shutil.rmtree(run_dir, ignore_errors=True)  # nothing of the user's in it yet
         raise SystemExit(_unwritable(f"write in {run_dir}", exc, "free space or give a writable -f folder.")) from None
-    return run_dir, rf.read_config(run_dir)
+    return run_dir, read_config(run_dir)
 
 
-def completed_steps(run_dir: Path, cfg: dict[str, Any]) -> int | None:
+def completed_steps(run_dir: Path, cfg: RunConfig) -> int | None:
     """The steps of a run whose training completed (``training.json``'s last segment, the model present), else None."""
-    segments = rf.training_segments(run_dir)
+    segments = files.training_segments(run_dir)
     if not segments or segments[-1].get("status") != "completed" or not (run_dir / bk.get(cfg).MODEL).exists():
         return None
     steps = int(segments[-1]["end_steps"])
-    return steps if steps >= int(cfg["n_timesteps"]) else None
+    return steps if steps >= cfg.n_timesteps else None
 
 
-def fits_env(backend: bk.Backend, model_path: Path, cfg: dict[str, Any], file: Path) -> Any:
+def fits_env(backend: bk.Backend, model_path: Path, cfg: RunConfig, file: Path) -> Any:
     """The saved model's policy, after checking that it acts on the config's env; :class:`RunFolderError` naming ``file`` if not."""
-    import gymnasium as gym
-
     _, policy = backend.load_policy(model_path, cfg)
     try:
-        env = gym.make(cfg["env_id"], **(cfg["env_kwargs"] or {}))
+        env = gym.make(cfg.env_id, **cfg.env_kwargs)
     except (TypeError, ValueError, OverflowError) as exc:
-        raise rf.RunFolderError(f"{file}: bad env_kwargs for {cfg['env_id']}: {exc}; restore it from a copy.") from None
+        raise RunFolderError(f"{file}: bad env_kwargs for {cfg.env_id}: {exc}; restore it from a copy.") from None
     try:
         obs, _ = env.reset(seed=0)
         action, _ = policy.predict(obs[None], deterministic=True)
         if tuple(action.shape[1:]) != tuple(env.action_space.shape or ()):
             raise ValueError(f"actions of shape {action.shape[1:]} for an action space of shape {env.action_space.shape}")
     except Exception as exc:  # shapes that do not broadcast, in numpy, torch or the module
-        raise rf.RunFolderError(
-            f"{file}: the model {model_path.name} does not act on {cfg['env_id']} with env_kwargs {cfg['env_kwargs'] or {}} "
+        raise RunFolderError(
+            f"{file}: the model {model_path.name} does not act on {cfg.env_id} with env_kwargs {cfg.env_kwargs} "
             f"({type(exc).__name__}: {exc}); the config must name the env the model was trained on."
         ) from None
     finally:
@@ -208,13 +199,11 @@ def fits_env(backend: bk.Backend, model_path: Path, cfg: dict[str, Any], file: P
     return policy
 
 
-def _evaluate_into(
-    run_dir: Path, cfg: dict[str, Any], model: Path, n_held_out: int | None, tuning: str | None, progress: bool = False
-) -> None:
+def _evaluate_into(run_dir: Path, cfg: RunConfig, model: Path, n_held_out: int | None, tuning: str | None, progress: bool = False) -> None:
     """Evaluate into a hidden folder of ``run_dir``, then move the finished files in: a failure leaves the old ones."""
-    with rf.staged_folder(run_dir) as stage:
+    with files.staged_folder(run_dir) as stage:
         evaluate_run(run_dir, stage, cfg, model, n_held_out, tuning, progress=progress)
-        rf.move_files(stage, run_dir)
+        files.move_files(stage, run_dir)
     print(f"report: {run_dir / 'report.md'}")
 
 
@@ -227,7 +216,7 @@ def _train_and_report(
 ) -> int:
     """Hold the run folder's lock, train through the config's backend, then evaluate; handles SIGINT/SIGTERM.
 
-    A bad file of the run folder (:class:`agents.runs.folder.RunFolderError`) and a folder that
+    A bad file of the run folder (:class:`agents.runs.files.RunFolderError`) and a folder that
     cannot be written (``OSError``: read-only, disk full) end with a one-line error and exit status 2.
     """
     with bk.Signals() as signals, contextlib.ExitStack() as held:
@@ -235,16 +224,16 @@ def _train_and_report(
         try:
             if run_dir is not None:
                 try:
-                    held.enter_context(rf.RunLock(run_dir))  # one process per run folder
-                    cfg = rf.read_config(run_dir)
-                except (rf.RunFolderBusy, rf.RunFolderError) as exc:
+                    held.enter_context(RunLock(run_dir))  # one process per run folder
+                    cfg = read_config(run_dir)
+                except (RunFolderBusy, RunFolderError) as exc:
                     print(f"error: cannot resume {run_dir}: {exc}", file=sys.stderr)
                     return 2
                 backend = bk.get(cfg)
                 if (run_dir / backend.MODEL).exists():
                     try:
                         fits_env(backend, run_dir / backend.MODEL, cfg, run_dir / "config.yml")
-                    except rf.RunFolderError:
+                    except RunFolderError:
                         raise
                     except Exception:  # an unreadable model: training resumes from the newest readable checkpoint
                         pass
@@ -254,22 +243,22 @@ def _train_and_report(
                         _evaluate_into(run_dir, cfg, run_dir / backend.MODEL, n_held_out, tuning, options.progress)
                         return 0
                     print(
-                        f"{run_dir} is complete: trained {steps} of {cfg['n_timesteps']} steps and evaluated; nothing to resume, "
+                        f"{run_dir} is complete: trained {steps} of {cfg.n_timesteps} steps and evaluated; nothing to resume, "
                         f"and its {backend.MODEL} is left as it is. Re-evaluate it with: python train.py --eval-only {run_dir}; "
                         "to train longer, start a new run with a larger -n."
                     )
                     return 0
             else:
                 run_dir, cfg = make()
-                held.enter_context(rf.RunLock(run_dir))
+                held.enter_context(RunLock(run_dir))
                 backend = bk.get(cfg)
-            print(f"run folder: {run_dir}\ntraining {cfg['algo']} on {cfg['env_id']} for {cfg['n_timesteps']} steps ({cfg['n_envs']} envs)")
+            print(f"run folder: {run_dir}\ntraining {cfg.algo} on {cfg.env_id} for {cfg.n_timesteps} steps ({cfg.n_envs} envs)")
             code = backend.train(run_dir, cfg, signals, resuming, options)
             if code:
                 return code
             _evaluate_into(run_dir, cfg, run_dir / backend.MODEL, n_held_out, tuning, options.progress)
             return 0
-        except rf.RunFolderError as exc:
+        except RunFolderError as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 2
         except OSError as exc:
@@ -278,7 +267,7 @@ def _train_and_report(
         except KeyboardInterrupt:
             if run_dir is not None:
                 with contextlib.suppress(OSError):
-                    rf.atomic_write_text(
+                    files.atomic_write_text(
                         run_dir / "INTERRUPTED.txt",
                         f"Run interrupted by {signals.name} outside training "
                         f"(training is saved if it finished).\nResume with: python train.py --resume {run_dir}\n",
@@ -323,42 +312,42 @@ def eval_only(
         print(f"error: {path} is not a run folder with a model and config.yml, nor a model inside one.", file=sys.stderr)
         return 2
     try:
-        cfg = rf.read_config(src)
-    except rf.RunFolderError as exc:
+        cfg = read_config(src)
+    except RunFolderError as exc:
         print(f"error: cannot load the run in {src}: {exc}", file=sys.stderr)
         return 2
     backend = bk.get(cfg)
-    p = given.absolute() if backend.NAME == "rllib" else given.resolve()  # an RLlib model is a symlink: keep its name
+    p = given.absolute() if backend.MODEL_IS_DIR else given.resolve()  # an RLlib model is a symlink: keep its name
     model_path = p / backend.MODEL if (p / "config.yml").is_file() else p
-    if not (model_path.is_dir() if backend.NAME == "rllib" else model_path.is_file()):
+    if not (model_path.is_dir() if backend.MODEL_IS_DIR else model_path.is_file()):
         print(
-            f"error: {path} is not a {backend.NAME} run folder with {backend.MODEL} and config.yml, nor a model inside one.",
+            f"error: {path} is not a {bk.backend_name(cfg)} run folder with {backend.MODEL} and config.yml, nor a model inside one.",
             file=sys.stderr,
         )
         return 2
     try:
         fits_env(backend, model_path, cfg, src / "config.yml")
-    except rf.RunFolderError as exc:
+    except RunFolderError as exc:
         print(f"error: cannot evaluate the run in {src}: {exc}", file=sys.stderr)
         return 2
     except Exception as exc:  # a damaged model can fail in zipfile, pickle, torch, json or yaml
         print(f"error: cannot load the run in {src} ({model_path.name}): {type(exc).__name__}: {exc}", file=sys.stderr)
         return 2
-    parent = Path(log_folder) / "eval" / cfg["algo"]
+    parent = Path(log_folder) / "eval" / cfg.algo
     print(f"evaluating {model_path} (into {parent})")
     with bk.Signals() as signals:
         try:
-            with rf.staged_folder(parent) as stage:
-                doc = {**cfg, "evaluated_model": str(model_path), "eval_command": command}
-                rf.atomic_write_text(stage / "config.yml", yaml.safe_dump(doc, sort_keys=False))
-                rf.atomic_write_text(stage / "versions.json", json.dumps(rf.versions(), indent=2) + "\n")
+            with files.staged_folder(parent) as stage:
+                doc = {**cfg.as_dict(), "evaluated_model": str(model_path), "eval_command": command}
+                files.atomic_write_text(stage / "config.yml", yaml.safe_dump(doc, sort_keys=False))
+                files.atomic_write_text(stage / "versions.json", json.dumps(versions(), indent=2) + "\n")
                 evaluate_run(src, stage, cfg, model_path, n_held_out, tuning, command, progress)
-                out = rf.new_run_folder(Path(log_folder) / "eval", cfg["algo"], cfg["env_id"])
+                out = files.new_run_folder(Path(log_folder) / "eval", cfg.algo, cfg.env_id)
                 os.replace(stage, out)  # onto the empty folder that claimed the number
         except KeyboardInterrupt:
             print(f"\nevaluation interrupted by {signals.name}; nothing written (the partial evaluation is removed).", file=sys.stderr)
             return signals.exit_code
-        except rf.RunFolderError as exc:
+        except RunFolderError as exc:
             print(f"error: cannot evaluate the run in {src}: {exc}", file=sys.stderr)
             return 2
         except OSError as exc:

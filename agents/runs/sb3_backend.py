@@ -1,0 +1,234 @@
+"""The SB3 backend (``agents.runs.backend``): Stable-Baselines3 agents (PPO, SAC, TD3, A2C) on the native vector envs.
+
+The model is built from the zoo-schema hyperparameters (``agents.runs.hyperparams``: checked
+there, turned into SB3's constructor arguments here, with the zoo's ``lin_`` schedules as
+:class:`LinearSchedule`), trained by :func:`train` with the rollout checkpoints and the evaluation
+callback of ``agents.runs.sb3_callbacks``, and loaded by :func:`load_policy`.
+
+Training envs are ``attitude_gym.envs.sb3.SB3VecEnv`` (the batched core, no per-env Python
+loop) wrapped in ``VecMonitor`` and, if ``normalize``, ``VecNormalize``, whose
+statistics are saved beside the model.
+"""
+
+from __future__ import annotations
+
+import json
+import pickle
+import sys
+import time
+from pathlib import Path
+from typing import Any, cast
+
+import numpy as np
+from stable_baselines3 import A2C, PPO, SAC, TD3
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.noise import NormalActionNoise
+from stable_baselines3.common.vec_env import VecEnv, VecMonitor, VecNormalize
+
+from attitude_gym.agents.control.residual import ResidualConfig, ResidualVectorWrapper
+from attitude_gym.agents.evaluation import NormalizedPolicy
+from attitude_gym.agents.runs import backend as bk
+from attitude_gym.agents.runs import sb3_callbacks as cb
+from attitude_gym.agents.runs.baselines import load_or_tune
+from attitude_gym.agents.runs.config import RunConfig, RunSeeds
+from attitude_gym.agents.runs.files import CHECKPOINTS
+from attitude_gym.agents.runs.hyperparams import ALGO_NAMES, ZOO_KEYS, check_algo, check_hyperparams, normalize_kwargs, parse_schedule
+from attitude_gym.agents.runs.legacy import old_module_names
+from attitude_gym.envs.sb3 import SB3VecEnv, make_sb3_vec_env
+
+__all__ = [
+    "ALGOS",
+    "MODEL",
+    "MODEL_IS_DIR",
+    "LinearSchedule",
+    "build_model",
+    "check_model",
+    "check_settings",
+    "complete_checkpoints",
+    "keep_checkpoint",
+    "load_policy",
+    "make_training_env",
+    "train",
+]
+
+#: the run folder's model (its statistics: ``vecnormalize.pkl``), a file
+MODEL, MODEL_IS_DIR = "model.zip", False
+ALGOS: dict[str, type[BaseAlgorithm]] = {"ppo": PPO, "sac": SAC, "td3": TD3, "a2c": A2C}
+assert sorted(ALGOS) == sorted(ALGO_NAMES), "every algorithm with a hyperparameter file trains here"
+
+
+def make_training_env(
+    env_id: str,
+    n_envs: int,
+    seed: int,
+    normalize: Any = False,
+    env_kwargs: dict[str, Any] | None = None,
+    training: bool = True,
+    stats_path: str | Path | None = None,
+    residual: tuple[Any, ResidualConfig] | None = None,
+) -> VecEnv:
+    """SB3 VecEnv of ``n_envs`` sub-envs (sub-env i seeded ``seed + i``), monitored and optionally normalised.
+
+    With ``stats_path`` the ``VecNormalize`` statistics are loaded from that file. With
+    ``residual = (baseline, settings)`` the agent's actions are residuals on that tuned classical
+    law (``agents.control.residual.ResidualVectorWrapper`` on the native vector env, below SB3's
+    adapter and the normalisation).
+    """
+    sb3 = cast(SB3VecEnv, make_sb3_vec_env(env_id, n_envs, seed=seed, monitor=False, **(env_kwargs or {})))  # monitored below
+    if residual is not None:
+        sb3 = SB3VecEnv(ResidualVectorWrapper(sb3.vector_env, *residual))
+        sb3.seed(seed)
+    venv: VecEnv = VecMonitor(sb3)
+    if stats_path is not None:
+        with old_module_names():
+            venv = VecNormalize.load(str(stats_path), venv)
+        venv.training = training
+        return venv
+    norm = normalize_kwargs(normalize)
+    if norm is not None:
+        venv = VecNormalize(venv, training=training, **norm)
+    return venv
+
+
+class LinearSchedule:
+    """Zoo's ``lin_<value>``: decays linearly from ``initial`` to 0 over training (SB3 passes progress 1 -> 0)."""
+
+    def __init__(self, initial: float) -> None:
+        self.initial = initial
+
+    def __call__(self, progress_remaining: float) -> float:
+        """The value at ``progress_remaining`` (1 at the start, 0 at the end)."""
+        return progress_remaining * self.initial
+
+    def __repr__(self) -> str:
+        return f"lin_{self.initial:g}"
+
+
+def _algo_kwargs(algo: str, hp: dict[str, Any], n_actions: int) -> dict[str, Any]:
+    """SB3's constructor arguments of the checked zoo hyperparameters ``hp`` (schedules, policy classes, action noise)."""
+    policy_kwargs = check_hyperparams(algo, hp)
+    kwargs = {k: v for k, v in hp.items() if k not in ZOO_KEYS}
+    for key in ("learning_rate", "clip_range"):
+        if key in kwargs:
+            initial, linear = parse_schedule(key, kwargs[key])
+            kwargs[key] = LinearSchedule(initial) if linear else kwargs[key]
+    kwargs.pop("policy_kwargs", None)
+    if policy_kwargs:
+        kwargs["policy_kwargs"] = policy_kwargs
+    noise_type = hp.get("noise_type")
+    if noise_type is not None:
+        if algo not in ("td3", "sac") or noise_type != "normal":
+            raise ValueError(f"noise_type {noise_type!r} is supported only as 'normal' for td3/sac.")
+        kwargs["action_noise"] = NormalActionNoise(np.zeros(n_actions), float(hp.get("noise_std", 0.1)) * np.ones(n_actions))
+    return kwargs
+
+
+def build_model(
+    algo: str,
+    env: VecEnv,
+    hyperparams: dict[str, Any],
+    seed: int,
+    tensorboard_log: str | None = None,
+    verbose: int = 0,
+) -> BaseAlgorithm:
+    """A new ``algo`` model on ``env`` with the zoo-schema ``hyperparams``; CPU, seeded."""
+    cls = ALGOS[check_algo(algo)]
+    kwargs = _algo_kwargs(algo, hyperparams, int(np.prod(env.action_space.shape or (1,))))
+    try:
+        return cls(hyperparams["policy"], env, seed=seed, tensorboard_log=tensorboard_log, verbose=verbose, device="cpu", **kwargs)
+    except (TypeError, AssertionError, RuntimeError, OverflowError) as exc:  # SB3 asserts some constraints (n_steps * n_envs > 1, ...)
+        raise ValueError(f"bad hyperparameter for {algo}: {exc}") from exc
+
+
+# ------------------------------------------------------------------------------ the backend contract
+def check_settings(algo: str, hyperparams: dict[str, Any], env_runners: int | None) -> None:
+    """Every SB3 algorithm of :data:`ALGOS` trains here; the hyperparameters are checked by building the model (``run.new_run``)."""
+    check_algo(algo)
+
+
+def check_model(algo: str, hyperparams: dict[str, Any], env_id: str, env_kwargs: dict[str, Any], seed: int) -> None:
+    """Build the model once on a copy of the training env: every bad hyperparameter is found before the run folder exists."""
+    probe = make_training_env(env_id, hyperparams["n_envs"], 0, hyperparams.get("normalize", False), env_kwargs)
+    try:
+        build_model(algo, probe, hyperparams, seed)
+    finally:
+        probe.close()
+
+
+def load_algorithm(algo: str, path: str | Path, **kwargs: Any) -> BaseAlgorithm:
+    """``ALGOS[algo].load(path, **kwargs)``, also for a model saved under old module paths (``agents.runs.legacy``)."""
+    with old_module_names():
+        return ALGOS[algo].load(str(path), **kwargs)
+
+
+def load_policy(model_path: str | Path, cfg: RunConfig) -> tuple[BaseAlgorithm, NormalizedPolicy]:
+    """Load a model of the run ``cfg`` (CPU) and wrap it with the observation normalisation saved beside it, if any."""
+    model = load_algorithm(cfg.algo, model_path, device="cpu")
+    stats = cb.vecnormalize_path_for(model_path)
+    if not stats.is_file():
+        return model, NormalizedPolicy(model)
+    with stats.open("rb") as f, old_module_names():
+        vn = pickle.load(f)  # the pickled VecNormalize without its venv
+    obs_rms = vn.obs_rms if vn.norm_obs else None
+    return model, NormalizedPolicy(model, obs_rms, clip_obs=vn.clip_obs, epsilon=vn.epsilon)
+
+
+#: every complete checkpoint of an SB3 run, newest first
+complete_checkpoints = cb.complete_checkpoints
+#: after an interruption: ``model.zip`` and its statistics become the newest complete checkpoint
+keep_checkpoint = cb.restore_last_checkpoint
+
+
+def residual_base(run_dir: Path, cfg: RunConfig, seeds: RunSeeds, progress: bool = False) -> tuple[Any, ResidualConfig] | None:
+    """``(tuned baseline, settings)`` of a residual run (tuned now on the training-side seeds, or its record reused); None if pure."""
+    settings = cfg.residual_settings
+    if settings is None:
+        return None
+    return load_or_tune(settings.family, run_dir, run_dir, cfg, seeds, progress=progress)[0], settings
+
+
+def train(run_dir: Path, cfg: RunConfig, signals: bk.Signals, resume: bool, options: bk.TrainOptions) -> int:
+    """Train (or continue training) to ``cfg.n_timesteps``; 0 when done, 130/143 when interrupted."""
+    algo, env_id, hp, kw, seeds = cfg.algo, cfg.env_id, cfg.hyperparams, cfg.env_kwargs, cfg.seeds
+    ckpt = bk.readable_checkpoint(_SELF, run_dir, cfg) if resume else None
+    if resume and ckpt is None:
+        print(f"{run_dir}: no complete checkpoint; starting the run from step 0.")
+    stats = cb.vecnormalize_path_for(ckpt[0]) if ckpt and hp.get("normalize") else None
+    residual = residual_base(run_dir, cfg, seeds, options.progress)
+    norm = hp.get("normalize", False)
+    env = make_training_env(env_id, cfg.n_envs, seeds.train[0], norm, kw, training=True, stats_path=stats, residual=residual)
+    eval_env = make_training_env(env_id, len(seeds.eval_callback), seeds.eval_callback[0], norm, kw, training=False, residual=residual)
+    if ckpt:
+        model = load_algorithm(algo, ckpt[0], env=env, device="cpu", tensorboard_log=cfg.tensorboard_log, verbose=options.verbose)
+        last = run_dir / CHECKPOINTS / "last.json"
+        buffer = run_dir / CHECKPOINTS / "replay_buffer.pkl"
+        if buffer.is_file() and last.is_file() and json.loads(last.read_text()).get("replay_buffer_steps") == ckpt[1]:
+            model.load_replay_buffer(str(buffer))  # type: ignore[attr-defined]
+        print(f"resuming {run_dir} from step {model.num_timesteps} of {cfg.n_timesteps} ({ckpt[0].name})")
+        bk.note_killed_segment(run_dir, ckpt[1])
+    else:
+        model = build_model(algo, env, hp, cfg.seed, cfg.tensorboard_log, options.verbose)
+    checkpoint = cb.RolloutCheckpoint(run_dir, cfg.save_freq, verbose=options.verbose)
+    evaluator = cb.EvalOnSeeds(eval_env, run_dir, cfg.eval_freq, seeds.eval_callback, verbose=options.verbose)
+    start_steps, t0 = model.num_timesteps, time.perf_counter()
+    remaining = cfg.n_timesteps - model.num_timesteps
+    try:
+        if remaining > 0:
+            model.learn(remaining, callback=[checkpoint, evaluator], progress_bar=options.progress, reset_num_timesteps=ckpt is None)
+            evaluator.evaluate_final()  # the learning curve ends at the final step, and a short run has one
+    except KeyboardInterrupt:
+        return bk.note_interruption(_SELF, run_dir, signals, model.num_timesteps, cfg.n_timesteps, start_steps, t0)
+    except OSError as exc:  # a checkpoint or evaluation could not be written (disk full, read-only)
+        return bk.note_save_failure(_SELF, run_dir, exc, model.num_timesteps, start_steps, t0)
+    finally:
+        env.close()
+        eval_env.close()
+    try:
+        cb.save_final(model, run_dir, checkpoint)
+    except OSError as exc:  # disk full, read-only: the newest complete checkpoint is what the run keeps
+        return bk.note_save_failure(_SELF, run_dir, exc, model.num_timesteps, start_steps, t0)
+    bk.note_completion(run_dir, start_steps, model.num_timesteps, t0)
+    return 0
+
+
+_SELF = cast(bk.Backend, sys.modules[__name__])  # this module, as the contract's type
