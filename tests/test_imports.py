@@ -1,5 +1,6 @@
-"""The project's import graph: no cycle among guidance/, envs/ and agents/, no module imports train.py (the CLI), and every
-import of the project's own modules goes through ``attitude_gym`` (issue 20: the bare names are PyPI packages too)."""
+"""The project's import graph: the rooms import in order (guidance < envs < agents.control < agents.runs < train), no cycle,
+no module imports train.py (the CLI), and every import of the project's own modules goes through ``attitude_gym`` (issue 20:
+the bare names are PyPI packages too)."""
 
 import ast
 from pathlib import Path
@@ -87,3 +88,42 @@ def test_nothing_imports_the_bare_top_level_names() -> None:
     assert len(files) > 50 and ROOT / "train.py" in files
     bare = sorted(f"{p.relative_to(ROOT)}: {t}" for p in files for t in _imports(p) if t.split(".")[0] in OLD_NAMES)
     assert not bare, bare
+
+
+#: the rooms in import order: a module may import its own room and the rooms before it, never one after it
+ROOMS = ("attitude_gym.guidance", "attitude_gym.envs", "attitude_gym.agents.control", "attitude_gym.agents.runs", TRAIN)
+#: modules of agents/ outside both agent rooms, shared by them (the rollout and metrics, number checks, the re-exports):
+#: they rank with agents.control
+SHARED_AGENTS = "attitude_gym.agents"
+
+
+def _room(module: str) -> int:
+    """The index in :data:`ROOMS` of the room ``module`` lives in (``attitude_gym.agents.evaluation``: agents.control's)."""
+    for i, room in reversed(list(enumerate(ROOMS))):
+        if module == room or module.startswith(room + "."):
+            return i
+    if module == SHARED_AGENTS or module.startswith(SHARED_AGENTS + "."):
+        return ROOMS.index("attitude_gym.agents.control")
+    raise ValueError(f"{module} is in no room")
+
+
+def room_order_violations(graph: dict[str, set[str]]) -> list[str]:
+    """``a -> b`` for every import of a module ``b`` of a later room than ``a``'s."""
+    return sorted(f"{a} -> {b}" for a, deps in graph.items() for b in deps if _room(b) > _room(a))
+
+
+def test_the_rooms_import_in_order() -> None:
+    """guidance < envs < agents.control < agents.runs < train: no room imports a later one."""
+    assert not room_order_violations(_graph())
+
+
+def test_the_room_order_check_can_fail() -> None:
+    graph = _graph()
+    bad = {**graph, "attitude_gym.guidance.kinematics": {*graph["attitude_gym.guidance.kinematics"], "attitude_gym.envs.core"}}
+    assert room_order_violations(bad) == ["attitude_gym.guidance.kinematics -> attitude_gym.envs.core"]
+    bad = {**graph, "attitude_gym.envs.core": {*graph["attitude_gym.envs.core"], "attitude_gym.agents.evaluation"}}
+    assert room_order_violations(bad) == ["attitude_gym.envs.core -> attitude_gym.agents.evaluation"]
+    bad = {**graph, "attitude_gym.agents.control.residual": {"attitude_gym.agents.runs.config"}}
+    assert room_order_violations(bad) == ["attitude_gym.agents.control.residual -> attitude_gym.agents.runs.config"]
+    assert room_order_violations({"attitude_gym.agents.runs.run": {TRAIN}}) == [f"attitude_gym.agents.runs.run -> {TRAIN}"]
+    assert _room("attitude_gym.agents.evaluation") == _room("attitude_gym.agents.control.tuning") < _room("attitude_gym.agents.runs")
