@@ -5,7 +5,7 @@ Every row is ``python train.py`` with the row's flags, once per training seed bl
 20 held-out seeds (10,000,000 ..) for the comparison with the PD baseline, which is tuned
 and evaluated under each row's own env settings (a reward term applies to PD too).
 
-    python experiments/ablation.py [--env ID] [--rows a,b] [--seeds 0,100,200] [-n 1000000] [-j 2]
+    python experiments/ablation.py [--env ID] [--rows a,b] [--seeds 0,100,200] [-n 1000000] [-j 2] [--out DIR] [--train-flags ...]
 
 Runs that finished (their ``metrics.json`` exists) are skipped, so an interrupted sweep
 continues where it stopped. The table (``table.md``) gives per row the mean over training
@@ -63,16 +63,16 @@ ROWS: dict[str, tuple[list[str], str]] = {
 }
 
 
-def run_one(env: str, row: str, seed: int, n: int, keep: bool) -> Path:
-    """Train and evaluate one (row, seed); return its run folder."""
-    folder = OUT / env.split("/")[-1] / row / f"seed{seed}"
+def run_one(env: str, row: str, seed: int, n: int, keep: bool, out: Path = OUT, flags: tuple[str, ...] = ()) -> Path:
+    """Train and evaluate one (row, seed) into ``out`` (``flags``: more train.py flags); return its run folder."""
+    folder = out / env.split("/")[-1] / row / f"seed{seed}"
     done = list(folder.rglob("metrics.json"))
     if done:
         return done[0].parent
     if folder.exists():
         shutil.rmtree(folder)  # an unfinished run: start it again
     cmd = [sys.executable, "train.py", "--env", env, "-n", str(n), "--seed", str(seed), "--no-progress", "-f", str(folder)]
-    cmd += ["--tensorboard-log", "", *ROWS[row][0]]
+    cmd += ["--tensorboard-log", "", *ROWS[row][0], *flags]
     log = folder.with_suffix(".log")
     folder.parent.mkdir(parents=True, exist_ok=True)
     with log.open("w") as f:
@@ -134,7 +134,7 @@ def table(env: str, rows: list[str], results: dict[str, dict[str, float]], n: in
     return "\n".join(lines) + "\n"
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     """Run the sweep and write the table."""
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--env", default="AttitudeGym/OrbitAxisSpin-v0")
@@ -143,20 +143,22 @@ def main() -> None:
     p.add_argument("-n", type=int, default=1_000_000, help="env steps per run (default 1000000)")
     p.add_argument("-j", type=int, default=2, help="runs at once (default 2; each uses one core)")
     p.add_argument("--keep-models", action="store_true", help="keep model.zip and checkpoints")
-    a = p.parse_args()
+    p.add_argument("--out", type=Path, default=OUT, help="folder of the runs and the table (default experiments/ablation)")
+    p.add_argument("--train-flags", nargs=argparse.REMAINDER, default=[], help="more train.py flags for every run (last)")
+    a = p.parse_args(argv)
     rows = a.rows.split(",")
     if unknown := set(rows) - set(ROWS):
         p.error(f"unknown rows {sorted(unknown)}; rows are {list(ROWS)}")
     seeds = [int(s) for s in a.seeds.split(",")]
     jobs = [(row, s) for row in rows for s in seeds]
     with ThreadPoolExecutor(a.j) as pool:
-        runs = list(pool.map(lambda job: run_one(a.env, job[0], job[1], a.n, a.keep_models), jobs))
+        runs = list(pool.map(lambda job: run_one(a.env, job[0], job[1], a.n, a.keep_models, a.out, tuple(a.train_flags)), jobs))
     by_row: dict[str, list[Path]] = {}
     for (row, _), run in zip(jobs, runs, strict=True):
         by_row.setdefault(row, []).append(run)
     results = {row: summarize(r) for row, r in by_row.items()}
     text = table(a.env, rows, results, a.n)
-    out = OUT / a.env.split("/")[-1] / "table.md"
+    out = a.out / a.env.split("/")[-1] / "table.md"
     out.write_text(text)
     (out.with_suffix(".json")).write_text(json.dumps(results, indent=2) + "\n")
     print(text)

@@ -1,6 +1,6 @@
 """The two classical baselines against each other: tuned MRP PD and tuned MRP steering on the held-out seeds of every env.
 
-    python experiments/classical.py [--env AttitudeGym/OpNavPoint-v0 ...] [--seed 0] [--n-envs 16] [--eval-episodes 20]
+    python experiments/classical.py [--env AttitudeGym/OpNavPoint-v0 ...] [--seed 0] [--n-envs 16] [--eval-episodes 20] [--tuning-seeds 16]
 
 Each baseline is tuned exactly as ``train.py`` tunes it for a run with these flags (grid search of
 ``agents.control.tuning`` on the run's training-side tuning seeds, 16 of them), then both are evaluated on
@@ -20,15 +20,16 @@ from attitude_gym.agents.runs import baselines, comparison, config
 N_CALLBACK, N_TUNING = 8, 16  # as train.py: EvalCallback episodes (at most 8) and tuning seeds
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     """Tune both baselines per env, compare them on the held-out seeds, print tables and gains."""
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--env", nargs="+", default=list(envs.ENV_IDS))
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--n-envs", type=int, default=16)
     p.add_argument("--eval-episodes", type=int, default=20)
-    a = p.parse_args()
-    seeds = config.RunSeeds.make(a.seed, a.n_envs, min(a.eval_episodes, N_CALLBACK), N_TUNING, a.eval_episodes)
+    p.add_argument("--tuning-seeds", type=int, default=N_TUNING, help=f"seeds of each grid search (default {N_TUNING}, as train.py)")
+    a = p.parse_args(argv)
+    seeds = config.RunSeeds.make(a.seed, a.n_envs, min(a.eval_episodes, N_CALLBACK), a.tuning_seeds, a.eval_episodes)
     for env_id in a.env:
         t0 = time.perf_counter()
         pd, pd_rec = baselines.classical_baseline(PD, env_id, {}, "grid", seeds.tuning)

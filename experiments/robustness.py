@@ -58,7 +58,7 @@ from tqdm import tqdm
 
 from attitude_gym import envs
 from attitude_gym.agents.control.families import PD, STEERING, ControllerFamily
-from attitude_gym.agents.control.residual import ResidualConfig, ResidualPolicy
+from attitude_gym.agents.control.residual import ResidualPolicy
 from attitude_gym.agents.evaluation import METRICS
 from attitude_gym.agents.runs import baselines, comparison, config, files, report
 from attitude_gym.envs import perturbations
@@ -116,44 +116,44 @@ def select_rows(names: list[str] | None) -> list[Row]:
     return [r for r in ROWS if r.key in names or r.family.replace(" ", "-") in names]
 
 
-def applies(row: Row, cfg: dict[str, Any]) -> bool:
+def applies(row: Row, cfg: config.RunConfig) -> bool:
     """Whether a run flies ``row``: wheel rows need wheels; a run trained for a latency flies only its own delay row."""
-    kwargs = cfg.get("env_kwargs") or {}
-    if row.wheels_only and not perturbations.is_wheel_env(cfg["env_id"], kwargs):
+    kwargs = cfg.env_kwargs
+    if row.wheels_only and not perturbations.is_wheel_env(cfg.env_id, kwargs):
         return False
     delay = int(kwargs.get("control_delay", 0))
     return not delay or row.env_kwargs.get("control_delay") == delay
 
 
-def discover(pretrained: Path, env_ids: list[str] | None) -> list[tuple[Path, dict[str, Any]]]:
+def discover(pretrained: Path, env_ids: list[str] | None) -> list[tuple[Path, config.RunConfig]]:
     """The pretrained folders of a pointing task (their ``config.yml``), sorted by env id then name; ``env_ids`` filters."""
     found = []
     for cfg_file in sorted(pretrained.glob("*/config.yml")):
         cfg = config.read_config(cfg_file.parent)
-        if cfg.get("env_id") in POINTING_IDS and (not env_ids or cfg["env_id"] in env_ids):
+        if cfg.env_id in POINTING_IDS and (not env_ids or cfg.env_id in env_ids):
             found.append((cfg_file.parent, cfg))
-    return sorted(found, key=lambda fc: (POINTING_IDS.index(fc[1]["env_id"]), fc[0].name))
+    return sorted(found, key=lambda fc: (POINTING_IDS.index(fc[1].env_id), fc[0].name))
 
 
 class Agent:
     """A pretrained folder's agent, its residual base (if any), its seeds and the run's own classical gains."""
 
-    def __init__(self, run: Path, cfg: dict[str, Any]) -> None:
-        self.run, self.cfg, self.env_id = run, cfg, cfg["env_id"]
+    def __init__(self, run: Path, cfg: config.RunConfig) -> None:
+        self.run, self.cfg, self.env_id = run, cfg, cfg.env_id
         #: the task the run flies, without the uncertainty options it was trained under (each row adds its own)
-        self.env_kwargs = perturbations.task_kwargs(dict(cfg["env_kwargs"] or {}))
-        self.robust = self.env_kwargs != dict(cfg["env_kwargs"] or {})
+        self.env_kwargs = perturbations.task_kwargs(dict(cfg.env_kwargs))
+        self.robust = self.env_kwargs != dict(cfg.env_kwargs)
         #: the latency the run was trained for [control periods] (it flies only that delay row)
-        self.delay = int((cfg["env_kwargs"] or {}).get("control_delay", 0))
-        self.seeds = config.RunSeeds.from_config(cfg["seeds"])
+        self.delay = int(cfg.env_kwargs.get("control_delay", 0))
+        self.seeds = cfg.seeds
         _, self.policy = report.agent_policy(run, cfg, run / "model.zip", self.seeds)
-        self.residual = ResidualConfig.from_dict(cfg["residual"]) if cfg.get("kind", "pure") == "residual" else None
+        self.residual = cfg.residual_settings
         self._own: dict[str, Any] = {}
 
     @property
     def kind(self) -> str:
         """``residual PPO on PD + Ki`` and the like."""
-        algo = str(self.cfg.get("algo", "?")).upper()
+        algo = self.cfg.algo.upper()
         return f"residual {algo} on {self.base_label}" if self.residual else f"pure {algo}"
 
     @property
@@ -224,7 +224,7 @@ def _diff(v: dict[str, Any], metric: str, b: str, label: str) -> str:
 
 def column_labels(agent: Agent, names: list[str]) -> dict[str, str]:
     """Column label of every controller of a section."""
-    labels = {"agent": "agent", "pd": "PD", "steering": "steering"}
+    labels = {name: comparison.NAMES[name] for name in ("agent", "pd", "steering")}
     if "base" in names:
         labels["base"] = f"base ({agent.base_label}, run's gains)"
     return labels

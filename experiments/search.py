@@ -1,6 +1,6 @@
 """The search table of the README: a committed OpNavSearch run's agent against PD with the memo's search, PD and steering with the spiral.
 
-    python experiments/search.py [pretrained/residual_ppo_OpNavSearch-v0] [--fresh 200] [--base 50000000]
+    python experiments/search.py [pretrained/residual_ppo_OpNavSearch-v0] [--fresh 200] [--base 50000000] [--held-out N] [--out DIR]
 
 Every controller is the run's own (the agent as trained, PD and steering with the run's tuned gains,
 ``pd_tuning.json`` and ``steering_tuning.json``); they differ only in the search mode: the memo's
@@ -25,16 +25,18 @@ ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "experiments" / "search"
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     """Evaluate the four controllers on both seed sets; print and write the table."""
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("run", type=Path, nargs="?", default=ROOT / "pretrained" / "residual_ppo_OpNavSearch-v0")
     p.add_argument("--fresh", type=int, default=200)
     p.add_argument("--base", type=int, default=50_000_000)
-    a = p.parse_args()
+    p.add_argument("--held-out", type=int, default=None, help="the first N of the run's held-out seeds (default all)")
+    p.add_argument("--out", type=Path, default=OUT, help="folder of table.md (default experiments/search)")
+    a = p.parse_args(argv)
     cfg = config.read_config(a.run)
-    seeds = config.RunSeeds.from_config(cfg["seeds"])
-    env_id, kw = cfg["env_id"], dict(cfg["env_kwargs"] or {})
+    seeds = cfg.seeds
+    env_id, kw = cfg.env_id, dict(cfg.env_kwargs)
     pd, _ = baselines.load_or_tune(PD, a.run, None, cfg, seeds)
     steering, _ = baselines.load_or_tune(STEERING, a.run, None, cfg, seeds)
     _, agent = report.agent_policy(a.run, cfg, a.run / "model.zip", seeds)
@@ -45,7 +47,8 @@ def main() -> None:
         ("residual PPO (the run), spiral scan", agent, {}),
     ]
     fresh = list(range(a.base, a.base + a.fresh))
-    sets = {f"{len(seeds.held_out)} held-out seeds": list(seeds.held_out), f"{a.fresh} seeds from {a.base}": fresh}
+    held = list(seeds.held_out[: a.held_out])
+    sets = {f"{len(held)} held-out seeds": held, f"{a.fresh} seeds from {a.base}": fresh}
     lines = [
         f"Search on {env_id}, run {a.run.name}: success = error < 1 deg over the last 30 s; time = time to acquire and hold [s].",
         "",
@@ -60,8 +63,8 @@ def main() -> None:
             cells += [f"{100 * np.mean(m['success']):.1f} %", f"{np.mean(t):.0f} ± {np.std(t):.0f}"]
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
         print(lines[-1], flush=True)
-    OUT.mkdir(parents=True, exist_ok=True)
-    (OUT / "table.md").write_text("\n".join(lines) + "\n")
+    a.out.mkdir(parents=True, exist_ok=True)
+    (a.out / "table.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
 

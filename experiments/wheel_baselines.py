@@ -10,13 +10,13 @@ For each wheel id, on the run's tuning seeds (24 .. 39 of a default ``train.py``
    each by its mean return, steady-state RMS error [deg] and the fraction of steps with a wheel at
    its speed limit.
 
-    python experiments/wheel_baselines.py [env id ...]   (default: both wheel ids; JSON to stdout at the end)
+    python experiments/wheel_baselines.py [env id ...] [--seeds 16]   (default: both wheel ids, the 16 tuning seeds 24-39; JSON to stdout)
 """
 
 from __future__ import annotations
 
+import argparse
 import json
-import sys
 import time
 
 import gymnasium as gym
@@ -49,21 +49,21 @@ def summary(metrics):
     return {k: float(np.mean(metrics[k])) for k in ("return", "steady_state_rms_error_deg", "control_effort", "wheel_speed_saturation")}
 
 
-def main(ids):
-    """Search and compare on each id; print a line per result, then the JSON."""
+def main(ids, seeds=SEEDS):
+    """Search and compare on each id with ``seeds``; print a line per result, then the JSON."""
     doc = {}
     for env_id in ids:
         t0 = time.perf_counter()
         rec = {}
         tuned = {}
         for family in (PD, STEERING):
-            tuning = grid_search(family, env_id, SEEDS)
+            tuning = grid_search(family, env_id, seeds)
             tuned[family.name] = tuning
             rec[family.name] = {
                 "point": tuning.point,
                 "gains": tuning.gains,
                 "mean_return": tuning.mean_return,
-                "edges": edges(family, tuning.point),
+                "edges": edges(family, tuning.point, env_id),
             }
             print(
                 env_id,
@@ -81,9 +81,9 @@ def main(ids):
             law = tuned["pd"].controller(env)
             law = law.with_integral_gain(ki) if ki > 0 else law
             env.close()
-            bases[f"pd Ki={ki:g}"] = summary(evaluate(law, env_id, SEEDS, kw)[1])
+            bases[f"pd Ki={ki:g}"] = summary(evaluate(law, env_id, seeds, kw)[1])
         env = gym.make(env_id)
-        bases["steering"] = summary(evaluate(tuned["steering"].controller(env), env_id, SEEDS)[1])
+        bases["steering"] = summary(evaluate(tuned["steering"].controller(env), env_id, seeds)[1])
         env.close()
         for name, s in bases.items():
             print(env_id, name, {k: round(v, 6) for k, v in s.items()}, flush=True)
@@ -94,4 +94,8 @@ def main(ids):
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:] or list(envs.WHEEL_ENV_IDS))
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("ids", nargs="*", default=list(envs.WHEEL_ENV_IDS), help="env ids (default both wheel ids)")
+    p.add_argument("--seeds", type=int, default=len(SEEDS), help=f"the first N tuning seeds 24, 25, ... (default {len(SEEDS)})")
+    a = p.parse_args()
+    main(a.ids, SEEDS[: a.seeds])

@@ -5,26 +5,29 @@ PD rule), mapped to the wheels by the minimum-norm inverse ``u = -G^+ L`` (``G``
 clipped at the motor limit. Prints, per task over 20 seeds of 300 steps: how often a wheel is at its speed limit,
 the largest wheel speed over the limit, and the final and mean attitude errors in both modes.
 
-    python experiments/wheel_sizing.py
+    python experiments/wheel_sizing.py [--seeds 20] [--steps 300]
 """
 
 from __future__ import annotations
+
+import argparse
 
 import gymnasium as gym
 import numpy as np
 
 from attitude_gym import envs  # registers the ids
+from attitude_gym.guidance.messages import AttGuidMsg
 
 
 def pd_gains(inertia: np.ndarray, settling_time: float = 20.0, zeta: float = 0.9) -> tuple[float, float]:
-    """PD gains ``(K [N m], P [N m s])`` of ``agents.mrp_feedback.gains_from_settling_time`` (not imported: agents/ moves)."""
+    """PD gains ``(K [N m], P [N m s])`` of ``attitude_gym.agents.control.mrp_feedback.gains_from_settling_time``'s rule."""
     omega_n = 4.0 / (zeta * settling_time)
     moment = float(np.linalg.eigvalsh(inertia)[-1])
     return 4.0 * moment * omega_n**2, 2.0 * zeta * moment * omega_n
 
 
-def rollout(env_id: str, seeds: range, **kwargs: object) -> dict[str, float]:
-    """Figures of the PD law over one episode of each seed."""
+def rollout(env_id: str, seeds: range, steps: int = 300, **kwargs: object) -> dict[str, float]:
+    """Figures of the PD law over one episode (at most ``steps`` steps) of each seed."""
     env = gym.make(env_id, **kwargs)
     u = env.unwrapped
     K, P = pd_gains(u.inertia)
@@ -35,8 +38,8 @@ def rollout(env_id: str, seeds: range, **kwargs: object) -> dict[str, float]:
         _, info = env.reset(seed=seed)
         reached = False
         errs = []
-        for _ in range(300):
-            g = info["guidance"]
+        for _ in range(steps):
+            g = AttGuidMsg.from_info(info)  # the guidance message, from its flat info fields
             L = -K * np.asarray(g.sigma_BR) - P * np.asarray(g.omega_BR_B)
             action = np.clip(-(pinv @ L) / u.wheel_max_torque, -1, 1) if wheels else np.clip(L / u.max_torque, -1, 1)
             _, _, terminated, truncated, info = env.step(action.astype(np.float32))
@@ -60,7 +63,16 @@ def rollout(env_id: str, seeds: range, **kwargs: object) -> dict[str, float]:
     return out
 
 
-if __name__ == "__main__":
+def main(argv: list[str] | None = None) -> None:
+    """Print the figures of each task in both modes."""
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--seeds", type=int, default=20, help="episodes per task and mode (default 20)")
+    p.add_argument("--steps", type=int, default=300, help="steps per episode (default 300)")
+    a = p.parse_args(argv)
     for env_id, wheel_id in zip(envs.ENV_IDS[:2], envs.WHEEL_ENV_IDS, strict=True):
-        print(env_id, "torque:", rollout(env_id, range(20)))
-        print(wheel_id, "wheels:", rollout(wheel_id, range(20)))
+        print(env_id, "torque:", rollout(env_id, range(a.seeds), a.steps))
+        print(wheel_id, "wheels:", rollout(wheel_id, range(a.seeds), a.steps))
+
+
+if __name__ == "__main__":
+    main()
