@@ -3,6 +3,7 @@ and the RLlib backend and the shared run modules load without Stable-Baselines3.
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -105,12 +106,20 @@ def test_the_lock_imports_and_locks_without_fcntl(tmp_path: Path) -> None:
     assert proc.stdout.strip() == "[(2, 1048576, 1)] True"
     (tmp_path / "train.lock").write_text("pid 1 on elsewhere")
     held = subprocess.run(
-        [sys.executable, "-c", LOCK_WITHOUT_FCNTL, str(tmp_path)], capture_output=True, text=True, timeout=300, env={**_env(), "HELD": "1"}
+        [sys.executable, "-c", LOCK_WITHOUT_FCNTL, str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={**os.environ, "HELD": "1"},
     )
     assert "busy:" in held.stdout and "in use by another train.py (pid 1 on elsewhere)" in held.stdout, held.stderr
 
 
-def _env() -> dict[str, str]:
-    import os
-
-    return dict(os.environ)
+def test_a_platform_without_either_lock_says_so(tmp_path: Path) -> None:
+    code = (
+        "import sys; sys.modules['fcntl'] = None; import attitude_gym.agents.runs.run; sys.modules['msvcrt'] = None\n"
+        "from attitude_gym.agents.runs.lock import RunLock\n"
+        "with RunLock(sys.argv[1]): pass\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code, str(tmp_path)], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 1 and "has neither fcntl nor msvcrt: train.py cannot lock a run folder" in proc.stderr

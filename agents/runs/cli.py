@@ -16,6 +16,7 @@ import importlib
 import math
 import shlex
 import sys
+from dataclasses import fields
 from typing import Any
 
 import gymnasium as gym
@@ -155,26 +156,9 @@ def check_args(parser: argparse.ArgumentParser, args: argparse.Namespace, argv: 
 
 
 def spec_from_args(args: argparse.Namespace) -> run.RunSpec:
-    """The new run the parsed flags describe."""
-    return run.RunSpec(
-        env=args.env,
-        algo=args.algo,
-        kind=args.kind,
-        env_kwargs=dict(args.env_kwargs_dict),
-        seed=args.seed,
-        n_timesteps=args.n_timesteps,
-        n_envs=args.n_envs,
-        eval_freq=args.eval_freq,
-        eval_episodes=args.eval_episodes,
-        save_freq=args.save_freq,
-        log_folder=args.log_folder,
-        tensorboard_log=args.tensorboard_log,
-        hyperparams=args.hyperparams,
-        baseline_tuning=args.baseline_tuning,
-        backend=args.backend,
-        env_runners=args.env_runners,
-        command=command_line(args.argv),
-    )
+    """The new run the parsed flags describe (each field of ``RunSpec`` is the flag of that name)."""
+    given = {f.name: getattr(args, f.name) for f in fields(run.RunSpec) if f.name not in ("env_kwargs", "command")}
+    return run.RunSpec(**given, env_kwargs=dict(args.env_kwargs_dict), command=command_line(args.argv))
 
 
 def run_command(args: argparse.Namespace) -> int:
