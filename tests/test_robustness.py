@@ -7,6 +7,7 @@ import json
 import math
 import re
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import gymnasium as gym
@@ -86,9 +87,9 @@ def test_quick_table_matches_a_direct_evaluation(tmp_path):
     # the agent's and PD's cells, evaluated directly on the same seeds and env
     seeds = list(range(rb.EVAL_BASE, rb.EVAL_BASE + 2))
     cfg = config.read_config(RUN)
-    _, agent = report.agent_policy(RUN, cfg, RUN / "model.zip", config.RunSeeds.from_config(cfg["seeds"]))
+    _, agent = report.agent_policy(RUN, cfg, RUN / "model.zip", cfg.seeds)
     kw = res["env_kwargs"]
-    assert kw == {**(cfg["env_kwargs"] or {}), "control_delay": 1}
+    assert kw == {**cfg.env_kwargs, "control_delay": 1}
     _, m_agent = evaluate(agent, ENV_ID, seeds, kw)
     env = gym.make(ENV_ID, **kw)
     _, m_pd = evaluate(PD.build(env, res["gains"]["pd"]), ENV_ID, seeds, kw)
@@ -106,9 +107,10 @@ def test_quick_table_matches_a_direct_evaluation(tmp_path):
 
 def test_a_run_for_a_latency_flies_only_its_delay_row_and_wheel_rows_need_wheels():
     rb = _script()
-    torque = {"env_id": ENV_ID, "env_kwargs": {}}
-    latency = {"env_id": ENV_ID, "env_kwargs": {"control_delay": 1, "observe_action": True}}
-    wheels = {"env_id": "AttitudeGym/OpNavPointWheels-v0", "env_kwargs": {"actuator": "wheels"}}
+    run = config.read_config(RUN)
+    torque = replace(run, env_id=ENV_ID, env_kwargs={})
+    latency = replace(run, env_id=ENV_ID, env_kwargs={"control_delay": 1, "observe_action": True})
+    wheels = replace(run, env_id="AttitudeGym/OpNavPointWheels-v0", env_kwargs={"actuator": "wheels"})
     assert [r.key for r in rb.ROWS if rb.applies(r, latency)] == ["delay-moderate"]
     assert not any(r.wheels_only for r in rb.ROWS if rb.applies(r, torque))
     assert [r for r in rb.ROWS if rb.applies(r, wheels)] == list(rb.ROWS)
