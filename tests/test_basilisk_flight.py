@@ -125,14 +125,13 @@ FOLDERS = sorted(p.name for p in PRETRAINED.iterdir() if (p / "model.zip").is_fi
 @pytest.mark.parametrize("name", FOLDERS)
 def test_committed_learned_policy_flown_in_basilisk_equals_the_env(name):
     """The nominal, robust (sensor noise, bias, misalignment, failures, randomised inertia) and delay-trained policies."""
-    from attitude_gym.agents.runs import folder as rf
+    from attitude_gym.agents.runs.config import read_config
     from attitude_gym.agents.runs.report import agent_policy
 
     src = PRETRAINED / name
-    cfg = rf.read_config(src)
-    seeds = rf.RunSeeds.from_config(cfg["seeds"])
-    model, policy = agent_policy(src, cfg, src / "model.zip", seeds)
-    env_id, kwargs, seed = cfg["env_id"], cfg["env_kwargs"] or {}, seeds.held_out[0]
+    cfg = read_config(src)
+    model, policy = agent_policy(src, cfg, src / "model.zip", cfg.seeds)
+    env_id, kwargs, seed = cfg.env_id, cfg.env_kwargs or {}, cfg.seeds.held_out[0]
     flown = fly(policy, env_id, seed, N_STEPS, **kwargs)
     _assert_equal_episode(flown, env_rollout(policy, env_id, seed, N_STEPS, **kwargs))
     if name == "residual_ppo_OrbitAxisSpin-v0":  # the bare SB3 model (on raw observations): the same path through predict

@@ -48,22 +48,23 @@ def _plot(path: Path, env_id: str, flights: dict[int, tuple[FlightLog, FlightLog
 
 def fly_run(run_folder: Path, seeds: list[int], n_steps: int, out: Path, tolerance: float) -> int:
     """Fly the run's policy on ``seeds`` in Basilisk and in the env; write ``flight.json`` and ``trajectories.png``."""
-    from attitude_gym.agents.runs import folder as rf
+    from attitude_gym.agents.runs.config import read_config
+    from attitude_gym.agents.runs.files import RunFolderError
     from attitude_gym.agents.runs.report import agent_policy
 
-    cfg = rf.read_config(run_folder)
-    run_seeds = rf.RunSeeds.from_config(cfg["seeds"])
+    cfg = read_config(run_folder)
     model_path = run_folder / "model.zip"
     if not model_path.is_file():
-        raise rf.RunFolderError(f"{run_folder} has no model.zip (an SB3 run folder is needed).")
-    _, policy = agent_policy(run_folder, cfg, model_path, run_seeds)
-    kwargs = cfg["env_kwargs"] or {}
-    report: dict[str, Any] = {"run_folder": str(run_folder), "env_id": cfg["env_id"], "n_steps": n_steps, "seeds": {}}
+        raise RunFolderError(f"{run_folder} has no model.zip (an SB3 run folder is needed).")
+    _, policy = agent_policy(run_folder, cfg, model_path, cfg.seeds)
+    kwargs = cfg.env_kwargs or {}
+    env_id = cfg.env_id
+    report: dict[str, Any] = {"run_folder": str(run_folder), "env_id": env_id, "n_steps": n_steps, "seeds": {}}
     flights = {}
     worst = 0.0
     for seed in seeds:
-        flown = fly(policy, cfg["env_id"], seed, n_steps, **kwargs)
-        ref = env_rollout(policy, cfg["env_id"], seed, n_steps, **kwargs)
+        flown = fly(policy, env_id, seed, n_steps, **kwargs)
+        ref = env_rollout(policy, env_id, seed, n_steps, **kwargs)
         diff = flown.max_differences(ref)
         worst = max([worst, *(diff[k] for k in STATES)])
         report["seeds"][str(seed)] = {
@@ -78,7 +79,7 @@ def fly_run(run_folder: Path, seeds: list[int], n_steps: int, out: Path, toleran
         )
     out.mkdir(parents=True, exist_ok=True)
     (out / "flight.json").write_text(json.dumps(report, indent=2) + "\n")
-    _plot(out / "trajectories.png", cfg["env_id"], flights)
+    _plot(out / "trajectories.png", env_id, flights)
     print(f"wrote {out / 'flight.json'} and {out / 'trajectories.png'}")
     if worst > tolerance:
         print(f"error: the largest state difference {worst:.3g} exceeds --tolerance {tolerance:g}", file=sys.stderr)
@@ -99,7 +100,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.steps < 1:
         parser.error(f"--steps must be a positive integer, got {args.steps}")
-    from attitude_gym.agents.runs.folder import RunFolderError
+    from attitude_gym.agents.runs.files import RunFolderError
 
     try:
         return fly_run(args.run_folder, args.seeds, args.steps, args.out or args.run_folder / "basilisk", args.tolerance)
