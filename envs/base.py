@@ -37,6 +37,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
+from attitude_gym.envs.actuators import ACTUATORS, actuator_arguments
 from attitude_gym.envs.core import AttitudeCore
 from attitude_gym.envs.observation import ObservationScaling
 
@@ -63,7 +64,7 @@ def _as_actions(x: Any, name: str) -> NDArray[np.float64]:
         raise ValueError(f"{name} must be an array of numbers (normalised torques or wheel motor torques in [-1, 1]), got {x!r}.") from exc
 
 
-def _spaces(core: AttitudeCore) -> tuple[spaces.Box, spaces.Box]:
+def _spaces(core: AttitudeCore) -> tuple[Any, Any]:
     obs = spaces.Box(-1.0, 1.0, shape=(core.obs_dim,), dtype=np.float32)
     act = spaces.Box(-1.0, 1.0, shape=(core.action_dim,), dtype=np.float32)
     return obs, act
@@ -79,10 +80,12 @@ def _core_keywords(core_class: type[AttitudeCore]) -> list[inspect.Parameter]:
         for p in inspect.signature(init).parameters.values():
             if p.kind in (p.KEYWORD_ONLY, p.POSITIONAL_OR_KEYWORD) and p.name not in ("self", "num_envs"):
                 keywords.setdefault(p.name, p.replace(kind=p.KEYWORD_ONLY))
+    for _, p in actuator_arguments().values():  # every registered actuator's own arguments (``envs.actuators``)
+        keywords.setdefault(p.name, p)
     return list(keywords.values())
 
 
-def _with_core_arguments(cls: type, init: Callable[..., None]) -> Callable[..., None]:
+def _with_core_arguments(cls: Any, init: Callable[..., None]) -> Callable[..., None]:
     """``init`` (whose ``**kwargs`` go to ``cls.core_class``) with the core's arguments in its signature, refusing unknown ones."""
     own = [p for p in inspect.signature(init).parameters.values() if p.kind is not inspect.Parameter.VAR_KEYWORD]
     signature = inspect.Signature([*own, *_core_keywords(cls.core_class)], return_annotation="None")
@@ -156,44 +159,28 @@ class _NominalSpacecraft:
 
     @property
     def actuator(self) -> str:
-        """``"torque"`` (the action is a body torque) or ``"wheels"`` (the action is one motor torque per wheel)."""
+        """The actuator's name, a key of ``attitude_gym.envs.actuators.ACTUATORS`` (``"torque"``, ``"wheels"``)."""
         return self.core.actuator
 
-    @property
-    def wheel_axes(self) -> NDArray[np.float64] | None:
-        """Nominal wheel spin axes, unit vectors in body components, (N, 3) float64; None in torque mode."""
-        return None if self.core.wheels is None else self.core.wheels.axes
 
-    @property
-    def wheel_inertia(self) -> NDArray[np.float64] | None:
-        """Nominal wheel spin inertias Js [kg m^2], (N,); None in torque mode."""
-        return None if self.core.wheels is None else self.core.wheels.inertia
+def _nominal_property(name: str, doc: str) -> property:
+    """``env.<name>``: the actuator's nominal value ``name``, None when the env's actuator has none."""
 
-    @property
-    def wheel_max_torque(self) -> NDArray[np.float64] | None:
-        """Nominal motor torque limits [N m] that action 1 maps to, (N,); None in torque mode."""
-        return None if self.core.wheels is None else self.core.wheels.max_torque
+    def get(self: _NominalSpacecraft) -> Any:
+        return self.core.actuator_model.nominal(self.core).get(name)
 
-    @property
-    def wheel_max_speed(self) -> NDArray[np.float64] | None:
-        """Nominal wheel speed limits [rad/s], (N,); None in torque mode."""
-        return None if self.core.wheels is None else self.core.wheels.max_speed
+    return property(get, doc=doc)
 
-    @property
-    def wheel_speed_observation(self) -> tuple[int, NDArray[np.float64]] | None:
-        """Where the wheel speeds are in the observation: ``(index, scale)``, or None in torque mode.
 
-        ``obs[..., index:index + N] * scale`` are the wheel speeds [rad/s], ``scale = wheel_max_speed`` (N,)
-        (float32, and clipped at the limits as every entry is to [-1, 1]).
-        """
-        core = self.core
-        return None if core.wheels is None else (core.obs_dim - core.n_wheels, core.wheels.max_speed)
+for _cls in ACTUATORS.values():  # every actuator's nominal contract (e.g. the wheels' wheel_axes), one property each
+    for _name, _doc in _cls.NOMINAL.items():
+        setattr(_NominalSpacecraft, _name, _nominal_property(_name, _doc))
 
 
 class AttitudeEnv(_EnvArguments, _NominalSpacecraft, gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     """One spacecraft; subclasses set ``core_class`` and document the task."""
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": RENDER_MODES, "render_fps": 10}
+    metadata: dict[str, Any] = {"render_modes": RENDER_MODES, "render_fps": 10}  # noqa: RUF012 (gymnasium reads it per class)
     core_class: ClassVar[type[AttitudeCore]]
 
     def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
@@ -252,7 +239,11 @@ class AttitudeEnv(_EnvArguments, _NominalSpacecraft, gym.Env[NDArray[np.float32]
 class AttitudeVectorEnv(_EnvArguments, _NominalSpacecraft, VectorEnv):
     """N spacecraft stepped together on one batched core; subclasses set ``core_class``."""
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": RENDER_MODES, "render_fps": 10, "autoreset_mode": AutoresetMode.NEXT_STEP}
+    metadata: dict[str, Any] = {  # noqa: RUF012 (gymnasium reads it per class)
+        "render_modes": RENDER_MODES,
+        "render_fps": 10,
+        "autoreset_mode": AutoresetMode.NEXT_STEP,
+    }
     core_class: ClassVar[type[AttitudeCore]]
 
     def __init__(

@@ -1,72 +1,13 @@
 """Batched simulation core shared by the single and the native vector environments.
 
-``AttitudeCore`` holds N spacecraft (attitude, rates, orbit, inertia, torque
-limit) as ``(N, ...)`` float64 arrays and advances them together: one RK4
-attitude propagation (``envs.dynamics``), one Kepler orbit propagation
-(``envs.orbit``) and one guidance evaluation (``guidance``) per control period, for
-any N. The single env is this core with N = 1; the vector env is the same core
-with N sub-envs, so no physics or guidance is written twice.
-
-Task subclasses (``envs.orbit_axis_spin_env``, ``envs.opnav_point_env``) supply the
-orbit sampling and the guidance chain. Randomness: every spacecraft is reset
-from its own seeded ``numpy.random.Generator`` (the env's ``np_random``); per-step
-noise comes from counter-based streams keyed at reset (``envs.noise``).
-
-Speed: one env step is one call of a compiled kernel (``envs.step``, ``guidance._jit``) that runs,
-for every spacecraft, the per-spacecraft kernels of the dynamics, the orbit, the
-task's guidance chain, the observation and the reward -- the same kernels that the
-public ``guidance`` functions and ``envs.dynamics.propagate`` run, so no formula is
-written twice. To keep the per-call overhead to a few arguments, all spacecraft live
-in three float64 arrays with named columns or rows (``envs.step``): the state ``x`` (N, .)
-that carries over between steps (``sigma_BN`` and the other attributes are views of
-it), the parameters ``p`` (N, .) set at reset, and the outputs ``y`` (., N) of the
-last step, one row per quantity so that a batch's info entries are contiguous; the
-constants of the configuration are one vector. A step runs in blocks of ``BLOCK``
-spacecraft, phase by phase (dynamics with the RK4 in SIMD lanes, guidance,
-observation and reward). From ``PARALLEL_MIN_ENVS`` spacecraft on, the blocks run on
-all cores (``numba.prange``); a spacecraft computes the same bits either way.
-
-Reaction wheels (``actuator="wheels"``): the action is one motor torque per wheel, the observation ends with
-the wheel speeds over their limits, and the reward's ``|u|^2 / 3`` and ``sum |u_i - u_prev_i| / 3`` are taken
-over the wheels' actions (divided by the number of wheels). The reward has no momentum-margin term: with no
-momentum-dumping actuator the total angular momentum is conserved, so what the wheels store at rest is set by
-the initial body momentum, not by the policy; a saturated wheel already costs through the attitude and rate
-terms (it can no longer torque the body), and PD on the wheel ids reaches the speed limit in most episodes yet
-settles (README, "Reaction wheels").
-
-Reward (per step, dense, bounded in ``[-(w_att + w_rate + w_ctrl + 2 w_du), 0]``)::
-
-    r = -(w_att * (Phi / pi)^p + w_rate * min(|omega_BR_B| / rate_scale, 1) + w_ctrl * |u|^2 / 3
-          + w_du * sum_i |u_i - u_prev_i| / 3)
-
-with ``Phi`` the principal angle of ``sigma_BR`` [rad] (taken as ``pi`` when the
-task has no valid reference, so that losing the target is never rewarded) and
-``u`` the clipped action in [-1, 1]^3. The exponent ``p`` (default 0.5) makes the
-attitude term steep near zero error: with ``p = 1`` a 1 deg residual costs only
-0.006 per step and a learner has little reason to remove it; with ``p = 0.5`` it
-costs 0.075, and 0.1 deg still costs 0.024. The last term (``action_rate_weight`` ``w_du``,
-default 0) prices torque changes: ``u_prev`` is the previous step's action (zero at reset), so a
-policy that chatters between the limits pays up to ``2 w_du`` per step. A policy can only
-avoid it knowingly if it sees ``u_prev``: ``observe_action=True`` appends it to the observation
-(3 entries in [-1, 1], after the task's entries).
-
-Accurate range and termination: the RK4 is accurate while every step turns the body by at most
-``|omega_BN_B| dt <= 0.5`` rad (``envs.dynamics.MAX_RATE_DT``, with measured errors). The env never leaves
-it silently. A step in which any RK4 step's rate ends beyond it (a body spun up by saturated torque, a
-tumble of a small inertia, or NaN) is not applied: the spacecraft keeps the attitude and rate it started
-the step from (the orbit and the time advance), the episode ends (``terminated=True``, ``out_of_range``)
-and the step's reward is ``terminal_reward = reward_range[0] * TERMINATION_HORIZON`` (10,000 steps of the
-worst reward; -11,100 with the default weights). Since no step rewards better than 0, that is no better
-than the worst return of the up to 10,000 steps that ending the episode skips, so ending early never pays
-in an episode of up to 10,000 steps (the registered ones have 300 and 600) or, without a time limit, in a
-return discounted with gamma <= 0.9999. Stepping on after the end stays finite (it terminates again
-while the torque holds). Initial states stay inside with room to spare: ``reset`` refuses a rate beyond
-``0.5 / dt`` (``ValueError``), and ``max_initial_rate`` and the tasks' commanded rates may reach half of it,
-so that a body that tracks them has room for transients. Which configurations terminate: the rate can
-grow by ``max_torque / I_min`` [rad/s^2] per second of saturated torque, so with the default ``dt`` of
-0.1 s (bound 5 rad/s) the default body (I_min = 7 kg m^2) at 0.05 N m needs about 700 s of full torque
-(741 steps), a CubeSat of 0.008 kg m^2 at the same torque less than one; give such a body a torque limit
-of its size, or a smaller ``dt``.
+``AttitudeCore`` holds N spacecraft in the flat arrays of ``attitude_gym.envs.layout`` and advances them together,
+one compiled call per step (``attitude_gym.envs.dispatch``): the actuator's dynamics (``attitude_gym.envs.actuators``),
+the task's guidance chain, the observation and the reward. The single env is this core with N = 1, the vector env
+the same core with N sub-envs, so no physics or guidance is written twice. Task subclasses
+(``attitude_gym.envs.orbit_axis_spin_env``, ``attitude_gym.envs.opnav_point_env``) supply the orbits, the guidance
+and their blocks of the arrays. Every spacecraft is reset from its own seeded generator; per-step noise comes from
+counter-based streams keyed at reset (``attitude_gym.envs.noise``). The reward, the accurate range of the RK4 and
+the termination are described in ARCHITECTURE.md ("The step").
 """
 
 from __future__ import annotations
@@ -79,64 +20,48 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from attitude_gym.envs import noise
-from attitude_gym.envs import step as _layout  # the constant vector's C_* indices and its packing check
 from attitude_gym.envs import uncertainty as _uncertainty
-from attitude_gym.envs import wheels as _wheels
-from attitude_gym.envs.dynamics import (
-    MAX_RATE_DT,
-    MOMENT_ROUNDOFF,
-    _gyroscopic_coefficients,
-    _whole_steps,
-    check_inertia,
-    wheel_mass_properties,
-)
-from attitude_gym.envs.observation import ObservationScaling
-from attitude_gym.envs.orbit import OrbitSampler
-from attitude_gym.envs.step import (
-    ACTION,
+from attitude_gym.envs.actuators import ACTUATORS, actuator_arguments, make_actuator
+from attitude_gym.envs.dynamics import MAX_RATE_DT, MOMENT_ROUNDOFF, _gyroscopic_coefficients, _whole_steps, check_inertia
+from attitude_gym.envs.layout import (
     ATT_ERR_DEG,
+    CFG_TASK,
+    CONSTANTS,
+    FLAG,
+    FLOAT,
     GUID,
-    N_NORMALS,
-    N_UNIFORMS,
-    NY_OMEGA,
-    NY_SIGMA,
+    INDICES,
+    IX_TASK,
+    NAVIGATION,
     NY_SIZE,
-    NY_TRUE_OMEGA_BR,
-    NY_TRUE_SIGMA_BR,
     OMEGA,
     OUT_OF_RANGE,
     OUT_TASK,
+    OUTPUTS,
     P_INERTIA,
     P_MAX_TORQUE,
-    P_WHEEL,
-    P_WHEEL_MINV,
-    P_WHEEL_STRIDE,
-    PARALLEL_MIN_ENVS,
     PR_BIAS,
     PR_DIST,
     PR_FAIL_TIME,
     PR_FAIL_WHEEL,
     PR_MISALIGN,
     PR_SIZE,
-    PW_AVAILABLE,
-    R_ATT,
-    R_CTRL,
-    R_DU,
-    R_RATE,
     RATE_ERR,
     REF_VALID,
     REWARD,
     SIGMA,
+    STATE,
     TASK,
     TIME,
     TORQUE,
-    U_INERTIA,
+    Layout,
     R,
     V,
-    _advance_wheels_parallel,
-    _advance_wheels_serial,
-    _initial_states,
+    info_blocks,
 )
+from attitude_gym.envs.observation import ObservationScaling
+from attitude_gym.envs.orbit import OrbitSampler
+from attitude_gym.envs.step import N_NORMALS, N_UNIFORMS, PARALLEL_MIN_ENVS, U_INERTIA, _initial_states
 from attitude_gym.guidance._validation import (
     as_bounded_scalar,
     as_finite_scalar,
@@ -175,11 +100,6 @@ TERMINATION_HORIZON = 10_000
 
 #: Nominal inertia of a 50 kg class microsatellite [kg m^2], deliberately not diagonal.
 DEFAULT_INERTIA = np.array([[10.0, 0.2, -0.1], [0.2, 9.0, 0.15], [-0.1, 0.15, 7.0]])
-
-
-def _wheel_uniform(u: Array, w0: float) -> Array:
-    """U(-w0, w0) from uniform numbers ``u`` in [0, 1) (``Generator.uniform``'s arithmetic)."""
-    return -w0 + (w0 - -w0) * u
 
 
 class _StateColumns:
@@ -232,21 +152,13 @@ class AttitudeCore(ABC):
             bias the way integral action does, without winding up in a slew.
         integral_gate_deg: attitude error [deg] below which the integral runs, in (0, 180].
         integral_time: time scale of the integral's observation [s], in (0, 1e6].
-        actuator: ``"torque"`` (default: the action is the body torque) or ``"wheels"`` (reaction wheels,
-            Basilisk's ``BalancedWheels``: the action is each wheel's motor torque as a fraction of
-            ``wheel_max_torque``, ``Box(-1, 1, (n_wheels,))``; ``inertia`` stays the whole spacecraft's,
-            wheels included; see ``envs.wheels`` and ``envs.dynamics``). The wheel arguments below apply only
-            with ``"wheels"`` (given with ``"torque"`` they are a ``ValueError``); ``None`` takes the default.
-        wheel_axes: body-frame spin axes (n_wheels, 3), 3 to 8 wheels, finite, non-zero (normalised here),
-            spanning 3D; default: a 4-wheel pyramid ``(+-1, +-1, 1) / sqrt(3)``.
-        wheel_inertia: spin inertia Js [kg m^2], scalar or (n_wheels,), in [1e-7, 10] (default 3.18e-4: 0.2 N m s
-            at 6000 rpm); ``inertia - sum Js g g^T`` must stay positive definite.
-        wheel_max_torque: motor torque limit [N m], scalar or (n_wheels,), in (0, 100] (default 0.01).
-        wheel_max_speed: wheel speed limit relative to the body [rad/s], scalar or (n_wheels,), in (0, 1e4]
-            (default 628.3, 6000 rpm): a command that would spin a wheel at or beyond it further is zeroed
-            (checked at every RK4 step).
-        max_initial_wheel_speed: wheel speeds at reset are U(-w, w) per wheel [rad/s], w in
-            [0, min(wheel_max_speed)] (default 0); ``reset(options={"wheel_speeds": ...})`` sets them exactly.
+        actuator: the name of a registered actuator (``attitude_gym.envs.actuators.ACTUATORS``): ``"torque"``
+            (default: the action is the body torque) or ``"wheels"`` (reaction wheels, Basilisk's ``BalancedWheels``:
+            the action is each wheel's motor torque over ``wheel_max_torque``; ``inertia`` stays the whole
+            spacecraft's, wheels included). Each actuator's own arguments (the wheels': ``wheel_axes``,
+            ``wheel_inertia``, ``wheel_max_torque``, ``wheel_max_speed``, ``max_initial_wheel_speed``, documented in
+            ``attitude_gym.envs.actuators.wheels.WheelActuator``) apply only with it (given with another they are a
+            ``ValueError``); ``None`` takes the default.
 
     Uncertainty options (``envs.uncertainty``, which records what each models; all default to 0, off, and are hidden
     from the controllers: ``envs.base``'s nominal spacecraft keeps the nominal values, and the guidance that builds
@@ -270,12 +182,14 @@ class AttitudeCore(ABC):
     mu: float
     #: number of task-specific observation entries after the guidance entries.
     extra_obs: int = 0
-    #: number of task state columns after ``TASK`` in the state array.
-    task_state_size: ClassVar[int] = 0
-    #: number of task output rows after ``OUT_TASK`` in the output array.
-    task_output_size: ClassVar[int] = 0
-    #: the task's compiled ``(step_serial, step_parallel, reset)`` kernels, see ``envs.orbit_axis_spin_env``.
-    kernels: ClassVar[tuple[Any, Any, Any]]
+    #: the task's blocks of the state (from ``TASK``), outputs (from ``OUT_TASK``), constants (from ``CFG_TASK``) and
+    #: indices (from ``IX_TASK``), see ``attitude_gym.envs.layout``
+    task_state: ClassVar[Layout] = Layout("x", [], start=TASK)
+    task_outputs: ClassVar[Layout] = Layout("y", [], start=OUT_TASK)
+    task_constants: ClassVar[Layout] = Layout("cfg", [], start=CFG_TASK)
+    task_indices: ClassVar[Layout] = Layout("ix", [], start=IX_TASK)
+    #: the task's compiled kernels (``attitude_gym.envs.dispatch.TaskKernels``)
+    kernels: ClassVar[Any]
     #: the initial orbits; set by the task before ``AttitudeCore.__init__``.
     orbits: OrbitSampler
 
@@ -306,11 +220,6 @@ class AttitudeCore(ABC):
         integral_gate_deg: float = 2.0,
         integral_time: float = 100.0,
         actuator: str = "torque",
-        wheel_axes: ArrayLike | None = None,
-        wheel_inertia: float | ArrayLike | None = None,
-        wheel_max_torque: float | ArrayLike | None = None,
-        wheel_max_speed: float | ArrayLike | None = None,
-        max_initial_wheel_speed: float | None = None,
         disturbance_torque_randomization: float = 0.0,
         attitude_noise_deg: float = 0.0,
         gyro_noise_std: float = 0.0,
@@ -319,19 +228,14 @@ class AttitudeCore(ABC):
         control_delay: int = 0,
         wheel_failure_probability: float = 0.0,
         wheel_failure_window: float | None = None,
+        **actuator_kwargs: Any,
     ) -> None:
-        self.actuator = _wheels.as_actuator(actuator)
-        wheel_args = {
-            "wheel_axes": wheel_axes,
-            "wheel_inertia": wheel_inertia,
-            "wheel_max_torque": wheel_max_torque,
-            "wheel_max_speed": wheel_max_speed,
-            "max_initial_wheel_speed": max_initial_wheel_speed,
-        }
-        if self.actuator == "torque":
-            _wheels._unused(**wheel_args)
-        self.wheels = None if self.actuator == "torque" else _wheels.WheelConfig(*wheel_args.values())
-        self.n_wheels = 0 if self.wheels is None else self.wheels.count
+        unknown = sorted(set(actuator_kwargs) - set(actuator_arguments()))
+        if unknown:
+            raise TypeError(f"{type(self).__name__}() got unexpected keyword arguments {unknown}.")
+        self.actuator_model = act = make_actuator(actuator, actuator_kwargs)
+        self.actuator = act.name
+        self.n_wheels = act.n_wheels
         if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or not 1 <= num_envs <= 2**31 - 1:
             raise ValueError(f"num_envs must be a positive integer (at most 2**31 - 1), got {num_envs!r}.")
         self.num_envs = int(num_envs)
@@ -347,7 +251,8 @@ class AttitudeCore(ABC):
         self.max_torque_nominal = as_vector3(torque, "max_torque", batch=False).copy()
         if not np.all((self.max_torque_nominal > 0.0) & (self.max_torque_nominal <= LIMITS["max_torque"])):  # NaN fails
             raise ValueError(f"max_torque must be in (0, {LIMITS['max_torque']:g}] N m on every axis, got {self.max_torque_nominal}.")
-        self.dt = as_bounded_scalar(dt, "dt", *LIMITS["dt"], "s")
+        dt_low, dt_high = LIMITS["dt"]
+        self.dt = as_bounded_scalar(dt, "dt", dt_low, dt_high, "s")
         self.control_period = as_bounded_scalar(control_period, "control_period", 0.0, LIMITS["control_period"], "s", open_low=True)
         try:
             self.n_substeps = _whole_steps(self.control_period, self.dt)
@@ -364,10 +269,7 @@ class AttitudeCore(ABC):
         self.inertia_randomization = self._fraction(inertia_randomization, "inertia_randomization")
         self.max_torque_randomization = self._fraction(max_torque_randomization, "max_torque_randomization")
         self._check_randomized_inertia_is_physical()
-        if self.wheels is not None:
-            if self.max_torque_randomization > 0.0:
-                raise ValueError("max_torque_randomization applies to actuator='torque' only; with wheels it must be 0.")
-            self.wheels.check_inertia((1.0 - self.inertia_randomization) * self.inertia_nominal)
+        act.check_spacecraft(self)
         self.disturbance_torque = check_magnitude(
             as_vector3(disturbance_torque, "disturbance_torque", batch=False).copy(), "disturbance_torque", LIMITS["max_torque"], "N m"
         )
@@ -402,92 +304,113 @@ class AttitudeCore(ABC):
             control_delay=control_delay,
             wheel_failure_probability=wheel_failure_probability,
             wheel_failure_window=wheel_failure_window,
-            wheels=self.wheels is not None,
+            wheels=act.n_wheels > 0,
             control_period=self.control_period,
         )
 
-        n, nw = self.num_envs, self.n_wheels
-        self._wheel_x = TASK + self.task_state_size  # first state column of the wheel speeds
-        self._wheel_y = OUT_TASK + self.task_output_size  # first output row of the wheel block
-        self._delay_x = self._wheel_x + nw  # first state column of the control delay's action buffer
-        delay = self.uncertainty.delay
+        self._lay_out()
+
+    def _lay_out(self) -> None:
+        """Place the task's and the actuator's blocks in the arrays, pack the constants and indices, pick the kernels."""
+        n, act, delay = self.num_envs, self.actuator_model, self.uncertainty.delay
+        self._actuator_x = self.task_state.end  # first state column of the actuator's state
+        self._delay_x = self._actuator_x + act.state.size  # first state column of the control delay's action buffer
         self._x = np.zeros((n, self._delay_x + ((delay + 1) * self.action_dim if delay else 0)))
-        self._nav_y = self._wheel_y + 3 * nw  # first output row of the navigation block
+        self._actuator_y = self.task_outputs.end  # first output row of the actuator's block
+        self._nav_y = self._actuator_y + act.outputs.size  # first output row of the navigation block
         self._y = np.zeros((self._nav_y + NY_SIZE, n))
-        self._p = np.tile(self._parameters(self.inertia_nominal, self.max_torque_nominal), (n, 1))
-        if self.wheels is not None:
-            self._p = np.concatenate([self._p, np.zeros((n, P_WHEEL + P_WHEEL_STRIDE * nw - self._p.shape[1]))], axis=1)
-            self._set_wheel_parameters(0, self.wheels.axes, np.ones(nw, dtype=bool))
-            self._p[1:] = self._p[0]
-        self._robust_p = self._p.shape[1]  # first parameter column of the per-episode uncertainty values
-        self._p = np.concatenate([self._p, np.zeros((n, PR_SIZE))], axis=1)
+        self._robust_p = act.parameters.end  # first parameter column of the per-episode uncertainty values
+        self._p = np.zeros((n, self._robust_p + PR_SIZE))
+        row = self._parameters(self.inertia_nominal, self.max_torque_nominal)
+        self._p[:, : row.size] = row
+        act.init_parameters(self)
         self._p[:, self._robust_p + PR_MISALIGN : self._robust_p + PR_MISALIGN + 9] = np.eye(3).ravel()
         self._p[:, self._robust_p + PR_FAIL_WHEEL] = -1.0
         self._keys = np.zeros(n, dtype=np.uint64)
         self._steps = np.zeros(n, dtype=np.int64)
+        self._act_obs = 0 if act.obs_block is None else act.outputs.block(act.obs_block).width
+        self._obs_actuator = self.obs_dim - self._act_obs if self._act_obs else -1
         self._obs = np.zeros((n, self.obs_dim), dtype=np.float32)
-        self._cfg = np.array(self._config() + self._task_config(), dtype=np.float64)
+        self._cfg = np.array(self._config() + self.task_constants.pack(self._task_config()), dtype=np.float64)
         self._cfg.flags.writeable = False
-        self._step_kernel = self.kernels[1] if n >= PARALLEL_MIN_ENVS else self.kernels[0]
-        wheel_kernel = _advance_wheels_parallel if n >= PARALLEL_MIN_ENVS else _advance_wheels_serial
-        self._wheel_kernel = None if self.wheels is None else wheel_kernel  # the dynamics phase of a wheel-mode step
+        self._ix = np.array(self._indices() + self.task_indices.pack(self._task_indices(), int), dtype=np.int64)
+        self._ix.flags.writeable = False
+        serial, parallel = self.kernels.step(act.name, act.advance_block)
+        self._step_kernel = parallel if n >= PARALLEL_MIN_ENVS else serial
+        self._info_plan = self._plan_info()
 
     def _config(self) -> list[float]:
-        """The constants shared by both tasks, packed at their ``C_*`` indices (``envs.step.pack_constants`` asserts the order)."""
-        c, u = _layout, self.uncertainty
-        integral = self.error_integral_observation
-        return c.pack_constants(
-            0,
-            (c.C_DT, self.dt),
-            (c.C_SUBSTEPS, self.n_substeps),
-            (c.C_PERIOD, self.control_period),
-            (c.C_MU, self.mu),
-            (c.C_GG, 1.0 if self.gravity_gradient else 0.0),
-            (c.C_DIST, self.disturbance_torque),
-            (c.C_DIST_STD, self.disturbance_torque_std),
-            (c.C_W_ATT, self.attitude_weight),
-            (c.C_W_RATE, self.rate_weight),
-            (c.C_W_CTRL, self.control_weight),
-            (c.C_EXPONENT, self.attitude_exponent),
-            (c.C_RATE_SCALE, self.obs_scaling.rate_scale),
-            (c.C_ACCEL_SCALE, self.obs_scaling.accel_scale),
-            (c.C_OBS_MODE, self.obs_scaling.mode_index),
-            (c.C_SHARED_INERTIA, 1.0 if self.inertia_randomization == 0.0 else 0.0),
-            (c.C_W_DU, self.action_rate_weight),
-            (c.C_OBS_ACTION, self.obs_scaling.size + self.extra_obs if self.observe_action else -1.0),
-            (c.C_OBS_INTEGRAL, integral[0] if integral is not None else -1.0),
-            (c.C_INTEGRAL_GATE, self.integral_gate),
-            (c.C_INTEGRAL_SCALE, self.integral_scale),
-            (c.C_TERMINAL_REWARD, self.terminal_reward),
-            (c.C_WHEELS, self.n_wheels),
-            (c.C_WHEEL_X, self._wheel_x),
-            (c.C_WHEEL_Y, self._wheel_y),
-            (c.C_OBS_WHEELS, self.obs_dim - self.n_wheels if self.wheels is not None else -1.0),
-            (c.C_WHEEL_SCALE, 1.0 / self.wheel_max_speed_padded()),
-            (c.C_NAV, 1.0 if u.navigation else 0.0),
-            (c.C_ATT_NOISE, u.attitude_noise),
-            (c.C_GYRO_NOISE, u.gyro_noise),
-            (c.C_MISALIGN, 1.0 if u.misalignment > 0.0 and self.wheels is None else 0.0),
-            (c.C_DIST_EPISODE, 1.0 if u.disturbance_radius > 0.0 else 0.0),
-            (c.C_FAIL, 1.0 if u.failures else 0.0),
-            (c.C_DELAY, u.delay),
-            (c.C_DELAY_X, self._delay_x),
-            (c.C_NAV_Y, self._nav_y),
-            (c.C_ROBUST_P, self._robust_p),
-            end=c.CFG_TASK,
+        """The constants shared by every task (``layout.CONSTANTS``), the actuator's entries from it."""
+        u = self.uncertainty
+        return CONSTANTS.pack(
+            {
+                "dt": self.dt,
+                "control_period": self.control_period,
+                "mu": self.mu,
+                "gravity_gradient": 1.0 if self.gravity_gradient else 0.0,
+                "disturbance_torque": self.disturbance_torque,
+                "disturbance_torque_std": self.disturbance_torque_std,
+                "attitude_weight": self.attitude_weight,
+                "rate_weight": self.rate_weight,
+                "control_weight": self.control_weight,
+                "attitude_exponent": self.attitude_exponent,
+                "rate_scale": self.obs_scaling.rate_scale,
+                "accel_scale": self.obs_scaling.accel_scale,
+                "shared_inertia": 1.0 if self.inertia_randomization == 0.0 else 0.0,
+                "action_rate_weight": self.action_rate_weight,
+                "integral_gate": self.integral_gate,
+                "integral_scale": self.integral_scale,
+                "terminal_reward": self.terminal_reward,
+                "navigation": 1.0 if u.navigation else 0.0,
+                "attitude_noise": u.attitude_noise,
+                "gyro_noise": u.gyro_noise,
+                "disturbance_episode": 1.0 if u.disturbance_radius > 0.0 else 0.0,
+                "delay": 1.0 if u.delay else 0.0,
+                **self.actuator_model.constants(self),
+            }
         )
 
-    def wheel_max_speed_padded(self) -> Array:
-        """The nominal wheel speed limits [rad/s], padded with 1.0 to ``envs.wheels.MAX_WHEELS`` entries."""
-        padded = np.ones(_wheels.MAX_WHEELS)
-        if self.wheels is not None:
-            padded[: self.n_wheels] = self.wheels.max_speed
-        return padded
+    def _indices(self) -> list[int]:
+        """The int64 indices shared by every task (``layout.INDICES``)."""
+        act, integral = self.actuator_model, self.error_integral_observation
+        return INDICES.pack(
+            {
+                "substeps": self.n_substeps,
+                "obs_mode": self.obs_scaling.mode_index,
+                "obs_action": self.obs_scaling.size + self.extra_obs if self.observe_action else -1,
+                "obs_integral": integral[0] if integral is not None else -1,
+                "obs_actuator": self._obs_actuator,
+                "actuator_obs_y": self._actuator_y + (act.outputs[act.obs_block] if act.obs_block is not None else 0),
+                "actuator_obs_size": self._act_obs,
+                "action_y": self._actuator_y + act.outputs["action"],
+                "action_dim": self.action_dim,
+                "actuator_x": self._actuator_x,
+                "actuator_y": self._actuator_y,
+                "delay": self.uncertainty.delay,
+                "delay_x": self._delay_x,
+                "nav_y": self._nav_y,
+                "robust_p": self._robust_p,
+            },
+            int,
+        )
+
+    def _plan_info(self) -> list[tuple[str, str, int, int, str]]:
+        """``(key, array, first index, width, kind)`` of every info entry, from the declared blocks, in ``info``'s order."""
+        act = self.actuator_model
+        layouts = [OUTPUTS, STATE]
+        if self.uncertainty.navigation:
+            layouts.append(Layout("y", NAVIGATION.blocks, start=self._nav_y))
+        layouts += [Layout("y", act.outputs.blocks, start=self._actuator_y), self.task_outputs]
+        return [(b.name, array, k, b.width, str(b.info)) for array, b, k in info_blocks(layouts)]
 
     # ------------------------------------------------------------------ task hooks
     @abstractmethod
-    def _task_config(self) -> list[float]:
-        """The task's constants, appended to the shared ones at ``CFG_TASK``."""
+    def _task_config(self) -> dict[str, Any]:
+        """The values of the task's constants (``task_constants``), by block name."""
+
+    def _task_indices(self) -> dict[str, Any]:
+        """The values of the task's indices (``task_indices``), by block name."""
+        return {}
 
     # ----------------------------------------------------------------- state views
     sigma_BN = _StateColumns(SIGMA, "MRPs [BN], (N, 3).")
@@ -503,9 +426,8 @@ class AttitudeCore(ABC):
     @property
     def action(self) -> Array:
         """Clipped action of the last step, (N, action_dim) view."""
-        if self.wheels is None:
-            return self._y[ACTION : ACTION + 3].T
-        return self._y[self._wheel_y : self._wheel_y + self.n_wheels].T
+        a = self._actuator_y + self.actuator_model.outputs["action"]
+        return self._y[a : a + self.action_dim].T
 
     step_count = property(lambda self: self._steps, doc="Steps since reset, (N,) int64.")
     out_of_range = property(
@@ -516,29 +438,22 @@ class AttitudeCore(ABC):
 
     @property
     def action_dim(self) -> int:
-        """Length of one action: 3 body torque axes, or one entry per wheel."""
-        return 3 if self.wheels is None else self.n_wheels
+        """Length of one action (the actuator's)."""
+        return self.actuator_model.action_dim
 
-    @property
-    def wheel_speeds(self) -> Array:
-        """Wheel speeds relative to the body [rad/s], (N, n_wheels) view (assignable); (N, 0) in torque mode."""
-        return self._x[:, self._wheel_x : self._wheel_x + self.n_wheels]
-
-    @property
-    def wheel_axes(self) -> Array:
-        """The TRUE wheel spin axes of every spacecraft, unit vectors in B, (N, n_wheels, 3) (a copy; torque mode: None)."""
-        if self.wheels is None:
-            return None
-        cols = self._p[:, P_WHEEL : P_WHEEL + P_WHEEL_STRIDE * self.n_wheels].reshape(self.num_envs, self.n_wheels, P_WHEEL_STRIDE)
-        return cols[:, :, 0:3].copy()
-
-    @property
-    def wheel_available(self) -> NDArray[np.bool_]:
-        """Which wheels can apply torque, (N, n_wheels) bool (a copy; torque mode: None)."""
-        if self.wheels is None:
-            return None
-        cols = self._p[:, P_WHEEL : P_WHEEL + P_WHEEL_STRIDE * self.n_wheels].reshape(self.num_envs, self.n_wheels, P_WHEEL_STRIDE)
-        return cols[:, :, PW_AVAILABLE] > 0.0
+    def __getattr__(self, name: str) -> Any:
+        """The actuator's attributes for the core (``core.wheels``, ``core.wheel_speeds``, ...; None for another actuator's)."""
+        model = self.__dict__.get("actuator_model")
+        if model is None or name.startswith("__"):
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        getter = type(model).CORE_ATTRIBUTES.get(name)
+        if getter is not None:
+            return getter(model, self)
+        for cls in ACTUATORS.values():
+            if name in cls.CORE_ATTRIBUTES:
+                default = cls.CORE_DEFAULTS.get(name)
+                return None if default is None else default(self)
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     @property
     def inertia(self) -> Array:
@@ -561,16 +476,18 @@ class AttitudeCore(ABC):
 
         ``options`` may hold ``"sigma_BN"`` and ``"omega_BN_B"``, (3,) for all masked
         spacecraft or (N, 3), which then replace the sampled values exactly (an MRP
-        with ``|sigma| > 1`` is stored as its shadow set, the same attitude). A rate must be
-        finite and inside the RK4's accurate range, ``|omega_BN_B| <= LIMITS["rate_dt"] / dt``;
-        beyond it reset raises ``ValueError`` and changes nothing.
+        with ``|sigma| > 1`` is stored as its shadow set, the same attitude), and the actuator's options
+        (wheels: ``"wheel_speeds"``). A rate must be finite and inside the RK4's accurate range,
+        ``|omega_BN_B| <= LIMITS["rate_dt"] / dt``; beyond it reset raises ``ValueError`` and changes nothing.
         """
-        known = {"sigma_BN", "omega_BN_B"} | ({"wheel_speeds"} if self.wheels is not None else set())
+        act = self.actuator_model
+        known = {"sigma_BN", "omega_BN_B"} | act.RESET_OPTIONS
         unknown = set(options or {}) - known
         if unknown:
-            hint = " ('wheel_speeds' needs actuator='wheels')" if "wheel_speeds" in unknown else ""
+            owners = {o: cls.name for cls in ACTUATORS.values() for o in cls.RESET_OPTIONS if o in unknown}
+            hint = "".join(f" ({o!r} needs actuator={name!r})" for o, name in sorted(owners.items()))
             raise ValueError(f"unknown reset options {sorted(unknown)}; the options are {sorted(known)}{hint}.")
-        speeds = None if not options or options.get("wheel_speeds") is None else self._check_wheel_speeds(options["wheel_speeds"])
+        act_options = act.check_options(self, options or {})
         given = {}
         for key in ("sigma_BN", "omega_BN_B"):
             if options and options.get(key) is not None:
@@ -588,14 +505,12 @@ class AttitudeCore(ABC):
         idx = np.flatnonzero(mask)
         x = self._x
         normals, uniforms = np.zeros((self.num_envs, N_NORMALS)), np.zeros((self.num_envs, N_UNIFORMS))
-        for i in idx:  # only the draws stay in Python: each spacecraft has its own generator
+        for i in idx.tolist():  # only the draws stay in Python: each spacecraft has its own generator
             rng = rngs[i]
             normals[i] = rng.standard_normal(N_NORMALS)
             uniforms[i] = rng.random(N_UNIFORMS)
             self._keys[i] = noise.new_keys(rng)
-            if self.wheels is not None:  # after the torque mode's draws, which stay the same
-                w0 = self.wheels.max_initial_speed
-                x[i, self._wheel_x : self._wheel_x + self.n_wheels] = _wheel_uniform(rng.random(self.n_wheels), w0)
+            act.draw_reset(self, i, rng)  # after the core's draws, which stay the same for every actuator
         m = np.ascontiguousarray(mask, dtype=np.bool_)
         _initial_states(
             m,
@@ -609,7 +524,7 @@ class AttitudeCore(ABC):
             self.max_torque_randomization,
         )
         if self.inertia_randomization > 0.0:
-            for i in idx:
+            for i in idx.tolist():
                 self._randomize_inertia(i, uniforms[i, U_INERTIA : U_INERTIA + 3])
         self._draw_episode(idx)
         for key, column in (("sigma_BN", SIGMA), ("omega_BN_B", OMEGA)):
@@ -618,14 +533,10 @@ class AttitudeCore(ABC):
                 x[idx, column : column + 3] = value if value.ndim == 1 else value[idx]
         if idx.size:
             x[idx, SIGMA : SIGMA + 3] = mrp_shadow(x[idx, SIGMA : SIGMA + 3])
-        if self.wheels is not None:
-            wx, wy, nw = self._wheel_x, self._wheel_y, self.n_wheels
-            if speeds is not None:
-                x[idx, wx : wx + nw] = speeds if speeds.ndim == 1 else speeds[idx]
-            self._y[wy : wy + 2 * nw, idx] = 0.0  # actions and applied torques
-            self._y[wy + 2 * nw : wy + 3 * nw, idx] = x[idx, wx : wx + nw].T
+        self._y[self._actuator_y : self._actuator_y + act.outputs.size, idx] = 0.0
+        act.reset_state(self, idx, act_options)
         self._obs = self._obs.copy()  # copy on write: the last observation handed out stays as it was
-        self.kernels[2](m, x, self._p, self._y, self._keys, self._steps, self._cfg, self._obs)
+        self.kernels.reset(m, x, self._p, self._y, self._keys, self._steps, self._cfg, self._ix, self._obs)
 
     def step(self, action: ArrayLike) -> tuple[Array, NDArray[np.bool_]]:
         """Apply normalised torques ``action`` (N, action_dim) for one control period; return (reward, terminated).
@@ -639,11 +550,7 @@ class AttitudeCore(ABC):
         if not a.flags.c_contiguous:
             a = np.ascontiguousarray(a)
         obs = np.empty_like(self._obs)  # every row is written: a fresh array, never one handed out before
-        state = (self._x, self._p, self._y, self._keys, self._steps, self._cfg, a)
-        wheels_out = 0 if self._wheel_kernel is None else self._wheel_kernel(*state)
-        if wheels_out < 0:
-            raise ValueError("action contains NaN or infinite values; actions must be finite numbers in [-1, 1].")
-        out_of_range = self._step_kernel(self._x, self._p, self._y, self._keys, self._steps, self._cfg, a, obs) + wheels_out
+        out_of_range = self._step_kernel(self._x, self._p, self._y, self._keys, self._steps, self._cfg, self._ix, a, obs)
         if out_of_range < 0:
             raise ValueError("action contains NaN or infinite values; actions must be finite numbers in [-1, 1].")
         self._obs = obs
@@ -655,18 +562,18 @@ class AttitudeCore(ABC):
     def obs_dim(self) -> int:
         """Length of one observation."""
         action = self.action_dim if self.observe_action else 0
-        return self.obs_scaling.size + self.extra_obs + action + (3 if self.observe_error_integral else 0) + self.n_wheels
+        return self.obs_scaling.size + self.extra_obs + action + (3 if self.observe_error_integral else 0) + self._act_obs
 
     @property
     def error_integral_observation(self) -> tuple[int, float] | None:
         """``(index, scale [s])`` of the error integral in the observation, or None when not observed.
 
-        The integral's three entries come last, before the wheel speeds of a wheel env.
+        The integral's three entries come last, before the actuator's entries (a wheel env's speeds).
 
         The one owner of where the integral sits: the step kernel's ``C_OBS_INTEGRAL`` and the
         controllers (through ``envs.base``'s nominal-spacecraft contract) both read it here.
         """
-        return (self.obs_dim - 3 - self.n_wheels, self.integral_scale) if self.observe_error_integral else None
+        return (self.obs_dim - 3 - self._act_obs, self.integral_scale) if self.observe_error_integral else None
 
     @property
     def integral_scale(self) -> float:
@@ -684,72 +591,34 @@ class AttitudeCore(ABC):
     def info(self, index: int | None = None) -> dict[str, Any]:
         """Per-spacecraft diagnostics: arrays with leading dimension N, or the values of spacecraft ``index``.
 
-        Every value is a number or a numpy array (as TorchRL and other batching clients need): the guidance
+        The entries are the declared info blocks (``attitude_gym.envs.layout``: the shared outputs, the true
+        ``sigma_BN`` and ``omega_BN_B``, the navigation block with a navigation option, the actuator's and the task's
+        blocks). Every value is a number or a numpy array (as TorchRL and other batching clients need): the guidance
         message is flattened into its four fields ``sigma_BR``, ``omega_BR_B``, ``omega_RN_B``, ``domega_RN_B``
         (``AttGuidMsg.FIELDS``); ``AttGuidMsg.from_info(info)`` gives it back as a message.
         """
-        y = self._y
-        if index is not None:  # the single env's hot path: one list of floats, two small arrays
-            v = y[:, index].tolist()
-            g = np.array(v[TORQUE : GUID + 12])  # torque and guidance message, adjacent rows
-            return {
-                "attitude_error_deg": v[ATT_ERR_DEG],
-                "rate_error": v[RATE_ERR],
-                "torque_B": g[0:3],
-                "time": v[TIME],
-                "reference_valid": v[REF_VALID] > 0.0,
-                **{name: g[GUID - TORQUE + 3 * k : GUID - TORQUE + 3 * k + 3] for k, name in enumerate(AttGuidMsg.FIELDS)},
-                "reward_attitude": v[R_ATT],
-                "reward_rate": v[R_RATE],
-                "reward_control": v[R_CTRL],
-                "reward_action_rate": v[R_DU],
-                **self._state_info(index),
-            }
-        y = y.copy()  # one snapshot of every row (one allocation); the entries are views of it
-        return {
-            "attitude_error_deg": y[ATT_ERR_DEG],
-            "rate_error": y[RATE_ERR],
-            "torque_B": y[TORQUE : TORQUE + 3].T,
-            "time": y[TIME],
-            "reference_valid": y[REF_VALID] > 0.0,
-            **{name: y[GUID + 3 * k : GUID + 3 * k + 3].T for k, name in enumerate(AttGuidMsg.FIELDS)},
-            "reward_attitude": y[R_ATT],
-            "reward_rate": y[R_RATE],
-            "reward_control": y[R_CTRL],
-            "reward_action_rate": y[R_DU],
-            **self._state_info(None, y),
-        }
-
-    def _state_info(self, index: int | None, y: Array | None = None) -> dict[str, Any]:
-        """Info entries of the true state: ``sigma_BN``, ``omega_BN_B`` [rad/s]; with wheels ``wheel_speeds``, ``wheel_torques``.
-
-        With a navigation option (``envs.uncertainty``): ``sigma_BN_nav``, ``omega_BN_B_nav`` [rad/s] (the state the guidance
-        saw) and ``true_sigma_BR``, ``true_omega_BR_B`` [rad/s] (the errors of the true state, which the reward uses).
-
-        ``wheel_speeds`` [rad/s] relative to the body; ``wheel_torques`` [N m]: each wheel's motor torque, mean over
-        the last step, after clipping and the speed limit.
-        """
-        x = self._x
-        rows = slice(None) if index is None else index
-        info: dict[str, Any] = {"sigma_BN": x[rows, SIGMA : SIGMA + 3].copy(), "omega_BN_B": x[rows, OMEGA : OMEGA + 3].copy()}
-        if self.uncertainty.navigation:  # what the guidance saw, and the true errors (envs.uncertainty)
-            yy = self._y if y is None else y
-            k = self._nav_y
-            for name, row in (
-                ("sigma_BN_nav", NY_SIGMA),
-                ("omega_BN_B_nav", NY_OMEGA),
-                ("true_sigma_BR", NY_TRUE_SIGMA_BR),
-                ("true_omega_BR_B", NY_TRUE_OMEGA_BR),
-            ):
-                block = yy[k + row : k + row + 3, rows]
-                info[name] = block.copy() if index is not None else block.T
-        if self.wheels is not None:
-            y = self._y if y is None else y
-            wy, nw = self._wheel_y, self.n_wheels
-            speeds, torques = y[wy + 2 * nw : wy + 3 * nw, rows], y[wy + nw : wy + 2 * nw, rows]
-            info["wheel_speeds"] = speeds.copy() if index is not None else speeds.T
-            info["wheel_torques"] = torques.copy() if index is not None else torques.T
-        return info
+        out: dict[str, Any] = {}
+        if index is not None:  # the single env's hot path: one copy of the column, one list of floats
+            col = self._y[:, index].copy()
+            v = col.tolist()
+            xrow = self._x[index]
+            for key, array, k, w, kind in self._info_plan:
+                if kind == FLOAT:
+                    out[key] = v[k]
+                elif kind == FLAG:
+                    out[key] = v[k] > 0.0
+                else:
+                    out[key] = col[k : k + w] if array == "y" else xrow[k : k + w].copy()
+            return out
+        y = self._y.copy()  # one snapshot of every row (one allocation); the entries are views of it
+        for key, array, k, w, kind in self._info_plan:
+            if kind == FLOAT:
+                out[key] = y[k]
+            elif kind == FLAG:
+                out[key] = y[k] > 0.0
+            else:
+                out[key] = y[k : k + w].T if array == "y" else self._x[:, k : k + w].copy()
+        return out
 
     @property
     def rate_scale(self) -> float:
@@ -807,8 +676,7 @@ class AttitudeCore(ABC):
         J = (axes * (moments * f_inertia)) @ axes.T
         row = self._parameters(0.5 * (J + J.T), self._p[i, P_MAX_TORQUE : P_MAX_TORQUE + 3].copy())
         self._p[i, : row.size] = row
-        if self.wheels is not None:
-            self._set_wheel_parameters(i, self.wheel_axes[i], self.wheel_available[i])
+        self.actuator_model.inertia_changed(self, i)
 
     def _draw_episode(self, idx: NDArray[np.intp]) -> None:
         """The per-episode uncertainty values of spacecraft ``idx`` from their new noise keys (``envs.uncertainty``)."""
@@ -825,16 +693,7 @@ class AttitudeCore(ABC):
         if "failed_wheel" in values:
             p[idx, r + PR_FAIL_WHEEL] = values["failed_wheel"]
             p[idx, r + PR_FAIL_TIME] = values["failure_time"]
-        if self.wheels is None:
-            if "misalignment" in values:
-                p[idx, r + PR_MISALIGN : r + PR_MISALIGN + 9] = values["misalignment"].reshape(-1, 9)
-        elif "misalignment" in values or u.failures:  # every wheel available again, on this episode's true axes
-            ones = np.ones(self.n_wheels, dtype=bool)
-            for j, i in enumerate(idx):
-                axes = (
-                    np.einsum("wij,wj->wi", values["misalignment"][j], self.wheels.axes) if "misalignment" in values else self.wheels.axes
-                )
-                self._set_wheel_parameters(i, axes, ones)
+        self.actuator_model.start_episode(self, idx, values)
 
     @property
     def episode_uncertainty(self) -> dict[str, Array]:
@@ -852,35 +711,6 @@ class AttitudeCore(ABC):
             "failed_wheel": p[:, r + PR_FAIL_WHEEL].astype(np.int64),
             "failure_time": p[:, r + PR_FAIL_TIME].copy(),
         }
-
-    def _set_wheel_parameters(self, i: int, axes: Array, available: NDArray[np.bool_]) -> None:
-        """Give spacecraft ``i`` the TRUE wheel axes ``axes`` (nw, 3), unit vectors, and availability mask (nw,).
-
-        The hook for per-episode misalignment and wheel failures: ``[M]`` and its gyroscopic coefficients follow
-        the axes; the nominal ones (``wheels.axes``) stay what a controller is told.
-        """
-        cfg = self.wheels
-        J = self._p[i, P_INERTIA : P_INERTIA + 9].reshape(3, 3)
-        _, M_inv, G = wheel_mass_properties(J, axes, cfg.inertia)
-        self._p[i, P_WHEEL_MINV : P_WHEEL_MINV + 27] = np.concatenate([M_inv.ravel(), G])
-        per_wheel = np.column_stack([axes, cfg.inertia, cfg.max_torque, cfg.max_speed, np.asarray(available, dtype=np.float64)])
-        self._p[i, P_WHEEL : P_WHEEL + P_WHEEL_STRIDE * self.n_wheels] = per_wheel.ravel()
-
-    def _check_wheel_speeds(self, value: ArrayLike) -> Array:
-        """The reset option ``wheel_speeds`` [rad/s], (n_wheels,) or (N, n_wheels), finite and within the speed limits."""
-        nw = self.n_wheels
-        try:
-            arr = np.array(value, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise TypeError(f"options['wheel_speeds'] must be numbers [rad/s], shape ({nw},) or ({self.num_envs}, {nw}).") from None
-        if arr.shape not in ((nw,), (self.num_envs, nw)):
-            raise ValueError(f"options['wheel_speeds'] has shape {arr.shape}; give ({nw},) or ({self.num_envs}, {nw}) [rad/s].")
-        if not np.all(np.isfinite(arr)) or np.any(np.abs(arr) > self.wheels.max_speed * (1.0 + 1e-12)):
-            raise ValueError(
-                f"options['wheel_speeds'] must be finite and within wheel_max_speed {self.wheels.max_speed.tolist()} rad/s, "
-                f"got {arr.tolist()}."
-            )
-        return arr
 
     # -------------------------------------------------------------------- rendering
     @abstractmethod

@@ -581,7 +581,7 @@ def wheel_mass_properties(inertia: Array, axes: Array, wheel_inertia: Array) -> 
     """``[M] = [I] - sum Js g g^T`` [kg m^2], its inverse, and the gyroscopic coefficients of ``[M]^-1 (omega x [M] omega)``."""
     M = inertia - (axes.T * wheel_inertia) @ axes
     M = 0.5 * (M + M.T)
-    M_inv = np.linalg.inv(M)
+    M_inv: Array = np.linalg.inv(M)  # type: ignore[assignment]  # numpy types inv as floating[Any]
     return M, M_inv, _gyroscopic_coefficients(tuple(map(tuple, M)), tuple(map(tuple, M_inv)))
 
 
@@ -802,7 +802,7 @@ def propagate(
         omega_out,
         per_spacecraft(torque, (3,)),
         per_spacecraft(J, (3, 3)),
-        per_spacecraft(np.linalg.inv(J), (3, 3)),
+        per_spacecraft(np.linalg.inv(J).astype(np.float64, copy=False), (3, 3)),
         n_steps,
         dt,
         per_spacecraft(np.zeros(3) if r is None else r, (3,)),

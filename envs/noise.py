@@ -30,6 +30,13 @@ _M2 = np.uint64(0x94D049BB133111EB)
 _S11, _S27, _S30, _S31 = np.uint64(11), np.uint64(27), np.uint64(30), np.uint64(31)
 _STREAMS = np.uint64(1024)
 
+# The streams, one owner: every use of the per-spacecraft numbers has its own id (never two uses per stream).
+STREAM_HEADING = 0  #: per step: the OpNav camera's heading noise (attitude_gym.envs.opnav_point_env)
+STREAM_DISTURBANCE = 1  #: per step: the random disturbance torque (attitude_gym.envs.step)
+STREAM_ATTITUDE, STREAM_GYRO = 2, 3  #: per step: star-tracker and gyro noise (attitude_gym.envs.uncertainty)
+# per episode, counter 0 (attitude_gym.envs.uncertainty): disturbance direction and radius, gyro bias, misalignment, failure
+STREAM_EPISODE_DISTURBANCE, STREAM_EPISODE_BIAS, STREAM_EPISODE_MISALIGN, STREAM_EPISODE_FAILURE, STREAM_EPISODE_RADIUS = 16, 17, 18, 19, 20
+
 
 @jit
 def _splitmix64(x):
@@ -97,7 +104,7 @@ def _batch_uniform(keys, counters, stream, out):
 
 def new_keys(rng: np.random.Generator, size: int | None = None) -> NDArray[np.uint64]:
     """Draw stream keys from a seeded generator (one per spacecraft)."""
-    return rng.integers(0, 2**63, size=size, dtype=np.uint64, endpoint=False)  # type: ignore[return-value]
+    return rng.integers(0, 2**63, size=size, dtype=np.uint64, endpoint=False)
 
 
 def standard_normal(keys: NDArray[np.uint64], counters: NDArray[np.int64], stream: int, dim: int) -> NDArray[np.float64]:

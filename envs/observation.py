@@ -115,7 +115,7 @@ class ObservationScaling:
         """Observation entries ``(N, size)`` (or ``(size,)``) in [-1, 1] of a guidance message."""
         lead, flat = _rows(guid.sigma_BR, guid.omega_BR_B, guid.omega_RN_B, guid.domega_RN_B)
         out = np.empty((flat[0].shape[0], self.size))
-        _batch_encode(*flat, self.rate_scale, self.accel_scale, self.mode_index, out)
+        _batch_encode(flat[0], flat[1], flat[2], flat[3], self.rate_scale, self.accel_scale, self.mode_index, out)
         return out.reshape((*lead, self.size))
 
     def decode(self, obs: NDArray[np.floating]) -> AttGuidMsg:

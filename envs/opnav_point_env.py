@@ -5,39 +5,17 @@ from __future__ import annotations
 import math
 from typing import Any
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
 from attitude_gym.envs import noise
 from attitude_gym.envs.base import AttitudeEnv, AttitudeVectorEnv
 from attitude_gym.envs.core import LIMITS, AttitudeCore
+from attitude_gym.envs.dispatch import TaskKernels
+from attitude_gym.envs.layout import C_NAV, CFG_TASK, FLAG, FLOAT, IX_TASK, OMEGA, OUT_TASK, REF_VALID, SIGMA, TASK, TIME, Block, Layout, R
 from attitude_gym.envs.orbit import OrbitSampler
-from attitude_gym.envs.step import (
-    BLOCK,
-    C_NAV,
-    CFG_TASK,
-    OMEGA,
-    OUT_TASK,
-    REF_VALID,
-    SIGMA,
-    TASK,
-    TIME,
-    R,
-    _actions_finite,
-    _advance_block,
-    _const3,
-    _finish,
-    _get3,
-    _nav_state,
-    _navigate,
-    _reset_common,
-    _set3,
-    _set_guidance,
-    _set_true_error,
-    pack_constants,
-)
-from attitude_gym.guidance._jit import jit, jit_parallel
+from attitude_gym.envs.step import _const3, _finish, _get3, _nav_state, _set3, _set_guidance, _set_true_error
+from attitude_gym.guidance._jit import jit
 from attitude_gym.guidance._validation import as_bounded_scalar, as_finite_scalar, as_nonnegative_scalar, as_positive_scalar, as_vector3
 from attitude_gym.guidance.kinematics import _cross, _dot, _matTvec, _matvec, _mrp_to_dcm, _norm, _scale
 from attitude_gym.guidance.opnav_point import OpNavPoint, _heading_available, _hold, _opnav_error
@@ -48,20 +26,64 @@ __all__ = ["OpNavPointEnv", "OpNavPointVectorEnv"]
 MU_MARS = 4.282837e13  # [m^3/s^2]
 SEARCH_PATTERNS = ("body_fixed", "spiral")
 R_MARS = 3396.19e3  # [m]
-_NOISE_HEADING = 0  # noise stream id
 
-
-HELD_N, HELD_TIME, SEARCH_FROM = TASK, TASK + 3, TASK + 4  # state: held heading in N [m], its time [s], last heading time [s]
-HEADING_VALID = OUT_TASK  # output row: the camera measured the planet this step (1.0 / 0.0)
-POINTING_ERR_DEG = OUT_TASK + 1  # output row: angle between the camera axis and the TRUE planet direction [deg]
-SCAN_PHASE = OUT_TASK + 2  # output row: the spiral scan's phase tau / T in [0, 1) (0 while a heading is available)
-# constants: camera axis h_c in B (3), 180 deg eigen-axis (3), small angle [rad], search rate [rad/s] (3),
-# spin rate [rad/s], min unit mag, time out [s], [CB] (9), camera axis in C (3), cos(FOV / 2), heading noise [rad], obs index
-K_H_C, K_E_180, K_SMALL, K_SEARCH, K_SPIN, K_MIN_MAG, K_TIME_OUT = (CFG_TASK + k for k in (0, 3, 6, 7, 10, 11, 12))
-K_CB, K_AXIS_C, K_COS_HALF_FOV, K_NOISE, K_OBS_FLAG = (CFG_TASK + k for k in (13, 22, 25, 26, 27))
-# spiral scan: on (1/0), obs index of its phase or -1, then SpiralScan.constants(): speed, T, e_1 (3), b (3), the two tables
-K_SCAN, K_OBS_PHASE, K_SCAN_SPEED, K_SCAN_T, K_SCAN_E1, K_SCAN_B, K_SCAN_KAPPA = (CFG_TASK + k for k in (28, 29, 30, 31, 32, 35, 38))
-K_SCAN_DKAPPA = K_SCAN_KAPPA + TABLE_SIZE + 1
+#: The task's blocks (``attitude_gym.envs.layout``).
+TASK_STATE = Layout(
+    "x",
+    [
+        Block("held_N", 3, "m", "held heading in N"),
+        Block("held_time", 1, "s", "its time"),
+        Block("search_from", 1, "s", "time of the last heading (the spiral's start)"),
+    ],
+    start=TASK,
+)
+TASK_OUTPUTS = Layout(
+    "y",
+    [
+        Block("heading_valid", 1, "-", "the camera measured the planet this step", FLAG),
+        Block("pointing_error_deg", 1, "deg", "angle between the camera axis and the TRUE planet direction", FLOAT),
+        Block("scan_phase", 1, "-", "the spiral scan's phase tau / T in [0, 1) (0 while a heading is available)"),
+    ],
+    start=OUT_TASK,
+)
+TASK_CONSTANTS = Layout(
+    "cfg",
+    [
+        Block("h_c", 3, "-", "camera axis in B"),
+        Block("e_180", 3, "-", "180 deg eigen-axis"),
+        Block("small_angle", 1, "rad", "collinearity angle"),
+        Block("search_rate", 3, "rad/s", "body-fixed search rate"),
+        Block("spin_rate", 1, "rad/s", "spin rate about the heading"),
+        Block("min_unit_mag", 1, "-", "smallest heading norm taken as a heading"),
+        Block("time_out", 1, "s", "how long a heading is held"),
+        Block("CB", 9, "-", "[CB], row-major"),
+        Block("axis_C", 3, "-", "camera axis in C"),
+        Block("cos_half_fov", 1, "-", "cos(fov / 2), -1: always in view"),
+        Block("heading_noise", 1, "rad", "heading noise"),
+        Block("scan", 1, "-", "1.0: the spiral scan"),
+        Block("scan_speed", 1, "rad/s", "the spiral's boresight speed"),
+        Block("scan_period", 1, "s", "the spiral's period T"),
+        Block("scan_e1", 3, "-", "the spiral's e_1"),
+        Block("scan_b", 3, "-", "the spiral's b"),
+        Block("scan_kappa", TABLE_SIZE + 1, "-", "the spiral's kappa table"),
+        Block("scan_dkappa", TABLE_SIZE + 1, "-", "the spiral's dkappa table"),
+    ],
+    start=CFG_TASK,
+)
+TASK_INDICES = Layout(
+    "ix",
+    [Block("obs_heading", 1, "-", "observation entry of the heading flag"), Block("obs_phase", 1, "-", "of the scan phase, or -1")],
+    start=IX_TASK,
+)
+HELD_N, HELD_TIME, SEARCH_FROM = (TASK_STATE[b.name] for b in TASK_STATE.blocks)
+HEADING_VALID, POINTING_ERR_DEG, SCAN_PHASE = (TASK_OUTPUTS[b.name] for b in TASK_OUTPUTS.blocks)
+K_H_C, K_E_180, K_SMALL, K_SEARCH, K_SPIN, K_MIN_MAG, K_TIME_OUT, K_CB, K_AXIS_C, K_COS_HALF_FOV, K_NOISE = (
+    TASK_CONSTANTS[b.name] for b in TASK_CONSTANTS.blocks[:11]
+)
+K_SCAN, K_SCAN_SPEED, K_SCAN_T, K_SCAN_E1, K_SCAN_B, K_SCAN_KAPPA, K_SCAN_DKAPPA = (
+    TASK_CONSTANTS[b.name] for b in TASK_CONSTANTS.blocks[11:]
+)
+IX_OBS_FLAG, IX_OBS_PHASE = TASK_INDICES["obs_heading"], TASK_INDICES["obs_phase"]
 
 
 @jit
@@ -74,7 +96,7 @@ def _measure_heading(x, n, cfg, key, step):
     u = (h_C[0] / dist, h_C[1] / dist, h_C[2] / dist)
     sd = cfg[K_NOISE]
     if sd > 0.0:
-        z = noise._normal3(key, step, _NOISE_HEADING)
+        z = noise._normal3(key, step, noise.STREAM_HEADING)
         zu = _dot(z, u)
         z = (z[0] - zu * u[0], z[1] - zu * u[1], z[2] - zu * u[2])
         u = (u[0] + sd * z[0], u[1] + sd * z[1], u[2] + sd * z[2])
@@ -91,17 +113,17 @@ def _camera_dcm(cfg):
 
 
 @jit
-def _guidance(x, y, n, cfg, key, step):
+def _guidance(x, y, keys, cfg, ix, n, step, dt):
     """Camera measurement -> opNavPoint (with the heading hold when ``time_out > 0``): held heading in ``x``, message in ``y``.
 
     The camera measures with the true attitude; the hold and the rate are the navigated state's (``_nav_state``). With
     a navigation option the same chain on the true state (same measurement) gives the true errors, stored too.
     """
-    h_C, in_view, BN = _measure_heading(x, n, cfg, key, step)
+    h_C, in_view, BN = _measure_heading(x, n, cfg, keys[n], step)
     h_cam = _matTvec(_camera_dcm(cfg), h_C)
     available_cam = _heading_available(h_cam, in_view, cfg[K_MIN_MAG])
     nav = cfg[C_NAV] > 0.0
-    sigma_nav, omega_nav = _nav_state(x, y, n, cfg)
+    sigma_nav, omega_nav = _nav_state(x, y, n, cfg, ix)
     h_B, available = h_cam, available_cam
     if cfg[K_TIME_OUT] > 0.0:
         BN_nav = _mrp_to_dcm(sigma_nav) if nav else BN
@@ -128,7 +150,7 @@ def _guidance(x, y, n, cfg, key, step):
             )
         h_c, e_180 = _const3(cfg, K_H_C), _const3(cfg, K_E_180)
         spin = cfg[K_SPIN]
-        _set_true_error(y, n, cfg, _opnav_error(h_true, _get3(x, n, OMEGA), available_true, h_c, e_180, cfg[K_SMALL], search_rate, spin))
+        _set_true_error(y, n, ix, _opnav_error(h_true, _get3(x, n, OMEGA), available_true, h_c, e_180, cfg[K_SMALL], search_rate, spin))
     g = _opnav_error(
         h_B,
         omega_nav,
@@ -152,61 +174,23 @@ def _guidance(x, y, n, cfg, key, step):
 
 
 @jit
-def _finish_opnav(y, n, cfg, obs):
-    _finish(y, n, cfg, obs)
-    obs[n, int(cfg[K_OBS_FLAG])] = y[REF_VALID, n]
-    k = int(cfg[K_OBS_PHASE])
+def _finish_opnav(y, n, cfg, ix, obs):
+    """``_finish`` and the task's entries: the heading flag and the scan phase."""
+    _finish(y, n, cfg, ix, obs)
+    obs[n, ix[IX_OBS_FLAG]] = y[REF_VALID, n]
+    k = ix[IX_OBS_PHASE]
     if k >= 0:
         obs[n, k] = y[SCAN_PHASE, n]
 
 
 @jit
-def _step_block(x, p, y, keys, steps, cfg, actions, obs, start, stop):
-    """Spacecraft ``start`` to ``stop - 1``, one phase at a time (smaller compiled loops run faster); how many left the RK4's range."""
-    out = _advance_block(x, p, y, keys, steps, cfg, actions, start, stop)
-    for n in range(start, stop):
-        steps[n] += 1
-        _navigate(x, p, y, keys, steps[n], cfg, n)
-        _guidance(x, y, n, cfg, keys[n], steps[n])
-    for n in range(start, stop):
-        _finish_opnav(y, n, cfg, obs)
-    return out
+def _start_episode(x, y, cfg, ix, n):
+    """Forget the held heading; the spiral starts at reset."""
+    x[n, HELD_TIME] = -math.inf
+    x[n, SEARCH_FROM] = 0.0
 
 
-@jit
-def _step_serial(x, p, y, keys, steps, cfg, actions, obs):
-    """One env step of every spacecraft; how many left the accurate range, or -1 (and nothing done) if an action is not finite."""
-    if not _actions_finite(actions):
-        return -1
-    out = 0
-    for start in range(0, x.shape[0], BLOCK):
-        out += _step_block(x, p, y, keys, steps, cfg, actions, obs, start, min(start + BLOCK, x.shape[0]))
-    return out
-
-
-@jit_parallel
-def _step_parallel(x, p, y, keys, steps, cfg, actions, obs):
-    """``_step_serial`` on all cores, a block of spacecraft at a time."""
-    if not _actions_finite(actions):
-        return -1
-    n_blocks = (x.shape[0] + BLOCK - 1) // BLOCK
-    out = 0
-    for b in numba.prange(n_blocks):
-        out += _step_block(x, p, y, keys, steps, cfg, actions, obs, b * BLOCK, min((b + 1) * BLOCK, x.shape[0]))
-    return out
-
-
-@jit
-def _reset(mask, x, p, y, keys, steps, cfg, obs):
-    """Forget the held heading and evaluate the guidance of the masked spacecraft."""
-    for n in range(x.shape[0]):
-        if mask[n]:
-            _reset_common(x, y, steps, n)
-            x[n, HELD_TIME] = -math.inf
-            x[n, SEARCH_FROM] = 0.0
-            _navigate(x, p, y, keys, 0, cfg, n)
-            _guidance(x, y, n, cfg, keys[n], 0)
-            _finish_opnav(y, n, cfg, obs)
+KERNELS = TaskKernels("opnav_point", guidance=_guidance, finish=_finish_opnav, start_episode=_start_episode)
 
 
 @jit
@@ -244,9 +228,8 @@ class OpNavPointCore(AttitudeCore):
 
     mu = MU_MARS
     extra_obs = 1
-    task_state_size = 5
-    task_output_size = 3
-    kernels = (_step_serial, _step_parallel, _reset)
+    task_state, task_outputs, task_constants, task_indices = TASK_STATE, TASK_OUTPUTS, TASK_CONSTANTS, TASK_INDICES
+    kernels = KERNELS
 
     def __init__(
         self,
@@ -330,33 +313,32 @@ class OpNavPointCore(AttitudeCore):
             f"{spacing_hint}a scan_speed of at most {speed * bound / rate:.4g} rad/s, or a dt of at most {bound_dt / rate:.4g} s."
         )
 
-    def _task_config(self) -> list[float]:
+    def _task_config(self) -> dict[str, Any]:
         nav = self.nav
         scan = self.scan.constants() if self.scan is not None else [0.0, 1.0, *([0.0] * (6 + 2 * (TABLE_SIZE + 1)))]
-        return pack_constants(
-            CFG_TASK,
-            (K_H_C, nav.h_c_B),
-            (K_E_180, nav.e_180_B),
-            (K_SMALL, nav.small_angle),
-            (K_SEARCH, nav.omega_RN_B),
-            (K_SPIN, nav.opnav_axis_spin_rate),
-            (K_MIN_MAG, nav.min_unit_mag),
-            (K_TIME_OUT, nav.time_out),
-            (K_CB, nav.CB),
-            (K_AXIS_C, self.camera_axis_C),
-            (K_COS_HALF_FOV, -1.0 if self.half_fov >= np.pi else float(np.cos(self.half_fov))),
-            (K_NOISE, self.heading_noise),
-            (K_OBS_FLAG, self.obs_scaling.size),
-            (K_SCAN, 0.0 if self.scan is None else 1.0),
-            (K_OBS_PHASE, -1.0 if self.scan is None else float(self.obs_scaling.size + 1)),
-            (K_SCAN_SPEED, scan[0]),
-            (K_SCAN_T, scan[1]),
-            (K_SCAN_E1, scan[2:5]),
-            (K_SCAN_B, scan[5:8]),
-            (K_SCAN_KAPPA, scan[8 : 9 + TABLE_SIZE]),
-            (K_SCAN_DKAPPA, scan[9 + TABLE_SIZE :]),
-            end=K_SCAN_DKAPPA + TABLE_SIZE + 1,
-        )
+        return {
+            "h_c": nav.h_c_B,
+            "e_180": nav.e_180_B,
+            "small_angle": nav.small_angle,
+            "search_rate": nav.omega_RN_B,
+            "spin_rate": nav.opnav_axis_spin_rate,
+            "min_unit_mag": nav.min_unit_mag,
+            "time_out": nav.time_out,
+            "CB": nav.CB,
+            "axis_C": self.camera_axis_C,
+            "cos_half_fov": -1.0 if self.half_fov >= np.pi else float(np.cos(self.half_fov)),
+            "heading_noise": self.heading_noise,
+            "scan": 0.0 if self.scan is None else 1.0,
+            "scan_speed": scan[0],
+            "scan_period": scan[1],
+            "scan_e1": scan[2:5],
+            "scan_b": scan[5:8],
+            "scan_kappa": scan[8 : 9 + TABLE_SIZE],
+            "scan_dkappa": scan[9 + TABLE_SIZE :],
+        }
+
+    def _task_indices(self) -> dict[str, Any]:
+        return {"obs_heading": self.obs_scaling.size, "obs_phase": -1 if self.scan is None else self.obs_scaling.size + 1}
 
     @property
     def heading_valid(self) -> NDArray[np.bool_]:
@@ -368,18 +350,6 @@ class OpNavPointCore(AttitudeCore):
         h_C, in_view = np.empty((self.num_envs, 3)), np.empty(self.num_envs, dtype=np.bool_)
         _batch_measure_heading(self._x, self._keys, self._steps, self._cfg, h_C, in_view)
         return h_C, in_view
-
-    def info(self, index: int | None = None) -> dict[str, Any]:
-        """Core diagnostics plus ``heading_valid`` (the planet was measured this step) and ``pointing_error_deg``.
-
-        ``pointing_error_deg``: the angle between the camera axis and the true planet direction [deg].
-        ``attitude_error_deg`` is the guidance's error, from the noisy heading measurement; its floor at
-        rest is the noise itself (``~sqrt(2) heading_noise_deg``), which says nothing of the control.
-        """
-        info = super().info(index)
-        info["heading_valid"] = self.heading_valid if index is None else bool(self._y[HEADING_VALID, index] > 0.0)
-        info["pointing_error_deg"] = self._y[POINTING_ERR_DEG].copy() if index is None else float(self._y[POINTING_ERR_DEG, index])
-        return info
 
     def _pointing(self, i: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         return self.nav.h_c_B, -self.r_BN_N[i] / np.linalg.norm(self.r_BN_N[i])

@@ -4,37 +4,16 @@ from __future__ import annotations
 
 from typing import Any
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
 from attitude_gym.envs.base import AttitudeEnv, AttitudeVectorEnv
 from attitude_gym.envs.core import AttitudeCore
+from attitude_gym.envs.dispatch import TaskKernels
+from attitude_gym.envs.layout import C_MU, C_NAV, CFG_TASK, IX_TASK, OMEGA, REF_VALID, SIGMA, TASK, Block, Layout, R, V
 from attitude_gym.envs.orbit import OrbitSampler
-from attitude_gym.envs.step import (
-    BLOCK,
-    C_MU,
-    C_NAV,
-    C_PERIOD,
-    CFG_TASK,
-    OMEGA,
-    REF_VALID,
-    SIGMA,
-    TASK,
-    R,
-    V,
-    _actions_finite,
-    _advance_block,
-    _finish,
-    _get3,
-    _nav_state,
-    _navigate,
-    _reset_common,
-    _set_guidance,
-    _set_true_error,
-    pack_constants,
-)
-from attitude_gym.guidance._jit import jit, jit_parallel
+from attitude_gym.envs.step import _finish, _get3, _nav_state, _set_guidance, _set_true_error
+from attitude_gym.guidance._jit import jit
 from attitude_gym.guidance.kinematics import _dcm_to_mrp
 from attitude_gym.guidance.orbit_axis_spin import OrbitAxisSpin, _initial_spin_angle, _spun_reference
 from attitude_gym.guidance.orbit_frames import _orbit_frame, orbit_frame_arrays
@@ -46,8 +25,17 @@ MU_EARTH = 3.986004418e14  # [m^3/s^2]
 R_EARTH = 6378.1363e3  # [m]
 
 
-PHI = TASK  # state column: spin angle [rad]
-K_VELOCITY, K_O_SPIN, K_B_SPIN, K_OMEGA_SPIN = CFG_TASK, CFG_TASK + 1, CFG_TASK + 2, CFG_TASK + 3  # constants
+#: The task's blocks: its state column, constants and indices (``attitude_gym.envs.layout``).
+TASK_STATE = Layout("x", [Block("spin_angle", 1, "rad", "spin angle phi of the reference")], start=TASK)
+TASK_CONSTANTS = Layout(
+    "cfg",
+    [Block("velocity_frame", 1, "-", "1.0: the velocity frame, 0.0: the Hill frame"), Block("omega_spin", 1, "rad/s", "spin rate")],
+    start=CFG_TASK,
+)
+TASK_INDICES = Layout("ix", [Block("o_spin", 1, "-", "orbit axis to spin about"), Block("b_spin", 1, "-", "body axis")], start=IX_TASK)
+PHI = TASK_STATE["spin_angle"]
+K_VELOCITY, K_OMEGA_SPIN = TASK_CONSTANTS["velocity_frame"], TASK_CONSTANTS["omega_spin"]
+IX_O_SPIN, IX_B_SPIN = TASK_INDICES["o_spin"], TASK_INDICES["b_spin"]
 
 
 @jit
@@ -58,68 +46,29 @@ def _orbit_reference(x, n, cfg):
 
 
 @jit
-def _guidance(x, y, n, cfg, dt):
+def _guidance(x, y, keys, cfg, ix, n, step, dt):
     """Orbit frame -> orbitAxisSpin (spin angle advanced by ``dt`` [s]) -> tracking error: spin angle in ``x``, message in ``y``.
 
     The message is the navigated state's (``_nav_state``); with a navigation option the true state's errors are stored too.
     """
     sigma_R0N, omega_R0N_N, domega_R0N_N = _orbit_reference(x, n, cfg)
     x[n, PHI] = x[n, PHI] + cfg[K_OMEGA_SPIN] * dt
-    ref = _spun_reference(sigma_R0N, omega_R0N_N, domega_R0N_N, x[n, PHI], int(cfg[K_O_SPIN]), int(cfg[K_B_SPIN]), cfg[K_OMEGA_SPIN])
-    sigma_BN, omega_BN_B = _nav_state(x, y, n, cfg)
+    ref = _spun_reference(sigma_R0N, omega_R0N_N, domega_R0N_N, x[n, PHI], ix[IX_O_SPIN], ix[IX_B_SPIN], cfg[K_OMEGA_SPIN])
+    sigma_BN, omega_BN_B = _nav_state(x, y, n, cfg, ix)
     _set_guidance(y, n, _tracking_error(sigma_BN, omega_BN_B, ref[0], ref[1], ref[2]))
     if cfg[C_NAV] > 0.0:
-        _set_true_error(y, n, cfg, _tracking_error(_get3(x, n, SIGMA), _get3(x, n, OMEGA), ref[0], ref[1], ref[2]))
+        _set_true_error(y, n, ix, _tracking_error(_get3(x, n, SIGMA), _get3(x, n, OMEGA), ref[0], ref[1], ref[2]))
     y[REF_VALID, n] = 1.0
 
 
 @jit
-def _step_block(x, p, y, keys, steps, cfg, actions, obs, start, stop):
-    """Spacecraft ``start`` to ``stop - 1``, one phase at a time (smaller compiled loops run faster); how many left the RK4's range."""
-    out = _advance_block(x, p, y, keys, steps, cfg, actions, start, stop)
-    for n in range(start, stop):
-        steps[n] += 1
-        _navigate(x, p, y, keys, steps[n], cfg, n)
-        _guidance(x, y, n, cfg, cfg[C_PERIOD])
-    for n in range(start, stop):
-        _finish(y, n, cfg, obs)
-    return out
+def _start_episode(x, y, cfg, ix, n):
+    """Initialise the spin angle the short way from the navigated attitude."""
+    sigma_R0N = _orbit_reference(x, n, cfg)[0]
+    x[n, PHI] = _initial_spin_angle(_nav_state(x, y, n, cfg, ix)[0], sigma_R0N, ix[IX_O_SPIN], ix[IX_B_SPIN])
 
 
-@jit
-def _step_serial(x, p, y, keys, steps, cfg, actions, obs):
-    """One env step of every spacecraft; how many left the accurate range, or -1 (and nothing done) if an action is not finite."""
-    if not _actions_finite(actions):
-        return -1
-    out = 0
-    for start in range(0, x.shape[0], BLOCK):
-        out += _step_block(x, p, y, keys, steps, cfg, actions, obs, start, min(start + BLOCK, x.shape[0]))
-    return out
-
-
-@jit_parallel
-def _step_parallel(x, p, y, keys, steps, cfg, actions, obs):
-    """``_step_serial`` on all cores, a block of spacecraft at a time."""
-    if not _actions_finite(actions):
-        return -1
-    n_blocks = (x.shape[0] + BLOCK - 1) // BLOCK
-    out = 0
-    for b in numba.prange(n_blocks):
-        out += _step_block(x, p, y, keys, steps, cfg, actions, obs, b * BLOCK, min((b + 1) * BLOCK, x.shape[0]))
-    return out
-
-
-@jit
-def _reset(mask, x, p, y, keys, steps, cfg, obs):
-    """Initialise the spin angle the short way and evaluate the guidance of the masked spacecraft."""
-    for n in range(x.shape[0]):
-        if mask[n]:
-            _reset_common(x, y, steps, n)
-            _navigate(x, p, y, keys, 0, cfg, n)
-            sigma_R0N = _orbit_reference(x, n, cfg)[0]
-            x[n, PHI] = _initial_spin_angle(_nav_state(x, y, n, cfg)[0], sigma_R0N, int(cfg[K_O_SPIN]), int(cfg[K_B_SPIN]))
-            _guidance(x, y, n, cfg, 0.0)
-            _finish(y, n, cfg, obs)
+KERNELS = TaskKernels("orbit_axis_spin", guidance=_guidance, finish=_finish, start_episode=_start_episode)
 
 
 class OrbitAxisSpinCore(AttitudeCore):
@@ -135,8 +84,8 @@ class OrbitAxisSpinCore(AttitudeCore):
     """
 
     mu = MU_EARTH
-    task_state_size = 1  # the spin angle [rad], column PHI
-    kernels = (_step_serial, _step_parallel, _reset)
+    task_state, task_constants, task_indices = TASK_STATE, TASK_CONSTANTS, TASK_INDICES
+    kernels = KERNELS
 
     def __init__(
         self,
@@ -158,16 +107,11 @@ class OrbitAxisSpinCore(AttitudeCore):
         super().__init__(num_envs, **kwargs)
         self._check_rate("omega_spin", self.spin.omega_spin)
 
-    def _task_config(self) -> list[float]:
-        velocity = 1.0 if self.orbit_frame == "velocity" else 0.0
-        return pack_constants(
-            CFG_TASK,
-            (K_VELOCITY, velocity),
-            (K_O_SPIN, self.spin.o_spin),
-            (K_B_SPIN, self.spin.b_spin),
-            (K_OMEGA_SPIN, self.spin.omega_spin),
-            end=K_OMEGA_SPIN + 1,
-        )
+    def _task_config(self) -> dict[str, Any]:
+        return {"velocity_frame": 1.0 if self.orbit_frame == "velocity" else 0.0, "omega_spin": self.spin.omega_spin}
+
+    def _task_indices(self) -> dict[str, Any]:
+        return {"o_spin": self.spin.o_spin, "b_spin": self.spin.b_spin}
 
     @property
     def spin_angle(self) -> NDArray[np.float64]:

@@ -74,8 +74,9 @@ UNCERTAINTY_LIMITS: dict[str, Any] = {
     "wheel_failure_window": 1e7,
 }
 
-# noise streams of the per-episode draws (counter 0; the per-step streams are in envs.step)
-STREAM_DISTURBANCE, STREAM_BIAS, STREAM_MISALIGN, STREAM_FAILURE, STREAM_RADIUS = 16, 17, 18, 19, 20  # never two uses per stream
+# noise streams of the per-episode draws (counter 0), owned by attitude_gym.envs.noise
+STREAM_DISTURBANCE, STREAM_BIAS, STREAM_RADIUS = noise.STREAM_EPISODE_DISTURBANCE, noise.STREAM_EPISODE_BIAS, noise.STREAM_EPISODE_RADIUS
+STREAM_MISALIGN, STREAM_FAILURE = noise.STREAM_EPISODE_MISALIGN, noise.STREAM_EPISODE_FAILURE
 
 #: Default failure window, in control periods: the first half of a registered 300-step episode.
 DEFAULT_FAILURE_WINDOW_PERIODS = 150

@@ -33,7 +33,6 @@ from numpy.typing import ArrayLike, NDArray
 from attitude_gym.guidance._validation import as_bounded_scalar
 
 __all__ = [
-    "ACTUATORS",
     "DEFAULT_WHEEL_AXES",
     "DEFAULT_WHEEL_INERTIA",
     "DEFAULT_WHEEL_MAX_SPEED",
@@ -41,14 +40,11 @@ __all__ = [
     "MAX_WHEELS",
     "WHEEL_LIMITS",
     "WheelConfig",
-    "as_actuator",
     "check_wheel_axes",
 ]
 
 Array = NDArray[np.float64]
 
-#: The actuators of the envs: an ideal body torque, or reaction wheels.
-ACTUATORS = ("torque", "wheels")
 #: Most wheels a spacecraft may have.
 MAX_WHEELS = 8
 #: Accepted ranges: wheel spin inertia Js [kg m^2], motor torque limit [N m], speed limit [rad/s] (95,000 rpm).
@@ -151,17 +147,3 @@ class WheelConfig:
                 f"sum Js g g^T; [I] - sum Js g g^T has smallest eigenvalue {low:.3g} kg m^2: give a smaller wheel_inertia "
                 "or a larger inertia."
             )
-
-
-def as_actuator(actuator: object) -> str:
-    """``"torque"`` or ``"wheels"``; ``ValueError`` otherwise."""
-    if not isinstance(actuator, str) or actuator not in ACTUATORS:
-        raise ValueError(f"actuator must be one of {ACTUATORS}, got {actuator!r}.")
-    return actuator
-
-
-def _unused(**kwargs: Any) -> None:
-    """Refuse wheel arguments given in torque mode (they would be silently ignored)."""
-    given = sorted(k for k, v in kwargs.items() if v is not None)
-    if given:
-        raise ValueError(f"{', '.join(given)} only apply with actuator='wheels'; drop them or pass actuator='wheels'.")

@@ -40,8 +40,8 @@ _PACKAGES = (Path(__file__).resolve().parent, Path(__file__).resolve().parent.pa
 def _source_hash() -> str:
     digest = hashlib.sha256()
     for package in _PACKAGES:
-        for path in sorted(package.glob("*.py")):
-            digest.update(path.name.encode())
+        for path in sorted(package.rglob("*.py")):  # envs/actuators too
+            digest.update(str(path.relative_to(package)).encode())
             digest.update(path.read_bytes())
     return digest.hexdigest()[:16]
 

@@ -10,7 +10,6 @@ import pytest
 from attitude_gym import envs
 from attitude_gym.envs.core import DEFAULT_INERTIA
 from attitude_gym.envs.dynamics import propagate_wheels
-from attitude_gym.envs.step import _advance_wheels_serial
 from attitude_gym.envs.validation import check_env_suite, check_vector_matches_single
 from attitude_gym.envs.wheels import DEFAULT_WHEEL_AXES, DEFAULT_WHEEL_INERTIA, DEFAULT_WHEEL_MAX_SPEED, DEFAULT_WHEEL_MAX_TORQUE
 from attitude_gym.guidance.kinematics import mrp_to_dcm
@@ -95,10 +94,10 @@ def test_vector_env_equals_single_envs_bit_for_bit(env_id):
 
 
 def test_parallel_wheel_step_equals_the_serial_one():
-    n = 300  # above envs.step.PARALLEL_MIN_ENVS
+    n = 300  # above attitude_gym.envs.step.PARALLEL_MIN_ENVS
     vec = gym.make_vec(SPIN_WHEELS, num_envs=n, vectorization_mode="vector_entry_point", max_initial_wheel_speed=500.0)
     core = vec.unwrapped.core
-    kernels = type(core).kernels
+    serial, _ = type(core).kernels.step(core.actuator, core.actuator_model.advance_block)
     vec.reset(seed=1)
     x, y, obs = core._x.copy(), core._y.copy(), core._obs.copy()
     rng = np.random.default_rng(0)
@@ -107,8 +106,7 @@ def test_parallel_wheel_step_equals_the_serial_one():
     x_par, y_par = core._x.copy(), core._y.copy()
     core._x[:], core._y[:] = x, y
     steps = np.zeros(n, dtype=np.int64)  # the step counts before the step
-    assert _advance_wheels_serial(core._x, core._p, core._y, core._keys, steps, core._cfg, actions) == 0
-    kernels[0](core._x, core._p, core._y, core._keys, steps, core._cfg, actions, obs)
+    assert serial(core._x, core._p, core._y, core._keys, steps, core._cfg, core._ix, actions, obs) == 0
     np.testing.assert_array_equal(core._x, x_par)
     np.testing.assert_array_equal(core._y, y_par)
     vec.close()

@@ -1,0 +1,151 @@
+"""The ideal body-torque actuator (``actuator="torque"``): the action times the per-axis limits is the body torque.
+
+The action is ``Box(-1, 1, (3,))``; ``torque_B = action * max_torque`` [N m] is held over the control period, plus
+the disturbances, with optional control delay and torque-axis misalignment (``attitude_gym.envs.uncertainty``:
+``R`` times the commanded torque). Its effort in the reward is ``|u|^2 / 3``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any, ClassVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from attitude_gym.envs.actuators.base import Actuator, Array
+from attitude_gym.envs.dynamics import L_OMEGA, L_SIGMA, _in_range, _lane3, _load_lane, _new_lanes, _rk4_lanes
+from attitude_gym.envs.layout import (
+    C_DELAY,
+    C_DT,
+    C_GG,
+    C_MISALIGN,
+    C_MU,
+    C_SHARED_INERTIA,
+    C_W_CTRL,
+    C_W_DU,
+    I_ACTUATOR_Y,
+    I_DELAY_X,
+    I_ROBUST_P,
+    I_SUBSTEPS,
+    OMEGA,
+    OUT_OF_RANGE,
+    P_GYRO,
+    P_INERTIA,
+    P_INERTIA_INV,
+    P_MAX_TORQUE,
+    PR_MISALIGN,
+    R_CTRL,
+    R_DU,
+    SIGMA,
+    TORQUE,
+    Block,
+    R,
+)
+from attitude_gym.envs.step import _add_disturbances, _advance_orbit_and_time, _get3, _get3_rows, _get33, _push_delay, _set3, _set3_rows
+from attitude_gym.guidance._jit import jit
+from attitude_gym.guidance.kinematics import _dot
+
+if TYPE_CHECKING:
+    from attitude_gym.envs.core import AttitudeCore
+
+__all__ = ["TorqueActuator"]
+
+
+@jit
+def _delayed_misaligned_torque(x, p, y, cfg, ix, n, a):
+    """The body torque applied, ``R`` times the (delayed) action ``y[a:a + 3]`` times the torque limits, into ``y[TORQUE]``."""
+    t = _get3_rows(y, TORQUE, n)
+    if cfg[C_DELAY] > 0.0:
+        _push_delay(x, y, n, ix, a, 3)
+        b = ix[I_DELAY_X]
+        t = (x[n, b] * p[n, P_MAX_TORQUE], x[n, b + 1] * p[n, P_MAX_TORQUE + 1], x[n, b + 2] * p[n, P_MAX_TORQUE + 2])
+    if cfg[C_MISALIGN] > 0.0:
+        r = ix[I_ROBUST_P] + PR_MISALIGN
+        t = (
+            p[n, r] * t[0] + p[n, r + 1] * t[1] + p[n, r + 2] * t[2],
+            p[n, r + 3] * t[0] + p[n, r + 4] * t[1] + p[n, r + 5] * t[2],
+            p[n, r + 6] * t[0] + p[n, r + 7] * t[1] + p[n, r + 8] * t[2],
+        )
+    _set3_rows(y, TORQUE, n, t)
+
+
+@jit
+def _advance_block(x, p, y, keys, steps, cfg, ix, actions, start, stop):
+    """One control period of spacecraft ``start..stop-1`` (at most ``LANES``); returns how many left the accurate range.
+
+    Clips the actions and holds the torques: attitudes by RK4 (in lanes), orbits by Kepler, then the time.
+    A spacecraft whose rate left the RK4's accurate range in any RK4 step keeps the attitude and rate
+    it started the step from and is flagged in ``y[OUT_OF_RANGE]`` (its episode ends).
+    """
+    w = _new_lanes(stop - start)
+    gg = cfg[C_GG] > 0.0
+    shared = cfg[C_SHARED_INERTIA] > 0.0
+    a = ix[I_ACTUATOR_Y]  # the action block
+    for lane in range(stop - start):
+        n = start + lane
+        q = 0 if shared else n  # the row of p holding this spacecraft's inertia
+        du = 0.0
+        for i in range(3):
+            u = min(max(actions[n, i], -1.0), 1.0)
+            du += abs(u - y[a + i, n])
+            y[a + i, n] = u
+            y[TORQUE + i, n] = u * p[n, P_MAX_TORQUE + i]
+        y[R_DU, n] = cfg[C_W_DU] * du / 3.0
+        u3 = _get3_rows(y, a, n)
+        y[R_CTRL, n] = cfg[C_W_CTRL] * _dot(u3, u3) / 3.0
+        if cfg[C_DELAY] > 0.0 or cfg[C_MISALIGN] > 0.0:
+            _delayed_misaligned_torque(x, p, y, cfg, ix, n, a)
+        total = _add_disturbances(p, keys, steps, cfg, ix, n, _get3_rows(y, TORQUE, n))
+        G = (
+            *(p[q, P_GYRO], p[q, P_GYRO + 1], p[q, P_GYRO + 2], p[q, P_GYRO + 3], p[q, P_GYRO + 4], p[q, P_GYRO + 5]),
+            *(p[q, P_GYRO + 6], p[q, P_GYRO + 7], p[q, P_GYRO + 8], p[q, P_GYRO + 9], p[q, P_GYRO + 10], p[q, P_GYRO + 11]),
+            *(p[q, P_GYRO + 12], p[q, P_GYRO + 13], p[q, P_GYRO + 14], p[q, P_GYRO + 15], p[q, P_GYRO + 16], p[q, P_GYRO + 17]),
+        )
+        state = (_get3(x, n, SIGMA), _get3(x, n, OMEGA), total, _get33(p, q, P_INERTIA), _get33(p, q, P_INERTIA_INV), G)
+        if gg:
+            _load_lane(w, lane, *state, _get3(x, n, R))
+        else:
+            _load_lane(w, lane, *state, None)
+    if gg:
+        _rk4_lanes(w, stop - start, ix[I_SUBSTEPS], cfg[C_DT], cfg[C_MU], True)
+    else:
+        _rk4_lanes(w, stop - start, ix[I_SUBSTEPS], cfg[C_DT], cfg[C_MU], None)
+    out = 0
+    for lane in range(stop - start):
+        n = start + lane
+        if _in_range(w, lane):
+            _set3(x, n, SIGMA, _lane3(w, L_SIGMA, lane))
+            _set3(x, n, OMEGA, _lane3(w, L_OMEGA, lane))
+            y[OUT_OF_RANGE, n] = 0.0
+        else:  # keep the attitude and rate the step started from, the last ones inside the accurate range
+            y[OUT_OF_RANGE, n] = 1.0
+            out += 1
+        _advance_orbit_and_time(x, y, cfg, n)
+    return out
+
+
+class TorqueActuator(Actuator):
+    """Commanded body torque: action 1 is ``max_torque`` [N m] on each axis (the core's spacecraft argument)."""
+
+    name = "torque"
+    advance_block = _advance_block
+    NOMINAL: ClassVar[Mapping[str, str]] = {}
+
+    def __init__(self) -> None:
+        self.action_dim = 3
+        self._layouts([], [Block("action", 3, "-", "clipped action, the body torque over its limits")], [])
+
+    def constants(self, core: AttitudeCore) -> dict[str, Any]:
+        """The torque-axis misalignment is applied in the kernel (``C_MISALIGN``)."""
+        return {**super().constants(core), "misalignment": 1.0 if core.uncertainty.misalignment > 0.0 else 0.0}
+
+    def start_episode(self, core: AttitudeCore, idx: NDArray[np.intp], values: Mapping[str, Array]) -> None:
+        """The episode's torque-axis misalignment ``R`` (one per spacecraft) into its uncertainty columns."""
+        if "misalignment" in values:
+            r = core._robust_p + PR_MISALIGN
+            core._p[idx, r : r + 9] = values["misalignment"].reshape(-1, 9)
+
+    def effort(self, info: Mapping[str, Array], control_period: float) -> Array:
+        """``sum over steps of |torque_B| * control_period`` [N m s]."""
+        return np.linalg.norm(info["torque_B"], axis=2).sum(axis=0) * control_period

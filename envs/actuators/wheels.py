@@ -1,0 +1,364 @@
+"""The reaction-wheel actuator (``actuator="wheels"``): one motor torque per wheel, Basilisk's ``BalancedWheels``.
+
+The action is ``Box(-1, 1, (n_wheels,))``, each wheel's motor torque over ``wheel_max_torque``; the body feels
+``-sum_i g_i u_i`` (``attitude_gym.envs.dynamics`` holds the equations, ``attitude_gym.envs.wheels`` the checked
+wheel set). The observation ends with the wheel speeds over their nominal limits; its effort in the reward is the
+mean square of the motor torque fractions, and ``info`` adds ``wheel_speeds`` [rad/s] and ``wheel_torques`` [N m].
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any, ClassVar
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from attitude_gym.envs.actuators.base import Actuator, Array
+from attitude_gym.envs.dynamics import (
+    L_OMEGA,
+    L_SIGMA,
+    W_APPLIED_SUM,
+    W_CMD,
+    W_OMEGA,
+    _in_range,
+    _lane3,
+    _load_lane,
+    _load_wheel,
+    _load_wheel_lane,
+    _new_wheel_lanes,
+    _rk4_lanes_wheels,
+    _wheel_value,
+    wheel_mass_properties,
+)
+from attitude_gym.envs.layout import (
+    C_DELAY,
+    C_DT,
+    C_FAIL,
+    C_GG,
+    C_MU,
+    C_SHARED_INERTIA,
+    C_W_CTRL,
+    C_W_DU,
+    I_ACTION_DIM,
+    I_ACTUATOR_X,
+    I_ACTUATOR_Y,
+    I_DELAY_X,
+    I_ROBUST_P,
+    I_SUBSTEPS,
+    OMEGA,
+    OUT_OF_RANGE,
+    P_ACTUATOR,
+    P_INERTIA,
+    PR_FAIL_TIME,
+    PR_FAIL_WHEEL,
+    R_CTRL,
+    R_DU,
+    SIGMA,
+    TIME,
+    TORQUE,
+    VECTOR,
+    Block,
+    Layout,
+    R,
+)
+from attitude_gym.envs.step import _add_disturbances, _advance_orbit_and_time, _get3, _get33, _push_delay, _set3, _set3_rows
+from attitude_gym.envs.wheels import WheelConfig
+from attitude_gym.guidance._jit import jit
+
+if TYPE_CHECKING:
+    from attitude_gym.envs.core import AttitudeCore
+
+__all__ = ["WheelActuator"]
+
+# Parameter columns from P_ACTUATOR: [M]^-1 = ([I] - sum Js g g^T)^-1 row-major, the gyroscopic coefficients of [M],
+# then PER_WHEEL.size columns per wheel. Set per spacecraft at reset (the TRUE axes and availability).
+_FIXED = Layout(
+    "p",
+    [Block("wheel_minv", 9, "1/(kg m^2)", "[M]^-1, row-major"), Block("wheel_gyro", 18, "1/rad", "gyroscopic coefficients of [M]")],
+    start=P_ACTUATOR,
+)
+PER_WHEEL = Layout(
+    "p",
+    [
+        Block("axis", 3, "-", "TRUE unit spin axis g_i in B"),
+        Block("js", 1, "kg m^2", "spin inertia Js"),
+        Block("max_torque", 1, "N m", "motor torque limit"),
+        Block("max_speed", 1, "rad/s", "speed limit"),
+        Block("available", 1, "-", "1.0 / 0.0: an unavailable wheel applies no torque"),
+    ],
+)
+P_WHEEL_MINV, P_WHEEL_GYRO, P_WHEEL = _FIXED["wheel_minv"], _FIXED["wheel_gyro"], _FIXED.end
+PW_AXIS, PW_JS, PW_MAX_TORQUE, PW_MAX_SPEED, PW_AVAILABLE = (PER_WHEEL[b.name] for b in PER_WHEEL.blocks)
+P_WHEEL_STRIDE = PER_WHEEL.size
+# Output rows from ix[I_ACTUATOR_Y], n_wheels rows each, in this order (checked against the declaration):
+Y_ACTION, Y_SPEEDS, Y_TORQUES = 0, 1, 2
+
+
+@jit
+def _fail_wheels(p, y, ix, n):
+    """Turn the episode's failed wheel off (its availability, for good) once the step starts at or after its failure time."""
+    r = ix[I_ROBUST_P]
+    f = int(p[n, r + PR_FAIL_WHEEL])
+    if f >= 0 and y[TIME, n] >= p[n, r + PR_FAIL_TIME]:
+        p[n, P_WHEEL + P_WHEEL_STRIDE * f + PW_AVAILABLE] = 0.0
+
+
+@jit
+def _advance_block_wheels(x, p, y, keys, steps, cfg, ix, actions, start, stop):
+    """The dynamics of spacecraft ``start..stop-1`` on reaction wheels: the actions are motor torques over their limits.
+
+    Output rows: the body torque the wheels exert (``TORQUE``, ``-sum_i g_i u_i``) and each wheel's motor torque,
+    both averaged over the control period (after clipping and the speed limit), and the wheel speeds.
+    """
+    nw = ix[I_ACTION_DIM]
+    wx, wy = ix[I_ACTUATOR_X], ix[I_ACTUATOR_Y]
+    w = _new_wheel_lanes(stop - start, nw)
+    gg = cfg[C_GG] > 0.0
+    shared = cfg[C_SHARED_INERTIA] > 0.0
+    for lane in range(stop - start):
+        n = start + lane
+        q = 0 if shared else n
+        du = 0.0
+        for i in range(nw):
+            u = min(max(actions[n, i], -1.0), 1.0)
+            du += abs(u - y[wy + i, n])
+            y[wy + i, n] = u
+        y[R_DU, n] = cfg[C_W_DU] * du / nw
+        c = 0.0
+        for i in range(nw):
+            c += y[wy + i, n] * y[wy + i, n]
+        y[R_CTRL, n] = cfg[C_W_CTRL] * c / nw  # the mean square of the motor torque fractions
+        delay = cfg[C_DELAY] > 0.0
+        if delay:
+            _push_delay(x, y, n, ix, wy, nw)
+        if cfg[C_FAIL] > 0.0:
+            _fail_wheels(p, y, ix, n)
+        G = (
+            *(p[n, P_WHEEL_GYRO], p[n, P_WHEEL_GYRO + 1], p[n, P_WHEEL_GYRO + 2], p[n, P_WHEEL_GYRO + 3], p[n, P_WHEEL_GYRO + 4]),
+            *(p[n, P_WHEEL_GYRO + 5], p[n, P_WHEEL_GYRO + 6], p[n, P_WHEEL_GYRO + 7], p[n, P_WHEEL_GYRO + 8], p[n, P_WHEEL_GYRO + 9]),
+            *(p[n, P_WHEEL_GYRO + 10], p[n, P_WHEEL_GYRO + 11], p[n, P_WHEEL_GYRO + 12], p[n, P_WHEEL_GYRO + 13]),
+            *(p[n, P_WHEEL_GYRO + 14], p[n, P_WHEEL_GYRO + 15], p[n, P_WHEEL_GYRO + 16], p[n, P_WHEEL_GYRO + 17]),
+        )
+        M_inv = _get33(p, n, P_WHEEL_MINV)
+        omega = _get3(x, n, OMEGA)
+        state = (_get3(x, n, SIGMA), omega, (0.0, 0.0, 0.0), _get33(p, q, P_INERTIA), M_inv, G)
+        if gg:
+            _load_lane(w, lane, *state, _get3(x, n, R))
+        else:
+            _load_lane(w, lane, *state, None)
+        momentum = (0.0, 0.0, 0.0)
+        for i in range(nw):
+            k = P_WHEEL + P_WHEEL_STRIDE * i
+            g = _get3(p, n, k + PW_AXIS)
+            js = p[n, k + PW_JS]
+            h = js * (x[n, wx + i] + (g[0] * omega[0] + g[1] * omega[1] + g[2] * omega[2]))
+            momentum = (momentum[0] + h * g[0], momentum[1] + h * g[1], momentum[2] + h * g[2])
+            u = x[n, ix[I_DELAY_X] + i] if delay else y[wy + i, n]
+            command = u * p[n, k + PW_MAX_TORQUE] * p[n, k + PW_AVAILABLE]
+            _load_wheel(w, lane, i, x[n, wx + i], g, command, p[n, k + PW_MAX_SPEED], 1.0 / js)
+        _load_wheel_lane(w, lane, _add_disturbances(p, keys, steps, cfg, ix, n, (0.0, 0.0, 0.0)), M_inv, momentum)
+    n_sub = ix[I_SUBSTEPS]
+    if gg:
+        _rk4_lanes_wheels(w, stop - start, n_sub, cfg[C_DT], cfg[C_MU], True, nw)
+    else:
+        _rk4_lanes_wheels(w, stop - start, n_sub, cfg[C_DT], cfg[C_MU], None, nw)
+    out = 0
+    for lane in range(stop - start):
+        n = start + lane
+        if _in_range(w, lane):
+            _set3(x, n, SIGMA, _lane3(w, L_SIGMA, lane))
+            _set3(x, n, OMEGA, _lane3(w, L_OMEGA, lane))
+            for i in range(nw):
+                x[n, wx + i] = _wheel_value(w, i, W_OMEGA, lane)
+            y[OUT_OF_RANGE, n] = 0.0
+        else:  # keep the state the step started from, the last one inside the accurate range
+            y[OUT_OF_RANGE, n] = 1.0
+            out += 1
+        torque = (0.0, 0.0, 0.0)
+        for i in range(nw):
+            u = _wheel_value(w, i, W_CMD, lane) * (_wheel_value(w, i, W_APPLIED_SUM, lane) / n_sub)
+            g = _get3(p, n, P_WHEEL + P_WHEEL_STRIDE * i + PW_AXIS)
+            torque = (torque[0] - u * g[0], torque[1] - u * g[1], torque[2] - u * g[2])
+            y[wy + Y_TORQUES * nw + i, n] = u
+            y[wy + Y_SPEEDS * nw + i, n] = x[n, wx + i]
+        _set3_rows(y, TORQUE, n, torque)
+        _advance_orbit_and_time(x, y, cfg, n)
+    return out
+
+
+def _wheel_uniform(u: Array, w0: float) -> Array:
+    """U(-w0, w0) from uniform numbers ``u`` in [0, 1) (``Generator.uniform``'s arithmetic)."""
+    return -w0 + (w0 - -w0) * u
+
+
+class WheelActuator(Actuator):
+    """Reaction wheels; the arguments are ``attitude_gym.envs.wheels.WheelConfig``'s (``None``: its default).
+
+    Args:
+        wheel_axes: body-frame spin axes (n_wheels, 3), 3 to 8 wheels, finite, non-zero (normalised here),
+            spanning 3D; default: a 4-wheel pyramid ``(+-1, +-1, 1) / sqrt(3)``.
+        wheel_inertia: spin inertia Js [kg m^2], scalar or (n_wheels,), in [1e-7, 10] (default 3.18e-4: 0.2 N m s
+            at 6000 rpm); ``inertia - sum Js g g^T`` must stay positive definite.
+        wheel_max_torque: motor torque limit [N m], scalar or (n_wheels,), in (0, 100] (default 0.01).
+        wheel_max_speed: wheel speed limit relative to the body [rad/s], scalar or (n_wheels,), in (0, 1e4]
+            (default 628.3, 6000 rpm): a command that would spin a wheel at or beyond it further is zeroed
+            (checked at every RK4 step).
+        max_initial_wheel_speed: wheel speeds at reset are U(-w, w) per wheel [rad/s], w in
+            [0, min(wheel_max_speed)] (default 0); ``reset(options={"wheel_speeds": ...})`` sets them exactly.
+    """
+
+    name = "wheels"
+    advance_block = _advance_block_wheels
+    obs_block = "wheel_speeds"
+    RESET_OPTIONS = frozenset({"wheel_speeds"})
+    CORE_ATTRIBUTES: ClassVar[Mapping[str, Any]] = {
+        "wheels": lambda m, core: m.wheels,
+        "wheel_speeds": lambda m, core: core._x[:, core._actuator_x : core._actuator_x + m.n_wheels],
+        "wheel_axes": lambda m, core: m.true_axes(core),
+        "wheel_available": lambda m, core: m.available(core),
+    }
+    CORE_DEFAULTS: ClassVar[Mapping[str, Any]] = {"wheel_speeds": lambda core: core._x[:, core._actuator_x : core._actuator_x]}
+    NOMINAL: ClassVar[Mapping[str, str]] = {
+        "wheel_axes": "Nominal wheel spin axes, unit vectors in body components, (n_wheels, 3) float64; None without wheels.",
+        "wheel_inertia": "Nominal wheel spin inertias Js [kg m^2], (n_wheels,); None without wheels.",
+        "wheel_max_torque": "Nominal motor torque limits [N m] that action 1 maps to, (n_wheels,); None without wheels.",
+        "wheel_max_speed": "Nominal wheel speed limits [rad/s], (n_wheels,); None without wheels.",
+        "wheel_speed_observation": (
+            "Where the wheel speeds are in the observation: ``(index, scale)``, or None without wheels.\n\n"
+            "``obs[..., index:index + n_wheels] * scale`` are the wheel speeds [rad/s], ``scale = wheel_max_speed`` "
+            "(float32, and clipped at the limits as every entry is to [-1, 1])."
+        ),
+    }
+
+    def __init__(
+        self,
+        *,
+        wheel_axes: ArrayLike | None = None,
+        wheel_inertia: float | ArrayLike | None = None,
+        wheel_max_torque: float | ArrayLike | None = None,
+        wheel_max_speed: float | ArrayLike | None = None,
+        max_initial_wheel_speed: float | None = None,
+    ) -> None:
+        self.wheels = WheelConfig(wheel_axes, wheel_inertia, wheel_max_torque, wheel_max_speed, max_initial_wheel_speed)
+        nw = self.n_wheels = self.action_dim = self.wheels.count
+        self._layouts(
+            [Block("wheel_speeds", nw, "rad/s", "wheel speeds relative to the body")],
+            [
+                Block("action", nw, "-", "clipped action, the motor torques over their limits"),
+                Block("wheel_speeds", nw, "rad/s", "wheel speeds relative to the body", VECTOR),
+                Block("wheel_torques", nw, "N m", "each wheel's motor torque, mean over the last step (clipped, speed limit)", VECTOR),
+            ],
+            [*_FIXED.blocks, Block("wheels", P_WHEEL_STRIDE * nw, "-", "per wheel: " + ", ".join(b.name for b in PER_WHEEL.blocks))],
+        )
+        assert [self.outputs[k] for k in ("action", "wheel_speeds", "wheel_torques")] == [Y_ACTION * nw, Y_SPEEDS * nw, Y_TORQUES * nw]
+        assert self.parameters["wheels"] == P_WHEEL
+
+    @property
+    def obs_scales(self) -> Array:
+        """1 / nominal speed limit per wheel [s/rad]."""
+        return 1.0 / self.wheels.max_speed
+
+    def constants(self, core: AttitudeCore) -> dict[str, Any]:
+        """The failures flag (``C_FAIL``) and the speed observation's scales."""
+        return {**super().constants(core), "failures": 1.0 if core.uncertainty.failures else 0.0}
+
+    # ------------------------------------------------------------------------------ hooks
+    def check_spacecraft(self, core: AttitudeCore) -> None:
+        """Refuse a torque-limit spread, and an inertia (at its smallest randomised scale) that cannot hold the wheels."""
+        if core.max_torque_randomization > 0.0:
+            raise ValueError("max_torque_randomization applies to actuator='torque' only; with wheels it must be 0.")
+        self.wheels.check_inertia((1.0 - core.inertia_randomization) * core.inertia_nominal)
+
+    def init_parameters(self, core: AttitudeCore) -> None:
+        """The nominal axes, all wheels available, on every spacecraft."""
+        self.set_parameters(core, 0, self.wheels.axes, np.ones(self.n_wheels, dtype=bool))
+        cols = slice(P_ACTUATOR, self.parameters.end)
+        core._p[1:, cols] = core._p[0, cols]
+
+    def inertia_changed(self, core: AttitudeCore, i: int) -> None:
+        """``[M]`` follows the new inertia, on the spacecraft's true axes and availability."""
+        cols = core._p[i, P_WHEEL : P_WHEEL + P_WHEEL_STRIDE * self.n_wheels].reshape(self.n_wheels, P_WHEEL_STRIDE)
+        self.set_parameters(core, i, cols[:, PW_AXIS : PW_AXIS + 3].copy(), cols[:, PW_AVAILABLE] > 0.0)
+
+    def set_parameters(self, core: AttitudeCore, i: int, axes: Array, available: NDArray[np.bool_]) -> None:
+        """Give spacecraft ``i`` the TRUE wheel axes ``axes`` (nw, 3), unit vectors, and availability mask (nw,).
+
+        The hook for per-episode misalignment and wheel failures: ``[M]`` and its gyroscopic coefficients follow
+        the axes; the nominal ones (``wheels.axes``) stay what a controller is told.
+        """
+        cfg = self.wheels
+        J = core._p[i, P_INERTIA : P_INERTIA + 9].reshape(3, 3)
+        _, M_inv, G = wheel_mass_properties(J, axes, cfg.inertia)
+        core._p[i, P_WHEEL_MINV : P_WHEEL_MINV + 27] = np.concatenate([M_inv.ravel(), G])
+        per_wheel = np.column_stack([axes, cfg.inertia, cfg.max_torque, cfg.max_speed, np.asarray(available, dtype=np.float64)])
+        core._p[i, P_WHEEL : P_WHEEL + P_WHEEL_STRIDE * self.n_wheels] = per_wheel.ravel()
+
+    def draw_reset(self, core: AttitudeCore, i: int, rng: np.random.Generator) -> None:
+        """Wheel speeds U(-w0, w0), after the torque mode's draws (which stay the same)."""
+        wx = core._actuator_x
+        core._x[i, wx : wx + self.n_wheels] = _wheel_uniform(rng.random(self.n_wheels), self.wheels.max_initial_speed)
+
+    def start_episode(self, core: AttitudeCore, idx: NDArray[np.intp], values: Mapping[str, Array]) -> None:
+        """Every wheel available again, on this episode's true (misaligned) axes."""
+        if "misalignment" not in values and not core.uncertainty.failures:
+            return
+        ones = np.ones(self.n_wheels, dtype=bool)
+        for j, i in enumerate(idx):
+            axes = np.einsum("wij,wj->wi", values["misalignment"][j], self.wheels.axes) if "misalignment" in values else self.wheels.axes
+            self.set_parameters(core, i, axes, ones)
+
+    def check_options(self, core: AttitudeCore, options: Mapping[str, Any]) -> dict[str, Any]:
+        """The reset option ``wheel_speeds`` [rad/s], (n_wheels,) or (N, n_wheels), finite and within the speed limits."""
+        value = options.get("wheel_speeds")
+        if value is None:
+            return {}
+        nw, n = self.n_wheels, core.num_envs
+        try:
+            arr = np.array(value, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise TypeError(f"options['wheel_speeds'] must be numbers [rad/s], shape ({nw},) or ({n}, {nw}).") from None
+        if arr.shape not in ((nw,), (n, nw)):
+            raise ValueError(f"options['wheel_speeds'] has shape {arr.shape}; give ({nw},) or ({n}, {nw}) [rad/s].")
+        if not np.all(np.isfinite(arr)) or np.any(np.abs(arr) > self.wheels.max_speed * (1.0 + 1e-12)):
+            raise ValueError(
+                f"options['wheel_speeds'] must be finite and within wheel_max_speed {self.wheels.max_speed.tolist()} rad/s, "
+                f"got {arr.tolist()}."
+            )
+        return {"wheel_speeds": arr}
+
+    def reset_state(self, core: AttitudeCore, idx: NDArray[np.intp], options: Mapping[str, Any]) -> None:
+        """The given wheel speeds, and the speed rows of the outputs (the core zeroed the actions and torques)."""
+        wx, wy, nw = core._actuator_x, core._actuator_y, self.n_wheels
+        speeds = options.get("wheel_speeds")
+        if speeds is not None:
+            core._x[idx, wx : wx + nw] = speeds if speeds.ndim == 1 else speeds[idx]
+        s = wy + Y_SPEEDS * nw
+        core._y[s : s + nw, idx] = core._x[idx, wx : wx + nw].T
+
+    # ------------------------------------------------------------------------ what it offers
+    def nominal(self, core: AttitudeCore) -> dict[str, Any]:
+        """The nominal wheel set and where the speeds are observed."""
+        w = self.wheels
+        index = core._obs_actuator
+        return {
+            "wheel_axes": w.axes,
+            "wheel_inertia": w.inertia,
+            "wheel_max_torque": w.max_torque,
+            "wheel_max_speed": w.max_speed,
+            "wheel_speed_observation": (index, w.max_speed),
+        }
+
+    def true_axes(self, core: AttitudeCore) -> Array:
+        """The TRUE wheel spin axes of every spacecraft, unit vectors in B, (N, n_wheels, 3) (a copy)."""
+        cols = core._p[:, P_WHEEL : P_WHEEL + P_WHEEL_STRIDE * self.n_wheels].reshape(core.num_envs, self.n_wheels, P_WHEEL_STRIDE)
+        return cols[:, :, PW_AXIS : PW_AXIS + 3].copy()
+
+    def available(self, core: AttitudeCore) -> NDArray[np.bool_]:
+        """Which wheels can apply torque, (N, n_wheels) bool (a copy)."""
+        cols = core._p[:, P_WHEEL : P_WHEEL + P_WHEEL_STRIDE * self.n_wheels].reshape(core.num_envs, self.n_wheels, P_WHEEL_STRIDE)
+        return cols[:, :, PW_AVAILABLE] > 0.0
+
+    def effort(self, info: Mapping[str, Array], control_period: float) -> Array:
+        """``sum over steps of sum_i |u_i| * control_period`` [N m s], the motor torques' L1 norm."""
+        return np.abs(info["wheel_torques"]).sum(axis=2).sum(axis=0) * control_period
