@@ -6,8 +6,8 @@ the same code and agree to round-off.
 
 Seeding follows ``SyncVectorEnv``: ``reset(seed=s)`` seeds sub-env i with ``s + i``,
 so it starts where a single env started with ``reset(seed=s + i)`` starts.
-Arguments: each task's core class is the one definition of its keyword arguments, defaults and
-types (``OrbitAxisSpinCore.__init__`` and ``AttitudeCore.__init__``). An env class with a
+Arguments: each task's core class defines its own keyword arguments (``OrbitAxisSpinCore.__init__``), and
+``attitude_gym.envs.config`` (with each actuator's ``Arguments``) the shared ones. An env class with a
 ``core_class`` gets an ``__init__`` whose signature lists them (``inspect.signature``, ``help``, IDE
 completion) and that refuses an unknown name with a ``TypeError`` naming it and the closest known one,
 so adding an argument to a core is a one-place change.

@@ -12,6 +12,7 @@ the termination are described in ARCHITECTURE.md ("The step").
 
 from __future__ import annotations
 
+import inspect
 from abc import ABC, abstractmethod
 from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar
@@ -19,10 +20,12 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from attitude_gym.envs import config as _config
 from attitude_gym.envs import noise
 from attitude_gym.envs import uncertainty as _uncertainty
-from attitude_gym.envs.actuators import ACTUATORS, actuator_arguments, make_actuator
-from attitude_gym.envs.dynamics import MAX_RATE_DT, MOMENT_ROUNDOFF, _gyroscopic_coefficients, _whole_steps, check_inertia
+from attitude_gym.envs.actuators import ACTUATORS, make_actuator
+from attitude_gym.envs.config import DEFAULT_INERTIA, LIMITS, EnvConfig
+from attitude_gym.envs.dynamics import MOMENT_ROUNDOFF, _gyroscopic_coefficients, _whole_steps, check_inertia
 from attitude_gym.envs.layout import (
     ATT_ERR_DEG,
     CFG_TASK,
@@ -77,29 +80,8 @@ __all__ = ["DEFAULT_INERTIA", "LIMITS", "TERMINATION_HORIZON", "AttitudeCore"]
 
 Array = NDArray[np.float64]
 
-#: The accepted ranges of the spacecraft arguments (beyond them a step would be inaccurate, overflow or take minutes):
-#: principal moments of inertia [kg m^2]; torque limit and disturbance torques [N m]; RK4 step dt [s]; control period [s];
-#: integration steps per env step; |omega_BN_B| dt [rad] of a reset state and of every RK4 step (the RK4's accurate
-#: range, ``envs.dynamics.MAX_RATE_DT``: beyond it an episode ends); |rate| dt [rad] of the commanded rates and of
-#: max_initial_rate (half the accurate range, so a body that follows them has room for transients); reward weights;
-#: integral time scale [s].
-LIMITS: dict[str, Any] = {
-    "inertia": (1e-4, 1e5),
-    "max_torque": 100.0,
-    "dt": (1e-4, 10.0),
-    "control_period": 3600.0,
-    "substeps": 10_000,
-    "rate_dt": MAX_RATE_DT,
-    "commanded_rate_dt": MAX_RATE_DT / 2.0,
-    "weight": 1e3,
-    "integral_time": 1e6,
-}
-
 #: Steps of worst-case reward that the terminating step of an episode costs (see the module docstring).
 TERMINATION_HORIZON = 10_000
-
-#: Nominal inertia of a 50 kg class microsatellite [kg m^2], deliberately not diagonal.
-DEFAULT_INERTIA = np.array([[10.0, 0.2, -0.1], [0.2, 9.0, 0.15], [-0.1, 0.15, 7.0]])
 
 
 class _StateColumns:
@@ -123,59 +105,18 @@ def _guidance_message(rows: Array, first: int) -> AttGuidMsg:
 class AttitudeCore(ABC):
     """N spacecraft under commanded body torque, with a guidance chain that produces the observation.
 
-    Args (ranges in ``LIMITS``; a value outside is a ``ValueError`` naming the argument and its range):
-        num_envs: number of spacecraft N, >= 1.
-        inertia: nominal inertia tensor [kg m^2], symmetric, positive definite, physical, principal
-            moments in [1e-4, 1e5].
-        max_torque: per-axis torque limit [N m], scalar or (3,), in (0, 100]; action 1 maps to it.
-        dt: RK4 integration step [s], in [1e-4, 10].
-        control_period: env step, torque held constant over it [s]; a whole number (at most 10,000) of ``dt``,
-            at most 3600 s.
-        max_initial_rate: initial body rates are uniform in the ball of this radius [rad/s], in
-            [0, 0.25 / dt] (half the RK4's accurate range).
-        inertia_randomization: each principal moment is scaled by U(1 - a, 1 + a) at reset, a in [0, 1).
-        max_torque_randomization: each axis' torque limit is scaled by U(1 - b, 1 + b) at reset.
-        disturbance_torque: constant body disturbance torque [N m], (3,), entries within +-100.
-        disturbance_torque_std: standard deviation of a random body torque drawn each step [N m], in [0, 100].
-        gravity_gradient: whether to apply the gravity-gradient torque.
-        attitude_weight, rate_weight, control_weight: reward weights ``w_att, w_rate, w_ctrl`` in [0, 1000].
-        attitude_exponent: exponent ``p`` of the attitude term, in (0, 2].
-        rate_scale: rates are divided by this in the observation and reward [rad/s], > 0.
-        accel_scale: reference accelerations are divided by this in the observation [rad/s^2], > 0.
-        observation_scaling: ``"hybrid"`` (default), ``"linear"`` or ``"sqrt"``, see ``envs.observation``.
-        action_rate_weight: reward weight ``w_du`` in [0, 1000] of the torque changes (action-rate term).
-        observe_action: whether the observation ends with the previous action (3 entries).
-        observe_error_integral: whether the observation ends with the conditional integral of
-            ``sigma_BR`` (3 entries, after the previous action if observed): ``z += sigma_BR dt`` while the
-            attitude error is below ``integral_gate_deg`` and the reference valid, ``z = 0`` otherwise,
-            observed as ``clip(z / (integral_time tan(gate / 4)), -1, 1)``. It lets a policy remove a steady
-            bias the way integral action does, without winding up in a slew.
-        integral_gate_deg: attitude error [deg] below which the integral runs, in (0, 180].
-        integral_time: time scale of the integral's observation [s], in (0, 1e6].
-        actuator: the name of a registered actuator (``attitude_gym.envs.actuators.ACTUATORS``): ``"torque"``
-            (default: the action is the body torque) or ``"wheels"`` (reaction wheels, Basilisk's ``BalancedWheels``:
-            the action is each wheel's motor torque over ``wheel_max_torque``; ``inertia`` stays the whole
-            spacecraft's, wheels included). Each actuator's own arguments (the wheels': ``wheel_axes``,
-            ``wheel_inertia``, ``wheel_max_torque``, ``wheel_max_speed``, ``max_initial_wheel_speed``, documented in
-            ``attitude_gym.envs.actuators.wheels.WheelActuator``) apply only with it (given with another they are a
-            ``ValueError``); ``None`` takes the default.
-
-    Uncertainty options (``envs.uncertainty``, which records what each models; all default to 0, off, and are hidden
+    The arguments are ``attitude_gym.envs.config``'s fields, flat (``gym.make(id, dt=0.05)``); a value outside its
+    range is a ``ValueError`` naming the argument and the range (``LIMITS``). ``self.config`` holds them grouped
+    (``EnvConfig``). The uncertainty options (``attitude_gym.envs.uncertainty`` records what each models) are hidden
     from the controllers: ``envs.base``'s nominal spacecraft keeps the nominal values, and the guidance that builds
-    the observation sees only the navigated state, while the reward and ``info["attitude_error_deg"]`` use the true one):
-        disturbance_torque_randomization: radius [N m] of the ball, in [0, 100], in which a constant body torque is drawn
-            per episode (uniform in volume).
-        attitude_noise_deg: star-tracker noise [deg], in [0, 180]: each step the guidance sees the attitude turned by a
-            rotation vector of N(0, s^2) components.
-        gyro_noise_std: gyro noise [rad/s] per step and axis, in [0, 1].
-        gyro_bias_std: gyro bias [rad/s] per episode and axis, N(0, b^2), in [0, 1].
-        actuator_misalignment_deg: 1-sigma per axis [deg], in [0, 180], of a rotation per episode of the torque axes
-            (torque mode: the body torque is ``R`` times the commanded one) or of each wheel's spin axis.
-        control_delay: whole control periods, 0 to 3, by which the action is applied late (the first ``k`` steps of an
-            episode apply zero torque).
-        wheel_failure_probability: wheel mode only, in [0, 1]: the probability per episode that one random wheel stops
-            producing torque (it spins on freely) at a time U(0, ``wheel_failure_window``) [s].
-        wheel_failure_window: (0, 1e7] [s]; ``None``: 150 control periods (the first half of a registered episode).
+    the observation sees only the navigated state, while the reward and ``info["attitude_error_deg"]`` use the true
+    one. The error integral (``observe_error_integral``): ``z += sigma_BR dt`` while the attitude error is below
+    ``integral_gate_deg`` and the reference valid, ``z = 0`` otherwise, observed as
+    ``clip(z / (integral_time tan(gate / 4)), -1, 1)``, so that a policy can remove a steady bias the way integral
+    action does, without winding up in a slew.
+
+    Args (generated from ``attitude_gym.envs.config``):
+        num_envs: number of spacecraft N, >= 1.
     """
 
     #: gravitational parameter of the central body [m^3/s^2]; set by the task.
@@ -193,53 +134,16 @@ class AttitudeCore(ABC):
     #: the initial orbits; set by the task before ``AttitudeCore.__init__``.
     orbits: OrbitSampler
 
-    def __init__(
-        self,
-        num_envs: int,
-        *,
-        inertia: ArrayLike = DEFAULT_INERTIA,
-        max_torque: float | ArrayLike = 0.05,
-        dt: float = 0.1,
-        control_period: float = 1.0,
-        max_initial_rate: float = 0.02,
-        inertia_randomization: float = 0.0,
-        max_torque_randomization: float = 0.0,
-        disturbance_torque: ArrayLike = (0.0, 0.0, 0.0),
-        disturbance_torque_std: float = 0.0,
-        gravity_gradient: bool = False,
-        attitude_weight: float = 1.0,
-        attitude_exponent: float = 0.5,
-        rate_weight: float = 0.1,
-        control_weight: float = 0.01,
-        rate_scale: float = 0.5,
-        accel_scale: float = 0.01,
-        observation_scaling: str = "hybrid",
-        action_rate_weight: float = 0.0,
-        observe_action: bool = False,
-        observe_error_integral: bool = False,
-        integral_gate_deg: float = 2.0,
-        integral_time: float = 100.0,
-        actuator: str = "torque",
-        disturbance_torque_randomization: float = 0.0,
-        attitude_noise_deg: float = 0.0,
-        gyro_noise_std: float = 0.0,
-        gyro_bias_std: float = 0.0,
-        actuator_misalignment_deg: float = 0.0,
-        control_delay: int = 0,
-        wheel_failure_probability: float = 0.0,
-        wheel_failure_window: float | None = None,
-        **actuator_kwargs: Any,
-    ) -> None:
-        unknown = sorted(set(actuator_kwargs) - set(actuator_arguments()))
-        if unknown:
-            raise TypeError(f"{type(self).__name__}() got unexpected keyword arguments {unknown}.")
-        self.actuator_model = act = make_actuator(actuator, actuator_kwargs)
+    def __init__(self, num_envs: int, **kwargs: Any) -> None:
+        cfg = self.config = EnvConfig.from_kwargs(kwargs)
+        sc, rw, ob, un = cfg.spacecraft, cfg.reward, cfg.observation, cfg.uncertainty
+        self.actuator_model = act = make_actuator(cfg.actuator.actuator, cfg.actuator.arguments)
         self.actuator = act.name
         self.n_wheels = act.n_wheels
         if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or not 1 <= num_envs <= 2**31 - 1:
             raise ValueError(f"num_envs must be a positive integer (at most 2**31 - 1), got {num_envs!r}.")
         self.num_envs = int(num_envs)
-        self.inertia_nominal = check_inertia(inertia, "inertia")
+        self.inertia_nominal = check_inertia(sc.inertia, "inertia")
         if self.inertia_nominal.shape != (3, 3):
             raise ValueError(f"inertia must have shape (3, 3), got {self.inertia_nominal.shape}.")
         moments = np.linalg.eigvalsh(self.inertia_nominal)
@@ -247,13 +151,13 @@ class AttitudeCore(ABC):
         slack = MOMENT_ROUNDOFF * abs(moments[-1])  # eigvalsh's round-off scales with the largest moment, not with each edge
         if not (lo * (1.0 - 1e-9) - slack <= moments[0] and moments[-1] <= hi * (1.0 + 1e-9) + slack):  # round-off passes, NaN fails
             raise ValueError(f"inertia: principal moments must be in [{lo:g}, {hi:g}] kg m^2, got {moments.tolist()}.")
-        torque = np.full(3, as_finite_scalar(max_torque, "max_torque")) if np.ndim(max_torque) == 0 else max_torque
+        torque = np.full(3, as_finite_scalar(sc.max_torque, "max_torque")) if np.ndim(sc.max_torque) == 0 else sc.max_torque
         self.max_torque_nominal = as_vector3(torque, "max_torque", batch=False).copy()
         if not np.all((self.max_torque_nominal > 0.0) & (self.max_torque_nominal <= LIMITS["max_torque"])):  # NaN fails
             raise ValueError(f"max_torque must be in (0, {LIMITS['max_torque']:g}] N m on every axis, got {self.max_torque_nominal}.")
         dt_low, dt_high = LIMITS["dt"]
-        self.dt = as_bounded_scalar(dt, "dt", dt_low, dt_high, "s")
-        self.control_period = as_bounded_scalar(control_period, "control_period", 0.0, LIMITS["control_period"], "s", open_low=True)
+        self.dt = as_bounded_scalar(sc.dt, "dt", dt_low, dt_high, "s")
+        self.control_period = as_bounded_scalar(sc.control_period, "control_period", 0.0, LIMITS["control_period"], "s", open_low=True)
         try:
             self.n_substeps = _whole_steps(self.control_period, self.dt)
         except ValueError:
@@ -265,45 +169,49 @@ class AttitudeCore(ABC):
                 f"control_period / dt = {self.n_substeps} integration steps per env step; at most {LIMITS['substeps']} are "
                 "allowed (each env step would take too long): use a larger dt."
             )
-        self.max_initial_rate = as_bounded_scalar(max_initial_rate, "max_initial_rate", 0.0, LIMITS["commanded_rate_dt"] / self.dt, "rad/s")
-        self.inertia_randomization = self._fraction(inertia_randomization, "inertia_randomization")
-        self.max_torque_randomization = self._fraction(max_torque_randomization, "max_torque_randomization")
+        self.max_initial_rate = as_bounded_scalar(
+            sc.max_initial_rate, "max_initial_rate", 0.0, LIMITS["commanded_rate_dt"] / self.dt, "rad/s"
+        )
+        self.inertia_randomization = self._fraction(sc.inertia_randomization, "inertia_randomization")
+        self.max_torque_randomization = self._fraction(sc.max_torque_randomization, "max_torque_randomization")
         self._check_randomized_inertia_is_physical()
         act.check_spacecraft(self)
         self.disturbance_torque = check_magnitude(
-            as_vector3(disturbance_torque, "disturbance_torque", batch=False).copy(), "disturbance_torque", LIMITS["max_torque"], "N m"
+            as_vector3(sc.disturbance_torque, "disturbance_torque", batch=False).copy(), "disturbance_torque", LIMITS["max_torque"], "N m"
         )
-        self.disturbance_torque_std = as_bounded_scalar(disturbance_torque_std, "disturbance_torque_std", 0.0, LIMITS["max_torque"], "N m")
-        if not isinstance(gravity_gradient, bool | np.bool_):
-            raise ValueError(f"gravity_gradient must be True or False, got {gravity_gradient!r}.")
-        self.gravity_gradient = bool(gravity_gradient)
-        self.attitude_weight = as_bounded_scalar(attitude_weight, "attitude_weight", 0.0, LIMITS["weight"])
-        self.attitude_exponent = as_positive_scalar(attitude_exponent, "attitude_exponent")
+        self.disturbance_torque_std = as_bounded_scalar(
+            sc.disturbance_torque_std, "disturbance_torque_std", 0.0, LIMITS["max_torque"], "N m"
+        )
+        if not isinstance(sc.gravity_gradient, bool | np.bool_):
+            raise ValueError(f"gravity_gradient must be True or False, got {sc.gravity_gradient!r}.")
+        self.gravity_gradient = bool(sc.gravity_gradient)
+        self.attitude_weight = as_bounded_scalar(rw.attitude_weight, "attitude_weight", 0.0, LIMITS["weight"])
+        self.attitude_exponent = as_positive_scalar(rw.attitude_exponent, "attitude_exponent")
         if not self.attitude_exponent <= 2.0:
             raise ValueError(f"attitude_exponent must be in (0, 2], got {self.attitude_exponent}.")
-        self.rate_weight = as_bounded_scalar(rate_weight, "rate_weight", 0.0, LIMITS["weight"])
-        self.control_weight = as_bounded_scalar(control_weight, "control_weight", 0.0, LIMITS["weight"])
-        self.obs_scaling = ObservationScaling(rate_scale, accel_scale, observation_scaling)
-        self.action_rate_weight = as_bounded_scalar(action_rate_weight, "action_rate_weight", 0.0, LIMITS["weight"])
-        if not isinstance(observe_action, bool | np.bool_):
-            raise ValueError(f"observe_action must be True or False, got {observe_action!r}.")
-        self.observe_action = bool(observe_action)
-        if not isinstance(observe_error_integral, bool | np.bool_):
-            raise ValueError(f"observe_error_integral must be True or False, got {observe_error_integral!r}.")
-        self.observe_error_integral = bool(observe_error_integral)
-        self.integral_gate = np.deg2rad(as_positive_scalar(integral_gate_deg, "integral_gate_deg"))
+        self.rate_weight = as_bounded_scalar(rw.rate_weight, "rate_weight", 0.0, LIMITS["weight"])
+        self.control_weight = as_bounded_scalar(rw.control_weight, "control_weight", 0.0, LIMITS["weight"])
+        self.obs_scaling = ObservationScaling(ob.rate_scale, ob.accel_scale, ob.observation_scaling)
+        self.action_rate_weight = as_bounded_scalar(rw.action_rate_weight, "action_rate_weight", 0.0, LIMITS["weight"])
+        if not isinstance(ob.observe_action, bool | np.bool_):
+            raise ValueError(f"observe_action must be True or False, got {ob.observe_action!r}.")
+        self.observe_action = bool(ob.observe_action)
+        if not isinstance(ob.observe_error_integral, bool | np.bool_):
+            raise ValueError(f"observe_error_integral must be True or False, got {ob.observe_error_integral!r}.")
+        self.observe_error_integral = bool(ob.observe_error_integral)
+        self.integral_gate = np.deg2rad(as_positive_scalar(ob.integral_gate_deg, "integral_gate_deg"))
         if not self.integral_gate <= np.pi:
-            raise ValueError(f"integral_gate_deg must be in (0, 180], got {integral_gate_deg!r}.")
-        self.integral_time = as_bounded_scalar(integral_time, "integral_time", 0.0, LIMITS["integral_time"], "s", open_low=True)
+            raise ValueError(f"integral_gate_deg must be in (0, 180], got {ob.integral_gate_deg!r}.")
+        self.integral_time = as_bounded_scalar(ob.integral_time, "integral_time", 0.0, LIMITS["integral_time"], "s", open_low=True)
         self.uncertainty = _uncertainty.Uncertainty(
-            disturbance_torque_randomization=disturbance_torque_randomization,
-            attitude_noise_deg=attitude_noise_deg,
-            gyro_noise_std=gyro_noise_std,
-            gyro_bias_std=gyro_bias_std,
-            actuator_misalignment_deg=actuator_misalignment_deg,
-            control_delay=control_delay,
-            wheel_failure_probability=wheel_failure_probability,
-            wheel_failure_window=wheel_failure_window,
+            disturbance_torque_randomization=un.disturbance_torque_randomization,
+            attitude_noise_deg=un.attitude_noise_deg,
+            gyro_noise_std=un.gyro_noise_std,
+            gyro_bias_std=un.gyro_bias_std,
+            actuator_misalignment_deg=un.actuator_misalignment_deg,
+            control_delay=un.control_delay,
+            wheel_failure_probability=un.wheel_failure_probability,
+            wheel_failure_window=un.wheel_failure_window,
             wheels=act.n_wheels > 0,
             control_period=self.control_period,
         )
@@ -735,3 +643,17 @@ class AttitudeCore(ABC):
             "time": float(y[TIME]),
             "reference_valid": bool(y[REF_VALID] > 0.0),
         }
+
+
+def _generated_signature_and_doc() -> None:
+    """``AttitudeCore.__init__``'s signature and its docstring's argument list, from ``attitude_gym.envs.config``."""
+    init = AttitudeCore.__init__
+    head = [
+        inspect.Parameter("self", inspect.Parameter.POSITIONAL_OR_KEYWORD),
+        inspect.Parameter("num_envs", inspect.Parameter.POSITIONAL_OR_KEYWORD),
+    ]
+    init.__signature__ = inspect.Signature([*head, *_config.parameters()], return_annotation=None)  # type: ignore[attr-defined]
+    AttitudeCore.__doc__ = f"{(AttitudeCore.__doc__ or '').rstrip()}\n{_config.args_doc()}\n"
+
+
+_generated_signature_and_doc()

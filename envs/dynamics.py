@@ -41,35 +41,13 @@ once per integration step (task tick) with the speeds at the step's start: ``u_i
 ``|Omega_i| >= Omega_max`` and ``Omega_i u_i >= 0``. A wheel can therefore overshoot its limit by one step's
 worth of speed change.
 
-Decisions:
-
-* Integration is the classical fixed-step RK4 on the six states ``(sigma, omega)``.
-  After every RK4 step (never inside one) the MRP is mapped to its shadow set when
-  ``|sigma| > 1`` -- exactly what Basilisk's ``HubEffector::modifyStates`` does
-  after each integrator step, so results returned here always have ``|sigma| <= 1``.
-  The MRP ODE is regular at ``|sigma| > 1``, so the RK4 stages need no switch.
-* The commanded torque, the disturbance and ``r_BN_N`` are held constant over one
-  call (zero-order hold over the control period). The gravity-gradient torque is
-  re-evaluated at every RK4 stage with the stage attitude, but with the position
-  frozen: in LEO the radius direction turns by ``n dt ~ 1e-3`` rad per 1 s period,
-  which changes ``L_gg`` by the same relative amount. Propagate the orbit
-  (``envs.orbit``) between calls to refresh ``r_BN_N``.
-* Accurate range: every RK4 step must keep ``|omega_BN_B| dt <= MAX_RATE_DT`` (0.5 rad, measured
-  below). The kernel flags a spacecraft whose rate ends any step beyond it (or is NaN) with a select,
-  not a branch, so the SIMD lanes are kept; ``propagate`` then raises ``ValueError`` (so does a start
-  beyond it), and the envs end the episode (``envs.core``). Subdividing the step instead would make the
-  cost of a step unbounded (a body under constant torque spins up without limit).
-* ``propagate`` checks everything and then runs the compiled kernel ``_rk4_attitude``
-  (one spacecraft, tuples, no checks; ``guidance._jit``) over the batch. The envs
-  call the same kernel from their fused step. ``propagate`` inverts the inertia once
-  per call; the envs invert it once per reset and pass it.
-* Validation: ``tests/test_basilisk_dynamics.py`` matches Basilisk's ``Spacecraft``
-  hub (RK4, 0.1 s) driven by ``ExtForceTorque`` with the same zero-order hold to
-  round-off (~5e-16) over 60 s of random torques, including MRP switches.
-* Bit-for-bit batching: the kernel handles one spacecraft at a time, so every
-  spacecraft of a batch goes through the same floating-point operations as a
-  single one: a batch result equals the per-spacecraft results bit for bit, and
-  ``k`` calls of ``duration`` equal one call of ``k * duration``.
+Integration is the classical fixed-step RK4 on ``(sigma, omega)`` (the wheels' momentum and speeds follow exactly,
+see ARCHITECTURE.md, "The dynamics"), the MRP mapped to its shadow set after every RK4 step as Basilisk's
+``HubEffector::modifyStates`` does; the torques and ``r_BN_N`` are held over a call (zero-order hold), the
+gravity-gradient torque re-evaluated at every stage. Every RK4 step must keep ``|omega_BN_B| dt <= MAX_RATE_DT``:
+``propagate`` raises beyond it, the envs end the episode. ``propagate`` checks its arguments, then runs the
+compiled batch kernel ``_batch_rk4_attitude`` (``_rk4_lanes``: LANES spacecraft at a time in SIMD lanes), the
+same kernels the envs' step calls; a batch result equals the per-spacecraft results bit for bit.
 """
 
 from __future__ import annotations

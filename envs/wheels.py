@@ -25,11 +25,13 @@ Decisions:
 
 from __future__ import annotations
 
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from attitude_gym.envs.config import arg
 from attitude_gym.guidance._validation import as_bounded_scalar
 
 __all__ = [
@@ -39,6 +41,7 @@ __all__ = [
     "DEFAULT_WHEEL_MAX_TORQUE",
     "MAX_WHEELS",
     "WHEEL_LIMITS",
+    "WheelArguments",
     "WheelConfig",
     "check_wheel_axes",
 ]
@@ -47,8 +50,6 @@ Array = NDArray[np.float64]
 
 #: Most wheels a spacecraft may have.
 MAX_WHEELS = 8
-#: Accepted ranges: wheel spin inertia Js [kg m^2], motor torque limit [N m], speed limit [rad/s] (95,000 rpm).
-WHEEL_LIMITS: dict[str, Any] = {"wheel_inertia": (1e-7, 10.0), "wheel_max_torque": 100.0, "wheel_max_speed": 1e4}
 
 #: Spin axes of the default 4-wheel pyramid in body components: (+-1, +-1, 1) / sqrt(3), each 54.7 deg from the
 #: body z axis, so that the torque and momentum capacities are equal along the body x, y and z axes (2.31 wheels).
@@ -59,6 +60,33 @@ DEFAULT_WHEEL_MAX_SPEED = 6000.0 * 2.0 * np.pi / 60.0
 DEFAULT_WHEEL_INERTIA = 0.2 / DEFAULT_WHEEL_MAX_SPEED
 #: Default motor torque limit [N m].
 DEFAULT_WHEEL_MAX_TORQUE = 0.01
+
+
+@dataclass(frozen=True)
+class WheelArguments:
+    """The wheel arguments of the envs (``actuator="wheels"``); ``None`` takes the default of ``WheelConfig``."""
+
+    wheel_axes: Any = arg(
+        None, "-", "(N, 3), 3 <= N <= 8, finite, non-zero (normalised), spanning 3D", "body-frame spin axes; None: the 4-wheel pyramid"
+    )
+    wheel_inertia: Any = arg(
+        None,
+        "kg m^2",
+        "[1e-7, 10] per wheel (scalar or (N,)); inertia - sum Js g g^T positive definite",
+        "spin inertia Js; None: 0.2 N m s at 6000 rpm",
+        limit=("wheel_inertia", (1e-7, 10.0)),
+    )
+    wheel_max_torque: Any = arg(
+        None, "N m", "(0, 100] per wheel", "motor torque limit that action 1 maps to; None: 0.01", limit=("wheel_max_torque", 100.0)
+    )
+    wheel_max_speed: Any = arg(
+        None, "rad/s", "(0, 1e4] per wheel (95,000 rpm)", "speed limit relative to the body; None: 6000 rpm", limit=("wheel_max_speed", 1e4)
+    )
+    max_initial_wheel_speed: Any = arg(None, "rad/s", "[0, min wheel_max_speed]", "wheel speeds at reset are U(-w, w); None: 0")
+
+
+#: Accepted ranges (from ``WheelArguments``): wheel spin inertia Js [kg m^2], motor torque limit [N m], speed limit [rad/s].
+WHEEL_LIMITS: dict[str, Any] = {f.metadata["limit"][0]: f.metadata["limit"][1] for f in fields(WheelArguments) if f.metadata["limit"]}
 
 
 def _per_wheel(value: Any, name: str, n: int, low: float, high: float, unit: str, *, open_low: bool) -> Array:

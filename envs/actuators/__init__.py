@@ -11,6 +11,7 @@ contract (``attitude_gym.envs.base``) take it from here.
 from __future__ import annotations
 
 import inspect
+from collections.abc import Mapping
 from typing import Any
 
 from attitude_gym.envs.actuators.base import Actuator
@@ -28,7 +29,7 @@ def actuator_arguments() -> dict[str, tuple[str, inspect.Parameter]]:
     return {p.name: (name, p) for name, cls in ACTUATORS.items() for p in cls.arguments()}
 
 
-def make_actuator(actuator: object, kwargs: dict[str, Any]) -> Actuator:
+def make_actuator(actuator: object, kwargs: Mapping[str, Any]) -> Actuator:
     """The actuator named ``actuator`` built from its arguments in ``kwargs``.
 
     ``ValueError`` for an unknown name, or for another actuator's argument given (not None): it would be ignored.
@@ -40,5 +41,5 @@ def make_actuator(actuator: object, kwargs: dict[str, Any]) -> Actuator:
     if foreign:
         owner = owners[foreign[0]][0]
         raise ValueError(f"{', '.join(foreign)} only apply with actuator={owner!r}; drop them or pass actuator={owner!r}.")
-    own = {k: v for k, v in kwargs.items() if owners[k][0] == actuator}
-    return ACTUATORS[actuator](**own)
+    cls = ACTUATORS[actuator]
+    return cls(cls.Arguments(**{k: v for k, v in kwargs.items() if owners[k][0] == actuator}))

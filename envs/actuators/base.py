@@ -8,6 +8,7 @@ actuator. A new actuator is a subclass in a module of its own and one line in th
 
 from __future__ import annotations
 
+import dataclasses
 import inspect
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping, Sequence
@@ -62,11 +63,17 @@ class Actuator(ABC):
     #: the output block observed (scaled by ``obs_scales`` and clipped to [-1, 1]) at the end of the observation, or None
     obs_block: str | None = None
 
+    #: its env arguments: a frozen dataclass of ``attitude_gym.envs.config.arg`` fields (default, unit, range, doc)
+    Arguments: ClassVar[type]
+
+    @abstractmethod
+    def __init__(self, arguments: Any) -> None:
+        """The actuator from its checked ``Arguments`` instance."""
+
     @classmethod
     def arguments(cls) -> list[inspect.Parameter]:
-        """Its env arguments (keyword-only, defaults ``None``), as ``AttitudeCore``'s signature lists them."""
-        params = inspect.signature(cls.__init__).parameters.values()
-        return [p for p in params if p.kind is p.KEYWORD_ONLY]
+        """Its env arguments as keyword-only parameters with their declared defaults (``AttitudeCore``'s signature)."""
+        return [inspect.Parameter(f.name, inspect.Parameter.KEYWORD_ONLY, default=f.default) for f in dataclasses.fields(cls.Arguments)]
 
     def _layouts(self, state: Sequence[Block], outputs: Sequence[Block], parameters: Sequence[Block]) -> None:
         """Declare its blocks (relative to their starts; the parameters from ``P_ACTUATOR``)."""

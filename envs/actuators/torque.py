@@ -8,6 +8,7 @@ the disturbances, with optional control delay and torque-axis misalignment (``at
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
@@ -125,14 +126,20 @@ def _advance_block(x, p, y, keys, steps, cfg, ix, actions, start, stop):
     return out
 
 
+@dataclass(frozen=True)
+class TorqueArguments:
+    """The torque actuator has no arguments of its own (its limit is the spacecraft's ``max_torque``)."""
+
+
 class TorqueActuator(Actuator):
     """Commanded body torque: action 1 is ``max_torque`` [N m] on each axis (the core's spacecraft argument)."""
 
     name = "torque"
     advance_block = _advance_block
     NOMINAL: ClassVar[Mapping[str, str]] = {}
+    Arguments = TorqueArguments
 
-    def __init__(self) -> None:
+    def __init__(self, arguments: TorqueArguments) -> None:
         self.action_dim = 3
         self._layouts([], [Block("action", 3, "-", "clipped action, the body torque over its limits")], [])
 

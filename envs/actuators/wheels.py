@@ -12,7 +12,7 @@ from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
 from attitude_gym.envs.actuators.base import Actuator, Array
 from attitude_gym.envs.dynamics import (
@@ -63,7 +63,7 @@ from attitude_gym.envs.layout import (
     R,
 )
 from attitude_gym.envs.step import _add_disturbances, _advance_orbit_and_time, _get3, _get33, _push_delay, _set3, _set3_rows
-from attitude_gym.envs.wheels import WheelConfig
+from attitude_gym.envs.wheels import WheelArguments, WheelConfig
 from attitude_gym.guidance._jit import jit
 
 if TYPE_CHECKING:
@@ -193,19 +193,9 @@ def _wheel_uniform(u: Array, w0: float) -> Array:
 
 
 class WheelActuator(Actuator):
-    """Reaction wheels; the arguments are ``attitude_gym.envs.wheels.WheelConfig``'s (``None``: its default).
+    """Reaction wheels; the arguments are ``attitude_gym.envs.wheels.WheelArguments`` (``None``: the default).
 
-    Args:
-        wheel_axes: body-frame spin axes (n_wheels, 3), 3 to 8 wheels, finite, non-zero (normalised here),
-            spanning 3D; default: a 4-wheel pyramid ``(+-1, +-1, 1) / sqrt(3)``.
-        wheel_inertia: spin inertia Js [kg m^2], scalar or (n_wheels,), in [1e-7, 10] (default 3.18e-4: 0.2 N m s
-            at 6000 rpm); ``inertia - sum Js g g^T`` must stay positive definite.
-        wheel_max_torque: motor torque limit [N m], scalar or (n_wheels,), in (0, 100] (default 0.01).
-        wheel_max_speed: wheel speed limit relative to the body [rad/s], scalar or (n_wheels,), in (0, 1e4]
-            (default 628.3, 6000 rpm): a command that would spin a wheel at or beyond it further is zeroed
-            (checked at every RK4 step).
-        max_initial_wheel_speed: wheel speeds at reset are U(-w, w) per wheel [rad/s], w in
-            [0, min(wheel_max_speed)] (default 0); ``reset(options={"wheel_speeds": ...})`` sets them exactly.
+    ``reset(options={"wheel_speeds": ...})`` sets the wheel speeds exactly [rad/s], (n_wheels,) or (N, n_wheels).
     """
 
     name = "wheels"
@@ -231,16 +221,11 @@ class WheelActuator(Actuator):
         ),
     }
 
-    def __init__(
-        self,
-        *,
-        wheel_axes: ArrayLike | None = None,
-        wheel_inertia: float | ArrayLike | None = None,
-        wheel_max_torque: float | ArrayLike | None = None,
-        wheel_max_speed: float | ArrayLike | None = None,
-        max_initial_wheel_speed: float | None = None,
-    ) -> None:
-        self.wheels = WheelConfig(wheel_axes, wheel_inertia, wheel_max_torque, wheel_max_speed, max_initial_wheel_speed)
+    Arguments = WheelArguments
+
+    def __init__(self, arguments: WheelArguments) -> None:
+        a = arguments
+        self.wheels = WheelConfig(a.wheel_axes, a.wheel_inertia, a.wheel_max_torque, a.wheel_max_speed, a.max_initial_wheel_speed)
         nw = self.n_wheels = self.action_dim = self.wheels.count
         self._layouts(
             [Block("wheel_speeds", nw, "rad/s", "wheel speeds relative to the body")],
