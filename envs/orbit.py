@@ -233,7 +233,7 @@ def elements_to_rv(
         raise ValueError(f"e must satisfy 0 <= e < 1 (elliptic orbits only), got {arrs['e']!r}.")
     flat = [np.ascontiguousarray(x.reshape(-1)) for x in (a_, e_, i_, raan_, argp_, f_)]
     r, v = np.empty((flat[0].shape[0], 3)), np.empty((flat[0].shape[0], 3))
-    _batch_elements_to_rv(mu, *flat, r, v)
+    _batch_elements_to_rv(mu, flat[0], flat[1], flat[2], flat[3], flat[4], flat[5], r, v)
     return r.reshape((*a_.shape, 3)), v.reshape((*a_.shape, 3))
 
 

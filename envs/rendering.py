@@ -531,7 +531,8 @@ class Renderer:
             plt.ion()
             win = plt.figure(figsize=(w / _DPI, h / _DPI), dpi=_DPI, facecolor=_BACKGROUND)
             with contextlib.suppress(Exception):  # a window title is cosmetic
-                win.canvas.manager.set_window_title(self.title or "attitude")
+                manager: Any = win.canvas.manager
+                manager.set_window_title(self.title or "attitude")
             ax = win.add_axes((0.0, 0.0, 1.0, 1.0))
             ax.set_axis_off()
             self._image = ax.imshow(np.full((h, w, 3), 255, dtype=np.uint8), interpolation="nearest", aspect="equal")

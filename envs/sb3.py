@@ -55,7 +55,8 @@ class SB3VecEnv(VecEnv):
         """Reset all sub-envs, using the seeds given to ``seed()`` if any (sub-env i gets ``seed + i``)."""
         seeds = None if all(s is None for s in self._seeds) else list(self._seeds)
         options = self._options[0] if self._options and self._options[0] else None
-        obs, info = self.vector_env.reset(seed=seeds, options=options)
+        vec: Any = self.vector_env
+        obs, info = vec.reset(seed=seeds, options=options)
         self.reset_infos = self._split_info(info, np.zeros(self.num_envs, dtype=bool))
         self._reset_seeds()
         self._reset_options()
@@ -94,7 +95,8 @@ class SB3VecEnv(VecEnv):
     def seed(self, seed: int | None = None) -> Sequence[int | None]:
         """Seed the next reset: sub-env i gets ``seed + i``."""
         if seed is None:
-            seed = int(np.random.SeedSequence().entropy % 2**31)  # fresh entropy, as SB3's DummyVecEnv
+            entropy: Any = np.random.SeedSequence().entropy  # an int without a given entropy
+            seed = int(entropy % 2**31)  # fresh entropy, as SB3's DummyVecEnv
         self._seeds = [seed + i for i in range(self.num_envs)]
         return self._seeds
 
@@ -104,29 +106,29 @@ class SB3VecEnv(VecEnv):
 
     def get_images(self) -> Sequence[np.ndarray | None]:
         """RGB frames of the sub-envs (needs ``render_mode="rgb_array"``)."""
-        frames = self.vector_env.render()
+        frames: Any = self.vector_env.render()
         return list(frames) if frames is not None else [None] * self.num_envs
 
     # The sub-envs share one core, so attributes are those of the vector env.
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
         """The vector env's attribute, once per selected sub-env."""
-        return [getattr(self.vector_env, attr_name)] * len(self._get_indices(indices))
+        return [getattr(self.vector_env, attr_name)] * len(list(self._get_indices(indices)))
 
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
         """Attributes are shared by all sub-envs; only setting them for all is allowed."""
-        if len(self._get_indices(indices)) != self.num_envs:
+        if len(list(self._get_indices(indices))) != self.num_envs:
             raise ValueError("the sub-envs share one batched core: set attributes for all of them (indices=None).")
         setattr(self.vector_env, attr_name, value)
 
     def env_method(self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any) -> list[Any]:
         """Call a method of the vector env once (it acts on all sub-envs)."""
-        if len(self._get_indices(indices)) != self.num_envs:
+        if len(list(self._get_indices(indices))) != self.num_envs:
             raise ValueError("the sub-envs share one batched core: call methods for all of them (indices=None).")
         return [getattr(self.vector_env, method_name)(*method_args, **method_kwargs)]
 
     def env_is_wrapped(self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None) -> list[bool]:
         """No gymnasium wrappers sit between SB3 and the core."""
-        return [False] * len(self._get_indices(indices))
+        return [False] * len(list(self._get_indices(indices)))
 
 
 def make_sb3_vec_env(

@@ -49,7 +49,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium.utils.env_checker import check_env as gym_check_env
-from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector import AutoresetMode
 from numpy.typing import NDArray
 
 from attitude_gym.envs.core import LIMITS
@@ -117,7 +117,7 @@ def _split_episode_steps(env_kwargs: Mapping[str, Any]) -> tuple[int | None, dic
     return kwargs.pop("max_episode_steps", None), kwargs
 
 
-def _make_single(env_id: str, env_kwargs: Mapping[str, Any], max_episode_steps: int | None = None) -> gym.Env[Any, Any]:
+def _make_single(env_id: str, env_kwargs: Mapping[str, Any], max_episode_steps: int | None = None) -> Any:
     """``gym.make`` with registered wrappers; ``max_episode_steps`` overrides the user's and the spec's."""
     user_steps, kwargs = _split_episode_steps(env_kwargs)
     steps = user_steps if max_episode_steps is None else max_episode_steps
@@ -130,7 +130,7 @@ def _make_vector(
     env_kwargs: Mapping[str, Any],
     max_episode_steps: int | None = None,
     autoreset_mode: AutoresetMode = AutoresetMode.NEXT_STEP,
-) -> VectorEnv[Any, Any, Any]:
+) -> Any:
     """The native vector env; ``max_episode_steps`` overrides the user's and the spec's."""
     user_steps, kwargs = _split_episode_steps(env_kwargs)
     steps = user_steps if max_episode_steps is None else max_episode_steps
@@ -141,7 +141,7 @@ def _make_vector(
     return gym.make_vec(env_id, num_envs=num_envs, vectorization_mode="vector_entry_point", **kwargs)
 
 
-def _core(env: gym.Env[Any, Any] | VectorEnv[Any, Any, Any]) -> Any:
+def _core(env: Any) -> Any:
     """The batched simulation core behind a (wrapped) single or vector env."""
     return env.unwrapped.core
 
