@@ -195,8 +195,10 @@ def read_env(env: Any, info: dict[str, Any]) -> EnvState:
     u = core.uncertainty
     if core.gravity_gradient:
         _refuse("gravity_gradient", True, "the env's gravity-gradient torque is not wired to Basilisk's GravityGradientEffector")
-    from attitude_gym.envs.opnav_point_env import _NOISE_HEADING
-    from attitude_gym.envs.step import _NOISE_ATTITUDE, _NOISE_DISTURBANCE, _NOISE_GYRO
+    from attitude_gym.envs.noise import STREAM_ATTITUDE as _NOISE_ATTITUDE
+    from attitude_gym.envs.noise import STREAM_DISTURBANCE as _NOISE_DISTURBANCE
+    from attitude_gym.envs.noise import STREAM_GYRO as _NOISE_GYRO
+    from attitude_gym.envs.noise import STREAM_HEADING as _NOISE_HEADING
 
     episode = core.episode_uncertainty
     wheels = base.actuator == "wheels"
