@@ -154,7 +154,7 @@ def test_valid_misaligned_configs_keep_their_draws():
 # ------------------------------------------------------------------ 3. reset linear in num_envs, same bits
 def _old_parameters(core, i, u):
     """The parameter row of spacecraft ``i`` as the per-spacecraft reset computed it (inertia and wheel columns)."""
-    from attitude_gym.envs.step import P_WHEEL, P_WHEEL_STRIDE
+    from attitude_gym.envs.actuators.wheels import P_WHEEL, P_WHEEL_STRIDE
 
     a = core.inertia_randomization
     f = (1.0 - a) + ((1.0 + a) - (1.0 - a)) * u
@@ -175,16 +175,19 @@ def _old_parameters(core, i, u):
 
 def test_reset_with_wheels_and_inertia_randomization_reads_no_whole_wheel_array(monkeypatch):
     """The reset used core.wheel_axes[i] (a copy of all N spacecraft's axes) per spacecraft: quadratic in num_envs."""
-    from attitude_gym.envs.step import P_WHEEL_MINV
+    from attitude_gym.envs.actuators.wheels import P_WHEEL_MINV, WheelActuator
 
     calls = {"n": 0}
-    original = AttitudeCore.wheel_axes
 
-    def counted(self):
-        calls["n"] += 1
-        return original.fget(self)
+    def counting(original):
+        def counted(self, core):
+            calls["n"] += 1
+            return original(self, core)
 
-    monkeypatch.setattr(AttitudeCore, "wheel_axes", property(counted))
+        return counted
+
+    for name in ("true_axes", "available"):  # core.wheel_axes / core.wheel_available: a copy of all N spacecraft's rows
+        monkeypatch.setattr(WheelActuator, name, counting(getattr(WheelActuator, name)))
     n = 40
     vec = _vec(SPIN_WHEELS, n, inertia_randomization=0.2, wheel_failure_probability=0.5)
     uniforms = {}
