@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from attitude_gym.envs.arguments import arg
 from attitude_gym.envs.dynamics import MAX_RATE_DT
 
 __all__ = [
@@ -37,29 +38,18 @@ __all__ = [
 DEFAULT_INERTIA = np.array([[10.0, 0.2, -0.1], [0.2, 9.0, 0.15], [-0.1, 0.15, 7.0]])
 
 
-def arg(default: Any, unit: str, accepted: str, doc: str, *, limit: tuple[str, Any] | None = None) -> Any:
-    """A config field: ``default``, ``unit`` (``"-"``: none), the ``accepted`` values (text), ``doc``.
-
-    ``limit``: ``(key, bound)`` of ``LIMITS`` that this field's range gives (the core's checks read it there).
-    """
-    metadata = {"unit": unit, "accepted": accepted, "doc": doc, "limit": limit}
-    if isinstance(default, np.ndarray | tuple):
-        return field(default_factory=lambda: default, metadata=metadata)
-    return field(default=default, metadata=metadata)
-
-
 @dataclass(frozen=True)
 class SpacecraftConfig:
     """The body, its torque limit, the integration and the disturbances."""
 
-    inertia: Any = arg(  # noqa: RUF009 (a field specifier)
+    inertia: Any = arg(
         DEFAULT_INERTIA,
         "kg m^2",
         "symmetric, positive definite, physical, principal moments in [1e-4, 1e5]",
         "nominal inertia tensor (3, 3)",
         limit=("inertia", (1e-4, 1e5)),
     )
-    max_torque: Any = arg(  # noqa: RUF009 (a field specifier)
+    max_torque: Any = arg(
         0.05, "N m", "(0, 100], scalar or (3,)", "per-axis torque limit; action 1 maps to it", limit=("max_torque", 100.0)
     )
     dt: float = arg(0.1, "s", "[1e-4, 10]", "RK4 integration step", limit=("dt", (1e-4, 10.0)))
@@ -79,7 +69,7 @@ class SpacecraftConfig:
     )
     inertia_randomization: float = arg(0.0, "-", "[0, 1)", "each principal moment is scaled by U(1 - a, 1 + a) at reset")
     max_torque_randomization: float = arg(0.0, "-", "[0, 1)", "each axis' torque limit is scaled by U(1 - b, 1 + b) at reset")
-    disturbance_torque: Any = arg((0.0, 0.0, 0.0), "N m", "(3,), entries within +-100", "constant body disturbance torque")  # noqa: RUF009 (a field specifier)
+    disturbance_torque: Any = arg((0.0, 0.0, 0.0), "N m", "(3,), entries within +-100", "constant body disturbance torque")
     disturbance_torque_std: float = arg(0.0, "N m", "[0, 100]", "standard deviation of a random body torque drawn each step")
     gravity_gradient: bool = arg(False, "-", "True or False", "whether to apply the gravity-gradient torque")
 

@@ -39,7 +39,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from attitude_gym.envs.config import arg
+from attitude_gym.envs.arguments import arg
 from attitude_gym.guidance._validation import as_bounded_scalar, as_real_array
 
 __all__ = [

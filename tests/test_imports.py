@@ -17,10 +17,23 @@ def _module(path: Path) -> str:
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
 
+def _typing_only(tree: ast.AST) -> set[int]:
+    """The ids of the import nodes under ``if TYPE_CHECKING:`` (annotations only: no import at run time, so no cycle)."""
+    out: set[int] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+            out |= {id(n) for stmt in node.body for n in ast.walk(stmt) if isinstance(n, ast.Import | ast.ImportFrom)}
+    return out
+
+
 def _imports(path: Path, package: str = "") -> list[str]:
-    """The absolute names ``path`` imports anywhere in its body (``from pkg import name`` gives ``pkg.name``)."""
+    """The absolute names ``path`` imports at run time anywhere in its body (``from pkg import name`` gives ``pkg.name``)."""
     out: list[str] = []
-    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+    tree = ast.parse(path.read_text(), str(path))
+    typing_only = _typing_only(tree)
+    for node in ast.walk(tree):
+        if id(node) in typing_only:
+            continue
         if isinstance(node, ast.Import):
             out += [a.name for a in node.names]
         elif isinstance(node, ast.ImportFrom):
@@ -32,7 +45,7 @@ def _imports(path: Path, package: str = "") -> list[str]:
 
 
 def _graph() -> dict[str, set[str]]:
-    """Module -> the project modules it imports anywhere in its body (function-level imports included)."""
+    """Module -> the project modules it imports anywhere in its body (function-level imports included, ``TYPE_CHECKING`` ones not)."""
     files = {_module(p): p for pkg in PACKAGES for p in (ROOT / pkg).rglob("*.py")}
     graph: dict[str, set[str]] = {}
     for name, path in files.items():
