@@ -59,8 +59,9 @@ from numpy.typing import NDArray
 
 from attitude_gym.envs import noise
 from attitude_gym.guidance._validation import as_bounded_scalar
+from attitude_gym.guidance.kinematics import prv_to_dcm
 
-__all__ = ["UNCERTAINTY_LIMITS", "Uncertainty", "randomized_inertias", "rotation_matrices"]
+__all__ = ["UNCERTAINTY_LIMITS", "Uncertainty", "randomized_inertias"]
 
 Array = NDArray[np.float64]
 
@@ -83,21 +84,6 @@ STREAM_MISALIGN, STREAM_FAILURE = noise.STREAM_EPISODE_MISALIGN, noise.STREAM_EP
 
 #: Default failure window, in control periods: the first half of a registered 300-step episode.
 DEFAULT_FAILURE_WINDOW_PERIODS = 150
-
-
-def rotation_matrices(theta: Array) -> Array:
-    """Active rotation matrices ``exp([theta x])`` (..., 3, 3) of rotation vectors ``theta`` (..., 3) [rad] (Rodrigues)."""
-    theta = np.asarray(theta, dtype=np.float64)
-    angle = np.linalg.norm(theta, axis=-1)
-    safe = np.where(angle > 0.0, angle, 1.0)
-    e = theta / safe[..., None]
-    c, s = np.cos(angle)[..., None, None], np.sin(angle)[..., None, None]
-    x, y, z = e[..., 0], e[..., 1], e[..., 2]
-    zero = np.zeros_like(x)
-    skew = np.stack([np.stack([zero, -z, y], -1), np.stack([z, zero, -x], -1), np.stack([-y, x, zero], -1)], -2)
-    outer = e[..., :, None] * e[..., None, :]
-    eye = np.broadcast_to(np.eye(3), skew.shape)
-    return np.where((angle > 0.0)[..., None, None], c * eye + (1.0 - c) * outer + s * skew, eye)
 
 
 def randomized_inertias(inertia: Array, spread: float, u: Array) -> Array:
@@ -206,7 +192,7 @@ class Uncertainty:
         if self.misalignment > 0.0:
             k = 1 if n_wheels == 0 else n_wheels
             theta = self.misalignment * noise.standard_normal(keys, counters, STREAM_MISALIGN, 3 * k).reshape(m, k, 3)
-            R = rotation_matrices(theta)
+            R = np.swapaxes(prv_to_dcm(theta.reshape(-1, 3)), -1, -2).reshape(m, k, 3, 3)  # active exp([theta x]): [BN]^T
             out["misalignment"] = R[:, 0] if n_wheels == 0 else R
         if self.failures:
             u = noise.uniform(keys, counters, STREAM_FAILURE, 3)
