@@ -286,7 +286,7 @@ def test_grid_search_scores_every_point_on_the_training_seeds_and_returns_the_be
 
 
 def test_three_controller_report_compares_the_agent_with_each_baseline() -> None:
-    from attitude_gym.agents.runs.comparison import comparison_table, metrics_document
+    from attitude_gym.agents.runs.comparison import Comparison, best_law, comparison_table, metrics_document, target_lines
 
     rng = np.random.default_rng(1)
     cmp = _comparison({"return": -17.0 + rng.normal(0, 0.1, 20)}, {"return": -18.0 + rng.normal(0, 0.1, 20)})
@@ -299,6 +299,14 @@ def test_three_controller_report_compares_the_agent_with_each_baseline() -> None
     assert doc["verdict"]["return"]["better"] == "agent" and doc["verdict_agent_vs_steering"]["return"]["better"] == "steering"
     assert doc["verdict_pd_vs_steering"]["return"]["better"] == "steering"
     assert doc["targets"]["effort_ratio"]["met"] and not doc["targets_vs_steering"]["effort_ratio"]["met"]  # 1 / 0.5 = 2x steering's
+    # the best law is steering (the highest mean return, -16 against PD's -18), judged on all four targets, in new keys
+    assert doc["best_law"]["name"] == "steering" and doc["best_law"]["mean_return"] == pytest.approx(-16.0, abs=0.1)
+    assert doc["targets_vs_best_law"] == doc["targets_vs_steering"] and not doc["targets_vs_best_law"]["return"]["met"]
+    cmp.metrics["pd"] = {**base, "return": -15.0 + rng.normal(0, 0.1, 20)}  # now PD's return is the best: PD is the best law
+    assert metrics_document(cmp)["best_law"]["name"] == "pd"
+    assert target_lines(cmp)[-1].startswith("- against the best law, PD (the highest mean return of the 2 classical laws): 1 of 4")
+    with pytest.raises(ValueError, match="best_law needs a classical law"):
+        best_law(Comparison("x", {}, (0,), 1.0, metrics={"agent": cmp.metrics["agent"]}))
 
 
 # ------------------------------------------------------------------ PD with the integral term

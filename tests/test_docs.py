@@ -107,6 +107,14 @@ def test_readme_results_table_is_the_committed_metrics() -> None:
     assert table.count("\n| `AttitudeGym/") == len(_script("gen_results_table").FOLDERS) >= 5
 
 
+def test_policies_page_targets_table_is_the_committed_metrics() -> None:
+    """``docs/results/policies.md`` holds the four targets of every committed folder against its best law, as generated."""
+    gen = _script("gen_results_table")
+    table = gen.targets_table()
+    assert table in (DOCS / "results" / "policies.md").read_text()
+    assert table.count("\n| `") == len(gen.ALL_FOLDERS) >= 13
+
+
 def test_readme_is_a_front_door() -> None:
     """Short, with the two commands, and every relative link to a file that exists."""
     text = (ROOT / "README.md").read_text()

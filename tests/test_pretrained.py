@@ -101,6 +101,22 @@ def test_committed_policies_meet_the_quality_targets(folder):
         assert metrics["agent"]["summary"]["success"]["mean"] >= SEARCH_SUCCESS
 
 
+@pytest.mark.parametrize("folder", PRETRAINED, ids=lambda p: p.name)
+def test_targets_judged_again_from_the_committed_metrics_are_the_published_ones(folder):
+    """The rebuilt comparison (per-seed metrics only) gives the stored targets against every law, so the best-law table
+    of ``docs/results/policies.md``, judged the same way, is what the run itself would have written."""
+    from attitude_gym.agents.runs.comparison import best_law, comparison_from_document, targets
+
+    metrics = _metrics(folder)
+    cmp = comparison_from_document(metrics)
+    laws = [n for n in cmp.metrics if n != "agent"]
+    assert laws[:2] == ["pd", "steering"]
+    for law in laws:
+        assert targets(cmp, "agent", law) == metrics["targets" if law == "pd" else f"targets_vs_{law}"], law
+    best = best_law(cmp)
+    assert all(np.mean(metrics[best]["per_seed"]["return"]) >= np.mean(metrics[law]["per_seed"]["return"]) for law in laws)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("folder", PRETRAINED, ids=lambda p: p.name)
 def test_eval_only_reproduces_the_published_metrics(folder, tmp_path):

@@ -24,7 +24,9 @@ __all__ = [
     "NAMES",
     "TARGETS",
     "Comparison",
+    "best_law",
     "compare",
+    "comparison_from_document",
     "comparison_pairs",
     "comparison_table",
     "metrics_document",
@@ -49,7 +51,9 @@ PERCENT_METRICS = ("success", "chatter")
 #: relative difference of two means below which they count as equal: too small to matter, not a win
 EQUIVALENCE = 1e-3
 
-#: The quality targets of a learned controller, relative to PD where they say so (``targets``).
+#: The quality targets of a learned controller, relative to a classical law where they say so (``targets``): PD in
+#: ``targets``, each other law in ``targets_vs_<law>``, and the best law of the comparison (``best_law``) in
+#: ``targets_vs_best_law``, the one that decides whether a learned controller is worth flying.
 TARGETS = {
     "steady_state_rms_error_deg": 0.005,  # [deg], at most
     "effort_ratio": 1.5,  # control effort / PD's, at most
@@ -102,7 +106,39 @@ def metrics_document(cmp: Comparison, extra: dict[str, Any] | None = None) -> di
     if "agent" in cmp.metrics:
         for b in (n for n in cmp.metrics if n != "agent"):
             doc["targets" if b == "pd" else f"targets_vs_{b}"] = targets(cmp, "agent", b)
+        best = best_law(cmp)
+        doc["best_law"] = {"name": best, "chosen_by": "highest mean return", "mean_return": float(np.mean(cmp.metrics[best]["return"]))}
+        doc["targets_vs_best_law"] = targets(cmp, "agent", best)
     return {**doc, **(extra or {})}
+
+
+def comparison_from_document(doc: dict[str, Any]) -> Comparison:
+    """The per-seed metrics of a ``metrics.json`` document as a :class:`Comparison` (no rollouts), controllers in its order.
+
+    Verdicts and targets of a committed run can be judged again from it without re-running an episode.
+    """
+    cmp = Comparison(doc["env_id"], dict(doc["env_kwargs"]), tuple(doc["seeds"]), float(doc["tolerance_deg"]))
+    for name, entry in doc.items():
+        if isinstance(entry, dict) and "per_seed" in entry:
+            cmp.metrics[name] = {k: np.asarray(v, dtype=float) for k, v in entry["per_seed"].items()}
+    return cmp
+
+
+def best_law(cmp: Comparison, a: str = "agent") -> str:
+    """The best classical law of a comparison: of the controllers other than ``a``, the one with the highest mean return.
+
+    One law for all four targets, chosen by return, not a best per metric: the return is the objective the agent
+    is trained on and the classical laws are tuned for (the grid protocol maximises it), so the law of the best
+    return is the one a GNC engineer would fly instead, and the effort budget is then that law's effort. A best per
+    metric would judge against a composite (the effort of one law, the return of another) that no controller
+    achieves. The law is chosen on the same seeds it is judged on; the maximum of the laws' means is biased
+    upwards (the winner's curse), which raises the bar for ``a``, never lowers it. Equal means: the first in
+    ``cmp``'s order (PD, steering, then the FDI laws and the residual's base).
+    """
+    laws = [n for n in cmp.metrics if n != a]
+    if not laws:
+        raise ValueError(f"best_law needs a classical law beside {a!r} in the comparison, which has only {list(cmp.metrics)}.")
+    return max(laws, key=lambda n: float(np.mean(cmp.metrics[n]["return"])))
 
 
 def comparison_pairs(cmp: Comparison) -> list[tuple[str, str]]:
@@ -239,6 +275,15 @@ def target_lines(cmp: Comparison) -> list[str]:
     lines.append(
         f"- chatter {_fmt(100 * t['chatter']['value'])} % of the torque limit per step <= {_fmt(100 * TARGETS['chatter'])} %: "
         f"{mark[t['chatter']['met']]}"
+    )
+    best = best_law(cmp)
+    vs = targets(cmp, "agent", best)
+    met = [k for k, v in vs.items() if v["met"]]
+    lines.append(
+        f"- against the best law, {NAMES.get(best, best)} (the highest mean return of the {len(baselines)} classical laws): "
+        f"{len(met)} of {len(vs)} targets met (return {_fmt(vs['return']['value'])}, s.e. {_fmt(vs['return']['standard_error'])}: "
+        f"{mark[vs['return']['met']]}; effort {_fmt(vs['effort_ratio']['value'])}x: {mark[vs['effort_ratio']['met']]}; "
+        "the error and chatter targets are absolute)"
     )
     return lines
 
