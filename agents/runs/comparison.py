@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from attitude_gym.agents.evaluation import GNC_METRICS, METRICS, WHEEL_GNC_METRICS, Rollout, chatter_per_axis, evaluate, summarize
+from attitude_gym.agents.runs.significance import mcnemar
 
 __all__ = [
     "EQUIVALENCE",
@@ -155,6 +156,10 @@ def verdict(cmp: Comparison, a: str | None = None, b: str | None = None) -> dict
     metric's magnitude: a residual agent that acts as PD near the reference differs from it
     there by a few parts in 1e5, which is no win; one seed gives no error estimate).
     Default pair: the first two controllers of ``cmp`` (agent and PD).
+
+    Success, binary per seed, also gets McNemar's exact test (``agents.runs.significance.mcnemar``) beside its paired
+    difference and standard error: ``out["success"]["mcnemar"]`` holds the seeds only ``a`` succeeds on
+    (``a_only``), only ``b`` (``b_only``) and the two-sided ``p_value``. It does not change ``better``.
     """
     names = list(cmp.metrics)
     a, b = a or names[0], b or names[1]
@@ -169,6 +174,7 @@ def verdict(cmp: Comparison, a: str | None = None, b: str | None = None) -> dict
         tie = mean == 0.0 or (d.size > 1 and abs(mean) <= 2.0 * se) or abs(mean) <= EQUIVALENCE * scale
         better = "tie" if tie else a if (mean > 0) == higher else b
         out[key] = {"better": better, "mean_difference": mean, "standard_error": se, "higher_is_better": higher}
+    out["success"]["mcnemar"] = mcnemar(cmp.metrics[a]["success"], cmp.metrics[b]["success"])
     return out
 
 
@@ -299,9 +305,13 @@ def verdict_lines(cmp: Comparison) -> list[str]:
             wins[r["better"]] += 1
             tie = "tie (within two standard errors, or below 0.1 % of the values)"
             what = tie if r["better"] == "tie" else f"{NAMES.get(r['better'], r['better'])} better"
+            exact = ""
+            if "mcnemar" in r:
+                mc = r["mcnemar"]
+                exact = f"; McNemar's exact test: {mc['a_only']} seeds {na} only, {mc['b_only']} {nb} only, p = {_fmt(mc['p_value'])}"
             lines.append(
                 f"- {METRIC_LABELS[key][0]}: {what}; mean paired difference {na} - {nb} = {_fmt(r['mean_difference'])}"
-                f" (standard error {_fmt(r['standard_error'])}, {'higher' if r['higher_is_better'] else 'lower'} is better)."
+                f" (standard error {_fmt(r['standard_error'])}, {'higher' if r['higher_is_better'] else 'lower'} is better){exact}."
             )
         lines.append(f"- Overall: {na} better on {wins[a]}, {nb} better on {wins[b]}, tie on {wins['tie']} of {len(v)} metrics.")
         lines.append("")
