@@ -63,6 +63,7 @@ from attitude_gym.agents.control.families import FDI_FAMILIES, PD, STEERING, Con
 from attitude_gym.agents.control.residual import ResidualPolicy
 from attitude_gym.agents.evaluation import METRICS
 from attitude_gym.agents.runs import baselines, comparison, config, files, report
+from attitude_gym.agents.runs.significance import TWO_SE_FALSE_POSITIVE_RATE, binomial_two_sided_p, discordant_counts, false_positive_rate
 from attitude_gym.envs import perturbations
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -337,6 +338,105 @@ def targets_lines(doc: dict[str, Any]) -> list[str]:
     return out
 
 
+#: the multiplicity's scopes: (metrics, laws; None: every law): the summary tables' return against PD and steering,
+#: the return against every law, the four metrics of ``table.md``, every metric of results.json
+MULTIPLICITY_SCOPES: dict[str, tuple[tuple[str, ...], tuple[str, ...] | None]] = {
+    "summary": (("return",), ("pd", "steering")),
+    "return": (("return",), None),
+    "table": (tuple(TABLE_METRICS), None),
+    "all": (tuple(METRICS), None),
+}
+#: a stricter bar for a cell to trust one at a time: beyond this many standard errors (0.27 % by chance)
+STRICT_SE = 3.0
+
+
+def multiplicity(doc: dict[str, Any]) -> dict[str, dict[str, float]]:
+    """How many two-s.e. tests the benchmark made and how many "better" verdicts chance alone would give, per scope.
+
+    ``doc``: results.json's ``agents``. A test: one paired verdict agent - law (row, law, metric) whose paired
+    differences have a spread (standard error > 0; equal outcomes on every seed, as 100 % against 100 % success,
+    test nothing). Per scope (``MULTIPLICITY_SCOPES``): ``tests``; ``expected_false_positives``, ``tests`` x
+    ``TWO_SE_FALSE_POSITIVE_RATE`` (4.55 %): the count the two-s.e. rule would call better, in either direction, if
+    no difference were real (an upper bound on the spurious ones, as most differences are real); ``better``: the
+    verdicts that are not a tie; and the same beyond ``STRICT_SE`` standard errors (``expected_beyond_3_se``,
+    ``beyond_3_se``). The tests share seeds and controllers, so they are correlated: the expected counts hold,
+    their spread is wider than a binomial's.
+    """
+    out = {}
+    for scope, (metrics, laws) in MULTIPLICITY_SCOPES.items():
+        tests = better = strict = 0
+        for agent in doc.values():
+            for key, res in agent["rows"].items():
+                if key.startswith("_"):
+                    continue
+                for law, verdicts in res["paired"].items():
+                    if laws is not None and law not in laws:
+                        continue
+                    for metric in metrics:
+                        v = verdicts[metric]
+                        if v["standard_error"] > 0.0:
+                            tests += 1
+                            better += v["better"] != "tie"
+                            strict += v["better"] != "tie" and abs(v["mean_difference"]) > STRICT_SE * v["standard_error"]
+        out[scope] = {
+            "tests": tests,
+            "expected_false_positives": tests * TWO_SE_FALSE_POSITIVE_RATE,
+            "better": better,
+            "expected_beyond_3_se": tests * false_positive_rate(STRICT_SE),
+            "beyond_3_se": strict,
+        }
+    return out
+
+
+def success_tests(doc: dict[str, Any], n_seeds: int) -> list[dict[str, Any]]:
+    """McNemar's exact test of every success verdict with a spread, from its mean and standard error (``discordant_counts``).
+
+    One entry per (agent folder, row, law): ``agent``, ``row``, ``law``, ``a_only``, ``b_only``, ``p_value`` and the
+    two-s.e. verdict's ``better``. Where the verdict holds its own ``mcnemar`` (runs since it exists), that is used.
+    """
+    out = []
+    for name, agent in doc.items():
+        for key, res in agent["rows"].items():
+            if key.startswith("_"):
+                continue
+            for law, verdicts in res["paired"].items():
+                v = verdicts["success"]
+                if v["standard_error"] <= 0.0:
+                    continue
+                if "mcnemar" in v:
+                    n_a, n_b, p = v["mcnemar"]["a_only"], v["mcnemar"]["b_only"], v["mcnemar"]["p_value"]
+                else:
+                    n_a, n_b = discordant_counts(v["mean_difference"], v["standard_error"], n_seeds)
+                    p = binomial_two_sided_p(n_a, n_a + n_b)
+                out.append({"agent": name, "row": key, "law": law, "a_only": n_a, "b_only": n_b, "p_value": p, "better": v["better"]})
+    return out
+
+
+def multiplicity_lines(doc: dict[str, Any], n_seeds: int) -> list[str]:
+    """The multiplicity of ``multiplicity`` in a sentence per scope, and McNemar's test on success (``success_tests``)."""
+    words = {
+        "summary": "return against PD and steering (the summary tables)",
+        "return": "return against every law",
+        "table": f"the {len(TABLE_METRICS)} metrics of table.md",
+        "all": "every metric of results.json",
+    }
+    lines = [
+        f'- {words[scope]}: {m["tests"]} tests; by chance alone {m["expected_false_positives"]:.1f} "better" expected '
+        f"({100 * TWO_SE_FALSE_POSITIVE_RATE:.2f} %), {m['better']} found; beyond {STRICT_SE:g} s.e. "
+        f"{m['expected_beyond_3_se']:.1f} expected ({100 * false_positive_rate(STRICT_SE):.2f} %), {m['beyond_3_se']} found "
+        f"({m['better'] - m['beyond_3_se']} between 2 and {STRICT_SE:g} s.e.)"
+        for scope, m in multiplicity(doc).items()
+    ]
+    tests = success_tests(doc, n_seeds)
+    exact = [t for t in tests if t["p_value"] < 0.05]
+    agree = sum((t["p_value"] < 0.05) == (t["better"] != "tie") for t in tests)
+    lines.append(
+        f"- success, McNemar's exact test on the discordant seeds: {len(tests)} tests with a spread, {len(exact)} with p < 0.05 "
+        f"({0.05 * len(tests):.1f} expected by chance); it agrees with the two-s.e. verdict on {agree} of {len(tests)}"
+    )
+    return lines
+
+
 def summary_table(doc: dict[str, Any], robust: bool, delay: bool = False) -> list[str]:
     """The README's compact table of the nominal (``robust`` False) or the robust agents (``delay``: those trained for a latency).
 
@@ -501,6 +601,8 @@ def main(argv: list[str] | None = None) -> None:
             summary += [f"## {title}", "", *table, ""]
     if lines := targets_lines(doc):
         summary += ["## The robust agents' four quality targets on the nominal env (200 seeds; effort: ratio of means)", "", *lines, ""]
+    summary += ["## Multiplicity (two-s.e. tests made, and the false positives expected of them by chance)", ""]
+    summary += [*multiplicity_lines(doc, n_seeds), ""]
     files.atomic_write_text(a.out / "summary.md", "\n".join(summary))
     plot(a.out / "robustness.png", sections)
     print("\n".join(text))

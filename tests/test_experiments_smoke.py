@@ -95,7 +95,11 @@ def test_robustness(tmp_path: Path) -> None:
     (only / "residual_ppo_OrbitAxisSpin-v0").symlink_to(ROOT / ORBIT_RUN)
     out_dir = tmp_path / "out"
     _run("experiments/robustness.py", "--quick", "--env", "AttitudeGym/OrbitAxisSpin-v0", "--out", str(out_dir), "--pretrained", str(only))
-    assert (out_dir / "summary.md").is_file() and (out_dir / "summary.md").read_text().count("|") > 10
+    summary = (out_dir / "summary.md").read_text()
+    assert summary.count("|") > 10
+    assert "## Multiplicity" in summary and "- return against every law: " in summary and "McNemar's exact test" in summary
+    paired = json.loads((out_dir / "results.json").read_text())["agents"]["residual_ppo_OrbitAxisSpin-v0"]["rows"]["nominal"]["paired"]
+    assert set(paired["pd"]["success"]["mcnemar"]) == {"a_only", "b_only", "p_value"}  # success verdicts carry McNemar's test
 
 
 @pytest.mark.slow

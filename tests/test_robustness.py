@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from attitude_gym.agents.control.families import PD
-from attitude_gym.agents.evaluation import evaluate
+from attitude_gym.agents.evaluation import METRICS, evaluate
 from attitude_gym.agents.runs import config, report
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -178,3 +178,38 @@ def test_nominal_targets_use_the_quality_targets_bounds():
     doc = {"robust_x": {"robust": True, "rows": {"nominal": res("agent", 0.001, 1.2, 0.002)}}, "plain": {"robust": False, "rows": {}}}
     (line,) = rb.targets_lines(doc)
     assert line.startswith("- `robust_x` on the nominal env: return - PD 0.5 (met)") and "MISSED" not in line
+
+
+def test_the_docs_multiplicity_is_the_committed_results():
+    """docs/results/robustness.md states the number of tests and the false positives expected, as results.json gives them."""
+    rb = _script()
+    results = json.loads((ROOT / "experiments" / "robustness" / "results.json").read_text())
+    n_seeds = int(re.search(r"\((\d+) seeds\)", results["seeds"]).group(1))
+    m = rb.multiplicity(results["agents"])
+    cells = [res for a in results["agents"].values() for key, res in a["rows"].items() if not key.startswith("_")]
+    verdicts = sum(len(res["paired"]) for res in cells)  # committed: 100 (agent, row) cells x 3 laws
+    assert m["return"]["tests"] == verdicts and m["summary"]["tests"] == 2 * len(cells)  # every return differs in spread
+    assert m["return"]["expected_false_positives"] == pytest.approx(verdicts * 0.0455, rel=1e-3)
+    assert m["return"]["tests"] <= m["table"]["tests"] <= m["all"]["tests"] <= verdicts * len(METRICS)
+    text = (ROOT / "docs" / "results" / "robustness.md").read_text()
+    for line in rb.multiplicity_lines(results["agents"], n_seeds):
+        assert line in text, f"docs/results/robustness.md lacks (or has a stale) {line!r}"
+    readme = " ".join((ROOT / "README.md").read_text().split())
+    assert f"makes {m['return']['tests']} two-s.e. return tests ({m['all']['tests']} over all metrics)" in readme
+    assert f'about {round(m["return"]["expected_false_positives"])} "better" return cells would come from chance' in readme
+
+
+def test_mcnemar_from_a_summary_is_the_per_seed_test():
+    """The discordant counts recovered from a success verdict's mean and s.e. are those of the per-seed outcomes."""
+    from attitude_gym.agents.runs.comparison import Comparison, verdict
+    from attitude_gym.agents.runs.significance import discordant_counts
+
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        a, b = (rng.random(200) < rng.uniform(0.5, 1.0)).astype(float), (rng.random(200) < rng.uniform(0.5, 1.0)).astype(float)
+        base = {k: np.ones(200) for k in METRICS}
+        v = verdict(Comparison("x", {}, tuple(range(200)), 1.0, metrics={"agent": {**base, "success": a}, "pd": {**base, "success": b}}))
+        s = v["success"]
+        assert discordant_counts(s["mean_difference"], s["standard_error"], 200) == (s["mcnemar"]["a_only"], s["mcnemar"]["b_only"])
+    with pytest.raises(ValueError, match="not those of a paired 0/1 difference"):
+        discordant_counts(0.013, 0.02, 200)
