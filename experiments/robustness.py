@@ -1,7 +1,7 @@
 """The robustness benchmark (issue 19 part 2): every committed pointing agent and the classical laws under uncertainty.
 
     python experiments/robustness.py [--env ID ...] [--seeds 200] [--rows KEY ...] [--baseline-tuning row|nominal]
-                                     [--out experiments/robustness] [--quick]
+                                     [--out experiments/robustness] [--fair] [--quick]
 
 Writes ``table.md`` (the tables), ``summary.md`` (the README's compact tables: return differences, success and
 chatter per row and env id, nominal and robust agents apart), ``robustness.png`` (the figure) and ``results.json``
@@ -39,6 +39,15 @@ episode per seed on seeds ``EVAL_BASE + k`` = 60,000,000 + k: disjoint from trai
 (50,000,000 + k). Paired differences agent - each classical law, with the standard error of the mean paired
 difference; "better" needs a difference beyond two standard errors and beyond 0.1 % of the values
 (``agents.runs.comparison.verdict``, as in the README).
+
+``--fair`` (issue 27's fair benchmark; with ``--baseline-tuning row``) adds columns: each classical law tuned three
+ways, per row (the PD and steering columns, the oracle), on the nominal env (``PD@nominal``, ``steering@nominal``:
+the task without any uncertainty option; for an agent trained on it, the run's own gains) and on the agent's
+training distribution (``PD@training``, ``steering@training``: the run's own gains, tuned where it trained; for a
+``--robust`` run only, as for a nominal run they are the ``@nominal`` ones); and the agent on its base law retuned
+per row (``agent@row base``: the same network, no retraining, on the row-tuned law of its base family, with its
+``Ki``), so agent - agent@row base is what the base's gains cost it. Only PD and steering get the extra tunings
+(not their FDI variants).
 
 ``--quick`` (the test's setting): 2 seeds, the rows nominal and delay-moderate, the first agent, the classical
 laws tuned on 2 of the tuning seeds; explicit flags override it.
@@ -81,6 +90,14 @@ TABLE_METRICS = {
 }
 PERCENT = ("success", "chatter")
 TUNING_MODES = ("row", "nominal")
+#: the columns ``--fair`` adds: name -> label (no parentheses: the difference columns keep a label's text before " (")
+FAIR_LABELS = {
+    "pd_nominal": "PD@nominal",
+    "steering_nominal": "steering@nominal",
+    "pd_training": "PD@training",
+    "steering_training": "steering@training",
+    "agent_row_base": "agent@row base",
+}
 CLASSICAL: tuple[ControllerFamily, ...] = (PD, STEERING)
 
 
@@ -174,11 +191,37 @@ class Agent:
             return None
         return self.policy.base
 
+    def on_base(self, law: Any) -> ResidualPolicy | None:
+        """The agent's network on another tuning ``law`` of its base family (its ``Ki`` added), no retraining; None if pure."""
+        if not isinstance(self.policy, ResidualPolicy) or self.residual is None:
+            return None
+        return ResidualPolicy(law, self.policy.residual, self.residual)
+
     def own(self, family: ControllerFamily) -> tuple[Any, dict[str, Any]]:
         """The run's own tuned law of ``family`` (its record in the folder), loaded once."""
         if family.name not in self._own:
             self._own[family.name] = baselines.load_or_tune(family, self.run, None, self.cfg, self.seeds)
         return self._own[family.name]
+
+
+def tuned(family: ControllerFamily, env_id: str, env_kwargs: dict[str, Any], tuning_seeds: list[int], cache: dict[str, Any]) -> Any:
+    """``family`` tuned by the grid protocol on ``env_kwargs`` (its law and record), searched once per env and seeds."""
+    key = json.dumps([family.name, env_id, env_kwargs, tuning_seeds], sort_keys=True)
+    if key not in cache:  # two folders of one env id share the search
+        cache[key] = baselines.classical_baseline(family, env_id, env_kwargs, "grid", tuning_seeds)
+    return cache[key]
+
+
+def fair_laws(agent: Agent, tuning_seeds: list[int], cache: dict[str, Any]) -> dict[str, Any]:
+    """``--fair``'s PD and steering tuned on the nominal env and on the agent's training distribution, with their records."""
+    out = {}
+    for family in CLASSICAL:
+        if agent.robust:
+            out[f"{family.name}_nominal"] = tuned(family, agent.env_id, agent.env_kwargs, tuning_seeds, cache)
+            out[f"{family.name}_training"] = agent.own(family)
+        else:  # trained on the nominal env: the run's own gains are tuned on it
+            out[f"{family.name}_nominal"] = agent.own(family)
+    return out
 
 
 def classical(agent: Agent, row_kwargs: dict[str, Any], tuning: str, tuning_seeds: list[int], cache: dict[str, Any]) -> dict[str, Any]:
@@ -192,10 +235,7 @@ def classical(agent: Agent, row_kwargs: dict[str, Any], tuning: str, tuning_seed
         if tuning == "nominal":
             out[family.name] = agent.own(family)
             continue
-        key = json.dumps([family.name, agent.env_id, row_kwargs, tuning_seeds], sort_keys=True)
-        if key not in cache:  # two folders of one env id share the search
-            cache[key] = baselines.classical_baseline(family, agent.env_id, row_kwargs, "grid", tuning_seeds)
-        out[family.name] = cache[key]
+        out[family.name] = tuned(family, agent.env_id, row_kwargs, tuning_seeds, cache)
     if perturbations.is_wheel_env(agent.env_id, row_kwargs):
         for name, law in baselines.fdi_baselines(agent.env_id, row_kwargs, {k: rec for k, (_, rec) in out.items()}).items():
             out[name] = (law, out[FDI_FAMILIES[name].gains_of or name][1])
@@ -237,7 +277,7 @@ def column_labels(agent: Agent, names: list[str]) -> dict[str, str]:
     labels = {name: comparison.NAMES[name] for name in ("agent", "pd", "steering", *FDI_FAMILIES)}
     if "base" in names:
         labels["base"] = f"base ({agent.base_label}, run's gains)"
-    return labels
+    return {**labels, **FAIR_LABELS}
 
 
 def section(agent: Agent, results: dict[str, Any], rows: list[Row], tuning: str) -> list[str]:
@@ -486,13 +526,14 @@ def plot(path: Path, sections: list[tuple[Agent, dict[str, Any], list[Row]]]) ->
             off = (j - (len(pairs) - 1) / 2) * 0.2
             d = np.array([res[r.key]["paired"][b]["return"]["mean_difference"] for r in rows])
             se = np.array([res[r.key]["paired"][b]["return"]["standard_error"] for r in rows])
-            ax_d.errorbar(x + off, d, yerr=2 * se, fmt="o", color=colors[b], capsize=3, label=f"agent - {labels[b]}")
+            color = colors.get(b, f"C{6 + j % 4}")
+            ax_d.errorbar(x + off, d, yerr=2 * se, fmt="o", color=color, capsize=3, label=f"agent - {labels[b]}")
         ax_d.axhline(0.0, color="grey", lw=0.8)
         ax_d.set(ylabel="return difference", title=f"{agent.env_id}: agent - law (±2 s.e.; > 0: agent better)")
         for j, n in enumerate(names):
             off = (j - (len(names) - 1) / 2) * 0.15
             e = np.array([res[r.key]["summary"][n]["steady_state_rms_error_deg"]["mean"] for r in rows])
-            ax_e.plot(x + off, np.maximum(e, 1e-7), "o", color=colors[n], label=labels[n])
+            ax_e.plot(x + off, np.maximum(e, 1e-7), "o", color=colors.get(n, f"C{6 + j % 4}"), label=labels[n])
         ax_e.set(yscale="log", ylabel="steady-state true error [deg]", title=f"{agent.env_id}: steady-state RMS true error (mean)")
         for ax in (ax_d, ax_e):
             ax.set_xticks(x, [r.key for r in rows], rotation=35, ha="right", fontsize=8)
@@ -514,6 +555,11 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument(
         "--baseline-tuning", choices=TUNING_MODES, default="row", help="row: retuned per row (default); nominal: the run's gains"
     )
+    p.add_argument(
+        "--fair",
+        action="store_true",
+        help="add the laws tuned on the nominal env and on the training distribution, and the agent on its base retuned per row",
+    )
     p.add_argument("--out", type=Path, default=OUT)
     p.add_argument("--pretrained", type=Path, default=ROOT / "pretrained", help="where the agents' folders are")
     p.add_argument("--quick", action="store_true", help="2 seeds, rows nominal and delay-moderate, one agent, tuning on 2 seeds")
@@ -521,6 +567,8 @@ def main(argv: list[str] | None = None) -> None:
     n_seeds = a.seeds if a.seeds is not None else 2 if a.quick else 200
     if not 1 <= n_seeds <= 10_000_000:
         raise SystemExit(f"--seeds must be in [1, 10,000,000] (the block from {EVAL_BASE:,} stays its own), got {n_seeds}.")
+    if a.fair and a.baseline_tuning != "row":
+        raise SystemExit("--fair adds columns beside the per-row tuning: use it with --baseline-tuning row (the default).")
     rows = select_rows(a.rows if a.rows is not None else list(QUICK_ROWS) if a.quick else None)
     found = discover(a.pretrained, a.env)
     if a.quick and a.env is None:
@@ -540,9 +588,14 @@ def main(argv: list[str] | None = None) -> None:
             bar.set_postfix_str(f"{agent.env_id.split('/')[-1]}: {row.key}")
             kw = {**agent.env_kwargs, **row.env_kwargs}
             laws = classical(agent, kw, a.baseline_tuning, tuning_seeds, cache)
+            row_base = laws[agent.residual.family.name][0] if agent.residual is not None else None
+            if a.fair:
+                laws.update(fair_laws(agent, tuning_seeds, cache))
             policies = {"agent": agent.policy, **{k: law for k, (law, _) in laws.items()}}
             if (base := agent.base(a.baseline_tuning)) is not None:
                 policies["base"] = base
+            if a.fair and (on_row_base := agent.on_base(row_base)) is not None:
+                policies["agent_row_base"] = on_row_base
             cmp = comparison.compare(policies, agent.env_id, seeds, kw)
             res[row.key] = {
                 "env_kwargs": kw,

@@ -94,12 +94,18 @@ def test_robustness(tmp_path: Path) -> None:
     only.mkdir()
     (only / "residual_ppo_OrbitAxisSpin-v0").symlink_to(ROOT / ORBIT_RUN)
     out_dir = tmp_path / "out"
-    _run("experiments/robustness.py", "--quick", "--env", "AttitudeGym/OrbitAxisSpin-v0", "--out", str(out_dir), "--pretrained", str(only))
+    _run(
+        "experiments/robustness.py",
+        *("--quick", "--fair", "--env", "AttitudeGym/OrbitAxisSpin-v0", "--out", str(out_dir), "--pretrained", str(only)),
+    )
     summary = (out_dir / "summary.md").read_text()
     assert summary.count("|") > 10
     assert "## Multiplicity" in summary and "- return against every law: " in summary and "McNemar's exact test" in summary
     paired = json.loads((out_dir / "results.json").read_text())["agents"]["residual_ppo_OrbitAxisSpin-v0"]["rows"]["nominal"]["paired"]
     assert set(paired["pd"]["success"]["mcnemar"]) == {"a_only", "b_only", "p_value"}  # success verdicts carry McNemar's test
+    # --fair: the laws tuned on the nominal env (for a nominal run: its own gains) and the agent on its row-retuned base
+    assert list(paired) == ["pd", "steering", "pd_nominal", "steering_nominal", "base", "agent_row_base"]
+    assert "agent - agent@row base" in (out_dir / "table.md").read_text()
 
 
 @pytest.mark.slow
