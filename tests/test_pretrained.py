@@ -132,3 +132,7 @@ def test_eval_only_reproduces_the_published_metrics(folder, tmp_path):
             np.testing.assert_allclose(
                 new[who]["per_seed"][metric], ref[who]["per_seed"][metric], rtol=1e-6, atol=1e-8, err_msg=f"{who} {metric}"
             )
+    # the published targets hold, and the new keys judge against the best law the docs' table names for the folder
+    for key in (k for k in ref if k.startswith("targets")):
+        assert {t: v["met"] for t, v in new[key].items()} == {t: v["met"] for t, v in ref[key].items()}, key
+    assert "best_law" in new and set(new["targets_vs_best_law"]) == ALL_FOUR
