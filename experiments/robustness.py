@@ -351,19 +351,49 @@ def goal_met(res: dict[str, Any]) -> bool:
     return wins and agent["success"]["mean"] >= GOAL_SUCCESS and agent["chatter"]["mean"] <= GOAL_CHATTER
 
 
-def nominal_targets(res: dict[str, Any]) -> dict[str, tuple[float, bool]]:
-    """The four quality targets on a row against PD, from its summary (``agents.runs.comparison.targets``' definitions)."""
-    agent, pd = res["summary"]["agent"], res["summary"]["pd"]
-    ret = res["paired"]["pd"]["return"]
-    effort = agent["control_effort"]["mean"] / pd["control_effort"]["mean"]
+def nominal_targets(res: dict[str, Any], law: str = "pd") -> dict[str, tuple[float, bool]]:
+    """The four quality targets on a row against ``law``, from its summary (``agents.runs.comparison.targets``' definitions)."""
+    agent, other = res["summary"]["agent"], res["summary"][law]
+    ret = res["paired"][law]["return"]
+    effort = agent["control_effort"]["mean"] / other["control_effort"]["mean"]
     error, chatter = agent["steady_state_rms_error_deg"]["mean"], agent["chatter"]["mean"]
     at_most = comparison.TARGETS
+    name = comparison.NAMES.get(law, FAIR_LABELS.get(law, law))
     return {
-        "return - PD": (ret["mean_difference"], ret["better"] == "agent"),
+        f"return - {name}": (ret["mean_difference"], ret["better"] == "agent"),
         "steady-state error [deg]": (error, error <= at_most["steady_state_rms_error_deg"]),
-        "effort / PD's": (effort, effort <= at_most["effort_ratio"]),
+        f"effort / {name}'s": (effort, effort <= at_most["effort_ratio"]),
         "chatter": (chatter, chatter <= at_most["chatter"]),
     }
+
+
+def row_best_law(res: dict[str, Any]) -> str:
+    """The best classical law of a row by ``agents.runs.comparison.best_law``'s rule (the highest mean return), from its means.
+
+    The classical laws: every compared controller but the agent and ``agent@row base`` (the agent's own network).
+    """
+    laws = {n: s for n, s in res["summary"].items() if n != "agent" and n in res["paired"] and not n.startswith("agent")}
+    means = comparison.Comparison("", {}, (0,), 1.0, metrics={n: {"return": np.array([s["return"]["mean"]])} for n, s in laws.items()})
+    return comparison.best_law(means, a="")
+
+
+def own_row(agent: dict[str, Any]) -> str | None:
+    """The row an agent is judged on against the best law: ``nominal``, or a latency run's own delay row."""
+    return "nominal" if "nominal" in agent["rows"] else next((k for k in agent["rows"] if k.startswith("delay-")), None)
+
+
+def best_law_lines(doc: dict[str, Any]) -> list[str]:
+    """Every agent's four quality targets against its row's best law (``row_best_law``) on ``own_row``, one line each."""
+    out = []
+    for name, a in doc.items():
+        if (key := own_row(a)) is None:
+            continue
+        res = a["rows"][key]
+        best = row_best_law(res)
+        t = nominal_targets(res, best)
+        cells = ", ".join(f"{k} {v:.3g} ({'met' if ok else 'MISSED'})" for k, (v, ok) in t.items())
+        out.append(f"- `{name}` on {key}, best law {comparison.NAMES.get(best, best)}: {cells}; {sum(ok for _, ok in t.values())} of 4.")
+    return out
 
 
 def targets_lines(doc: dict[str, Any]) -> list[str]:
@@ -654,6 +684,8 @@ def main(argv: list[str] | None = None) -> None:
             summary += [f"## {title}", "", *table, ""]
     if lines := targets_lines(doc):
         summary += ["## The robust agents' four quality targets on the nominal env (200 seeds; effort: ratio of means)", "", *lines, ""]
+    summary += ["## Every agent's four quality targets against the best law of its row (200 seeds; effort: ratio of means)", ""]
+    summary += [*best_law_lines(doc), ""]
     summary += ["## Multiplicity (two-s.e. tests made, and the false positives expected of them by chance)", ""]
     summary += [*multiplicity_lines(doc, n_seeds), ""]
     files.atomic_write_text(a.out / "summary.md", "\n".join(summary))

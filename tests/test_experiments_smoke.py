@@ -106,6 +106,7 @@ def test_robustness(tmp_path: Path) -> None:
     # --fair: the laws tuned on the nominal env (for a nominal run: its own gains) and the agent on its row-retuned base
     assert list(paired) == ["pd", "steering", "pd_nominal", "steering_nominal", "base", "agent_row_base"]
     assert "agent - agent@row base" in (out_dir / "table.md").read_text()
+    assert "- `residual_ppo_OrbitAxisSpin-v0` on nominal, best law " in summary  # the targets against the row's best law
 
 
 @pytest.mark.slow

@@ -213,3 +213,24 @@ def test_mcnemar_from_a_summary_is_the_per_seed_test():
         assert discordant_counts(s["mean_difference"], s["standard_error"], 200) == (s["mcnemar"]["a_only"], s["mcnemar"]["b_only"])
     with pytest.raises(ValueError, match="not those of a paired 0/1 difference"):
         discordant_counts(0.013, 0.02, 200)
+
+
+def test_the_best_law_of_a_row_and_the_docs_targets_against_it():
+    """The best law of a row is the classical law of the highest mean return (never the agent's own network); the docs
+    state every agent's targets against it as results.json gives them."""
+    rb = _script()
+
+    def law(ret: float) -> dict:
+        return {"return": {"mean": ret}, "control_effort": {"mean": 1.0}}
+
+    summary = {"agent": law(-1.0), "pd": law(-3.0), "steering": law(-2.0), "base": law(-2.5), "agent_row_base": law(0.0)}
+    res = {"summary": summary, "paired": {n: {} for n in summary if n != "agent"}}
+    assert rb.row_best_law(res) == "steering"
+    summary["base"] = law(-1.5)
+    assert rb.row_best_law(res) == "base"
+    results = json.loads((ROOT / "experiments" / "robustness" / "results.json").read_text())
+    lines = rb.best_law_lines(results["agents"])
+    assert len(lines) == len(results["agents"])  # every agent has a nominal or its own delay row
+    text = (ROOT / "docs" / "results" / "robustness.md").read_text()
+    for line in lines:
+        assert line in text, f"docs/results/robustness.md lacks (or has a stale) {line!r}"
