@@ -1,7 +1,7 @@
 """The robustness benchmark (issue 19 part 2): every committed pointing agent and the classical laws under uncertainty.
 
     python experiments/robustness.py [--env ID ...] [--seeds 200] [--rows KEY ...] [--baseline-tuning row|nominal]
-                                     [--out experiments/robustness] [--quick]
+                                     [--out experiments/robustness] [--fair] [--quick]
 
 Writes ``table.md`` (the tables), ``summary.md`` (the README's compact tables: return differences, success and
 chatter per row and env id, nominal and robust agents apart), ``robustness.png`` (the figure) and ``results.json``
@@ -40,6 +40,15 @@ episode per seed on seeds ``EVAL_BASE + k`` = 60,000,000 + k: disjoint from trai
 difference; "better" needs a difference beyond two standard errors and beyond 0.1 % of the values
 (``agents.runs.comparison.verdict``, as in the README).
 
+``--fair`` (issue 27's fair benchmark; with ``--baseline-tuning row``) adds columns: each classical law tuned three
+ways, per row (the PD and steering columns, the oracle), on the nominal env (``PD@nominal``, ``steering@nominal``:
+the task without any uncertainty option; for an agent trained on it, the run's own gains) and on the agent's
+training distribution (``PD@training``, ``steering@training``: the run's own gains, tuned where it trained; for a
+``--robust`` run only, as for a nominal run they are the ``@nominal`` ones); and the agent on its base law retuned
+per row (``agent@row base``: the same network, no retraining, on the row-tuned law of its base family, with its
+``Ki``), so agent - agent@row base is what the base's gains cost it. Only PD and steering get the extra tunings
+(not their FDI variants).
+
 ``--quick`` (the test's setting): 2 seeds, the rows nominal and delay-moderate, the first agent, the classical
 laws tuned on 2 of the tuning seeds; explicit flags override it.
 """
@@ -63,6 +72,7 @@ from attitude_gym.agents.control.families import FDI_FAMILIES, PD, STEERING, Con
 from attitude_gym.agents.control.residual import ResidualPolicy
 from attitude_gym.agents.evaluation import METRICS
 from attitude_gym.agents.runs import baselines, comparison, config, files, report
+from attitude_gym.agents.runs.significance import TWO_SE_FALSE_POSITIVE_RATE, binomial_two_sided_p, discordant_counts, false_positive_rate
 from attitude_gym.envs import perturbations
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -80,6 +90,14 @@ TABLE_METRICS = {
 }
 PERCENT = ("success", "chatter")
 TUNING_MODES = ("row", "nominal")
+#: the columns ``--fair`` adds: name -> label (no parentheses: the difference columns keep a label's text before " (")
+FAIR_LABELS = {
+    "pd_nominal": "PD@nominal",
+    "steering_nominal": "steering@nominal",
+    "pd_training": "PD@training",
+    "steering_training": "steering@training",
+    "agent_row_base": "agent@row base",
+}
 CLASSICAL: tuple[ControllerFamily, ...] = (PD, STEERING)
 
 
@@ -173,11 +191,37 @@ class Agent:
             return None
         return self.policy.base
 
+    def on_base(self, law: Any) -> ResidualPolicy | None:
+        """The agent's network on another tuning ``law`` of its base family (its ``Ki`` added), no retraining; None if pure."""
+        if not isinstance(self.policy, ResidualPolicy) or self.residual is None:
+            return None
+        return ResidualPolicy(law, self.policy.residual, self.residual)
+
     def own(self, family: ControllerFamily) -> tuple[Any, dict[str, Any]]:
         """The run's own tuned law of ``family`` (its record in the folder), loaded once."""
         if family.name not in self._own:
             self._own[family.name] = baselines.load_or_tune(family, self.run, None, self.cfg, self.seeds)
         return self._own[family.name]
+
+
+def tuned(family: ControllerFamily, env_id: str, env_kwargs: dict[str, Any], tuning_seeds: list[int], cache: dict[str, Any]) -> Any:
+    """``family`` tuned by the grid protocol on ``env_kwargs`` (its law and record), searched once per env and seeds."""
+    key = json.dumps([family.name, env_id, env_kwargs, tuning_seeds], sort_keys=True)
+    if key not in cache:  # two folders of one env id share the search
+        cache[key] = baselines.classical_baseline(family, env_id, env_kwargs, "grid", tuning_seeds)
+    return cache[key]
+
+
+def fair_laws(agent: Agent, tuning_seeds: list[int], cache: dict[str, Any]) -> dict[str, Any]:
+    """``--fair``'s PD and steering tuned on the nominal env and on the agent's training distribution, with their records."""
+    out = {}
+    for family in CLASSICAL:
+        if agent.robust:
+            out[f"{family.name}_nominal"] = tuned(family, agent.env_id, agent.env_kwargs, tuning_seeds, cache)
+            out[f"{family.name}_training"] = agent.own(family)
+        else:  # trained on the nominal env: the run's own gains are tuned on it
+            out[f"{family.name}_nominal"] = agent.own(family)
+    return out
 
 
 def classical(agent: Agent, row_kwargs: dict[str, Any], tuning: str, tuning_seeds: list[int], cache: dict[str, Any]) -> dict[str, Any]:
@@ -191,10 +235,7 @@ def classical(agent: Agent, row_kwargs: dict[str, Any], tuning: str, tuning_seed
         if tuning == "nominal":
             out[family.name] = agent.own(family)
             continue
-        key = json.dumps([family.name, agent.env_id, row_kwargs, tuning_seeds], sort_keys=True)
-        if key not in cache:  # two folders of one env id share the search
-            cache[key] = baselines.classical_baseline(family, agent.env_id, row_kwargs, "grid", tuning_seeds)
-        out[family.name] = cache[key]
+        out[family.name] = tuned(family, agent.env_id, row_kwargs, tuning_seeds, cache)
     if perturbations.is_wheel_env(agent.env_id, row_kwargs):
         for name, law in baselines.fdi_baselines(agent.env_id, row_kwargs, {k: rec for k, (_, rec) in out.items()}).items():
             out[name] = (law, out[FDI_FAMILIES[name].gains_of or name][1])
@@ -236,7 +277,7 @@ def column_labels(agent: Agent, names: list[str]) -> dict[str, str]:
     labels = {name: comparison.NAMES[name] for name in ("agent", "pd", "steering", *FDI_FAMILIES)}
     if "base" in names:
         labels["base"] = f"base ({agent.base_label}, run's gains)"
-    return labels
+    return {**labels, **FAIR_LABELS}
 
 
 def section(agent: Agent, results: dict[str, Any], rows: list[Row], tuning: str) -> list[str]:
@@ -310,19 +351,49 @@ def goal_met(res: dict[str, Any]) -> bool:
     return wins and agent["success"]["mean"] >= GOAL_SUCCESS and agent["chatter"]["mean"] <= GOAL_CHATTER
 
 
-def nominal_targets(res: dict[str, Any]) -> dict[str, tuple[float, bool]]:
-    """The four quality targets on a row against PD, from its summary (``agents.runs.comparison.targets``' definitions)."""
-    agent, pd = res["summary"]["agent"], res["summary"]["pd"]
-    ret = res["paired"]["pd"]["return"]
-    effort = agent["control_effort"]["mean"] / pd["control_effort"]["mean"]
+def nominal_targets(res: dict[str, Any], law: str = "pd") -> dict[str, tuple[float, bool]]:
+    """The four quality targets on a row against ``law``, from its summary (``agents.runs.comparison.targets``' definitions)."""
+    agent, other = res["summary"]["agent"], res["summary"][law]
+    ret = res["paired"][law]["return"]
+    effort = agent["control_effort"]["mean"] / other["control_effort"]["mean"]
     error, chatter = agent["steady_state_rms_error_deg"]["mean"], agent["chatter"]["mean"]
     at_most = comparison.TARGETS
+    name = comparison.NAMES.get(law, FAIR_LABELS.get(law, law))
     return {
-        "return - PD": (ret["mean_difference"], ret["better"] == "agent"),
+        f"return - {name}": (ret["mean_difference"], ret["better"] == "agent"),
         "steady-state error [deg]": (error, error <= at_most["steady_state_rms_error_deg"]),
-        "effort / PD's": (effort, effort <= at_most["effort_ratio"]),
+        f"effort / {name}'s": (effort, effort <= at_most["effort_ratio"]),
         "chatter": (chatter, chatter <= at_most["chatter"]),
     }
+
+
+def row_best_law(res: dict[str, Any]) -> str:
+    """The best classical law of a row by ``agents.runs.comparison.best_law``'s rule (the highest mean return), from its means.
+
+    The classical laws: every compared controller but the agent and ``agent@row base`` (the agent's own network).
+    """
+    laws = {n: s for n, s in res["summary"].items() if n != "agent" and n in res["paired"] and not n.startswith("agent")}
+    means = comparison.Comparison("", {}, (0,), 1.0, metrics={n: {"return": np.array([s["return"]["mean"]])} for n, s in laws.items()})
+    return comparison.best_law(means, a="")
+
+
+def own_row(agent: dict[str, Any]) -> str | None:
+    """The row an agent is judged on against the best law: ``nominal``, or a latency run's own delay row."""
+    return "nominal" if "nominal" in agent["rows"] else next((k for k in agent["rows"] if k.startswith("delay-")), None)
+
+
+def best_law_lines(doc: dict[str, Any]) -> list[str]:
+    """Every agent's four quality targets against its row's best law (``row_best_law``) on ``own_row``, one line each."""
+    out = []
+    for name, a in doc.items():
+        if (key := own_row(a)) is None:
+            continue
+        res = a["rows"][key]
+        best = row_best_law(res)
+        t = nominal_targets(res, best)
+        cells = ", ".join(f"{k} {v:.3g} ({'met' if ok else 'MISSED'})" for k, (v, ok) in t.items())
+        out.append(f"- `{name}` on {key}, best law {comparison.NAMES.get(best, best)}: {cells}; {sum(ok for _, ok in t.values())} of 4.")
+    return out
 
 
 def targets_lines(doc: dict[str, Any]) -> list[str]:
@@ -335,6 +406,105 @@ def targets_lines(doc: dict[str, Any]) -> list[str]:
         cells = ", ".join(f"{k} {v:.3g} ({'met' if ok else 'MISSED'})" for k, (v, ok) in t.items())
         out.append(f"- `{name}` on the nominal env: {cells}.")
     return out
+
+
+#: the multiplicity's scopes: (metrics, laws; None: every law): the summary tables' return against PD and steering,
+#: the return against every law, the four metrics of ``table.md``, every metric of results.json
+MULTIPLICITY_SCOPES: dict[str, tuple[tuple[str, ...], tuple[str, ...] | None]] = {
+    "summary": (("return",), ("pd", "steering")),
+    "return": (("return",), None),
+    "table": (tuple(TABLE_METRICS), None),
+    "all": (tuple(METRICS), None),
+}
+#: a stricter bar for a cell to trust one at a time: beyond this many standard errors (0.27 % by chance)
+STRICT_SE = 3.0
+
+
+def multiplicity(doc: dict[str, Any]) -> dict[str, dict[str, float]]:
+    """How many two-s.e. tests the benchmark made and how many "better" verdicts chance alone would give, per scope.
+
+    ``doc``: results.json's ``agents``. A test: one paired verdict agent - law (row, law, metric) whose paired
+    differences have a spread (standard error > 0; equal outcomes on every seed, as 100 % against 100 % success,
+    test nothing). Per scope (``MULTIPLICITY_SCOPES``): ``tests``; ``expected_false_positives``, ``tests`` x
+    ``TWO_SE_FALSE_POSITIVE_RATE`` (4.55 %): the count the two-s.e. rule would call better, in either direction, if
+    no difference were real (an upper bound on the spurious ones, as most differences are real); ``better``: the
+    verdicts that are not a tie; and the same beyond ``STRICT_SE`` standard errors (``expected_beyond_3_se``,
+    ``beyond_3_se``). The tests share seeds and controllers, so they are correlated: the expected counts hold,
+    their spread is wider than a binomial's.
+    """
+    out = {}
+    for scope, (metrics, laws) in MULTIPLICITY_SCOPES.items():
+        tests = better = strict = 0
+        for agent in doc.values():
+            for key, res in agent["rows"].items():
+                if key.startswith("_"):
+                    continue
+                for law, verdicts in res["paired"].items():
+                    if laws is not None and law not in laws:
+                        continue
+                    for metric in metrics:
+                        v = verdicts[metric]
+                        if v["standard_error"] > 0.0:
+                            tests += 1
+                            better += v["better"] != "tie"
+                            strict += v["better"] != "tie" and abs(v["mean_difference"]) > STRICT_SE * v["standard_error"]
+        out[scope] = {
+            "tests": tests,
+            "expected_false_positives": tests * TWO_SE_FALSE_POSITIVE_RATE,
+            "better": better,
+            "expected_beyond_3_se": tests * false_positive_rate(STRICT_SE),
+            "beyond_3_se": strict,
+        }
+    return out
+
+
+def success_tests(doc: dict[str, Any], n_seeds: int) -> list[dict[str, Any]]:
+    """McNemar's exact test of every success verdict with a spread, from its mean and standard error (``discordant_counts``).
+
+    One entry per (agent folder, row, law): ``agent``, ``row``, ``law``, ``a_only``, ``b_only``, ``p_value`` and the
+    two-s.e. verdict's ``better``. Where the verdict holds its own ``mcnemar`` (runs since it exists), that is used.
+    """
+    out = []
+    for name, agent in doc.items():
+        for key, res in agent["rows"].items():
+            if key.startswith("_"):
+                continue
+            for law, verdicts in res["paired"].items():
+                v = verdicts["success"]
+                if v["standard_error"] <= 0.0:
+                    continue
+                if "mcnemar" in v:
+                    n_a, n_b, p = v["mcnemar"]["a_only"], v["mcnemar"]["b_only"], v["mcnemar"]["p_value"]
+                else:
+                    n_a, n_b = discordant_counts(v["mean_difference"], v["standard_error"], n_seeds)
+                    p = binomial_two_sided_p(n_a, n_a + n_b)
+                out.append({"agent": name, "row": key, "law": law, "a_only": n_a, "b_only": n_b, "p_value": p, "better": v["better"]})
+    return out
+
+
+def multiplicity_lines(doc: dict[str, Any], n_seeds: int) -> list[str]:
+    """The multiplicity of ``multiplicity`` in a sentence per scope, and McNemar's test on success (``success_tests``)."""
+    words = {
+        "summary": "return against PD and steering (the summary tables)",
+        "return": "return against every law",
+        "table": f"the {len(TABLE_METRICS)} metrics of table.md",
+        "all": "every metric of results.json",
+    }
+    lines = [
+        f'- {words[scope]}: {m["tests"]} tests; by chance alone {m["expected_false_positives"]:.1f} "better" expected '
+        f"({100 * TWO_SE_FALSE_POSITIVE_RATE:.2f} %), {m['better']} found; beyond {STRICT_SE:g} s.e. "
+        f"{m['expected_beyond_3_se']:.1f} expected ({100 * false_positive_rate(STRICT_SE):.2f} %), {m['beyond_3_se']} found "
+        f"({m['better'] - m['beyond_3_se']} between 2 and {STRICT_SE:g} s.e.)"
+        for scope, m in multiplicity(doc).items()
+    ]
+    tests = success_tests(doc, n_seeds)
+    exact = [t for t in tests if t["p_value"] < 0.05]
+    agree = sum((t["p_value"] < 0.05) == (t["better"] != "tie") for t in tests)
+    lines.append(
+        f"- success, McNemar's exact test on the discordant seeds: {len(tests)} tests with a spread, {len(exact)} with p < 0.05 "
+        f"({0.05 * len(tests):.1f} expected by chance); it agrees with the two-s.e. verdict on {agree} of {len(tests)}"
+    )
+    return lines
 
 
 def summary_table(doc: dict[str, Any], robust: bool, delay: bool = False) -> list[str]:
@@ -386,13 +556,14 @@ def plot(path: Path, sections: list[tuple[Agent, dict[str, Any], list[Row]]]) ->
             off = (j - (len(pairs) - 1) / 2) * 0.2
             d = np.array([res[r.key]["paired"][b]["return"]["mean_difference"] for r in rows])
             se = np.array([res[r.key]["paired"][b]["return"]["standard_error"] for r in rows])
-            ax_d.errorbar(x + off, d, yerr=2 * se, fmt="o", color=colors[b], capsize=3, label=f"agent - {labels[b]}")
+            color = colors.get(b, f"C{6 + j % 4}")
+            ax_d.errorbar(x + off, d, yerr=2 * se, fmt="o", color=color, capsize=3, label=f"agent - {labels[b]}")
         ax_d.axhline(0.0, color="grey", lw=0.8)
         ax_d.set(ylabel="return difference", title=f"{agent.env_id}: agent - law (±2 s.e.; > 0: agent better)")
         for j, n in enumerate(names):
             off = (j - (len(names) - 1) / 2) * 0.15
             e = np.array([res[r.key]["summary"][n]["steady_state_rms_error_deg"]["mean"] for r in rows])
-            ax_e.plot(x + off, np.maximum(e, 1e-7), "o", color=colors[n], label=labels[n])
+            ax_e.plot(x + off, np.maximum(e, 1e-7), "o", color=colors.get(n, f"C{6 + j % 4}"), label=labels[n])
         ax_e.set(yscale="log", ylabel="steady-state true error [deg]", title=f"{agent.env_id}: steady-state RMS true error (mean)")
         for ax in (ax_d, ax_e):
             ax.set_xticks(x, [r.key for r in rows], rotation=35, ha="right", fontsize=8)
@@ -414,6 +585,11 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument(
         "--baseline-tuning", choices=TUNING_MODES, default="row", help="row: retuned per row (default); nominal: the run's gains"
     )
+    p.add_argument(
+        "--fair",
+        action="store_true",
+        help="add the laws tuned on the nominal env and on the training distribution, and the agent on its base retuned per row",
+    )
     p.add_argument("--out", type=Path, default=OUT)
     p.add_argument("--pretrained", type=Path, default=ROOT / "pretrained", help="where the agents' folders are")
     p.add_argument("--quick", action="store_true", help="2 seeds, rows nominal and delay-moderate, one agent, tuning on 2 seeds")
@@ -421,6 +597,8 @@ def main(argv: list[str] | None = None) -> None:
     n_seeds = a.seeds if a.seeds is not None else 2 if a.quick else 200
     if not 1 <= n_seeds <= 10_000_000:
         raise SystemExit(f"--seeds must be in [1, 10,000,000] (the block from {EVAL_BASE:,} stays its own), got {n_seeds}.")
+    if a.fair and a.baseline_tuning != "row":
+        raise SystemExit("--fair adds columns beside the per-row tuning: use it with --baseline-tuning row (the default).")
     rows = select_rows(a.rows if a.rows is not None else list(QUICK_ROWS) if a.quick else None)
     found = discover(a.pretrained, a.env)
     if a.quick and a.env is None:
@@ -440,9 +618,14 @@ def main(argv: list[str] | None = None) -> None:
             bar.set_postfix_str(f"{agent.env_id.split('/')[-1]}: {row.key}")
             kw = {**agent.env_kwargs, **row.env_kwargs}
             laws = classical(agent, kw, a.baseline_tuning, tuning_seeds, cache)
+            row_base = laws[agent.residual.family.name][0] if agent.residual is not None else None
+            if a.fair:
+                laws.update(fair_laws(agent, tuning_seeds, cache))
             policies = {"agent": agent.policy, **{k: law for k, (law, _) in laws.items()}}
             if (base := agent.base(a.baseline_tuning)) is not None:
                 policies["base"] = base
+            if a.fair and (on_row_base := agent.on_base(row_base)) is not None:
+                policies["agent_row_base"] = on_row_base
             cmp = comparison.compare(policies, agent.env_id, seeds, kw)
             res[row.key] = {
                 "env_kwargs": kw,
@@ -501,6 +684,10 @@ def main(argv: list[str] | None = None) -> None:
             summary += [f"## {title}", "", *table, ""]
     if lines := targets_lines(doc):
         summary += ["## The robust agents' four quality targets on the nominal env (200 seeds; effort: ratio of means)", "", *lines, ""]
+    summary += ["## Every agent's four quality targets against the best law of its row (200 seeds; effort: ratio of means)", ""]
+    summary += [*best_law_lines(doc), ""]
+    summary += ["## Multiplicity (two-s.e. tests made, and the false positives expected of them by chance)", ""]
+    summary += [*multiplicity_lines(doc, n_seeds), ""]
     files.atomic_write_text(a.out / "summary.md", "\n".join(summary))
     plot(a.out / "robustness.png", sections)
     print("\n".join(text))
