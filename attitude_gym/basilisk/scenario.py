@@ -109,8 +109,13 @@ class FlightLog:
     """One episode at every control period: ``T + 1`` states (index 0 the reset), ``T`` actions and rewards.
 
     Attributes:
-        times [s]; sigma_BN; omega_BN_B [rad/s]; wheel_speeds [rad/s] ((T + 1, 0) in torque mode): the true state;
-        observations (T + 1, obs_dim) float32; actions (T, k), clipped; rewards (T,).
+        times: (T + 1,) [s].
+        sigma_BN: (T + 1, 3), the true attitude.
+        omega_BN_B: (T + 1, 3) [rad/s], the true body rate.
+        wheel_speeds: (T + 1, n_wheels) [rad/s]; (T + 1, 0) in torque mode.
+        observations: (T + 1, obs_dim) float32.
+        actions: (T, k), clipped.
+        rewards: (T,).
     """
 
     times: Array
