@@ -8,7 +8,7 @@ by Stable-Baselines3 or, with ``--backend rllib``, by RLlib's PPO on Ray env run
 trained agent and the two classical baselines, MRP PD and MRP steering, are evaluated on the same
 held-out seeds and compared (columns agent | PD | steering); both baselines are tuned on the
 training-side seeds (``--baseline-tuning``, old name ``--pd-tuning``: grid or rule gains).
-``--robust`` trains with domain randomisation (``attitude_gym.envs.perturbations.robust_env_kwargs``)
+``--robust`` trains with domain randomisation (``attitude_gym.envs.uncertainty_levels.robust_env_kwargs``)
 and tunes and compares the baselines on that same distribution. Flags follow rl-baselines3-zoo; see
 ``python train.py --help``. Everything goes to the run folder ``{log folder}/{algo}/{env short}_{run}/``.
 
@@ -58,7 +58,7 @@ FLAGS: list[tuple[tuple[str, ...], dict[str, Any]]] = [
         {
             "action": "store_true",
             "help": "train with domain randomisation: the moderate level of every unknown (inertia, disturbance, sensor noise, "
-            "misalignment, on wheels a failure in half the episodes; envs.perturbations.robust_env_kwargs) under --env-kwargs; "
+            "misalignment, on wheels a failure in half the episodes; envs.uncertainty_levels.robust_env_kwargs) under --env-kwargs; "
             "the classical baselines are tuned on the same distribution",
         },
     ),

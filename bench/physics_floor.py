@@ -32,7 +32,7 @@ from attitude_gym.envs.dynamics import (
     _rk4_combine,
     _rk4_lanes,
 )
-from attitude_gym.guidance._jit import jit_parallel
+from attitude_gym.guidance.compiler import jit_parallel
 from attitude_gym.guidance.kinematics import _add, _mrp_shadow, _scale
 
 __all__ = ["physics_floor"]

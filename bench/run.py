@@ -106,7 +106,7 @@ def vector_env(env_id: str, n: int, repeats: int, env_kwargs: dict | None = None
 
 def every_option(env_id: str) -> dict:
     """The env kwargs with every option that changes a reset on: the robust distribution, a delay, random wheel speeds."""
-    from attitude_gym.envs.perturbations import is_wheel_env, robust_env_kwargs
+    from attitude_gym.envs.uncertainty_levels import is_wheel_env, robust_env_kwargs
 
     kwargs = robust_env_kwargs(env_id) | {"control_delay": 1}
     return kwargs | ({"max_initial_wheel_speed": 100.0} if is_wheel_env(env_id) else {})

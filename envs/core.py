@@ -43,12 +43,6 @@ from attitude_gym.envs.layout import (
     OUTPUTS,
     P_INERTIA,
     P_MAX_TORQUE,
-    PR_BIAS,
-    PR_DIST,
-    PR_FAIL_TIME,
-    PR_FAIL_WHEEL,
-    PR_MISALIGN,
-    PR_SIZE,
     RATE_ERR,
     REF_VALID,
     REWARD,
@@ -57,6 +51,12 @@ from attitude_gym.envs.layout import (
     TASK,
     TIME,
     TORQUE,
+    UN_BIAS,
+    UN_DIST,
+    UN_FAIL_TIME,
+    UN_FAIL_WHEEL,
+    UN_MISALIGN,
+    UN_SIZE,
     Layout,
     R,
     V,
@@ -65,7 +65,9 @@ from attitude_gym.envs.layout import (
 from attitude_gym.envs.observation import ObservationScaling
 from attitude_gym.envs.orbit import OrbitSampler
 from attitude_gym.envs.step import N_NORMALS, N_UNIFORMS, PARALLEL_MIN_ENVS, U_INERTIA, _initial_states
-from attitude_gym.guidance._validation import (
+from attitude_gym.guidance.kinematics import mrp_shadow, mrp_to_dcm
+from attitude_gym.guidance.messages import AttGuidMsg
+from attitude_gym.guidance.validation import (
     as_bounded_scalar,
     as_finite_scalar,
     as_nonnegative_scalar,
@@ -73,8 +75,6 @@ from attitude_gym.guidance._validation import (
     as_vector3,
     check_magnitude,
 )
-from attitude_gym.guidance.kinematics import mrp_shadow, mrp_to_dcm
-from attitude_gym.guidance.messages import AttGuidMsg
 
 __all__ = ["DEFAULT_INERTIA", "LIMITS", "TERMINATION_HORIZON", "AttitudeCore"]
 
@@ -228,13 +228,13 @@ class AttitudeCore(ABC):
         self._actuator_y = self.task_outputs.end  # first output row of the actuator's block
         self._nav_y = self._actuator_y + act.outputs.size  # first output row of the navigation block
         self._y = np.zeros((self._nav_y + NY_SIZE, n))
-        self._robust_p = act.parameters.end  # first parameter column of the per-episode uncertainty values
-        self._p = np.zeros((n, self._robust_p + PR_SIZE))
+        self._uncertainty_p = act.parameters.end  # first parameter column of the per-episode uncertainty values
+        self._p = np.zeros((n, self._uncertainty_p + UN_SIZE))
         row = self._parameters(self.inertia_nominal, self.max_torque_nominal)
         self._p[:, : row.size] = row
         act.init_parameters(self)
-        self._p[:, self._robust_p + PR_MISALIGN : self._robust_p + PR_MISALIGN + 9] = np.eye(3).ravel()
-        self._p[:, self._robust_p + PR_FAIL_WHEEL] = -1.0
+        self._p[:, self._uncertainty_p + UN_MISALIGN : self._uncertainty_p + UN_MISALIGN + 9] = np.eye(3).ravel()
+        self._p[:, self._uncertainty_p + UN_FAIL_WHEEL] = -1.0
         self._keys = np.zeros(n, dtype=np.uint64)
         self._steps = np.zeros(n, dtype=np.int64)
         self._act_obs = 0 if act.obs_block is None else act.outputs.block(act.obs_block).width
@@ -298,7 +298,7 @@ class AttitudeCore(ABC):
                 "delay": self.uncertainty.delay,
                 "delay_x": self._delay_x,
                 "nav_y": self._nav_y,
-                "robust_p": self._robust_p,
+                "uncertainty_p": self._uncertainty_p,
             },
             int,
         )
@@ -589,19 +589,19 @@ class AttitudeCore(ABC):
 
     def _draw_episode(self, idx: NDArray[np.intp]) -> None:
         """The per-episode uncertainty values of spacecraft ``idx`` from their new noise keys (``envs.uncertainty``)."""
-        u, p, r = self.uncertainty, self._p, self._robust_p
+        u, p, r = self.uncertainty, self._p, self._uncertainty_p
         if u.delay:
             self._x[idx, self._delay_x :] = 0.0  # the delay buffer: zero torque until the first action arrives
         if not idx.size:
             return
         values = u.draw_episode(self._keys[idx], self.n_wheels)
         if "disturbance" in values:
-            p[idx, r + PR_DIST : r + PR_DIST + 3] = values["disturbance"]
+            p[idx, r + UN_DIST : r + UN_DIST + 3] = values["disturbance"]
         if "bias" in values:
-            p[idx, r + PR_BIAS : r + PR_BIAS + 3] = values["bias"]
+            p[idx, r + UN_BIAS : r + UN_BIAS + 3] = values["bias"]
         if "failed_wheel" in values:
-            p[idx, r + PR_FAIL_WHEEL] = values["failed_wheel"]
-            p[idx, r + PR_FAIL_TIME] = values["failure_time"]
+            p[idx, r + UN_FAIL_WHEEL] = values["failed_wheel"]
+            p[idx, r + UN_FAIL_TIME] = values["failure_time"]
         self.actuator_model.start_episode(self, idx, values)
 
     @property
@@ -612,13 +612,13 @@ class AttitudeCore(ABC):
         the identity without), ``failed_wheel`` (N,) int (-1: none), ``failure_time`` (N,) [s]. The true wheel axes and
         availability are ``wheel_axes`` and ``wheel_available``.
         """
-        p, r = self._p, self._robust_p
+        p, r = self._p, self._uncertainty_p
         return {
-            "disturbance_torque": p[:, r + PR_DIST : r + PR_DIST + 3].copy(),
-            "gyro_bias": p[:, r + PR_BIAS : r + PR_BIAS + 3].copy(),
-            "torque_misalignment": p[:, r + PR_MISALIGN : r + PR_MISALIGN + 9].reshape(-1, 3, 3).copy(),
-            "failed_wheel": p[:, r + PR_FAIL_WHEEL].astype(np.int64),
-            "failure_time": p[:, r + PR_FAIL_TIME].copy(),
+            "disturbance_torque": p[:, r + UN_DIST : r + UN_DIST + 3].copy(),
+            "gyro_bias": p[:, r + UN_BIAS : r + UN_BIAS + 3].copy(),
+            "torque_misalignment": p[:, r + UN_MISALIGN : r + UN_MISALIGN + 9].reshape(-1, 3, 3).copy(),
+            "failed_wheel": p[:, r + UN_FAIL_WHEEL].astype(np.int64),
+            "failure_time": p[:, r + UN_FAIL_TIME].copy(),
         }
 
     def __setstate__(self, state: dict[str, Any]) -> None:

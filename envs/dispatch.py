@@ -24,7 +24,7 @@ import numba
 
 from attitude_gym.envs.layout import C_PERIOD
 from attitude_gym.envs.step import BLOCK, _actions_finite, _navigate, _reset_common
-from attitude_gym.guidance._jit import jit, jit_parallel
+from attitude_gym.guidance.compiler import jit, jit_parallel
 
 __all__ = ["TaskKernels"]
 

@@ -58,8 +58,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from attitude_gym.guidance._jit import jit
-from attitude_gym.guidance._validation import as_matrix33, as_positive_scalar, as_vector3
+from attitude_gym.guidance.compiler import jit
 from attitude_gym.guidance.kinematics import (
     _add,
     _cross,
@@ -75,6 +74,7 @@ from attitude_gym.guidance.kinematics import (
     _unit,
     _vec,
 )
+from attitude_gym.guidance.validation import as_matrix33, as_positive_scalar, as_vector3
 
 __all__ = ["MAX_RATE_DT", "MOMENT_ROUNDOFF", "check_inertia", "propagate", "propagate_wheels", "wheel_mass_properties"]
 

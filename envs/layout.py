@@ -161,7 +161,7 @@ PARAMETERS = Layout(
     ],
 )
 
-#: Columns from ``ix[ROBUST_P]``: the per-episode uncertainty values, set at reset.
+#: Columns from ``ix[UNCERTAINTY_P]``: the per-episode uncertainty values, set at reset.
 UNCERTAINTY_PARAMETERS = Layout(
     "p",
     [
@@ -225,7 +225,7 @@ INDICES = Layout(
         Block("delay", 1, "-", "control delay [control periods]"),
         Block("delay_x", 1, "-", "first state column of the delay buffer"),
         Block("nav_y", 1, "-", "first output row of the navigation block"),
-        Block("robust_p", 1, "-", "first parameter column of the per-episode uncertainty values"),
+        Block("uncertainty_p", 1, "-", "first parameter column of the per-episode uncertainty values"),
     ],
 )
 
@@ -241,8 +241,8 @@ NY_SIGMA, NY_OMEGA, NY_TRUE_SIGMA_BR, NY_TRUE_OMEGA_BR = (NAVIGATION[b.name] for
 NY_SIZE = NAVIGATION.size
 P_INERTIA, P_INERTIA_INV, P_MAX_TORQUE, P_GYRO = (PARAMETERS[b.name] for b in PARAMETERS.blocks)
 P_ACTUATOR = PARAMETERS.size  # first column of the actuator's parameters
-PR_DIST, PR_BIAS, PR_MISALIGN, PR_FAIL_WHEEL, PR_FAIL_TIME = (UNCERTAINTY_PARAMETERS[b.name] for b in UNCERTAINTY_PARAMETERS.blocks)
-PR_SIZE = UNCERTAINTY_PARAMETERS.size
+UN_DIST, UN_BIAS, UN_MISALIGN, UN_FAIL_WHEEL, UN_FAIL_TIME = (UNCERTAINTY_PARAMETERS[b.name] for b in UNCERTAINTY_PARAMETERS.blocks)
+UN_SIZE = UNCERTAINTY_PARAMETERS.size
 C_DT, C_PERIOD, C_MU, C_GG, C_DIST, C_DIST_STD = (CONSTANTS[b.name] for b in CONSTANTS.blocks[:6])
 C_W_ATT, C_W_RATE, C_W_CTRL, C_EXPONENT, C_RATE_SCALE, C_ACCEL_SCALE = (CONSTANTS[b.name] for b in CONSTANTS.blocks[6:12])
 C_SHARED_INERTIA, C_W_DU, C_INTEGRAL_GATE, C_INTEGRAL_SCALE, C_TERMINAL_REWARD = (CONSTANTS[b.name] for b in CONSTANTS.blocks[12:17])
@@ -252,5 +252,5 @@ CFG_TASK = CONSTANTS.size  # first entry of the task's constants
 I_SUBSTEPS, I_OBS_MODE, I_OBS_ACTION, I_OBS_INTEGRAL = (INDICES[b.name] for b in INDICES.blocks[:4])
 I_OBS_ACTUATOR, I_ACT_OBS_Y, I_ACT_OBS_SIZE = (INDICES[b.name] for b in INDICES.blocks[4:7])
 I_ACTION_Y, I_ACTION_DIM, I_ACTUATOR_X, I_ACTUATOR_Y = (INDICES[b.name] for b in INDICES.blocks[7:11])
-I_DELAY, I_DELAY_X, I_NAV_Y, I_ROBUST_P = (INDICES[b.name] for b in INDICES.blocks[11:])
+I_DELAY, I_DELAY_X, I_NAV_Y, I_UNCERTAINTY_P = (INDICES[b.name] for b in INDICES.blocks[11:])
 IX_TASK = INDICES.size  # first entry of the task's indices

@@ -19,7 +19,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from attitude_gym.guidance._jit import jit
+from attitude_gym.guidance.compiler import jit
 
 __all__ = ["new_keys", "standard_normal", "uniform"]
 

@@ -29,10 +29,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from attitude_gym.guidance._jit import jit
-from attitude_gym.guidance._validation import as_positive_scalar
+from attitude_gym.guidance.compiler import jit
 from attitude_gym.guidance.kinematics import _rows, _vec
 from attitude_gym.guidance.messages import AttGuidMsg
+from attitude_gym.guidance.validation import as_positive_scalar
 
 __all__ = ["GUIDANCE_OBS_SIZE", "SCALING_MODES", "ObservationScaling"]
 

@@ -15,11 +15,11 @@ from attitude_gym.envs.dispatch import TaskKernels
 from attitude_gym.envs.layout import C_NAV, CFG_TASK, FLAG, FLOAT, IX_TASK, OMEGA, OUT_TASK, REF_VALID, SIGMA, TASK, TIME, Block, Layout, R
 from attitude_gym.envs.orbit import OrbitSampler
 from attitude_gym.envs.step import _const3, _finish, _get3, _nav_state, _set3, _set_guidance, _set_true_error
-from attitude_gym.guidance._jit import jit
-from attitude_gym.guidance._validation import as_bounded_scalar, as_finite_scalar, as_nonnegative_scalar, as_positive_scalar, as_vector3
+from attitude_gym.guidance.compiler import jit
 from attitude_gym.guidance.kinematics import _cross, _dot, _matTvec, _matvec, _mrp_to_dcm, _norm, _scale
 from attitude_gym.guidance.opnav_point import OpNavPoint, _heading_available, _hold, _opnav_error
 from attitude_gym.guidance.search_scan import MIN_SPACING_DEG, TABLE_SIZE, SpiralScan, _spiral_rate
+from attitude_gym.guidance.validation import as_bounded_scalar, as_finite_scalar, as_nonnegative_scalar, as_positive_scalar, as_vector3
 
 __all__ = ["OpNavPointEnv", "OpNavPointVectorEnv"]
 
@@ -429,7 +429,7 @@ class OpNavPointEnv(AttitudeEnv):
 
     Actuator (``actuator`` "torque" or "wheels", the wheel set, reset option ``"wheel_speeds"``) and uncertainty
     options (all off by default, hidden from the controllers): every id takes them; their ranges are in
-    ``envs.core.AttitudeCore``, what each models in ``envs.uncertainty``, their documented levels in ``envs.perturbations``.
+    ``envs.core.AttitudeCore``, what each models in ``envs.uncertainty``, their documented levels in ``envs.uncertainty_levels``.
 
     ``camera_axis_C`` ((0, 0, 1)), ``sigma_CB``, ``heading_noise_deg`` (0.01),
     ``fov_deg`` (None), ``search_rate_B`` [rad/s] ((0.02, 0, 0)), ``opnav_axis_spin_rate``,

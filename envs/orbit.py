@@ -29,9 +29,9 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from attitude_gym.guidance._jit import jit
-from attitude_gym.guidance._validation import as_finite_scalar, as_positive_scalar, as_vector3
+from attitude_gym.guidance.compiler import jit
 from attitude_gym.guidance.kinematics import _add, _dot, _matmul, _matTvec, _Mi, _norm, _put, _scale, _vec
+from attitude_gym.guidance.validation import as_finite_scalar, as_positive_scalar, as_vector3
 
 __all__ = ["OrbitSampler", "elements_to_rv", "kepler_propagate"]
 

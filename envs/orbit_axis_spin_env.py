@@ -25,7 +25,7 @@ from attitude_gym.envs.dispatch import TaskKernels
 from attitude_gym.envs.layout import C_MU, C_NAV, CFG_TASK, IX_TASK, OMEGA, REF_VALID, SIGMA, TASK, Block, Layout, R, V
 from attitude_gym.envs.orbit import OrbitSampler
 from attitude_gym.envs.step import _finish, _get3, _nav_state, _set_guidance, _set_true_error
-from attitude_gym.guidance._jit import jit
+from attitude_gym.guidance.compiler import jit
 from attitude_gym.guidance.kinematics import _dcm_to_mrp
 from attitude_gym.guidance.orbit_axis_spin import OrbitAxisSpin, _initial_spin_angle, _spun_reference
 from attitude_gym.guidance.orbit_frames import _orbit_frame, orbit_frame_arrays
@@ -226,7 +226,7 @@ class OrbitAxisSpinEnv(AttitudeEnv):
 
     Actuator (``actuator`` "torque" or "wheels", the wheel set, reset option ``"wheel_speeds"``) and uncertainty
     options (all off by default, hidden from the controllers): every id takes them; their ranges are in
-    ``envs.core.AttitudeCore``, what each models in ``envs.uncertainty``, their documented levels in ``envs.perturbations``.
+    ``envs.core.AttitudeCore``, what each models in ``envs.uncertainty``, their documented levels in ``envs.uncertainty_levels``.
 
     ``orbit_frame``, ``o_spin`` (0), ``b_spin`` (2), ``omega_spin`` [rad/s] (0.5 deg/s),
     ``altitude_range`` [m], ``max_eccentricity``, and the spacecraft arguments of

@@ -53,7 +53,7 @@ from attitude_gym.envs.layout import (
     I_OBS_ACTUATOR,
     I_OBS_INTEGRAL,
     I_OBS_MODE,
-    I_ROBUST_P,
+    I_UNCERTAINTY_P,
     INTEGRAL,
     NY_OMEGA,
     NY_SIGMA,
@@ -62,8 +62,6 @@ from attitude_gym.envs.layout import (
     OMEGA,
     OUT_OF_RANGE,
     P_MAX_TORQUE,
-    PR_BIAS,
-    PR_DIST,
     R_ATT,
     R_CTRL,
     R_DU,
@@ -74,12 +72,14 @@ from attitude_gym.envs.layout import (
     SIGMA,
     TIME,
     TORQUE,
+    UN_BIAS,
+    UN_DIST,
     R,
     V,
 )
 from attitude_gym.envs.observation import _encode_into
 from attitude_gym.envs.orbit import _kepler_propagate, _orbit_from_uniforms
-from attitude_gym.guidance._jit import jit
+from attitude_gym.guidance.compiler import jit
 from attitude_gym.guidance.kinematics import _compose_mrp, _mrp_principal_angle, _norm
 
 __all__ = ["BLOCK", "PARALLEL_MIN_ENVS"]
@@ -153,7 +153,7 @@ def _add_disturbances(p, keys, steps, cfg, ix, n, torque):
 @jit
 def _add_episode_disturbance(p, ix, n, total):
     """``total`` plus the episode's constant disturbance torque [N m]."""
-    r = ix[I_ROBUST_P] + PR_DIST
+    r = ix[I_UNCERTAINTY_P] + UN_DIST
     return (total[0] + p[n, r], total[1] + p[n, r + 1], total[2] + p[n, r + 2])
 
 
@@ -195,7 +195,7 @@ def _navigate(x, p, y, keys, counter, cfg, ix, n):
     if sd > 0.0:
         z = noise._normal3(keys[n], counter, noise.STREAM_ATTITUDE)
         sigma = _compose_mrp(_prv_to_mrp((sd * z[0], sd * z[1], sd * z[2])), sigma)
-    r = ix[I_ROBUST_P] + PR_BIAS
+    r = ix[I_UNCERTAINTY_P] + UN_BIAS
     omega = (x[n, OMEGA] + p[n, r], x[n, OMEGA + 1] + p[n, r + 1], x[n, OMEGA + 2] + p[n, r + 2])
     gs = cfg[C_GYRO_NOISE]
     if gs > 0.0:

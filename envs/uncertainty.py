@@ -58,8 +58,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from attitude_gym.envs import noise
-from attitude_gym.guidance._validation import as_bounded_scalar
 from attitude_gym.guidance.kinematics import prv_to_dcm
+from attitude_gym.guidance.validation import as_bounded_scalar
 
 __all__ = ["UNCERTAINTY_LIMITS", "Uncertainty", "randomized_inertias"]
 

@@ -40,7 +40,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from attitude_gym.envs.arguments import arg
-from attitude_gym.guidance._validation import as_bounded_scalar, as_real_array
+from attitude_gym.guidance.validation import as_bounded_scalar, as_real_array
 
 __all__ = [
     "DEFAULT_WHEEL_AXES",

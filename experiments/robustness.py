@@ -11,7 +11,7 @@ Agents: every folder of ``pretrained/`` whose ``config.yml`` is a pointing task 
 OpNavPoint and their wheel ids; the search task is left to ``experiments/search.py``), discovered when the script
 runs. Each is loaded as ``train.py --eval-only`` loads it (``agents.runs.report.agent_policy``: the backend's
 ``load_policy``, and a residual on its base law rebuilt from the folder's own tuning record). Agents trained on the
-nominal env and ``--robust`` ones (domain randomisation, ``envs.perturbations.robust_env_kwargs``) have a section
+nominal env and ``--robust`` ones (domain randomisation, ``envs.uncertainty_levels.robust_env_kwargs``) have a section
 each; the section says which.
 
 Columns: the agent; PD (mrpFeedback) and MRP steering, each tuned by the grid protocol of
@@ -25,10 +25,10 @@ On the wheel ids, ``PD+FDI`` and ``steering+FDI``: the same tuned gains on the L
 fault detection and reallocation (``agents.control.families.FDI_FAMILIES``).
 
 Rows (``ROWS``; ``--rows`` takes row keys or family names): nominal (the env as trained), then every family of
-``envs.perturbations`` at its two levels, moderate and severe (the levels and why they were chosen: that module's
+``envs.uncertainty_levels`` at its two levels, moderate and severe (the levels and why they were chosen: that module's
 docstring). Measured, the "severe" wheel failure (within the first second) is the milder one for every
 controller, 80-98 % success against 64-87 %: "severe" is the a-priori label. An agent flies each row on its
-run's task kwargs (``envs.perturbations.task_kwargs``: without the uncertainty options a ``--robust`` run was
+run's task kwargs (``envs.uncertainty_levels.task_kwargs``: without the uncertainty options a ``--robust`` run was
 trained under) plus the row's own.
 
 Metrics (``agents.evaluation``): return; steady-state RMS true error over the last 100 s [deg] (the opNav envs:
@@ -73,7 +73,7 @@ from attitude_gym.agents.control.residual import ResidualPolicy
 from attitude_gym.agents.evaluation import METRICS
 from attitude_gym.agents.runs import baselines, comparison, config, files, report
 from attitude_gym.agents.runs.significance import TWO_SE_FALSE_POSITIVE_RATE, binomial_two_sided_p, discordant_counts, false_positive_rate
-from attitude_gym.envs import perturbations
+from attitude_gym.envs import uncertainty_levels
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "experiments" / "robustness"
@@ -117,8 +117,8 @@ ROWS: tuple[Row, ...] = (
     Row("nominal", "nominal", "", {}, "the env as trained"),
     *(
         Row(f"{f.key}-{level}", f.name, level, dict(f.levels[level]), f.meaning[level], f.wheels_only)
-        for f in perturbations.FAMILIES
-        for level in perturbations.LEVELS
+        for f in uncertainty_levels.FAMILIES
+        for level in uncertainty_levels.LEVELS
     ),
 )
 ROW_BY_KEY = {r.key: r for r in ROWS}
@@ -139,7 +139,7 @@ def select_rows(names: list[str] | None) -> list[Row]:
 def applies(row: Row, cfg: config.RunConfig) -> bool:
     """Whether a run flies ``row``: wheel rows need wheels; a run trained for a latency flies only its own delay row."""
     kwargs = cfg.env_kwargs
-    if row.wheels_only and not perturbations.is_wheel_env(cfg.env_id, kwargs):
+    if row.wheels_only and not uncertainty_levels.is_wheel_env(cfg.env_id, kwargs):
         return False
     delay = int(kwargs.get("control_delay", 0))
     return not delay or row.env_kwargs.get("control_delay") == delay
@@ -161,7 +161,7 @@ class Agent:
     def __init__(self, run: Path, cfg: config.RunConfig) -> None:
         self.run, self.cfg, self.env_id = run, cfg, cfg.env_id
         #: the task the run flies, without the uncertainty options it was trained under (each row adds its own)
-        self.env_kwargs = perturbations.task_kwargs(dict(cfg.env_kwargs))
+        self.env_kwargs = uncertainty_levels.task_kwargs(dict(cfg.env_kwargs))
         self.robust = self.env_kwargs != dict(cfg.env_kwargs)
         #: the latency the run was trained for [control periods] (it flies only that delay row)
         self.delay = int(cfg.env_kwargs.get("control_delay", 0))
@@ -236,7 +236,7 @@ def classical(agent: Agent, row_kwargs: dict[str, Any], tuning: str, tuning_seed
             out[family.name] = agent.own(family)
             continue
         out[family.name] = tuned(family, agent.env_id, row_kwargs, tuning_seeds, cache)
-    if perturbations.is_wheel_env(agent.env_id, row_kwargs):
+    if uncertainty_levels.is_wheel_env(agent.env_id, row_kwargs):
         for name, law in baselines.fdi_baselines(agent.env_id, row_kwargs, {k: rec for k, (_, rec) in out.items()}).items():
             out[name] = (law, out[FDI_FAMILIES[name].gains_of or name][1])
     return out
@@ -656,7 +656,7 @@ def main(argv: list[str] | None = None) -> None:
         "standard error in parentheses; **bold**: the agent better (beyond two standard errors and 0.1 % of the values), "
         "else the better law or a tie. Errors are true (the opNav envs: the camera axis against the real planet).",
         "",
-        "## Perturbation levels (moderate, severe; why: `envs/perturbations.py`'s docstring)",
+        "## Perturbation levels (moderate, severe; why: `envs/uncertainty_levels.py`'s docstring)",
         "",
         *levels_table(rows),
         "",

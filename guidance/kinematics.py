@@ -18,7 +18,7 @@ Every public function takes a single vector ``(3,)`` (matrix ``(3, 3)``) or a ba
 ``(N, 3)`` (``(N, 3, 3)``) and broadcasts over leading axes; it checks its input
 (shape, finiteness) and runs a compiled batch kernel. The formulas live once, in
 the per-spacecraft kernels of the same name with a leading underscore, which take
-and return tuples (``guidance._jit``): the guidance and dynamics kernels and the
+and return tuples (``guidance.compiler``): the guidance and dynamics kernels and the
 envs' fused step call them directly.
 """
 
@@ -29,8 +29,8 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from attitude_gym.guidance._jit import jit
-from attitude_gym.guidance._validation import as_axis_index, as_matrix33, as_vector3
+from attitude_gym.guidance.compiler import jit
+from attitude_gym.guidance.validation import as_axis_index, as_matrix33, as_vector3
 
 __all__ = [
     "Mi",

@@ -15,7 +15,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from attitude_gym.guidance._validation import as_vector3
+from attitude_gym.guidance.validation import as_vector3
 
 __all__ = ["AttGuidMsg", "AttRefMsg"]
 

@@ -65,8 +65,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from attitude_gym.guidance._jit import jit
-from attitude_gym.guidance._validation import as_finite_scalar, as_nonnegative_scalar, as_vector3
+from attitude_gym.guidance.compiler import jit
 from attitude_gym.guidance.kinematics import (
     _cross,
     _dot,
@@ -82,6 +81,7 @@ from attitude_gym.guidance.kinematics import (
     mrp_to_dcm,
 )
 from attitude_gym.guidance.messages import AttGuidMsg
+from attitude_gym.guidance.validation import as_finite_scalar, as_nonnegative_scalar, as_vector3
 
 __all__ = ["OpNavPoint"]
 

@@ -42,8 +42,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from attitude_gym.guidance._jit import jit
-from attitude_gym.guidance._validation import as_axis_index, as_finite_scalar, as_nonnegative_scalar, as_vector3
+from attitude_gym.guidance.compiler import jit
 from attitude_gym.guidance.kinematics import (
     _add,
     _cross,
@@ -62,6 +61,7 @@ from attitude_gym.guidance.kinematics import (
     _vec,
 )
 from attitude_gym.guidance.messages import AttRefMsg
+from attitude_gym.guidance.validation import as_axis_index, as_finite_scalar, as_nonnegative_scalar, as_vector3
 
 __all__ = ["OrbitAxisSpin"]
 

@@ -36,10 +36,10 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from attitude_gym.guidance._jit import jit
-from attitude_gym.guidance._validation import as_positive_scalar, as_vector3
+from attitude_gym.guidance.compiler import jit
 from attitude_gym.guidance.kinematics import _cross, _dot, _norm, _put, _put_matrix, _scale, _vec, dcm_to_mrp
 from attitude_gym.guidance.messages import AttRefMsg
+from attitude_gym.guidance.validation import as_positive_scalar, as_vector3
 
 __all__ = ["hill_point", "orbit_frame_arrays", "velocity_point"]
 

@@ -43,8 +43,8 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from attitude_gym.guidance._jit import jit
-from attitude_gym.guidance._validation import as_positive_scalar, as_vector3
+from attitude_gym.guidance.compiler import jit
+from attitude_gym.guidance.validation import as_positive_scalar, as_vector3
 
 __all__ = ["TABLE_SIZE", "SpiralScan"]
 

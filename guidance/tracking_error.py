@@ -16,10 +16,10 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from attitude_gym.guidance._jit import jit
-from attitude_gym.guidance._validation import as_vector3
+from attitude_gym.guidance.compiler import jit
 from attitude_gym.guidance.kinematics import _matvec, _mrp_to_dcm, _put, _relative_mrp, _rows, _sub, _vec
 from attitude_gym.guidance.messages import AttGuidMsg, AttRefMsg
+from attitude_gym.guidance.validation import as_vector3
 
 __all__ = ["attitude_tracking_error"]
 

@@ -734,7 +734,7 @@ def test_parallel_vector_env_gives_single_env_bits(env_id):
 def test_kernel_cache_is_keyed_by_the_kernel_sources():
     import numba
 
-    from attitude_gym.guidance import _jit
+    from attitude_gym.guidance import compiler as _jit
 
     assert str(_jit.CACHE_DIR) == numba.config.CACHE_DIR
     assert _jit._source_hash() in _jit.CACHE_DIR.name
@@ -744,7 +744,7 @@ def test_the_cache_hash_changes_with_any_kernel_source(tmp_path, monkeypatch):
     """An edit anywhere in the compiled packages (a callee numba would not see) gives a new cache directory."""
     import shutil
 
-    from attitude_gym.guidance import _jit
+    from attitude_gym.guidance import compiler as _jit
 
     copies = []
     for package in _jit._PACKAGES:

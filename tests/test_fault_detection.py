@@ -10,7 +10,7 @@ from attitude_gym.agents.control.mrp_feedback import MRPFeedback
 from attitude_gym.agents.control.mrp_steering import MRPSteering
 from attitude_gym.agents.control.rw_motor_torque import WheelArray
 from attitude_gym.agents.evaluation import evaluate
-from attitude_gym.envs import perturbations
+from attitude_gym.envs import uncertainty_levels
 from attitude_gym.envs.wheels import DEFAULT_WHEEL_AXES
 
 WHEEL_ID = "AttitudeGym/OrbitAxisSpinWheels-v0"
@@ -70,8 +70,8 @@ def test_a_failed_wheel_is_isolated_after_exactly_persistence_periods(law):
 @pytest.mark.slow
 def test_no_false_alarm_over_a_thousand_nominal_episodes_with_sensor_noise():
     """1,000 episodes with the severe sensor noise on top of the robust distribution's errors, no failure: nothing isolated."""
-    kwargs = {**perturbations.robust_env_kwargs(WHEEL_ID), "wheel_failure_probability": 0.0}
-    kwargs.update(perturbations.FAMILY_BY_NAME["sensor noise"].levels["severe"])
+    kwargs = {**uncertainty_levels.robust_env_kwargs(WHEEL_ID), "wheel_failure_probability": 0.0}
+    kwargs.update(uncertainty_levels.FAMILY_BY_NAME["sensor noise"].levels["severe"])
     n_env = 1000
     env = gym.make_vec(WHEEL_ID, num_envs=n_env, vectorization_mode="vector_entry_point", **kwargs)
     for law in ("pd", "steering"):
@@ -81,7 +81,7 @@ def test_no_false_alarm_over_a_thousand_nominal_episodes_with_sensor_noise():
 
 def test_the_command_delay_is_the_env_one_and_keeps_the_innovation_zero():
     """With a 1 s delay the applied torque is the command of one call before; a detector that ignored it would flag."""
-    kwargs = {"control_delay": 1, **perturbations.FAMILY_BY_NAME["sensor noise"].levels["severe"]}
+    kwargs = {"control_delay": 1, **uncertainty_levels.FAMILY_BY_NAME["sensor noise"].levels["severe"]}
     env = gym.make_vec(WHEEL_ID, num_envs=32, vectorization_mode="vector_entry_point", **kwargs)
     fdi = WheelFaultDetection.from_env(env, _law(env, "pd"))
     assert fdi.command_delay == 1

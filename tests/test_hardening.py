@@ -13,7 +13,7 @@ import pytest
 from attitude_gym import envs
 from attitude_gym.agents.control.mrp_feedback import MRPFeedback
 from attitude_gym.agents.control.rw_motor_torque import RWMotorTorque, WheelArray
-from attitude_gym.envs import orbit_axis_spin_env, perturbations
+from attitude_gym.envs import orbit_axis_spin_env, uncertainty_levels
 from attitude_gym.envs.core import AttitudeCore
 from attitude_gym.envs.dynamics import _gyroscopic_coefficients, propagate_wheels
 from attitude_gym.envs.validation import EnvValidationError, check_env_suite
@@ -318,13 +318,13 @@ def test_inertia_randomization_with_wheels_names_it_and_its_condition():
 
 # ------------------------------------------------------------------ 9. module-prefixed ids
 @pytest.mark.parametrize("env_id", [SPIN, SPIN_WHEELS, POINT_WHEELS])
-def test_perturbations_accept_the_module_prefixed_id_gym_make_accepts(env_id):
+def test_uncertainty_levels_accept_the_module_prefixed_id_gym_make_accepts(env_id):
     prefixed = f"attitude_gym.envs:{env_id}"
     gym.make(prefixed).close()
-    assert perturbations.is_wheel_env(prefixed) == perturbations.is_wheel_env(env_id)
-    assert perturbations.robust_env_kwargs(prefixed) == perturbations.robust_env_kwargs(env_id)
+    assert uncertainty_levels.is_wheel_env(prefixed) == uncertainty_levels.is_wheel_env(env_id)
+    assert uncertainty_levels.robust_env_kwargs(prefixed) == uncertainty_levels.robust_env_kwargs(env_id)
     with pytest.raises(ValueError, match="not a registered env id"):
-        perturbations.is_wheel_env("attitude_gym.envs:AttitudeGym/NoSuch-v0")
+        uncertainty_levels.is_wheel_env("attitude_gym.envs:AttitudeGym/NoSuch-v0")
 
 
 # ------------------------------------------------------------------ 10. the spin reference starts from navigation

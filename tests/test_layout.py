@@ -115,8 +115,8 @@ def test_parameter_columns_are_the_cores_packing() -> None:
     np.testing.assert_array_equal(p[layout.P_GYRO : layout.P_GYRO + 18], G)
     assert core._parameters(J, core.max_torque[0]).size == layout.P_ACTUATOR
     act = core.actuator_model
-    assert act.parameters.start == layout.P_ACTUATOR and core._robust_p == act.parameters.end
-    assert core._p.shape[1] == act.parameters.end + layout.PR_SIZE
+    assert act.parameters.start == layout.P_ACTUATOR and core._uncertainty_p == act.parameters.end
+    assert core._p.shape[1] == act.parameters.end + layout.UN_SIZE
     np.testing.assert_array_equal(core.wheel_axes[0], act.wheels.axes)
     assert core.wheel_available.all()
 

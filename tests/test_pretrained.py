@@ -9,7 +9,7 @@ import yaml
 
 from attitude_gym import train
 from attitude_gym.agents.evaluation import METRICS
-from attitude_gym.envs import perturbations
+from attitude_gym.envs import uncertainty_levels
 
 ROOT = Path(__file__).resolve().parents[1]
 PRETRAINED = sorted(p for p in (ROOT / "pretrained").glob("*") if p.is_dir())
@@ -57,7 +57,7 @@ def test_a_robust_policy_per_pointing_id():
 @pytest.mark.parametrize("folder", ROBUST, ids=lambda p: p.name)
 def test_robust_folders_are_the_robust_default_job(folder):
     config, metrics = _config(folder), _metrics(folder)
-    expected = perturbations.robust_env_kwargs(config["env_id"], config["env_kwargs"])
+    expected = uncertainty_levels.robust_env_kwargs(config["env_id"], config["env_kwargs"])
     assert {k: config["env_kwargs"].get(k) for k in expected} == expected
     assert metrics["env_kwargs"] == config["env_kwargs"]  # the held-out comparison ran on the randomised distribution
     command = (folder / "COMMAND.txt").read_text().split()

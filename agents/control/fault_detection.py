@@ -75,7 +75,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from attitude_gym.agents.control.rw_motor_torque import RWMotorTorque, WheelArray
-from attitude_gym.guidance._validation import as_positive_scalar
+from attitude_gym.guidance.validation import as_positive_scalar
 
 __all__ = ["SPEED_MARGIN", "FaultDetectionState", "WheelFaultDetection"]
 

@@ -62,8 +62,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from attitude_gym.agents.control.rw_motor_torque import ALLOCATIONS, RWMotorTorque, WheelArray, system_momentum
 from attitude_gym.envs.observation import ObservationScaling
-from attitude_gym.guidance._validation import as_matrix33, as_positive_scalar, as_vector3
 from attitude_gym.guidance.messages import AttGuidMsg
+from attitude_gym.guidance.validation import as_matrix33, as_positive_scalar, as_vector3
 
 __all__ = ["MRPFeedback", "gains_from_settling_time", "wheel_setup"]
 

@@ -45,7 +45,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from attitude_gym.agents.control.allocation import MinimaxAllocation
 from attitude_gym.envs.wheels import MAX_AXIS_CONDITION
-from attitude_gym.guidance._validation import as_matrix33, as_vector3
+from attitude_gym.guidance.validation import as_matrix33, as_vector3
 
 __all__ = ["ALLOCATIONS", "RWMotorTorque", "WheelArray", "system_momentum"]
 

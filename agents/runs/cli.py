@@ -27,7 +27,7 @@ from attitude_gym.agents.runs import run
 from attitude_gym.agents.runs.config import HELD_OUT_BASE, KINDS
 from attitude_gym.agents.runs.files import yaml_safe
 from attitude_gym.agents.runs.hyperparams import MAX_COUNT
-from attitude_gym.envs import perturbations
+from attitude_gym.envs import uncertainty_levels
 
 __all__ = [
     "DEFAULT_ENV",
@@ -147,7 +147,7 @@ def check_args(parser: argparse.ArgumentParser, args: argparse.Namespace, argv: 
     if args.env not in gym.registry:
         parser.error(f"unknown env id {args.env!r}; registered AttitudeGym ids: {list(envs.ENV_IDS)}")
     if args.robust:  # the robust distribution under the user's own kwargs (an explicit value wins)
-        args.env_kwargs_dict = {**perturbations.robust_env_kwargs(args.env, args.env_kwargs_dict), **args.env_kwargs_dict}
+        args.env_kwargs_dict = {**uncertainty_levels.robust_env_kwargs(args.env, args.env_kwargs_dict), **args.env_kwargs_dict}
     try:
         gym.make(args.env, **args.env_kwargs_dict).close()
     except (TypeError, ValueError, OverflowError) as exc:

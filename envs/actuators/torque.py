@@ -27,24 +27,24 @@ from attitude_gym.envs.layout import (
     C_W_DU,
     I_ACTUATOR_Y,
     I_DELAY_X,
-    I_ROBUST_P,
     I_SUBSTEPS,
+    I_UNCERTAINTY_P,
     OMEGA,
     OUT_OF_RANGE,
     P_GYRO,
     P_INERTIA,
     P_INERTIA_INV,
     P_MAX_TORQUE,
-    PR_MISALIGN,
     R_CTRL,
     R_DU,
     SIGMA,
     TORQUE,
+    UN_MISALIGN,
     Block,
     R,
 )
 from attitude_gym.envs.step import _add_disturbances, _advance_orbit_and_time, _get3, _get3_rows, _get33, _push_delay, _set3, _set3_rows
-from attitude_gym.guidance._jit import jit
+from attitude_gym.guidance.compiler import jit
 from attitude_gym.guidance.kinematics import _dot
 
 if TYPE_CHECKING:
@@ -62,7 +62,7 @@ def _delayed_misaligned_torque(x, p, y, cfg, ix, n, a):
         b = ix[I_DELAY_X]
         t = (x[n, b] * p[n, P_MAX_TORQUE], x[n, b + 1] * p[n, P_MAX_TORQUE + 1], x[n, b + 2] * p[n, P_MAX_TORQUE + 2])
     if cfg[C_MISALIGN] > 0.0:
-        r = ix[I_ROBUST_P] + PR_MISALIGN
+        r = ix[I_UNCERTAINTY_P] + UN_MISALIGN
         t = (
             p[n, r] * t[0] + p[n, r + 1] * t[1] + p[n, r + 2] * t[2],
             p[n, r + 3] * t[0] + p[n, r + 4] * t[1] + p[n, r + 5] * t[2],
@@ -150,7 +150,7 @@ class TorqueActuator(Actuator):
     def start_episode(self, core: AttitudeCore, idx: NDArray[np.intp], values: Mapping[str, Array]) -> None:
         """The episode's torque-axis misalignment ``R`` (one per spacecraft) into its uncertainty columns."""
         if "misalignment" in values:
-            r = core._robust_p + PR_MISALIGN
+            r = core._uncertainty_p + UN_MISALIGN
             core._p[idx, r : r + 9] = values["misalignment"].reshape(-1, 9)
 
     def effort(self, info: Mapping[str, Array], control_period: float) -> Array:

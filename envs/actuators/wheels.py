@@ -44,19 +44,19 @@ from attitude_gym.envs.layout import (
     I_ACTUATOR_X,
     I_ACTUATOR_Y,
     I_DELAY_X,
-    I_ROBUST_P,
     I_SUBSTEPS,
+    I_UNCERTAINTY_P,
     OMEGA,
     OUT_OF_RANGE,
     P_ACTUATOR,
     P_INERTIA,
-    PR_FAIL_TIME,
-    PR_FAIL_WHEEL,
     R_CTRL,
     R_DU,
     SIGMA,
     TIME,
     TORQUE,
+    UN_FAIL_TIME,
+    UN_FAIL_WHEEL,
     VECTOR,
     Block,
     Layout,
@@ -65,8 +65,8 @@ from attitude_gym.envs.layout import (
 from attitude_gym.envs.step import _add_disturbances, _advance_orbit_and_time, _get3, _get33, _push_delay, _set3, _set3_rows
 from attitude_gym.envs.stiffness import check_wheel_configuration
 from attitude_gym.envs.wheels import WheelArguments, WheelConfig
-from attitude_gym.guidance._jit import jit
-from attitude_gym.guidance._validation import as_real_array
+from attitude_gym.guidance.compiler import jit
+from attitude_gym.guidance.validation import as_real_array
 
 if TYPE_CHECKING:
     from attitude_gym.envs.core import AttitudeCore
@@ -100,9 +100,9 @@ Y_ACTION, Y_SPEEDS, Y_TORQUES = 0, 1, 2
 @jit
 def _fail_wheels(p, y, ix, n):
     """Turn the episode's failed wheel off (its availability, for good) once the step starts at or after its failure time."""
-    r = ix[I_ROBUST_P]
-    f = int(p[n, r + PR_FAIL_WHEEL])
-    if f >= 0 and y[TIME, n] >= p[n, r + PR_FAIL_TIME]:
+    r = ix[I_UNCERTAINTY_P]
+    f = int(p[n, r + UN_FAIL_WHEEL])
+    if f >= 0 and y[TIME, n] >= p[n, r + UN_FAIL_TIME]:
         p[n, P_WHEEL + P_WHEEL_STRIDE * f + PW_AVAILABLE] = 0.0
 
 

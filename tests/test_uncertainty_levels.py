@@ -1,4 +1,4 @@
-"""attitude_gym.envs.perturbations: the documented levels, the robust training distribution, and train.py --robust."""
+"""attitude_gym.envs.uncertainty_levels: the documented levels, the robust training distribution, and train.py --robust."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import pytest
 
 from attitude_gym import envs, train
 from attitude_gym.agents.runs import cli
-from attitude_gym.envs import perturbations
+from attitude_gym.envs import uncertainty_levels
 from attitude_gym.envs.uncertainty import UNCERTAINTY_LIMITS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -19,8 +19,8 @@ TORQUE_ID, WHEEL_ID = "AttitudeGym/OrbitAxisSpin-v0", "AttitudeGym/OpNavPointWhe
 
 
 def test_every_level_is_accepted_by_every_env_it_applies_to():
-    for family in perturbations.FAMILIES:
-        for level in perturbations.LEVELS:
+    for family in uncertainty_levels.FAMILIES:
+        for level in uncertainty_levels.LEVELS:
             for env_id in envs.WHEEL_ENV_IDS if family.wheels_only else (TORQUE_ID, WHEEL_ID):
                 env = gym.make(env_id, **family.levels[level])
                 obs, _ = env.reset(seed=3)
@@ -30,8 +30,8 @@ def test_every_level_is_accepted_by_every_env_it_applies_to():
 
 
 def test_severe_is_at_least_moderate_in_every_option():
-    for family in perturbations.FAMILIES:
-        moderate, severe = (family.levels[level] for level in perturbations.LEVELS)
+    for family in uncertainty_levels.FAMILIES:
+        moderate, severe = (family.levels[level] for level in uncertainty_levels.LEVELS)
         assert set(moderate) <= set(severe), family.name
         grows = [k for k in severe if severe[k] != moderate.get(k)]
         assert grows, f"{family.name}: the severe level changes nothing"
@@ -40,33 +40,33 @@ def test_severe_is_at_least_moderate_in_every_option():
 
 
 def test_the_robust_distribution_is_every_moderate_unknown_and_no_delay():
-    torque = perturbations.robust_env_kwargs(TORQUE_ID)
-    wheels = perturbations.robust_env_kwargs(WHEEL_ID)
+    torque = uncertainty_levels.robust_env_kwargs(TORQUE_ID)
+    wheels = uncertainty_levels.robust_env_kwargs(WHEEL_ID)
     assert "control_delay" not in torque and "control_delay" not in wheels
     assert "wheel_failure_probability" not in torque
-    assert wheels["wheel_failure_probability"] == perturbations.ROBUST_WHEEL_FAILURE_PROBABILITY == 0.5
+    assert wheels["wheel_failure_probability"] == uncertainty_levels.ROBUST_WHEEL_FAILURE_PROBABILITY == 0.5
     for name in ("inertia", "disturbance", "sensor noise", "misalignment"):
-        for k, v in perturbations.FAMILY_BY_NAME[name].levels["moderate"].items():
+        for k, v in uncertainty_levels.FAMILY_BY_NAME[name].levels["moderate"].items():
             assert torque[k] == v and wheels[k] == v
     # a torque id with actuator="wheels" is a wheel env too
-    assert "wheel_failure_probability" in perturbations.robust_env_kwargs(TORQUE_ID, {"actuator": "wheels"})
+    assert "wheel_failure_probability" in uncertainty_levels.robust_env_kwargs(TORQUE_ID, {"actuator": "wheels"})
 
 
 def test_an_unknown_env_id_is_refused():
     with pytest.raises(ValueError, match="not a registered env id"):
-        perturbations.robust_env_kwargs("AttitudeGym/OrbitAxisSpn-v0")
+        uncertainty_levels.robust_env_kwargs("AttitudeGym/OrbitAxisSpn-v0")
 
 
 def test_task_kwargs_strips_exactly_the_uncertainty_options():
     task = {"actuator": "wheels", "max_torque": 0.04, "orbit_frame": "velocity"}
-    full = {**task, **perturbations.robust_env_kwargs(WHEEL_ID), "control_delay": 2, "wheel_failure_window": 3.0}
-    assert perturbations.task_kwargs(full) == task
+    full = {**task, **uncertainty_levels.robust_env_kwargs(WHEEL_ID), "control_delay": 2, "wheel_failure_window": 3.0}
+    assert uncertainty_levels.task_kwargs(full) == task
     assert set(full) - set(task) <= set(UNCERTAINTY_LIMITS) | {"inertia_randomization"}
 
 
 def test_train_robust_merges_under_explicit_env_kwargs():
     args = train.parse_args(["--env", WHEEL_ID, "--robust", "--env-kwargs", "gyro_noise_std:2e-5", "control_delay:1"])
-    expected = {**perturbations.robust_env_kwargs(WHEEL_ID), "gyro_noise_std": 2e-5, "control_delay": 1}
+    expected = {**uncertainty_levels.robust_env_kwargs(WHEEL_ID), "gyro_noise_std": 2e-5, "control_delay": 1}
     assert args.env_kwargs_dict == expected
     assert cli.spec_from_args(args).env_kwargs == expected
     assert train.parse_args(["--env", TORQUE_ID]).env_kwargs_dict == {}
@@ -80,7 +80,7 @@ def test_train_robust_is_refused_with_eval_only(tmp_path, capsys):
 
 
 def test_the_benchmark_rows_are_the_committed_tables_rows():
-    """experiments/robustness.py builds its rows from envs.perturbations: the same keys and kwargs as its committed results."""
+    """experiments/robustness.py builds its rows from envs.uncertainty_levels: the same keys and kwargs as its committed results."""
     import importlib.util
     import sys
 
@@ -93,7 +93,7 @@ def test_the_benchmark_rows_are_the_committed_tables_rows():
     for name, agent in results["agents"].items():
         rows = {k: r for k, r in agent["rows"].items() if not k.startswith("_")}
         assert rows, name
-        tasks = {json.dumps(perturbations.task_kwargs(r["env_kwargs"]), sort_keys=True) for r in rows.values()}
+        tasks = {json.dumps(uncertainty_levels.task_kwargs(r["env_kwargs"]), sort_keys=True) for r in rows.values()}
         assert len(tasks) == 1, f"{name}: one task on every row"
         for key, row in rows.items():  # the row's options exactly, none of a robust run's training randomisation left
-            assert {**perturbations.task_kwargs(row["env_kwargs"]), **module.ROW_BY_KEY[key].env_kwargs} == row["env_kwargs"], key
+            assert {**uncertainty_levels.task_kwargs(row["env_kwargs"]), **module.ROW_BY_KEY[key].env_kwargs} == row["env_kwargs"], key
