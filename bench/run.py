@@ -25,6 +25,11 @@ repetitions throughout; timed unit tests are flaky on shared machines, so figure
    vector envs in torque and wheel mode at N = 16384 as a fraction of it, measured alternately in this
    process. The machine's load (``os.getloadavg``) is printed with the table: the ratios are same-run
    figures, the absolute ones move with the load.
+7. Issue 25's targets, each a same-run ratio marked met or missed: the vector envs at N = 16384 against the
+   plain-RK4 floor (torque >= 0.8, wheels >= 0.6, from item 6); every uncertainty option on against off (>= 0.9,
+   alternating); the pinned single step (<= 10 us, >= 30x Basilisk's, from items 1-2); a full reset at N = 16384
+   with every option on against none (<= 2x, alternating); PPO fps (from item 4). ``--only-targets``: the option
+   and reset rows alone. ``bench/phases.py`` shows which phase of a step holds a row back.
 """
 
 from __future__ import annotations
@@ -155,7 +160,7 @@ def _machine() -> str:
     return f"{platform.machine()} {model}, {os.cpu_count()} cores; {versions}"
 
 
-def wheel_rows(repeats: int, inner: int, rounds: int, n: int = 16384) -> None:
+def wheel_rows(repeats: int, inner: int, rounds: int, n: int = 16384) -> dict[str, float]:
     """Section 6: single env with wheels / torque mode (pinned), the physics floor and the vector envs as a fraction of it."""
     from bench.physics_floor import physics_floor
 
@@ -192,6 +197,77 @@ def wheel_rows(repeats: int, inner: int, rounds: int, n: int = 16384) -> None:
             print(f"| {key} | {rate:,.0f} | {rate / floor:.2f} | {rate / plain:.2f} |", flush=True)
     load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
     print(f"\nload average at the end: {load}")
+    return {key: statistics.median(values) for key, values in figures.items()}
+
+
+#: every uncertainty option on, at moderate levels (tests/test_uncertainty.py's ``ALL_ON``); wheel ids add a failure
+OPTIONS_ON = {
+    "inertia_randomization": 0.1,
+    "disturbance_torque_randomization": 2e-3,
+    "attitude_noise_deg": 0.5,
+    "gyro_noise_std": 1e-3,
+    "gyro_bias_std": 1e-3,
+    "actuator_misalignment_deg": 2.0,
+    "control_delay": 2,
+}
+WHEEL_OPTIONS_ON = {**OPTIONS_ON, "wheel_failure_probability": 0.7, "wheel_failure_window": 5.0}
+
+
+def reset_us(env_id: str, n: int, repeats: int, env_kwargs: dict | None = None) -> float:
+    """Median time of a full reset (every sub-env) of the native vector env with ``n`` sub-envs [us]."""
+    venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **(env_kwargs or {}))
+    venv.reset(seed=0)
+    out = _median_time(lambda: venv.reset(seed=1), repeats, 1) * 1e6
+    venv.close()
+    return out
+
+
+def _verdict(ok: bool) -> str:
+    return "met" if ok else "MISSED"
+
+
+def target_rows(rounds: int, n: int, wheel: dict[str, float] | None, single: dict[str, tuple[float, float]], ppo: dict[str, float]) -> None:
+    """Section 7: issue 25's targets, each a same-run ratio, met or missed."""
+    wheel_ids = dict(zip((SPIN, POINT), envs.WHEEL_ENV_IDS, strict=True))
+    load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
+    print(f"\n## 7. Targets (issue 25; load average {load} on {os.cpu_count()} cores at the start)\n")
+    print(f"Medians of {rounds} rounds; the option and reset rows alternate on and off within a round, N = {n}.\n")
+    print("| target | figure | bound | |")
+    print("|---|---|---|---|")
+    if wheel is not None:
+        plain = wheel["plain"]
+        for env_id in (SPIN, POINT):
+            r = wheel[f"{env_id} torque"] / plain
+            print(f"| {env_id} torque, N = {n} / plain-RK4 floor | {r:.2f} | >= 0.8 | {_verdict(r >= 0.8)} |")
+        for env_id in (SPIN, POINT):
+            r = wheel[f"{env_id} wheels"] / plain
+            print(f"| {wheel_ids[env_id]}, N = {n} / plain-RK4 floor | {r:.2f} | >= 0.6 | {_verdict(r >= 0.6)} |", flush=True)
+    for env_id in (*wheel_ids, *wheel_ids.values()):
+        on_kwargs = WHEEL_OPTIONS_ON if env_id in envs.WHEEL_ENV_IDS else OPTIONS_ON
+        on, off = [], []
+        for _ in range(rounds):
+            off.append(vector_env(env_id, n, 3))
+            on.append(vector_env(env_id, n, 3, on_kwargs))
+        r = statistics.median(on) / statistics.median(off)
+        print(f"| {env_id}, N = {n}: every uncertainty option on / off | {r:.2f} | >= 0.9 | {_verdict(r >= 0.9)} |", flush=True)
+    for env_id, (step_us, basilisk_us) in single.items():
+        print(f"| {env_id} single step, pinned [us] | {step_us:.1f} | <= 10 | {_verdict(step_us <= 10.0)} |")
+        if basilisk_us > 0.0:
+            r = basilisk_us / step_us
+            print(f"| {env_id} single step: Basilisk / env, pinned | {r:.0f}x | >= 30x | {_verdict(r >= 30.0)} |", flush=True)
+    for env_id in (*wheel_ids, *wheel_ids.values()):
+        on_kwargs = WHEEL_OPTIONS_ON if env_id in envs.WHEEL_ENV_IDS else OPTIONS_ON
+        on, off = [], []
+        for _ in range(rounds):
+            off.append(reset_us(env_id, n, 1))
+            on.append(reset_us(env_id, n, 1, on_kwargs))
+        r = statistics.median(on) / statistics.median(off)
+        cell = f"{r:.2f} ({statistics.median(on) / 1e3:,.0f} / {statistics.median(off) / 1e3:,.0f} ms)"
+        print(f"| {env_id}, N = {n}: reset, every option on / none | {cell} | <= 2 | {_verdict(r <= 2.0)} |", flush=True)
+    for env_id, fps in ppo.items():
+        print(f"| {env_id} PPO fps | {fps:.0f} | unchanged or better | against the last quoted run |")
+    load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
+    print(f"\nload average at the end: {load}")
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -201,20 +277,25 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--no-basilisk", action="store_true", help="skip the Basilisk comparison (needs the bsk extra)")
     parser.add_argument("--no-ppo", action="store_true", help="skip the PPO training throughput")
     parser.add_argument("--only-wheels", action="store_true", help="only section 6 (reaction wheels and the physics floor)")
+    parser.add_argument("--only-targets", action="store_true", help="only section 7's option and reset rows (no floor, Basilisk or PPO)")
     args = parser.parse_args(argv)
     repeats = 3 if args.quick else 7
     inner = 300 if args.quick else 3000
     print(f"machine: {_machine()}")
     print(f"medians over {repeats} repetitions; command: python bench/run.py{' --quick' if args.quick else ''}\n")
+    rounds = 1 if args.quick else 3
     if args.only_wheels:
-        wheel_rows(repeats, inner, 1 if args.quick else 3)
+        wheel_rows(repeats, inner, rounds)
+        return
+    if args.only_targets:
+        target_rows(rounds, 16384, None, {}, {})
         return
 
     print("## 1-2. Single env step (gym.make, wrappers included) and Basilisk doing the same work [us]\n")
-    rounds = 1 if args.quick else 3
     print(f"Each figure: the median of {rounds} fresh subprocesses, env and Basilisk alternating (a slow spell hits both).\n")
     print("| env | pinning | step | reset | Basilisk step | Basilisk / env |")
     print("|---|---|---|---|---|---|")
+    single: dict[str, tuple[float, float]] = {}  # pinned (env step, Basilisk step) [us], for section 7
     for env_id in (SPIN, POINT):
         pin = min(os.sched_getaffinity(0))
         for cpu, label in ((pin, f"CPU {pin}"), (None, "unpinned")):
@@ -228,7 +309,9 @@ def main(argv: list[str] | None = None) -> None:
                 b = statistics.median(theirs)
                 bsk, ratio = f"{b:.0f}", f"{b / step_us:.0f}x"
             else:
-                bsk, ratio = "-", "-"
+                b, bsk, ratio = 0.0, "-", "-"
+            if cpu is not None:
+                single[env_id] = (step_us, b)
             print(f"| {env_id} | {label} | {step_us:.1f} | {reset_us:.1f} | {bsk} | {ratio} |", flush=True)
 
     print("\n## 3. Native vector env, windows of one episode (autoresets included)\n")
@@ -240,6 +323,7 @@ def main(argv: list[str] | None = None) -> None:
         cells = " | ".join(f"{r:,.0f}" for r in rates)
         print(f"| {env_id} | {cells} | {core_bytes:.0f}, {peak:.0f} |", flush=True)
 
+    ppo: dict[str, float] = {}
     if not args.no_ppo:
         from bench.sb3_throughput import ppo_fps
 
@@ -251,6 +335,7 @@ def main(argv: list[str] | None = None) -> None:
         pendulum = results["Pendulum-v1"]["fps"]
         for env_id, r in results.items():
             print(f"| {env_id} | {r['fps']:.0f} | {100 * r['env_share']:.0f} % | {r['fps'] / pendulum:.2f} |", flush=True)
+            ppo[env_id] = r["fps"]
 
     print("\n## 5. Import and compile time (fresh interpreter; every default kernel compiled or loaded) [s]\n")
     print("| numba cache | import attitude_gym.envs | import + first reset/step of both envs and a 256-env vector env |")
@@ -260,7 +345,7 @@ def main(argv: list[str] | None = None) -> None:
         cached = [startup(cache) for _ in range(1 if args.quick else 3)]
     print(f"| cold (empty) | {cold[0]:.2f} | {cold[1]:.2f} |")
     print(f"| cached | {statistics.median(c[0] for c in cached):.2f} | {statistics.median(c[1] for c in cached):.2f} |")
-    wheel_rows(repeats, inner, 1 if args.quick else 3)
+    target_rows(rounds, 16384, wheel_rows(repeats, inner, rounds), single, ppo)
 
 
 if __name__ == "__main__":

@@ -23,12 +23,11 @@ from attitude_gym.envs import noise
 from attitude_gym.envs import uncertainty as _uncertainty
 from attitude_gym.envs.actuators import ACTUATORS, actuator_arguments, make_actuator
 from attitude_gym.envs.dynamics import MAX_RATE_DT, MOMENT_ROUNDOFF, _gyroscopic_coefficients, _whole_steps, check_inertia
+from attitude_gym.envs.info import InfoBuilder
 from attitude_gym.envs.layout import (
     ATT_ERR_DEG,
     CFG_TASK,
     CONSTANTS,
-    FLAG,
-    FLOAT,
     GUID,
     INDICES,
     IX_TASK,
@@ -597,28 +596,12 @@ class AttitudeCore(ABC):
         message is flattened into its four fields ``sigma_BR``, ``omega_BR_B``, ``omega_RN_B``, ``domega_RN_B``
         (``AttGuidMsg.FIELDS``); ``AttGuidMsg.from_info(info)`` gives it back as a message.
         """
-        out: dict[str, Any] = {}
+        builder = self.__dict__.get("_info_builder")
+        if builder is None or builder.plan is not self._info_plan:  # built once per layout (envs.info)
+            builder = self._info_builder = InfoBuilder(self._info_plan)
         if index is not None:  # the single env's hot path: one copy of the column, one list of floats
-            col = self._y[:, index].copy()
-            v = col.tolist()
-            xrow = self._x[index]
-            for key, array, k, w, kind in self._info_plan:
-                if kind == FLOAT:
-                    out[key] = v[k]
-                elif kind == FLAG:
-                    out[key] = v[k] > 0.0
-                else:
-                    out[key] = col[k : k + w] if array == "y" else xrow[k : k + w].copy()
-            return out
-        y = self._y.copy()  # one snapshot of every row (one allocation); the entries are views of it
-        for key, array, k, w, kind in self._info_plan:
-            if kind == FLOAT:
-                out[key] = y[k]
-            elif kind == FLAG:
-                out[key] = y[k] > 0.0
-            else:
-                out[key] = y[k : k + w].T if array == "y" else self._x[:, k : k + w].copy()
-        return out
+            return builder.single(self._y, self._x, index)
+        return builder.batch(self._y, self._x)  # views of one snapshot of the rows read
 
     @property
     def rate_scale(self) -> float:

@@ -1,0 +1,67 @@
+"""The info dict of a core, built by one generated function per plan: one dict display, no loop over the entries.
+
+``AttitudeCore._plan_info`` lists ``(key, array, first index, width, kind)`` per entry; ``InfoBuilder`` turns that
+plan into two functions whose bodies are the plan written out (``{"time": v[0], "sigma_BR": col[6:9], ...}``), so
+a step's info costs one column copy and one dict display instead of a Python loop over the entries:
+
+* ``single(y, x, index)``: spacecraft ``index``'s values (floats, bools, fresh 1-D arrays);
+* ``batch(y, x)``: arrays with leading dimension N, views of one snapshot of only the output rows the plan reads
+  (the navigation rows of a run without a navigation option, the task's and the actuator's internal rows are
+  not copied).
+
+The values are the same as an entry-by-entry build: the same numbers, dtypes, shapes and strides.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from attitude_gym.envs.layout import FLAG, FLOAT
+
+__all__ = ["InfoBuilder"]
+
+
+class InfoBuilder:
+    """The compiled ``single`` and ``batch`` info functions of one plan (``AttitudeCore._plan_info``)."""
+
+    def __init__(self, plan: Sequence[tuple[str, str, int, int, str]]) -> None:
+        self.plan = plan
+        rows = sorted({r for _, array, k, w, _ in plan if array == "y" for r in range(k, k + w)})
+        new = {r: i for i, r in enumerate(rows)}  # row of y -> row of the snapshot
+        self.rows = np.array(rows, dtype=np.intp)
+        single, batch = [], []
+        for key, array, k, w, kind in plan:
+            name = repr(key)
+            if kind == FLOAT:
+                single.append(f"{name}: v[{k}]")
+                batch.append(f"{name}: s[{new[k]}]")
+            elif kind == FLAG:
+                single.append(f"{name}: v[{k}] > 0.0")
+                batch.append(f"{name}: s[{new[k]}] > 0.0")
+            elif array == "y":  # the declared blocks are contiguous rows, so their snapshot rows are too
+                single.append(f"{name}: col[{k}:{k + w}]")
+                batch.append(f"{name}: s[{new[k]}:{new[k] + w}].T")
+            else:
+                single.append(f"{name}: xrow[{k}:{k + w}].copy()")
+                batch.append(f"{name}: x[:, {k}:{k + w}].copy()")
+        source = (
+            "def single(y, x, index):\n"
+            "    col = y[:, index].copy()\n"
+            "    v = col.tolist()\n"
+            "    xrow = x[index]\n"
+            f"    return {{{', '.join(single)}}}\n"
+            "def batch(y, x):\n"
+            "    s = y[rows]\n"
+            f"    return {{{', '.join(batch)}}}\n"
+        )
+        namespace: dict[str, Any] = {"rows": self.rows}
+        exec(compile(source, f"<info plan of {len(plan)} entries>", "exec"), namespace)
+        self.single: Callable[[Any, Any, int], dict[str, Any]] = namespace["single"]
+        self.batch: Callable[[Any, Any], dict[str, Any]] = namespace["batch"]
+
+    def __reduce__(self) -> tuple[type[InfoBuilder], tuple[Any]]:
+        """Pickled (and deep-copied) as its plan; the functions are generated again."""
+        return (InfoBuilder, (self.plan,))
