@@ -182,12 +182,13 @@ def phases(env_id: str, n: int, repeats: int = 5, budget_s: float = 0.05, env_kw
 def phase_table(
     ids: tuple[str, ...], sizes: tuple[int, ...], threads: tuple[int, ...], repeats: int, budget_s: float, options: bool = False
 ) -> list[str]:
-    """The table's markdown lines: one per id, N and thread count (``options``: every uncertainty option on)."""
+    """Print and return the table's markdown lines: one per id, N and thread count (``options``: every option on)."""
     from bench.run import OPTIONS_ON, WHEEL_OPTIONS_ON
 
     lines = [f"load average (1, 5, 15 min): {', '.join(f'{v:.2f}' for v in os.getloadavg())}; {os.cpu_count()} CPUs"]
     head = ["id", "N", "thr", *PHASES, "floor", "step/floor"]
     lines += ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
+    print("\n".join(lines), flush=True)
     for t in threads:
         numba.set_num_threads(t or numba.config.NUMBA_NUM_THREADS)
         for n in sizes:
@@ -200,6 +201,7 @@ def phase_table(
                 lines.append("| " + " | ".join(row) + " |")
                 print(lines[-1], flush=True)
     lines.append(f"load average after: {', '.join(f'{v:.2f}' for v in os.getloadavg())}")
+    print(lines[-1])
     return lines
 
 
@@ -215,7 +217,7 @@ def main() -> None:
     ids = tuple(args.ids.split(","))
     sizes = tuple(int(v) for v in args.n.split(","))
     threads = tuple(int(v) for v in args.threads.split(","))
-    print("\n".join(phase_table(ids, sizes, threads, repeats, budget, args.options)))
+    phase_table(ids, sizes, threads, repeats, budget, args.options)  # prints each row as it is measured
 
 
 if __name__ == "__main__":
