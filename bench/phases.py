@@ -1,7 +1,7 @@
 """Where a vector-env step's time goes: each phase of the fused step kernel timed on its own, per env id and N.
 
 Run: ``python bench/phases.py [--quick] [--options] [--threads 1,0] [--ids ...] [--n 1,64,1024,16384]`` (0 threads:
-all cores; ``--options``: every uncertainty option on).
+all cores; ``--options``: every uncertainty option on at its moderate level).
 
 The step kernel (``attitude_gym.envs.dispatch``) runs, block by block: the actuator's ``advance_block`` (clip,
 lane RK4, then ``_advance_orbit_and_time``: the Kepler orbit), ``_navigate`` (the sensors' errors: noise), the
@@ -183,7 +183,7 @@ def phase_table(
     ids: tuple[str, ...], sizes: tuple[int, ...], threads: tuple[int, ...], repeats: int, budget_s: float, options: bool = False
 ) -> list[str]:
     """Print and return the table's markdown lines: one per id, N and thread count (``options``: every option on)."""
-    from bench.run import OPTIONS_ON, WHEEL_OPTIONS_ON
+    from bench.run import options_on
 
     lines = [f"load average (1, 5, 15 min): {', '.join(f'{v:.2f}' for v in os.getloadavg())}; {os.cpu_count()} CPUs"]
     head = ["id", "N", "thr", *PHASES, "floor", "step/floor"]
@@ -194,8 +194,7 @@ def phase_table(
         for n in sizes:
             floor_us = n / physics_floor(n, repeats=repeats, steps=max(3, int(budget_s * 3e6 / n)), kind="plain") * 1e6
             for env_id in ids:
-                kwargs = (WHEEL_OPTIONS_ON if env_id in envs.WHEEL_ENV_IDS else OPTIONS_ON) if options else {}
-                r = phases(env_id, n, repeats, budget_s, kwargs)
+                r = phases(env_id, n, repeats, budget_s, options_on(env_id) if options else {})
                 row = [env_id.split("/")[-1], str(n), str(numba.get_num_threads())]
                 row += [f"{r[p]:.1f}" for p in PHASES] + [f"{floor_us:.1f}", f"{floor_us / r['step()']:.2f}"]
                 lines.append("| " + " | ".join(row) + " |")
@@ -211,7 +210,7 @@ def main() -> None:
     parser.add_argument("--threads", default="1,0", help="numba thread counts, comma-separated (0: all cores)")
     parser.add_argument("--n", default="1,64,1024,16384", help="num_envs, comma-separated")
     parser.add_argument("--ids", default=",".join(IDS), help="env ids, comma-separated")
-    parser.add_argument("--options", action="store_true", help="every uncertainty option on (bench/run.py's OPTIONS_ON)")
+    parser.add_argument("--options", action="store_true", help="every uncertainty option on, moderate (bench/run.py's options_on)")
     args = parser.parse_args()
     repeats, budget = (3, 0.03) if args.quick else (7, 0.1)
     ids = tuple(args.ids.split(","))

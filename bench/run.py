@@ -26,7 +26,7 @@ repetitions throughout; timed unit tests are flaky on shared machines, so figure
    process. The machine's load (``os.getloadavg``) is printed with the table: the ratios are same-run
    figures, the absolute ones move with the load.
 7. Issue 25's targets, each a same-run ratio marked met or missed: the vector envs at N = 16384 against the
-   plain-RK4 floor (torque >= 0.8, wheels >= 0.6, from item 6); every uncertainty option on against off (>= 0.9,
+   plain-RK4 floor (torque >= 0.8, wheels >= 0.6, from item 6); every uncertainty option on (its moderate level) against off (>= 0.9,
    alternating); the pinned single step (<= 10 us, >= 30x Basilisk's, from items 1-2); a full reset at N = 16384
    with every option on against none (<= 2x, alternating); PPO fps (from item 4). ``--only-targets``: the option
    and reset rows alone. ``bench/phases.py`` shows which phase of a step holds a row back.
@@ -43,7 +43,9 @@ import sys
 import tempfile
 import time
 import tracemalloc
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 if str(REPO_ROOT) not in sys.path:
@@ -200,17 +202,24 @@ def wheel_rows(repeats: int, inner: int, rounds: int, n: int = 16384) -> dict[st
     return {key: statistics.median(values) for key, values in figures.items()}
 
 
-#: every uncertainty option on, at moderate levels (tests/test_uncertainty.py's ``ALL_ON``); wheel ids add a failure
-OPTIONS_ON = {
-    "inertia_randomization": 0.1,
-    "disturbance_torque_randomization": 2e-3,
-    "attitude_noise_deg": 0.5,
-    "gyro_noise_std": 1e-3,
-    "gyro_bias_std": 1e-3,
-    "actuator_misalignment_deg": 2.0,
-    "control_delay": 2,
-}
-WHEEL_OPTIONS_ON = {**OPTIONS_ON, "wheel_failure_probability": 0.7, "wheel_failure_window": 5.0}
+def options_on(env_id: str) -> dict[str, Any]:
+    """Every uncertainty option on, at its documented moderate level (``envs.perturbations.FAMILIES``)."""
+    from attitude_gym.envs.perturbations import FAMILIES
+
+    out: dict[str, Any] = {}
+    for family in FAMILIES:
+        if not family.wheels_only or env_id in envs.WHEEL_ENV_IDS:
+            out.update(family.levels["moderate"])
+    return out
+
+
+def _on_off(env_id: str, rounds: int, measure: Callable[[dict[str, Any]], float]) -> tuple[float, float]:
+    """Medians of ``measure(kwargs)`` with every option on and with none, alternating over ``rounds``."""
+    on, off = [], []
+    for _ in range(rounds):
+        off.append(measure({}))
+        on.append(measure(options_on(env_id)))
+    return statistics.median(on), statistics.median(off)
 
 
 def reset_us(env_id: str, n: int, repeats: int, env_kwargs: dict | None = None) -> float:
@@ -243,12 +252,8 @@ def target_rows(rounds: int, n: int, wheel: dict[str, float] | None, single: dic
             r = wheel[f"{env_id} wheels"] / plain
             print(f"| {wheel_ids[env_id]}, N = {n} / plain-RK4 floor | {r:.2f} | >= 0.6 | {_verdict(r >= 0.6)} |", flush=True)
     for env_id in (*wheel_ids, *wheel_ids.values()):
-        on_kwargs = WHEEL_OPTIONS_ON if env_id in envs.WHEEL_ENV_IDS else OPTIONS_ON
-        on, off = [], []
-        for _ in range(rounds):
-            off.append(vector_env(env_id, n, 3))
-            on.append(vector_env(env_id, n, 3, on_kwargs))
-        r = statistics.median(on) / statistics.median(off)
+        on, off = _on_off(env_id, rounds, lambda kwargs, env_id=env_id: vector_env(env_id, n, 3, kwargs))
+        r = on / off
         print(f"| {env_id}, N = {n}: every uncertainty option on / off | {r:.2f} | >= 0.9 | {_verdict(r >= 0.9)} |", flush=True)
     for env_id, (step_us, basilisk_us) in single.items():
         print(f"| {env_id} single step, pinned [us] | {step_us:.1f} | <= 10 | {_verdict(step_us <= 10.0)} |")
@@ -256,14 +261,9 @@ def target_rows(rounds: int, n: int, wheel: dict[str, float] | None, single: dic
             r = basilisk_us / step_us
             print(f"| {env_id} single step: Basilisk / env, pinned | {r:.0f}x | >= 30x | {_verdict(r >= 30.0)} |", flush=True)
     for env_id in (*wheel_ids, *wheel_ids.values()):
-        on_kwargs = WHEEL_OPTIONS_ON if env_id in envs.WHEEL_ENV_IDS else OPTIONS_ON
-        on, off = [], []
-        for _ in range(rounds):
-            off.append(reset_us(env_id, n, 1))
-            on.append(reset_us(env_id, n, 1, on_kwargs))
-        r = statistics.median(on) / statistics.median(off)
-        cell = f"{r:.2f} ({statistics.median(on) / 1e3:,.0f} / {statistics.median(off) / 1e3:,.0f} ms)"
-        print(f"| {env_id}, N = {n}: reset, every option on / none | {cell} | <= 2 | {_verdict(r <= 2.0)} |", flush=True)
+        on, off = _on_off(env_id, rounds, lambda kwargs, env_id=env_id: reset_us(env_id, n, 1, kwargs))
+        cell = f"{on / off:.2f} ({on / 1e3:,.0f} / {off / 1e3:,.0f} ms)"
+        print(f"| {env_id}, N = {n}: reset, every option on / none | {cell} | <= 2 | {_verdict(on / off <= 2.0)} |", flush=True)
     for env_id, fps in ppo.items():
         print(f"| {env_id} PPO fps | {fps:.0f} | unchanged or better | against the last quoted run |")
     load = ", ".join(f"{x:.2f}" for x in os.getloadavg())

@@ -26,6 +26,28 @@ def test_physics_floor_runs():
     assert physics_floor(70, repeats=1, steps=2, kind="plain") > 0.0
 
 
+@pytest.mark.slow
+def test_phase_table_times_every_phase_of_a_step():
+    """Every phase of a torque and a wheel step is timed (finite, the kernel positive), a row per id."""
+    from bench.phases import PHASES, phases
+
+    for env_id in (envs.ENV_IDS[0], envs.WHEEL_ENV_IDS[1]):
+        r = phases(env_id, 8, repeats=1, budget_s=1e-3, env_kwargs=run.options_on(env_id))
+        assert set(r) == set(PHASES)
+        assert all(math.isfinite(v) for v in r.values()) and r["kernel"] > 0.0 and r["step()"] > 0.0
+
+
+def test_every_option_on_is_every_family_at_its_moderate_level():
+    from attitude_gym.envs.perturbations import FAMILIES
+
+    for env_id in (envs.ENV_IDS[0], envs.WHEEL_ENV_IDS[0]):
+        on = run.options_on(env_id)
+        wheels = env_id in envs.WHEEL_ENV_IDS
+        assert all(set(f.levels["moderate"]) <= set(on) for f in FAMILIES if wheels or not f.wheels_only)
+        assert ("wheel_failure_probability" in on) == wheels
+    assert run.reset_us(envs.ENV_IDS[0], 4, repeats=1, env_kwargs=run.options_on(envs.ENV_IDS[0])) > 0.0
+
+
 def affinity() -> list[int]:
     """The CPUs this process may run on (called in the child of ``run_isolated``)."""
     return sorted(os.sched_getaffinity(0))
