@@ -322,7 +322,7 @@ class AttitudeVectorEnv(_EnvArguments, _NominalSpacecraft, VectorEnv):
             self._autoreset = terminated | truncated
             return self.core.observation(), reward, terminated, truncated, self._info()
         done = terminated | truncated
-        if not np.any(done):
+        if not done.any():
             return self.core.observation(), reward, terminated, truncated, self._info()
         final_obs, final_info = self.core.observation(), self._info()
         self.core.reset(done, self._rngs)
@@ -334,9 +334,7 @@ class AttitudeVectorEnv(_EnvArguments, _NominalSpacecraft, VectorEnv):
         return self.core.observation(), reward, terminated, truncated, info
 
     def _info(self) -> dict[str, Any]:
-        info = self.core.info()
-        mask = np.ones(self.num_envs, dtype=bool)
-        return {**info, **{f"_{k}": mask for k in info}}
+        return self.core.info(mask=np.ones(self.num_envs, dtype=bool))  # every entry, then its "_" mask
 
     def render(self) -> tuple[NDArray[np.uint8], ...] | None:
         """RGB frames of every sub-env (``rgb_array``), or a window of sub-env 0 (``human``)."""

@@ -587,20 +587,23 @@ class AttitudeCore(ABC):
         """
         return self._obs
 
-    def info(self, index: int | None = None) -> dict[str, Any]:
+    def info(self, index: int | None = None, mask: NDArray[np.bool_] | None = None) -> dict[str, Any]:
         """Per-spacecraft diagnostics: arrays with leading dimension N, or the values of spacecraft ``index``.
 
         The entries are the declared info blocks (``attitude_gym.envs.layout``: the shared outputs, the true
         ``sigma_BN`` and ``omega_BN_B``, the navigation block with a navigation option, the actuator's and the task's
         blocks). Every value is a number or a numpy array (as TorchRL and other batching clients need): the guidance
         message is flattened into its four fields ``sigma_BR``, ``omega_BR_B``, ``omega_RN_B``, ``domega_RN_B``
-        (``AttGuidMsg.FIELDS``); ``AttGuidMsg.from_info(info)`` gives it back as a message.
+        (``AttGuidMsg.FIELDS``); ``AttGuidMsg.from_info(info)`` gives it back as a message. With ``mask`` (batch info
+        only), each entry ``key`` is followed, after all of them, by ``_key``: ``mask`` (the vector env's masks).
         """
         builder = self.__dict__.get("_info_builder")
         if builder is None or builder.plan is not self._info_plan:  # built once per layout (envs.info)
             builder = self._info_builder = InfoBuilder(self._info_plan)
         if index is not None:  # the single env's hot path: one copy of the column, one list of floats
             return builder.single(self._y, self._x, index)
+        if mask is not None:
+            return builder.masked(self._y, self._x, mask)
         return builder.batch(self._y, self._x)  # views of one snapshot of the rows read
 
     @property

@@ -7,7 +7,8 @@ a step's info costs one column copy and one dict display instead of a Python loo
 * ``single(y, x, index)``: spacecraft ``index``'s values (floats, bools, fresh 1-D arrays);
 * ``batch(y, x)``: arrays with leading dimension N, views of one snapshot of only the output rows the plan reads
   (the navigation rows of a run without a navigation option, the task's and the actuator's internal rows are
-  not copied).
+  not copied);
+* ``masked(y, x, mask)``: ``batch`` followed by the vector env's ``_key`` entries, each the one array ``mask``.
 
 The values are the same as an entry-by-entry build: the same numbers, dtypes, shapes and strides.
 """
@@ -32,9 +33,10 @@ class InfoBuilder:
         rows = sorted({r for _, array, k, w, _ in plan if array == "y" for r in range(k, k + w)})
         new = {r: i for i, r in enumerate(rows)}  # row of y -> row of the snapshot
         self.rows = np.array(rows, dtype=np.intp)
-        single, batch = [], []
+        single, batch, masks = [], [], []
         for key, array, k, w, kind in plan:
             name = repr(key)
+            masks.append(f"{'_' + key!r}: mask")
             if kind == FLOAT:
                 single.append(f"{name}: v[{k}]")
                 batch.append(f"{name}: s[{new[k]}]")
@@ -56,11 +58,15 @@ class InfoBuilder:
             "def batch(y, x):\n"
             "    s = y[rows]\n"
             f"    return {{{', '.join(batch)}}}\n"
+            "def masked(y, x, mask):\n"
+            "    s = y[rows]\n"
+            f"    return {{{', '.join(batch + masks)}}}\n"
         )
         namespace: dict[str, Any] = {"rows": self.rows}
         exec(compile(source, f"<info plan of {len(plan)} entries>", "exec"), namespace)
         self.single: Callable[[Any, Any, int], dict[str, Any]] = namespace["single"]
         self.batch: Callable[[Any, Any], dict[str, Any]] = namespace["batch"]
+        self.masked: Callable[[Any, Any, Any], dict[str, Any]] = namespace["masked"]
 
     def __reduce__(self) -> tuple[type[InfoBuilder], tuple[Any]]:
         """Pickled (and deep-copied) as its plan; the functions are generated again."""
