@@ -595,7 +595,7 @@ class AttitudeCore(ABC):
         blocks). Every value is a number or a numpy array (as TorchRL and other batching clients need): the guidance
         message is flattened into its four fields ``sigma_BR``, ``omega_BR_B``, ``omega_RN_B``, ``domega_RN_B``
         (``AttGuidMsg.FIELDS``); ``AttGuidMsg.from_info(info)`` gives it back as a message. With ``mask`` (batch info
-        only), each entry ``key`` is followed, after all of them, by ``_key``: ``mask`` (the vector env's masks).
+        only), the entries are followed by ``"_" + key: mask`` for every entry (the vector env's masks).
         """
         builder = self.__dict__.get("_info_builder")
         if builder is None or builder.plan is not self._info_plan:  # built once per layout (envs.info)
