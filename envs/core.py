@@ -26,12 +26,11 @@ from attitude_gym.envs import uncertainty as _uncertainty
 from attitude_gym.envs.actuators import ACTUATORS, make_actuator
 from attitude_gym.envs.config import DEFAULT_INERTIA, LIMITS, EnvConfig
 from attitude_gym.envs.dynamics import MOMENT_ROUNDOFF, _whole_steps, check_inertia, gyroscopic_coefficient_rows
+from attitude_gym.envs.info import InfoBuilder
 from attitude_gym.envs.layout import (
     ATT_ERR_DEG,
     CFG_TASK,
     CONSTANTS,
-    FLAG,
-    FLOAT,
     GUID,
     INDICES,
     IX_TASK,
@@ -496,37 +495,24 @@ class AttitudeCore(ABC):
         """
         return self._obs
 
-    def info(self, index: int | None = None) -> dict[str, Any]:
+    def info(self, index: int | None = None, mask: NDArray[np.bool_] | None = None) -> dict[str, Any]:
         """Per-spacecraft diagnostics: arrays with leading dimension N, or the values of spacecraft ``index``.
 
         The entries are the declared info blocks (``attitude_gym.envs.layout``: the shared outputs, the true
         ``sigma_BN`` and ``omega_BN_B``, the navigation block with a navigation option, the actuator's and the task's
         blocks). Every value is a number or a numpy array (as TorchRL and other batching clients need): the guidance
         message is flattened into its four fields ``sigma_BR``, ``omega_BR_B``, ``omega_RN_B``, ``domega_RN_B``
-        (``AttGuidMsg.FIELDS``); ``AttGuidMsg.from_info(info)`` gives it back as a message.
+        (``AttGuidMsg.FIELDS``); ``AttGuidMsg.from_info(info)`` gives it back as a message. With ``mask`` (batch info
+        only), the entries are followed by ``"_" + key: mask`` for every entry (the vector env's masks).
         """
-        out: dict[str, Any] = {}
+        builder = self.__dict__.get("_info_builder")
+        if builder is None or builder.plan is not self._info_plan:  # built once per layout (envs.info)
+            builder = self._info_builder = InfoBuilder(self._info_plan)
         if index is not None:  # the single env's hot path: one copy of the column, one list of floats
-            col = self._y[:, index].copy()
-            v = col.tolist()
-            xrow = self._x[index]
-            for key, array, k, w, kind in self._info_plan:
-                if kind == FLOAT:
-                    out[key] = v[k]
-                elif kind == FLAG:
-                    out[key] = v[k] > 0.0
-                else:
-                    out[key] = col[k : k + w] if array == "y" else xrow[k : k + w].copy()
-            return out
-        y = self._y.copy()  # one snapshot of every row (one allocation); the entries are views of it
-        for key, array, k, w, kind in self._info_plan:
-            if kind == FLOAT:
-                out[key] = y[k]
-            elif kind == FLAG:
-                out[key] = y[k] > 0.0
-            else:
-                out[key] = y[k : k + w].T if array == "y" else self._x[:, k : k + w].copy()
-        return out
+            return builder.single(self._y, self._x, index)
+        if mask is not None:
+            return builder.masked(self._y, self._x, mask)
+        return builder.batch(self._y, self._x)  # views of one snapshot of the rows read
 
     @property
     def rate_scale(self) -> float:
