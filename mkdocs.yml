@@ -73,6 +73,7 @@ nav:
       - OpNavSearch-v0: envs/OpNavSearch-v0.md
       - OrbitAxisSpinWheels-v0: envs/OrbitAxisSpinWheels-v0.md
       - OpNavPointWheels-v0: envs/OpNavPointWheels-v0.md
+      - Every env argument: envs/arguments.md
   - Guides:
       - Using an environment: guide/using.md
       - Reaction wheels: guide/wheels.md

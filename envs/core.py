@@ -302,14 +302,20 @@ class AttitudeCore(ABC):
             int,
         )
 
-    def _plan_info(self) -> list[tuple[str, str, int, int, str]]:
-        """``(key, array, first index, width, kind)`` of every info entry, from the declared blocks, in ``info``'s order."""
-        act = self.actuator_model
+    def _info_layouts(self) -> list[Layout]:
+        """The layouts whose info blocks make ``info``, in its order."""
         layouts = [OUTPUTS, STATE]
         if self.uncertainty.navigation:
             layouts.append(Layout("y", NAVIGATION.blocks, start=self._nav_y))
-        layouts += [Layout("y", act.outputs.blocks, start=self._actuator_y), self.task_outputs]
-        return [(b.name, array, k, b.width, str(b.info)) for array, b, k in info_blocks(layouts)]
+        return [*layouts, Layout("y", self.actuator_model.outputs.blocks, start=self._actuator_y), self.task_outputs]
+
+    def _plan_info(self) -> list[tuple[str, str, int, int, str]]:
+        """``(key, array, first index, width, kind)`` of every info entry, from the declared blocks, in ``info``'s order."""
+        return [(b.name, array, k, b.width, str(b.info)) for array, b, k in info_blocks(self._info_layouts())]
+
+    def info_entries(self) -> list[tuple[str, str, str]]:
+        """``(key, unit, meaning)`` of every ``info`` entry of this configuration, from the declared blocks, in ``info``'s order."""
+        return [(b.name, b.unit, b.doc) for _, b, _ in info_blocks(self._info_layouts())]
 
     # ------------------------------------------------------------------ task hooks
     @abstractmethod

@@ -98,7 +98,11 @@ def test_env_cards_are_fresh() -> None:
     assert not stale, f"stale env cards {stale}: run `python docs/gen_env_cards.py`"
     from attitude_gym import envs
 
-    assert {p.stem for p in (DOCS / "envs").glob("*.md")} == {"index", *(i.split("/")[1] for i in (*envs.ENV_IDS, *envs.WHEEL_ENV_IDS))}
+    assert {p.stem for p in (DOCS / "envs").glob("*.md")} == {
+        "index",
+        "arguments",
+        *(i.split("/")[1] for i in (*envs.ENV_IDS, *envs.WHEEL_ENV_IDS)),
+    }
 
 
 def test_readme_results_table_is_the_committed_metrics() -> None:
