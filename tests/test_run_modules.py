@@ -123,3 +123,16 @@ def test_a_platform_without_either_lock_says_so(tmp_path: Path) -> None:
     )
     proc = subprocess.run([sys.executable, "-c", code, str(tmp_path)], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 1 and "has neither fcntl nor msvcrt: train.py cannot lock a run folder" in proc.stderr
+
+
+def test_one_version_source_for_the_package_the_run_folders_and_the_docs() -> None:
+    """``attitude_gym.__version__`` (the installed metadata), pyproject's version and a run's ``versions.json`` agree."""
+    import tomllib
+
+    import attitude_gym
+    from attitude_gym.agents.runs.provenance import PROJECT_ROOT, versions
+
+    declared = tomllib.loads((PROJECT_ROOT / "pyproject.toml").read_text())["project"]["version"]
+    assert attitude_gym.__version__ == declared == versions()["attitude-gym"]
+    changelog = (PROJECT_ROOT / "CHANGELOG.md").read_text()
+    assert f"## [{declared}]" in changelog, "the CHANGELOG names the released version"

@@ -6,8 +6,9 @@ import contextlib
 import importlib.metadata
 import platform
 import subprocess
-import tomllib
 from pathlib import Path
+
+from attitude_gym import __version__
 
 __all__ = ["PROJECT_ROOT", "versions"]
 
@@ -25,8 +26,7 @@ def versions() -> dict[str, str]:
             out[dist] = importlib.metadata.version(dist)
         except importlib.metadata.PackageNotFoundError:  # e.g. SB3 in an RLlib-only environment
             out[dist] = "not installed"
-    with contextlib.suppress(OSError, KeyError, tomllib.TOMLDecodeError):
-        out["attitude-gym"] = tomllib.loads((PROJECT_ROOT / "pyproject.toml").read_text())["project"]["version"]
+    out["attitude-gym"] = __version__  # the one version source: the installed distribution's metadata (a wheel install too)
     with contextlib.suppress(OSError, subprocess.SubprocessError):
         command = ["git", "-C", str(PROJECT_ROOT), "describe", "--always", "--dirty"]
         git = subprocess.run(command, capture_output=True, text=True, timeout=10)
