@@ -17,7 +17,7 @@ import pytest
 
 from attitude_gym import envs
 from attitude_gym.envs.core import LIMITS
-from attitude_gym.guidance import _validation
+from attitude_gym.guidance import validation
 from attitude_gym.guidance.search_scan import SpiralScan
 
 SPIN, POINT, SEARCH = envs.ENV_IDS
@@ -113,11 +113,11 @@ def test_a_too_large_integer_in_an_action_is_a_value_error_naming_it(env_id):
 
 def test_the_conversion_helpers_turn_overflow_into_value_errors():
     for call in (
-        lambda: _validation.as_finite_scalar(HUGE, "x"),
-        lambda: _validation.as_positive_scalar(-HUGE, "x"),
-        lambda: _validation.as_bounded_scalar(HUGE, "x", 0.0, 1.0),
-        lambda: _validation.as_vector3([HUGE, 0, 0], "x"),
-        lambda: _validation.as_matrix33([[HUGE, 0, 0], [0, 1, 0], [0, 0, 1]], "x"),
+        lambda: validation.as_finite_scalar(HUGE, "x"),
+        lambda: validation.as_positive_scalar(-HUGE, "x"),
+        lambda: validation.as_bounded_scalar(HUGE, "x", 0.0, 1.0),
+        lambda: validation.as_vector3([HUGE, 0, 0], "x"),
+        lambda: validation.as_matrix33([[HUGE, 0, 0], [0, 1, 0], [0, 0, 1]], "x"),
     ):
         with pytest.raises(ValueError, match=r"^x "):
             call()
@@ -158,7 +158,7 @@ def test_range_checks_refuse_nan():
     with pytest.raises(ValueError, match="the rate must be at most"):
         core._check_rate("the rate", nan)
     with pytest.raises(ValueError, match="x must have entries of at most"):
-        _validation.check_magnitude(np.array([nan, 0.0]), "x", 1.0)
+        validation.check_magnitude(np.array([nan, 0.0]), "x", 1.0)
 
 
 # ---------------------------------------------------------------- errors that say which limit binds (finding 14)
