@@ -30,9 +30,6 @@ repetitions throughout; timed unit tests are flaky on shared machines, so figure
    alternating); the pinned single step (<= 10 us, >= 30x Basilisk's, from items 1-2); a full reset at N = 16384
    with every option on against none (<= 2x, alternating); PPO fps (from item 4). ``--only-targets``: the option
    and reset rows alone. ``bench/phases.py`` shows which phase of a step holds a row back.
-8. Vector-env reset [s] at N = 16384 on the wheel id, with every option on (``every_option``: the robust
-   distribution's uncertainty options, inertia randomisation, a control delay and random initial wheel speeds)
-   and without options, alternating in this process; the ratio is the figure (issue 26: at most 2x).
 """
 
 from __future__ import annotations
@@ -109,41 +106,6 @@ def vector_env(env_id: str, n: int, repeats: int, env_kwargs: dict | None = None
         samples.append(n * EPISODE / (time.perf_counter() - t0))
     venv.close()
     return statistics.median(samples)
-
-
-def every_option(env_id: str) -> dict:
-    """The env kwargs with every option that changes a reset on: the robust distribution, a delay, random wheel speeds."""
-    from attitude_gym.envs.uncertainty_levels import is_wheel_env, robust_env_kwargs
-
-    kwargs = robust_env_kwargs(env_id) | {"control_delay": 1}
-    return kwargs | ({"max_initial_wheel_speed": 100.0} if is_wheel_env(env_id) else {})
-
-
-def vector_reset(env_id: str, n: int, repeats: int, env_kwargs: dict | None = None) -> float:
-    """Seconds per ``reset(seed=...)`` of every sub-env of the native vector env with ``n`` sub-envs (median)."""
-    venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **(env_kwargs or {}))
-    venv.reset(seed=0)
-    samples = []
-    for k in range(repeats):
-        t0 = time.perf_counter()
-        venv.reset(seed=k + 1)
-        samples.append(time.perf_counter() - t0)
-    venv.close()
-    return statistics.median(samples)
-
-
-def reset_rows(repeats: int, n: int = 16384) -> None:
-    """Section 8: vector-env reset at ``n`` with every option on against none, alternating."""
-    env_id = envs.WHEEL_ENV_IDS[0]
-    print(f"\n## 8. Vector-env reset at N = {n}, {env_id}, every option on and none, alternating [s]\n")
-    none, every = [], []
-    for _ in range(repeats):
-        none.append(vector_reset(env_id, n, 1))
-        every.append(vector_reset(env_id, n, 1, every_option(env_id)))
-    a, b = statistics.median(none), statistics.median(every)
-    print("| no options | every option | every / none |")
-    print("|---|---|---|")
-    print(f"| {a:.2f} | {b:.2f} | {b / a:.2f}x |", flush=True)
 
 
 def vector_env_memory(env_id: str, n: int) -> tuple[float, float]:
@@ -315,7 +277,6 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--no-basilisk", action="store_true", help="skip the Basilisk comparison (needs the bsk extra)")
     parser.add_argument("--no-ppo", action="store_true", help="skip the PPO training throughput")
     parser.add_argument("--only-wheels", action="store_true", help="only section 6 (reaction wheels and the physics floor)")
-    parser.add_argument("--only-reset", action="store_true", help="only section 8 (vector-env reset with every option on)")
     parser.add_argument("--only-targets", action="store_true", help="only section 7's option and reset rows (no floor, Basilisk or PPO)")
     args = parser.parse_args(argv)
     repeats = 3 if args.quick else 7
@@ -328,9 +289,6 @@ def main(argv: list[str] | None = None) -> None:
         return
     if args.only_targets:
         target_rows(rounds, 16384, None, {}, {})
-        return
-    if args.only_reset:
-        reset_rows(repeats)
         return
 
     print("## 1-2. Single env step (gym.make, wrappers included) and Basilisk doing the same work [us]\n")
@@ -388,7 +346,6 @@ def main(argv: list[str] | None = None) -> None:
     print(f"| cold (empty) | {cold[0]:.2f} | {cold[1]:.2f} |")
     print(f"| cached | {statistics.median(c[0] for c in cached):.2f} | {statistics.median(c[1] for c in cached):.2f} |")
     target_rows(rounds, 16384, wheel_rows(repeats, inner, rounds), single, ppo)
-    reset_rows(repeats)
 
 
 if __name__ == "__main__":

@@ -19,13 +19,6 @@ def test_single_env_and_vector_env_measurements_return_positive_figures():
     assert run.vector_env(envs.ENV_IDS[1], 4, repeats=1, env_kwargs={"actuator": "wheels"}) > 0.0
 
 
-def test_vector_reset_with_every_option_runs():
-    env_id = envs.WHEEL_ENV_IDS[0]
-    options = run.every_option(env_id)
-    assert {"inertia_randomization", "actuator_misalignment_deg", "control_delay", "max_initial_wheel_speed"} <= set(options)
-    assert 0.0 < run.vector_reset(env_id, 4, repeats=1, env_kwargs=options) < 60.0
-
-
 def test_physics_floor_runs():
     from bench.physics_floor import physics_floor
 
