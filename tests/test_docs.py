@@ -140,3 +140,21 @@ def test_api_reference_names_importable_modules() -> None:
         importlib.import_module(module)
     page = hooks.api_page(*hooks.API_PAGES["api/guidance.md"])
     assert "::: attitude_gym.guidance.kinematics" in page
+
+
+def test_every_kwarg_of_every_id_is_on_its_card() -> None:
+    """Each registered id's card names every constructor argument of its env class (the signature is the source)."""
+    import inspect
+
+    import gymnasium as gym
+
+    from attitude_gym import envs
+
+    for env_id in (*envs.ENV_IDS, *envs.WHEEL_ENV_IDS):
+        card = (DOCS / "envs" / f"{env_id.split('/')[1]}.md").read_text()
+        cls = gym.spec(env_id).entry_point
+        assert isinstance(cls, str)
+        module, name = cls.split(":")
+        signature = inspect.signature(getattr(importlib.import_module(module), name))
+        missing = [p for p in signature.parameters if f"| `{p}` |" not in card]
+        assert not missing, f"{env_id}'s card lacks {missing}"
