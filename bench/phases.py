@@ -44,7 +44,7 @@ from attitude_gym import envs  # noqa: E402
 from attitude_gym.envs.dispatch import _specialize  # noqa: E402
 from attitude_gym.envs.layout import C_PERIOD  # noqa: E402
 from attitude_gym.envs.step import BLOCK, _advance_orbit_and_time, _navigate  # noqa: E402
-from attitude_gym.guidance.jit import jit, jit_parallel  # noqa: E402
+from attitude_gym.guidance.compiler import jit, jit_parallel  # noqa: E402
 from bench.physics_floor import physics_floor  # noqa: E402
 
 __all__ = ["phase_table"]

@@ -20,6 +20,7 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecNormalize
 
 from attitude_gym import train
+from attitude_gym.agents.evaluation import GNC_METRICS
 from attitude_gym.agents.runs import backend as bk
 from attitude_gym.agents.runs import cli, config, files, lock, sb3_callbacks
 from attitude_gym.agents.runs import sb3_backend as sb3
@@ -269,7 +270,7 @@ def test_tiny_run_writes_the_whole_run_folder(tiny_run: Path) -> None:
     assert set(json.loads((tiny_run / "versions.json").read_text())) >= {"python", "numpy", "gymnasium", "stable-baselines3", "torch"}
     metrics = json.loads((tiny_run / "metrics.json").read_text())
     for who in ("agent", "pd", "steering"):
-        assert set(metrics[who]["per_seed"]) == set(METRIC_LABELS)
+        assert set(metrics[who]["per_seed"]) == set(METRIC_LABELS) | set(GNC_METRICS)  # a torque env: no wheel metrics
         assert all(len(v) == 2 for v in metrics[who]["per_seed"].values())
     assert metrics["seeds"] == [10_000_000, 10_000_001]
     report = (tiny_run / "report.md").read_text()
