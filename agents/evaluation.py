@@ -281,11 +281,7 @@ def episode_metrics(ro: Rollout, tolerance_deg: float = 1.0) -> dict[str, NDArra
     T = ro.reward.shape[0]
     tail = slice(T - max(1, T // 10), T)
     err = ro.attitude_error_deg
-    above = err >= tolerance_deg  # (T, S)
-    # last step at which the error was at or above tolerance; settled after it
-    last_above = np.where(above.any(axis=0), T - 1 - np.argmax(above[::-1], axis=0), -1)
-    duration = T * ro.control_period
-    settling = np.where(last_above == T - 1, duration, (last_above + 1) * ro.control_period)
+    settling = _settling_time(err, tolerance_deg, ro.control_period)
     final_err = err[tail].mean(axis=0)
     steady = slice(max(0, T - max(1, round(STEADY_STATE_S / ro.control_period))), T)
     hold = slice(max(0, T - max(1, round(SUCCESS_HOLD_S / ro.control_period))), T)
@@ -326,8 +322,8 @@ def _error_vector(sigma_BR: NDArray[np.float64]) -> NDArray[np.float64]:
     return out
 
 
-def _settling_time(err: NDArray[np.float64], band: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
-    """Per seed, the time [s] after which ``err`` (T, S) stays below ``band`` (S,); the duration if it never does."""
+def _settling_time(err: NDArray[np.float64], band: float | NDArray[np.float64], dt: float) -> NDArray[np.float64]:
+    """Per seed, the time [s] after which ``err`` (T, S) stays below ``band`` (scalar or (S,)); the duration if it never does."""
     T = err.shape[0]
     outside = err >= band
     last = np.where(outside.any(axis=0), T - 1 - np.argmax(outside[::-1], axis=0), -1)
