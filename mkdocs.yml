@@ -76,14 +76,20 @@ nav:
       - Every env argument: envs/arguments.md
   - Guides:
       - Using an environment: guide/using.md
+      - Tasks and physics: guide/tasks-physics.md
       - Reaction wheels: guide/wheels.md
       - Uncertainty options: guide/uncertainty.md
+      - Classical baselines: guide/classical-baselines.md
+      - Training and evaluating: guide/training.md
+      - The run folder and its guarantees: guide/run-folder.md
       - Env validity checks: guide/validity-checks.md
       - Limits and guarantees: guide/limits.md
       - rl-zoo3, SubprocVecEnv, Optuna and other clients: guide/ecosystem.md
       - The RLlib backend: guide/rllib.md
       - The guidance library: guide/guidance.md
       - Flying a policy in Basilisk: guide/basilisk.md
+      - Migration: guide/migration.md
+      - Contributing: guide/contributing.md
   - Results:
       - results/index.md
       - The committed policies: results/policies.md
