@@ -505,3 +505,41 @@ def test_a_stage_left_by_a_killed_evaluation_is_swept_by_the_next(tmp_path):
         alive = set(tmp_path.glob(".partial-*"))
         assert not left.exists() and stage in alive and other_host in alive
     assert set(tmp_path.glob(".partial-*")) == {other_host}
+
+
+class _FakeKernel32:
+    """Windows' process API as ``files._windows_process_alive`` calls it: one process table of pid -> exit code."""
+
+    def __init__(self, table: dict[int, int], denied: tuple[int, ...] = ()) -> None:
+        self.table, self.denied, self.error, self.closed = table, denied, 0, 0
+
+    def OpenProcess(self, access: int, inherit: bool, pid: int) -> int:
+        if pid in self.denied:
+            self.error = 5
+            return 0
+        if pid not in self.table:
+            self.error = 87
+            return 0
+        return pid + 1000
+
+    def GetLastError(self) -> int:
+        return self.error
+
+    def GetExitCodeProcess(self, handle: int, out: object) -> int:
+        out.value = self.table[handle - 1000]  # type: ignore[attr-defined]
+        return 1
+
+    def CloseHandle(self, handle: int) -> int:
+        self.closed += 1
+        return 1
+
+
+def test_windows_probe_tells_running_ended_absent_and_foreign_processes():
+    from attitude_gym.agents.runs import files
+
+    kernel = _FakeKernel32({10: 259, 11: 0}, denied=(12,))
+    assert files._windows_process_alive(10, kernel) is True  # STILL_ACTIVE
+    assert files._windows_process_alive(11, kernel) is False  # exited with code 0
+    assert files._windows_process_alive(13, kernel) is False  # no such process
+    assert files._windows_process_alive(12, kernel) is True  # another user's: access denied
+    assert kernel.closed == 2  # every opened handle closed

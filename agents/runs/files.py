@@ -1,10 +1,11 @@
 """The files of a run folder: its name, atomic writes, staging folders, safe YAML and the training record.
 
 A run lives in ``{log_folder}/{algo}/{env_short}_{run}/`` (``env_short`` is the env id
-without its namespace, ``run`` the next free integer). Every file in it is written
-atomically (a temporary file in the same folder, then ``os.replace``), so an
-interruption never leaves a half-written model, checkpoint or report: a reader sees
-the previous version or the new one. An evaluation is written into a hidden staging folder
+without its namespace, ``run`` the next free integer). Every model, checkpoint, report and
+record in it is written atomically (a temporary file in the same folder, then ``os.replace``), so
+an interruption never leaves one half-written: a reader sees the previous version or the new one.
+Two files are appended in place instead: ``interruptions.log`` (one line per interruption) and
+TensorBoard's event files (SB3 writes them). An evaluation is written into a hidden staging folder
 (:func:`staged_folder`) and moved into place only when complete.
 
 ``training.json`` records the training segments (steps, wall time, status) of a run, one per
@@ -102,9 +103,9 @@ def _host_stage_prefix() -> str:
 
 
 def _process_alive(pid: int) -> bool:
-    """Whether process ``pid`` of this host runs; on Windows always True (``os.kill`` there would end it, not probe it)."""
+    """Whether process ``pid`` of this host runs (a process of another user counts as running)."""
     if os.name == "nt":
-        return True
+        return _windows_process_alive(pid)
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
@@ -112,6 +113,40 @@ def _process_alive(pid: int) -> bool:
     except PermissionError:  # alive, another user's
         return True
     return True
+
+
+def _windows_process_alive(pid: int, kernel32: Any = None) -> bool:
+    """Windows' probe: ``OpenProcess`` then ``GetExitCodeProcess`` (``os.kill`` there would end the process).
+
+    ``kernel32`` is ``ctypes.windll.kernel32`` unless given (tests pass a fake). Access denied
+    means the process exists; any other failure to open it means it does not.
+    """
+    code: Any
+    if kernel32 is None:  # pragma: no cover - Windows only
+        import ctypes
+
+        kernel32 = ctypes.windll.kernel32  # type: ignore[attr-defined]
+        code = ctypes.c_ulong()
+        out: Any = ctypes.byref(code)
+    else:
+        code = out = _DWord()
+    query_limited_information, still_active, access_denied = 0x1000, 259, 5
+    handle = kernel32.OpenProcess(query_limited_information, False, pid)
+    if not handle:
+        return bool(kernel32.GetLastError() == access_denied)
+    try:
+        if not kernel32.GetExitCodeProcess(handle, out):
+            return True  # cannot tell: keep the stage
+        return bool(code.value == still_active)
+    finally:
+        kernel32.CloseHandle(handle)
+
+
+class _DWord:
+    """A stand-in for ``ctypes.byref(c_ulong())`` given to a fake ``kernel32``: ``GetExitCodeProcess`` sets ``value``."""
+
+    def __init__(self) -> None:
+        self.value = 0
 
 
 def sweep_stale_stages(parent: Path) -> list[Path]:
