@@ -1,6 +1,7 @@
 # The documentation site: `make docs` builds it strictly into site/ (a warning is an error), `make docs-serve` serves it.
 # Material for MkDocs renders the pages in docs/; mkdocstrings renders the API reference from the docstrings
-# (Markdown with Google-style sections, read statically by griffe: the build imports nothing and compiles no kernel).
+# (Markdown with Google-style sections, read statically by griffe). docs/hooks.py adds the generated pages, and renders
+# each env card's picture by flying the env (the one part of the build that runs the envs).
 site_name: AttitudeGym
 site_description: Gymnasium environments for spacecraft attitude control on Basilisk's flight guidance, with SB3 agents measured against classical control.
 docs_dir: docs

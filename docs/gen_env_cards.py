@@ -6,6 +6,9 @@ Action Space, Observation Space, Rewards, Starting State, Episode End, Arguments
 after a reset and one step, and every constructor argument with its default. Nothing is typed twice: a changed
 docstring, default or space changes the card. ``tests/test_docs.py`` checks that the committed cards are what this script writes.
 
+Each card shows ``<name>.png``: frames of Basilisk's MRP PD flying the id (``pd_frames``), drawn by ``env.render()``.
+The picture is not committed: ``docs/hooks.py`` renders it at every build (``frame_png``), so it cannot go stale.
+
 Run: ``python docs/gen_env_cards.py`` (``make docs`` runs it), or ``--check`` to exit 1 if a card is stale.
 """
 
@@ -13,16 +16,23 @@ from __future__ import annotations
 
 import argparse
 import inspect
+import io
 import sys
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from numpy.typing import NDArray
 
 from attitude_gym import envs
 
 OUT = Path(__file__).resolve().parent / "envs"
+#: the card's picture: the PD episode from ``reset(seed=FRAME_SEED)``, its frames after these many steps (-1: the last)
+FRAME_SEED = 0
+FRAME_STEPS = (0, 20, -1)
+#: the size of each frame [px]
+FRAME_PX = 360
 
 
 def _name(env_id: str) -> str:
@@ -62,6 +72,45 @@ def _docstring_body(cls: type) -> list[str]:
     return doc.splitlines()[1:]
 
 
+def pd_frames(env_id: str) -> NDArray[np.uint8]:
+    """Frames of MRP PD (``MRPFeedback.from_env``, its default gains) flying ``env_id`` for one episode from
+    ``reset(seed=FRAME_SEED)``, after each of ``FRAME_STEPS`` steps, side by side, as ``env.render()`` draws them
+    (``envs.rendering.Renderer``, at ``FRAME_PX`` pixels): ``(FRAME_PX, len(FRAME_STEPS) * FRAME_PX, 3)`` uint8."""
+    from attitude_gym.agents import MRPFeedback
+    from attitude_gym.envs.rendering import Renderer
+
+    env = gym.make(env_id)
+    renderer = Renderer("rgb_array", size=(FRAME_PX, FRAME_PX), title=_name(env_id))
+    try:
+        pd = MRPFeedback.from_env(env)
+        obs, _ = env.reset(seed=FRAME_SEED)
+        core = env.unwrapped.core
+        frames = {0: renderer.draw(core.render_state(0)).copy()}
+        step, done = 0, False
+        while not done:
+            obs, _, terminated, truncated, _ = env.step(pd.predict(obs, deterministic=True)[0])
+            step, done = step + 1, terminated or truncated
+            if step in FRAME_STEPS or done:
+                frames[-1 if done else step] = renderer.draw(core.render_state(0)).copy()
+    finally:
+        renderer.close()
+        env.close()
+    return np.concatenate([frames[s] for s in FRAME_STEPS], axis=1)
+
+
+def _when(step: int) -> str:
+    return {0: "at the start", -1: "at the episode's last step"}.get(step, f"after {step} steps")
+
+
+def frame_png(env_id: str) -> bytes:
+    """``pd_frames(env_id)`` as a PNG file's bytes (the card's ``<name>.png``)."""
+    from matplotlib.image import imsave
+
+    out = io.BytesIO()
+    imsave(out, pd_frames(env_id), format="png", metadata={"Software": None})
+    return out.getvalue()
+
+
 def card(env_id: str) -> str:
     """The Markdown card of ``env_id``."""
     spec = gym.spec(env_id)
@@ -93,6 +142,13 @@ def card(env_id: str) -> str:
             f"| reward range per step | [{unwrapped.core.reward_range[0]:g}, {unwrapped.core.reward_range[1]:g}]; "
             f"a step that leaves the accurate range: {unwrapped.core.terminal_reward:g} |",
             f"| render modes | {', '.join(f'`{m}`' for m in cls.metadata.get('render_modes', []))} |",
+            "",
+            f"![MRP PD flying {_name(env_id)}]({_name(env_id)}.png)",
+            "",
+            f"MRP PD (`MRPFeedback.from_env(env)`, its default gains) flying it from `reset(seed={FRAME_SEED})`: the frames "
+            f"`env.render()` draws {', '.join(_when(s) for s in FRAME_STEPS)} "
+            "(body axes solid, reference axes dashed; the purple axis should point along the orange direction). "
+            "The build renders it (`docs/hooks.py`).",
             "",
             *_docstring_body(cls),
             "",

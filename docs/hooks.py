@@ -7,12 +7,19 @@
   if they lived in it, e.g. ``../pretrained/<run>/wheels.png`` from ``docs/results/``; the strict build checks every
   such link, and the files stay where the runs wrote them.
 
-The env cards (``docs/envs/``) are not made here: they need the envs themselves (``docs/gen_env_cards.py``).
+* The picture of every env card, ``envs/<name>.png``: MRP PD flying the id (``docs/gen_env_cards.py``'s
+  ``frame_png``), rendered by the env's own renderer at every build, never committed. This is the one part of the
+  build that runs the envs (numba loads the kernels ``make docs`` compiled when it regenerated the cards).
+
+The cards' text (``docs/envs/*.md``) is committed and checked fresh by ``tests/test_docs.py``
+(``python docs/gen_env_cards.py`` writes it).
 """
 
 from __future__ import annotations
 
+import importlib.util
 from pathlib import Path
+from types import ModuleType
 from typing import Any
 
 from mkdocs.structure.files import File, Files
@@ -55,10 +62,29 @@ def api_page(title: str, packages: tuple[str, ...], about: str) -> str:
     return "\n".join(lines)
 
 
+def env_cards() -> ModuleType:
+    """``docs/gen_env_cards.py``, the card writer, as a module."""
+    spec = importlib.util.spec_from_file_location("gen_env_cards", Path(__file__).with_name("gen_env_cards.py"))
+    assert spec and spec.loader
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def card_pictures() -> dict[str, str]:
+    """Each card picture's site path (``envs/<name>.png``) -> the env id it shows."""
+    from attitude_gym import envs
+
+    return {f"envs/{env_id.split('/', 1)[1]}.png": env_id for env_id in (*envs.ENV_IDS, *envs.WHEEL_ENV_IDS)}
+
+
 def on_files(files: Files, config: Any) -> Files:
-    """Add the API pages and every PNG under ``FIGURE_DIRS`` at its repository path."""
+    """Add the API pages, the env cards' pictures and every PNG under ``FIGURE_DIRS`` at its repository path."""
     for uri, (title, packages, about) in API_PAGES.items():
         files.append(File.generated(config, uri, content=api_page(title, packages, about)))
+    cards = env_cards()
+    for uri, env_id in card_pictures().items():
+        files.append(File.generated(config, uri, content=cards.frame_png(env_id)))
     for folder in FIGURE_DIRS:
         for path in sorted((ROOT / folder).rglob("*.png")):
             uri = path.relative_to(ROOT).as_posix()
