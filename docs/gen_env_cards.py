@@ -73,9 +73,12 @@ def _docstring_body(cls: type) -> list[str]:
 
 
 def pd_frames(env_id: str) -> NDArray[np.uint8]:
-    """Frames of MRP PD (``MRPFeedback.from_env``, its default gains) flying ``env_id`` for one episode from
-    ``reset(seed=FRAME_SEED)``, after each of ``FRAME_STEPS`` steps, side by side, as ``env.render()`` draws them
-    (``envs.rendering.Renderer``, at ``FRAME_PX`` pixels): ``(FRAME_PX, len(FRAME_STEPS) * FRAME_PX, 3)`` uint8."""
+    """Frames of MRP PD flying ``env_id``, side by side: ``(FRAME_PX, len(FRAME_STEPS) * FRAME_PX, 3)`` uint8.
+
+    MRP PD is ``MRPFeedback.from_env`` with its default gains; the episode starts at ``reset(seed=FRAME_SEED)``; a
+    frame is drawn after each of ``FRAME_STEPS`` steps as ``env.render()`` draws it (``envs.rendering.Renderer``, at
+    ``FRAME_PX`` pixels).
+    """
     from attitude_gym.agents import MRPFeedback
     from attitude_gym.envs.rendering import Renderer
 
