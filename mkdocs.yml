@@ -67,6 +67,7 @@ nav:
       - First episode, PD on a torque env: tutorials/first_episode.md
       - Train a residual agent and compare it: tutorials/train_and_compare.md
       - Reaction wheels and env checks in your tests: tutorials/wheels_and_checks.md
+      - Train on reaction wheels and compare: tutorials/wheel_agent.md
   - Environments:
       - envs/index.md
       - OrbitAxisSpin-v0: envs/OrbitAxisSpin-v0.md
@@ -81,6 +82,7 @@ nav:
       - Uncertainty options: guide/uncertainty.md
       - Env validity checks: guide/validity-checks.md
       - Limits and guarantees: guide/limits.md
+      - What is reproducible where: guide/reproducibility.md
       - rl-zoo3, SubprocVecEnv, Optuna and other clients: guide/ecosystem.md
       - The RLlib backend: guide/rllib.md
       - The guidance library: guide/guidance.md

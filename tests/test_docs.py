@@ -9,7 +9,8 @@ Every page's code runs (``test_page_code_runs``), by the convention every page f
 * every ```` ```python ```` block of ``README.md`` and ``docs/**/*.md`` runs, the blocks of one page in order in one
   namespace (a later block uses the names of an earlier one), in a fresh interpreter in an empty folder, with
   ``__name__ == "__main__"``; a tutorial's ```` ```bash ```` blocks run too, in the same folder, in page order with
-  its python blocks (elsewhere a bash block is a command to read, not run);
+  its python blocks (elsewhere a bash block is a command to read, not run); the environment has
+  ``TUTORIAL_SIZE=tiny``, which a tutorial reads to train at a size for CI (its page gives the real size);
 * ``<!-- no-run: <reason> -->`` on the line before a block's opening fence skips it: every skipped block is a skipped
   test (``test_no_run_block``) naming its page, line and reason, so pytest's summary counts and lists them;
 * a ```` ```text ```` block right after a python block (only prose between) is what that block prints: the printed
@@ -30,6 +31,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -42,7 +44,15 @@ NO_RUN = re.compile(r"<!--\s*no-run:\s*(.*?)\s*-->\s*$")
 OUTPUT_RTOL = re.compile(r"<!--\s*output:\s*rtol=([0-9.eE+-]+)\s*-->\s*$")
 NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
 #: pages whose code takes more than a few seconds (training, worker processes, Basilisk): marked slow
-SLOW_PAGES = {"tutorials/train_and_compare.md", "tutorials/wheels_and_checks.md", "guide/ecosystem.md", "guide/basilisk.md"}
+SLOW_PAGES = {
+    "tutorials/train_and_compare.md",
+    "tutorials/wheels_and_checks.md",
+    "tutorials/wheel_agent.md",
+    "guide/ecosystem.md",
+    "guide/basilisk.md",
+}
+#: the environment every page's code runs in: a tutorial reads ``TUTORIAL_SIZE`` to train at its tiny size in CI
+PAGE_ENV = {"MPLBACKEND": "Agg", "TUTORIAL_SIZE": "tiny"}
 #: the program that runs a page's blocks in one namespace: reads the blocks as JSON on stdin, writes each block's
 #: printed text as JSON on stdout; a failing block's traceback goes to stderr with the exit code 1
 RUNNER = r"""
@@ -160,7 +170,7 @@ def _execute(where: str, blocks: list[Block], cwd: Path) -> list[str]:
         **os.environ,
         "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]),
         "PATH": os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", "")]),
-        "MPLBACKEND": "Agg",
+        **PAGE_ENV,
     }
     payload = [{"language": b.language, "code": b.code, "where": f"{where}:{b.line}"} for b in blocks]
     (cwd / "_page_runner.py").write_text(RUNNER)
@@ -316,3 +326,26 @@ def test_every_kwarg_of_every_id_is_on_its_card() -> None:
         signature = inspect.signature(getattr(importlib.import_module(module), name))
         missing = [p for p in signature.parameters if f"| `{p}` |" not in card]
         assert not missing, f"{env_id}'s card lacks {missing}"
+
+
+def test_every_card_shows_a_frame_of_pd_flying_its_id() -> None:
+    """Each card links ``<name>.png``, the build renders one per id (``docs/hooks.py``), and a frame strip is what
+    ``env.render()`` draws: a PNG of ``len(FRAME_STEPS)`` frames side by side."""
+    import io
+
+    from matplotlib.image import imread
+
+    cards, hooks = _script("gen_env_cards"), _script("hooks")
+    pictures = hooks.card_pictures()
+    for uri, env_id in pictures.items():
+        name = env_id.split("/")[1]
+        assert uri == f"envs/{name}.png"
+        assert f"![MRP PD flying {name}]({name}.png)" in (DOCS / "envs" / f"{name}.md").read_text(), name
+    assert len(pictures) == len(list((DOCS / "envs").glob("*-v0.md")))
+    png = cards.frame_png("AttitudeGym/OrbitAxisSpin-v0")
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    image = imread(io.BytesIO(png))
+    assert image.shape[:2] == (cards.FRAME_PX, len(cards.FRAME_STEPS) * cards.FRAME_PX)
+    strip = cards.pd_frames("AttitudeGym/OrbitAxisSpin-v0")
+    first, last = np.split(strip, len(cards.FRAME_STEPS), axis=1)[:: len(cards.FRAME_STEPS) - 1]
+    assert not np.array_equal(first, last), "the strip shows the episode moving"
