@@ -1,6 +1,7 @@
 # The documentation site: `make docs` builds it strictly into site/ (a warning is an error), `make docs-serve` serves it.
 # Material for MkDocs renders the pages in docs/; mkdocstrings renders the API reference from the docstrings
-# (Markdown with Google-style sections, read statically by griffe: the build imports nothing and compiles no kernel).
+# (Markdown with Google-style sections, read statically by griffe). docs/hooks.py adds the generated pages, and renders
+# each env card's picture by flying the env (the one part of the build that runs the envs).
 site_name: AttitudeGym
 site_description: Gymnasium environments for spacecraft attitude control on Basilisk's flight guidance, with SB3 agents measured against classical control.
 docs_dir: docs
@@ -66,6 +67,7 @@ nav:
       - First episode, PD on a torque env: tutorials/first_episode.md
       - Train a residual agent and compare it: tutorials/train_and_compare.md
       - Reaction wheels and env checks in your tests: tutorials/wheels_and_checks.md
+      - Train on reaction wheels and compare: tutorials/wheel_agent.md
   - Environments:
       - envs/index.md
       - OrbitAxisSpin-v0: envs/OrbitAxisSpin-v0.md
@@ -84,6 +86,7 @@ nav:
       - The run folder and its guarantees: guide/run-folder.md
       - Env validity checks: guide/validity-checks.md
       - Limits and guarantees: guide/limits.md
+      - What is reproducible where: guide/reproducibility.md
       - rl-zoo3, SubprocVecEnv, Optuna and other clients: guide/ecosystem.md
       - The RLlib backend: guide/rllib.md
       - The guidance library: guide/guidance.md
