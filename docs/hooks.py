@@ -45,12 +45,26 @@ API_PAGES = {
 }
 
 
+#: subpackages that have their own API page, so their parent's page leaves them out
+SEPARATE_PACKAGES = {"attitude_gym.agents.control", "attitude_gym.agents.runs"}
+
+
 def _modules(package: str) -> list[str]:
-    """``package`` itself if it is a module, else its public submodules (files not starting with ``_``), sorted."""
+    """The modules an API page documents for ``package``.
+
+    ``package`` itself if it is a module, else its public submodules (files not starting with ``_``), sorted, then
+    each public subpackage (``envs.actuators``) followed by its own modules.
+    """
     path = ROOT.joinpath(*package.split("."))
     if path.with_suffix(".py").is_file():
         return [package]
-    return [f"{package}.{p.stem}" for p in sorted(path.glob("*.py")) if not p.stem.startswith("_")]
+    modules = [f"{package}.{p.stem}" for p in sorted(path.glob("*.py")) if not p.stem.startswith("_")]
+    for sub in sorted(path.iterdir()):
+        if sub.is_dir() and not sub.name.startswith("_") and (sub / "__init__.py").is_file():
+            if f"{package}.{sub.name}" in SEPARATE_PACKAGES:
+                continue
+            modules += [f"{package}.{sub.name}", *_modules(f"{package}.{sub.name}")]
+    return modules
 
 
 def api_page(title: str, packages: tuple[str, ...], about: str) -> str:
