@@ -90,7 +90,7 @@ counts as 180 deg: a lost target is never a small error.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -422,7 +422,12 @@ def evaluate(
     env_kwargs: dict[str, Any] | None = None,
     tolerance_deg: float = 1.0,
     progress: str | None = None,
+    rollout_fn: Callable[..., Rollout] | None = None,
 ) -> tuple[Rollout, dict[str, NDArray[np.float64]]]:
-    """:func:`rollout` (``progress``: its progress bar's label) then :func:`episode_metrics`."""
-    ro = rollout(policy, env_id, seeds, env_kwargs, progress=progress)
+    """:func:`rollout` (``progress``: its progress bar's label) then :func:`episode_metrics`.
+
+    ``rollout_fn``: another function with :func:`rollout`'s signature (``attitude_gym.basilisk.evaluation``'s
+    flight in Basilisk); default :func:`rollout`.
+    """
+    ro = (rollout_fn or rollout)(policy, env_id, seeds, env_kwargs, progress=progress)
     return ro, episode_metrics(ro, tolerance_deg)

@@ -9,7 +9,7 @@ reported as a tie, never as a win. The table and the sentences of ``report.md`` 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -83,12 +83,18 @@ def compare(
     env_kwargs: dict[str, Any] | None = None,
     tolerance_deg: float = 1.0,
     progress: bool = False,
+    rollout_fn: Callable[..., Rollout] | None = None,
 ) -> Comparison:
-    """Evaluate every policy (SB3 ``predict`` signature) on one episode per seed, deterministically; ``progress``: a bar per policy."""
+    """Evaluate every policy (SB3 ``predict`` signature) on one episode per seed, deterministically; ``progress``: a bar per policy.
+
+    ``rollout_fn``: the episodes' runner (``agents.evaluation.evaluate``'s; default the env's ``rollout``).
+    """
     cmp = Comparison(env_id, dict(env_kwargs or {}), tuple(int(s) for s in seeds), tolerance_deg)
     for name, policy in policies.items():
         label = f"held-out {NAMES.get(name, name)}" if progress else None
-        cmp.rollouts[name], cmp.metrics[name] = evaluate(policy, env_id, cmp.seeds, cmp.env_kwargs, tolerance_deg, progress=label)
+        cmp.rollouts[name], cmp.metrics[name] = evaluate(
+            policy, env_id, cmp.seeds, cmp.env_kwargs, tolerance_deg, progress=label, rollout_fn=rollout_fn
+        )
     return cmp
 
 

@@ -15,7 +15,7 @@ wheel speed; ``wheels.png`` shows the wheel speeds of one seed against their lim
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -146,6 +146,7 @@ def evaluate_run(
     tuning: str | None = None,
     command: str | None = None,
     progress: bool = False,
+    rollout_fn: Callable[..., Rollout] | None = None,
 ) -> Comparison:
     """Compare a saved model with PD and steering on held-out seeds; write the tunings, metrics.json, plots and report.md.
 
@@ -159,6 +160,8 @@ def evaluate_run(
             where present, else the config's mode.
         command: the evaluation command line, when it is not the training command.
         progress: progress bars during the baselines' grid search and the held-out rollouts.
+        rollout_fn: what runs every episode of the comparison and of the EvalCallback lines, with
+            ``agents.evaluation.rollout``'s signature (default: that, the env); ``attitude_gym.basilisk`` flies them in Basilisk.
     """
     env_id, kw = cfg.env_id, cfg.env_kwargs
     seeds = cfg.seeds.with_held_out(n_held_out)
@@ -170,8 +173,9 @@ def evaluate_run(
     fdi = fdi_baselines(env_id, kw, records)  # wheel envs: the same gains with FDI and L-infinity
     others = {**baselines, **fdi, **({"base": base} if base is not None else {})}
     print(f"evaluating agent, {', '.join(NAMES[n] for n in others)} on held-out seeds {seed_span(seeds.held_out)}")
-    cmp = compare({"agent": agent, **others}, env_id, seeds.held_out, kw, progress=progress)
-    callback = {name: float(rollout(c, env_id, seeds.eval_callback, kw).reward.sum(axis=0).mean()) for name, c in baselines.items()}
+    cmp = compare({"agent": agent, **others}, env_id, seeds.held_out, kw, progress=progress, rollout_fn=rollout_fn)
+    run = rollout_fn or rollout
+    callback = {name: float(run(c, env_id, seeds.eval_callback, kw).reward.sum(axis=0).mean()) for name, c in baselines.items()}
     pd = baselines["pd"]
     extra = {
         "model": str(model_path),

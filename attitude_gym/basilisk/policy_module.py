@@ -58,6 +58,10 @@ class PolicyLog:
     sigma_BN_nav: list[NDArray[np.float64]] = field(default_factory=list)
     omega_BN_B_nav: list[NDArray[np.float64]] = field(default_factory=list)
     wheel_speeds: list[NDArray[np.float64]] = field(default_factory=list)
+    #: the guidance the reward prices (on the true state: ``trueGuidInMsg`` when linked), per call
+    sigma_BR_true: list[NDArray[np.float64]] = field(default_factory=list)
+    omega_BR_B_true: list[NDArray[np.float64]] = field(default_factory=list)
+    reference_valid: list[bool] = field(default_factory=list)
 
 
 def as_policy_function(policy: Any, deterministic: bool = True) -> Callable[[NDArray[np.float32], bool], NDArray[np.float64]]:
@@ -141,11 +145,11 @@ class PolicyModule(sysModel.SysModel):
         guid = AttGuidMsg(g.sigma_BR, g.omega_BR_B, g.omega_RN_B, g.domega_RN_B)
         valid = bool(self.opnavInMsg().valid) if self.state.heading_flag_index >= 0 else True
         speeds = np.array(self.rwSpeedsInMsg().wheelSpeeds[: self.state.action_dim], dtype=np.float64) if self.state.wheels else np.zeros(0)
+        priced = guid
+        if self.trueGuidInMsg.isLinked():
+            t = self.trueGuidInMsg()
+            priced = AttGuidMsg(t.sigma_BR, t.omega_BR_B, t.omega_RN_B, t.domega_RN_B)
         if not self._first:
-            priced = guid
-            if self.trueGuidInMsg.isLinked():
-                t = self.trueGuidInMsg()
-                priced = AttGuidMsg(t.sigma_BR, t.omega_BR_B, t.omega_RN_B, t.domega_RN_B)
             self.log.rewards.append(self.builder.reward(priced, valid, self.log.actions[-1]))
         obs = self.builder.observation(guid, valid, speeds, self._first)
         action = np.clip(self.act(obs, self._first), -1.0, 1.0)
@@ -162,6 +166,9 @@ class PolicyModule(sysModel.SysModel):
         log.sigma_BN_nav.append(np.array(nav.sigma_BN))
         log.omega_BN_B_nav.append(np.array(nav.omega_BN_B))
         log.wheel_speeds.append(speeds)
+        log.sigma_BR_true.append(np.array(priced.sigma_BR, dtype=np.float64))
+        log.omega_BR_B_true.append(np.array(priced.omega_BR_B, dtype=np.float64))
+        log.reference_valid.append(valid)
         if self.state.wheels:
             payload = messaging.ArrayMotorTorqueMsgPayload()
             payload.motorTorque = [*(action * self._u_max).tolist(), *[0.0] * (MAX_EFF_CNT - len(action))]

@@ -77,6 +77,7 @@ termination (rate beyond the RK4's range)   NOT MIRRORED: Basilisk integrates on
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -93,6 +94,7 @@ from attitude_gym.basilisk.env_state import EnvState, read_env
 from attitude_gym.basilisk.errors import CommandDelay, NavErrors, RandomTorque, TorqueMisalignment
 from attitude_gym.basilisk.guidance_modules import OpNavCamera, OrbitAxisSpinModule
 from attitude_gym.basilisk.policy_module import MAX_EFF_CNT, PolicyModule, as_policy_function
+from attitude_gym.guidance.kinematics import mrp_principal_angle, mrp_to_dcm
 
 __all__ = ["FlightLog", "Scenario", "build_scenario", "env_rollout", "fly"]
 
@@ -108,6 +110,10 @@ FAILED_U_MAX = float(np.finfo(np.float64).tiny)
 class FlightLog:
     """One episode at every control period: ``T + 1`` states (index 0 the reset), ``T`` actions and rewards.
 
+    The per-step records (``T`` rows, row ``k`` at the end of step ``k``) are what ``agents.evaluation.rollout``
+    records from the env's ``info``, so that :mod:`attitude_gym.basilisk.evaluation` can score a flight as it scores
+    an env rollout.
+
     Attributes:
         times: (T + 1,) [s].
         sigma_BN: (T + 1, 3), the true attitude.
@@ -116,6 +122,13 @@ class FlightLog:
         observations: (T + 1, obs_dim) float32.
         actions: (T, k), clipped.
         rewards: (T,).
+        sigma_BR: (T, 3), the attitude error of the true state (``info["true_sigma_BR"]``, or ``"sigma_BR"``).
+        omega_BR_B: (T, 3) [rad/s], its rate error.
+        error_deg: (T,) [deg], the true error the metrics judge: the camera axis against the true planet direction
+            on the opNav tasks (``info["pointing_error_deg"]``), else the principal angle of ``sigma_BR``.
+        reference_valid: (T,), whether the guidance had a reference.
+        torque_B: (T, 3) [N m], the body torque applied, mean over the step (after delay and misalignment).
+        wheel_torques: (T, n_wheels) [N m], each motor's torque applied, mean over the step; (T, 0) in torque mode.
     """
 
     times: Array
@@ -125,10 +138,29 @@ class FlightLog:
     observations: NDArray[np.float32]
     actions: Array
     rewards: Array
+    sigma_BR: Array
+    omega_BR_B: Array
+    error_deg: Array
+    reference_valid: NDArray[np.bool_]
+    torque_B: Array
+    wheel_torques: Array
 
     def max_differences(self, other: FlightLog) -> dict[str, float]:
         """``max |self - other|`` of each logged quantity (same length)."""
-        keys = ("sigma_BN", "omega_BN_B", "wheel_speeds", "observations", "actions", "rewards")
+        keys = (
+            "sigma_BN",
+            "omega_BN_B",
+            "wheel_speeds",
+            "observations",
+            "actions",
+            "rewards",
+            "sigma_BR",
+            "omega_BR_B",
+            "error_deg",
+            "reference_valid",
+            "torque_B",
+            "wheel_torques",
+        )
         out = {}
         for key in keys:
             a, b = np.asarray(getattr(self, key), dtype=np.float64), np.asarray(getattr(other, key), dtype=np.float64)
@@ -161,9 +193,10 @@ class Scenario:
     Args:
         state: the episode (:func:`attitude_gym.basilisk.env_state.read_env`).
         policy: the policy (``predict`` or a callable), see :class:`~attitude_gym.basilisk.policy_module.PolicyModule`.
+        deterministic: passed to the policy's ``predict``.
     """
 
-    def __init__(self, state: EnvState, policy: Any) -> None:
+    def __init__(self, state: EnvState, policy: Any, deterministic: bool = True) -> None:
         self.state = s = state
         sim = self.sim = SimulationBaseClass.SimBaseClass()
         self.dt_ns, self.period_ns = macros.sec2nano(s.dt), macros.sec2nano(s.control_period)
@@ -187,7 +220,7 @@ class Scenario:
         self.planet.isCentralBody = True
         self.grav.addBodiesTo(sc)
 
-        self.policy = PolicyModule(policy, s)
+        self.policy = PolicyModule(policy, s, deterministic)
         self.ext = extForceTorque.ExtForceTorque()
         self.ext.ModelTag = "extForceTorque"
         self.ext.extTorquePntB_B = _col(s.disturbance_B)
@@ -205,6 +238,7 @@ class Scenario:
             self.misalignment.cmdTorqueInMsg.subscribeTo(command)
             command = self.misalignment.cmdTorqueOutMsg
             after_policy.append(self.misalignment)
+        self.command_msg = command  # the command the actuator reads (after delay and misalignment)
         if s.wheels:
             self._add_wheels(command)
         else:
@@ -253,6 +287,11 @@ class Scenario:
         self.rw_factory.addToSpacecraft("wheels", self.rw, self.sc)
         self.rw.rwMotorCmdInMsg.subscribeTo(command)
         self.sim.AddModelToTask("dynTask", self.rw, None, 300)
+        # each wheel's motor torque at every tick: written by the effector before the hub integrates, so the record of
+        # tick t is the torque applied over [t - dt, t] (the one-tick lag of rwOutMsgs, module docstring)
+        self.wheel_torque_recorders = [self.rw.rwOutMsgs[i].recorder() for i in range(len(s.wheel_inertia))]
+        for recorder in self.wheel_torque_recorders:
+            self.sim.AddModelToTask("dynTask", recorder, None, 0)
         config = messaging.RWArrayConfigMsgPayload()  # what the flight software knows: the nominal wheel set
         config.GsMatrix_B = _padded(s.wheel_axes_nominal, 3 * MAX_EFF_CNT)
         config.JsList = _padded(s.wheel_inertia, MAX_EFF_CNT)
@@ -331,10 +370,23 @@ class Scenario:
         g.cameraConfigInMsg.subscribeTo(self.camera_config_msg)
         return g
 
-    def _true_state(self) -> tuple[Array, Array, Array]:
+    def _true_state(self) -> tuple[Array, Array, Array, Array]:
         state = self.sc.scStateOutMsg.read()
         speeds = np.ravel(self.wheel_state.getState()).copy() if self.wheel_state is not None else np.zeros(0)
-        return np.array(state.sigma_BN), np.array(state.omega_BN_B), speeds
+        return np.array(state.sigma_BN), np.array(state.omega_BN_B), speeds, np.array(state.r_BN_N)
+
+    def _error_deg(self, sigma_BN: Array, r_BN_N: Array, sigma_BR: Array) -> float:
+        """The true error [deg] the metrics judge (``FlightLog.error_deg``), as the env computes it."""
+        cam = self.state.camera
+        if cam is None:
+            return float(mrp_principal_angle(sigma_BR)) * (180.0 / math.pi)
+        planet_B = mrp_to_dcm(sigma_BN) @ -r_BN_N
+        h_c = cam.h_c_B
+        return math.degrees(math.atan2(float(np.linalg.norm(np.cross(h_c, planet_B))), float(h_c @ planet_B)))
+
+    def _command_torque(self) -> Array:
+        """The body torque the actuator holds over the period that starts now [N m] (torque mode)."""
+        return np.array(self.command_msg.read().torqueRequestBody, dtype=np.float64)
 
     def _fail_wheel(self) -> None:
         """From the period that starts at or after the episode's failure time, the failed wheel's motor gives no torque."""
@@ -356,30 +408,48 @@ class Scenario:
         """Fly ``n_steps`` control periods from the reset state; the log of the whole episode so far."""
         if isinstance(n_steps, bool) or not isinstance(n_steps, int | np.integer) or n_steps < 1:
             raise ValueError(f"n_steps must be a positive integer (control periods), got {n_steps!r}.")
+        s = self.state
         if self.steps == 0:
             self._states = [self._true_state()]  # the reset state, before the t = 0 tick
             self._execute_until(0)  # the t = 0 tick: guidance and the first command
+            self._torques = [] if s.wheels else [self._command_torque()]
         for _ in range(int(n_steps)):
             self._fail_wheel()
             self.steps += 1
-            self._period_start += self.state.control_period
+            self._period_start += s.control_period
             self._execute_until(self.steps * self.period_ns)
             self._states.append(self._true_state())
-        log = self.policy.log
-        sigma, omega, speeds = (np.array(x) for x in zip(*self._states, strict=True))
+            if not s.wheels:
+                self._torques.append(self._command_torque())
+        log, T = self.policy.log, self.steps
+        sigma, omega, speeds, r_BN_N = (np.array(x) for x in zip(*self._states, strict=True))
+        sigma_BR = np.array(log.sigma_BR_true[1 : T + 1])
+        if s.wheels:
+            ticks = self.period_ns // self.dt_ns
+            applied = np.stack([np.array(r.u_current)[1 : T * ticks + 1] for r in self.wheel_torque_recorders], axis=1)
+            wheel_torques = applied.reshape(T, ticks, -1).mean(axis=1)  # the mean over each period's ticks
+            torque_B = -wheel_torques @ s.wheel_axes  # -sum_i g_i u_i, the true axes
+        else:
+            wheel_torques, torque_B = np.zeros((T, 0)), np.array(self._torques[:T])
         return FlightLog(
-            times=np.arange(self.steps + 1, dtype=np.float64) * self.state.control_period,
+            times=np.arange(T + 1, dtype=np.float64) * s.control_period,
             sigma_BN=sigma,
             omega_BN_B=omega,
-            wheel_speeds=speeds.reshape(self.steps + 1, -1),
+            wheel_speeds=speeds.reshape(T + 1, -1),
             observations=np.array(log.observations, dtype=np.float32),
-            actions=np.array(log.actions[: self.steps]),
+            actions=np.array(log.actions[:T]),
             rewards=np.array(log.rewards),
+            sigma_BR=sigma_BR,
+            omega_BR_B=np.array(log.omega_BR_B_true[1 : T + 1]),
+            error_deg=np.array([self._error_deg(sigma[k], r_BN_N[k], sigma_BR[k - 1]) for k in range(1, T + 1)]),
+            reference_valid=np.array(log.reference_valid[1 : T + 1], dtype=bool),
+            torque_B=torque_B,
+            wheel_torques=wheel_torques,
         )
 
 
-def build_scenario(policy: Any, env_id: str, seed: int, **env_kwargs: Any) -> Scenario:
-    """The Basilisk scenario of ``env_id`` (with ``env_kwargs``) reset with ``seed``, flown by ``policy``.
+def build_scenario(policy: Any, env_id: str, seed: int, *, deterministic: bool = True, **env_kwargs: Any) -> Scenario:
+    """The Basilisk scenario of ``env_id`` (with ``env_kwargs``) reset with ``seed``, flown by ``policy`` (``deterministic``: its ``predict``'s).
 
     Raises:
         ValueError: an unregistered id, or an env option that is not mirrored (``read_env``, named in the message).
@@ -387,7 +457,7 @@ def build_scenario(policy: Any, env_id: str, seed: int, **env_kwargs: Any) -> Sc
     env = _make_env(env_id, env_kwargs)
     try:
         _, info = env.reset(seed=seed)
-        return Scenario(read_env(env, info), policy)
+        return Scenario(read_env(env, info), policy, deterministic)
     finally:
         env.close()
 
@@ -406,6 +476,7 @@ def env_rollout(policy: Any, env_id: str, seed: int, n_steps: int, **env_kwargs:
         wheels = "wheel_speeds" in info
         states = [(info["sigma_BN"], info["omega_BN_B"], info["wheel_speeds"] if wheels else np.zeros(0))]
         observations, actions, rewards = [obs], [], []
+        steps: dict[str, list[Any]] = {k: [] for k in ("sigma_BR", "omega_BR_B", "error_deg", "reference_valid", "torque_B", "wheel_torques")}
         for k in range(n_steps):
             action = np.clip(act(obs, k == 0), -1.0, 1.0)
             obs, reward, terminated, _, info = env.step(action)
@@ -417,6 +488,12 @@ def env_rollout(policy: Any, env_id: str, seed: int, n_steps: int, **env_kwargs:
             observations.append(obs)
             actions.append(action)
             rewards.append(reward)
+            steps["sigma_BR"].append(info.get("true_sigma_BR", info["sigma_BR"]))
+            steps["omega_BR_B"].append(info.get("true_omega_BR_B", info["omega_BR_B"]))
+            steps["error_deg"].append(info.get("pointing_error_deg", info["attitude_error_deg"]))
+            steps["reference_valid"].append(info["reference_valid"])
+            steps["torque_B"].append(info["torque_B"])
+            steps["wheel_torques"].append(info["wheel_torques"] if wheels else np.zeros(0))
         sigma, omega, speeds = (np.array(x, dtype=np.float64) for x in zip(*states, strict=True))
         return FlightLog(
             times=np.arange(n_steps + 1, dtype=np.float64) * float(env.unwrapped.control_period),  # type: ignore[attr-defined]
@@ -426,6 +503,12 @@ def env_rollout(policy: Any, env_id: str, seed: int, n_steps: int, **env_kwargs:
             observations=np.array(observations, dtype=np.float32),
             actions=np.array(actions),
             rewards=np.array(rewards),
+            sigma_BR=np.array(steps["sigma_BR"], dtype=np.float64),
+            omega_BR_B=np.array(steps["omega_BR_B"], dtype=np.float64),
+            error_deg=np.array(steps["error_deg"], dtype=np.float64),
+            reference_valid=np.array(steps["reference_valid"], dtype=bool),
+            torque_B=np.array(steps["torque_B"], dtype=np.float64),
+            wheel_torques=np.array(steps["wheel_torques"], dtype=np.float64).reshape(n_steps, -1),
         )
     finally:
         env.close()
