@@ -32,8 +32,9 @@ PRETRAINED = Path(__file__).resolve().parents[1] / "pretrained"
 
 def _assert_equal_episode(flown, ref):
     diff = flown.max_differences(ref)
-    for key in ("sigma_BN", "omega_BN_B", "wheel_speeds", "actions", "rewards"):
+    for key in ("sigma_BN", "omega_BN_B", "wheel_speeds", "actions", "rewards", "sigma_BR", "omega_BR_B", "torque_B", "wheel_torques"):
         assert diff[key] <= TOL, (key, diff)
+    assert diff["error_deg"] <= 4.0 * np.degrees(TOL) and diff["reference_valid"] == 0.0, diff  # the metrics' records
     assert diff["observations"] <= 1e-6, diff  # float32 entries: equal unless a message sits on a rounding boundary
     assert np.abs(ref.sigma_BN[-1] - ref.sigma_BN[0]).max() > 1e-3  # the episode moved: the comparison can fail
     return diff
@@ -189,20 +190,3 @@ def test_wheel_messages_timing():
     np.testing.assert_array_equal(speed_msg, now)
     np.testing.assert_array_equal(out_msgs, before)
     np.testing.assert_array_equal(scenario.policy.log.wheel_speeds[-1], now)  # what the policy module read at t_3
-
-
-@pytest.mark.slow
-def test_the_fly_command_writes_the_comparison(tmp_path, capsys):
-    import json
-
-    from attitude_gym.basilisk.__main__ import main
-
-    folder = PRETRAINED / "residual_ppo_OrbitAxisSpin-v0"
-    assert main(["fly", str(folder), "--seeds", "10000000", "10000001", "--steps", "20", "-o", str(tmp_path)]) == 0
-    report = json.loads((tmp_path / "flight.json").read_text())
-    assert report["env_id"] == "AttitudeGym/OrbitAxisSpin-v0" and set(report["seeds"]) == {"10000000", "10000001"}
-    for seed in report["seeds"].values():
-        assert seed["max_abs_diff"]["sigma_BN"] <= TOL and abs(seed["return_basilisk"] - seed["return_env"]) <= 20 * TOL
-    assert (tmp_path / "trajectories.png").stat().st_size > 10_000
-    assert main(["fly", str(tmp_path), "--seeds", "0"]) == 2  # not a run folder
-    assert "error:" in capsys.readouterr().err

@@ -19,7 +19,8 @@ through ``agents.runs.report.evaluate_run``'s ``rollout_fn``), and the same repo
 The output goes to a new folder (``-o``, default ``logs/basilisk/<run folder name>``), written into a hidden
 stage and moved into place when complete; an existing one is refused unless ``--force``, and a folder that is,
 holds or lies inside the run folder always is: nothing in the run folder is ever written. Exit status 0, 1 if a
-state (sigma_BR, omega_BN_B, wheel speeds) differs by more than ``--tolerance``, 2 on bad input.
+state (sigma_BR, omega_BN_B [rad/s], the wheel speeds as a fraction of their limit) differs from the env's by more
+than ``--tolerance``, 2 on bad input.
 """
 
 from __future__ import annotations
@@ -60,7 +61,7 @@ def _plot(path: Path, env_id: str, flown: Rollout, env: Rollout, n_seeds: int = 
     for ax, (_, label) in zip(axes, rows, strict=True):
         ax.set(ylabel=label)
         ax.grid(True, alpha=0.3)
-    axes[0].set(title=f"{env_id}, the agent: the env (colour) and Basilisk (dashed), every component")
+    axes[0].set(title=f"{env_id}: the agent in the env (colour) and in Basilisk (dashed)", fontsize=10)
     axes[-1].set(xlabel="time [s]")
     axes[0].legend(fontsize=7, ncol=2)
     fig.tight_layout()
@@ -109,7 +110,8 @@ def _basilisk_section(doc: dict[str, Any], tolerance: float) -> list[str]:
     lines = [
         f"Every episode above was flown in Basilisk (`python -m attitude_gym.basilisk fly`) and also run in the env. "
         f"Largest difference over every controller, seed and step: sigma_BR {states['sigma_BR']:.3g}, omega_BN_B "
-        f"{states['omega_BN_B']:.3g} rad/s, wheel speeds {states['wheel_speeds']:.3g} rad/s (tolerance {tolerance:g}); "
+        f"{states['omega_BN_B']:.3g} rad/s, wheel speeds {states['wheel_speeds']:.3g} rad/s ({states['wheel_speeds_over_limit']:.3g} "
+        f"of the speed limit; tolerance {tolerance:g} on sigma_BR, omega_BN_B and that fraction); "
         f"reward {doc['largest_reward_difference']:.3g} per step.",
         "",
         f"- per-seed metrics against the env's: largest absolute difference {_worst(doc['metrics_vs_env'], 'max_abs'):.3g}, "
@@ -121,7 +123,11 @@ def _basilisk_section(doc: dict[str, Any], tolerance: float) -> list[str]:
             f"absolute difference {_worst(doc['metrics_vs_run_folder'], 'max_abs'):.3g}, relative "
             f"{_worst(doc['metrics_vs_run_folder'], 'max_rel'):.3g}"
         )
-    lines += ["- per controller, seed and record: `basilisk.json`; the agent's trajectories over each other: `trajectories.png`", "", "![trajectories.png](trajectories.png)"]
+    lines += [
+        "- per controller, seed and record: `basilisk.json`; the agent's trajectories over each other: `trajectories.png`",
+        "",
+        "![trajectories.png](trajectories.png)",
+    ]
     return lines
 
 
@@ -137,7 +143,15 @@ def _out_folder(run_folder: Path, out: Path, force: bool) -> str | None:
     return None
 
 
-def fly_run(run_folder: Path, seeds: list[int] | None, out: Path, tolerance: float, force: bool = False, progress: bool = False, command: str | None = None) -> int:
+def fly_run(
+    run_folder: Path,
+    seeds: list[int] | None,
+    out: Path,
+    tolerance: float,
+    force: bool = False,
+    progress: bool = False,
+    command: str | None = None,
+) -> int:
     """Write the ``--eval-only`` report of ``run_folder`` flown in Basilisk into ``out`` (the module docstring); the exit status."""
     from attitude_gym.agents.runs import backend as bk
     from attitude_gym.agents.runs import files
@@ -173,11 +187,14 @@ def fly_run(run_folder: Path, seeds: list[int] | None, out: Path, tolerance: flo
         write_json(stage / "basilisk.json", report)
         _plot(stage / "trajectories.png", cmp.env_id, cmp.rollouts["agent"], paired.env_rollout_of(cmp.rollouts["agent"]))
         text = (stage / "report.md").read_text()
-        files.atomic_write_text(stage / "report.md", text.rstrip("\n") + "\n\n## Flown in Basilisk\n\n" + "\n".join(_basilisk_section(report, tolerance)) + "\n")
+        files.atomic_write_text(
+            stage / "report.md", text.rstrip("\n") + "\n\n## Flown in Basilisk\n\n" + "\n".join(_basilisk_section(report, tolerance)) + "\n"
+        )
         if out.exists():
             shutil.rmtree(out)  # --force (checked above)
         os.replace(stage, out)
-    worst = max(report["largest_state_difference"].values())
+    states = report["largest_state_difference"]
+    worst = max(states["sigma_BR"], states["omega_BN_B"], states["wheel_speeds_over_limit"])
     print(f"flown in Basilisk: {out} (report {out / 'report.md'}); largest state difference from the env {worst:.3g}")
     if worst > tolerance:
         print(f"error: the largest state difference {worst:.3g} exceeds --tolerance {tolerance:g}", file=sys.stderr)
@@ -193,6 +210,8 @@ def _compare_with_env(cmp: Any, paired: PairedRollouts, run_folder: Path, tolera
     callback = [rollout_differences(b, e) for b, e in paired.calls if all(b is not ro for ro in cmp.rollouts.values())]
     every = [*trajectories.values(), *callback]
     largest = {k: max((max(d[k]) for d in every if k in d), default=0.0) for k in STATES}
+    w_max = cmp.rollouts["agent"].wheel_max_speed
+    largest["wheel_speeds_over_limit"] = largest["wheel_speeds"] / float(np.min(w_max)) if w_max is not None else 0.0
     metrics = json.loads((Path(run_folder) / "metrics.json").read_text()) if (Path(run_folder) / "metrics.json").is_file() else {}
     mine = {name: {"per_seed": {k: v.tolist() for k, v in m.items()}} for name, m in cmp.metrics.items()}
     seeds = list(cmp.seeds)

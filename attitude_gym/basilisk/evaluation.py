@@ -14,6 +14,7 @@ the comparison with the env's rollout (:func:`rollout_differences`) shows it.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -24,7 +25,7 @@ import numpy as np
 from attitude_gym.agents.evaluation import Rollout, rollout
 from attitude_gym.basilisk.scenario import FlightLog, build_scenario
 
-__all__ = ["ROLLOUT_FIELDS", "PairedRollouts", "basilisk_rollout", "rollout_differences"]
+__all__ = ["ROLLOUT_FIELDS", "PairedRollouts", "basilisk_rollout", "env_rollouts", "flight_rollout", "rollout_differences"]
 
 #: the per-step arrays of a :class:`~attitude_gym.agents.evaluation.Rollout` that two rollouts of the same episodes share
 ROLLOUT_FIELDS = ("reward", "attitude_error_deg", "rate_error", "torque_B", "sigma_BR", "omega_BN_B", "wheel_speeds", "wheel_torques")
@@ -38,7 +39,10 @@ def _nominal(env_id: str, env_kwargs: dict[str, Any]) -> dict[str, Any]:
         if base.max_episode_steps is None:
             raise ValueError(f"{env_id} has no time limit; give max_episode_steps in env_kwargs.")
         wheels = getattr(base, "actuator", "torque") == "wheels"
-        wheel = {k: np.array(getattr(base, k), dtype=np.float64) if wheels else None for k in ("wheel_max_torque", "wheel_max_speed", "wheel_axes", "wheel_inertia")}
+        wheel = {
+            k: np.array(getattr(base, k), dtype=np.float64) if wheels else None
+            for k in ("wheel_max_torque", "wheel_max_speed", "wheel_axes", "wheel_inertia")
+        }
         return {"steps": int(base.max_episode_steps), "control_period": float(base.core.control_period), "wheels": wheels, **wheel}
     finally:
         env.close()
@@ -114,9 +118,30 @@ def rollout_differences(a: Rollout, b: Rollout) -> dict[str, list[float]]:
     return out
 
 
+def env_rollouts(
+    policy: Any, env_id: str, seeds: Sequence[int], env_kwargs: dict[str, Any] | None = None, deterministic: bool = True
+) -> Rollout:
+    """The env's rollout of ``seeds`` with the policy called as Basilisk calls it: one episode at a time, a batch of one.
+
+    A float32 network's output can depend on the batch size in its last bit (the rounding of the matrix products
+    differs), which a closed loop carries into the trajectory (measured: 2e-9 rad/s between a batch of two and
+    of one, in the env alone); a batch of one leaves only what Basilisk and the env compute differently.
+    """
+    parts = [rollout(policy, env_id, (int(seed),), env_kwargs, deterministic) for seed in seeds]
+    if len(parts) == 1:
+        return parts[0]
+    joined: dict[str, Any] = {f.name: getattr(parts[0], f.name) for f in dataclasses.fields(Rollout)}  # the shared values
+    joined["seeds"] = tuple(int(s) for s in seeds)
+    joined["max_torque"] = np.concatenate([p.max_torque for p in parts], axis=0)
+    for key in ROLLOUT_FIELDS:  # (T, S, ...)
+        if joined[key] is not None:
+            joined[key] = np.concatenate([getattr(p, key) for p in parts], axis=1)
+    return Rollout(**joined)
+
+
 @dataclass
 class PairedRollouts:
-    """A ``rollout_fn`` that flies every call in Basilisk and also runs it in the env, keeping both.
+    """A ``rollout_fn`` that flies every call in Basilisk and also runs it in the env (:func:`env_rollouts`), keeping both.
 
     ``calls`` holds, in call order, ``(basilisk, env)`` rollouts of the same policy and seeds, so that a report made
     from the Basilisk ones (``agents.runs.report.evaluate_run(..., rollout_fn=paired)``) can be set against the env's.
@@ -135,7 +160,7 @@ class PairedRollouts:
     ) -> Rollout:
         """:func:`basilisk_rollout`; the env's :func:`~attitude_gym.agents.evaluation.rollout` kept beside it."""
         flown = basilisk_rollout(policy, env_id, seeds, env_kwargs, deterministic, progress)
-        self.calls.append((flown, rollout(policy, env_id, seeds, env_kwargs, deterministic)))
+        self.calls.append((flown, env_rollouts(policy, env_id, seeds, env_kwargs, deterministic)))
         return flown
 
     def env_rollout_of(self, flown: Rollout) -> Rollout:

@@ -449,7 +449,7 @@ class Scenario:
 
 
 def build_scenario(policy: Any, env_id: str, seed: int, *, deterministic: bool = True, **env_kwargs: Any) -> Scenario:
-    """The Basilisk scenario of ``env_id`` (with ``env_kwargs``) reset with ``seed``, flown by ``policy`` (``deterministic``: its ``predict``'s).
+    """The Basilisk scenario of ``env_id`` (``env_kwargs``) reset with ``seed``, flown by ``policy`` (``deterministic``: its ``predict``).
 
     Raises:
         ValueError: an unregistered id, or an env option that is not mirrored (``read_env``, named in the message).
@@ -476,7 +476,9 @@ def env_rollout(policy: Any, env_id: str, seed: int, n_steps: int, **env_kwargs:
         wheels = "wheel_speeds" in info
         states = [(info["sigma_BN"], info["omega_BN_B"], info["wheel_speeds"] if wheels else np.zeros(0))]
         observations, actions, rewards = [obs], [], []
-        steps: dict[str, list[Any]] = {k: [] for k in ("sigma_BR", "omega_BR_B", "error_deg", "reference_valid", "torque_B", "wheel_torques")}
+        steps: dict[str, list[Any]] = {
+            k: [] for k in ("sigma_BR", "omega_BR_B", "error_deg", "reference_valid", "torque_B", "wheel_torques")
+        }
         for k in range(n_steps):
             action = np.clip(act(obs, k == 0), -1.0, 1.0)
             obs, reward, terminated, _, info = env.step(action)
