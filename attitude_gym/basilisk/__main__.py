@@ -61,7 +61,7 @@ def _plot(path: Path, env_id: str, flown: Rollout, env: Rollout, n_seeds: int = 
     for ax, (_, label) in zip(axes, rows, strict=True):
         ax.set(ylabel=label)
         ax.grid(True, alpha=0.3)
-    axes[0].set(title=f"{env_id}: the agent in the env (colour) and in Basilisk (dashed)", fontsize=10)
+    axes[0].set_title(f"{env_id}: the agent in the env (colour) and in Basilisk (dashed)", fontsize=10)
     axes[-1].set(xlabel="time [s]")
     axes[0].legend(fontsize=7, ncol=2)
     fig.tight_layout()
