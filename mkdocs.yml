@@ -83,7 +83,7 @@ nav:
       - rl-zoo3, SubprocVecEnv, Optuna and other clients: guide/ecosystem.md
       - The RLlib backend: guide/rllib.md
       - The guidance library: guide/guidance.md
-      - Flying a policy in Basilisk: guide/basilisk.md
+      - From the env to Basilisk: guide/basilisk.md
   - Results:
       - results/index.md
       - The committed policies: results/policies.md

@@ -30,6 +30,8 @@ repetitions throughout; timed unit tests are flaky on shared machines, so figure
    alternating); the pinned single step (<= 10 us, >= 30x Basilisk's, from items 1-2); a full reset at N = 16384
    with every option on against none (<= 2x, alternating); PPO fps (from item 4). ``--only-targets``: the option
    and reset rows alone. ``bench/phases.py`` shows which phase of a step holds a row back.
+8. Episodes flown in Basilisk (``attitude_gym.basilisk.fly``) against the env's, per second, alternating in this
+   process (``bench/basilisk_episodes.py``): the cost of the proof; skipped with ``--no-basilisk``.
 """
 
 from __future__ import annotations
@@ -346,6 +348,10 @@ def main(argv: list[str] | None = None) -> None:
     print(f"| cold (empty) | {cold[0]:.2f} | {cold[1]:.2f} |")
     print(f"| cached | {statistics.median(c[0] for c in cached):.2f} | {statistics.median(c[1] for c in cached):.2f} |")
     target_rows(rounds, 16384, wheel_rows(repeats, inner, rounds), single, ppo)
+    if not args.no_basilisk:  # section 8 (issue 28)
+        from bench.basilisk_episodes import episode_rows
+
+        episode_rows(rounds)
 
 
 if __name__ == "__main__":

@@ -16,8 +16,11 @@
   SimpleNav, guidance, attTrackingError, the orbit, the initial state of the seed), and :func:`env_rollout`, the
   same episode in the env, logged the same way.
 * :mod:`attitude_gym.basilisk.env_state`: the one function that reads what the scenario needs from an env.
-* ``python -m attitude_gym.basilisk fly RUN_FOLDER --seeds S ...`` (:mod:`attitude_gym.basilisk.__main__`): a run
-  folder's policy flown in Basilisk and in the env, compared (``flight.json``, ``trajectories.png``).
+* :mod:`attitude_gym.basilisk.evaluation`: ``agents.evaluation``'s ``Rollout`` flown in Basilisk
+  (``basilisk_rollout``, the same signature as ``agents.evaluation.rollout``), and its comparison with the env's.
+* ``python -m attitude_gym.basilisk fly RUN_FOLDER [--seeds S ...]`` (:mod:`attitude_gym.basilisk.__main__`): the
+  run folder's ``train.py --eval-only`` report with every episode flown in Basilisk, plus the env's and
+  Basilisk's trajectories over each other (``trajectories.png``) and their differences (``basilisk.json``).
 
 Equality and its limit: with the messages equal to round-off (~1e-16), the float32 observation has the same bits
 and so the policy the same action, and the trajectories agree to ~1e-13 or better. Rarely an observation entry

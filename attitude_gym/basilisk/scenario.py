@@ -25,8 +25,10 @@ from it (:func:`attitude_gym.basilisk.env_state.read_env`); the Basilisk simulat
 Message timing. ``RWSpeedMsg`` (``rwSpeedOutMsg``) is written by the hub after it integrates (Basilisk 2.12), so the
 flight software at ``t_k`` reads the speeds at ``t_k``, as the env's observation holds them. The per-wheel
 ``rwOutMsgs`` are written by the effector in its own update, before the hub integrates: they lag one dynamics tick
-(``tests/test_basilisk_flight.py`` shows it), so neither the policy module nor the log reads them; the log reads
-the wheel speeds from the hub's state (``getStateObject``).
+(``tests/test_basilisk_flight.py`` shows it), so neither the policy module nor the log reads a speed from them; the
+log reads the wheel speeds from the hub's state (``getStateObject``). The same lag makes their ``u_current``, recorded
+at tick ``t``, the motor torque applied over ``[t - dt, t]``: its mean over a period's ticks is the log's
+``wheel_torques``, the env's ``info["wheel_torques"]``.
 
 What is mirrored, and what is not (an env with an option that is not is refused by ``read_env`` with a
 ``ValueError`` naming it):
