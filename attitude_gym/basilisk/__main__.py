@@ -90,8 +90,10 @@ def _metric_differences(new: dict[str, Any], ref: dict[str, Any], seeds: list[in
     return out
 
 
-def _worst(diffs: dict[str, dict[str, dict[str, float]]], key: str) -> float:
-    return max((v[key] for per in diffs.values() for v in per.values()), default=0.0)
+def _worst(diffs: dict[str, dict[str, dict[str, float]]], key: str) -> str:
+    """The largest ``key`` difference over every controller and metric, and where it is."""
+    value, where = max(((v[key], f"{law} {metric}") for law, per in diffs.items() for metric, v in per.items()), default=(0.0, "-"))
+    return f"{value:.3g} ({where})"
 
 
 def _env_metrics_document(cmp: Any, paired: PairedRollouts) -> dict[str, Any]:
@@ -114,14 +116,14 @@ def _basilisk_section(doc: dict[str, Any], tolerance: float) -> list[str]:
         f"of the speed limit; tolerance {tolerance:g} on sigma_BR, omega_BN_B and that fraction); "
         f"reward {doc['largest_reward_difference']:.3g} per step.",
         "",
-        f"- per-seed metrics against the env's: largest absolute difference {_worst(doc['metrics_vs_env'], 'max_abs'):.3g}, "
-        f"relative {_worst(doc['metrics_vs_env'], 'max_rel'):.3g}",
+        f"- per-seed metrics against the env's: largest absolute difference {_worst(doc['metrics_vs_env'], 'max_abs')}, "
+        f"relative {_worst(doc['metrics_vs_env'], 'max_rel')}",
     ]
     if doc["metrics_vs_run_folder"]:
         lines.append(
             f"- per-seed metrics against the run folder's `metrics.json` ({doc['seeds_in_run_folder']} of the seeds): largest "
-            f"absolute difference {_worst(doc['metrics_vs_run_folder'], 'max_abs'):.3g}, relative "
-            f"{_worst(doc['metrics_vs_run_folder'], 'max_rel'):.3g}"
+            f"absolute difference {_worst(doc['metrics_vs_run_folder'], 'max_abs')}, relative "
+            f"{_worst(doc['metrics_vs_run_folder'], 'max_rel')}"
         )
     lines += [
         "- per controller, seed and record: `basilisk.json`; the agent's trajectories over each other: `trajectories.png`",
