@@ -20,6 +20,7 @@ Basilisk's libraries) is made before timing. Run: ``python bench/basilisk_episod
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
 import time
@@ -65,7 +66,9 @@ def episode_rates(env_id: str, rounds: int) -> dict[str, float]:
 
 def episode_rows(rounds: int, ids: Sequence[str] = IDS) -> dict[str, dict[str, float]]:
     """Print the table (Markdown) and return its figures, per id."""
+    load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
     print(f"\n## 8. Episodes per second flown in Basilisk and in the env (PD, 300 s episodes; median of {rounds} rounds, alternating)\n")
+    print(f"Load average {load} on {os.cpu_count()} cores at the start.\n")
     print("| env | Basilisk | env, one episode | env, vector of 20 (per episode) | env / Basilisk | vector / Basilisk |")
     print("|---|---|---|---|---|---|")
     out = {}
