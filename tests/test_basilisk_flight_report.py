@@ -109,6 +109,7 @@ def test_the_fly_command_reproduces_the_committed_metrics(name, tmp_path):
     flight = json.loads((out / "basilisk.json").read_text())
     states = flight["largest_state_difference"]
     assert states["sigma_BR"] <= EPS and states["omega_BN_B"] <= EPS, states
+    assert states["sigma_BR"] > 0.0  # two simulators' round-off, not the env twice
     assert states["wheel_speeds_over_limit"] <= EPS, states  # one float32 ulp of a command: ~1e-7 rad/s, 2e-10 of the limit
     assert set(flight["trajectory_differences"]) == set(new) & set(flight["trajectory_differences"]) >= set(laws)
     assert len(flight["eval_callback_trajectory_differences"]) == 2  # PD's and steering's EvalCallback lines, flown too
