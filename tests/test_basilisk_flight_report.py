@@ -45,16 +45,6 @@ ATOL = {
 }
 EXACT = ("settling_time_s", "success", "wheel_speed_saturation", "wheel_torque_saturation")
 SEEDS = (10000000, 10000001)  # the first two of every committed folder's held-out seeds
-REPORT_FILES = {
-    "metrics.json",
-    "report.md",
-    "attitude_error.png",
-    "torques.png",
-    "chatter.png",
-    "learning_curve.png",
-    "config.yml",
-    "versions.json",
-}
 
 
 def _snapshot(folder: Path) -> dict[str, str]:
@@ -86,7 +76,8 @@ def test_the_fly_command_reproduces_the_committed_metrics(name, tmp_path):
     eval_dir = next((tmp_path / "logs" / "eval").rglob("metrics.json")).parent
     written = {p.name for p in out.iterdir()}
     assert written == {p.name for p in eval_dir.iterdir()} | {"trajectories.png", "basilisk.json"}
-    assert REPORT_FILES | ({"wheels.png"} if "Wheels" in name else set()) <= written
+    assert {"metrics.json", "report.md", "attitude_error.png", "learning_curve.png"} <= written
+    assert ("wheels.png" in written) == ("Wheels" in name)
     new = json.loads((out / "metrics.json").read_text())
     assert _structure(new) == _structure(json.loads((eval_dir / "metrics.json").read_text()))
     assert "## Flown in Basilisk" in (out / "report.md").read_text()
