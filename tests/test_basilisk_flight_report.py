@@ -68,7 +68,8 @@ def test_the_fly_command_reproduces_the_committed_metrics(name, tmp_path):
     folder = PRETRAINED / name
     before = _snapshot(folder)
     out = tmp_path / "flown"
-    assert main(["fly", str(folder), "--seeds", *map(str, SEEDS), "-o", str(out), "--no-progress"]) == 0
+    strict = ["--tolerance", "1e-15"] if "Wheels" not in name else []  # the torque folder: exit status 1, the report still written
+    status = main(["fly", str(folder), "--seeds", *map(str, SEEDS), "-o", str(out), "--no-progress", *strict])
     assert _snapshot(folder) == before  # nothing in the run folder was written
 
     # the files and the metrics.json layout of --eval-only on the same seeds (in the env)
@@ -101,6 +102,8 @@ def test_the_fly_command_reproduces_the_committed_metrics(name, tmp_path):
     states = flight["largest_state_difference"]
     assert states["sigma_BR"] <= EPS and states["omega_BN_B"] <= EPS, states
     assert states["sigma_BR"] > 0.0  # two simulators' round-off, not the env twice
+    worst = max(states["sigma_BR"], states["omega_BN_B"], states["wheel_speeds_over_limit"])
+    assert status == (1 if worst > (1e-15 if strict else 1e-6) else 0) == (1 if strict else 0), (status, states)
     assert states["wheel_speeds_over_limit"] <= EPS, states  # one float32 ulp of a command: ~1e-7 rad/s, 2e-10 of the limit
     assert set(flight["trajectory_differences"]) == set(new) & set(flight["trajectory_differences"]) >= set(laws)
     assert len(flight["eval_callback_trajectory_differences"]) == 2  # PD's and steering's EvalCallback lines, flown too

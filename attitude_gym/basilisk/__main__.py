@@ -240,7 +240,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seeds", type=int, nargs="+", default=None, help="held-out seeds (default: the run folder's own)")
     p.add_argument("-o", "--out", type=Path, default=None, help=f"output folder, new (default {DEFAULT_OUT}/<run folder name>)")
     p.add_argument("--force", action="store_true", help="replace --out if it exists (never the run folder)")
-    p.add_argument("--tolerance", type=float, default=1e-6, help="largest state difference from the env accepted (default 1e-6)")
+    p.add_argument(
+        "--tolerance",
+        type=float,
+        default=1e-6,
+        help="largest difference from the env accepted: sigma_BR, omega_BN_B [rad/s], wheel speeds / their limit (default 1e-6)",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     args = parser.parse_args(argv)
     if not args.tolerance > 0.0:
@@ -254,6 +259,9 @@ def main(argv: list[str] | None = None) -> int:
     except (RunFolderError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("\ninterrupted; nothing written (the partial output is removed).", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":
