@@ -23,6 +23,7 @@ IDS = (
     "AttitudeGym/OpNavPoint-v0",
     "AttitudeGym/OrbitAxisSpinWheels-v0",
     "AttitudeGym/OpNavPointWheels-v0",
+    "AttitudeGym/OpNavSearch-v0",
 )
 N_STEPS = 40  # control periods per episode [1 s each]
 TOL = 1e-9
@@ -96,7 +97,7 @@ def test_mirrored_options_flown_in_basilisk_equal_the_env(env_id, kwargs):
     _assert_equal_episode(flown, env_rollout(policy, env_id, 7, N_STEPS, **kwargs))
 
 
-@pytest.mark.parametrize("env_id", IDS[2:])
+@pytest.mark.parametrize("env_id", IDS[2:4])
 def test_a_wheel_failure_flown_in_basilisk_equals_the_env(env_id):
     kwargs = {"wheel_failure_probability": 1.0, "wheel_failure_window": 20.0}  # a failure in the first 20 s
     policy = MRPFeedback.from_env(gym.make(env_id, **kwargs))
@@ -106,6 +107,39 @@ def test_a_wheel_failure_flown_in_basilisk_equals_the_env(env_id):
     _assert_equal_episode(scenario.run(N_STEPS), ref)
     intact = env_rollout(policy, env_id, 5, N_STEPS)  # the same episode without the failure
     assert np.abs(intact.omega_BN_B - ref.omega_BN_B).max() > 1e-4  # the failure acted
+
+
+SEARCH = [  # (id, kwargs, seed): the planet leaves or enters the field of view within the episode
+    ("AttitudeGym/OpNavPoint-v0", {"fov_deg": 150.0, "attitude_noise_deg": 0.01}, 6),
+    ("AttitudeGym/OpNavPointWheels-v0", {"fov_deg": 150.0, "search_pattern": "spiral", "gyro_bias_std": 1e-4}, 5),
+    ("AttitudeGym/OpNavSearch-v0", {"fov_deg": 150.0}, 6),
+]
+
+
+@pytest.mark.parametrize(("env_id", "kwargs", "seed"), SEARCH, ids=[f"{i}-{'-'.join(k)}" for i, k, _ in SEARCH])
+def test_a_field_of_view_and_the_spiral_search_flown_in_basilisk_equal_the_env(env_id, kwargs, seed):
+    """OpNavSearchSetup gives opNavPoint the env's time_out = 0 (search from the first period without a heading, take
+    the first one back) and the spiral scan's rate; SearchAccelerationPatch its acceleration; the observation its phase."""
+    policy = MRPFeedback.from_env(gym.make(env_id, **kwargs))
+    ref = env_rollout(policy, env_id, seed, N_STEPS, **kwargs)
+    assert ref.reference_valid.any() and not ref.reference_valid.all()  # the heading is lost or found: both paths run
+    _assert_equal_episode(fly(policy, env_id, seed, N_STEPS, **kwargs), ref)
+
+
+@pytest.mark.slow
+def test_the_committed_search_policy_finds_the_planet_in_basilisk_as_in_the_env():
+    """The learned spiral search (OpNavSearch-v0, a 40 deg field of view) on a held-out seed: it scans for 103 s, then
+    points; 250 periods flown in Basilisk equal the env's."""
+    from attitude_gym.agents.runs.config import read_config
+    from attitude_gym.agents.runs.report import agent_policy
+
+    src = PRETRAINED / "residual_ppo_OpNavSearch-v0"
+    cfg = read_config(src)
+    _, policy = agent_policy(src, cfg, src / "model.zip", cfg.seeds)
+    seed, kwargs = cfg.seeds.held_out[0], cfg.env_kwargs or {}
+    ref = env_rollout(policy, cfg.env_id, seed, 250, **kwargs)
+    assert not ref.reference_valid[:100].any() and ref.reference_valid[-100:].all()
+    _assert_equal_episode(fly(policy, cfg.env_id, seed, 250, **kwargs), ref)
 
 
 def test_a_plain_callable_flies_too():
@@ -118,8 +152,8 @@ def test_a_plain_callable_flies_too():
     _assert_equal_episode(flown, env_rollout(policy, env_id, 2, N_STEPS))
 
 
-#: every committed policy folder whose id and options Basilisk mirrors (OpNavSearch's spiral scan is not)
-FOLDERS = sorted(p.name for p in PRETRAINED.iterdir() if (p / "model.zip").is_file() and "OpNavSearch" not in p.name)
+#: every committed policy folder (OpNavSearch's within 40 periods only scans: its find is the test above)
+FOLDERS = sorted(p.name for p in PRETRAINED.iterdir() if (p / "model.zip").is_file())
 
 
 @pytest.mark.slow
@@ -143,12 +177,10 @@ def test_committed_learned_policy_flown_in_basilisk_equals_the_env(name):
 
 def test_every_pointing_id_has_a_committed_policy_to_fly():
     assert {f"residual_ppo_{i.split('/')[1]}" for i in IDS} <= set(FOLDERS)
-    assert len(FOLDERS) == 12  # nominal, robust and robust with a 1 s delay, on the four pointing ids
+    assert len(FOLDERS) == 13  # nominal, robust and robust with a 1 s delay on the four pointing ids; the search
 
 
 REFUSED = [
-    ("AttitudeGym/OpNavSearch-v0", {}, "search_pattern"),
-    ("AttitudeGym/OpNavPoint-v0", {"fov_deg": 60.0}, "fov_deg"),
     ("AttitudeGym/OpNavPoint-v0", {"time_out": 5.0}, "time_out"),
     ("AttitudeGym/OrbitAxisSpin-v0", {"gravity_gradient": True}, "gravity_gradient"),
     ("AttitudeGym/OpNavPoint-v0", {"opnav_axis_spin_rate": 0.01}, "opnav_axis_spin_rate"),

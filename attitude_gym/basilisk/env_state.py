@@ -74,6 +74,7 @@ class CameraModel:
         noise_stream: the env's noise stream id of the heading noise (``envs.noise``; the key is the episode's).
         small_angle: ``opNavPoint``'s collinearity angle [rad].
         search_rate_B: reference rate while no heading is available [rad/s].
+        scan: the spiral search scan (``guidance.search_scan.SpiralScan``, ``search_pattern="spiral"``), or None.
     """
 
     CB: Array
@@ -85,6 +86,7 @@ class CameraModel:
     noise_stream: int
     small_angle: float
     search_rate_B: Array
+    scan: Any = None
 
 
 @dataclass(frozen=True)
@@ -156,6 +158,7 @@ class EnvState:
     b_spin: int = 2
     omega_spin: float = 0.0
     camera: CameraModel | None = None
+    scan_phase_index: int = -1
 
     @property
     def wheels(self) -> bool:
@@ -254,10 +257,6 @@ def read_env(env: Any, info: dict[str, Any]) -> EnvState:
             **common,
         )
     nav = core.nav
-    if core.scan is not None:
-        _refuse("search_pattern", "spiral", "the spiral search scan is the env's guidance, not Basilisk's opNavPoint")
-    if core.half_fov < np.pi:
-        _refuse("fov_deg", float(np.rad2deg(2.0 * core.half_fov)), "Basilisk's opNavPoint would hold a lost heading for a period")
     if nav.time_out > 0.0:
         _refuse("time_out", nav.time_out, "Basilisk's opNavPoint holds a heading differently at t = 0 and when a hold expires")
     if nav.opnav_axis_spin_rate != 0.0:
@@ -274,5 +273,7 @@ def read_env(env: Any, info: dict[str, Any]) -> EnvState:
         noise_stream=int(_NOISE_HEADING),
         small_angle=float(nav.small_angle),
         search_rate_B=np.array(nav.omega_RN_B),
+        scan=core.scan,
     )
-    return EnvState(task="opnav_point", heading_flag_index=scaling.size, camera=camera, **common)
+    phase = scaling.size + 1 if core.scan is not None else -1  # the scan phase follows the heading flag (envs.opnav_point_env)
+    return EnvState(task="opnav_point", heading_flag_index=scaling.size, camera=camera, scan_phase_index=phase, **common)

@@ -13,9 +13,13 @@
   of the boresight. It writes ``OpNavMsg`` with ``r_BN_C = -[BC] h_C`` (Basilisk's convention: target to craft),
   in body components (the scenario gives ``opNavPoint`` the boresight in body components too, see
   ``attitude_gym.basilisk.scenario``).
+* :class:`OpNavSearchSetup` and :class:`SearchAccelerationPatch`, around ``opNavPoint``: the env's search without
+  a heading (at once, ``time_out = 0``, whatever the field of view), and the env's spiral scan (``OpNavSearch-v0``).
 """
 
 from __future__ import annotations
+
+from typing import Any
 
 import numpy as np
 from Basilisk.architecture import messaging, sysModel
@@ -26,7 +30,7 @@ from attitude_gym.guidance.kinematics import mrp_to_dcm
 from attitude_gym.guidance.messages import AttRefMsg
 from attitude_gym.guidance.orbit_axis_spin import OrbitAxisSpin
 
-__all__ = ["OpNavCamera", "OrbitAxisSpinModule"]
+__all__ = ["TIME_OUT_SEARCH", "TIME_OUT_TAKE", "OpNavCamera", "OpNavSearchSetup", "OrbitAxisSpinModule", "SearchAccelerationPatch"]
 
 
 class OrbitAxisSpinModule(sysModel.SysModel):
@@ -117,3 +121,88 @@ class OpNavCamera(sysModel.SysModel):
         payload.valid = int(in_view)
         payload.timeTag = CurrentSimNanos * 1e-9
         self.opnavOutMsg.write(payload, CurrentSimNanos, self.moduleID)
+
+
+#: ``opNavPoint.timeOut`` [s] while the measurement is valid (never reached: a valid heading is always taken) and while
+#: it is not (reached at once: no heading is held, the env's ``time_out = 0``); ``timeOut = 0`` would refuse every one
+TIME_OUT_TAKE, TIME_OUT_SEARCH = 1e30, 1e-9
+
+
+class OpNavSearchSetup(sysModel.SysModel):
+    """Before ``opNavPoint``: the env's search behaviour, set on Basilisk's module every control period.
+
+    Basilisk 2.12's ``opNavPoint`` holds a lost heading while it is younger than ``timeOut`` and refuses a fresh one
+    that follows a heading at least ``timeOut`` old, so no fixed ``timeOut`` gives the env's ``time_out = 0`` (search
+    from the first period without a heading) once a field of view loses the planet. This module reads the camera's
+    ``opnavInMsg`` and sets ``timeOut`` on every given ``opNavPoint``: :data:`TIME_OUT_TAKE` with a valid measurement,
+    :data:`TIME_OUT_SEARCH` without. With the spiral scan (``guidance.search_scan.SpiralScan``, the env's) it also
+    sets their search rate ``omega_RN_B`` to the scan's at ``tau``, the time since the last heading (the env's
+    ``SEARCH_FROM``), and keeps the scan's acceleration for :class:`SearchAccelerationPatch`.
+
+    Args:
+        guidances: the ``opNavPoint`` modules (the navigated chain, and the true one with sensor errors).
+        scan: the episode's ``SpiralScan``, or None (a constant search rate, ``opNavPoint``'s own).
+    """
+
+    def __init__(self, guidances: list[Any], scan: Any | None) -> None:
+        super().__init__()
+        self.ModelTag = "opNavSearchSetup"
+        self.opnavInMsg = messaging.OpNavMsgReader()
+        self.guidances, self.scan = guidances, scan
+        self.searching = False
+        self.domega_RN_B = np.zeros(3)
+        self.phase = 0.0  # the scan's phase (tau mod T) / T, observed by the env
+        self._search_from = 0.0
+
+    def Reset(self, CurrentSimNanos: int) -> None:
+        """Check the input; no search yet."""
+        if not self.opnavInMsg.isLinked():
+            raise RuntimeError("OpNavSearchSetup.opnavInMsg is not linked.")
+        self.searching, self.domega_RN_B, self.phase, self._search_from = False, np.zeros(3), 0.0, 0.0
+
+    def UpdateState(self, CurrentSimNanos: int) -> None:
+        """Set ``timeOut`` (and the scan's rate) for this period's measurement."""
+        valid = bool(self.opnavInMsg().valid)
+        t = CurrentSimNanos * 1e-9
+        self.searching = not valid
+        for g in self.guidances:
+            g.timeOut = TIME_OUT_TAKE if valid else TIME_OUT_SEARCH
+        if self.scan is None:
+            return
+        if valid:
+            self._search_from = t
+        tau, period = t - self._search_from, self.scan.coverage_time
+        omega_RN_B, self.domega_RN_B = self.scan.rate(tau)
+        self.phase = (tau % period) / period
+        for g in self.guidances:
+            g.omega_RN_B = omega_RN_B.tolist()
+
+
+class SearchAccelerationPatch(sysModel.SysModel):
+    """After ``opNavPoint``: its guidance message with the spiral scan's ``domega_RN_B`` while it searches.
+
+    ``opNavPoint`` searches at a constant rate, so it writes ``domega_RN_B = 0``; the env's scan turns its rate, and
+    its guidance message (and so the observation) carries the rate's derivative. Reads ``attGuidInMsg``, writes
+    ``attGuidOutMsg``: the same message, with :attr:`OpNavSearchSetup.domega_RN_B` while ``setup`` searches.
+    """
+
+    def __init__(self, setup: OpNavSearchSetup) -> None:
+        super().__init__()
+        self.ModelTag = "searchAccelerationPatch"
+        self.attGuidInMsg = messaging.AttGuidMsgReader()
+        self.attGuidOutMsg = messaging.AttGuidMsg()
+        self.setup = setup
+
+    def Reset(self, CurrentSimNanos: int) -> None:
+        """Check the input; zero the output."""
+        if not self.attGuidInMsg.isLinked():
+            raise RuntimeError("SearchAccelerationPatch.attGuidInMsg is not linked.")
+        self.attGuidOutMsg.write(messaging.AttGuidMsgPayload(), CurrentSimNanos, self.moduleID)
+
+    def UpdateState(self, CurrentSimNanos: int) -> None:
+        """Copy the guidance message, with the scan's acceleration while searching."""
+        g = self.attGuidInMsg()
+        payload = messaging.AttGuidMsgPayload()
+        payload.sigma_BR, payload.omega_BR_B, payload.omega_RN_B = g.sigma_BR, g.omega_BR_B, g.omega_RN_B
+        payload.domega_RN_B = self.setup.domega_RN_B.tolist() if self.setup.searching else g.domega_RN_B
+        self.attGuidOutMsg.write(payload, CurrentSimNanos, self.moduleID)

@@ -8,7 +8,8 @@ last) into the observation the env would have given, and prices the period as th
 ``envs.step._finish``):
 
 * entries ``0 .. scaling.size``: ``ObservationScaling.encode`` of the guidance message;
-* the opNav tasks' heading flag (1.0 while the guidance has a heading);
+* the opNav tasks' heading flag (1.0 while the guidance has a heading), and with the spiral scan its phase
+  ``(tau mod T) / T`` (``tau`` the time since the last heading, ``T`` the scan's coverage time);
 * ``observe_action``: the previous clipped action;
 * ``observe_error_integral``: ``z += sigma_BR control_period`` while the reference is valid and the attitude error
   is below the gate (no accumulation at reset), ``z = 0`` otherwise, observed as ``clip(z / scale, -1, 1)``;
@@ -55,13 +56,17 @@ class ObservationBuilder:
         self.integral = np.zeros(3)
         self.previous_action = np.zeros(self.state.action_dim)
 
-    def observation(self, guid: AttGuidMsg, reference_valid: bool, wheel_speeds: Array, first: bool) -> NDArray[np.float32]:
+    def observation(
+        self, guid: AttGuidMsg, reference_valid: bool, wheel_speeds: Array, first: bool, scan_phase: float = 0.0
+    ) -> NDArray[np.float32]:
         """The observation (obs_dim,) float32 at the end of a period (``first``: at reset), advancing the integral."""
         s = self.state
         obs = np.zeros(s.obs_dim, dtype=np.float32)
         obs[: s.scaling.size] = s.scaling.encode(guid)
         if s.heading_flag_index >= 0:
             obs[s.heading_flag_index] = 1.0 if reference_valid else 0.0
+        if s.scan_phase_index >= 0:
+            obs[s.scan_phase_index] = scan_phase
         if s.action_index >= 0:
             obs[s.action_index : s.action_index + s.action_dim] = self.previous_action
         if s.wheel_speed_index >= 0:

@@ -108,6 +108,8 @@ class PolicyModule(sysModel.SysModel):
         self.log = PolicyLog()
         self._first = True
         self._u_max = np.zeros(0)
+        #: the spiral scan's phase this period, where the env observes it (``OpNavSearchSetup.phase``); None: no scan
+        self.scan_phase: Callable[[], float] | None = None
         #: the exception raised in the last update, if any (Basilisk re-raises it as a bare SWIG director error)
         self.error: Exception | None = None
 
@@ -151,7 +153,8 @@ class PolicyModule(sysModel.SysModel):
             priced = AttGuidMsg(t.sigma_BR, t.omega_BR_B, t.omega_RN_B, t.domega_RN_B)
         if not self._first:
             self.log.rewards.append(self.builder.reward(priced, valid, self.log.actions[-1]))
-        obs = self.builder.observation(guid, valid, speeds, self._first)
+        phase = self.scan_phase() if self.scan_phase is not None else 0.0
+        obs = self.builder.observation(guid, valid, speeds, self._first, phase)
         action = np.clip(self.act(obs, self._first), -1.0, 1.0)
         if action.shape != (self.state.action_dim,):
             raise ValueError(f"the policy returned an action of shape {action.shape}; the env's is ({self.state.action_dim},).")

@@ -17,10 +17,12 @@ from it (:func:`attitude_gym.basilisk.env_state.read_env`); the Basilisk simulat
 * flight-software task: with the env's sensor errors on, first ``NavErrors`` (the env's star tracker and gyro);
   OrbitAxisSpin ids: ``hillPoint`` or ``velocityPoint`` -> our ``orbitAxisSpin``
   (:class:`~attitude_gym.basilisk.guidance_modules.OrbitAxisSpinModule`) -> ``attTrackingError``; opNav ids: the env's
-  camera (:class:`~attitude_gym.basilisk.guidance_modules.OpNavCamera`) -> ``opNavPoint`` (``timeOut`` 1.5 control
-  periods: Basilisk 2.12 refuses a valid measurement whose predecessor is at least ``timeOut`` old, so it must exceed
-  the period; with every measurement valid none is held, as the env's ``time_out = 0``); then the
-  :class:`~attitude_gym.basilisk.policy_module.PolicyModule`, fed the nominal wheel set as ``RWArrayConfigMsg``.
+  camera (:class:`~attitude_gym.basilisk.guidance_modules.OpNavCamera`) ->
+  :class:`~attitude_gym.basilisk.guidance_modules.OpNavSearchSetup` (``opNavPoint``'s ``timeOut`` each period, so
+  that it takes every heading and holds none, the env's ``time_out = 0``; with the spiral scan its search rate) ->
+  ``opNavPoint`` (-> :class:`~attitude_gym.basilisk.guidance_modules.SearchAccelerationPatch` with the scan: its
+  acceleration); then the :class:`~attitude_gym.basilisk.policy_module.PolicyModule`, fed the nominal wheel set as
+  ``RWArrayConfigMsg`` (and the scan's phase, which the env observes).
 
 Message timing. ``RWSpeedMsg`` (``rwSpeedOutMsg``) is written by the hub after it integrates (Basilisk 2.12), so the
 flight software at ``t_k`` reads the speeds at ``t_k``, as the env's observation holds them. The per-wheel
@@ -67,10 +69,13 @@ observation and reward options              ``ObservationBuilder`` in the policy
 ``gravity_gradient``                        NOT MIRRORED: the env holds the position over a control period
                                             (``envs.dynamics``), Basilisk's ``GravityGradientEffector`` takes it at
                                             every RK4 stage: ~1e-3 of the torque in LEO, far above 1e-9
-``fov_deg``                                 NOT MIRRORED: with a measurement every period ``opNavPoint``'s ``timeOut``
-                                            must exceed the period, so it would hold a lost heading for a period where
-                                            the env (``time_out = 0``) searches at once
-``search_pattern="spiral"``                 NOT MIRRORED (``OpNavSearch-v0``): the spiral scan is the env's guidance
+``fov_deg``                                 ``OpNavCamera``'s valid flag; ``OpNavSearchSetup`` sets ``opNavPoint``'s
+                                            ``timeOut`` huge with a heading and tiny without (no fixed value gives the
+                                            env's ``time_out = 0``: Basilisk 2.12 holds a lost heading while younger
+                                            than it, and refuses a fresh one after a heading at least as old)
+``search_pattern="spiral"``                 ``OpNavSearch-v0``'s scan: ``OpNavSearchSetup`` sets ``opNavPoint.omega_RN_B``
+                                            to the env's ``SpiralScan`` rate each period; ``SearchAccelerationPatch``
+                                            writes its acceleration into the guidance message (``opNavPoint`` writes 0)
 ``time_out > 0``,                           NOT MIRRORED: Basilisk 2.12's ``opNavPoint`` differs there
 ``opnav_axis_spin_rate != 0``               (``tests/test_basilisk_guidance.py``)
 termination (rate beyond the RK4's range)   NOT MIRRORED: Basilisk integrates on (``env_rollout`` raises if it happens)
@@ -94,7 +99,13 @@ from numpy.typing import NDArray
 import attitude_gym.envs  # noqa: F401  (registers the ids)
 from attitude_gym.basilisk.env_state import EnvState, read_env
 from attitude_gym.basilisk.errors import CommandDelay, NavErrors, RandomTorque, TorqueMisalignment
-from attitude_gym.basilisk.guidance_modules import OpNavCamera, OrbitAxisSpinModule
+from attitude_gym.basilisk.guidance_modules import (
+    TIME_OUT_TAKE,
+    OpNavCamera,
+    OpNavSearchSetup,
+    OrbitAxisSpinModule,
+    SearchAccelerationPatch,
+)
 from attitude_gym.basilisk.policy_module import MAX_EFF_CNT, PolicyModule, as_policy_function
 from attitude_gym.guidance.kinematics import mrp_principal_angle, mrp_to_dcm
 
@@ -343,14 +354,27 @@ class Scenario:
         config.sigma_CB = [0.0, 0.0, 0.0]
         self.camera_config_msg = messaging.CameraConfigMsg().write(config)
         self.guidance = self._opnav_guidance(self.att_msg)
-        self.policy.attGuidInMsg.subscribeTo(self.guidance.attGuidanceOutMsg)
-        self.policy.opnavInMsg.subscribeTo(self.camera.opnavOutMsg)
-        models = [self.camera, self.guidance]
+        guidances = [self.guidance]
         if s.navigation:  # the same measurement with the true rate, for the reward
             self.true_guidance = self._opnav_guidance(self.nav.attOutMsg)
-            self.policy.trueGuidInMsg.subscribeTo(self.true_guidance.attGuidanceOutMsg)
-            models.append(self.true_guidance)
-        return models
+            guidances.append(self.true_guidance)
+        self.search = OpNavSearchSetup(guidances, cam.scan)  # timeOut (and the scan's rate) per period, before them
+        self.search.opnavInMsg.subscribeTo(self.camera.opnavOutMsg)
+        outputs = [g.attGuidanceOutMsg for g in guidances]
+        patches: list[Any] = []
+        if cam.scan is not None:  # the scan's acceleration in the guidance messages while searching
+            patches = self.acceleration_patches = [SearchAccelerationPatch(self.search) for _ in guidances]
+            for patch, msg in zip(patches, outputs, strict=True):
+                patch.attGuidInMsg.subscribeTo(msg)
+            outputs = [p.attGuidOutMsg for p in patches]
+        self.policy.attGuidInMsg.subscribeTo(outputs[0])
+        if s.navigation:
+            self.policy.trueGuidInMsg.subscribeTo(outputs[1])
+        self.policy.opnavInMsg.subscribeTo(self.camera.opnavOutMsg)
+        if cam.scan is not None:
+            search = self.search
+            self.policy.scan_phase = lambda: search.phase
+        return [self.camera, self.search, *guidances, *patches]
 
     def _opnav_guidance(self, att_msg: Any) -> Any:
         """An ``opNavPoint`` on the camera's measurement and the rates of ``att_msg``."""
@@ -363,10 +387,7 @@ class Scenario:
         g.smallAngle = cam.small_angle
         g.omega_RN_B = cam.search_rate_B.tolist()
         g.opNavAxisSpinRate = 0.0
-        # [s]: Basilisk 2.12 refuses a valid measurement when the last one is at least timeOut old (and treats one at
-        # t = 0 as none), so with a measurement every period it must exceed the period; read_env refuses a field of
-        # view, so no measurement is ever invalid and none is held (the env's time_out = 0)
-        g.timeOut = 1.5 * s.control_period
+        g.timeOut = TIME_OUT_TAKE  # set every period by OpNavSearchSetup
         g.opnavDataInMsg.subscribeTo(self.camera.opnavOutMsg)
         g.imuInMsg.subscribeTo(att_msg)
         g.cameraConfigInMsg.subscribeTo(self.camera_config_msg)
