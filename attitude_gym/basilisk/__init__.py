@@ -8,7 +8,8 @@
   builds the env's observation (:mod:`attitude_gym.basilisk.observation`) and writes ``CmdTorqueBodyMsg`` or
   ``ArrayMotorTorqueMsg``.
 * :mod:`attitude_gym.basilisk.guidance_modules`: the guidance Basilisk does not ship as the env runs it:
-  ``orbitAxisSpin`` (dropped from Basilisk) and the env's opNav camera (heading measurement, noise, field of view).
+  ``orbitAxisSpin`` (dropped from Basilisk), the env's opNav camera (heading measurement, noise, field of view) and
+  its search (``opNavPoint``'s ``timeOut`` per period, the spiral scan).
 * :mod:`attitude_gym.basilisk.errors`: the env's sensor and actuator errors with the env's draws (star tracker and
   gyro, command delay, torque-axis misalignment), which Basilisk's modules cannot reproduce.
 * :mod:`attitude_gym.basilisk.scenario`: :func:`build_scenario` and :func:`fly`: for a registered id, its kwargs
