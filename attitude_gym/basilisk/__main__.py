@@ -236,7 +236,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m attitude_gym.basilisk", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("fly", help="the run folder's --eval-only report, every episode flown in Basilisk (and in the env)")
-    p.add_argument("run_folder", type=Path)
+    p.add_argument("run_folder", type=Path, help="a train.py run folder (config.yml and the model), e.g. pretrained/<name>")
     p.add_argument("--seeds", type=int, nargs="+", default=None, help="held-out seeds (default: the run folder's own)")
     p.add_argument("-o", "--out", type=Path, default=None, help=f"output folder, new (default {DEFAULT_OUT}/<run folder name>)")
     p.add_argument("--force", action="store_true", help="replace --out if it exists (never the run folder)")
