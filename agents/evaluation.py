@@ -80,6 +80,16 @@ Wheel rollouts add:
 * ``peak_motor_power_w``: ``max over steps of sum_i |u_i Omega_i|`` [W], the motors' mechanical power with
   the step's mean torque ``u`` and the speed at the step's end (no regeneration credited).
 
+Wheel rollouts with failures on (``wheel_failure_probability > 0``) add :data:`FAILURE_METRICS`:
+
+* ``required_speed_fraction``: ``x*`` of the momentum-feasibility bound (``agents.wheel_failure``: the least largest
+  normalised speed of the healthy wheels that holds the momentum of the final reference state; no failure: every
+  wheel), and ``momentum_feasible``: 1.0 where the bound allows success (``x*`` less the success tolerance's credit
+  within the speed limiter's overshoot of 1). An episode the bound calls infeasible cannot succeed, so success among
+  feasible episodes (:func:`success_given_feasible`) is what a law can be asked for.
+* ``stranded_speed_fraction``: ``|Omega_f| / Omega_max,f`` of the dead wheel when it failed (at the start of the
+  first control period it was dead in); 0 without a failure.
+
 The attitude error is the true one: where the env reports ``pointing_error_deg`` (the opNav
 envs: the angle between the camera axis and the real planet direction) that is the error, so
 the metrics judge the control and not the camera's noise (the guidance's own error, from the
@@ -99,7 +109,10 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 from numpy.typing import NDArray
 
+from attitude_gym.agents.wheel_failure import FinalState, momentum_feasible, required_speed_fraction
+
 __all__ = [
+    "FAILURE_METRICS",
     "GNC_METRICS",
     "HIGHER_IS_BETTER",
     "METRICS",
@@ -114,9 +127,11 @@ __all__ = [
     "chatter_per_axis",
     "episode_metrics",
     "evaluate",
+    "failure_metrics",
     "gnc_metrics",
     "relative_pointing_error",
     "rollout",
+    "success_given_feasible",
     "summarize",
     "wheel_saturation",
 ]
@@ -148,8 +163,10 @@ SETTLING_BAND_FRACTION = 0.02
 RPE_WINDOW_S = 10.0
 #: an excess over the L-infinity distribution above this fraction of the speed limit counts in ``wheel_speed_excess_steps``
 WHEEL_EXCESS_TOLERANCE = 0.01
+#: the per-seed metrics of a wheel rollout with failures on (module docstring)
+FAILURE_METRICS = ("momentum_feasible", "required_speed_fraction", "stranded_speed_fraction")
 #: the metrics for which a larger value is better (the worst case of :func:`summarize` is then the smallest)
-HIGHER_IS_BETTER = frozenset({"return", "success", "wheel_speed_margin"})
+HIGHER_IS_BETTER = frozenset({"return", "success", "wheel_speed_margin", "momentum_feasible"})
 
 
 @dataclass(frozen=True)
@@ -172,6 +189,7 @@ class Rollout:
     omega_BN_B: NDArray[np.float64] | None = None  # (T, S, 3) [rad/s], the TRUE body rate after each step
     wheel_axes: NDArray[np.float64] | None = None  # (n_wheels, 3), the nominal spin axes
     wheel_inertia: NDArray[np.float64] | None = None  # (n_wheels,) [kg m^2], the spin inertias Js
+    final_state: FinalState | None = None  # the TRUE state at each episode's end (agents.wheel_failure); None: failures off
 
     @property
     def actuator_torques(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -211,8 +229,13 @@ def rollout(
     env_kwargs: dict[str, Any] | None = None,
     deterministic: bool = True,
     progress: str | None = None,
+    reset_options: dict[str, Any] | None = None,
 ) -> Rollout:
-    """Run one episode per seed, all at once, with the registered time limit; ``progress``: a progress bar with that label (stderr)."""
+    """Run one episode per seed, all at once, with the registered time limit; ``progress``: a progress bar with that label (stderr).
+
+    ``reset_options``: the vector env's reset options, arrays over the seeds (e.g. the loaded level's ``failed_wheel``
+    and ``failure_time``, ``agents.wheel_failure.loaded_failures``).
+    """
     seeds = tuple(int(s) for s in seeds)
     if not seeds:
         raise ValueError("seeds must contain at least one seed.")
@@ -223,9 +246,11 @@ def rollout(
         steps = base.max_episode_steps
         if steps is None:
             raise ValueError(f"{env_id} has no time limit; give max_episode_steps in env_kwargs.")
-        obs, _ = env.reset(seed=list(seeds))  # type: ignore[arg-type]  # a vector env takes one seed per sub-env
+        obs, _ = env.reset(seed=list(seeds), options=reset_options)  # type: ignore[arg-type]  # a vector env takes one seed per sub-env
         max_torque = core.max_torque.copy()
         wheels = getattr(base, "actuator", "torque") == "wheels"
+        final = FinalState(core) if wheels and core.uncertainty.failures else None
+        ended = np.zeros(len(seeds), dtype=bool)
         keys = ("time", "reward", "att", "rate", "torque", "wheel_u", "wheel_w", "sigma", "omega")
         rec: dict[str, list[NDArray[np.float64]]] = {k: [] for k in keys}
         state, episode_start = None, np.ones(len(seeds), dtype=bool)
@@ -254,6 +279,9 @@ def rollout(
             if wheels:
                 rec["wheel_u"].append(info["wheel_torques"])
                 rec["wheel_w"].append(info["wheel_speeds"])
+            if final is not None and (now := done & ~ended).any():  # the episode's last state, before the next step resets it
+                final.record(core, info, now)
+                ended |= now
         return Rollout(
             seeds=seeds,
             time=np.concatenate(rec["time"]),
@@ -271,6 +299,7 @@ def rollout(
             omega_BN_B=np.array(rec["omega"]),
             wheel_axes=np.array(base.wheel_axes, dtype=np.float64) if wheels else None,
             wheel_inertia=np.array(base.wheel_inertia, dtype=np.float64) if wheels else None,
+            final_state=final,
         )
     finally:
         env.close()
@@ -299,7 +328,31 @@ def episode_metrics(ro: Rollout, tolerance_deg: float = 1.0) -> dict[str, NDArra
         "chatter": chatter_per_axis(ro).max(axis=1),
         "success": (err[hold] < tolerance_deg).all(axis=0).astype(np.float64),
     }
-    return {**out, **wheel_saturation(ro), **gnc_metrics(ro)}
+    return {**out, **wheel_saturation(ro), **gnc_metrics(ro), **failure_metrics(ro, tolerance_deg)}
+
+
+def failure_metrics(ro: Rollout, tolerance_deg: float = 1.0) -> dict[str, NDArray[np.float64]]:
+    """Per seed (S,) each, :data:`FAILURE_METRICS` (module docstring) for success within ``tolerance_deg``; ``{}`` without failures."""
+    s = ro.final_state
+    if s is None or ro.wheel_speeds is None or ro.wheel_max_speed is None:
+        return {}
+    f, t = s.failed_wheel.astype(np.int64), s.failure_time
+    x = required_speed_fraction(s)
+    feasible = momentum_feasible(s, tolerance_deg, SUCCESS_HOLD_S)
+    T, S = ro.wheel_speeds.shape[:2]
+    # the first control period that starts at or after the failure time; the speed at its start (the record before it)
+    first = np.clip(np.ceil(t / ro.control_period - 1e-9).astype(np.int64), 0, T)
+    speed = ro.wheel_speeds[np.clip(first - 1, 0, T - 1), np.arange(S), np.maximum(f, 0)]
+    stranded = np.where((f >= 0) & (first < T), np.abs(speed) / ro.wheel_max_speed[np.maximum(f, 0)], 0.0)
+    return {"momentum_feasible": feasible.astype(np.float64), "required_speed_fraction": x, "stranded_speed_fraction": stranded}
+
+
+def success_given_feasible(metrics: dict[str, NDArray[np.float64]]) -> float:
+    """The success rate among the seeds the momentum-feasibility bound calls feasible (NaN if none is, or no bound)."""
+    feasible = metrics.get("momentum_feasible")
+    if feasible is None or not feasible.any():
+        return float("nan")
+    return float(metrics["success"][feasible > 0.0].mean())
 
 
 def wheel_saturation(ro: Rollout) -> dict[str, NDArray[np.float64]]:
@@ -422,7 +475,8 @@ def evaluate(
     env_kwargs: dict[str, Any] | None = None,
     tolerance_deg: float = 1.0,
     progress: str | None = None,
+    reset_options: dict[str, Any] | None = None,
 ) -> tuple[Rollout, dict[str, NDArray[np.float64]]]:
-    """:func:`rollout` (``progress``: its progress bar's label) then :func:`episode_metrics`."""
-    ro = rollout(policy, env_id, seeds, env_kwargs, progress=progress)
+    """:func:`rollout` (``progress``: its progress bar's label; ``reset_options``: its reset options) then :func:`episode_metrics`."""
+    ro = rollout(policy, env_id, seeds, env_kwargs, progress=progress, reset_options=reset_options)
     return ro, episode_metrics(ro, tolerance_deg)

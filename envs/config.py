@@ -125,7 +125,12 @@ class UncertaintyConfig:
     actuator_misalignment_deg: float = arg(0.0, "deg", "[0, 180]", "1-sigma per axis of the torque-axis / wheel-axis rotation")
     control_delay: int = arg(0, "control periods", "0 to 3 (an integer)", "how late the action is applied")
     wheel_failure_probability: float = arg(0.0, "-", "[0, 1], wheels only", "probability per episode that one wheel fails")
-    wheel_failure_window: float | None = arg(None, "s", "(0, 1e7]; None: 150 control periods", "the failure time is U(0, window)")
+    wheel_failure_window: float | tuple[float, float] | None = arg(
+        None,
+        "s",
+        "(0, 1e7], or a pair (start, end) with 0 <= start < end <= 1e7; None: 150 control periods",
+        "the failure time is U(0, window), or U(start, end)",
+    )
 
 
 @dataclass(frozen=True)

@@ -391,7 +391,7 @@ class AttitudeCore(ABC):
         ``options`` may hold ``"sigma_BN"`` and ``"omega_BN_B"``, (3,) for all masked
         spacecraft or (N, 3), which then replace the sampled values exactly (an MRP
         with ``|sigma| > 1`` is stored as its shadow set, the same attitude), and the actuator's options
-        (wheels: ``"wheel_speeds"``). A rate must be finite and inside the RK4's accurate range,
+        (wheels: ``"wheel_speeds"``, ``"failed_wheel"`` and ``"failure_time"``). A rate must be finite and inside the RK4's accurate range,
         ``|omega_BN_B| <= LIMITS["rate_dt"] / dt``; beyond it reset raises ``ValueError`` and changes nothing.
         """
         act = self.actuator_model
@@ -620,6 +620,11 @@ class AttitudeCore(ABC):
         self._ix.flags.writeable = False
 
     # -------------------------------------------------------------------- rendering
+    @property
+    def free_axis_B(self) -> Array | None:
+        """The body axis (unit, B) about which the task leaves the attitude free, or None: the guidance sets the whole attitude."""
+        return None
+
     @abstractmethod
     def _pointing(self, i: int) -> tuple[Array, Array]:
         """The body axis to point (B components) and where it should point (N components), unit vectors."""

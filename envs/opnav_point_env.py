@@ -351,6 +351,12 @@ class OpNavPointCore(AttitudeCore):
         _batch_measure_heading(self._x, self._keys, self._steps, self._cfg, h_C, in_view)
         return h_C, in_view
 
+    @property
+    def free_axis_B(self) -> NDArray[np.float64]:
+        """The camera boresight ``h_c`` (B): opNavPoint's error aligns only it, the rotation about it is free."""
+        out: NDArray[np.float64] = self.nav.h_c_B / np.linalg.norm(self.nav.h_c_B)
+        return out
+
     def _pointing(self, i: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         return self.nav.h_c_B, -self.r_BN_N[i] / np.linalg.norm(self.r_BN_N[i])
 

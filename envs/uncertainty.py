@@ -24,9 +24,12 @@ Basilisk counterpart:
   (wheel mode: zero motor torque) and step ``t`` applies the action of step ``t - k``.
 * ``wheel_failure_probability`` (wheel mode only), in [0, 1]: per episode, with this probability one wheel (uniform
   among them) stops producing torque at a time uniform in ``[0, wheel_failure_window)`` [s] (default 150 control
-  periods, the first half of a registered 300-step episode), from the first control period that starts at or after
-  it. Its availability flag (``core.wheel_available``) turns off; the wheel keeps spinning freely (no motor torque,
-  its absolute spin momentum stays). The controllers are not told (Basilisk ``RWArrayConfigMsg``'s availability /
+  periods, the first half of a registered 300-step episode), or in ``[start, end)`` for a pair
+  ``wheel_failure_window=(start, end)``, from the first control period that starts at or after it. The reset options
+  ``failed_wheel`` and ``failure_time`` replace the draw with a given wheel and time per spacecraft (wheel mode with
+  failures on: ``envs.actuators.wheels``; the benchmark's *loaded* level, ``envs.uncertainty_levels``). Its
+  availability flag (``core.wheel_available``) turns off; the wheel keeps spinning freely (no motor torque, its
+  absolute spin momentum stays). The controllers are not told (Basilisk ``RWArrayConfigMsg``'s availability /
   ``rwMotorTorque``'s ``rwAvailability``). A 4-wheel pyramid still spans 3D with any 3 of its wheels.
 
 Decisions:
@@ -106,6 +109,20 @@ def _control_delay(value: object) -> int:
     return int(value)
 
 
+def _failure_window(value: object) -> tuple[float, float]:
+    """``(start, end)`` [s] of ``wheel_failure_window``: a window ``w`` in (0, 1e7] is ``(0, w)``; a pair has 0 <= start < end <= 1e7."""
+    high = UNCERTAINTY_LIMITS["wheel_failure_window"]
+    if isinstance(value, tuple | list):
+        if len(value) != 2:
+            raise ValueError(f"wheel_failure_window must be a window [s] or a pair (start, end) [s], got {value!r}.")
+        start = as_bounded_scalar(value[0], "wheel_failure_window's start", 0.0, high, "s")
+        end = as_bounded_scalar(value[1], "wheel_failure_window's end", 0.0, high, "s", open_low=True)
+        if not start < end:
+            raise ValueError(f"wheel_failure_window=(start, end) needs start < end, got {tuple(value)!r} (the time is U(start, end)).")
+        return start, end
+    return 0.0, as_bounded_scalar(value, "wheel_failure_window", 0.0, high, "s", open_low=True)
+
+
 class Uncertainty:
     """The checked uncertainty options of one core (see the module docstring); all 0 is the nominal env.
 
@@ -117,7 +134,8 @@ class Uncertainty:
         actuator_misalignment_deg: 1-sigma per axis of the torque-axis / wheel-axis rotation [deg], in [0, 180].
         control_delay: whole control periods, 0 to 3.
         wheel_failure_probability: per-episode probability of one wheel failure, in [0, 1]; wheel mode only.
-        wheel_failure_window: the failure time is U(0, window) [s], in (0, 1e7]; ``None``: 150 control periods.
+        wheel_failure_window: the failure time is U(0, window) [s], window in (0, 1e7], or U(start, end) for a pair with
+            0 <= start < end <= 1e7; ``None``: 150 control periods.
         wheels: whether the actuator is reaction wheels.
         control_period: the env step [s] (for the default window).
     """
@@ -132,7 +150,7 @@ class Uncertainty:
         actuator_misalignment_deg: float,
         control_delay: int,
         wheel_failure_probability: float,
-        wheel_failure_window: float | None,
+        wheel_failure_window: float | tuple[float, float] | None,
         wheels: bool,
         control_period: float,
     ) -> None:
@@ -155,14 +173,14 @@ class Uncertainty:
                 "wheel_failure_probability applies to actuator='wheels' only (a torque-mode spacecraft has no wheels to fail); "
                 "drop it or pass actuator='wheels'."
             )
+        #: the failure time is U(failure_start, failure_window) [s]
+        self.failure_start = 0.0
         if wheel_failure_window is None:
             self.failure_window = DEFAULT_FAILURE_WINDOW_PERIODS * control_period
         else:
             if not wheels:
                 raise ValueError("wheel_failure_window applies to actuator='wheels' only; drop it or pass actuator='wheels'.")
-            self.failure_window = as_bounded_scalar(
-                wheel_failure_window, "wheel_failure_window", 0.0, lim["wheel_failure_window"], "s", open_low=True
-            )
+            self.failure_start, self.failure_window = _failure_window(wheel_failure_window)
 
     @property
     def navigation(self) -> bool:
@@ -199,5 +217,9 @@ class Uncertainty:
             fails = u[:, 0] < self.failure_probability
             wheel = np.minimum((u[:, 1] * n_wheels).astype(np.int64), n_wheels - 1)
             out["failed_wheel"] = np.where(fails, wheel, -1).astype(np.float64)
-            out["failure_time"] = u[:, 2] * self.failure_window
+            out["failure_time"] = (  # a scalar window (start 0) gives u * window exactly, as before the pair existed
+                u[:, 2] * self.failure_window
+                if self.failure_start == 0.0
+                else self.failure_start + u[:, 2] * (self.failure_window - self.failure_start)
+            )
         return out

@@ -1,7 +1,8 @@
 """The documented perturbation levels of the uncertainty options, and the robust (domain-randomised) training distribution.
 
-Each family of ``envs.uncertainty``'s options has two levels, chosen from the physics of this 50 kg class
-spacecraft (inertia 7-10 kg m^2, torque limit 0.05 N m, control period 1 s, LEO at 400-800 km):
+Each family of ``envs.uncertainty``'s options has two levels (the wheel failure four, one per mechanism), chosen from
+the physics of this 50 kg class spacecraft (inertia 7-10 kg m^2, torque limit 0.05 N m, control period 1 s, LEO at
+400-800 km):
 
 * inertia (``inertia_randomization``): principal moments x U(1 - a, 1 + a); +-10 % (a mass model before the
   spacecraft is measured), +-20 % (propellant, deployed appendages, a grossly wrong model; near the largest spread
@@ -18,9 +19,23 @@ spacecraft (inertia 7-10 kg m^2, torque limit 0.05 N m, control period 1 s, LEO 
 * misalignment (``actuator_misalignment_deg``): 0.5 deg 1-sigma per axis (a mounting tolerance), 2 deg (an
   uncalibrated or shifted actuator).
 * delay (``control_delay``): 1 and 2 control periods (1 s, 2 s) between the measurement and the torque.
-* wheel failure (``wheel_failure_probability`` 1, wheel mode only: every episode loses one wheel): at a time
-  U(0, 150 s), during or after the slew; or within the first second (``wheel_failure_window`` 1 s), the whole slew
-  on three wheels.
+* wheel failure (``wheel_failure_probability`` 1, wheel mode only: every episode loses one wheel), one level per
+  mechanism, since what decides the outcome is the momentum stranded in the dead wheel (it keeps its absolute spin
+  momentum) and what the three others must still hold (``agents.wheel_failure``'s momentum-feasibility bound):
+
+  - *moderate*: a random wheel at U(0, 150 s), during or after the slew: the mixture of the three below (the robust
+    training distribution's, and the level of issue 27's goal);
+  - *early*: a random wheel at U(0, 1 s) (``wheel_failure_window`` 1 s): the slew flown on three wheels from the
+    start, with almost nothing stranded (the wheels start below ``max_initial_wheel_speed``): a degraded slew;
+  - *loaded*: the most-loaded wheel at its peak speed, the GNC worst case: per seed, the wheel and the time of the
+    largest ``|Omega_i| / Omega_max,i`` of that seed's nominal episode under the reference law (MRP PD on the
+    minimum-norm map), passed at reset as the options ``failed_wheel`` and ``failure_time``
+    (``agents.wheel_failure.loaded_failures``; the decision, scheduled rather than triggered in the kernel, and
+    why, is that module's docstring: every controller meets the same failure on a seed). Its env kwargs alone
+    would draw a moderate failure: the level is the kwargs plus the schedule (``Family.scheduled``);
+  - *settled*: a random wheel at U(150 s, 300 s) (``wheel_failure_window`` (150, 300)): after the slew, on the
+    reference, with the settled momentum stranded; a failure at or after 299 s takes effect after the registered
+    300 s episode.
 
 The robust training distribution (``robust_env_kwargs``, ``python train.py --robust``) turns on the moderate level
 of every family whose value the flight software cannot know, all at once in every episode: inertia, disturbance,
@@ -46,19 +61,24 @@ from attitude_gym.envs.uncertainty import UNCERTAINTY_LIMITS
 
 __all__ = ["FAMILIES", "LEVELS", "ROBUST_FAMILIES", "Family", "is_wheel_env", "registered_id", "robust_env_kwargs", "task_kwargs"]
 
-#: the two documented levels of every family, mildest first
+#: the two documented levels of every family but the wheel failure, mildest first (each family's own: ``Family.levels``)
 LEVELS = ("moderate", "severe")
 
 
 @dataclass(frozen=True)
 class Family:
-    """One perturbation family: its name and short key, the env kwargs of each level, what each stands for, wheels only."""
+    """One perturbation family: its name and short key, the env kwargs of each level (in order), what each stands for, wheels only.
+
+    ``scheduled``: the levels whose failure is set per seed at reset from the seed's nominal episode
+    (``agents.wheel_failure.loaded_failures``) on top of their env kwargs.
+    """
 
     name: str
     key: str
     levels: dict[str, dict[str, Any]]
     meaning: dict[str, str] = field(default_factory=dict)
     wheels_only: bool = False
+    scheduled: tuple[str, ...] = ()
 
 
 FAMILIES: tuple[Family, ...] = (
@@ -103,10 +123,18 @@ FAMILIES: tuple[Family, ...] = (
         "wheel-failure",
         {
             "moderate": {"wheel_failure_probability": 1.0},
-            "severe": {"wheel_failure_probability": 1.0, "wheel_failure_window": 1.0},
+            "early": {"wheel_failure_probability": 1.0, "wheel_failure_window": 1.0},
+            "loaded": {"wheel_failure_probability": 1.0},
+            "settled": {"wheel_failure_probability": 1.0, "wheel_failure_window": (150.0, 300.0)},
         },
-        {"moderate": "one wheel lost at U(0, 150 s)", "severe": "one wheel lost within the first second"},
+        {
+            "moderate": "a random wheel lost at U(0, 150 s)",
+            "early": "a random wheel lost within the first second: a degraded slew",
+            "loaded": "the most-loaded wheel lost at its peak speed (the reference PD's nominal episode): the worst case",
+            "settled": "a random wheel lost at U(150 s, 300 s), on the reference",
+        },
         wheels_only=True,
+        scheduled=("loaded",),
     ),
 )
 FAMILY_BY_NAME = {f.name: f for f in FAMILIES}

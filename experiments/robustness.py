@@ -25,11 +25,15 @@ On the wheel ids, ``PD+FDI`` and ``steering+FDI``: the same tuned gains on the L
 fault detection and reallocation (``agents.control.families.FDI_FAMILIES``).
 
 Rows (``ROWS``; ``--rows`` takes row keys or family names): nominal (the env as trained), then every family of
-``envs.uncertainty_levels`` at its two levels, moderate and severe (the levels and why they were chosen: that module's
-docstring). Measured, the "severe" wheel failure (within the first second) is the milder one for every
-controller, 80-98 % success against 64-87 %: "severe" is the a-priori label. An agent flies each row on its
+``envs.uncertainty_levels`` at its levels: moderate and severe, and for the wheel failure one level per mechanism,
+moderate (U(0, 150 s)), early (the first second), loaded (the most-loaded wheel at its peak speed, set per seed at
+reset from the reference PD's nominal episode, ``agents.wheel_failure.loaded_failures``, the same failure for every
+controller; its classical laws are tuned on the row's env kwargs, the moderate draw) and settled (U(150 s, 300 s))
+(the levels and why they were chosen: that module's docstring). An agent flies each row on its
 run's task kwargs (``envs.uncertainty_levels.task_kwargs``: without the uncertainty options a ``--robust`` run was
-trained under) plus the row's own.
+trained under) plus the row's own. A failure row adds a table of every controller's success among the seeds the
+momentum-feasibility bound calls feasible, with the bound (``agents.wheel_failure``; per controller, as the dead
+wheel's stranded momentum depends on the law until the failure).
 
 Metrics (``agents.evaluation``): return; steady-state RMS true error over the last 100 s [deg] (the opNav envs:
 ``info["pointing_error_deg"]``, the camera axis against the real planet); success (true error < 1 deg over the
@@ -64,13 +68,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 from tqdm import tqdm
 
 from attitude_gym import envs
+from attitude_gym.agents import wheel_failure
 from attitude_gym.agents.control.families import FDI_FAMILIES, PD, STEERING, ControllerFamily
 from attitude_gym.agents.control.residual import ResidualPolicy
-from attitude_gym.agents.evaluation import METRICS
+from attitude_gym.agents.evaluation import FAILURE_METRICS, METRICS, rollout, success_given_feasible
 from attitude_gym.agents.runs import baselines, comparison, config, files, report
 from attitude_gym.agents.runs.significance import TWO_SE_FALSE_POSITIVE_RATE, binomial_two_sided_p, discordant_counts, false_positive_rate
 from attitude_gym.envs import uncertainty_levels
@@ -111,14 +117,21 @@ class Row:
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     meaning: str = ""
     wheels_only: bool = False
+    #: the failure is set per seed at reset from the seed's nominal episode (``agents.wheel_failure.loaded_failures``)
+    scheduled: bool = False
+
+    @property
+    def failures(self) -> bool:
+        """Whether the row loses a wheel (its per-seed momentum-feasibility bound is reported)."""
+        return float(self.env_kwargs.get("wheel_failure_probability", 0.0)) > 0.0
 
 
 ROWS: tuple[Row, ...] = (
     Row("nominal", "nominal", "", {}, "the env as trained"),
     *(
-        Row(f"{f.key}-{level}", f.name, level, dict(f.levels[level]), f.meaning[level], f.wheels_only)
+        Row(f"{f.key}-{level}", f.name, level, dict(f.levels[level]), f.meaning[level], f.wheels_only, level in f.scheduled)
         for f in uncertainty_levels.FAMILIES
-        for level in uncertainty_levels.LEVELS
+        for level in f.levels
     ),
 )
 ROW_BY_KEY = {r.key: r for r in ROWS}
@@ -242,11 +255,34 @@ def classical(agent: Agent, row_kwargs: dict[str, Any], tuning: str, tuning_seed
     return out
 
 
+def failure_reset_options(agent: Agent, row: Row, seeds: list[int], cache: dict[str, Any]) -> dict[str, Any] | None:
+    """The reset options of a scheduled row (the loaded failure of every seed, ``agents.wheel_failure``), else None; once per env."""
+    if not row.scheduled:
+        return None
+    kw = wheel_failure.nominal_kwargs({**agent.env_kwargs, **row.env_kwargs})
+    key = json.dumps(["loaded", agent.env_id, kw, seeds], sort_keys=True)
+    if key not in cache:
+        env = gym.make(agent.env_id, **kw)
+        try:
+            law = wheel_failure.reference_law(env)
+        finally:
+            env.close()
+        cache[key] = wheel_failure.loaded_failures(rollout(law, agent.env_id, seeds, kw))
+    return dict(cache[key])
+
+
 def summary_of(cmp: comparison.Comparison, pairs: list[str]) -> dict[str, Any]:
-    """Means, standard deviations and the paired verdicts agent - each of ``pairs``, JSON-friendly."""
+    """Means, standard deviations and the paired verdicts agent - each of ``pairs``, JSON-friendly.
+
+    A row with failures adds every controller's :data:`agents.evaluation.FAILURE_METRICS` and ``success_given_feasible``
+    (the success rate among its seeds the momentum-feasibility bound calls feasible).
+    """
     doc: dict[str, Any] = {"summary": {}, "paired": {}}
     for name, m in cmp.metrics.items():
-        doc["summary"][name] = {k: {"mean": float(np.mean(m[k])), "std": float(np.std(m[k]))} for k in METRICS}
+        keys = [*METRICS, *(k for k in FAILURE_METRICS if k in m)]
+        doc["summary"][name] = {k: {"mean": float(np.mean(m[k])), "std": float(np.std(m[k]))} for k in keys}
+        if "momentum_feasible" in m:
+            doc["summary"][name]["success_given_feasible"] = {"mean": success_given_feasible(m), "std": 0.0}
     for b in pairs:
         doc["paired"][b] = comparison.verdict(cmp, "agent", b)
     return doc
@@ -306,7 +342,26 @@ def section(agent: Agent, results: dict[str, Any], rows: list[Row], tuning: str)
             cells += [_diff(r["paired"][b][metric], metric, b, labels[b].split(" (")[0]) for b in pairs]
             lines.append(f"| {row.key} | " + " | ".join(cells) + " |")
         lines.append("")
+    lines += feasibility_lines(results, [r for r in rows if r.failures], names, labels)
     return lines
+
+
+def feasibility_lines(results: dict[str, Any], rows: list[Row], names: list[str], labels: dict[str, str]) -> list[str]:
+    """The failure rows' table: per controller, success among the feasible seeds and the bound (the feasible seeds' share)."""
+    if not rows:
+        return []
+    lines = [
+        "### success among the seeds the momentum-feasibility bound calls feasible [%] (the bound: feasible seeds [%]; "
+        "`agents.wheel_failure`)",
+        "",
+        "| row | " + " | ".join(labels[n] for n in names) + " |",
+        "|---|" + "---|" * len(names),
+    ]
+    for row in rows:
+        s = results[row.key]["summary"]
+        cells = [f"{100 * s[n]['success_given_feasible']['mean']:.4g} (bound {100 * s[n]['momentum_feasible']['mean']:.4g})" for n in names]
+        lines.append(f"| {row.key} | " + " | ".join(cells) + " |")
+    return [*lines, ""]
 
 
 def summary_lines(results: dict[str, Any], rows: list[Row], pairs: list[str], labels: dict[str, str]) -> list[str]:
@@ -331,7 +386,8 @@ def levels_table(rows: list[Row]) -> list[str]:
     lines = ["| row | env kwargs added | stands for |", "|---|---|---|"]
     for r in rows:
         kw = ", ".join(f"`{k}={v:.6g}`" if isinstance(v, float) else f"`{k}={v}`" for k, v in r.env_kwargs.items()) or "none"
-        lines.append(f"| {r.key} | {kw}{' (wheel ids only)' if r.wheels_only else ''} | {r.meaning} |")
+        sched = " + the failure per seed at reset (`failed_wheel`, `failure_time`)" if r.scheduled else ""
+        lines.append(f"| {r.key} | {kw}{sched}{' (wheel ids only)' if r.wheels_only else ''} | {r.meaning} |")
     return lines
 
 
@@ -608,7 +664,10 @@ def main(argv: list[str] | None = None) -> None:
     seeds = list(range(EVAL_BASE, EVAL_BASE + n_seeds))
     t0 = time.perf_counter()
     sections, doc, cache = [], {}, {}  # type: ignore[var-annotated]
-    plan = [(run, cfg, [r for r in rows if applies(r, cfg)]) for run, cfg in found]
+    plan = [(run, cfg, env_rows) for run, cfg in found if (env_rows := [r for r in rows if applies(r, cfg)])]  # a run may fly none
+    if not plan:
+        keys = [r.key for r in rows]
+        raise SystemExit(f"--rows {keys}: no pretrained folder flies any of them (a latency run flies its delay row alone).")
     bar = tqdm(total=sum(len(r) for _, _, r in plan), desc="robustness", unit="row", file=sys.stderr)
     for run, cfg, env_rows in plan:
         agent = Agent(run, cfg)
@@ -626,9 +685,11 @@ def main(argv: list[str] | None = None) -> None:
                 policies["base"] = base
             if a.fair and (on_row_base := agent.on_base(row_base)) is not None:
                 policies["agent_row_base"] = on_row_base
-            cmp = comparison.compare(policies, agent.env_id, seeds, kw)
+            options = failure_reset_options(agent, row, seeds, cache)
+            cmp = comparison.compare(policies, agent.env_id, seeds, kw, reset_options=options)
             res[row.key] = {
                 "env_kwargs": kw,
+                **({"reset_options": {k: v.tolist() for k, v in options.items()}} if options else {}),
                 "gains": {k: rec["gains"] for k, (_, rec) in laws.items()},
                 "points": {k: rec.get("point", {}) for k, (_, rec) in laws.items()},
                 **summary_of(cmp, [n for n in policies if n != "agent"]),
@@ -656,7 +717,7 @@ def main(argv: list[str] | None = None) -> None:
         "standard error in parentheses; **bold**: the agent better (beyond two standard errors and 0.1 % of the values), "
         "else the better law or a tie. Errors are true (the opNav envs: the camera axis against the real planet).",
         "",
-        "## Perturbation levels (moderate, severe; why: `envs/uncertainty_levels.py`'s docstring)",
+        "## Perturbation levels (why: `envs/uncertainty_levels.py`'s docstring)",
         "",
         *levels_table(rows),
         "",

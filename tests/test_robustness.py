@@ -51,6 +51,9 @@ def test_levels_are_valid_env_options():
         env_id = "AttitudeGym/OrbitAxisSpinWheels-v0" if row.wheels_only else ENV_ID
         gym.make(env_id, **row.env_kwargs).close()
     assert [r.key for r in rb.select_rows(["inertia", "nominal"])] == ["nominal", "inertia-moderate", "inertia-severe"]
+    failure = [r.key for r in rb.select_rows(["wheel-failure"])]
+    assert failure == ["wheel-failure-moderate", "wheel-failure-early", "wheel-failure-loaded", "wheel-failure-settled"]
+    assert [r.key for r in rb.ROWS if r.scheduled] == ["wheel-failure-loaded"] and all(rb.ROW_BY_KEY[k].failures for k in failure)
     with pytest.raises(SystemExit, match="unknown"):
         rb.select_rows(["gravity"])
 
@@ -103,6 +106,38 @@ def test_quick_table_matches_a_direct_evaluation(tmp_path):
     delay = next(r for r in returns if r[0] == "delay-moderate")
     assert delay[1].startswith(f"{np.mean(m_agent['return']):.4g} ± ")
     assert delay[2].startswith(f"{np.mean(m_pd['return']):.4g} ± ")
+
+
+def _pretrained(tmp_path, *names):
+    """A pretrained directory holding only the committed folders ``names`` (symlinks)."""
+    only = tmp_path / "pretrained"
+    only.mkdir()
+    for name in names:
+        (only / name).symlink_to(ROOT / "pretrained" / name, target_is_directory=True)
+    return only
+
+
+def test_rows_no_folder_flies_are_refused_by_name(tmp_path):
+    """``--rows nominal`` with only a latency folder (it flies its delay row alone): a clear exit, not an IndexError."""
+    delay = "robust_delay1_residual_ppo_OrbitAxisSpin-v0"
+    if not (ROOT / "pretrained" / delay / "config.yml").is_file():
+        pytest.skip("no committed latency folder")
+    rb = _script()
+    with pytest.raises(SystemExit, match=r"no pretrained folder flies any of them"):
+        rb.main(["--rows", "nominal", "--quick", "--out", str(tmp_path), "--pretrained", str(_pretrained(tmp_path, delay))])
+
+
+@pytest.mark.slow
+def test_rows_without_a_delay_row_skip_a_latency_folder(tmp_path):
+    """The known bug: ``--rows nominal`` with a latency folder present raised IndexError (its section had no rows)."""
+    delay = "robust_delay1_residual_ppo_OrbitAxisSpin-v0"
+    if not (ROOT / "pretrained" / delay / "config.yml").is_file() or not (RUN / "config.yml").is_file():
+        pytest.skip("no committed folders")
+    rb = _script()
+    only = _pretrained(tmp_path, RUN.name, delay)
+    rb.main(["--rows", "nominal", "--quick", "--seeds", "1", "--env", ENV_ID, "--out", str(tmp_path), "--pretrained", str(only)])
+    doc = json.loads((tmp_path / "results.json").read_text())
+    assert list(doc["agents"]) == [RUN.name] and list(doc["agents"][RUN.name]["rows"]) == ["_tuning_seeds", "nominal"]
 
 
 def test_a_run_for_a_latency_flies_only_its_delay_row_and_wheel_rows_need_wheels():

@@ -20,7 +20,7 @@ TORQUE_ID, WHEEL_ID = "AttitudeGym/OrbitAxisSpin-v0", "AttitudeGym/OpNavPointWhe
 
 def test_every_level_is_accepted_by_every_env_it_applies_to():
     for family in uncertainty_levels.FAMILIES:
-        for level in uncertainty_levels.LEVELS:
+        for level in family.levels:
             for env_id in envs.WHEEL_ENV_IDS if family.wheels_only else (TORQUE_ID, WHEEL_ID):
                 env = gym.make(env_id, **family.levels[level])
                 obs, _ = env.reset(seed=3)
@@ -30,13 +30,17 @@ def test_every_level_is_accepted_by_every_env_it_applies_to():
 
 
 def test_severe_is_at_least_moderate_in_every_option():
+    """Every family but the wheel failure has the two levels, the severe one larger in every option it changes."""
     for family in uncertainty_levels.FAMILIES:
+        if family.name == "wheel failure":  # one level per mechanism (tests/test_wheel_failure.py)
+            assert next(iter(family.levels)) == "moderate" and set(family.scheduled) <= set(family.levels)
+            continue
+        assert tuple(family.levels) == uncertainty_levels.LEVELS, family.name
         moderate, severe = (family.levels[level] for level in uncertainty_levels.LEVELS)
         assert set(moderate) <= set(severe), family.name
         grows = [k for k in severe if severe[k] != moderate.get(k)]
         assert grows, f"{family.name}: the severe level changes nothing"
-        for k in grows:  # the failure window shrinks (earlier failure); every other option grows
-            assert severe[k] > moderate[k] if k != "wheel_failure_window" else severe[k] < moderate.get(k, np.inf)
+        assert all(severe[k] > moderate[k] for k in grows), family.name
 
 
 def test_the_robust_distribution_is_every_moderate_unknown_and_no_delay():

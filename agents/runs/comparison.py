@@ -83,12 +83,18 @@ def compare(
     env_kwargs: dict[str, Any] | None = None,
     tolerance_deg: float = 1.0,
     progress: bool = False,
+    reset_options: dict[str, Any] | None = None,
 ) -> Comparison:
-    """Evaluate every policy (SB3 ``predict`` signature) on one episode per seed, deterministically; ``progress``: a bar per policy."""
+    """Evaluate every policy (SB3 ``predict`` signature) on one episode per seed, deterministically; ``progress``: a bar per policy.
+
+    ``reset_options``: the same reset options for every policy (``agents.evaluation.rollout``'s).
+    """
     cmp = Comparison(env_id, dict(env_kwargs or {}), tuple(int(s) for s in seeds), tolerance_deg)
     for name, policy in policies.items():
         label = f"held-out {NAMES.get(name, name)}" if progress else None
-        cmp.rollouts[name], cmp.metrics[name] = evaluate(policy, env_id, cmp.seeds, cmp.env_kwargs, tolerance_deg, progress=label)
+        cmp.rollouts[name], cmp.metrics[name] = evaluate(
+            policy, env_id, cmp.seeds, cmp.env_kwargs, tolerance_deg, progress=label, reset_options=reset_options
+        )
     return cmp
 
 

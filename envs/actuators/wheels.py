@@ -197,13 +197,15 @@ def _wheel_uniform(u: Array, w0: float) -> Array:
 class WheelActuator(Actuator):
     """Reaction wheels; the arguments are ``attitude_gym.envs.wheels.WheelArguments`` (``None``: the default).
 
-    ``reset(options={"wheel_speeds": ...})`` sets the wheel speeds exactly [rad/s], (n_wheels,) or (N, n_wheels).
+    ``reset(options={"wheel_speeds": ...})`` sets the wheel speeds exactly [rad/s], (n_wheels,) or (N, n_wheels);
+    ``options={"failed_wheel": ..., "failure_time": ...}`` (with ``wheel_failure_probability > 0``) sets the episode's
+    failure instead of drawing it: the wheel's index (-1: none) and the time [s], scalars or (N,).
     """
 
     name = "wheels"
     advance_block = _advance_block_wheels
     obs_block = "wheel_speeds"
-    RESET_OPTIONS = frozenset({"wheel_speeds"})
+    RESET_OPTIONS = frozenset({"wheel_speeds", "failed_wheel", "failure_time"})
     CORE_ATTRIBUTES: ClassVar[Mapping[str, Any]] = {
         "wheels": lambda m, core: m.wheels,
         "wheel_speeds": lambda m, core: core._x[:, core._actuator_x : core._actuator_x + m.n_wheels],
@@ -304,10 +306,15 @@ class WheelActuator(Actuator):
         self.set_parameters(core, idx, axes, ones)
 
     def check_options(self, core: AttitudeCore, options: Mapping[str, Any]) -> dict[str, Any]:
-        """The reset option ``wheel_speeds`` [rad/s], (n_wheels,) or (N, n_wheels), finite and within the speed limits."""
+        """The reset options, checked.
+
+        ``wheel_speeds`` [rad/s], (n_wheels,) or (N, n_wheels), finite and within the speed limits; ``failed_wheel``
+        (-1: none) and ``failure_time`` [s], both or neither, scalars or (N,), with failures on.
+        """
+        out = self._check_failure_options(core, options)
         value = options.get("wheel_speeds")
         if value is None:
-            return {}
+            return out
         nw, n = self.n_wheels, core.num_envs
         arr = as_real_array(value, "options['wheel_speeds']", f"numbers [rad/s], shape ({nw},) or ({n}, {nw})")
         if arr.shape not in ((nw,), (n, nw)):
@@ -317,7 +324,32 @@ class WheelActuator(Actuator):
                 f"options['wheel_speeds'] must be finite and within wheel_max_speed {self.wheels.max_speed.tolist()} rad/s, "
                 f"got {arr.tolist()}."
             )
-        return {"wheel_speeds": arr}
+        return {**out, "wheel_speeds": arr}
+
+    def _check_failure_options(self, core: AttitudeCore, options: Mapping[str, Any]) -> dict[str, Any]:
+        """``failed_wheel`` and ``failure_time`` as (N,) arrays (float64, as the parameter columns hold them), or {}."""
+        given = [k for k in ("failed_wheel", "failure_time") if options.get(k) is not None]
+        if not given:
+            return {}
+        if len(given) == 1:
+            raise ValueError(f"reset options failed_wheel and failure_time go together (the wheel and when it fails); got only {given[0]}.")
+        if not core.uncertainty.failures:
+            raise ValueError(
+                "reset options failed_wheel and failure_time need wheel failures on: give wheel_failure_probability > 0 "
+                "(the given failure replaces the episode's draw)."
+            )
+        n, nw = core.num_envs, self.n_wheels
+        wheel = as_real_array(options["failed_wheel"], "options['failed_wheel']", f"wheel indices in [-1, {nw - 1}], scalar or ({n},)")
+        time = as_real_array(options["failure_time"], "options['failure_time']", f"times [s] >= 0, scalar or ({n},)")
+        for name, arr in (("failed_wheel", wheel), ("failure_time", time)):
+            if arr.shape not in ((), (n,)):
+                raise ValueError(f"options[{name!r}] has shape {arr.shape}; give a scalar or ({n},).")
+        if not np.all((wheel == np.round(wheel)) & (wheel >= -1) & (wheel < nw)):  # NaN fails
+            raise ValueError(f"options['failed_wheel'] must be wheel indices in [-1, {nw - 1}] (-1: no failure), got {wheel.tolist()}.")
+        if not np.all(np.isfinite(time) & (time >= 0.0)):
+            raise ValueError(f"options['failure_time'] must be finite times >= 0 [s], got {time.tolist()}.")
+        as_rows = {"failed_wheel": wheel, "failure_time": time}
+        return {k: np.broadcast_to(v, (n,)).astype(np.float64) for k, v in as_rows.items()}
 
     def reset_state(self, core: AttitudeCore, idx: NDArray[np.intp], options: Mapping[str, Any]) -> None:
         """The given wheel speeds, and the speed rows of the outputs (the core zeroed the actions and torques)."""
@@ -325,6 +357,10 @@ class WheelActuator(Actuator):
         speeds = options.get("wheel_speeds")
         if speeds is not None:
             core._x[idx, wx : wx + nw] = speeds if speeds.ndim == 1 else speeds[idx]
+        if "failed_wheel" in options:  # replaces the episode's drawn failure (start_episode made every wheel available)
+            r = core._uncertainty_p
+            core._p[idx, r + UN_FAIL_WHEEL] = options["failed_wheel"][idx]
+            core._p[idx, r + UN_FAIL_TIME] = options["failure_time"][idx]
         s = wy + Y_SPEEDS * nw
         core._y[s : s + nw, idx] = core._x[idx, wx : wx + nw].T
 
