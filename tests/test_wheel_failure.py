@@ -232,3 +232,19 @@ def test_no_controller_succeeds_where_the_bound_says_infeasible(env_id):
             sf = success_given_feasible(m)
             assert np.isnan(sf) or 0.0 <= sf <= 1.0
     assert checked > 0  # the property was tested on infeasible seeds, not only feasible ones
+
+
+def test_the_guide_table_is_the_committed_measurement():
+    """docs/guide/uncertainty.md's failure-level table is experiments/failure_levels/results.json, cell by cell."""
+    import json
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    cells = json.loads((root / "experiments" / "failure_levels" / "results.json").read_text())["cells"]
+    text = (root / "docs" / "guide" / "uncertainty.md").read_text()
+    for env_id, levels in cells.items():
+        for level, laws in levels.items():
+            figures = [f"{100 * c['success']:.0f} ({100 * c['bound']:.0f}; {100 * c['success_given_feasible']:.0f})" for c in laws.values()]
+            line = f"| {env_id.split('/')[-1]} | {level} | " + " | ".join(figures) + f" | {laws['PD']['stranded']:.2f} |"
+            assert line in text, line
+            assert all(c["infeasible_successes"] == 0 for c in laws.values()), (env_id, level)
