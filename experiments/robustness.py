@@ -391,6 +391,25 @@ def levels_table(rows: list[Row]) -> list[str]:
     return lines
 
 
+def feasibility_summary_lines(doc: dict[str, Any]) -> list[str]:
+    """Per agent and failure row, every controller's success against the momentum-feasibility bound, one line each.
+
+    ``doc``: results.json's ``agents``. A controller: ``success % (bound: feasible seeds %; success among them %)``.
+    """
+    out = []
+    for name, a in doc.items():
+        for key, res in a["rows"].items():
+            if key.startswith("_") or "momentum_feasible" not in res["summary"].get("agent", {}):
+                continue
+            cells = [
+                f"{comparison.NAMES.get(n, FAIR_LABELS.get(n, n))} {100 * s['success']['mean']:.0f} % "
+                f"({100 * s['momentum_feasible']['mean']:.0f} %; {100 * s['success_given_feasible']['mean']:.0f} %)"
+                for n, s in res["summary"].items()
+            ]
+            out.append(f"- `{name}` {key}: " + ", ".join(cells) + ".")
+    return out
+
+
 #: the moderate-level goal of a robust policy (issue 19 part 3): success and chatter bounds (chatter: the quality target's)
 GOAL_SUCCESS, GOAL_CHATTER = 0.99, comparison.TARGETS["chatter"]
 
@@ -747,6 +766,8 @@ def main(argv: list[str] | None = None) -> None:
         summary += ["## The robust agents' four quality targets on the nominal env (200 seeds; effort: ratio of means)", "", *lines, ""]
     summary += ["## Every agent's four quality targets against the best law of its row (200 seeds; effort: ratio of means)", ""]
     summary += [*best_law_lines(doc), ""]
+    if lines := feasibility_summary_lines(doc):
+        summary += ["## Success against the momentum-feasibility bound (success (feasible seeds; success among them))", "", *lines, ""]
     summary += ["## Multiplicity (two-s.e. tests made, and the false positives expected of them by chance)", ""]
     summary += [*multiplicity_lines(doc, n_seeds), ""]
     files.atomic_write_text(a.out / "summary.md", "\n".join(summary))

@@ -269,3 +269,15 @@ def test_the_best_law_of_a_row_and_the_docs_targets_against_it():
     text = (ROOT / "docs" / "results" / "robustness.md").read_text()
     for line in lines:
         assert line in text, f"docs/results/robustness.md lacks (or has a stale) {line!r}"
+
+
+def test_the_docs_feasibility_lines_are_the_committed_results():
+    """docs/results/robustness.md states every failure row's success against the bound as results.json gives it."""
+    rb = _script()
+    results = json.loads((ROOT / "experiments" / "robustness" / "results.json").read_text())
+    lines = rb.feasibility_summary_lines(results["agents"])
+    measured = [k for a in results["agents"].values() for k, r in a["rows"].items() if "momentum_feasible" in r.get("summary", {}).get("agent", {})]
+    assert len(lines) == len(measured)
+    text = (ROOT / "docs" / "results" / "robustness.md").read_text()
+    for line in lines:
+        assert line in text, f"docs/results/robustness.md lacks (or has a stale) {line!r}"
