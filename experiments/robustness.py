@@ -135,6 +135,8 @@ ROWS: tuple[Row, ...] = (
     ),
 )
 ROW_BY_KEY = {r.key: r for r in ROWS}
+#: row keys of results written before the wheel failure's levels by mechanism -> today's row of the same env kwargs
+RENAMED_ROWS = {"wheel-failure-severe": "wheel-failure-early"}
 QUICK_ROWS = ("nominal", "delay-moderate")
 
 

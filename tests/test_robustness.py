@@ -276,7 +276,8 @@ def test_the_docs_feasibility_lines_are_the_committed_results():
     rb = _script()
     results = json.loads((ROOT / "experiments" / "robustness" / "results.json").read_text())
     lines = rb.feasibility_summary_lines(results["agents"])
-    measured = [k for a in results["agents"].values() for k, r in a["rows"].items() if "momentum_feasible" in r.get("summary", {}).get("agent", {})]
+    rows = [r for a in results["agents"].values() for k, r in a["rows"].items() if not k.startswith("_")]
+    measured = [r for r in rows if "momentum_feasible" in r["summary"].get("agent", {})]
     assert len(lines) == len(measured)
     text = (ROOT / "docs" / "results" / "robustness.md").read_text()
     for line in lines:

@@ -100,4 +100,5 @@ def test_the_benchmark_rows_are_the_committed_tables_rows():
         tasks = {json.dumps(uncertainty_levels.task_kwargs(r["env_kwargs"]), sort_keys=True) for r in rows.values()}
         assert len(tasks) == 1, f"{name}: one task on every row"
         for key, row in rows.items():  # the row's options exactly, none of a robust run's training randomisation left
-            assert {**uncertainty_levels.task_kwargs(row["env_kwargs"]), **module.ROW_BY_KEY[key].env_kwargs} == row["env_kwargs"], key
+            code_row = module.ROW_BY_KEY[module.RENAMED_ROWS.get(key, key)]  # a row renamed since the run: the same kwargs
+            assert {**uncertainty_levels.task_kwargs(row["env_kwargs"]), **code_row.env_kwargs} == row["env_kwargs"], key
