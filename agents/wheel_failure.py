@@ -16,9 +16,13 @@ pair as the reset options ``failed_wheel`` and ``failure_time`` (``envs.actuator
   The schedule is a function of the seed alone: every controller flies the same failure on a seed (paired), it is
   reproducible, and nothing of the flown episode is looked ahead at (it is fixed at reset).
 * The reference law's peak is the loaded instant of the seed's slew: the initial body momentum the wheels must take
-  up is the same for every controller, and the classical laws move it into the wheels along the same slew. How much
-  a flown controller has stranded in the dead wheel is measured, per seed, by ``stranded_speed_fraction``
-  (``agents.evaluation``), so the level's severity is an observed quantity, not an assumption.
+  up is the same for every controller. How much a flown controller has stranded in the dead wheel is measured, per
+  seed, by ``stranded_speed_fraction`` (``agents.evaluation``), so the level's severity is an observed quantity.
+  Measured (200 seeds from 60,000,000, the laws at their rule points): PD strands 0.97 / 0.98 of the limit
+  (OrbitAxisSpinWheels / OpNavPointWheels), PD + FDI 0.93 / 0.95, steering, which flies another path (the same
+  wheel on half of the seeds, 10-11 s apart), 0.74 / 0.77. A law's own worst case is ``loaded_failures`` of its own
+  nominal rollout (not paired): for steering it is harsher, 28 % success against 44 % on the reference schedule on
+  OrbitAxisSpinWheels (64 % against 67 % on OpNavPointWheels); for PD + FDI 20 % against 26 % (54 % against 53 %).
 
 **The momentum-feasibility bound** (:func:`required_speed_fraction`). With no external torque the total angular
 momentum ``H = [I] omega_BN_B + sum_i Js_i Omega_i g_i`` is constant in N, and a dead wheel's absolute spin
