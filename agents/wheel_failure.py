@@ -22,7 +22,7 @@ pair as the reset options ``failed_wheel`` and ``failure_time`` (``envs.actuator
   (OrbitAxisSpinWheels / OpNavPointWheels), PD + FDI 0.93 / 0.95, steering, which flies another path (the same
   wheel on half of the seeds, 10-11 s apart), 0.74 / 0.77. A law's own worst case is ``loaded_failures`` of its own
   nominal rollout (not paired): for steering it is harsher, 28 % success against 44 % on the reference schedule on
-  OrbitAxisSpinWheels (64 % against 67 % on OpNavPointWheels); for PD + FDI 20 % against 26 % (54 % against 53 %).
+  OrbitAxisSpinWheels (64 % against 66 % on OpNavPointWheels); for PD + FDI 20 % against 26 % (54 % against 53 %).
 
 **The momentum-feasibility bound** (:func:`required_speed_fraction`). With no external torque the total angular
 momentum ``H = [I] omega_BN_B + sum_i Js_i Omega_i g_i`` is constant in N, and a dead wheel's absolute spin
