@@ -248,3 +248,23 @@ def test_the_guide_table_is_the_committed_measurement():
             line = f"| {env_id.split('/')[-1]} | {level} | " + " | ".join(figures) + f" | {laws['PD']['stranded']:.2f} |"
             assert line in text, line
             assert all(c["infeasible_successes"] == 0 for c in laws.values()), (env_id, level)
+
+
+@pytest.mark.slow
+def test_the_failure_levels_script_runs_and_writes_its_table(tmp_path):
+    import importlib.util
+    import json
+    import sys
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "experiments" / "failure_levels.py"
+    spec = importlib.util.spec_from_file_location("failure_levels", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["failure_levels"] = module
+    spec.loader.exec_module(module)
+    module.main(["--seeds", "2", "--out", str(tmp_path)])
+    cells = json.loads((tmp_path / "results.json").read_text())["cells"]
+    assert list(cells) == list(envs.WHEEL_ENV_IDS) and all(list(levels) == list(FAILURE.levels) for levels in cells.values())
+    assert all(c["infeasible_successes"] == 0 for levels in cells.values() for laws in levels.values() for c in laws.values())
+    assert (tmp_path / "table.md").read_text().count("| OpNavPointWheels-v0 |") == len(FAILURE.levels)
