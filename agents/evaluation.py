@@ -84,9 +84,10 @@ Wheel rollouts with failures on (``wheel_failure_probability > 0``) add :data:`F
 
 * ``required_speed_fraction``: ``x*`` of the momentum-feasibility bound (``agents.wheel_failure``: the least largest
   normalised speed of the healthy wheels that holds the momentum of the final reference state; no failure: every
-  wheel), and ``momentum_feasible``: 1.0 where the bound allows success (``x*`` less the success tolerance's credit
-  within the speed limiter's overshoot of 1). An episode the bound calls infeasible cannot succeed, so success among
-  feasible episodes (:func:`success_given_feasible`) is what a law can be asked for.
+  wheel), and ``momentum_feasible``: 1.0 where the bound allows success (the momentum held over the success hold,
+  less the tolerance's credit, within the speed limiter's overshoot of the healthy wheels' limits). An episode the
+  bound calls infeasible cannot succeed, so success among feasible episodes (:func:`success_given_feasible`) is what
+  a law can be asked for.
 * ``stranded_speed_fraction``: ``|Omega_f| / Omega_max,f`` of the dead wheel when it failed (at the start of the
   first control period it was dead in); 0 without a failure.
 
@@ -251,7 +252,7 @@ def rollout(
         wheels = getattr(base, "actuator", "torque") == "wheels"
         final = FinalState(core) if wheels and core.uncertainty.failures else None
         ended = np.zeros(len(seeds), dtype=bool)
-        keys = ("time", "reward", "att", "rate", "torque", "wheel_u", "wheel_w", "sigma", "omega")
+        keys = ("time", "reward", "att", "rate", "torque", "wheel_u", "wheel_w", "sigma", "omega", "sigma_BN", "omega_RN_B")
         rec: dict[str, list[NDArray[np.float64]]] = {k: [] for k in keys}
         state, episode_start = None, np.ones(len(seeds), dtype=bool)
         next_step = env.metadata.get("autoreset_mode", AutoresetMode.NEXT_STEP) is AutoresetMode.NEXT_STEP
@@ -279,9 +280,14 @@ def rollout(
             if wheels:
                 rec["wheel_u"].append(info["wheel_torques"])
                 rec["wheel_w"].append(info["wheel_speeds"])
+            if final is not None:
+                rec["sigma_BN"].append(info["sigma_BN"])
+                rec["omega_RN_B"].append(info["omega_RN_B"])
             if final is not None and (now := done & ~ended).any():  # the episode's last state, before the next step resets it
                 final.record(core, info, now)
                 ended |= now
+        if final is not None:
+            final.set_path(np.concatenate(rec["time"]), np.array(rec["sigma_BN"]), np.array(rec["sigma"]), np.array(rec["omega_RN_B"]))
         return Rollout(
             seeds=seeds,
             time=np.concatenate(rec["time"]),

@@ -115,7 +115,10 @@ class _State:
         self.wheel_axes = DEFAULT_WHEEL_AXES[None].copy()
         self.inertia = INERTIA[None]
         self.failed_wheel, self.failure_time = np.array([failed]), np.array([10.0])
-        self.free_axis_B = free_axis_B
+        self.free_axis_B, self.control_period = free_axis_B, 1.0
+        # the path of a 300 s episode whose last 30 s sit at this end state (the reference at rest: R = N = B)
+        self.path_time = np.arange(1.0, 301.0)
+        self.path_sigma_BN, self.path_sigma_BR, self.path_omega_RN_B = (np.zeros((300, 1, 3)) for _ in range(3))
 
 
 def _with_body_momentum(h_B, dead_speed=0.0, f=2):
@@ -156,6 +159,20 @@ def test_the_bound_credits_the_success_tolerance_and_the_limiter_only():
     clearly_not = _with_body_momentum(-1.5 * JS * W_MAX * g[2], dead_speed=W_MAX)
     clearly = _with_body_momentum(JS * W_MAX * 0.3 * (g[0] - g[1] + g[3]))
     assert not wheel_failure.momentum_feasible(clearly_not, 1.0, 30.0)[0] and wheel_failure.momentum_feasible(clearly, 1.0, 30.0)[0]
+
+
+def test_the_held_bound_follows_the_flown_reference_and_a_failure_inside_the_hold():
+    """The hold's mean momentum is the reference's over the steps the wheel was dead; a failure late in the hold has a
+    larger credit (the mean rate error over L seconds is at most 2 theta / L)."""
+    g = DEFAULT_WHEEL_AXES
+    state = _with_body_momentum(JS * W_MAX * 0.8 * (g[0] - g[1] - g[3]))  # three wheels: 0.8 each; four: 0.4 (null space)
+    assert wheel_failure.held_speed_fraction(state, 30.0)[0] == pytest.approx(0.8, rel=1e-9)
+    early = wheel_failure.tolerance_credit(state, 1.0, 30.0)[0]
+    state.failure_time = np.array([295.0])  # dead for the last 5 steps of the hold only
+    late = wheel_failure.tolerance_credit(state, 1.0, 30.0)[0]
+    assert late > early
+    state.failure_time = np.array([400.0])  # never took effect: every wheel healthy, the four share the momentum
+    assert wheel_failure.held_speed_fraction(state, 30.0)[0] == pytest.approx(0.4, rel=1e-9)
 
 
 def test_a_free_axis_can_only_make_the_bound_lower():
