@@ -25,10 +25,11 @@ pair as the reset options ``failed_wheel`` and ``failure_time`` (``envs.actuator
   OrbitAxisSpinWheels (64 % against 66 % on OpNavPointWheels); for PD + FDI 20 % against 26 % (54 % against 53 %).
 
 **The momentum-feasibility bound** (:func:`momentum_feasible`; the end state's ``x*``: :func:`required_speed_fraction`).
-With no external torque the total angular momentum ``H = [I] omega_BN_B + sum_i Js_i Omega_i g_i`` is constant in N, and a dead wheel's absolute spin
-momentum ``a_f = Js_f (Omega_f + g_f . omega_BN_B)`` is constant after its failure (no motor torque, no friction:
-``envs.uncertainty``). At the final reference state (the body on the reference attitude ``R`` with the reference rate
-``omega_RN``, both at the episode's end) the healthy wheels must hold, in R components,
+With no external torque the total angular momentum ``H = [I] omega_BN_B + sum_i Js_i Omega_i g_i`` is constant in N,
+and a dead wheel's absolute spin momentum ``a_f = Js_f (Omega_f + g_f . omega_BN_B)`` is constant after its failure
+(no motor torque, no friction: ``envs.uncertainty``). At the final reference state (the body on the reference
+attitude ``R`` with the reference rate ``omega_RN``, both at the episode's end) the healthy wheels must hold, in R
+components,
 
     h = [RN] H_N - [I] omega_RN - Js_f Omega_f* g_f,   Omega_f* = a_f / Js_f - g_f . omega_RN
 
