@@ -52,7 +52,7 @@ attitude) up to what the tolerance allows
     feasible  <=>  x_hold - credit <= 1 + epsilon.
 
 A failure inside the hold is judged on the steps after it (its credit grows as ``1 / L``). Measured on the way: an
-end-state test (``x*`` less a credit for a constant rate error) let PD and an agent succeed on 3 of 16,000 episodes it
+end-state test (``x*`` less a credit for a constant rate error) let PD and an agent succeed on 3 of 17,600 episodes it
 called infeasible, each within 1 deg at the end but drifting. Assumptions: ``H_N`` and ``a_f`` are taken from the episode's
 last state (so an external torque over the episode is accounted for up to then); torque limits, time and the path are ignored
 (the bound is necessary, not sufficient: an infeasible episode cannot succeed; a feasible one may still fail); the
