@@ -84,16 +84,25 @@ def compare(
     tolerance_deg: float = 1.0,
     progress: bool = False,
     rollout_fn: Callable[..., Rollout] | None = None,
+    reset_options: dict[str, Any] | None = None,
 ) -> Comparison:
     """Evaluate every policy (SB3 ``predict`` signature) on one episode per seed, deterministically; ``progress``: a bar per policy.
 
     ``rollout_fn``: the episodes' runner (``agents.evaluation.evaluate``'s; default the env's ``rollout``).
+    ``reset_options``: the same reset options for every policy (``agents.evaluation.rollout``'s).
     """
     cmp = Comparison(env_id, dict(env_kwargs or {}), tuple(int(s) for s in seeds), tolerance_deg)
     for name, policy in policies.items():
         label = f"held-out {NAMES.get(name, name)}" if progress else None
         cmp.rollouts[name], cmp.metrics[name] = evaluate(
-            policy, env_id, cmp.seeds, cmp.env_kwargs, tolerance_deg, progress=label, rollout_fn=rollout_fn
+            policy,
+            env_id,
+            cmp.seeds,
+            cmp.env_kwargs,
+            tolerance_deg,
+            progress=label,
+            rollout_fn=rollout_fn,
+            reset_options=reset_options,
         )
     return cmp
 

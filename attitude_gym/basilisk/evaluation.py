@@ -55,8 +55,18 @@ def basilisk_rollout(
     env_kwargs: dict[str, Any] | None = None,
     deterministic: bool = True,
     progress: str | None = None,
+    reset_options: dict[str, Any] | None = None,
 ) -> Rollout:
-    """One episode per seed flown in Basilisk, recorded as ``agents.evaluation.rollout`` records the env's (same arguments)."""
+    """One episode per seed flown in Basilisk, recorded as ``agents.evaluation.rollout`` records the env's (same arguments).
+
+    ``reset_options`` (the loaded failure level's per-seed ``failed_wheel`` and ``failure_time``) are not mirrored:
+    any is refused.
+    """
+    if reset_options:
+        raise ValueError(
+            f"reset options {sorted(reset_options)} are not mirrored in Basilisk (the scenario draws its wheel failure "
+            "from the env kwargs); fly without them."
+        )
     seeds = tuple(int(s) for s in seeds)
     if not seeds:
         raise ValueError("seeds must contain at least one seed.")
