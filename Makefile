@@ -53,6 +53,7 @@ test-fast: setup
 
 bench: setup
 	$(BIN)/python bench/run.py
+	$(BIN)/python docs/gen_benchmarks.py
 
 # The documentation site (mkdocs.yml) into site/: the env cards regenerated from the envs, then a strict build
 # (a broken link, a missing page or a docstring mkdocstrings cannot read is an error).

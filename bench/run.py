@@ -1,7 +1,10 @@
 """Performance benchmark: prints the figures, measured in one run on this machine.
 
-Run: ``python bench/run.py [--quick] [--no-basilisk] [--no-ppo]`` (``make bench``). Medians over
-repetitions throughout; timed unit tests are flaky on shared machines, so figures live here.
+Run: ``python bench/run.py [--quick] [--no-basilisk] [--no-ppo] [--json PATH]`` (``make bench``). Medians over
+repetitions throughout; timed unit tests are flaky on shared machines, so figures live here. Every printed row
+also goes to a machine-readable record (``bench/record.py``; by default ``bench/results/latest.json``, with the
+machine, the versions, the date and the load average per section), from which ``docs/gen_benchmarks.py``
+generates ``docs/benchmarks.md``.
 
 1. Single-env step cost [us] through the gymnasium API (``gym.make``, with its wrappers), default
    settings (1 s control period, 10 RK4 steps of 0.1 s), and reset cost [us]; each in fresh
@@ -56,10 +59,29 @@ import numpy as np  # noqa: E402
 
 from attitude_gym import envs  # noqa: E402  (registers the ids)
 from bench.basilisk_step import run_isolated  # noqa: E402
+from bench.record import DEFAULT_PATH, Record  # noqa: E402
 
 SPIN, POINT = envs.ENV_IDS[:2]
 BASILISK_TASK = {SPIN: "orbit_axis_spin", POINT: "opnav_point"}
 EPISODE = 300  # steps of both ids
+#: the run's rows (``bench.record``), saved by ``main``; None outside ``main``
+RECORD: Record | None = None
+
+
+def _add(section: str, **row: Any) -> None:
+    """Add a printed row to the run's record (nothing outside ``main``)."""
+    if RECORD is not None:
+        RECORD.add(section, **row)
+
+
+def _target(target: str, value: float, text: str, bound: str, met: bool | None) -> None:
+    """A section-7 row of the record: the figure as a number and as printed, the bound, met (None: no fixed bound)."""
+    _add("targets", target=target, value=value, text=text, bound=bound, met=met)
+
+
+def _section(name: str) -> None:
+    if RECORD is not None:
+        RECORD.section(name)
 
 
 def _median_time(fn, repeats: int, inner: int) -> float:
@@ -167,6 +189,7 @@ def wheel_rows(repeats: int, inner: int, rounds: int, n: int = 16384) -> dict[st
     from bench.physics_floor import physics_floor
 
     wheels = {"actuator": "wheels"}
+    _section("wheels")
     load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
     print(f"\n## 6. Reaction wheels and the physics floor (load average {load} on {os.cpu_count()} cores at the start)\n")
     pin = min(os.sched_getaffinity(0))
@@ -180,6 +203,7 @@ def wheel_rows(repeats: int, inner: int, rounds: int, n: int = 16384) -> dict[st
             wheel.append(run_isolated("bench.run:single_env", [env_id, repeats, inner, wheels], pin)[0])
         t, w = statistics.median(torque), statistics.median(wheel)
         print(f"| {env_id} | {t:.1f} | {w:.1f} | {w / t:.2f}x |", flush=True)
+        _add("wheels_single", env=env_id, torque_us=t, wheels_us=w)
     print(f"\nN = {n}, all cores, env-steps/s; median of {rounds} rounds, floor and envs alternating within a round:\n")
     figures: dict[str, list[float]] = {}
     for _ in range(rounds):
@@ -189,6 +213,8 @@ def wheel_rows(repeats: int, inner: int, rounds: int, n: int = 16384) -> dict[st
             figures.setdefault(f"{env_id} torque", []).append(vector_env(env_id, n, 3))
             figures.setdefault(f"{env_id} wheels", []).append(vector_env(env_id, n, 3, wheels))
     floor, plain = statistics.median(figures["floor"]), statistics.median(figures["plain"])
+    for key, values in figures.items():
+        _add("floor", what=key, rate=statistics.median(values))
     print("| what | env-steps/s | / floor (SIMD lanes) | / floor (plain RK4) |")
     print("|---|---|---|---|")
     print(f"| physics floor, the envs' SIMD-lane RK4 | {floor:,.0f} | 1.00 | {floor / plain:.2f} |")
@@ -238,6 +264,7 @@ def _verdict(ok: bool) -> str:
 def target_rows(rounds: int, n: int, wheel: dict[str, float] | None, single: dict[str, tuple[float, float]], ppo: dict[str, float]) -> None:
     """Section 7: issue 25's targets, each a same-run ratio, met or missed."""
     wheel_ids = dict(zip((SPIN, POINT), envs.WHEEL_ENV_IDS, strict=True))
+    _section("targets")
     load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
     print(f"\n## 7. Targets (issue 25; load average {load} on {os.cpu_count()} cores at the start)\n")
     print(f"Medians of {rounds} rounds; the option and reset rows alternate on and off within a round, N = {n}.\n")
@@ -248,24 +275,31 @@ def target_rows(rounds: int, n: int, wheel: dict[str, float] | None, single: dic
         for env_id in (SPIN, POINT):
             r = wheel[f"{env_id} torque"] / plain
             print(f"| {env_id} torque, N = {n} / plain-RK4 floor | {r:.2f} | >= 0.8 | {_verdict(r >= 0.8)} |")
+            _target(f"{env_id} torque, N = {n} / plain-RK4 floor", r, f"{r:.2f}", ">= 0.8", r >= 0.8)
         for env_id in (SPIN, POINT):
             r = wheel[f"{env_id} wheels"] / plain
             print(f"| {wheel_ids[env_id]}, N = {n} / plain-RK4 floor | {r:.2f} | >= 0.6 | {_verdict(r >= 0.6)} |", flush=True)
+            _target(f"{wheel_ids[env_id]}, N = {n} / plain-RK4 floor", r, f"{r:.2f}", ">= 0.6", r >= 0.6)
     for env_id in (*wheel_ids, *wheel_ids.values()):
         on, off = _on_off(env_id, rounds, lambda kwargs, env_id=env_id: vector_env(env_id, n, 3, kwargs))
         r = on / off
         print(f"| {env_id}, N = {n}: every uncertainty option on / off | {r:.2f} | >= 0.9 | {_verdict(r >= 0.9)} |", flush=True)
+        _target(f"{env_id}, N = {n}: every uncertainty option on / off", r, f"{r:.2f}", ">= 0.9", r >= 0.9)
     for env_id, (step_us, basilisk_us) in single.items():
         print(f"| {env_id} single step, pinned [us] | {step_us:.1f} | <= 10 | {_verdict(step_us <= 10.0)} |")
+        _target(f"{env_id} single step, pinned [us]", step_us, f"{step_us:.1f}", "<= 10", step_us <= 10.0)
         if basilisk_us > 0.0:
             r = basilisk_us / step_us
             print(f"| {env_id} single step: Basilisk / env, pinned | {r:.0f}x | >= 30x | {_verdict(r >= 30.0)} |", flush=True)
+            _target(f"{env_id} single step: Basilisk / env, pinned", r, f"{r:.0f}x", ">= 30x", r >= 30.0)
     for env_id in (*wheel_ids, *wheel_ids.values()):
         on, off = _on_off(env_id, rounds, lambda kwargs, env_id=env_id: reset_us(env_id, n, 1, kwargs))
         cell = f"{on / off:.2f} ({on / 1e3:,.0f} / {off / 1e3:,.0f} ms)"
         print(f"| {env_id}, N = {n}: reset, every option on / none | {cell} | <= 2 | {_verdict(on / off <= 2.0)} |", flush=True)
+        _target(f"{env_id}, N = {n}: reset, every option on / none", on / off, cell, "<= 2", on / off <= 2.0)
     for env_id, fps in ppo.items():
         print(f"| {env_id} PPO fps | {fps:.0f} | unchanged or better | against the last quoted run |")
+        _target(f"{env_id} PPO fps", fps, f"{fps:.0f}", "unchanged or better", None)
     load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
     print(f"\nload average at the end: {load}")
 
@@ -278,7 +312,27 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--no-ppo", action="store_true", help="skip the PPO training throughput")
     parser.add_argument("--only-wheels", action="store_true", help="only section 6 (reaction wheels and the physics floor)")
     parser.add_argument("--only-targets", action="store_true", help="only section 7's option and reset rows (no floor, Basilisk or PPO)")
+    parser.add_argument(
+        "--json",
+        type=Path,
+        help=f"where to write the figures (default: {DEFAULT_PATH.relative_to(REPO_ROOT)} for a run of every section, none for --only-*)",
+    )
     args = parser.parse_args(argv)
+    path = args.json or (None if args.only_wheels or args.only_targets else DEFAULT_PATH)
+    global RECORD
+    command = "python bench/run.py" + "".join(f" {a}" for a in (sys.argv[1:] if argv is None else argv))
+    record = RECORD = Record(command, args.quick)
+    try:
+        _run(args)
+    finally:
+        RECORD = None
+    if path is not None:
+        record.save(path)
+        print(f"\nfigures written to {path} (docs/benchmarks.md: python docs/gen_benchmarks.py)")
+
+
+def _run(args: argparse.Namespace) -> None:
+    """The sections ``args`` asks for."""
     repeats = 3 if args.quick else 7
     inner = 300 if args.quick else 3000
     print(f"machine: {_machine()}")
@@ -291,6 +345,7 @@ def main(argv: list[str] | None = None) -> None:
         target_rows(rounds, 16384, None, {}, {})
         return
 
+    _section("single")
     print("## 1-2. Single env step (gym.make, wrappers included) and Basilisk doing the same work [us]\n")
     print(f"Each figure: the median of {rounds} fresh subprocesses, env and Basilisk alternating (a slow spell hits both).\n")
     print("| env | pinning | step | reset | Basilisk step | Basilisk / env |")
@@ -313,7 +368,9 @@ def main(argv: list[str] | None = None) -> None:
             if cpu is not None:
                 single[env_id] = (step_us, b)
             print(f"| {env_id} | {label} | {step_us:.1f} | {reset_us:.1f} | {bsk} | {ratio} |", flush=True)
+            _add("single", env=env_id, pinning=label, step_us=step_us, reset_us=reset_us, basilisk_us=b if theirs else None)
 
+    _section("vector")
     print("\n## 3. Native vector env, windows of one episode (autoresets included)\n")
     print("| env | N = 1 | N = 64 | N = 1024 | N = 16384 | bytes/env at 16384: core arrays, peak |")
     print("|---|---|---|---|---|---|")
@@ -322,11 +379,14 @@ def main(argv: list[str] | None = None) -> None:
         core_bytes, peak = vector_env_memory(env_id, 16384)
         cells = " | ".join(f"{r:,.0f}" for r in rates)
         print(f"| {env_id} | {cells} | {core_bytes:.0f}, {peak:.0f} |", flush=True)
+        sizes = ("1", "64", "1024", "16384")
+        _add("vector", env=env_id, rates=dict(zip(sizes, rates, strict=True)), core_bytes=core_bytes, peak_bytes=peak)
 
     ppo: dict[str, float] = {}
     if not args.no_ppo:
         from bench.sb3_throughput import ppo_fps
 
+        _section("ppo")
         print("\n## 4. Stable-Baselines3 PPO training throughput (same PPO settings, one torch thread)\n")
         print("| env | fps | env share of training time | fps / Pendulum-v1 |")
         print("|---|---|---|---|")
@@ -336,7 +396,9 @@ def main(argv: list[str] | None = None) -> None:
         for env_id, r in results.items():
             print(f"| {env_id} | {r['fps']:.0f} | {100 * r['env_share']:.0f} % | {r['fps'] / pendulum:.2f} |", flush=True)
             ppo[env_id] = r["fps"]
+            _add("ppo", env=env_id, fps=r["fps"], env_share=r["env_share"])
 
+    _section("startup")
     print("\n## 5. Import and compile time (fresh interpreter; every default kernel compiled or loaded) [s]\n")
     print("| numba cache | import attitude_gym.envs | import + first reset/step of both envs and a 256-env vector env |")
     print("|---|---|---|")
@@ -345,6 +407,8 @@ def main(argv: list[str] | None = None) -> None:
         cached = [startup(cache) for _ in range(1 if args.quick else 3)]
     print(f"| cold (empty) | {cold[0]:.2f} | {cold[1]:.2f} |")
     print(f"| cached | {statistics.median(c[0] for c in cached):.2f} | {statistics.median(c[1] for c in cached):.2f} |")
+    _add("startup", cache="cold", import_s=cold[0], total_s=cold[1])
+    _add("startup", cache="cached", import_s=statistics.median(c[0] for c in cached), total_s=statistics.median(c[1] for c in cached))
     target_rows(rounds, 16384, wheel_rows(repeats, inner, rounds), single, ppo)
 
 

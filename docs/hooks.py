@@ -3,6 +3,8 @@
 * The API reference, one page per room (``api/guidance.md``, ``api/envs.md``, ``api/agents_control.md``,
   ``api/agents_runs.md``): every public module of the room's directory, rendered by mkdocstrings from its
   docstrings. The list is read from the directories at build time, so a new or renamed module is never missing.
+* The benchmark page's plots (``benchmarks/*.png``), drawn from ``bench/results/latest.json`` by
+  ``docs/gen_benchmarks.py``, which also writes the page itself.
 * The repository's committed figures (run folders, experiments): a page links them relative to the docs folder as
   if they lived in it, e.g. ``../pretrained/<run>/wheels.png`` from ``docs/results/``; the strict build checks every
   such link, and the files stay where the runs wrote them.
@@ -55,10 +57,25 @@ def api_page(title: str, packages: tuple[str, ...], about: str) -> str:
     return "\n".join(lines)
 
 
+def _benchmark_plots() -> dict[str, bytes]:
+    """The plots of ``benchmarks.md``, drawn from the benchmark's record (``docs/gen_benchmarks.py``)."""
+    import importlib.util
+    import json
+
+    spec = importlib.util.spec_from_file_location("gen_benchmarks", ROOT / "docs" / "gen_benchmarks.py")
+    assert spec is not None and spec.loader is not None
+    gen = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(gen)
+    plots: dict[str, bytes] = gen.plots(json.loads(gen.RECORD.read_text()))
+    return plots
+
+
 def on_files(files: Files, config: Any) -> Files:
     """Add the API pages and every PNG under ``FIGURE_DIRS`` at its repository path."""
     for uri, (title, packages, about) in API_PAGES.items():
         files.append(File.generated(config, uri, content=api_page(title, packages, about)))
+    for uri, content in _benchmark_plots().items():
+        files.append(File.generated(config, uri, content=content))
     for folder in FIGURE_DIRS:
         for path in sorted((ROOT / folder).rglob("*.png")):
             uri = path.relative_to(ROOT).as_posix()

@@ -39,6 +39,7 @@ from numpy.typing import NDArray
 
 from attitude_gym.envs.actuators import ACTUATORS, actuator_arguments
 from attitude_gym.envs.core import AttitudeCore
+from attitude_gym.envs.layout import REWARD
 from attitude_gym.envs.observation import ObservationScaling
 
 __all__ = ["AttitudeEnv", "AttitudeVectorEnv"]
@@ -188,6 +189,7 @@ class AttitudeEnv(_EnvArguments, _NominalSpacecraft, gym.Env[NDArray[np.float32]
         self.render_mode = _check_render_mode(render_mode)
         self.core = self.core_class(1, **kwargs)
         self.observation_space, self.action_space = _spaces(self.core)
+        self._action_shape, self._batch_shape = (self.core.action_dim,), (1, self.core.action_dim)
         self._renderer: Any = None
         self._has_reset = False
 
@@ -205,13 +207,13 @@ class AttitudeEnv(_EnvArguments, _NominalSpacecraft, gym.Env[NDArray[np.float32]
         if not self._has_reset:
             raise RuntimeError("reset() must be called before step().")
         a = _as_actions(action, "action")
-        k = self.core.action_dim
-        if a.shape != (k,):
-            raise ValueError(f"action must have shape ({k},), got {a.shape}.")
-        reward, terminated = self.core.step(a.reshape(1, k))
+        core = self.core
+        if a.shape != self._action_shape:
+            raise ValueError(f"action must have shape ({core.action_dim},), got {a.shape}.")
+        out_of_range = core.step_checked(a.reshape(self._batch_shape))
         if self.render_mode == "human":
             self.render()
-        return self.core.observation()[0], float(reward[0]), bool(terminated[0]), False, self._info()
+        return core._obs[0], float(core._y[REWARD, 0]), out_of_range > 0, False, core.info(0)
 
     def _info(self) -> dict[str, Any]:
         return self.core.info(0)

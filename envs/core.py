@@ -460,15 +460,24 @@ class AttitudeCore(ABC):
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (self.num_envs, self.action_dim):
             raise ValueError(f"action must have shape ({self.num_envs}, {self.action_dim}), got {a.shape}.")
-        if not a.flags.c_contiguous:
-            a = np.ascontiguousarray(a)
+        out_of_range = self.step_checked(a)
+        terminated = self._y[OUT_OF_RANGE] > 0.0 if out_of_range else np.zeros(self.num_envs, dtype=bool)
+        return self._y[REWARD], terminated
+
+    def step_checked(self, action: Array) -> int:
+        """``step`` of actions already known to be a float64 array of shape (N, action_dim); how many spacecraft left the range.
+
+        The envs' own step calls this after their checks (the single env reads its reward and flag from the
+        outputs itself). A non-finite action is still refused here, by the kernel, before anything changes.
+        """
+        if not action.flags.c_contiguous:
+            action = np.ascontiguousarray(action)
         obs = np.empty_like(self._obs)  # every row is written: a fresh array, never one handed out before
-        out_of_range = self._step_kernel(self._x, self._p, self._y, self._keys, self._steps, self._cfg, self._ix, a, obs)
+        out_of_range: int = self._step_kernel(self._x, self._p, self._y, self._keys, self._steps, self._cfg, self._ix, action, obs)
         if out_of_range < 0:
             raise ValueError("action contains NaN or infinite values; actions must be finite numbers in [-1, 1].")
         self._obs = obs
-        terminated = self._y[OUT_OF_RANGE] > 0.0 if out_of_range else np.zeros(self.num_envs, dtype=bool)
-        return self._y[REWARD], terminated
+        return out_of_range
 
     # ------------------------------------------------------------ observation etc.
     @property

@@ -4,7 +4,8 @@
 plan into two functions whose bodies are the plan written out (``{"time": v[0], "sigma_BR": col[6:9], ...}``), so
 a step's info costs one column copy and one dict display instead of a Python loop over the entries:
 
-* ``single(y, x, index)``: spacecraft ``index``'s values (floats, bools, fresh 1-D arrays);
+* ``single(y, x, index)``: spacecraft ``index``'s values (floats, bools, 1-D arrays: views of one fresh copy of the
+  column of ``y`` and one of the row of ``x`` it reads);
 * ``batch(y, x)``: arrays with leading dimension N, views of one snapshot of only the output rows the plan reads
   (the navigation rows of a run without a navigation option, the task's and the actuator's internal rows are
   not copied);
@@ -34,6 +35,9 @@ class InfoBuilder:
         new = {r: i for i, r in enumerate(rows)}  # row of y -> row of the snapshot
         self.rows = np.array(rows, dtype=np.intp)
         single, batch, masks = [], [], []
+        x_spans = [(k, k + w) for _, array, k, w, _ in plan if array == "x"]
+        x_low = min((lo for lo, _ in x_spans), default=0)  # the single info copies the x columns it reads once
+        x_high = max((hi for _, hi in x_spans), default=0)
         for key, array, k, w, kind in plan:
             name = repr(key)
             masks.append(f"{'_' + key!r}: mask")
@@ -47,13 +51,13 @@ class InfoBuilder:
                 single.append(f"{name}: col[{k}:{k + w}]")
                 batch.append(f"{name}: s[{new[k]}:{new[k] + w}].T")
             else:
-                single.append(f"{name}: xrow[{k}:{k + w}].copy()")
+                single.append(f"{name}: xs[{k - x_low}:{k - x_low + w}]")
                 batch.append(f"{name}: x[:, {k}:{k + w}].copy()")
         source = (
             "def single(y, x, index):\n"
             "    col = y[:, index].copy()\n"
             "    v = col.tolist()\n"
-            "    xrow = x[index]\n"
+            f"    xs = x[index, {x_low}:{x_high}].copy()\n"
             f"    return {{{', '.join(single)}}}\n"
             "def batch(y, x):\n"
             "    s = y[rows]\n"

@@ -38,6 +38,9 @@ __all__ = ["OrbitSampler", "elements_to_rv", "kepler_propagate"]
 Array = NDArray[np.float64]
 
 _MAX_ITER = 100
+# 2 pi (1 - 1e-4): ``duration sqrt(mu) alpha^1.5`` below it is a duration under one period whatever the round-off,
+# for which ``duration % period`` is ``duration`` exactly.
+_ONE_PERIOD_SAFE = 2.0 * math.pi * (1.0 - 1e-4)
 # |z| below this uses the Stumpff series (the closed forms lose digits near z = 0).
 _SERIES_Z = 0.1
 
@@ -68,8 +71,10 @@ def _kepler_propagate(r0, v0, mu, duration):
     r0n = _norm(r0)
     rv = _dot(r0, v0) / sqmu
     alpha = 2.0 / r0n - _dot(v0, v0) / mu
-    period = 2.0 * math.pi / (sqmu * alpha**1.5)
-    t = duration % period  # in [0, period), as numpy's mod
+    if duration > 0.0 and duration * sqmu * (alpha * math.sqrt(alpha)) < _ONE_PERIOD_SAFE:
+        t = duration  # duration % period itself, without the power and the modulo (an env step is far under a period)
+    else:
+        t = duration % (2.0 * math.pi / (sqmu * alpha**1.5))  # in [0, period), as numpy's mod
     target = sqmu * t
     lo = 0.0
     hi = 2.0 * math.pi / math.sqrt(alpha)

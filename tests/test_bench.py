@@ -72,3 +72,59 @@ def test_basilisk_step_harness_runs(task):
 
     us = basilisk_step_us(task, steps=5, repeats=1)
     assert math.isfinite(us) and us > 0.0
+
+
+def _gen_benchmarks():
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location("gen_benchmarks", Path(__file__).resolve().parents[1] / "docs" / "gen_benchmarks.py")
+    assert spec and spec.loader
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_benchmarks_page_is_the_committed_records():
+    """docs/benchmarks.md is exactly what docs/gen_benchmarks.py writes from bench/results/latest.json."""
+    import json
+
+    from bench.record import SCHEMA, SECTIONS
+
+    gen = _gen_benchmarks()
+    doc = json.loads(gen.RECORD.read_text())
+    assert doc["schema"] == SCHEMA and doc["machine"]["cores"] >= 1 and len(doc["load_average"]["start"]) == 3
+    for section, rows in doc["sections"].items():
+        assert rows and all(set(SECTIONS[section]) <= set(row) for row in rows), section
+    assert gen.PAGE.read_text() == gen.page(doc), "run python docs/gen_benchmarks.py"
+
+
+def test_benchmark_plots_are_drawn_from_the_record():
+    import json
+
+    gen = _gen_benchmarks()
+    plots = gen.plots(json.loads(gen.RECORD.read_text()))
+    assert set(plots) == set(gen.PLOTS)
+    assert all(png.startswith(b"\x89PNG") and len(png) > 5000 for png in plots.values())
+
+
+def test_target_rows_go_to_the_record_and_the_page(tmp_path):
+    """Section 7's rows land in the run's record, which saves as JSON the generator turns into a targets table."""
+    import json
+
+    from bench.record import Record
+
+    run.RECORD = record = Record("test", quick=True)
+    try:
+        run.target_rows(1, 8, None, {}, {})
+    finally:
+        run.RECORD = None
+    rows = record.doc["sections"]["targets"]
+    assert len(rows) == 8 and all(r["value"] > 0.0 and isinstance(r["met"], bool) for r in rows)
+    record.save(tmp_path / "r.json")
+    doc = json.loads((tmp_path / "r.json").read_text())
+    assert "targets" in doc["load_average"] and len(doc["load_average"]["end"]) == 3
+    text = _gen_benchmarks().page(doc)
+    assert all(r["target"] in text for r in rows) and "## Targets" in text
+    with pytest.raises(ValueError, match="needs"):
+        record.add("targets", target="x")
