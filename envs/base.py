@@ -190,6 +190,7 @@ class AttitudeEnv(_EnvArguments, _NominalSpacecraft, gym.Env[NDArray[np.float32]
         self.core = self.core_class(1, **kwargs)
         self.observation_space, self.action_space = _spaces(self.core)
         self._action_shape, self._batch_shape = (self.core.action_dim,), (1, self.core.action_dim)
+        self._base_core_step = type(self.core).step is AttitudeCore.step
         self._renderer: Any = None
         self._has_reset = False
 
@@ -210,10 +211,15 @@ class AttitudeEnv(_EnvArguments, _NominalSpacecraft, gym.Env[NDArray[np.float32]
         core = self.core
         if a.shape != self._action_shape:
             raise ValueError(f"action must have shape ({core.action_dim},), got {a.shape}.")
-        out_of_range = core.step_checked(a.reshape(self._batch_shape))
+        if self._base_core_step:  # the core's own step: the reward and the flag read from its outputs
+            out_of_range = core.step_checked(a.reshape(self._batch_shape))
+            reward, terminated = float(core._y[REWARD, 0]), out_of_range > 0
+        else:  # a core subclass with a step of its own (e.g. a test's injected fault)
+            rewards, flags = core.step(a.reshape(self._batch_shape))
+            reward, terminated = float(rewards[0]), bool(flags[0])
         if self.render_mode == "human":
             self.render()
-        return core._obs[0], float(core._y[REWARD, 0]), out_of_range > 0, False, core.info(0)
+        return core._obs[0], reward, terminated, False, core.info(0)
 
     def _info(self) -> dict[str, Any]:
         return self.core.info(0)
