@@ -3,6 +3,8 @@
 * The API reference, one page per room (``api/guidance.md``, ``api/envs.md``, ``api/agents_control.md``,
   ``api/agents_runs.md``): every public module of the room's directory, rendered by mkdocstrings from its
   docstrings. The list is read from the directories at build time, so a new or renamed module is never missing.
+* The benchmark page's plots (``benchmarks/*.png``), drawn from ``bench/results/latest.json`` by
+  ``docs/gen_benchmarks.py``, which also writes the page itself.
 * The repository's committed figures (run folders, experiments): a page links them relative to the docs folder as
   if they lived in it, e.g. ``../pretrained/<run>/wheels.png`` from ``docs/results/``; the strict build checks every
   such link, and the files stay where the runs wrote them.
@@ -17,6 +19,7 @@ The cards' text (``docs/envs/*.md``) is committed and checked fresh by ``tests/t
 
 from __future__ import annotations
 
+import json
 import importlib.util
 from pathlib import Path
 from types import ModuleType
@@ -76,13 +79,18 @@ def api_page(title: str, packages: tuple[str, ...], about: str) -> str:
     return "\n".join(lines)
 
 
-def env_cards() -> ModuleType:
-    """``docs/gen_env_cards.py``, the card writer, as a module."""
-    spec = importlib.util.spec_from_file_location("gen_env_cards", Path(__file__).with_name("gen_env_cards.py"))
-    assert spec and spec.loader
+def _script(name: str) -> ModuleType:
+    """``docs/<name>.py``, one of the page generators, as a module."""
+    spec = importlib.util.spec_from_file_location(name, Path(__file__).with_name(f"{name}.py"))
+    assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
+
+
+def env_cards() -> ModuleType:
+    """``docs/gen_env_cards.py``, the card writer, as a module."""
+    return _script("gen_env_cards")
 
 
 def card_pictures() -> dict[str, str]:
@@ -92,6 +100,13 @@ def card_pictures() -> dict[str, str]:
     return {f"envs/{env_id.split('/', 1)[1]}.png": env_id for env_id in (*envs.ENV_IDS, *envs.WHEEL_ENV_IDS)}
 
 
+def _benchmark_plots() -> dict[str, bytes]:
+    """The plots of ``benchmarks.md``, drawn from the benchmark's record (``docs/gen_benchmarks.py``)."""
+    gen = _script("gen_benchmarks")
+    plots: dict[str, bytes] = gen.plots(json.loads(gen.RECORD.read_text()))
+    return plots
+
+
 def on_files(files: Files, config: Any) -> Files:
     """Add the API pages, the env cards' pictures and every PNG under ``FIGURE_DIRS`` at its repository path."""
     for uri, (title, packages, about) in API_PAGES.items():
@@ -99,6 +114,8 @@ def on_files(files: Files, config: Any) -> Files:
     cards = env_cards()
     for uri, env_id in card_pictures().items():
         files.append(File.generated(config, uri, content=cards.frame_png(env_id)))
+    for uri, content in _benchmark_plots().items():
+        files.append(File.generated(config, uri, content=content))
     for folder in FIGURE_DIRS:
         for path in sorted((ROOT / folder).rglob("*.png")):
             uri = path.relative_to(ROOT).as_posix()
