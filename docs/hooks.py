@@ -19,8 +19,8 @@ The cards' text (``docs/envs/*.md``) is committed and checked fresh by ``tests/t
 
 from __future__ import annotations
 
-import json
 import importlib.util
+import json
 from pathlib import Path
 from types import ModuleType
 from typing import Any
