@@ -34,6 +34,7 @@ SECTIONS: dict[str, tuple[str, ...]] = {
     "wheels_single": ("env", "torque_us", "wheels_us"),
     "floor": ("what", "rate"),
     "targets": ("target", "value", "text", "bound", "met"),
+    "basilisk_episodes": ("env", "basilisk", "env_one", "env_vector"),
 }
 _PACKAGES = ("numpy", "numba", "llvmlite", "gymnasium", "stable-baselines3", "torch", "bsk")
 

@@ -415,7 +415,9 @@ def _run(args: argparse.Namespace) -> None:
     if not args.no_basilisk:  # section 8 (issue 28)
         from bench.basilisk_episodes import episode_rows
 
-        episode_rows(rounds)
+        _section("basilisk_episodes")
+        for env_id, r in episode_rows(rounds).items():
+            _add("basilisk_episodes", env=env_id, basilisk=r["basilisk"], env_one=r["env"], env_vector=r["vector"])
 
 
 if __name__ == "__main__":

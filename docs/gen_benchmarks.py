@@ -157,6 +157,27 @@ def page(doc: dict[str, Any]) -> str:
         verdict = {True: "met", False: "**missed**", None: "-"}
         rows = [[r["target"], r["text"], r["bound"], verdict[r["met"]]] for r in sections["targets"]]
         lines += _table(["target", "figure", "bound", ""], rows)
+    if "basilisk_episodes" in sections:
+        lines += [
+            "## Episodes flown in Basilisk",
+            "",
+            "PD flying a 300 s episode in Basilisk (`attitude_gym.basilisk`, the scenario that reproduces the env's "
+            "rollout), in the env one episode at a time, and in a vector env of 20 (per episode) [episodes/s]; the cost of "
+            f"the proof, not a target ({_section_load(doc, 'basilisk_episodes')}).",
+            "",
+        ]
+        rows = [
+            [
+                _short(r["env"]),
+                f"{r['basilisk']:.2f}",
+                f"{r['env_one']:.1f}",
+                f"{r['env_vector']:.0f}",
+                f"{r['env_one'] / r['basilisk']:.0f}x",
+                f"{r['env_vector'] / r['basilisk']:.0f}x",
+            ]
+            for r in sections["basilisk_episodes"]
+        ]
+        lines += _table(["env", "Basilisk", "env, one episode", "env, vector of 20", "env / Basilisk", "vector / Basilisk"], rows)
     lines += [_HOW_FAST, ""]
     return "\n".join(lines)
 
