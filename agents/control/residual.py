@@ -89,6 +89,11 @@ class ResidualConfig:
         base: the classical law under the residual: ``"pd"`` (mrpFeedback, ``agents.MRPFeedback``)
             or ``"steering"`` (MRP steering on a rate servo, ``agents.MRPSteering``), each with the
             run's tuned gains.
+        zero_init: the do-no-harm start: the actor's last layer is zero at step 0, so the policy's
+            deterministic residual is 0 and the agent IS its base law until training moves it (False:
+            the algorithm's own initialisation, as the runs before it).
+        init_log_std: the policy's initial log standard deviation of the residual (a fraction of
+            ``scale``) with ``zero_init``, in [-10, 2]; None: the algorithm's ``log_std_init``.
     """
 
     scale: float = 1.0
@@ -97,6 +102,8 @@ class ResidualConfig:
     gate_floor: float = 0.0
     integral_gain: float = 0.0
     base: str = "pd"
+    zero_init: bool = False
+    init_log_std: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("scale", "gate_rate") + (("gate_angle_deg",) if self.gate_angle_deg is not None else ()):
@@ -113,6 +120,14 @@ class ResidualConfig:
             raise ValueError(f"residual base must be one of {BASES}, got {self.base!r}.")
         if self.base != "pd" and ki > 0.0:
             raise ValueError("residual integral_gain is the PD base's integral term; the steering base tunes its own (set it to 0).")
+        if not isinstance(self.zero_init, bool):
+            raise ValueError(f"residual zero_init must be true or false, got {self.zero_init!r}.")
+        ls = self.init_log_std
+        if ls is not None:
+            if not self.zero_init:
+                raise ValueError("residual init_log_std is the do-no-harm start's spread; set zero_init: true or drop init_log_std.")
+            if isinstance(ls, bool) or not isinstance(ls, int | float) or not _finite(ls) or not -10.0 <= ls <= 2.0:
+                raise ValueError(f"residual init_log_std must be a number in [-10, 2] (log of the residual's std), got {ls!r}.")
 
     @property
     def family(self) -> ControllerFamily:
@@ -146,7 +161,7 @@ class ResidualConfig:
     @classmethod
     def from_dict(cls, d: dict[str, Any] | None) -> ResidualConfig:
         """From a YAML/config mapping (``None``: the defaults); anything else, or an unknown key, is a ValueError naming the valid ones."""
-        names = ("scale", "gate_angle_deg", "gate_rate", "gate_floor", "integral_gain", "base")
+        names = ("scale", "gate_angle_deg", "gate_rate", "gate_floor", "integral_gain", "base", "zero_init", "init_log_std")
         if d is not None and not isinstance(d, dict):
             raise ValueError(f"residual settings must be a mapping of {', '.join(names)}, got {str(d)[:60]!r}.")
         d = dict(d or {})

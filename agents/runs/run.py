@@ -115,6 +115,8 @@ def new_run(spec: RunSpec) -> tuple[Path, RunConfig]:
             residual = ResidualConfig.from_dict(hp["residual"] if "residual" in hp else load_residual_settings(spec.env))
         except (TypeError, ValueError) as exc:
             raise SystemExit(f"error: bad residual settings in {source}: {exc}") from None
+        if residual.zero_init and spec.backend != "sb3":
+            raise SystemExit(f"error: the residual settings' zero_init (the do-no-harm start) is the sb3 backend's; {source} sets it.")
         try:
             env_kwargs = residual.env_kwargs(env_kwargs)  # e.g. the integral term reads the env's error integral
         except ValueError as exc:

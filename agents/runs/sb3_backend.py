@@ -48,6 +48,7 @@ __all__ = [
     "keep_checkpoint",
     "load_policy",
     "make_training_env",
+    "start_at_base",
     "train",
 ]
 
@@ -140,6 +141,39 @@ def build_model(
         raise ValueError(f"bad hyperparameter for {algo}: {exc}") from exc
 
 
+def start_at_base(model: BaseAlgorithm, log_std: float | None = None) -> None:
+    """The do-no-harm start of a residual (``ResidualConfig.zero_init``): the actor's output layer zeroed, in place.
+
+    The deterministic action (the policy's mean; ``tanh`` of it for SAC and TD3) is then exactly 0 for
+    every observation, so the residual agent acts as its base law; training moves the layer from there
+    (its weights' gradient is not zero). ``log_std`` [log of the action std] sets the initial
+    spread: PPO/A2C's state-independent ``log_std``, SAC's log-std layer (weights 0, bias ``log_std``);
+    TD3's exploration is its action noise, so ``log_std`` is refused there.
+    """
+    import torch as th
+
+    policy: Any = model.policy
+    with th.no_grad():
+        if isinstance(model, PPO | A2C):
+            layers, std = [policy.action_net], policy.log_std
+        elif isinstance(model, SAC):
+            layers, std = [policy.actor.mu], None
+            if log_std is not None:
+                policy.actor.log_std.weight.zero_()
+                policy.actor.log_std.bias.fill_(log_std)
+        elif isinstance(model, TD3):
+            if log_std is not None:
+                raise ValueError("td3 explores by its action noise (noise_std), not a policy log-std: drop init_log_std.")
+            layers, std = [policy.actor.mu[-2], policy.actor_target.mu[-2]], None  # the last Linear before tanh
+        else:
+            raise ValueError(f"the do-no-harm start (zero_init) is defined for {sorted(ALGOS)}, not {type(model).__name__}.")
+        for layer in layers:
+            layer.weight.zero_()
+            layer.bias.zero_()
+        if std is not None and log_std is not None:
+            std.fill_(log_std)
+
+
 # ------------------------------------------------------------------------------ the backend contract
 def check_settings(algo: str, hyperparams: dict[str, Any], env_runners: int | None) -> None:
     """Every SB3 algorithm of :data:`ALGOS` trains here; the hyperparameters are checked by building the model (``run.new_run``)."""
@@ -208,6 +242,8 @@ def train(run_dir: Path, cfg: RunConfig, signals: bk.Signals, resume: bool, opti
         bk.note_killed_segment(run_dir, ckpt[1])
     else:
         model = build_model(algo, env, hp, cfg.seed, cfg.tensorboard_log, options.verbose)
+        if residual is not None and residual[1].zero_init:
+            start_at_base(model, residual[1].init_log_std)
     checkpoint = cb.RolloutCheckpoint(run_dir, cfg.save_freq, verbose=options.verbose)
     evaluator = cb.EvalOnSeeds(eval_env, run_dir, cfg.eval_freq, seeds.eval_callback, verbose=options.verbose)
     start_steps, t0 = model.num_timesteps, time.perf_counter()
