@@ -124,6 +124,9 @@ class UncertaintyConfig:
     gyro_bias_std: float = arg(0.0, "rad/s", "[0, 1]", "gyro bias per episode, 1-sigma per axis")
     actuator_misalignment_deg: float = arg(0.0, "deg", "[0, 180]", "1-sigma per axis of the torque-axis / wheel-axis rotation")
     control_delay: int = arg(0, "control periods", "0 to 3 (an integer)", "how late the action is applied")
+    control_delay_max: int | None = arg(
+        None, "control periods", "None or control_delay to 3 (an integer)", "per episode, the delay is uniform in control_delay .. this"
+    )
     wheel_failure_probability: float = arg(0.0, "-", "[0, 1], wheels only", "probability per episode that one wheel fails")
     wheel_failure_window: float | None = arg(None, "s", "(0, 1e7]; None: 150 control periods", "the failure time is U(0, window)")
 

@@ -52,6 +52,7 @@ from attitude_gym.envs.layout import (
     TORQUE,
     UN_BIAS,
     UN_DIST,
+    UN_DELAY,
     UN_FAIL_TIME,
     UN_FAIL_WHEEL,
     UN_MISALIGN,
@@ -209,6 +210,7 @@ class AttitudeCore(ABC):
             gyro_bias_std=un.gyro_bias_std,
             actuator_misalignment_deg=un.actuator_misalignment_deg,
             control_delay=un.control_delay,
+            control_delay_max=un.control_delay_max,
             wheel_failure_probability=un.wheel_failure_probability,
             wheel_failure_window=un.wheel_failure_window,
             wheels=act.n_wheels > 0,
@@ -234,6 +236,7 @@ class AttitudeCore(ABC):
         act.init_parameters(self)
         self._p[:, self._uncertainty_p + UN_MISALIGN : self._uncertainty_p + UN_MISALIGN + 9] = np.eye(3).ravel()
         self._p[:, self._uncertainty_p + UN_FAIL_WHEEL] = -1.0
+        self._p[:, self._uncertainty_p + UN_DELAY] = delay  # the largest delay; control_delay_max draws each episode's
         self._keys = np.zeros(n, dtype=np.uint64)
         self._steps = np.zeros(n, dtype=np.int64)
         self._act_obs = 0 if act.obs_block is None else act.outputs.block(act.obs_block).width
@@ -594,6 +597,8 @@ class AttitudeCore(ABC):
         if "failed_wheel" in values:
             p[idx, r + UN_FAIL_WHEEL] = values["failed_wheel"]
             p[idx, r + UN_FAIL_TIME] = values["failure_time"]
+        if "control_delay" in values:
+            p[idx, r + UN_DELAY] = values["control_delay"]
         self.actuator_model.start_episode(self, idx, values)
 
     @property
@@ -601,7 +606,8 @@ class AttitudeCore(ABC):
         """The TRUE per-episode uncertainty values (copies, for tests and analysis; never for a controller).
 
         ``disturbance_torque`` (N, 3) [N m], ``gyro_bias`` (N, 3) [rad/s], ``torque_misalignment`` (N, 3, 3) (torque mode;
-        the identity without), ``failed_wheel`` (N,) int (-1: none), ``failure_time`` (N,) [s]. The true wheel axes and
+        the identity without), ``failed_wheel`` (N,) int (-1: none), ``failure_time`` (N,) [s], ``control_delay`` (N,) int
+        [control periods] (the episode's: ``control_delay_max`` draws it). The true wheel axes and
         availability are ``wheel_axes`` and ``wheel_available``.
         """
         p, r = self._p, self._uncertainty_p
@@ -611,6 +617,7 @@ class AttitudeCore(ABC):
             "torque_misalignment": p[:, r + UN_MISALIGN : r + UN_MISALIGN + 9].reshape(-1, 3, 3).copy(),
             "failed_wheel": p[:, r + UN_FAIL_WHEEL].astype(np.int64),
             "failure_time": p[:, r + UN_FAIL_TIME].copy(),
+            "control_delay": p[:, r + UN_DELAY].astype(np.int64),
         }
 
     def __setstate__(self, state: dict[str, Any]) -> None:

@@ -170,6 +170,7 @@ UNCERTAINTY_PARAMETERS = Layout(
         Block("misalignment", 9, "-", "torque-axis rotation R, row-major (torque actuator)"),
         Block("failed_wheel", 1, "-", "index of the wheel that fails (-1.0: none)"),
         Block("failure_time", 1, "s", "when it fails"),
+        Block("control_delay", 1, "control periods", "the episode's control delay (the delay buffer's write slot)"),
     ],
 )
 
@@ -241,7 +242,7 @@ NY_SIGMA, NY_OMEGA, NY_TRUE_SIGMA_BR, NY_TRUE_OMEGA_BR = (NAVIGATION[b.name] for
 NY_SIZE = NAVIGATION.size
 P_INERTIA, P_INERTIA_INV, P_MAX_TORQUE, P_GYRO = (PARAMETERS[b.name] for b in PARAMETERS.blocks)
 P_ACTUATOR = PARAMETERS.size  # first column of the actuator's parameters
-UN_DIST, UN_BIAS, UN_MISALIGN, UN_FAIL_WHEEL, UN_FAIL_TIME = (UNCERTAINTY_PARAMETERS[b.name] for b in UNCERTAINTY_PARAMETERS.blocks)
+UN_DIST, UN_BIAS, UN_MISALIGN, UN_FAIL_WHEEL, UN_FAIL_TIME, UN_DELAY = (UNCERTAINTY_PARAMETERS[b.name] for b in UNCERTAINTY_PARAMETERS.blocks)
 UN_SIZE = UNCERTAINTY_PARAMETERS.size
 C_DT, C_PERIOD, C_MU, C_GG, C_DIST, C_DIST_STD = (CONSTANTS[b.name] for b in CONSTANTS.blocks[:6])
 C_W_ATT, C_W_RATE, C_W_CTRL, C_EXPONENT, C_RATE_SCALE, C_ACCEL_SCALE = (CONSTANTS[b.name] for b in CONSTANTS.blocks[6:12])

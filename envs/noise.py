@@ -36,6 +36,7 @@ STREAM_DISTURBANCE = 1  #: per step: the random disturbance torque (attitude_gym
 STREAM_ATTITUDE, STREAM_GYRO = 2, 3  #: per step: star-tracker and gyro noise (attitude_gym.envs.uncertainty)
 # per episode, counter 0 (attitude_gym.envs.uncertainty): disturbance direction and radius, gyro bias, misalignment, failure
 STREAM_EPISODE_DISTURBANCE, STREAM_EPISODE_BIAS, STREAM_EPISODE_MISALIGN, STREAM_EPISODE_FAILURE, STREAM_EPISODE_RADIUS = 16, 17, 18, 19, 20
+STREAM_EPISODE_DELAY = 21  #: per episode, counter 0: the control delay of control_delay_max (attitude_gym.envs.uncertainty)
 
 
 @jit

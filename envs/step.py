@@ -73,6 +73,7 @@ from attitude_gym.envs.layout import (
     TIME,
     TORQUE,
     UN_BIAS,
+    UN_DELAY,
     UN_DIST,
     R,
     V,
@@ -158,18 +159,21 @@ def _add_episode_disturbance(p, ix, n, total):
 
 
 @jit
-def _push_delay(x, y, n, ix, row, dim):
+def _push_delay(x, p, y, n, ix, row, dim):
     """Push the clipped actions ``y[row:row + dim, n]`` into the delay buffer; its slot 0 then holds the action to apply.
 
-    The buffer holds ``k + 1`` slots of ``dim`` columns from ``ix[I_DELAY_X]`` (zero at reset): the action pushed
-    at step t reaches slot 0 at step t + k.
+    The buffer holds ``k + 1`` slots of ``dim`` columns from ``ix[I_DELAY_X]`` (zero at reset), ``k`` the largest
+    delay: each step shifts it one slot down and writes the action into slot ``d``, the episode's delay
+    (``p``'s ``UN_DELAY``; ``k`` unless ``control_delay_max`` draws it), so the action of step t reaches slot 0 at
+    step t + d (the slots above ``d`` stay zero).
     """
     k = ix[I_DELAY]
     b = ix[I_DELAY_X]
+    d = int(p[n, ix[I_UNCERTAINTY_P] + UN_DELAY])
     for i in range(dim):
         for j in range(k):
             x[n, b + j * dim + i] = x[n, b + (j + 1) * dim + i]
-        x[n, b + k * dim + i] = y[row + i, n]
+        x[n, b + d * dim + i] = y[row + i, n]
 
 
 @jit

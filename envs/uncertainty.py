@@ -21,7 +21,10 @@ Basilisk counterpart:
   (``envs.wheels``: else ``[I] - sum Js g g^T`` could be indefinite in some episode); no draw is ever redone.
 * ``control_delay`` [control periods], 0 to 3: the action is applied ``k`` periods late. The core keeps the last
   ``k`` actions (clipped) in its state, zero at reset, so the first ``k`` steps of an episode apply zero torque
-  (wheel mode: zero motor torque) and step ``t`` applies the action of step ``t - k``.
+  (wheel mode: zero motor torque) and step ``t`` applies the action of step ``t - k``. ``control_delay_max``, 0 to 3
+  and at least ``control_delay``: per episode, ``k`` is uniform in ``{control_delay, ..., control_delay_max}`` (one
+  policy for a range of latencies); the buffer then holds the largest, and ``episode_uncertainty["control_delay"]``
+  is the episode's.
 * ``wheel_failure_probability`` (wheel mode only), in [0, 1]: per episode, with this probability one wheel (uniform
   among them) stops producing torque at a time uniform in ``[0, wheel_failure_window)`` [s] (default 150 control
   periods, the first half of a registered 300-step episode), from the first control period that starts at or after
@@ -80,7 +83,7 @@ UNCERTAINTY_LIMITS: dict[str, Any] = {
 
 # noise streams of the per-episode draws (counter 0), owned by attitude_gym.envs.noise
 STREAM_DISTURBANCE, STREAM_BIAS, STREAM_RADIUS = noise.STREAM_EPISODE_DISTURBANCE, noise.STREAM_EPISODE_BIAS, noise.STREAM_EPISODE_RADIUS
-STREAM_MISALIGN, STREAM_FAILURE = noise.STREAM_EPISODE_MISALIGN, noise.STREAM_EPISODE_FAILURE
+STREAM_MISALIGN, STREAM_FAILURE, STREAM_DELAY = noise.STREAM_EPISODE_MISALIGN, noise.STREAM_EPISODE_FAILURE, noise.STREAM_EPISODE_DELAY
 
 #: Default failure window, in control periods: the first half of a registered 300-step episode.
 DEFAULT_FAILURE_WINDOW_PERIODS = 150
@@ -97,12 +100,12 @@ def randomized_inertias(inertia: Array, spread: float, u: Array) -> Array:
     return 0.5 * (J + np.swapaxes(J, 1, 2))
 
 
-def _control_delay(value: object) -> int:
+def _control_delay(value: object, name: str = "control_delay") -> int:
     high = UNCERTAINTY_LIMITS["control_delay"]
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise ValueError(f"control_delay must be a whole number of control periods from 0 to {high}, got {value!r}.")
+        raise ValueError(f"{name} must be a whole number of control periods from 0 to {high}, got {value!r}.")
     if not 0 <= int(value) <= high:  # a huge integer fails here, never overflows
-        raise ValueError(f"control_delay must be in [0, {high}] control periods, got {int(value)}.")
+        raise ValueError(f"{name} must be in [0, {high}] control periods, got {int(value)}.")
     return int(value)
 
 
@@ -115,7 +118,9 @@ class Uncertainty:
         gyro_noise_std: gyro noise per step, 1-sigma per axis [rad/s], in [0, 1].
         gyro_bias_std: gyro bias per episode, 1-sigma per axis [rad/s], in [0, 1].
         actuator_misalignment_deg: 1-sigma per axis of the torque-axis / wheel-axis rotation [deg], in [0, 180].
-        control_delay: whole control periods, 0 to 3.
+        control_delay: whole control periods, 0 to 3 (with ``control_delay_max``: the smallest of the episode's delays).
+        control_delay_max: None (the delay is ``control_delay``) or the largest delay of the per-episode draw,
+            ``control_delay`` to 3.
         wheel_failure_probability: per-episode probability of one wheel failure, in [0, 1]; wheel mode only.
         wheel_failure_window: the failure time is U(0, window) [s], in (0, 1e7]; ``None``: 150 control periods.
         wheels: whether the actuator is reaction wheels.
@@ -132,6 +137,7 @@ class Uncertainty:
         actuator_misalignment_deg: float,
         control_delay: int,
         wheel_failure_probability: float,
+        control_delay_max: int | None = None,
         wheel_failure_window: float | None,
         wheels: bool,
         control_period: float,
@@ -146,7 +152,14 @@ class Uncertainty:
         self.misalignment = np.deg2rad(
             as_bounded_scalar(actuator_misalignment_deg, "actuator_misalignment_deg", 0.0, lim["actuator_misalignment_deg"], "deg")
         )
-        self.delay = _control_delay(control_delay)
+        #: the smallest and largest control delay [control periods]; ``delay`` is the buffer's (every episode's if equal)
+        self.delay_min = _control_delay(control_delay)
+        self.delay = self.delay_min if control_delay_max is None else _control_delay(control_delay_max, "control_delay_max")
+        if self.delay < self.delay_min:
+            raise ValueError(
+                f"control_delay_max must be at least control_delay ({self.delay_min}), got {self.delay}; "
+                "raise it or drop it for a fixed delay."
+            )
         self.failure_probability = as_bounded_scalar(
             wheel_failure_probability, "wheel_failure_probability", 0.0, lim["wheel_failure_probability"]
         )
@@ -170,6 +183,11 @@ class Uncertainty:
         return self.attitude_noise > 0.0 or self.gyro_noise > 0.0 or self.gyro_bias > 0.0
 
     @property
+    def random_delay(self) -> bool:
+        """Whether each episode draws its control delay (``control_delay_max`` above ``control_delay``)."""
+        return self.delay > self.delay_min
+
+    @property
     def failures(self) -> bool:
         """Whether a wheel may fail."""
         return self.failure_probability > 0.0
@@ -178,7 +196,8 @@ class Uncertainty:
         """The per-episode values of spacecraft with noise keys ``keys`` (M,): only those of the options that are on.
 
         ``"disturbance"`` (M, 3) [N m]; ``"bias"`` (M, 3) [rad/s]; ``"misalignment"`` (M, 3, 3) in torque mode or
-        (M, n_wheels, 3, 3) with wheels; ``"failed_wheel"`` (M,) (-1: none) and ``"failure_time"`` (M,) [s].
+        (M, n_wheels, 3, 3) with wheels; ``"failed_wheel"`` (M,) (-1: none) and ``"failure_time"`` (M,) [s];
+        ``"control_delay"`` (M,) [control periods] with a random delay.
         """
         m = len(keys)
         counters = np.zeros(m, dtype=np.int64)
@@ -200,4 +219,8 @@ class Uncertainty:
             wheel = np.minimum((u[:, 1] * n_wheels).astype(np.int64), n_wheels - 1)
             out["failed_wheel"] = np.where(fails, wheel, -1).astype(np.float64)
             out["failure_time"] = u[:, 2] * self.failure_window
+        if self.random_delay:
+            u = noise.uniform(keys, counters, STREAM_DELAY, 1)[:, 0]
+            n_delays = self.delay - self.delay_min + 1
+            out["control_delay"] = (self.delay_min + np.minimum((u * n_delays).astype(np.int64), n_delays - 1)).astype(np.float64)
         return out

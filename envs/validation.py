@@ -438,7 +438,7 @@ def check_action_clipping(env_id: str, *, n_steps: int = 20, seed: int = 0, **en
     try:
         _assert_same("action clipping", env_id, 0, env_raw.reset(seed=seed), env_clip.reset(seed=seed), None)
         core = _core(env_raw)
-        delay = core.uncertainty.delay  # step t applies the action of step t - delay (zero before: envs.uncertainty)
+        delay = int(core.episode_uncertainty["control_delay"][0])  # step t applies the action of step t - delay (zero before)
         applied = np.concatenate([np.zeros((delay, clipped.shape[1]), dtype=clipped.dtype), clipped])
         for t in range(n_steps):
             speeds_before = np.array(core.wheel_speeds[0])

@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import gymnasium as gym
 import numpy as np
 import pytest
 import torch as th
+import yaml
 
 from attitude_gym.agents.control.mrp_steering import MRPSteering
 from attitude_gym.agents.control.residual import ResidualConfig, ResidualPolicy
@@ -88,3 +92,45 @@ def test_the_do_no_harm_start_of_the_off_policy_actors_is_a_zero_action(algo: st
 def test_bad_do_no_harm_settings_are_named(settings: dict, match: str) -> None:
     with pytest.raises(ValueError, match=match):
         ResidualConfig.from_dict(settings)
+
+
+# ---------------------------------------------------------------- the committed folders: no residual worse than its base
+ROOT = Path(__file__).resolve().parents[1]
+RESIDUAL_FOLDERS = sorted(p for p in (ROOT / "pretrained").glob("*residual*") if (p / "metrics.json").is_file())
+
+
+def _base_returns(folder: Path, metrics: dict) -> tuple[str, np.ndarray]:
+    """The residual's base law alone and its per-seed returns on the folder's held-out seeds.
+
+    ``metrics.json``'s own column where it has one (``base``: PD with the residual's Ki; else the PD or steering
+    baseline it sits on); the two OpNav folders evaluated before the ``base`` column existed get it run here, from
+    their tuning record, on the same seeds and env.
+    """
+    from attitude_gym.agents.runs.baselines import load_or_tune
+    from attitude_gym.agents.runs.config import read_config
+
+    cfg = read_config(folder)
+    settings = cfg.residual_settings
+    assert settings is not None, f"{folder.name} is no residual"
+    name = "base" if settings.integral_gain > 0.0 else settings.family.name
+    if name in metrics:
+        return name, np.asarray(metrics[name]["per_seed"]["return"])
+    law = settings.base_law(load_or_tune(settings.family, folder, None, cfg, cfg.seeds)[0])
+    _, m = evaluate(law, cfg.env_id, metrics["seeds"], metrics["env_kwargs"])
+    return f"{law!r}", np.asarray(m["return"])
+
+
+def test_every_pointing_id_has_committed_residual_folders() -> None:
+    assert len(RESIDUAL_FOLDERS) >= 13
+
+
+@pytest.mark.parametrize("folder", RESIDUAL_FOLDERS, ids=lambda p: p.name)
+def test_no_committed_residual_is_worse_than_its_base_on_its_own_row(folder: Path) -> None:
+    """On the held-out seeds of its own training distribution (the figures ``--eval-only`` reproduces), the agent's mean
+    return is not below its base law's by more than two standard errors of the paired per-seed differences."""
+    metrics = json.loads((folder / "metrics.json").read_text())
+    base, base_return = _base_returns(folder, metrics)
+    d = np.asarray(metrics["agent"]["per_seed"]["return"]) - base_return
+    mean, se = float(d.mean()), float(d.std(ddof=1) / np.sqrt(d.size))
+    assert d.size >= 20
+    assert mean >= -2.0 * se, f"{folder.name}: agent - {base} return {mean:+.3f} (s.e. {se:.3f})"

@@ -94,6 +94,9 @@ class ResidualConfig:
             the algorithm's own initialisation, as the runs before it).
         init_log_std: the policy's initial log standard deviation of the residual (a fraction of
             ``scale``) with ``zero_init``, in [-10, 2]; None: the algorithm's ``log_std_init``.
+        keep_best: with ``zero_init``, the run's model is the best of its EvalCallback evaluations (on the
+            EvalCallback seeds, disjoint from the held-out ones), the one at step 0, the base law itself,
+            included: a residual that learned nothing better than its base falls back to it.
     """
 
     scale: float = 1.0
@@ -104,6 +107,7 @@ class ResidualConfig:
     base: str = "pd"
     zero_init: bool = False
     init_log_std: float | None = None
+    keep_best: bool = False
 
     def __post_init__(self) -> None:
         for name in ("scale", "gate_rate") + (("gate_angle_deg",) if self.gate_angle_deg is not None else ()):
@@ -120,8 +124,11 @@ class ResidualConfig:
             raise ValueError(f"residual base must be one of {BASES}, got {self.base!r}.")
         if self.base != "pd" and ki > 0.0:
             raise ValueError("residual integral_gain is the PD base's integral term; the steering base tunes its own (set it to 0).")
-        if not isinstance(self.zero_init, bool):
-            raise ValueError(f"residual zero_init must be true or false, got {self.zero_init!r}.")
+        for flag in ("zero_init", "keep_best"):
+            if not isinstance(getattr(self, flag), bool):
+                raise ValueError(f"residual {flag} must be true or false, got {getattr(self, flag)!r}.")
+        if self.keep_best and not self.zero_init:
+            raise ValueError("residual keep_best picks among evaluations that start at the base law: it needs zero_init: true.")
         ls = self.init_log_std
         if ls is not None:
             if not self.zero_init:
@@ -161,7 +168,7 @@ class ResidualConfig:
     @classmethod
     def from_dict(cls, d: dict[str, Any] | None) -> ResidualConfig:
         """From a YAML/config mapping (``None``: the defaults); anything else, or an unknown key, is a ValueError naming the valid ones."""
-        names = ("scale", "gate_angle_deg", "gate_rate", "gate_floor", "integral_gain", "base", "zero_init", "init_log_std")
+        names = ("scale", "gate_angle_deg", "gate_rate", "gate_floor", "integral_gain", "base", "zero_init", "init_log_std", "keep_best")
         if d is not None and not isinstance(d, dict):
             raise ValueError(f"residual settings must be a mapping of {', '.join(names)}, got {str(d)[:60]!r}.")
         d = dict(d or {})

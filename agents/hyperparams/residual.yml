@@ -6,9 +6,12 @@
 # law under the residual, pd (agents.MRPFeedback) or steering (agents.MRPSteering), with the run's tuned gains.
 _pd: &residual {scale: 1.0, gate_angle_deg: 1.0, gate_rate: 0.002, gate_floor: 0.0, integral_gain: 0.0, base: pd}
 # OrbitAxisSpin: on the tuned steering law the residual beats both baselines (on PD it lost to steering by 0.43).
-# zero_init / init_log_std: the do-no-harm start (the actor's last layer zero, the residual's std e^-2 = 0.135 of its
-# range): at step 0 the agent IS its base law. Where it is set, every committed folder of the id was trained with it.
-_do_no_harm: &do_no_harm {zero_init: true, init_log_std: -2.0}
+# The do-no-harm residual: zero_init / init_log_std start it as its base law (the actor's last layer zero, the
+# residual's std e^-2 = 0.135 of its range), and keep_best makes the run's model the best of its EvalCallback
+# evaluations, step 0 (the base law itself) included, so a residual that learns nothing better falls back to its base.
+# Measured on robust_delay1 OrbitAxisSpin: the start alone still drifts below the base law (EvalCallback -21.6 at 200k
+# steps against steering's -20.45 on the same 8 episodes; the old start: -23.9 at 150k).
+_do_no_harm: &do_no_harm {zero_init: true, init_log_std: -2.0, keep_best: true}
 AttitudeGym/OrbitAxisSpin-v0: {<<: [*do_no_harm, *residual], base: steering}
 # OpNavPoint: the memo's zero reference rate makes PD lag the turning heading by ~0.04 deg; Ki removes it.
 # 0.01 is the return-best of {0.005, 0.0075, 0.01, 0.015, 0.02} with the tuned K, P on the PD tuning

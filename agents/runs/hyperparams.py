@@ -4,7 +4,7 @@ The same file trains with ``python train.py`` (either backend) and with
 ``python -m rl_zoo3.train --gym-packages attitude_gym.envs -conf agents/hyperparams/ppo.yml``: ``n_envs``,
 ``n_timesteps``, ``policy``, ``normalize`` (bool, a mapping of ``VecNormalize`` arguments or the
 zoo's ``"dict(norm_obs=True, ...)"`` string), ``noise_type``/``noise_std`` for off-policy
-exploration, ``policy_kwargs`` as the zoo's Python string (``"dict(net_arch=[128, 128],
+exploration, ``frame_stack`` (the last n observations side by side: ``agents.runs.frame_stack``), ``policy_kwargs`` as the zoo's Python string (``"dict(net_arch=[128, 128],
 activation_fn=nn.Tanh)"``), and the algorithm's own constructor arguments. ``learning_rate`` and
 ``clip_range`` accept the zoo's ``lin_<value>`` linear schedules (:func:`parse_schedule`).
 
@@ -32,6 +32,7 @@ from pathlib import Path
 from typing import Any
 
 from attitude_gym.agents.numbers import is_finite_number as _finite
+from attitude_gym.agents.runs.frame_stack import check_frame_stack
 from attitude_gym.agents.runs.files import load_yaml
 
 __all__ = [
@@ -59,7 +60,7 @@ HYPERPARAMS_DIR = Path(__file__).resolve().parents[1] / "hyperparams"
 #: the largest count (``n_envs``, ``n_timesteps``, ``n_steps``, ...) a hyperparameter file or a flag may give: far above any run
 MAX_COUNT = 10**12
 #: keys of the zoo schema that are not constructor arguments of the algorithm
-ZOO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "noise_type", "noise_std", "residual")
+ZOO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "noise_type", "noise_std", "frame_stack", "residual")
 #: the short activation names of the mapping form of ``policy_kwargs`` (older run folders) -> the class's import path
 ACTIVATIONS: dict[str, str] = {"tanh": "torch.nn:Tanh", "relu": "torch.nn:ReLU", "elu": "torch.nn:ELU", "leaky_relu": "torch.nn:LeakyReLU"}
 #: the names a ``policy_kwargs`` string may use, by the argument they may be given to, spelt as in the zoo's files -> import path
@@ -310,6 +311,7 @@ def _check_policy_kwargs(policy_kwargs: dict[str, Any]) -> None:
 def check_hyperparams(algo: str, hp: dict[str, Any]) -> dict[str, Any]:
     """The checked ``policy_kwargs`` of ``hp`` (names as classes); ValueError naming the first bad setting of ``algo``'s entry."""
     _check_numbers(algo, hp)
+    check_frame_stack(hp.get("frame_stack"))
     for key in ("learning_rate", "clip_range"):
         if key in hp:
             parse_schedule(key, hp[key])

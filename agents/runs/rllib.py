@@ -172,6 +172,8 @@ def make_runner_env(ctx: dict[str, Any]) -> RunnerVectorEnv:
 def check_settings(algo: str, hyperparams: dict[str, Any], env_runners: int | None) -> None:
     """ValueError unless PPO and ``n_envs`` a multiple of the runners (the contract's check, before a run folder exists)."""
     runner_envs(algo, int(hyperparams["n_envs"]), int(env_runners or 1))
+    if hyperparams.get("frame_stack") not in (None, 1):
+        raise ValueError("frame_stack (agents.runs.frame_stack) is the sb3 backend's; drop it or train with --backend sb3.")
 
 
 def check_model(algo: str, hyperparams: dict[str, Any], env_id: str, env_kwargs: dict[str, Any], seed: int) -> None:

@@ -23,7 +23,7 @@ import numpy as np
 from stable_baselines3 import A2C, PPO, SAC, TD3
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.noise import NormalActionNoise
-from stable_baselines3.common.vec_env import VecEnv, VecMonitor, VecNormalize
+from stable_baselines3.common.vec_env import VecEnv, VecFrameStack, VecMonitor, VecNormalize
 
 from attitude_gym.agents.control.residual import ResidualConfig, ResidualVectorWrapper
 from attitude_gym.agents.evaluation import NormalizedPolicy
@@ -32,6 +32,7 @@ from attitude_gym.agents.runs import sb3_callbacks as cb
 from attitude_gym.agents.runs.baselines import load_or_tune
 from attitude_gym.agents.runs.config import RunConfig, RunSeeds
 from attitude_gym.agents.runs.files import CHECKPOINTS
+from attitude_gym.agents.runs.frame_stack import FrameStackPolicy, check_frame_stack
 from attitude_gym.agents.runs.hyperparams import ALGO_NAMES, ZOO_KEYS, check_algo, check_hyperparams, normalize_kwargs, parse_schedule
 from attitude_gym.agents.runs.legacy import old_module_names
 from attitude_gym.envs.sb3 import SB3VecEnv, make_sb3_vec_env
@@ -67,14 +68,32 @@ def make_training_env(
     training: bool = True,
     stats_path: str | Path | None = None,
     residual: tuple[Any, ResidualConfig] | None = None,
+    frame_stack: int | None = None,
 ) -> VecEnv:
     """SB3 VecEnv of ``n_envs`` sub-envs (sub-env i seeded ``seed + i``), monitored and optionally normalised.
 
     With ``stats_path`` the ``VecNormalize`` statistics are loaded from that file. With
     ``residual = (baseline, settings)`` the agent's actions are residuals on that tuned classical
     law (``agents.control.residual.ResidualVectorWrapper`` on the native vector env, below SB3's
-    adapter and the normalisation).
+    adapter and the normalisation). ``frame_stack`` (> 1): ``VecFrameStack`` on top of it all
+    (``agents.runs.frame_stack``).
     """
+    venv = _monitored_env(env_id, n_envs, seed, normalize, env_kwargs, training, stats_path, residual)
+    n_stack = check_frame_stack(frame_stack)
+    return venv if n_stack is None else VecFrameStack(venv, n_stack)
+
+
+def _monitored_env(
+    env_id: str,
+    n_envs: int,
+    seed: int,
+    normalize: Any,
+    env_kwargs: dict[str, Any] | None,
+    training: bool,
+    stats_path: str | Path | None,
+    residual: tuple[Any, ResidualConfig] | None,
+) -> VecEnv:
+    """:func:`make_training_env` below the frame stack."""
     sb3 = cast(SB3VecEnv, make_sb3_vec_env(env_id, n_envs, seed=seed, monitor=False, **(env_kwargs or {})))  # monitored below
     if residual is not None:
         sb3 = SB3VecEnv(ResidualVectorWrapper(sb3.vector_env, *residual))
@@ -182,7 +201,9 @@ def check_settings(algo: str, hyperparams: dict[str, Any], env_runners: int | No
 
 def check_model(algo: str, hyperparams: dict[str, Any], env_id: str, env_kwargs: dict[str, Any], seed: int) -> None:
     """Build the model once on a copy of the training env: every bad hyperparameter is found before the run folder exists."""
-    probe = make_training_env(env_id, hyperparams["n_envs"], 0, hyperparams.get("normalize", False), env_kwargs)
+    probe = make_training_env(
+        env_id, hyperparams["n_envs"], 0, hyperparams.get("normalize", False), env_kwargs, frame_stack=hyperparams.get("frame_stack")
+    )
     try:
         build_model(algo, probe, hyperparams, seed)
     finally:
@@ -196,15 +217,20 @@ def load_algorithm(algo: str, path: str | Path, **kwargs: Any) -> BaseAlgorithm:
 
 
 def load_policy(model_path: str | Path, cfg: RunConfig) -> tuple[BaseAlgorithm, NormalizedPolicy]:
-    """Load a model of the run ``cfg`` (CPU) and wrap it with the observation normalisation saved beside it, if any."""
+    """Load a model of the run ``cfg`` (CPU) and wrap it with the observation normalisation saved beside it, if any.
+
+    A run with ``frame_stack`` stacks the normalised observations as its training did (``FrameStackPolicy``).
+    """
     model = load_algorithm(cfg.algo, model_path, device="cpu")
+    n_stack = check_frame_stack(cfg.hyperparams.get("frame_stack"))
+    acting: Any = model if n_stack is None else FrameStackPolicy(model, n_stack)
     stats = cb.vecnormalize_path_for(model_path)
     if not stats.is_file():
-        return model, NormalizedPolicy(model)
+        return model, NormalizedPolicy(acting)
     with stats.open("rb") as f, old_module_names():
         vn = pickle.load(f)  # the pickled VecNormalize without its venv
     obs_rms = vn.obs_rms if vn.norm_obs else None
-    return model, NormalizedPolicy(model, obs_rms, clip_obs=vn.clip_obs, epsilon=vn.epsilon)
+    return model, NormalizedPolicy(acting, obs_rms, clip_obs=vn.clip_obs, epsilon=vn.epsilon)
 
 
 #: every complete checkpoint of an SB3 run, newest first
@@ -230,8 +256,11 @@ def train(run_dir: Path, cfg: RunConfig, signals: bk.Signals, resume: bool, opti
     stats = cb.vecnormalize_path_for(ckpt[0]) if ckpt and hp.get("normalize") else None
     residual = residual_base(run_dir, cfg, seeds, options.progress)
     norm = hp.get("normalize", False)
-    env = make_training_env(env_id, cfg.n_envs, seeds.train[0], norm, kw, training=True, stats_path=stats, residual=residual)
-    eval_env = make_training_env(env_id, len(seeds.eval_callback), seeds.eval_callback[0], norm, kw, training=False, residual=residual)
+    stack = hp.get("frame_stack")
+    env = make_training_env(env_id, cfg.n_envs, seeds.train[0], norm, kw, training=True, stats_path=stats, residual=residual, frame_stack=stack)
+    eval_env = make_training_env(
+        env_id, len(seeds.eval_callback), seeds.eval_callback[0], norm, kw, training=False, residual=residual, frame_stack=stack
+    )
     if ckpt:
         model = load_algorithm(algo, ckpt[0], env=env, device="cpu", tensorboard_log=cfg.tensorboard_log, verbose=options.verbose)
         last = run_dir / CHECKPOINTS / "last.json"
@@ -245,7 +274,8 @@ def train(run_dir: Path, cfg: RunConfig, signals: bk.Signals, resume: bool, opti
         if residual is not None and residual[1].zero_init:
             start_at_base(model, residual[1].init_log_std)
     checkpoint = cb.RolloutCheckpoint(run_dir, cfg.save_freq, verbose=options.verbose)
-    evaluator = cb.EvalOnSeeds(eval_env, run_dir, cfg.eval_freq, seeds.eval_callback, verbose=options.verbose)
+    keep_best = residual is not None and residual[1].keep_best
+    evaluator = cb.EvalOnSeeds(eval_env, run_dir, cfg.eval_freq, seeds.eval_callback, verbose=options.verbose, at_start=keep_best)
     start_steps, t0 = model.num_timesteps, time.perf_counter()
     remaining = cfg.n_timesteps - model.num_timesteps
     try:
@@ -261,6 +291,9 @@ def train(run_dir: Path, cfg: RunConfig, signals: bk.Signals, resume: bool, opti
         eval_env.close()
     try:
         cb.save_final(model, run_dir, checkpoint)
+        best = evaluator.best_step()
+        if keep_best and best is not None and best != model.num_timesteps:
+            cb.keep_best_model(run_dir, best)
     except OSError as exc:  # disk full, read-only: the newest complete checkpoint is what the run keeps
         return bk.note_save_failure(_SELF, run_dir, exc, model.num_timesteps, start_steps, t0)
     bk.note_completion(run_dir, start_steps, model.num_timesteps, t0)

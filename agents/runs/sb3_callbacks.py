@@ -132,6 +132,16 @@ def save_final(model: BaseAlgorithm, run_dir: str | Path, checkpoint: RolloutChe
         checkpoint.save()
 
 
+def keep_best_model(run_dir: str | Path, step: int) -> None:
+    """Make ``best_model.zip`` and its statistics the run's ``model.zip`` (``ResidualConfig.keep_best``); ``step``: its step, printed."""
+    run_dir = Path(run_dir)
+    for src, dst in (("best_model.zip", "model.zip"), ("best_vecnormalize.pkl", "vecnormalize.pkl")):
+        data = (run_dir / src).read_bytes() if (run_dir / src).is_file() else None
+        if data is not None:
+            atomic_save(run_dir / dst, lambda tmp, data=data: tmp.write_bytes(data), suffix=Path(dst).suffix)
+    print(f"keep_best: model.zip is the best EvalCallback evaluation's model, step {step}")
+
+
 def restore_last_checkpoint(run_dir: str | Path) -> int | None:
     """After an interruption: make ``model.zip`` and ``vecnormalize.pkl`` the newest complete checkpoint; its steps.
 
@@ -161,7 +171,9 @@ class EvalOnSeeds(EvalCallback):
     resumed run) is continued from the evaluations up to the resumed step.
     """
 
-    def __init__(self, eval_env: VecEnv, run_dir: str | Path, eval_every: int, seeds: tuple[int, ...], verbose: int = 0) -> None:
+    def __init__(
+        self, eval_env: VecEnv, run_dir: str | Path, eval_every: int, seeds: tuple[int, ...], verbose: int = 0, at_start: bool = False
+    ) -> None:
         if list(seeds) != list(range(seeds[0], seeds[0] + len(seeds))) or eval_env.num_envs != len(seeds):
             raise ValueError("EvalOnSeeds needs consecutive seeds, one per eval sub-env.")
         super().__init__(eval_env, n_eval_episodes=len(seeds), eval_freq=1, deterministic=True, verbose=verbose, warn=False)
@@ -169,6 +181,20 @@ class EvalOnSeeds(EvalCallback):
         self.final = self.run_dir / "evaluations.npz"
         self.log_path = str(self.run_dir / ".evaluations.tmp")  # EvalCallback appends .npz, then we move it
         self.next_eval = self.eval_every
+        self.at_start = at_start
+
+    def _on_training_start(self) -> None:
+        """With ``at_start``, a new run's first evaluation is at step 0, before any update (the do-no-harm residual's base law)."""
+        if self.at_start and self.model.num_timesteps == 0:
+            self.next_eval = 0
+            self.on_step()
+
+    def best_step(self) -> int | None:
+        """The step of the best evaluation (the first of equal ones, as ``best_model.zip``); None before any."""
+        if not self.evaluations_results:
+            return None
+        means = [float(np.mean(r)) for r in self.evaluations_results]
+        return int(self.evaluations_timesteps[int(np.argmax(means))])
 
     def _init_callback(self) -> None:
         super()._init_callback()

@@ -58,7 +58,7 @@ def _delayed_misaligned_torque(x, p, y, cfg, ix, n, a):
     """The body torque applied, ``R`` times the (delayed) action ``y[a:a + 3]`` times the torque limits, into ``y[TORQUE]``."""
     t = _get3_rows(y, TORQUE, n)
     if cfg[C_DELAY] > 0.0:
-        _push_delay(x, y, n, ix, a, 3)
+        _push_delay(x, p, y, n, ix, a, 3)
         b = ix[I_DELAY_X]
         t = (x[n, b] * p[n, P_MAX_TORQUE], x[n, b + 1] * p[n, P_MAX_TORQUE + 1], x[n, b + 2] * p[n, P_MAX_TORQUE + 2])
     if cfg[C_MISALIGN] > 0.0:

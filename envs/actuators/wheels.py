@@ -133,7 +133,7 @@ def _advance_block_wheels(x, p, y, keys, steps, cfg, ix, actions, start, stop):
         y[R_CTRL, n] = cfg[C_W_CTRL] * c / nw  # the mean square of the motor torque fractions
         delay = cfg[C_DELAY] > 0.0
         if delay:
-            _push_delay(x, y, n, ix, wy, nw)
+            _push_delay(x, p, y, n, ix, wy, nw)
         if cfg[C_FAIL] > 0.0:
             _fail_wheels(p, y, ix, n)
         G = (
