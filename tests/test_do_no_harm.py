@@ -9,7 +9,6 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch as th
-import yaml
 
 from attitude_gym.agents.control.mrp_steering import MRPSteering
 from attitude_gym.agents.control.residual import ResidualConfig, ResidualPolicy

@@ -49,7 +49,9 @@ def sweep(folder: str | Path, delays: tuple[int, ...] = (0, 1, 2), n_held_out: i
             row[name] = {key: {"mean": float(np.mean(m[key])), "std": float(np.std(m[key]))} for key in SWEEP_METRICS}
         for law in (*laws, "best_law"):
             v = verdict(cmp, "agent", best if law == "best_law" else law)
-            row[f"agent_vs_{law}"] = {key: {x: v[key][x] for x in ("better", "mean_difference", "standard_error")} for key in SWEEP_METRICS if key in v}
+            row[f"agent_vs_{law}"] = {
+                key: {x: v[key][x] for x in ("better", "mean_difference", "standard_error")} for key in SWEEP_METRICS if key in v
+            }
         rows[str(k)] = row
     return {"run": src.name, "env_id": cfg.env_id, "trained_env_kwargs": cfg.env_kwargs, "seeds": list(seeds.held_out), "delays": rows}
 

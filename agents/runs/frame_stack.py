@@ -59,5 +59,7 @@ class FrameStackPolicy:
         if episode_start is not None:
             stack[np.atleast_1d(np.asarray(episode_start, dtype=bool))] = 0.0
         stack[:, -width:] = rows
-        action, inner = self.policy.predict(stack if obs.ndim > 1 else stack[0], state=inner, episode_start=episode_start, deterministic=deterministic)
+        action, inner = self.policy.predict(
+            stack if obs.ndim > 1 else stack[0], state=inner, episode_start=episode_start, deterministic=deterministic
+        )
         return action, (stack, inner)

@@ -4,8 +4,9 @@ The same file trains with ``python train.py`` (either backend) and with
 ``python -m rl_zoo3.train --gym-packages attitude_gym.envs -conf agents/hyperparams/ppo.yml``: ``n_envs``,
 ``n_timesteps``, ``policy``, ``normalize`` (bool, a mapping of ``VecNormalize`` arguments or the
 zoo's ``"dict(norm_obs=True, ...)"`` string), ``noise_type``/``noise_std`` for off-policy
-exploration, ``frame_stack`` (the last n observations side by side: ``agents.runs.frame_stack``), ``policy_kwargs`` as the zoo's Python string (``"dict(net_arch=[128, 128],
-activation_fn=nn.Tanh)"``), and the algorithm's own constructor arguments. ``learning_rate`` and
+exploration, ``frame_stack`` (the last n observations side by side: ``agents.runs.frame_stack``),
+``policy_kwargs`` as the zoo's Python string (``"dict(net_arch=[128, 128], activation_fn=nn.Tanh)"``), and the
+algorithm's own constructor arguments. ``learning_rate`` and
 ``clip_range`` accept the zoo's ``lin_<value>`` linear schedules (:func:`parse_schedule`).
 
 The zoo evaluates those strings; here they are parsed without ``eval`` (:func:`parse_kwargs`): a
@@ -32,8 +33,8 @@ from pathlib import Path
 from typing import Any
 
 from attitude_gym.agents.numbers import is_finite_number as _finite
-from attitude_gym.agents.runs.frame_stack import check_frame_stack
 from attitude_gym.agents.runs.files import load_yaml
+from attitude_gym.agents.runs.frame_stack import check_frame_stack
 
 __all__ = [
     "ACTIVATIONS",

@@ -257,7 +257,9 @@ def train(run_dir: Path, cfg: RunConfig, signals: bk.Signals, resume: bool, opti
     residual = residual_base(run_dir, cfg, seeds, options.progress)
     norm = hp.get("normalize", False)
     stack = hp.get("frame_stack")
-    env = make_training_env(env_id, cfg.n_envs, seeds.train[0], norm, kw, training=True, stats_path=stats, residual=residual, frame_stack=stack)
+    env = make_training_env(
+        env_id, cfg.n_envs, seeds.train[0], norm, kw, training=True, stats_path=stats, residual=residual, frame_stack=stack
+    )
     eval_env = make_training_env(
         env_id, len(seeds.eval_callback), seeds.eval_callback[0], norm, kw, training=False, residual=residual, frame_stack=stack
     )

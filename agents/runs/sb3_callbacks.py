@@ -13,6 +13,8 @@ from __future__ import annotations
 import json
 import os
 import re
+import shutil
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -136,9 +138,8 @@ def keep_best_model(run_dir: str | Path, step: int) -> None:
     """Make ``best_model.zip`` and its statistics the run's ``model.zip`` (``ResidualConfig.keep_best``); ``step``: its step, printed."""
     run_dir = Path(run_dir)
     for src, dst in (("best_model.zip", "model.zip"), ("best_vecnormalize.pkl", "vecnormalize.pkl")):
-        data = (run_dir / src).read_bytes() if (run_dir / src).is_file() else None
-        if data is not None:
-            atomic_save(run_dir / dst, lambda tmp, data=data: tmp.write_bytes(data), suffix=Path(dst).suffix)
+        if (run_dir / src).is_file():
+            atomic_save(run_dir / dst, partial(shutil.copyfile, run_dir / src), suffix=Path(dst).suffix)
     print(f"keep_best: model.zip is the best EvalCallback evaluation's model, step {step}")
 
 
