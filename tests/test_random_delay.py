@@ -26,7 +26,7 @@ def test_each_episode_draws_its_delay_and_the_torque_is_the_action_that_many_ste
     actions = np.random.default_rng(3).uniform(-1.5, 1.5, (8, n, 3)).astype(np.float32)
     for t in range(8):
         torque = env.step(actions[t])[4]["torque_B"]
-        late = np.clip(actions[np.maximum(t - d, 0), np.arange(n)], -1, 1) * 0.05
+        late = np.clip(actions[np.maximum(t - d, 0), np.arange(n)].astype(np.float64), -1, 1) * 0.05
         np.testing.assert_array_equal(torque, np.where((t >= d)[:, None], late, 0.0))
     env.close()
 
@@ -51,7 +51,9 @@ def test_a_random_delay_on_wheels_delays_the_motor_torques():
     actions = np.random.default_rng(4).uniform(-1, 1, (6, 40, 4)).astype(np.float32)
     for t in range(6):
         info = env.step(actions[t])[4]
-        expected = np.where((t >= d)[:, None], actions[np.maximum(t - d, 0), np.arange(40)] * 0.01, 0.0)  # far from the speed limit
+        expected = np.where(
+            (t >= d)[:, None], actions[np.maximum(t - d, 0), np.arange(40)].astype(np.float64) * 0.01, 0.0
+        )  # far from the speed limit
         np.testing.assert_allclose(info["wheel_torques"], expected, rtol=1e-12, atol=1e-18)
     env.close()
 
