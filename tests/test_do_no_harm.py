@@ -133,3 +133,25 @@ def test_no_committed_residual_is_worse_than_its_base_on_its_own_row(folder: Pat
     mean, se = float(d.mean()), float(d.std(ddof=1) / np.sqrt(d.size))
     assert d.size >= 20
     assert mean >= -2.0 * se, f"{folder.name}: agent - {base} return {mean:+.3f} (s.e. {se:.3f})"
+
+
+@pytest.mark.slow
+def test_keep_best_evaluates_the_base_law_at_step_0_and_keeps_the_best_evaluation(tmp_path: Path) -> None:
+    from stable_baselines3 import PPO
+
+    from attitude_gym import train
+
+    override = ROOT / "agents" / "hyperparams" / "residual_do_no_harm.yml"
+    tiny = ["-n", "512", "--n-envs", "2", "--eval-episodes", "2", "--eval-freq", "256", "--pd-tuning", "rule", "--no-progress"]
+    assert train.main([*tiny, "--hyperparams", str(override), "-f", str(tmp_path)]) == 0
+    run = tmp_path / "ppo" / "OrbitAxisSpin-v0_1"
+    with np.load(run / "evaluations.npz") as ev:
+        steps, means = list(ev["timesteps"]), ev["results"].mean(axis=1)
+    assert steps == [0, 256, 512]
+    metrics = json.loads((run / "metrics.json").read_text())
+    # step 0 is the base law itself: its EvalCallback return is steering's on the same episodes
+    assert means[0] == pytest.approx(metrics["steering_eval_callback_return"], rel=1e-5)
+    best = steps[int(np.argmax(means))]
+    assert PPO.load(run / "model.zip", device="cpu").num_timesteps == best == metrics["num_timesteps"]
+    assert (run / "model.zip").read_bytes() == (run / "best_model.zip").read_bytes()
+    assert (run / "vecnormalize.pkl").read_bytes() == (run / "best_vecnormalize.pkl").read_bytes()
