@@ -34,7 +34,7 @@ ROBUST_WHEEL_TARGETS_MET = {
 ROBUST = [p for p in PRETRAINED if p.name.startswith("robust_")]
 #: the robust folders trained for a 1 s latency and the targets against PD they meet on it (README "Robust policies")
 LATENCY_TARGETS_MET = {
-    "robust_delay1_residual_ppo_OrbitAxisSpin-v0": {"steady_state_rms_error_deg", "effort_ratio", "chatter"},
+    "robust_delay1_residual_ppo_OrbitAxisSpin-v0": ALL_FOUR,  # the do-no-harm residual: its model is its base, steering
     "robust_delay1_residual_ppo_OpNavPoint-v0": {"return", "effort_ratio", "chatter"},
     "robust_delay1_residual_ppo_OrbitAxisSpinWheels-v0": {"effort_ratio", "chatter"},
     "robust_delay1_residual_ppo_OpNavPointWheels-v0": {"effort_ratio", "chatter"},

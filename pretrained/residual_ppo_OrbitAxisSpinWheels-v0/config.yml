@@ -7,6 +7,9 @@ residual:
   gate_floor: 0.0
   integral_gain: 0.0
   base: steering
+  zero_init: true
+  init_log_std: -2.0
+  keep_best: true
 env_id: AttitudeGym/OrbitAxisSpinWheels-v0
 env_kwargs:
   actuator: wheels
@@ -35,7 +38,17 @@ hyperparams:
     - 128
     activation_fn: nn.Tanh
     log_std_init: -1.0
-hyperparams_source: agents/hyperparams/ppo.yml
+  residual:
+    scale: 1.0
+    gate_angle_deg: 1.0
+    gate_rate: 0.002
+    gate_floor: 0.0
+    integral_gain: 0.0
+    base: steering
+    zero_init: true
+    init_log_std: -2.0
+    keep_best: true
+hyperparams_source: agents/hyperparams/residual_do_no_harm.yml
 eval_freq: 50000
 eval_episodes: 20
 eval_callback_episodes: 8
@@ -107,7 +120,7 @@ seeds:
   - 10000017
   - 10000018
   - 10000019
-command: python train.py --env AttitudeGym/OrbitAxisSpinWheels-v0 --no-progress -f
-  /tmp/wt/final2
+command: python train.py --env AttitudeGym/OrbitAxisSpinWheels-v0 --hyperparams agents/hyperparams/residual_do_no_harm.yml
+  --no-progress -f /tmp/wt/final2
 run_folder: /tmp/wt/final2/ppo/OrbitAxisSpinWheels-v0_1
-created: '2026-12-18T14:53:45+00:00'
+created: '2026-12-20T00:08:01+00:00'

@@ -7,6 +7,9 @@ residual:
   gate_floor: 0.0
   integral_gain: 0.0
   base: steering
+  zero_init: true
+  init_log_std: -2.0
+  keep_best: true
 env_id: AttitudeGym/OrbitAxisSpin-v0
 env_kwargs:
   inertia_randomization: 0.1
@@ -42,7 +45,17 @@ hyperparams:
     - 128
     activation_fn: nn.Tanh
     log_std_init: -1.0
-hyperparams_source: agents/hyperparams/ppo.yml
+  residual:
+    scale: 1.0
+    gate_angle_deg: 1.0
+    gate_rate: 0.002
+    gate_floor: 0.0
+    integral_gain: 0.0
+    base: steering
+    zero_init: true
+    init_log_std: -2.0
+    keep_best: true
+hyperparams_source: agents/hyperparams/residual_do_no_harm.yml
 eval_freq: 50000
 eval_episodes: 20
 eval_callback_episodes: 8
@@ -115,6 +128,7 @@ seeds:
   - 10000018
   - 10000019
 command: python train.py --env AttitudeGym/OrbitAxisSpin-v0 --robust --env-kwargs
-  control_delay:1 observe_action:True --no-progress -f /tmp/robust/delay_OrbitAxisSpin-v0
+  control_delay:1 observe_action:True --hyperparams agents/hyperparams/residual_do_no_harm.yml
+  --no-progress -f /tmp/robust/delay_OrbitAxisSpin-v0
 run_folder: /tmp/robust/delay_OrbitAxisSpin-v0/ppo/OrbitAxisSpin-v0_1
-created: '2026-12-18T16:27:17+00:00'
+created: '2026-12-20T00:08:03+00:00'
