@@ -229,7 +229,7 @@ def read_env(env: Any, info: dict[str, Any]) -> EnvState:
         "nav_noise_streams": (int(_NOISE_ATTITUDE), int(_NOISE_GYRO)),
         "noise_key": int(core.noise_keys[0]),
         "torque_misalignment": np.array(episode["torque_misalignment"][0]),
-        "control_delay": int(u.delay),
+        "control_delay": int(episode["control_delay"][0]),  # the episode's (control_delay_max draws it)
         "random_torque": (float(core.disturbance_torque_std), int(_NOISE_DISTURBANCE)),
         "failed_wheel": int(episode["failed_wheel"][0]),
         "failure_time": float(episode["failure_time"][0]),
