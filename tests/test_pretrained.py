@@ -32,11 +32,13 @@ ROBUST_WHEEL_TARGETS_MET = {
 #: the domain-randomised policies (issue 19 part 3): ``python train.py --env <id> --robust`` (and, for a known
 #: latency, ``--env-kwargs control_delay:1 observe_action:True``)
 ROBUST = [p for p in PRETRAINED if p.name.startswith("robust_")]
-#: the robust folders trained for a 1 s latency and the targets against PD they meet on it (README "Robust policies")
+#: the robust folders trained for a latency (1 s, or 0-2 s drawn per episode) and the targets against PD they meet on it
 LATENCY_TARGETS_MET = {
     "robust_delay1_residual_ppo_OrbitAxisSpin-v0": ALL_FOUR,  # the do-no-harm residual: its model is its base, steering
     "robust_delay1_residual_ppo_OpNavPoint-v0": {"return", "effort_ratio", "chatter"},
-    "robust_delay1_residual_ppo_OrbitAxisSpinWheels-v0": {"effort_ratio", "chatter"},
+    "robust_delay1_residual_ppo_OrbitAxisSpinWheels-v0": {"return", "effort_ratio", "chatter"},  # do-no-harm: steering
+    # one policy for a delay of 0, 1 or 2 periods drawn per episode (control_delay_max), on its own random-delay distribution
+    "robust_delay0to2_residual_ppo_OrbitAxisSpin-v0": {"effort_ratio", "chatter"},
     "robust_delay1_residual_ppo_OpNavPointWheels-v0": {"effort_ratio", "chatter"},
 }
 

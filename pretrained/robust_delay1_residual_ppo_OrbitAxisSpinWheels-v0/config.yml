@@ -7,6 +7,9 @@ residual:
   gate_floor: 0.0
   integral_gain: 0.0
   base: steering
+  zero_init: true
+  init_log_std: -2.0
+  keep_best: true
 env_id: AttitudeGym/OrbitAxisSpinWheels-v0
 env_kwargs:
   actuator: wheels
@@ -44,7 +47,17 @@ hyperparams:
     - 128
     activation_fn: nn.Tanh
     log_std_init: -1.0
-hyperparams_source: agents/hyperparams/ppo.yml
+  residual:
+    scale: 1.0
+    gate_angle_deg: 1.0
+    gate_rate: 0.002
+    gate_floor: 0.0
+    integral_gain: 0.0
+    base: steering
+    zero_init: true
+    init_log_std: -2.0
+    keep_best: true
+hyperparams_source: agents/hyperparams/residual_do_no_harm.yml
 eval_freq: 50000
 eval_episodes: 20
 eval_callback_episodes: 8
@@ -117,6 +130,7 @@ seeds:
   - 10000018
   - 10000019
 command: python train.py --env AttitudeGym/OrbitAxisSpinWheels-v0 --robust --env-kwargs
-  control_delay:1 observe_action:True --no-progress -f /tmp/robust/delay_OrbitAxisSpinWheels-v0
+  control_delay:1 observe_action:True --hyperparams agents/hyperparams/residual_do_no_harm.yml
+  --no-progress -f /tmp/robust/delay_OrbitAxisSpinWheels-v0
 run_folder: /tmp/robust/delay_OrbitAxisSpinWheels-v0/ppo/OrbitAxisSpinWheels-v0_1
-created: '2026-12-18T16:40:15+00:00'
+created: '2026-12-20T00:31:53+00:00'
