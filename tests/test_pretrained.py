@@ -24,7 +24,7 @@ WHEEL_TARGETS_MET = {"AttitudeGym/OrbitAxisSpinWheels-v0": ALL_FOUR, "AttitudeGy
 #: the robust wheel folders on their randomised distribution (a wheel lost in half the episodes): the README reports
 #: the return and the steady-state error missed (a tie with PD; the failed episodes' error dominates the mean)
 ROBUST_WHEEL_TARGETS_MET = {
-    "AttitudeGym/OrbitAxisSpinWheels-v0": {"effort_ratio", "chatter"},
+    "AttitudeGym/OrbitAxisSpinWheels-v0": {"return", "effort_ratio", "chatter"},  # the do-no-harm residual: steering
     "AttitudeGym/OpNavPointWheels-v0": {"effort_ratio", "chatter"},
 }
 

@@ -7,6 +7,9 @@ residual:
   gate_floor: 0.0
   integral_gain: 0.0
   base: steering
+  zero_init: true
+  init_log_std: -2.0
+  keep_best: true
 env_id: AttitudeGym/OrbitAxisSpinWheels-v0
 env_kwargs:
   actuator: wheels
@@ -42,7 +45,17 @@ hyperparams:
     - 128
     activation_fn: nn.Tanh
     log_std_init: -1.0
-hyperparams_source: agents/hyperparams/ppo.yml
+  residual:
+    scale: 1.0
+    gate_angle_deg: 1.0
+    gate_rate: 0.002
+    gate_floor: 0.0
+    integral_gain: 0.0
+    base: steering
+    zero_init: true
+    init_log_std: -2.0
+    keep_best: true
+hyperparams_source: agents/hyperparams/residual_do_no_harm.yml
 eval_freq: 50000
 eval_episodes: 20
 eval_callback_episodes: 8
@@ -114,7 +127,7 @@ seeds:
   - 10000017
   - 10000018
   - 10000019
-command: python train.py --env AttitudeGym/OrbitAxisSpinWheels-v0 --robust --no-progress
-  -f /tmp/robust/OrbitAxisSpinWheels-v0
+command: python train.py --env AttitudeGym/OrbitAxisSpinWheels-v0 --robust --hyperparams
+  agents/hyperparams/residual_do_no_harm.yml --no-progress -f /tmp/robust/OrbitAxisSpinWheels-v0
 run_folder: /tmp/robust/OrbitAxisSpinWheels-v0/ppo/OrbitAxisSpinWheels-v0_1
-created: '2026-12-18T16:25:37+00:00'
+created: '2026-12-20T00:46:16+00:00'
