@@ -4,6 +4,8 @@
 # [rad/s]: the errors at which the gain schedule reaches 1; gate_floor: its value at the reference;
 # integral_gain [1/s]: Ki of the PD law under the residual (mrpFeedback's integral term); base: the classical
 # law under the residual, pd (agents.MRPFeedback) or steering (agents.MRPSteering), with the run's tuned gains.
+# zero_init, init_log_std, keep_best: the do-no-harm residual (agents/hyperparams/residual_do_no_harm.yml); off here, so
+# that every committed folder trained without it is still exactly its command.
 _pd: &residual {scale: 1.0, gate_angle_deg: 1.0, gate_rate: 0.002, gate_floor: 0.0, integral_gain: 0.0, base: pd}
 # OrbitAxisSpin: on the tuned steering law the residual beats both baselines (on PD it lost to steering by 0.43).
 AttitudeGym/OrbitAxisSpin-v0: {<<: *residual, base: steering}
