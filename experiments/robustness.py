@@ -161,10 +161,16 @@ def applies(row: Row, cfg: config.RunConfig) -> bool:
 
 
 def discover(pretrained: Path, env_ids: list[str] | None) -> list[tuple[Path, config.RunConfig]]:
-    """The pretrained folders of a pointing task (their ``config.yml``), sorted by env id then name; ``env_ids`` filters."""
+    """The pretrained folders of a pointing task (their ``config.yml``), sorted by env id then name; ``env_ids`` filters.
+
+    A folder trained on a random delay (``control_delay_max``) is left out: the tables hold one agent per id and
+    training distribution, and its delay rows are its own sweep (``agents.runs.delay_sweep``, ``delay_sweep.md``).
+    """
     found = []
     for cfg_file in sorted(pretrained.glob("*/config.yml")):
         cfg = config.read_config(cfg_file.parent)
+        if cfg.env_kwargs.get("control_delay_max") is not None:
+            continue
         if cfg.env_id in POINTING_IDS and (not env_ids or cfg.env_id in env_ids):
             found.append((cfg_file.parent, cfg))
     return sorted(found, key=lambda fc: (POINTING_IDS.index(fc[1].env_id), fc[0].name))
