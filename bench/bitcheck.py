@@ -53,8 +53,12 @@ def _level(env_id: str, level: str) -> dict[str, Any]:
         del out["max_torque_randomization"]  # torque mode only
     for family in FAMILIES:
         if not family.wheels_only or env_id in envs.WHEEL_ENV_IDS:
-            out.update(family.levels[level])
+            out.update(family.levels[OLD_NAMES.get((family.name, level), level)])
     return out
+
+
+#: (family, level) -> the level's name today, where it was renamed after a reference could have been recorded
+OLD_NAMES = {("wheel failure", "severe"): "early"}  # the same env kwargs
 
 
 #: setting name -> env kwargs of an id
