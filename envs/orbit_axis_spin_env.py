@@ -141,7 +141,8 @@ class OrbitAxisSpinEnv(AttitudeEnv):
     ## Description
 
     A rigid spacecraft (full inertia tensor, default about 10 kg m^2) in a randomised
-    low Earth orbit is turned by a commanded body torque. Basilisk's flight guidance
+    low Earth orbit is turned by a commanded body torque (``actuator="wheels"``, the
+    ``...Wheels-v0`` ids: by the motor torques of a 4-wheel pyramid). Basilisk's flight guidance
     defines the task: the Hill frame (``orbit_frame="hill"``: i_r, i_theta, i_h) or the
     velocity frame (``"velocity"``: i_n, i_v, i_h) feeds ``OrbitAxisSpin``, which asks
     body axis ``b_spin`` to lie on orbit axis ``o_spin`` and spin about it at

@@ -177,7 +177,7 @@ def test_committed_learned_policy_flown_in_basilisk_equals_the_env(name):
 
 def test_every_pointing_id_has_a_committed_policy_to_fly():
     assert {f"residual_ppo_{i.split('/')[1]}" for i in IDS} <= set(FOLDERS)
-    assert len(FOLDERS) == 13  # nominal, robust and robust with a 1 s delay on the four pointing ids; the search
+    assert len(FOLDERS) == 14  # nominal, robust and robust with a 1 s delay on the four pointing ids; the search; the random delay
 
 
 REFUSED = [

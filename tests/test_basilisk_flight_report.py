@@ -63,7 +63,7 @@ def _structure(doc: dict) -> dict:
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["residual_ppo_OrbitAxisSpin-v0", "residual_ppo_OpNavPointWheels-v0"])
 def test_the_fly_command_reproduces_the_committed_metrics(name, tmp_path):
-    import train
+    from attitude_gym import train
 
     folder = PRETRAINED / name
     before = _snapshot(folder)

@@ -30,6 +30,7 @@ def _run(*args: str, timeout: float = 600) -> str:
 COVERED = {
     "experiments/ablation.py": "test_ablation",
     "experiments/classical.py": "test_classical",
+    "experiments/failure_levels.py": "test_failure_levels",
     "experiments/generalization.py": "test_generalization",
     "experiments/robustness.py": "test_robustness",
     "experiments/search.py": "test_search",
@@ -61,6 +62,16 @@ def test_record_reference_trajectories(tmp_path: Path) -> None:
             assert n == 20
             for key in ("sigma_BN", "omega_BN_B", "reward", "guidance"):
                 np.testing.assert_allclose(got[f"{case}/{key}"], ref[f"{case}/{key}"][:n], rtol=0, atol=1e-12, err_msg=f"{case}/{key}")
+
+
+@pytest.mark.slow
+def test_failure_levels(tmp_path: Path) -> None:
+    """Every level of the wheel-failure family on both wheel ids, 2 seeds: a cell per level and law, and the bound."""
+    out = _run("experiments/failure_levels.py", "--seeds", "2", "--out", str(tmp_path))
+    assert "wrote" in out
+    doc = json.loads((tmp_path / "results.json").read_text())
+    table = (tmp_path / "table.md").read_text()
+    assert doc["cells"] and all(level in table for level in ("moderate", "early", "loaded", "settled")), table
 
 
 @pytest.mark.slow

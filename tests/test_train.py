@@ -276,7 +276,10 @@ def test_tiny_run_writes_the_whole_run_folder(tiny_run: Path) -> None:
     report = (tiny_run / "report.md").read_text()
     assert "| final attitude error [deg] |" in report and "## Verdict" in report and "10000000" in report
     # the default agent kind: a residual on the PD law, with the settings and the PD gains it was trained on recorded
-    residual = {"scale": 1.0, "gate_angle_deg": 1.0, "gate_rate": 0.002, "gate_floor": 0.0, "integral_gain": 0.0, "base": "steering"}
+    residual = {
+        **{"scale": 1.0, "gate_angle_deg": 1.0, "gate_rate": 0.002, "gate_floor": 0.0, "integral_gain": 0.0},
+        **{"base": "steering", "zero_init": False, "init_log_std": None, "keep_best": False},
+    }
     assert cfg["kind"] == "residual" and cfg["residual"] == residual
     assert report.startswith("# residual PPO vs MRP PD and MRP steering") and "## Quality targets" in report
     # three columns, and the agent's verdicts and relative targets against each classical baseline

@@ -167,9 +167,10 @@ class PairedRollouts:
         env_kwargs: dict[str, Any] | None = None,
         deterministic: bool = True,
         progress: str | None = None,
+        reset_options: dict[str, Any] | None = None,
     ) -> Rollout:
         """:func:`basilisk_rollout`; the env's :func:`~attitude_gym.agents.evaluation.rollout` kept beside it."""
-        flown = basilisk_rollout(policy, env_id, seeds, env_kwargs, deterministic, progress)
+        flown = basilisk_rollout(policy, env_id, seeds, env_kwargs, deterministic, progress, reset_options)
         self.calls.append((flown, env_rollouts(policy, env_id, seeds, env_kwargs, deterministic)))
         return flown
 
