@@ -127,3 +127,12 @@ def test_the_fly_command_refuses_bad_input_before_flying(tmp_path, capsys):
     assert list(taken.iterdir()) == [] and not (tmp_path / "new").exists() and not (folder / "basilisk").exists()
     with pytest.raises(SystemExit):
         main(["fly", str(folder), "--tolerance", "0"])
+
+
+def test_basilisk_rollout_refuses_reset_options_it_does_not_mirror():
+    """The loaded failure level's per-seed options cannot be flown in Basilisk: refused by name, before any flight."""
+    from attitude_gym.basilisk.evaluation import basilisk_rollout
+
+    options = {"failed_wheel": np.array([0]), "failure_time": np.array([10.0])}
+    with pytest.raises(ValueError, match=r"reset options \['failed_wheel', 'failure_time'\] are not mirrored in Basilisk"):
+        basilisk_rollout(lambda obs: np.zeros(4), "AttitudeGym/OrbitAxisSpinWheels-v0", [0], reset_options=options)
