@@ -71,21 +71,29 @@ def _actions(rng: np.random.Generator, shape: tuple[int, ...], t: int) -> np.nda
     return a.astype(np.float32) if t % 3 == 0 else a
 
 
+def _record_info(rec: dict[str, list[Any]], info: dict[str, Any]) -> None:
+    for key, value in info.items():
+        rec.setdefault(f"info.{key}", []).append(np.asarray(value))
+
+
+def _record_step(rec: dict[str, list[Any]], obs: Any, r: Any, term: Any, trunc: Any, info: dict[str, Any]) -> None:
+    """One step's outputs appended to the recording (the single env's and the vector env's alike)."""
+    rec["obs"].append(obs)
+    rec["reward"].append(r)
+    rec["terminated"].append(term)
+    rec["truncated"].append(trunc)
+    _record_info(rec, info)
+
+
 def _single(env_id: str, kwargs: dict[str, Any]) -> dict[str, np.ndarray]:
     env = gym.make(env_id, **kwargs)
     rng = np.random.default_rng(7)
     obs, info = env.reset(seed=11)
     rec: dict[str, list[Any]] = {"obs": [obs], "reward": [], "terminated": [], "truncated": []}
-    for key, value in info.items():
-        rec.setdefault(f"info.{key}", []).append(np.asarray(value))
+    _record_info(rec, info)
     for t in range(STEPS):
         obs, r, term, trunc, info = env.step(_actions(rng, env.action_space.shape, t))
-        rec["obs"].append(obs)
-        rec["reward"].append(r)
-        rec["terminated"].append(term)
-        rec["truncated"].append(trunc)
-        for key, value in info.items():
-            rec.setdefault(f"info.{key}", []).append(np.asarray(value))
+        _record_step(rec, obs, r, term, trunc, info)
         if term or trunc:
             obs, info = env.reset()
             rec["obs"].append(obs)
@@ -100,12 +108,7 @@ def _vector(env_id: str, n: int, kwargs: dict[str, Any]) -> dict[str, np.ndarray
     rec: dict[str, list[Any]] = {"obs": [obs], "reward": [], "terminated": [], "truncated": []}
     for t in range(STEPS):
         obs, r, term, trunc, info = venv.step(_actions(rng, venv.action_space.shape, t))
-        rec["obs"].append(obs)
-        rec["reward"].append(r)
-        rec["terminated"].append(term)
-        rec["truncated"].append(trunc)
-        for key, value in info.items():
-            rec.setdefault(f"info.{key}", []).append(np.asarray(value))
+        _record_step(rec, obs, r, term, trunc, info)
     venv.close()
     return {k: np.asarray(v) for k, v in rec.items()}
 
