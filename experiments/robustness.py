@@ -76,7 +76,15 @@ from attitude_gym import envs
 from attitude_gym.agents import wheel_failure
 from attitude_gym.agents.control.families import FDI_FAMILIES, PD, STEERING, ControllerFamily
 from attitude_gym.agents.control.residual import ResidualPolicy
-from attitude_gym.agents.evaluation import FAILURE_METRICS, METRICS, rollout, success_given_feasible
+from attitude_gym.agents.evaluation import (
+    FAILURE_METRICS,
+    GNC_METRICS,
+    METRICS,
+    WHEEL_GNC_METRICS,
+    rollout,
+    success_given_feasible,
+    summarize,
+)
 from attitude_gym.agents.runs import baselines, comparison, config, files, report
 from attitude_gym.agents.runs.significance import TWO_SE_FALSE_POSITIVE_RATE, binomial_two_sided_p, discordant_counts, false_positive_rate
 from attitude_gym.envs import uncertainty_levels
@@ -282,13 +290,15 @@ def failure_reset_options(agent: Agent, row: Row, seeds: list[int], cache: dict[
 def summary_of(cmp: comparison.Comparison, pairs: list[str]) -> dict[str, Any]:
     """Means, standard deviations and the paired verdicts agent - each of ``pairs``, JSON-friendly.
 
+    Per metric (:data:`agents.evaluation.METRICS`, the GNC acceptance metrics ``GNC_METRICS`` and, on wheels,
+    ``WHEEL_GNC_METRICS``): ``agents.evaluation.summarize``'s mean, std, n and the tail (``p99``, ``worst``).
     A row with failures adds every controller's :data:`agents.evaluation.FAILURE_METRICS` and ``success_given_feasible``
     (the success rate among its seeds the momentum-feasibility bound calls feasible).
     """
     doc: dict[str, Any] = {"summary": {}, "paired": {}}
     for name, m in cmp.metrics.items():
-        keys = [*METRICS, *(k for k in FAILURE_METRICS if k in m)]
-        doc["summary"][name] = {k: {"mean": float(np.mean(m[k])), "std": float(np.std(m[k]))} for k in keys}
+        keys = [*METRICS, *(k for k in (*GNC_METRICS, *WHEEL_GNC_METRICS, *FAILURE_METRICS) if k in m)]
+        doc["summary"][name] = summarize({k: np.asarray(m[k], dtype=float) for k in keys})
         if "momentum_feasible" in m:
             doc["summary"][name]["success_given_feasible"] = {"mean": success_given_feasible(m), "std": 0.0}
     for b in pairs:
