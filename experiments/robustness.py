@@ -2,6 +2,7 @@
 
     python experiments/robustness.py [--env ID ...] [--seeds 200] [--rows KEY ...] [--baseline-tuning row|nominal]
                                      [--out experiments/robustness] [--fair] [--quick]
+    python experiments/robustness.py --summarize experiments/robustness/results.json   # summary.md alone
 
 Writes ``table.md`` (the tables), ``summary.md`` (the README's compact tables: return differences, success and
 chatter per row and env id, nominal and robust agents apart), ``robustness.png`` (the figure) and ``results.json``
@@ -501,6 +502,104 @@ def targets_lines(doc: dict[str, Any]) -> list[str]:
     return out
 
 
+#: issue 27 part 6's goal: success within this of the momentum-feasibility bound where a wheel fails [fraction]
+GOAL_BOUND_MARGIN = 0.01
+#: the goal's steady-state bound [deg] where the navigation noise does not set a higher floor
+GOAL_STEADY_STATE_DEG = comparison.TARGETS["steady_state_rms_error_deg"]
+
+
+def goal_rows(agent: dict[str, Any]) -> list[str]:
+    """The rows of issue 27's goal an agent is judged on: nominal and every moderate row it flew (a latency run: its delay row)."""
+    return [k for k in agent["rows"] if k == "nominal" or k.endswith("-moderate")]
+
+
+def goal_laws(res: dict[str, Any], robust: bool) -> list[str]:
+    """The classical laws a row's goal is judged against: PD and steering tuned on the agent's training distribution, and FDI.
+
+    ``--fair``'s ``pd_training``/``steering_training`` for a ``--robust`` agent, ``pd_nominal``/``steering_nominal`` for
+    one trained on the nominal env (its training distribution); without ``--fair``'s columns, the per-row PD and
+    steering (the oracle tuning: a stronger bar). On wheels ``pd_fdi`` and ``steering_fdi`` (the L-infinity map inside
+    fault detection and reallocation, on the per-row gains: a stronger bar than the training tuning the goal asks for).
+    """
+    s = res["summary"]
+    tuned = ("pd_training", "steering_training") if robust else ("pd_nominal", "steering_nominal")
+    laws = [n for n in tuned if n in s] or [n for n in ("pd", "steering") if n in s]
+    return [*laws, *(n for n in FDI_FAMILIES if n in s)]
+
+
+def goal_cells(key: str, res: dict[str, Any], robust: bool) -> dict[str, tuple[str, bool | None]]:
+    """Issue 27 part 6's five goal cells of one row against its best law of ``goal_laws``: (text, met; None: not measured).
+
+    - return: the agent better than the best law (the highest mean return) beyond two standard errors;
+    - success: within ``GOAL_BOUND_MARGIN`` of the agent's own momentum-feasibility bound on a failure row, >= 99 % elsewhere;
+    - whole-episode chatter (``chatter_episode``, mean) <= 1 % of the limit;
+    - steady-state RMS true error <= 0.005 deg, or, where the physics sets a floor, the lowest of the laws' means,
+      whichever is larger: on a sensor row (the navigation noise) and on a failure row (an infeasible seed's stranded
+      momentum leaves degrees of error to every controller);
+    - tail: the agent's 1st-percentile return (``p99``, the bad side) at least the best law's.
+    """
+    s, laws = res["summary"], goal_laws(res, robust)
+    best = max(laws, key=lambda n: s[n]["return"]["mean"])
+    name = comparison.NAMES.get(best, FAIR_LABELS.get(best, best))
+    agent, law = s["agent"], s[best]
+    ret = res["paired"][best]["return"]
+    cells: dict[str, tuple[str, bool | None]] = {
+        "best law": (name, None),
+        "return": (f"{ret['mean_difference']:+.3g} ({ret['standard_error']:.2g})", ret["better"] == "agent"),
+    }
+    success = agent["success"]["mean"]
+    if "momentum_feasible" in agent:
+        bound = agent["momentum_feasible"]["mean"]
+        cells["success"] = (f"{100 * success:.1f} % (bound {100 * bound:.1f} %)", success >= bound - GOAL_BOUND_MARGIN)
+    else:
+        cells["success"] = (f"{100 * success:.1f} %", success >= GOAL_SUCCESS)
+    if "chatter_episode" in agent:
+        c = agent["chatter_episode"]["mean"]
+        cells["chatter"] = (f"{100 * c:.2f} %", c <= GOAL_CHATTER)
+    else:
+        cells["chatter"] = ("n/a", None)
+    floor = GOAL_STEADY_STATE_DEG
+    if key.startswith("sensor-") or "momentum_feasible" in agent:
+        floor = max(floor, min(s[n]["steady_state_rms_error_deg"]["mean"] for n in laws))
+    ss = agent["steady_state_rms_error_deg"]["mean"]
+    cells["steady state"] = (f"{ss:.3g} deg (<= {floor:.3g})", ss <= floor)
+    if "p99" in agent["return"]:
+        a99, l99 = agent["return"]["p99"], law["return"]["p99"]
+        cells["tail"] = (f"{a99:.4g} vs {l99:.4g}", a99 >= l99)
+    else:
+        cells["tail"] = ("n/a", None)
+    return cells
+
+
+def goal_lines(doc: dict[str, Any]) -> list[str]:
+    """Issue 27 part 6's goal, every cell of every agent's goal rows (``goal_rows``), and the count met per agent."""
+    lines: list[str] = []
+    best: dict[str, tuple[str, int, int]] = {}  # env id -> the agent meeting the goal on the largest share of its rows
+    for name, a in doc.items():
+        keys = goal_rows(a)
+        if not keys:
+            continue
+        rows = [(k, goal_cells(k, a["rows"][k], bool(a.get("robust")))) for k in keys]
+        heads = [h for h in rows[0][1] if h != "best law"]
+        met = sum(all(ok for _, ok in (c[h] for h in heads)) for _, c in rows)
+        lines += [
+            f"`{name}` ({a['env_id'].split('/')[-1]}, {'--robust' if a.get('robust') else 'nominal'}"
+            f"{', delay ' + str(a['delay']) if a.get('delay') else ''}): the goal met on {met} of {len(rows)} rows.",
+            "",
+            "| row | best law | " + " | ".join(heads) + " |",
+            "|---|---|" + "---|" * len(heads),
+        ]
+        for key, c in rows:
+            mark = {True: "", False: " MISSED", None: ""}
+            lines.append(f"| {key} | {c['best law'][0]} | " + " | ".join(f"{c[h][0]}{mark[c[h][1]]}" for h in heads) + " |")
+        lines.append("")
+        best[a["env_id"]] = max(best.get(a["env_id"], ("", -1, 1)), (name, met, len(rows)), key=lambda b: b[1] / b[2])
+    for env_id, (name, met, n) in best.items():
+        verdict = "meets the goal on every row" if met == n else f"meets it on the most rows, {met} of {n}"
+        lines.append(f"- {env_id.split('/')[-1]}: `{name}` {verdict}.")
+    return lines
+
+
 #: the multiplicity's scopes: (metrics, laws; None: every law): the summary tables' return against PD and steering,
 #: the return against every law, the four metrics of ``table.md``, every metric of results.json
 MULTIPLICITY_SCOPES: dict[str, tuple[tuple[str, ...], tuple[str, ...] | None]] = {
@@ -631,6 +730,35 @@ def summary_table(doc: dict[str, Any], robust: bool, delay: bool = False) -> lis
     return lines
 
 
+def summary_document(doc: dict[str, Any], n_seeds: int) -> list[str]:
+    """``summary.md``'s lines from results.json's ``agents`` (``--summarize`` rebuilds it from a committed results.json)."""
+    summary = ["# The robustness benchmark in brief (the README's tables)", ""]
+    for robust, delay, title in (
+        (False, False, "agents trained on the nominal env"),
+        (True, False, "agents trained with --robust"),
+        (True, True, "agents trained with --robust for a known latency (--env-kwargs control_delay:1 observe_action:True)"),
+    ):
+        if table := summary_table(doc, robust, delay):
+            summary += [f"## {title}", "", *table, ""]
+    if lines := targets_lines(doc):
+        summary += ["## The robust agents' four quality targets on the nominal env (200 seeds; effort: ratio of means)", "", *lines, ""]
+    summary += ["## Every agent's four quality targets against the best law of its row (200 seeds; effort: ratio of means)", ""]
+    summary += [*best_law_lines(doc), ""]
+    if lines := feasibility_summary_lines(doc):
+        summary += ["## Success against the momentum-feasibility bound (success (feasible seeds; success among them))", "", *lines, ""]
+    summary += ["## Multiplicity (two-s.e. tests made, and the false positives expected of them by chance)", ""]
+    summary += [*multiplicity_lines(doc, n_seeds), ""]
+    summary += ["## Issue 27's goal: each agent against the best classical law of its training distribution", ""]
+    summary += [
+        "Per row (nominal and the moderate rows): the best law of `goal_laws` (PD and steering tuned on the agent's "
+        "training distribution, and on wheels PD+FDI and steering+FDI), then the five cells of `goal_cells`; MISSED marks "
+        "a cell that misses.",
+        "",
+        *goal_lines(doc),
+    ]
+    return summary
+
+
 def plot(path: Path, sections: list[tuple[Agent, dict[str, Any], list[Row]]]) -> None:
     """Per agent: the paired return difference agent - each law (2 s.e. bars), and every controller's steady-state error."""
     import matplotlib
@@ -686,7 +814,17 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--out", type=Path, default=OUT)
     p.add_argument("--pretrained", type=Path, default=ROOT / "pretrained", help="where the agents' folders are")
     p.add_argument("--quick", action="store_true", help="2 seeds, rows nominal and delay-moderate, one agent, tuning on 2 seeds")
+    p.add_argument(
+        "--summarize", type=Path, default=None, metavar="RESULTS_JSON", help="only rebuild summary.md in --out from a results.json"
+    )
     a = p.parse_args(argv)
+    if a.summarize is not None:
+        committed = json.loads(a.summarize.read_text())
+        n = int(committed["seeds"].split("(")[1].split()[0])
+        a.out.mkdir(parents=True, exist_ok=True)
+        files.atomic_write_text(a.out / "summary.md", "\n".join(summary_document(committed["agents"], n)))
+        print(f"wrote {a.out / 'summary.md'} from {a.summarize}")
+        return
     n_seeds = a.seeds if a.seeds is not None else 2 if a.quick else 200
     if not 1 <= n_seeds <= 10_000_000:
         raise SystemExit(f"--seeds must be in [1, 10,000,000] (the block from {EVAL_BASE:,} stays its own), got {n_seeds}.")
@@ -772,23 +910,7 @@ def main(argv: list[str] | None = None) -> None:
         )
         + "\n",
     )
-    summary = ["# The robustness benchmark in brief (the README's tables)", ""]
-    for robust, delay, title in (
-        (False, False, "agents trained on the nominal env"),
-        (True, False, "agents trained with --robust"),
-        (True, True, "agents trained with --robust for a known latency (--env-kwargs control_delay:1 observe_action:True)"),
-    ):
-        if table := summary_table(doc, robust, delay):
-            summary += [f"## {title}", "", *table, ""]
-    if lines := targets_lines(doc):
-        summary += ["## The robust agents' four quality targets on the nominal env (200 seeds; effort: ratio of means)", "", *lines, ""]
-    summary += ["## Every agent's four quality targets against the best law of its row (200 seeds; effort: ratio of means)", ""]
-    summary += [*best_law_lines(doc), ""]
-    if lines := feasibility_summary_lines(doc):
-        summary += ["## Success against the momentum-feasibility bound (success (feasible seeds; success among them))", "", *lines, ""]
-    summary += ["## Multiplicity (two-s.e. tests made, and the false positives expected of them by chance)", ""]
-    summary += [*multiplicity_lines(doc, n_seeds), ""]
-    files.atomic_write_text(a.out / "summary.md", "\n".join(summary))
+    files.atomic_write_text(a.out / "summary.md", "\n".join(summary_document(doc, n_seeds)))
     plot(a.out / "robustness.png", sections)
     print("\n".join(text))
     print(f"\nwrote {a.out / 'table.md'}, summary.md, robustness.png and results.json to {a.out} in {elapsed:.0f} s")

@@ -282,3 +282,59 @@ def test_the_docs_feasibility_lines_are_the_committed_results():
     text = (ROOT / "docs" / "results" / "robustness.md").read_text()
     for line in lines:
         assert line in text, f"docs/results/robustness.md lacks (or has a stale) {line!r}"
+
+
+def _goal_row(agent: dict, law: dict, better: str = "agent", feasible: float | None = None) -> dict:
+    """A hand-made results.json row: the agent and one law (``steering_training``), with the summary keys the goal reads."""
+
+    def summary(ret, p99, success, chatter, ss):
+        s = {
+            "return": {"mean": ret, "p99": p99},
+            "success": {"mean": success},
+            "chatter_episode": {"mean": chatter},
+            "steady_state_rms_error_deg": {"mean": ss},
+        }
+        if feasible is not None:
+            s["momentum_feasible"] = {"mean": feasible}
+        return s
+
+    return {
+        "summary": {"agent": summary(**agent), "steering_training": summary(**law), "pd_training": summary(-50, -90, 1, 0, 0.05)},
+        "paired": {"steering_training": {"return": {"better": better, "mean_difference": agent["ret"] - law["ret"], "standard_error": 1}}},
+    }
+
+
+def test_goal_cells_judge_each_cell_against_the_best_training_law():
+    """Issue 27's goal: a row that meets every cell, then one cell missed at a time; the floor and the bound where they apply."""
+    rb = _script()
+    good = {"ret": -10.0, "p99": -20.0, "success": 1.0, "chatter": 0.005, "ss": 0.001}
+    law = {"ret": -11.0, "p99": -21.0, "success": 1.0, "chatter": 0.001, "ss": 0.002}
+    cells = rb.goal_cells("nominal", _goal_row(good, law), robust=True)
+    assert cells["best law"][0] == "steering@training"  # the higher mean return of the two training-tuned laws
+    assert all(ok for k, (_, ok) in cells.items() if k != "best law")
+    missed = {
+        "return": ({}, "tie"),
+        "success": ({"success": 0.985}, "agent"),
+        "chatter": ({"chatter": 0.0101}, "agent"),
+        "steady state": ({"ss": 0.0051}, "agent"),
+        "tail": ({"p99": -21.5}, "agent"),
+    }
+    for cell, (change, better) in missed.items():
+        c = rb.goal_cells("nominal", _goal_row({**good, **change}, law, better), robust=True)
+        assert [k for k, (_, ok) in c.items() if ok is False] == [cell], cell
+    # a sensor row: the navigation floor is the law's error; a failure row: success within 1 point of the agent's bound
+    noisy = rb.goal_cells("sensor-moderate", _goal_row({**good, "ss": 0.015}, {**law, "ss": 0.02}), robust=True)
+    assert noisy["steady state"][1] is True
+    assert rb.goal_cells("sensor-moderate", _goal_row({**good, "ss": 0.03}, {**law, "ss": 0.02}), robust=True)["steady state"][1] is False
+    row = _goal_row({**good, "success": 0.72}, law, feasible=0.725)
+    assert rb.goal_cells("wheel-failure-moderate", row, robust=True)["success"][1] is True
+    row = _goal_row({**good, "success": 0.70}, law, feasible=0.725)
+    assert rb.goal_cells("wheel-failure-moderate", row, robust=True)["success"][1] is False
+    # an agent trained on the nominal env is judged against the laws tuned there
+    nominal = _goal_row(good, law)
+    nominal["summary"]["steering_nominal"] = nominal["summary"].pop("steering_training")
+    nominal["paired"]["steering_nominal"] = nominal["paired"].pop("steering_training")
+    nominal["summary"]["pd_nominal"] = nominal["summary"].pop("pd_training")
+    assert rb.goal_cells("nominal", nominal, robust=False)["best law"][0] == "steering@nominal"
+    lines = rb.goal_lines({"x": {"env_id": ENV_ID, "robust": True, "rows": {"nominal": _goal_row(good, law)}}})
+    assert lines[0].endswith("the goal met on 1 of 1 rows.") and lines[-1].endswith("`x` meets the goal on every row.")
