@@ -39,6 +39,23 @@ fractions of ``wheel_max_torque``, so ``a_base`` is the wheel-aware law's rwMoto
 from the observation) and ``a_res`` has N entries, one per wheel; ``scale`` is then a fraction of
 the wheel torque limit and the schedule ``g`` is unchanged (it reads only the guidance errors).
 
+The null-space channel (``null_space: true``, wheels only): the gated residual cannot move momentum between
+the wheels at the reference (``g = 0`` there), which is where it matters: a wheel that is spinning fast when it
+fails strands its momentum. With the channel the policy's action has ``N + d`` entries, ``d = N - rank(G)``
+the dimension of the null space of the nominal wheel axes (``d = 1`` for the 4-wheel pyramid,
+``n = (1, -1, 1, -1) / 2``)::
+
+    action = clip(a_base + scale g a_res[:N] + null_space_scale B a_res[N:], -1, 1)
+
+``a_res[:N]`` in [-1, 1]^N is the gated residual as above; ``a_res[N:]`` in [-1, 1]^d, NOT gated, is mapped
+through ``B`` (N, d), an orthonormal basis of the motor-torque fractions ``a`` with no body torque,
+``sum_i a_i u_max,i g_i = 0`` (:func:`wheel_null_space`, from the env's nominal ``wheel_axes`` and
+``wheel_max_torque``: the wheel actuator's nominal contract); ``null_space_scale`` is its range as a fraction of
+the wheel torque limit. It changes the wheel speeds [rad/s] without a body torque [N m] on the nominal wheels
+(a misaligned or failed wheel leaves a torque of the size of the error, as on a flying spacecraft). The SB3
+model's action space then has ``N + d`` entries ([-1, 1]; the last ``d`` are the null-space motor-torque
+fractions), the env's stays ``N``.
+
 This is "residual RL", a different claim from "pure RL": the classical law supplies the
 structure and the precision; the learned part is measured by what it adds to it.
 
@@ -53,7 +70,7 @@ through :meth:`ResidualConfig.base_law`; :meth:`ResidualConfig.build_base` makes
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 import gymnasium as gym
@@ -61,12 +78,23 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 from numpy.typing import NDArray
 
+from attitude_gym.agents.control.allocation import null_space
 from attitude_gym.agents.control.families import FAMILIES, ControllerFamily
 from attitude_gym.agents.control.mrp_feedback import MRPFeedback
 from attitude_gym.agents.numbers import is_finite_number as _finite
 from attitude_gym.guidance.messages import AttGuidMsg
 
-__all__ = ["BASES", "ResidualConfig", "ResidualPolicy", "ResidualVectorWrapper", "residual_action", "residual_step"]
+__all__ = [
+    "BASES",
+    "ResidualConfig",
+    "ResidualPolicy",
+    "ResidualVectorWrapper",
+    "residual_action",
+    "residual_action_dim",
+    "null_space_basis",
+    "residual_step",
+    "wheel_null_space",
+]
 
 #: the classical laws a residual can be added to (the controller families' names)
 BASES = tuple(FAMILIES)
@@ -97,6 +125,10 @@ class ResidualConfig:
         keep_best: with ``zero_init``, the run's model is the best of its EvalCallback evaluations (on the
             EvalCallback seeds, disjoint from the held-out ones), the one at step 0, the base law itself,
             included: a residual that learned nothing better than its base falls back to it.
+        null_space: wheels only: ``d`` more action entries, NOT gated, through an orthonormal basis of the null
+            space of the nominal wheel axes (module docstring): the policy redistributes wheel momentum anywhere,
+            the reference included, without a body torque.
+        null_space_scale: the null-space channel's full range as a fraction of the wheel torque limit, in (0, 1].
     """
 
     scale: float = 1.0
@@ -108,6 +140,8 @@ class ResidualConfig:
     zero_init: bool = False
     init_log_std: float | None = None
     keep_best: bool = False
+    null_space: bool = False
+    null_space_scale: float = 0.1
 
     def __post_init__(self) -> None:
         for name in ("scale", "gate_rate") + (("gate_angle_deg",) if self.gate_angle_deg is not None else ()):
@@ -124,7 +158,7 @@ class ResidualConfig:
             raise ValueError(f"residual base must be one of {BASES}, got {self.base!r}.")
         if self.base != "pd" and ki > 0.0:
             raise ValueError("residual integral_gain is the PD base's integral term; the steering base tunes its own (set it to 0).")
-        for flag in ("zero_init", "keep_best"):
+        for flag in ("zero_init", "keep_best", "null_space"):
             if not isinstance(getattr(self, flag), bool):
                 raise ValueError(f"residual {flag} must be true or false, got {getattr(self, flag)!r}.")
         if self.keep_best and not self.zero_init:
@@ -135,6 +169,9 @@ class ResidualConfig:
                 raise ValueError("residual init_log_std is the do-no-harm start's spread; set zero_init: true or drop init_log_std.")
             if isinstance(ls, bool) or not isinstance(ls, int | float) or not _finite(ls) or not -10.0 <= ls <= 2.0:
                 raise ValueError(f"residual init_log_std must be a number in [-10, 2] (log of the residual's std), got {ls!r}.")
+        ns = self.null_space_scale
+        if isinstance(ns, bool) or not isinstance(ns, int | float) or not _finite(ns) or not 0.0 < ns <= 1.0:
+            raise ValueError(f"residual null_space_scale must be a number in (0, 1] (a fraction of the wheel torque limit), got {ns!r}.")
 
     @property
     def family(self) -> ControllerFamily:
@@ -168,7 +205,7 @@ class ResidualConfig:
     @classmethod
     def from_dict(cls, d: dict[str, Any] | None) -> ResidualConfig:
         """From a YAML/config mapping (``None``: the defaults); anything else, or an unknown key, is a ValueError naming the valid ones."""
-        names = ("scale", "gate_angle_deg", "gate_rate", "gate_floor", "integral_gain", "base", "zero_init", "init_log_std", "keep_best")
+        names = tuple(f.name for f in fields(cls))
         if d is not None and not isinstance(d, dict):
             raise ValueError(f"residual settings must be a mapping of {', '.join(names)}, got {str(d)[:60]!r}.")
         d = dict(d or {})
@@ -178,8 +215,51 @@ class ResidualConfig:
         return cls(**d)
 
     def as_dict(self) -> dict[str, Any]:
-        """JSON/YAML-friendly form."""
-        return asdict(self)
+        """JSON/YAML-friendly form; the null-space keys only when the channel is on (the folders trained before it read the same)."""
+        out = asdict(self)
+        if not self.null_space:
+            del out["null_space"], out["null_space_scale"]
+        return out
+
+
+def wheel_null_space(wheels: Any) -> NDArray[np.float64]:
+    """``B`` (N, d): an orthonormal basis of the motor-torque fractions with no body torque on the nominal ``wheels``.
+
+    The columns span the null space of ``A = [u_max,1 g_1 ... u_max,N g_N]`` (3, N) [N m per unit action]
+    (``agents.control.allocation.null_space``), made unique (the same on every LAPACK, so a model trained on
+    one machine acts the same on another): Gram-Schmidt on the columns of the projector ``B B^T``, in wheel
+    order. The 4-wheel pyramid gives ``n = (1, -1, 1, -1) / 2``. ValueError if the wheels have no null space.
+    """
+    u_max = wheels.max_torque if wheels.max_torque is not None else np.ones(wheels.n)
+    basis = null_space(wheels.axes.T * u_max)  # (N, N - 3): the wheel envs' axes span the body
+    d, projector = basis.shape[1], basis @ basis.T
+    if d == 0:
+        raise ValueError(f"residual null_space: the {wheels.n} wheels span no null space (N = rank {wheels.n}); set null_space: false.")
+    columns: list[NDArray[np.float64]] = []
+    for j in range(wheels.n):
+        v = projector[:, j] - sum((c @ projector[:, j]) * c for c in columns)
+        if np.linalg.norm(v) > 1e-9:
+            columns.append(v / np.linalg.norm(v))
+        if len(columns) == d:
+            break
+    return np.stack(columns, axis=1)
+
+
+def null_space_basis(base: Any, cfg: ResidualConfig) -> NDArray[np.float64] | None:
+    """:func:`wheel_null_space` of the base law's wheels with the channel on, None with it off; ValueError without wheels."""
+    if not cfg.null_space:
+        return None
+    wheels = getattr(base, "wheels", None)
+    if wheels is None:
+        raise ValueError("residual null_space redistributes reaction-wheel momentum: it needs a wheel env (actuator='wheels').")
+    return wheel_null_space(wheels)
+
+
+def residual_action_dim(base: Any, cfg: ResidualConfig) -> int:
+    """The learned policy's action entries: 3 (torque), N (wheels), N + d with the null-space channel (module docstring)."""
+    wheels = getattr(base, "wheels", None)
+    basis = null_space_basis(base, cfg)
+    return (3 if wheels is None else wheels.n) + (0 if basis is None else basis.shape[1])
 
 
 def gain_schedule(obs: NDArray[Any], base: MRPFeedback, cfg: ResidualConfig) -> NDArray[np.float64]:
@@ -197,25 +277,32 @@ def _schedule(guid: AttGuidMsg, cfg: ResidualConfig) -> NDArray[np.float64]:
 
 
 def residual_step(
-    obs: NDArray[Any], residual: NDArray[Any], base: Any, cfg: ResidualConfig, state: Any = None, episode_start: Any = None
+    obs: NDArray[Any],
+    residual: NDArray[Any],
+    base: Any,
+    cfg: ResidualConfig,
+    state: Any = None,
+    episode_start: Any = None,
+    null_basis: NDArray[Any] | None = None,
 ) -> tuple[NDArray[np.float32], Any]:
-    """The action the env receives, ``clip(a_base + scale g a_res, -1, 1)``, (N, 3) or (N, n_wheels), and the base law's new state.
+    """The action the env receives, ``clip(a_base + scale g a_res [+ null_space_scale B a_null], -1, 1)``, and the base law's new state.
 
-    ``obs``: raw observations (N, obs_dim). ``base`` is the classical law itself (``cfg.base_law``
-    of the tuned baseline): an ``MRPFeedback`` (stateless: its integral is in the observation) or
-    an ``MRPSteering``, whose rate-servo integral is ``state`` (SB3's recurrent convention; rows
-    where ``episode_start`` is True restart it).
+    ``obs``: raw observations (N, obs_dim); the action is (N, 3) or (N, n_wheels). ``residual``: (N,
+    :func:`residual_action_dim`) entries. ``base`` is the classical law itself (``cfg.base_law`` of the tuned
+    baseline): an ``MRPFeedback`` (stateless: its integral is in the observation) or an ``MRPSteering``,
+    whose rate-servo integral is ``state`` (SB3's recurrent convention; rows where ``episode_start`` is True
+    restart it). ``null_basis``: :func:`wheel_null_space` of the base's wheels, computed here when None.
     """
     obs = np.atleast_2d(np.asarray(obs, dtype=np.float64))
     wheels = getattr(base, "wheels", None)
     n_actions = 3 if wheels is None else wheels.n
+    basis = null_space_basis(base, cfg) if null_basis is None else null_basis
+    n_res = n_actions + (0 if basis is None else basis.shape[1])
     res = np.asarray(residual, dtype=np.float64)
-    if res.size != obs.shape[0] * n_actions:
-        raise ValueError(
-            f"residual must hold {n_actions} entries per observation row ({'one per wheel' if wheels else 'one per body axis'}), "
-            f"got shape {res.shape} for {obs.shape[0]} rows."
-        )
-    res = np.clip(res.reshape(obs.shape[0], n_actions), -1.0, 1.0)
+    if res.size != obs.shape[0] * n_res:
+        what = "one per body axis" if wheels is None else "one per wheel" + (" plus the null-space entries" if cfg.null_space else "")
+        raise ValueError(f"residual must hold {n_res} entries per observation row ({what}), got shape {res.shape} for {obs.shape[0]} rows.")
+    res = np.clip(res.reshape(obs.shape[0], n_res), -1.0, 1.0)
     guid = base.observation_scaling.decode(obs)  # once, for the base action and the schedule
     if isinstance(base, MRPFeedback):
         speeds = None if wheels is None else wheels.speeds_from_observation(obs)
@@ -223,7 +310,10 @@ def residual_step(
     else:
         a_base, state = base.predict(obs, state=state, episode_start=episode_start)
     g = _schedule(guid, cfg)
-    return np.clip(a_base + cfg.scale * g[:, None] * res, -1.0, 1.0).astype(np.float32), state
+    action = a_base + cfg.scale * g[:, None] * res[:, :n_actions]
+    if basis is not None:
+        action = action + cfg.null_space_scale * res[:, n_actions:] @ basis.T
+    return np.clip(action, -1.0, 1.0).astype(np.float32), state
 
 
 def residual_action(obs: NDArray[Any], residual: NDArray[Any], base: Any, cfg: ResidualConfig) -> NDArray[np.float32]:
@@ -250,6 +340,11 @@ class ResidualVectorWrapper(gym.vector.VectorWrapper):
     def __init__(self, env: gym.vector.VectorEnv, base: Any, cfg: ResidualConfig) -> None:
         super().__init__(env)
         self.base, self.cfg = cfg.base_law(base), cfg
+        self.null_basis = null_space_basis(self.base, cfg)
+        if self.null_basis is not None:  # the agent's actions: the N gated entries, then the d null-space ones
+            dim = self.base.wheels.n + self.null_basis.shape[1]
+            self.single_action_space = gym.spaces.Box(-1.0, 1.0, (dim,), dtype=np.float32)
+            self.action_space = gym.vector.utils.batch_space(self.single_action_space, env.num_envs)
         self._next_step = env.metadata.get("autoreset_mode", AutoresetMode.NEXT_STEP) is AutoresetMode.NEXT_STEP
         self._obs: NDArray[Any] | None = None
         self._state: Any = None
@@ -267,7 +362,7 @@ class ResidualVectorWrapper(gym.vector.VectorWrapper):
         """Step with the classical action of the current observations plus the residuals ``actions``."""
         if self._obs is None:
             raise RuntimeError("reset() must be called before step().")
-        action, self._state = residual_step(self._obs, actions, self.base, self.cfg, self._state, self._starts)
+        action, self._state = residual_step(self._obs, actions, self.base, self.cfg, self._state, self._starts, self.null_basis)
         obs, reward, terminated, truncated, info = self.env.step(action)
         done = np.logical_or(terminated, truncated)
         # same-step autoreset: obs already starts the next episode; next-step: the step after the reset step does
@@ -289,6 +384,7 @@ class ResidualPolicy:
 
     def __init__(self, base: Any, residual: Any, cfg: ResidualConfig) -> None:
         self.base, self.residual, self.cfg = cfg.base_law(base), residual, cfg
+        self.null_basis = null_space_basis(self.base, cfg)
 
     def predict(
         self, observation: NDArray[Any], state: Any = None, episode_start: Any = None, deterministic: bool = True
@@ -297,5 +393,5 @@ class ResidualPolicy:
         obs = np.asarray(observation)
         res_state, base_state = state if state is not None else (None, None)
         res, res_state = self.residual.predict(obs, state=res_state, episode_start=episode_start, deterministic=deterministic)
-        action, base_state = residual_step(obs, res, self.base, self.cfg, base_state, episode_start)
+        action, base_state = residual_step(obs, res, self.base, self.cfg, base_state, episode_start, self.null_basis)
         return (action[0] if obs.ndim == 1 else action), (res_state, base_state)
