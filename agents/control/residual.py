@@ -89,9 +89,9 @@ __all__ = [
     "ResidualConfig",
     "ResidualPolicy",
     "ResidualVectorWrapper",
+    "null_space_basis",
     "residual_action",
     "residual_action_dim",
-    "null_space_basis",
     "residual_step",
     "wheel_null_space",
 ]
