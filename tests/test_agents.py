@@ -97,7 +97,8 @@ def test_rollout_threads_the_policy_state_and_episode_starts_like_sb3() -> None:
 def test_load_hyperparams_defaults() -> None:
     for algo in ALGOS:
         hp = load_hyperparams(algo, ORBIT)
-        assert isinstance(hp["n_envs"], int) and isinstance(hp["n_timesteps"], int) and hp["policy"] == "MlpPolicy"
+        policy = "MlpLstmPolicy" if algo == "ppo_lstm" else "MlpPolicy"  # sb3-contrib's RecurrentPPO
+        assert isinstance(hp["n_envs"], int) and isinstance(hp["n_timesteps"], int) and hp["policy"] == policy
 
 
 def test_load_hyperparams_errors(tmp_path: Path) -> None:

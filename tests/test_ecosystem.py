@@ -76,7 +76,7 @@ def test_committed_files_are_zoo_strings_that_the_project_builds(algo: str) -> N
     assert isinstance(hp["policy_kwargs"], dict)  # YAML-safe: a run folder's config.yml stores it as is
     yaml.safe_dump(hp)
     kwargs = _algo_kwargs(algo, hp, 3)["policy_kwargs"]
-    assert kwargs["activation_fn"] is (nn.Tanh if algo in ("ppo", "a2c") else nn.ReLU)
+    assert kwargs["activation_fn"] is (nn.Tanh if algo in ("ppo", "a2c", "ppo_lstm") else nn.ReLU)
 
 
 def test_project_loader_keeps_the_mapping_form_of_older_run_folders(tmp_path: Path) -> None:

@@ -56,7 +56,8 @@ __all__ = [
 ]
 
 #: the algorithms with a hyperparameter file (``agents/hyperparams/{algo}.yml``); the SB3 backend trains them all
-ALGO_NAMES = ("a2c", "ppo", "sac", "td3")
+#: (``ppo_lstm``: sb3-contrib's RecurrentPPO, rl-zoo3's name for it)
+ALGO_NAMES = ("a2c", "ppo", "ppo_lstm", "sac", "td3")
 HYPERPARAMS_DIR = Path(__file__).resolve().parents[1] / "hyperparams"
 #: the largest count (``n_envs``, ``n_timesteps``, ``n_steps``, ...) a hyperparameter file or a flag may give: far above any run
 MAX_COUNT = 10**12
@@ -257,6 +258,8 @@ def parse_schedule(key: str, value: Any) -> tuple[float, bool]:
 
 # Constructor arguments of the algorithms that are counts (positive integers) or real numbers, checked by type and range.
 _COUNTS = ("n_steps", "batch_size", "n_epochs", "buffer_size", "learning_starts", "gradient_steps", "policy_delay")
+#: RecurrentPPO's (``ppo_lstm``) counts in ``policy_kwargs``: the LSTM's units and layers
+_LSTM_COUNTS = ("lstm_hidden_size", "n_lstm_layers")
 _REALS = ("gamma", "gae_lambda", "vf_coef", "max_grad_norm", "tau", "target_policy_noise", "target_noise_clip")
 
 
@@ -301,6 +304,10 @@ def _check_policy_kwargs(policy_kwargs: dict[str, Any]) -> None:
                 _layers(layers, f"policy_kwargs.net_arch[{key!r}]")
         else:
             _layers(arch, "policy_kwargs.net_arch")
+    for key in _LSTM_COUNTS:
+        v = policy_kwargs.get(key, 1)
+        if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= 65536:
+            raise ValueError(f"policy_kwargs.{key} must be an integer in [1, 65536] (ppo_lstm's LSTM), got {str(v)[:40]!r}.")
     if "log_std_init" in policy_kwargs:
         v, (lo, hi) = policy_kwargs["log_std_init"], LOG_STD_INIT_RANGE
         if isinstance(v, bool) or not isinstance(v, int | float) or not _finite(v) or not lo <= v <= hi:

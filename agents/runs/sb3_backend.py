@@ -1,4 +1,4 @@
-"""The SB3 backend (``agents.runs.backend``): Stable-Baselines3 agents (PPO, SAC, TD3, A2C) on the native vector envs.
+"""The SB3 backend (``agents.runs.backend``): SB3 agents (PPO, SAC, TD3, A2C; sb3-contrib's RecurrentPPO) on the native vector envs.
 
 The model is built from the zoo-schema hyperparameters (``agents.runs.hyperparams``: checked
 there, turned into SB3's constructor arguments here, with the zoo's ``lin_`` schedules as
@@ -8,6 +8,11 @@ callback of ``agents.runs.sb3_callbacks``, and loaded by :func:`load_policy`.
 Training envs are ``attitude_gym.envs.sb3.SB3VecEnv`` (the batched core, no per-env Python
 loop) wrapped in ``VecMonitor`` and, if ``normalize``, ``VecNormalize``, whose
 statistics are saved beside the model.
+
+``ppo_lstm`` (rl-zoo3's name) is sb3-contrib's ``RecurrentPPO``: its ``predict`` returns the LSTM state, which
+every evaluation carries from step to step and restarts at each episode start (``agents.evaluation.rollout``,
+``agents.control.residual.ResidualPolicy``, ``attitude_gym.basilisk``'s ``PolicyModule``), as SB3's
+``evaluate_policy`` does in the evaluation callback.
 """
 
 from __future__ import annotations
@@ -20,6 +25,7 @@ from pathlib import Path
 from typing import Any, cast
 
 import numpy as np
+from sb3_contrib import RecurrentPPO
 from stable_baselines3 import A2C, PPO, SAC, TD3
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.noise import NormalActionNoise
@@ -55,7 +61,7 @@ __all__ = [
 
 #: the run folder's model (its statistics: ``vecnormalize.pkl``), a file
 MODEL, MODEL_IS_DIR = "model.zip", False
-ALGOS: dict[str, type[BaseAlgorithm]] = {"ppo": PPO, "sac": SAC, "td3": TD3, "a2c": A2C}
+ALGOS: dict[str, type[BaseAlgorithm]] = {"ppo": PPO, "sac": SAC, "td3": TD3, "a2c": A2C, "ppo_lstm": RecurrentPPO}
 assert sorted(ALGOS) == sorted(ALGO_NAMES), "every algorithm with a hyperparameter file trains here"
 
 
@@ -166,14 +172,14 @@ def start_at_base(model: BaseAlgorithm, log_std: float | None = None) -> None:
     The deterministic action (the policy's mean; ``tanh`` of it for SAC and TD3) is then exactly 0 for
     every observation, so the residual agent acts as its base law; training moves the layer from there
     (its weights' gradient is not zero). ``log_std`` [log of the action std] sets the initial
-    spread: PPO/A2C's state-independent ``log_std``, SAC's log-std layer (weights 0, bias ``log_std``);
+    spread: PPO/A2C/RecurrentPPO's state-independent ``log_std``, SAC's log-std layer (weights 0, bias ``log_std``);
     TD3's exploration is its action noise, so ``log_std`` is refused there.
     """
     import torch as th
 
     policy: Any = model.policy
     with th.no_grad():
-        if isinstance(model, PPO | A2C):
+        if isinstance(model, PPO | A2C | RecurrentPPO):
             layers, std = [policy.action_net], policy.log_std
         elif isinstance(model, SAC):
             layers, std = [policy.actor.mu], None

@@ -19,7 +19,8 @@ The policy is any of:
 * an object with SB3's ``predict(observation, state, episode_start, deterministic)``: the project's policy protocol
   (``agents.evaluation``; PD, MRP steering, ``agents.control.residual.ResidualPolicy``), an SB3 model, or
   ``agents.evaluation.NormalizedPolicy``. It is called on a batch of one observation, its state threaded from call
-  to call with ``episode_start`` True on the first, as ``agents.evaluation.rollout`` does;
+  to call with ``episode_start`` True on the first, as ``agents.evaluation.rollout`` does (a recurrent policy's
+  LSTM state, sb3-contrib's ``RecurrentPPO``, is carried so); the module's ``Reset`` drops the state;
 * a plain callable ``observation (obs_dim,) float32 -> action``.
 
 Timing: put the module in the flight-software task after the guidance, and that task after the dynamics task at
@@ -104,6 +105,7 @@ class PolicyModule(sysModel.SysModel):
         self.rwMotorTorqueOutMsg = messaging.ArrayMotorTorqueMsg()
         self.state = state
         self.builder = ObservationBuilder(state)
+        self.policy, self.deterministic = policy, deterministic
         self.act = as_policy_function(policy, deterministic)
         self.log = PolicyLog()
         self._first = True
@@ -114,7 +116,7 @@ class PolicyModule(sysModel.SysModel):
         self.error: Exception | None = None
 
     def Reset(self, CurrentSimNanos: int) -> None:
-        """Check the inputs, zero the outputs, start an episode."""
+        """Check the inputs, zero the outputs, start an episode (the policy's state dropped)."""
         needed = [("attNavInMsg", self.attNavInMsg), ("attGuidInMsg", self.attGuidInMsg)]
         if self.state.wheels:
             needed += [("rwSpeedsInMsg", self.rwSpeedsInMsg), ("rwParamsInMsg", self.rwParamsInMsg)]
@@ -132,6 +134,7 @@ class PolicyModule(sysModel.SysModel):
                 raise ValueError(f"rwParamsInMsg has numRW={n} wheels; the policy's env has {self.state.action_dim}.")
             self._u_max = np.array(config.uMax[:n], dtype=np.float64)
         self.builder.reset()
+        self.act = as_policy_function(self.policy, self.deterministic)  # a new episode: no state carried over (a recurrent policy's LSTM)
         self._first = True
 
     def UpdateState(self, CurrentSimNanos: int) -> None:
