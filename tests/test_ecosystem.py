@@ -101,7 +101,10 @@ ZOO_OVERRIDES = {
     "a2c": ["n_envs:2", "n_steps:8"],
     "sac": ["n_envs:2", "learning_starts:200", "buffer_size:2000", "batch_size:32"],
     "td3": ["n_envs:2", "learning_starts:200", "buffer_size:2000", "batch_size:32"],
+    "ppo_lstm": ["n_envs:2", "n_steps:64", "batch_size:64", "n_epochs:1"],
 }
+#: where each algorithm's class is (sb3-contrib's RecurrentPPO is the zoo's ppo_lstm)
+ZOO_CLASSES = {"ppo_lstm": "sb3_contrib import RecurrentPPO"}
 
 
 def _zoo(args: list[str], timeout: float = 600) -> subprocess.CompletedProcess[str]:
@@ -116,7 +119,7 @@ def _zoo(args: list[str], timeout: float = 600) -> subprocess.CompletedProcess[s
 @pytest.mark.slow
 @pytest.mark.parametrize("algo", sorted(ZOO_OVERRIDES))
 def test_rl_zoo3_trains_from_each_committed_file(algo: str, tmp_path: Path) -> None:
-    n = 2000 if algo in ("ppo", "a2c") else 1000
+    n = 2000 if algo in ("ppo", "a2c", "ppo_lstm") else 1000
     conf = HYPERPARAMS_DIR / f"{algo}.yml"
     run = ["--algo", algo, "--env", ORBIT, "-conf", str(conf), "-n", str(n), "-f", str(tmp_path), "--eval-freq", "-1"]
     out = _zoo([*run, "--hyperparams", *ZOO_OVERRIDES[algo]])
@@ -124,7 +127,7 @@ def test_rl_zoo3_trains_from_each_committed_file(algo: str, tmp_path: Path) -> N
     (model_file,) = tmp_path.glob(f"{algo}/AttitudeGym-OrbitAxisSpin-v0_1/*.zip")
     # loaded in a fresh interpreter: the zoo's pickled schedules import rl_zoo3, which patches gymnasium
     code = (
-        f"from stable_baselines3 import {algo.upper()} as A; m = A.load({str(model_file)!r}, device='cpu'); "
+        f"from {ZOO_CLASSES.get(algo, 'stable_baselines3 import ' + algo.upper())} as A; m = A.load({str(model_file)!r}, device='cpu'); "
         "print(m.num_timesteps, m.policy_kwargs['activation_fn'].__name__, m.policy_kwargs['net_arch'])"
     )
     loaded = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=300)
