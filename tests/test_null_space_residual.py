@@ -197,6 +197,10 @@ def test_a_null_space_run_trains_saves_reports_and_reloads_with_five_actions(tmp
     ro, m = evaluate(policy, WHEELS, cfg.seeds.held_out, cfg.env_kwargs)
     assert ro.wheel_torques is not None and ro.wheel_torques.shape[-1] == 4
     np.testing.assert_allclose(m["return"], metrics["agent"]["per_seed"]["return"], rtol=1e-6)
+    # --eval-only accepts the folder (its model acts with 5 entries on the env's 4 wheels) and reproduces the metrics
+    assert train.main(["--eval-only", str(run), "-f", str(tmp_path / "eval"), "--no-progress"]) == 0
+    (again,) = (tmp_path / "eval").glob("**/metrics.json")
+    np.testing.assert_array_equal(json.loads(again.read_text())["agent"]["per_seed"]["return"], metrics["agent"]["per_seed"]["return"])
 
 
 @pytest.mark.slow

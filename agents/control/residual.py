@@ -81,6 +81,7 @@ from numpy.typing import NDArray
 from attitude_gym.agents.control.allocation import null_space
 from attitude_gym.agents.control.families import FAMILIES, ControllerFamily
 from attitude_gym.agents.control.mrp_feedback import MRPFeedback
+from attitude_gym.agents.control.rw_motor_torque import WheelArray
 from attitude_gym.agents.numbers import is_finite_number as _finite
 from attitude_gym.guidance.messages import AttGuidMsg
 
@@ -89,6 +90,7 @@ __all__ = [
     "ResidualConfig",
     "ResidualPolicy",
     "ResidualVectorWrapper",
+    "agent_action_dim",
     "null_space_basis",
     "residual_action",
     "residual_action_dim",
@@ -253,6 +255,16 @@ def null_space_basis(base: Any, cfg: ResidualConfig) -> NDArray[np.float64] | No
     if wheels is None:
         raise ValueError("residual null_space redistributes reaction-wheel momentum: it needs a wheel env (actuator='wheels').")
     return wheel_null_space(wheels)
+
+
+def agent_action_dim(env: Any, cfg: ResidualConfig | None) -> int:
+    """The learned policy's action entries on ``env`` (single, vector or wrapped): the env's, plus the null-space ones if on."""
+    n = int(np.prod(env.single_action_space.shape if hasattr(env, "single_action_space") else env.action_space.shape))
+    if cfg is None or not cfg.null_space:
+        return n
+    if getattr(env.unwrapped, "actuator", "torque") != "wheels":
+        raise ValueError("residual null_space redistributes reaction-wheel momentum: it needs a wheel env (actuator='wheels').")
+    return n + wheel_null_space(WheelArray.from_env(env)).shape[1]
 
 
 def residual_action_dim(base: Any, cfg: ResidualConfig) -> int:

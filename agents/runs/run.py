@@ -28,7 +28,7 @@ from typing import Any
 import gymnasium as gym
 import yaml
 
-from attitude_gym.agents.control.residual import ResidualConfig
+from attitude_gym.agents.control.residual import ResidualConfig, agent_action_dim
 from attitude_gym.agents.runs import backend as bk
 from attitude_gym.agents.runs import files
 from attitude_gym.agents.runs.config import RunConfig, RunSeeds, read_config
@@ -189,8 +189,9 @@ def fits_env(backend: bk.Backend, model_path: Path, cfg: RunConfig, file: Path) 
     try:
         obs, _ = env.reset(seed=0)
         action, _ = policy.predict(obs[None], deterministic=True)
-        if tuple(action.shape[1:]) != tuple(env.action_space.shape or ()):
-            raise ValueError(f"actions of shape {action.shape[1:]} for an action space of shape {env.action_space.shape}")
+        expected = (agent_action_dim(env, cfg.residual_settings),)  # the env's, plus a residual's null-space entries
+        if tuple(action.shape[1:]) != expected:
+            raise ValueError(f"actions of shape {action.shape[1:]} where the agent acts with {expected} on {env.action_space.shape}")
     except Exception as exc:  # shapes that do not broadcast, in numpy, torch or the module
         raise RunFolderError(
             f"{file}: the model {model_path.name} does not act on {cfg.env_id} with env_kwargs {cfg.env_kwargs} "
