@@ -11,6 +11,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import yaml
+from test_wheel_learning import ConstantPolicy  # a stand-in residual: the same action (any length) for every observation
 
 from attitude_gym.agents import MRPFeedback, MRPSteering, WheelArray
 from attitude_gym.agents.control.residual import (
@@ -28,17 +29,6 @@ WHEELS = "AttitudeGym/OrbitAxisSpinWheels-v0"
 ORBIT = "AttitudeGym/OrbitAxisSpin-v0"
 ROOT = Path(__file__).resolve().parents[1]
 NULL = ResidualConfig(base="steering", null_space=True, null_space_scale=0.25)
-
-
-class ConstantPolicy:
-    """A stand-in residual: the same action for every observation."""
-
-    def __init__(self, action: np.ndarray) -> None:
-        self.action = np.asarray(action, dtype=np.float32)
-
-    def predict(self, observation, state=None, episode_start=None, deterministic=True):
-        obs = np.asarray(observation)
-        return np.broadcast_to(self.action, (*obs.shape[:-1], self.action.size)).copy(), state
 
 
 def _env_and_steering(**kwargs):
