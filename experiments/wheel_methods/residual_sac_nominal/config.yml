@@ -1,0 +1,125 @@
+algo: sac
+kind: residual
+residual:
+  scale: 1.0
+  gate_angle_deg: 1.0
+  gate_rate: 0.002
+  gate_floor: 0.0
+  integral_gain: 0.0
+  base: steering
+  zero_init: true
+  init_log_std: -2.0
+  keep_best: true
+env_id: AttitudeGym/OrbitAxisSpinWheels-v0
+env_kwargs:
+  actuator: wheels
+seed: 0
+n_timesteps: 500000
+n_envs: 16
+hyperparams:
+  n_envs: 16
+  n_timesteps: 500000
+  policy: MlpPolicy
+  normalize:
+    norm_obs: true
+    norm_reward: false
+  learning_rate: 0.0003
+  buffer_size: 300000
+  batch_size: 256
+  learning_starts: 10000
+  train_freq: 1
+  gradient_steps: 1
+  gamma: 0.99
+  tau: 0.005
+  ent_coef: auto
+  policy_kwargs:
+    net_arch:
+    - 256
+    - 256
+    activation_fn: nn.ReLU
+  residual:
+    scale: 1.0
+    gate_angle_deg: 1.0
+    gate_rate: 0.002
+    gate_floor: 0.0
+    integral_gain: 0.0
+    base: steering
+    zero_init: true
+    init_log_std: -2.0
+    keep_best: true
+hyperparams_source: agents/hyperparams/residual_sac.yml
+eval_freq: 50000
+eval_episodes: 20
+eval_callback_episodes: 8
+save_freq: 100000
+baseline_tuning: grid
+tensorboard_log: /tmp/wheelrl/sac/sac/OrbitAxisSpinWheels-v0_1/tb
+seeds:
+  train:
+  - 0
+  - 1
+  - 2
+  - 3
+  - 4
+  - 5
+  - 6
+  - 7
+  - 8
+  - 9
+  - 10
+  - 11
+  - 12
+  - 13
+  - 14
+  - 15
+  eval_callback:
+  - 16
+  - 17
+  - 18
+  - 19
+  - 20
+  - 21
+  - 22
+  - 23
+  tuning:
+  - 24
+  - 25
+  - 26
+  - 27
+  - 28
+  - 29
+  - 30
+  - 31
+  - 32
+  - 33
+  - 34
+  - 35
+  - 36
+  - 37
+  - 38
+  - 39
+  held_out:
+  - 10000000
+  - 10000001
+  - 10000002
+  - 10000003
+  - 10000004
+  - 10000005
+  - 10000006
+  - 10000007
+  - 10000008
+  - 10000009
+  - 10000010
+  - 10000011
+  - 10000012
+  - 10000013
+  - 10000014
+  - 10000015
+  - 10000016
+  - 10000017
+  - 10000018
+  - 10000019
+command: python train.py --algo sac --kind residual --env AttitudeGym/OrbitAxisSpinWheels-v0
+  --hyperparams agents/hyperparams/residual_sac.yml --no-progress -f /tmp/wheelrl/sac
+run_folder: /tmp/wheelrl/sac/sac/OrbitAxisSpinWheels-v0_1
+created: '2026-12-20T03:17:07+00:00'
