@@ -42,6 +42,7 @@ __all__ = [
     "HYPERPARAMS_DIR",
     "LOG_STD_INIT_RANGE",
     "MAX_COUNT",
+    "METHOD_KEYS",
     "POLICY_NAMES",
     "ZOO_KEYS",
     "check_algo",
@@ -62,6 +63,10 @@ HYPERPARAMS_DIR = Path(__file__).resolve().parents[1] / "hyperparams"
 MAX_COUNT = 10**12
 #: keys of the zoo schema that are not constructor arguments of the algorithm
 ZOO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "noise_type", "noise_std", "frame_stack", "residual")
+#: the learned-controller options (issue 27 part 5), no constructor arguments either: ``privileged_critic`` (true, or a
+#: list of feature names: the critic's privileged features, ``agents.runs.privileged_critic``) and ``caps``
+#: (``{temporal, spatial, sigma}``: the CAPS smoothness terms of PPO's policy loss, ``agents.runs.caps``); PPO only
+METHOD_KEYS = ("privileged_critic", "caps")
 #: the short activation names of the mapping form of ``policy_kwargs`` (older run folders) -> the class's import path
 ACTIVATIONS: dict[str, str] = {"tanh": "torch.nn:Tanh", "relu": "torch.nn:ReLU", "elu": "torch.nn:ELU", "leaky_relu": "torch.nn:LeakyReLU"}
 #: the names a ``policy_kwargs`` string may use, by the argument they may be given to, spelt as in the zoo's files -> import path
@@ -318,4 +323,17 @@ def check_hyperparams(algo: str, hp: dict[str, Any]) -> dict[str, Any]:
             parse_schedule(key, hp[key])
     policy_kwargs = resolve_policy_names(parse_kwargs(hp.get("policy_kwargs")))
     _check_policy_kwargs(policy_kwargs)
+    _check_learned_methods(algo, hp)
     return policy_kwargs
+
+
+def _check_learned_methods(algo: str, hp: dict[str, Any]) -> None:
+    """Refuse a bad ``privileged_critic`` or ``caps`` setting (their modules are imported only when one is set: torch)."""
+    if hp.get("privileged_critic") not in (None, False):
+        from attitude_gym.agents.runs.privileged_critic import check_privileged_critic
+
+        check_privileged_critic(hp["privileged_critic"], algo, hp.get("frame_stack"))
+    if hp.get("caps") is not None:
+        from attitude_gym.agents.runs.caps import check_caps
+
+        check_caps(hp["caps"], algo)

@@ -30,11 +30,21 @@ from attitude_gym.agents.evaluation import NormalizedPolicy
 from attitude_gym.agents.runs import backend as bk
 from attitude_gym.agents.runs import sb3_callbacks as cb
 from attitude_gym.agents.runs.baselines import load_or_tune
+from attitude_gym.agents.runs.caps import CAPSPPO, check_caps
 from attitude_gym.agents.runs.config import RunConfig, RunSeeds
 from attitude_gym.agents.runs.files import CHECKPOINTS
 from attitude_gym.agents.runs.frame_stack import FrameStackPolicy, check_frame_stack
-from attitude_gym.agents.runs.hyperparams import ALGO_NAMES, ZOO_KEYS, check_algo, check_hyperparams, normalize_kwargs, parse_schedule
+from attitude_gym.agents.runs.hyperparams import (
+    ALGO_NAMES,
+    METHOD_KEYS,
+    ZOO_KEYS,
+    check_algo,
+    check_hyperparams,
+    normalize_kwargs,
+    parse_schedule,
+)
 from attitude_gym.agents.runs.legacy import old_module_names
+from attitude_gym.agents.runs.privileged_critic import ActorOnly, PrivilegedCriticPolicy, PrivilegedObservation, check_privileged_critic
 from attitude_gym.envs.sb3 import SB3VecEnv, make_sb3_vec_env
 
 __all__ = [
@@ -69,6 +79,7 @@ def make_training_env(
     stats_path: str | Path | None = None,
     residual: tuple[Any, ResidualConfig] | None = None,
     frame_stack: int | None = None,
+    privileged: tuple[str, ...] | None = None,
 ) -> VecEnv:
     """SB3 VecEnv of ``n_envs`` sub-envs (sub-env i seeded ``seed + i``), monitored and optionally normalised.
 
@@ -76,9 +87,10 @@ def make_training_env(
     ``residual = (baseline, settings)`` the agent's actions are residuals on that tuned classical
     law (``agents.control.residual.ResidualVectorWrapper`` on the native vector env, below SB3's
     adapter and the normalisation). ``frame_stack`` (> 1): ``VecFrameStack`` on top of it all
-    (``agents.runs.frame_stack``).
+    (``agents.runs.frame_stack``). ``privileged`` (feature names): the critic's privileged features appended below the
+    normalisation (``agents.runs.privileged_critic.PrivilegedObservation``).
     """
-    venv = _monitored_env(env_id, n_envs, seed, normalize, env_kwargs, training, stats_path, residual)
+    venv = _monitored_env(env_id, n_envs, seed, normalize, env_kwargs, training, stats_path, residual, privileged)
     n_stack = check_frame_stack(frame_stack)
     return venv if n_stack is None else VecFrameStack(venv, n_stack)
 
@@ -92,6 +104,7 @@ def _monitored_env(
     training: bool,
     stats_path: str | Path | None,
     residual: tuple[Any, ResidualConfig] | None,
+    privileged: tuple[str, ...] | None = None,
 ) -> VecEnv:
     """:func:`make_training_env` below the frame stack."""
     sb3 = cast(SB3VecEnv, make_sb3_vec_env(env_id, n_envs, seed=seed, monitor=False, **(env_kwargs or {})))  # monitored below
@@ -99,6 +112,8 @@ def _monitored_env(
         sb3 = SB3VecEnv(ResidualVectorWrapper(sb3.vector_env, *residual))
         sb3.seed(seed)
     venv: VecEnv = VecMonitor(sb3)
+    if privileged:
+        venv = PrivilegedObservation(venv, privileged)
     if stats_path is not None:
         with old_module_names():
             venv = VecNormalize.load(str(stats_path), venv)
@@ -154,8 +169,9 @@ def build_model(
     """A new ``algo`` model on ``env`` with the zoo-schema ``hyperparams``; CPU, seeded."""
     cls = ALGOS[check_algo(algo)]
     kwargs = _algo_kwargs(algo, hyperparams, int(np.prod(env.action_space.shape or (1,))))
+    cls, policy = _learned_methods(algo, hyperparams, env, cls, kwargs)
     try:
-        return cls(hyperparams["policy"], env, seed=seed, tensorboard_log=tensorboard_log, verbose=verbose, device="cpu", **kwargs)
+        return cls(policy, env, seed=seed, tensorboard_log=tensorboard_log, verbose=verbose, device="cpu", **kwargs)
     except (TypeError, AssertionError, RuntimeError, OverflowError) as exc:  # SB3 asserts some constraints (n_steps * n_envs > 1, ...)
         raise ValueError(f"bad hyperparameter for {algo}: {exc}") from exc
 
@@ -193,6 +209,38 @@ def start_at_base(model: BaseAlgorithm, log_std: float | None = None) -> None:
             std.fill_(log_std)
 
 
+# ------------------------------------------------------------------------------ learned-controller options (issue 27 part 5)
+def privileged_features_of(algo: str, hyperparams: dict[str, Any]) -> tuple[str, ...] | None:
+    """The critic's privileged features of the ``privileged_critic`` setting (``agents.runs.privileged_critic``), None when off."""
+    return check_privileged_critic(hyperparams.get("privileged_critic"), algo, hyperparams.get("frame_stack"))
+
+
+def _learned_methods(
+    algo: str, hp: dict[str, Any], env: VecEnv, cls: type[BaseAlgorithm], kwargs: dict[str, Any]
+) -> tuple[type[BaseAlgorithm], Any]:
+    """The algorithm class and policy of ``hp``'s ``caps`` and ``privileged_critic`` options; ``kwargs`` completed in place."""
+    for key in METHOD_KEYS:
+        kwargs.pop(key, None)
+    policy: Any = hp["policy"]
+    caps = check_caps(hp.get("caps"), algo)
+    if caps is not None:
+        cls = CAPSPPO
+        kwargs.update(caps_temporal=caps["temporal"], caps_spatial=caps["spatial"], caps_sigma=caps["sigma"])
+    if privileged_features_of(algo, hp) is not None:
+        if policy != "MlpPolicy":
+            raise ValueError(f"privileged_critic builds on MlpPolicy (its actor and critic MLPs), got policy {policy!r}.")
+        inner: Any = env
+        while not isinstance(inner, PrivilegedObservation):
+            if not hasattr(inner, "venv"):
+                raise ValueError(
+                    "privileged_critic needs the training env with the privileged features (make_training_env(privileged=...))."
+                )
+            inner = inner.venv
+        policy = PrivilegedCriticPolicy
+        kwargs["policy_kwargs"] = {**kwargs.get("policy_kwargs", {}), "n_flyable": inner.n_flyable}
+    return cls, policy
+
+
 # ------------------------------------------------------------------------------ the backend contract
 def check_settings(algo: str, hyperparams: dict[str, Any], env_runners: int | None) -> None:
     """Every SB3 algorithm of :data:`ALGOS` trains here; the hyperparameters are checked by building the model (``run.new_run``)."""
@@ -202,7 +250,13 @@ def check_settings(algo: str, hyperparams: dict[str, Any], env_runners: int | No
 def check_model(algo: str, hyperparams: dict[str, Any], env_id: str, env_kwargs: dict[str, Any], seed: int) -> None:
     """Build the model once on a copy of the training env: every bad hyperparameter is found before the run folder exists."""
     probe = make_training_env(
-        env_id, hyperparams["n_envs"], 0, hyperparams.get("normalize", False), env_kwargs, frame_stack=hyperparams.get("frame_stack")
+        env_id,
+        hyperparams["n_envs"],
+        0,
+        hyperparams.get("normalize", False),
+        env_kwargs,
+        frame_stack=hyperparams.get("frame_stack"),
+        privileged=privileged_features_of(algo, hyperparams),
     )
     try:
         build_model(algo, probe, hyperparams, seed)
@@ -210,10 +264,14 @@ def check_model(algo: str, hyperparams: dict[str, Any], env_id: str, env_kwargs:
         probe.close()
 
 
-def load_algorithm(algo: str, path: str | Path, **kwargs: Any) -> BaseAlgorithm:
-    """``ALGOS[algo].load(path, **kwargs)``, also for a model saved under old module paths (``agents.runs.legacy``)."""
+def load_algorithm(algo: str, path: str | Path, hyperparams: dict[str, Any] | None = None, **kwargs: Any) -> BaseAlgorithm:
+    """``ALGOS[algo].load(path, **kwargs)``, also for a model saved under old module paths (``agents.runs.legacy``).
+
+    With the run's ``hyperparams``, a CAPS run loads as :class:`~attitude_gym.agents.runs.caps.CAPSPPO` (to train on).
+    """
+    cls = CAPSPPO if hyperparams is not None and algo == "ppo" and check_caps(hyperparams.get("caps")) is not None else ALGOS[algo]
     with old_module_names():
-        return ALGOS[algo].load(str(path), **kwargs)
+        return cls.load(str(path), **kwargs)
 
 
 def load_policy(model_path: str | Path, cfg: RunConfig) -> tuple[BaseAlgorithm, NormalizedPolicy]:
@@ -224,12 +282,16 @@ def load_policy(model_path: str | Path, cfg: RunConfig) -> tuple[BaseAlgorithm, 
     model = load_algorithm(cfg.algo, model_path, device="cpu")
     n_stack = check_frame_stack(cfg.hyperparams.get("frame_stack"))
     acting: Any = model if n_stack is None else FrameStackPolicy(model, n_stack)
+    if isinstance(model.policy, PrivilegedCriticPolicy):  # the actor alone, on the flyable observation
+        acting = ActorOnly(model)
     stats = cb.vecnormalize_path_for(model_path)
     if not stats.is_file():
         return model, NormalizedPolicy(acting)
     with stats.open("rb") as f, old_module_names():
         vn = pickle.load(f)  # the pickled VecNormalize without its venv
     obs_rms = vn.obs_rms if vn.norm_obs else None
+    if isinstance(acting, ActorOnly) and obs_rms is not None:
+        obs_rms = acting.flyable_statistics(obs_rms)
     return model, NormalizedPolicy(acting, obs_rms, clip_obs=vn.clip_obs, epsilon=vn.epsilon)
 
 
@@ -257,14 +319,23 @@ def train(run_dir: Path, cfg: RunConfig, signals: bk.Signals, resume: bool, opti
     residual = residual_base(run_dir, cfg, seeds, options.progress)
     norm = hp.get("normalize", False)
     stack = hp.get("frame_stack")
+    priv = privileged_features_of(algo, hp)
     env = make_training_env(
-        env_id, cfg.n_envs, seeds.train[0], norm, kw, training=True, stats_path=stats, residual=residual, frame_stack=stack
+        env_id, cfg.n_envs, seeds.train[0], norm, kw, training=True, stats_path=stats, residual=residual, frame_stack=stack, privileged=priv
     )
     eval_env = make_training_env(
-        env_id, len(seeds.eval_callback), seeds.eval_callback[0], norm, kw, training=False, residual=residual, frame_stack=stack
+        env_id,
+        len(seeds.eval_callback),
+        seeds.eval_callback[0],
+        norm,
+        kw,
+        training=False,
+        residual=residual,
+        frame_stack=stack,
+        privileged=priv,
     )
     if ckpt:
-        model = load_algorithm(algo, ckpt[0], env=env, device="cpu", tensorboard_log=cfg.tensorboard_log, verbose=options.verbose)
+        model = load_algorithm(algo, ckpt[0], hp, env=env, device="cpu", tensorboard_log=cfg.tensorboard_log, verbose=options.verbose)
         last = run_dir / CHECKPOINTS / "last.json"
         buffer = run_dir / CHECKPOINTS / "replay_buffer.pkl"
         if buffer.is_file() and last.is_file() and json.loads(last.read_text()).get("replay_buffer_steps") == ckpt[1]:
