@@ -1,7 +1,0 @@
-# CAPS (Mysore et al. 2021) on PPO, a flat override of ppo.yml, for pure or residual runs:
-#   python train.py --env AttitudeGym/OrbitAxisSpin-v0 --kind pure --hyperparams agents/hyperparams/ppo_caps.yml
-# caps (attitude_gym.agents.runs.caps): PPO's policy loss plus temporal * mean ||mu(s_t) - mu(s_t+1)|| (within an
-# episode) plus spatial * mean ||mu(s) - mu(s + n)||, n ~ N(0, sigma^2) in normalised-observation units; mu is the
-# policy's deterministic action. Against the limit cycle a steep policy makes near zero error under the 1 s
-# zero-order hold (pure PPO: 100 % chatter, docs/results/index.md's ablation).
-caps: {temporal: 0.5, spatial: 0.5, sigma: 0.05}
