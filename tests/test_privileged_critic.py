@@ -124,12 +124,14 @@ def test_a_tiny_run_trains_and_evaluates_the_actor_alone_on_the_flyable_observat
     with (run / "vecnormalize.pkl").open("rb") as f:
         vn = pickle.load(f)
     width = model.policy.observation_space.shape[0]
-    assert vn.obs_rms.mean.shape == (width,) and np.all(vn.obs_rms.var[model.policy.n_flyable + 1 :] > 0.0)  # normalised too (the delay is 0 here)
+    # the privileged part is normalised too (its delay entry is 0 in this env)
+    assert vn.obs_rms.mean.shape == (width,) and np.all(vn.obs_rms.var[model.policy.n_flyable + 1 :] > 0.0)
     env = gym.make(ORBIT, **cfg.env_kwargs)
     obs, _ = env.reset(seed=10)
     action, _ = agent.predict(obs[None])  # the plain observation: what flies
     full = np.concatenate([obs, np.random.default_rng(2).normal(size=width - obs.size)])
-    expected, _ = model.predict(np.clip((full - vn.obs_rms.mean) / np.sqrt(vn.obs_rms.var + vn.epsilon), -10, 10).astype(np.float32), deterministic=True)
+    normalised = np.clip((full - vn.obs_rms.mean) / np.sqrt(vn.obs_rms.var + vn.epsilon), -10, 10).astype(np.float32)
+    expected, _ = model.predict(normalised, deterministic=True)
     np.testing.assert_array_equal(action[0], expected)
     assert fits_env(sb, run / "model.zip", cfg, run / "config.yml") is not None  # --eval-only's check
     with pytest.raises(ValueError, match="flyable observation"):
@@ -156,7 +158,7 @@ def test_the_option_is_ppos_and_refuses_the_settings_it_makes() -> None:
         check_privileged_critic(True, "sac")
     assert check_privileged_critic(["inertia", "control_delay"]) == ("control_delay", "inertia")  # FEATURES' order
     assert check_privileged_critic(False) is None
-    model, env = _model()
+    _, env = _model()
     with pytest.raises(ValueError, match="share_features_extractor is set by privileged_critic"):
         PrivilegedCriticPolicy(env.observation_space, env.action_space, lambda _: 3e-4, n_flyable=4, share_features_extractor=True)
     env.close()

@@ -173,7 +173,7 @@ class CAPSPPO(PPO):
             if pending:
                 pending.pop().backward()
 
-        policy.evaluate_actions = evaluate_with_caps  # type: ignore[method-assign]
+        policy.evaluate_actions = evaluate_with_caps  # type: ignore[method-assign, assignment]
         optimizer.zero_grad = zero_grad_then_caps  # type: ignore[method-assign]
         try:
             super().train()

@@ -214,7 +214,7 @@ class PrivilegedCriticPolicy(ActorCriticPolicy):
         assert isinstance(self.observation_space, spaces.Box)
         self.pi_features_extractor = FlyableFeatures(self.observation_space, self.n_flyable)
         self.features_extractor = self.pi_features_extractor  # SB3's name for the actor's extractor
-        self.mlp_extractor = AsymmetricMlpExtractor(
+        self.mlp_extractor = AsymmetricMlpExtractor(  # type: ignore[assignment]  # MlpExtractor's interface, two input widths
             self.n_flyable, int(self.observation_space.shape[0]), self.net_arch, self.activation_fn, self.device
         )
 
@@ -246,7 +246,7 @@ class ActorOnly:
         if not isinstance(policy, PrivilegedCriticPolicy):
             raise ValueError(f"ActorOnly needs a model with PrivilegedCriticPolicy, got {type(policy).__name__}.")
         self.model, self.n_flyable = model, policy.n_flyable
-        self.n_privileged = int(policy.observation_space.shape[0]) - self.n_flyable
+        self.n_privileged = int(np.prod(policy.observation_space.shape or (0,))) - self.n_flyable
 
     def flyable_statistics(self, obs_rms: Any) -> _FlyableStatistics:
         """``obs_rms`` restricted to the flyable entries."""
