@@ -1,0 +1,70 @@
+"""A learned method's run against the committed folder it is measured by: the Markdown rows of docs/results/learned_methods.md.
+
+    python experiments/learned_methods.py RUN_FOLDER COMMITTED_FOLDER [--copy experiments/learned_methods/NAME]
+
+Both folders' ``metrics.json`` must hold the same held-out seeds (asserted). Per metric: each agent's mean ± s.d. over
+the seeds, and the paired difference run - committed with its standard error (s.d. of the differences / sqrt(n));
+"better" when it is beyond two standard errors. ``--copy`` keeps the run's ``metrics.json``, ``report.md`` and
+``config.yml`` in a folder of the repository (a run that does not go into ``pretrained/``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+#: (key of the per-seed metrics, label, higher is better)
+ROWS = (
+    ("return", "return", True),
+    ("steady_state_rms_error_deg", "steady-state RMS error [deg]", False),
+    ("settling_time_s", "settling time [s]", False),
+    ("control_effort", "control effort", False),
+    ("chatter", "chatter, 2nd half [fraction of the limit]", False),
+    ("chatter_episode", "chatter, whole episode [fraction of the limit]", False),
+    ("success", "success rate", True),
+)
+
+
+def rows(run: Path, committed: Path) -> list[str]:
+    """The Markdown table of ``run`` against ``committed`` (their ``metrics.json``)."""
+    a, b = (json.loads((p / "metrics.json").read_text()) for p in (run, committed))
+    if a["seeds"] != b["seeds"]:
+        raise SystemExit(f"error: {run} and {committed} were evaluated on different seeds; compare the same held-out seeds.")
+    out = [
+        f"| metric | {run.name} (mean ± s.d.) | {committed.name} (mean ± s.d.) | difference (s.e.) | verdict |",
+        "|---|---|---|---|---|",
+    ]
+    for key, label, higher in ROWS:
+        x, y = (np.asarray(m["agent"]["per_seed"][key], dtype=float) for m in (a, b))
+        d = x - y
+        se = float(d.std(ddof=1) / np.sqrt(d.size))
+        mean = float(d.mean())
+        beyond = abs(mean) > 2.0 * se and mean != 0.0
+        verdict = ("run" if (mean > 0) == higher else "committed") if beyond else "tie"
+        run_cell, committed_cell = (f"{v.mean():.4g} ± {v.std(ddof=1):.3g}" for v in (x, y))
+        out.append(f"| {label} | {run_cell} | {committed_cell} | {mean:+.3g} ({se:.2g}) | {verdict} |")
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Print the table; with ``--copy`` keep the run's records."""
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("run", type=Path)
+    parser.add_argument("committed", type=Path)
+    parser.add_argument("--copy", type=Path, help="keep the run's metrics.json, report.md and config.yml here")
+    args = parser.parse_args(argv)
+    print("\n".join(rows(args.run, args.committed)))
+    if args.copy is not None:
+        args.copy.mkdir(parents=True, exist_ok=True)
+        for name in ("metrics.json", "report.md", "config.yml", "training.json"):
+            if (args.run / name).is_file():
+                shutil.copy2(args.run / name, args.copy / name)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
