@@ -32,6 +32,7 @@ COVERED = {
     "experiments/classical.py": "test_classical",
     "experiments/failure_levels.py": "test_failure_levels",
     "experiments/generalization.py": "test_generalization",
+    "experiments/learned_methods.py": "test_learned_methods",
     "experiments/robustness.py": "test_robustness",
     "experiments/search.py": "test_search",
     "experiments/wheel_baselines.py": "test_wheel_baselines",
@@ -62,6 +63,15 @@ def test_record_reference_trajectories(tmp_path: Path) -> None:
             assert n == 20
             for key in ("sigma_BN", "omega_BN_B", "reward", "guidance"):
                 np.testing.assert_allclose(got[f"{case}/{key}"], ref[f"{case}/{key}"][:n], rtol=0, atol=1e-12, err_msg=f"{case}/{key}")
+
+
+def test_learned_methods(tmp_path: Path) -> None:
+    """A folder against itself: every difference 0, every verdict a tie; --copy keeps its records."""
+    run = "pretrained/robust_delay1_residual_ppo_OrbitAxisSpin-v0"
+    out = _run("experiments/learned_methods.py", run, run, "--copy", str(tmp_path / "kept"))
+    lines = out.strip().splitlines()
+    assert len(lines) == 2 + 7 and all(line.endswith("| tie |") and "+0 (0)" in line for line in lines[2:]), out
+    assert json.loads((tmp_path / "kept" / "metrics.json").read_text())["seeds"] == list(range(10_000_000, 10_000_020))
 
 
 @pytest.mark.slow
