@@ -97,6 +97,7 @@ nav:
       - results/index.md
       - The committed policies: results/policies.md
       - On reaction wheels: results/wheels.md
+      - Learned methods (privileged critic, CAPS): results/learned_methods.md
       - The robustness benchmark: results/robustness.md
   - Benchmarks: benchmarks.md
   - API reference:
