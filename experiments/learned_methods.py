@@ -35,7 +35,7 @@ def rows(run: Path, committed: Path) -> list[str]:
     if a["seeds"] != b["seeds"]:
         raise SystemExit(f"error: {run} and {committed} were evaluated on different seeds; compare the same held-out seeds.")
     out = [
-        f"| metric | {run.name} (mean ± s.d.) | {committed.name} (mean ± s.d.) | difference (s.e.) | verdict |",
+        "| metric | run (mean ± s.d.) | committed (mean ± s.d.) | difference run - committed (s.e.) | verdict |",
         "|---|---|---|---|---|",
     ]
     for key, label, higher in ROWS:
