@@ -110,14 +110,21 @@ def test_the_action_is_independent_of_the_privileged_features_bit_for_bit() -> N
     env.close()
 
 
-def test_a_tiny_run_trains_and_evaluates_the_actor_alone_on_the_flyable_observation(tmp_path: Path) -> None:
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A 512-step privileged-critic run through ``train.py`` (pure, on a randomised inertia and disturbance)."""
     from attitude_gym import train
 
+    folder = tmp_path_factory.mktemp("privileged")
     override = ROOT / "agents" / "hyperparams" / "residual_privileged.yml"
     kwargs = ["--env-kwargs", "inertia_randomization:0.1", "disturbance_torque_randomization:1e-5"]
     tiny = ["-n", "512", "--n-envs", "2", "--eval-episodes", "2", "--eval-freq", "256", "--pd-tuning", "rule", "--no-progress"]
-    assert train.main([*tiny, *kwargs, "--kind", "pure", "--hyperparams", str(override), "-f", str(tmp_path)]) == 0
-    run = tmp_path / "ppo" / "OrbitAxisSpin-v0_1"
+    assert train.main([*tiny, *kwargs, "--kind", "pure", "--hyperparams", str(override), "-f", str(folder)]) == 0
+    return folder / "ppo" / "OrbitAxisSpin-v0_1"
+
+
+def test_a_tiny_run_trains_and_evaluates_the_actor_alone_on_the_flyable_observation(tiny_run: Path) -> None:
+    run = tiny_run
     cfg = read_config(run)
     model, agent = sb.load_policy(run / "model.zip", cfg)
     assert isinstance(model.policy, PrivilegedCriticPolicy) and isinstance(agent.model, ActorOnly)
@@ -138,6 +145,20 @@ def test_a_tiny_run_trains_and_evaluates_the_actor_alone_on_the_flyable_observat
         agent.model.predict(full[None])  # the actor alone refuses the training env's wider observation
     env.close()
     assert json.loads((run / "metrics.json").read_text())["num_timesteps"] in (0, 256, 512)
+
+
+@pytest.mark.basilisk
+def test_the_actor_alone_flies_in_basilisk_as_in_the_env(tiny_run: Path) -> None:
+    from attitude_gym.agents.runs.report import agent_policy
+    from attitude_gym.basilisk import env_rollout, fly
+
+    cfg = read_config(tiny_run)
+    _, policy = agent_policy(tiny_run, cfg, tiny_run / "model.zip", cfg.seeds)
+    seed = cfg.seeds.held_out[0]
+    flown = fly(policy, ORBIT, seed, 20, **cfg.env_kwargs)
+    diff = flown.max_differences(env_rollout(policy, ORBIT, seed, 20, **cfg.env_kwargs))
+    assert diff["sigma_BN"] <= 1e-9 and diff["omega_BN_B"] <= 1e-9 and diff["actions"] <= 1e-9, diff
+    assert np.abs(flown.actions).max() > 0.0  # the network acted
 
 
 @pytest.mark.parametrize(
