@@ -164,3 +164,11 @@ def test_caps_is_ppos_option() -> None:
     with pytest.raises(ValueError, match="regularises PPO's policy loss"):
         check_caps({"temporal": 1.0}, "sac")
     assert check_caps({"spatial": 0.2}) == {"temporal": 0.0, "spatial": 0.2, "sigma": 0.05}
+
+
+@pytest.mark.parametrize("option", [{"caps": {"temporal": 1.0}}, {"privileged_critic": True}], ids=["caps", "privileged_critic"])
+def test_the_rllib_backend_refuses_the_sb3_options_by_name(option: dict) -> None:
+    from attitude_gym.agents.runs import rllib
+
+    with pytest.raises(ValueError, match=f"{next(iter(option))} is an option of the sb3 backend's PPO"):
+        rllib.check_settings("ppo", {"n_envs": 2, **option}, 1)

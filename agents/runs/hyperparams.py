@@ -5,6 +5,8 @@ The same file trains with ``python train.py`` (either backend) and with
 ``n_timesteps``, ``policy``, ``normalize`` (bool, a mapping of ``VecNormalize`` arguments or the
 zoo's ``"dict(norm_obs=True, ...)"`` string), ``noise_type``/``noise_std`` for off-policy
 exploration, ``frame_stack`` (the last n observations side by side: ``agents.runs.frame_stack``),
+``privileged_critic`` and ``caps`` (PPO on the SB3 backend: the asymmetric actor-critic of
+``agents.runs.privileged_critic`` and the CAPS smoothness terms of ``agents.runs.caps``, :data:`METHOD_KEYS`),
 ``policy_kwargs`` as the zoo's Python string (``"dict(net_arch=[128, 128], activation_fn=nn.Tanh)"``), and the
 algorithm's own constructor arguments. ``learning_rate`` and
 ``clip_range`` accept the zoo's ``lin_<value>`` linear schedules (:func:`parse_schedule`).

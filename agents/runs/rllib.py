@@ -72,7 +72,7 @@ from attitude_gym.agents.runs import backend as bk
 from attitude_gym.agents.runs.baselines import load_or_tune
 from attitude_gym.agents.runs.config import RunConfig, RunSeeds
 from attitude_gym.agents.runs.files import CHECKPOINTS, atomic_save, atomic_write_text
-from attitude_gym.agents.runs.hyperparams import check_hyperparams, normalize_kwargs, parse_kwargs, resolve_policy_names
+from attitude_gym.agents.runs.hyperparams import METHOD_KEYS, check_hyperparams, normalize_kwargs, parse_kwargs, resolve_policy_names
 from attitude_gym.agents.runs.legacy import old_module_names
 
 __all__ = [
@@ -174,6 +174,9 @@ def check_settings(algo: str, hyperparams: dict[str, Any], env_runners: int | No
     runner_envs(algo, int(hyperparams["n_envs"]), int(env_runners or 1))
     if hyperparams.get("frame_stack") not in (None, 1):
         raise ValueError("frame_stack (agents.runs.frame_stack) is the sb3 backend's; drop it or train with --backend sb3.")
+    for key in METHOD_KEYS:  # the learned-controller options (agents.runs.privileged_critic, agents.runs.caps)
+        if hyperparams.get(key) not in (None, False):
+            raise ValueError(f"{key} is an option of the sb3 backend's PPO; drop it or train with --backend sb3.")
 
 
 def check_model(algo: str, hyperparams: dict[str, Any], env_id: str, env_kwargs: dict[str, Any], seed: int) -> None:
