@@ -172,3 +172,15 @@ def test_the_rllib_backend_refuses_the_sb3_options_by_name(option: dict) -> None
 
     with pytest.raises(ValueError, match=f"{next(iter(option))} is an option of the sb3 backend's PPO"):
         rllib.check_settings("ppo", {"n_envs": 2, **option}, 1)
+
+
+@pytest.mark.parametrize("name", ["ppo_caps.yml", "residual_caps.yml"])
+def test_the_caps_configs_are_checked_overrides(name: str) -> None:
+    import yaml
+
+    from attitude_gym.agents.runs.hyperparams import HYPERPARAMS_DIR
+
+    table = yaml.safe_load((HYPERPARAMS_DIR / name).read_text())
+    assert check_caps(table["caps"]) == {"temporal": 0.5, "spatial": 0.5, "sigma": 0.05}
+    check_hyperparams("ppo", table)
+    assert ("residual" in table) == name.startswith("residual")
