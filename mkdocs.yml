@@ -98,6 +98,7 @@ nav:
       - The committed policies: results/policies.md
       - On reaction wheels: results/wheels.md
       - Learned methods on reaction wheels: results/wheel_methods.md
+      - Learned methods (privileged critic, CAPS): results/learned_methods.md
       - The robustness benchmark: results/robustness.md
   - Benchmarks: benchmarks.md
   - API reference:

@@ -5,6 +5,8 @@ The same file trains with ``python train.py`` (either backend) and with
 ``n_timesteps``, ``policy``, ``normalize`` (bool, a mapping of ``VecNormalize`` arguments or the
 zoo's ``"dict(norm_obs=True, ...)"`` string), ``noise_type``/``noise_std`` for off-policy
 exploration, ``frame_stack`` (the last n observations side by side: ``agents.runs.frame_stack``),
+``privileged_critic`` and ``caps`` (PPO on the SB3 backend: the asymmetric actor-critic of
+``agents.runs.privileged_critic`` and the CAPS smoothness terms of ``agents.runs.caps``, :data:`METHOD_KEYS`),
 ``policy_kwargs`` as the zoo's Python string (``"dict(net_arch=[128, 128], activation_fn=nn.Tanh)"``), and the
 algorithm's own constructor arguments. ``learning_rate`` and
 ``clip_range`` accept the zoo's ``lin_<value>`` linear schedules (:func:`parse_schedule`).
@@ -42,6 +44,7 @@ __all__ = [
     "HYPERPARAMS_DIR",
     "LOG_STD_INIT_RANGE",
     "MAX_COUNT",
+    "METHOD_KEYS",
     "POLICY_NAMES",
     "ZOO_KEYS",
     "check_algo",
@@ -63,6 +66,10 @@ HYPERPARAMS_DIR = Path(__file__).resolve().parents[1] / "hyperparams"
 MAX_COUNT = 10**12
 #: keys of the zoo schema that are not constructor arguments of the algorithm
 ZOO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "noise_type", "noise_std", "frame_stack", "residual")
+#: the learned-controller options (issue 27 part 5), no constructor arguments either: ``privileged_critic`` (true, or a
+#: list of feature names: the critic's privileged features, ``agents.runs.privileged_critic``) and ``caps``
+#: (``{temporal, spatial, sigma}``: the CAPS smoothness terms of PPO's policy loss, ``agents.runs.caps``); PPO only
+METHOD_KEYS = ("privileged_critic", "caps")
 #: the short activation names of the mapping form of ``policy_kwargs`` (older run folders) -> the class's import path
 ACTIVATIONS: dict[str, str] = {"tanh": "torch.nn:Tanh", "relu": "torch.nn:ReLU", "elu": "torch.nn:ELU", "leaky_relu": "torch.nn:LeakyReLU"}
 #: the names a ``policy_kwargs`` string may use, by the argument they may be given to, spelt as in the zoo's files -> import path
@@ -325,4 +332,17 @@ def check_hyperparams(algo: str, hp: dict[str, Any]) -> dict[str, Any]:
             parse_schedule(key, hp[key])
     policy_kwargs = resolve_policy_names(parse_kwargs(hp.get("policy_kwargs")))
     _check_policy_kwargs(policy_kwargs)
+    _check_learned_methods(algo, hp)
     return policy_kwargs
+
+
+def _check_learned_methods(algo: str, hp: dict[str, Any]) -> None:
+    """Refuse a bad ``privileged_critic`` or ``caps`` setting (their modules are imported only when one is set: torch)."""
+    if hp.get("privileged_critic") not in (None, False):
+        from attitude_gym.agents.runs.privileged_critic import check_privileged_critic
+
+        check_privileged_critic(hp["privileged_critic"], algo, hp.get("frame_stack"))
+    if hp.get("caps") is not None:
+        from attitude_gym.agents.runs.caps import check_caps
+
+        check_caps(hp["caps"], algo)
