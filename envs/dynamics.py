@@ -58,7 +58,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from attitude_gym.guidance.compiler import jit
+from attitude_gym.guidance.compiler import jit, jit_inline
 from attitude_gym.guidance.kinematics import (
     _add,
     _cross,
@@ -195,7 +195,7 @@ def _wheel_slots(n_wheels):
     return 4 if n_wheels <= 4 else 8
 
 
-@jit
+@jit_inline
 def _new_wheel_lanes(m, n_wheels):
     """``_new_lanes`` with the wheel rows of ``n_wheels`` wheels; the unused wheel slots are zero in every lane."""
     slots = _wheel_slots(n_wheels)
@@ -204,7 +204,7 @@ def _new_wheel_lanes(m, n_wheels):
     return w
 
 
-@jit
+@jit_inline
 def _new_lanes(m):
     """Scratch for ``m`` spacecraft (m <= LANES): uninitialised, but the padding lanes of the sweep are zero."""
     return _new_lanes_rows(m, LANE_ROWS)
@@ -264,7 +264,7 @@ def _load_lane(w, lane, sigma, omega, torque, J, J_inv, G, r_BN_N):
     w[L_IN_RANGE * LANES + lane] = 1.0
 
 
-@jit
+@jit_inline
 def _load_wheel_lane(w, lane, external_torque, M_inv, momentum):
     """The wheel rows shared by all wheels of a lane: external torque [N m], ``[M]^-1``, wheel momentum ``p`` [N m s].
 
@@ -276,7 +276,7 @@ def _load_wheel_lane(w, lane, external_torque, M_inv, momentum):
         _set_lane3(w, L_MINV + 3 * i, lane, M_inv[i])
 
 
-@jit
+@jit_inline
 def _load_wheel(w, lane, i, speed, axis, command, max_speed, inv_js):
     """Wheel ``i`` of a lane: speed [rad/s], unit axis, commanded motor torque [N m] (clipped), speed limit [rad/s], 1/Js."""
     base = (L_WHEEL + W_STRIDE * i) * LANES + lane

@@ -19,7 +19,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from attitude_gym.guidance.compiler import jit
+from attitude_gym.guidance.compiler import jit, jit_inline
 
 __all__ = ["new_keys", "standard_normal", "uniform"]
 
@@ -79,7 +79,7 @@ def _normal(key, counter, stream, j, dim):
     return c if j < p else s
 
 
-@jit
+@jit_inline
 def _normal3(key, counter, stream):
     """The three standard normal numbers of ``_normal(..., j, 3)``, j = 0, 1, 2, from two pairs."""
     base = _draw_base(key, counter, stream)

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from attitude_gym.guidance.compiler import jit
+from attitude_gym.guidance.compiler import jit, jit_inline
 from attitude_gym.guidance.kinematics import _rows, _vec
 from attitude_gym.guidance.messages import AttGuidMsg
 from attitude_gym.guidance.validation import as_positive_scalar
@@ -51,7 +51,7 @@ def _sqrt_map_into(out, n, k, x, scale):
         out[n, k + i] = min(max(y[i] / norm * math.sqrt(min(norm, 1.0)), -1.0), 1.0) if norm > 0.0 else 0.0
 
 
-@jit
+@jit_inline
 def _encode_into(out, n, sigma_BR, omega_BR_B, omega_RN_B, domega_RN_B, rate_scale, accel_scale, mode):
     """Write the observation entries of one guidance message into row ``n`` of ``out``, in [-1, 1].
 

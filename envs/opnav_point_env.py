@@ -15,7 +15,7 @@ from attitude_gym.envs.dispatch import TaskKernels
 from attitude_gym.envs.layout import C_NAV, CFG_TASK, FLAG, FLOAT, IX_TASK, OMEGA, OUT_TASK, REF_VALID, SIGMA, TASK, TIME, Block, Layout, R
 from attitude_gym.envs.orbit import OrbitSampler
 from attitude_gym.envs.step import _const3, _finish, _get3, _nav_state, _set3, _set_guidance, _set_true_error
-from attitude_gym.guidance.compiler import jit
+from attitude_gym.guidance.compiler import jit, jit_inline
 from attitude_gym.guidance.kinematics import _cross, _dot, _matTvec, _matvec, _mrp_to_dcm, _norm, _scale
 from attitude_gym.guidance.opnav_point import OpNavPoint, _heading_available, _hold, _opnav_error
 from attitude_gym.guidance.search_scan import MIN_SPACING_DEG, TABLE_SIZE, SpiralScan, _spiral_rate
@@ -86,7 +86,7 @@ K_SCAN, K_SCAN_SPEED, K_SCAN_T, K_SCAN_E1, K_SCAN_B, K_SCAN_KAPPA, K_SCAN_DKAPPA
 IX_OBS_FLAG, IX_OBS_PHASE = TASK_INDICES["obs_heading"], TASK_INDICES["obs_phase"]
 
 
-@jit
+@jit_inline
 def _measure_heading(x, n, cfg, key, step):
     """Noisy heading to the planet centre in C components [m], whether it is in view, and ``[BN]``."""
     BN = _mrp_to_dcm(_get3(x, n, SIGMA))
@@ -112,7 +112,7 @@ def _camera_dcm(cfg):
     return (_const3(cfg, K_CB), _const3(cfg, K_CB + 3), _const3(cfg, K_CB + 6))
 
 
-@jit
+@jit_inline
 def _guidance(x, y, keys, cfg, ix, n, step, dt):
     """Camera measurement -> opNavPoint (with the heading hold when ``time_out > 0``): held heading in ``x``, message in ``y``.
 
@@ -173,7 +173,7 @@ def _guidance(x, y, keys, cfg, ix, n, step, dt):
     y[POINTING_ERR_DEG, n] = math.degrees(math.atan2(_norm(_cross(h_c, true_B)), _dot(h_c, true_B)))
 
 
-@jit
+@jit_inline
 def _finish_opnav(y, n, cfg, ix, obs):
     """``_finish`` and the task's entries: the heading flag and the scan phase."""
     _finish(y, n, cfg, ix, obs)

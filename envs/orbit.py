@@ -29,7 +29,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from attitude_gym.guidance.compiler import jit
+from attitude_gym.guidance.compiler import jit, jit_inline
 from attitude_gym.guidance.kinematics import _add, _dot, _matmul, _matTvec, _Mi, _norm, _put, _scale, _vec
 from attitude_gym.guidance.validation import as_finite_scalar, as_positive_scalar, as_vector3
 
@@ -64,7 +64,7 @@ def _stumpff(z):
     return c, s
 
 
-@jit
+@jit_inline
 def _kepler_propagate(r0, v0, mu, duration):
     """Kernel: elliptic two-body propagation of one state (3-tuples) by ``duration`` [s]; returns ``(r, v)``."""
     sqmu = math.sqrt(mu)

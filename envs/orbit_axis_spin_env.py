@@ -25,7 +25,7 @@ from attitude_gym.envs.dispatch import TaskKernels
 from attitude_gym.envs.layout import C_MU, C_NAV, CFG_TASK, IX_TASK, OMEGA, REF_VALID, SIGMA, TASK, Block, Layout, R, V
 from attitude_gym.envs.orbit import OrbitSampler
 from attitude_gym.envs.step import _finish, _get3, _nav_state, _set_guidance, _set_true_error
-from attitude_gym.guidance.compiler import jit
+from attitude_gym.guidance.compiler import jit, jit_inline
 from attitude_gym.guidance.kinematics import _dcm_to_mrp
 from attitude_gym.guidance.orbit_axis_spin import OrbitAxisSpin, _initial_spin_angle, _spun_reference
 from attitude_gym.guidance.orbit_frames import _orbit_frame, orbit_frame_arrays
@@ -50,14 +50,14 @@ K_VELOCITY, K_OMEGA_SPIN = TASK_CONSTANTS["velocity_frame"], TASK_CONSTANTS["ome
 IX_O_SPIN, IX_B_SPIN = TASK_INDICES["o_spin"], TASK_INDICES["b_spin"]
 
 
-@jit
+@jit_inline
 def _orbit_reference(x, n, cfg):
     """``sigma_R0N``, ``omega_R0N_N``, ``domega_R0N_N`` of the configured orbit frame."""
     R0N, omega, domega = _orbit_frame(cfg[K_VELOCITY] > 0.0, _get3(x, n, R), _get3(x, n, V), cfg[C_MU])
     return _dcm_to_mrp(R0N), omega, domega
 
 
-@jit
+@jit_inline
 def _guidance(x, y, keys, cfg, ix, n, step, dt):
     """Orbit frame -> orbitAxisSpin (spin angle advanced by ``dt`` [s]) -> tracking error: spin angle in ``x``, message in ``y``.
 

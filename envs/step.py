@@ -80,7 +80,7 @@ from attitude_gym.envs.layout import (
 )
 from attitude_gym.envs.observation import _encode_into
 from attitude_gym.envs.orbit import _kepler_propagate, _orbit_from_uniforms
-from attitude_gym.guidance.compiler import jit
+from attitude_gym.guidance.compiler import jit, jit_inline
 from attitude_gym.guidance.kinematics import _compose_mrp, _mrp_principal_angle, _norm
 
 __all__ = ["BLOCK", "PARALLEL_MIN_ENVS"]
@@ -134,7 +134,7 @@ def _actions_finite(actions):
     return True
 
 
-@jit
+@jit_inline
 def _add_disturbances(p, keys, steps, cfg, ix, n, torque):
     """``torque`` [N m] plus spacecraft ``n``'s disturbances: the constant one, the step's random one, the episode's.
 
@@ -151,14 +151,14 @@ def _add_disturbances(p, keys, steps, cfg, ix, n, torque):
 
 
 # ----------------------------------------------------------- uncertainty options (envs.uncertainty)
-@jit
+@jit_inline
 def _add_episode_disturbance(p, ix, n, total):
     """``total`` plus the episode's constant disturbance torque [N m]."""
     r = ix[I_UNCERTAINTY_P] + UN_DIST
     return (total[0] + p[n, r], total[1] + p[n, r + 1], total[2] + p[n, r + 2])
 
 
-@jit
+@jit_inline
 def _push_delay(x, p, y, n, ix, row, dim):
     """Push the clipped actions ``y[row:row + dim, n]`` into the delay buffer; its slot 0 then holds the action to apply.
 
@@ -176,7 +176,7 @@ def _push_delay(x, p, y, n, ix, row, dim):
         x[n, b + d * dim + i] = y[row + i, n]
 
 
-@jit
+@jit_inline
 def _prv_to_mrp(theta):
     """MRP (``|sigma| <= 1``) of the rotation vector ``theta`` [rad]."""
     phi = _norm(theta)
@@ -188,7 +188,7 @@ def _prv_to_mrp(theta):
     return (s * theta[0] / (1.0 + c), s * theta[1] / (1.0 + c), s * theta[2] / (1.0 + c))
 
 
-@jit
+@jit_inline
 def _navigate(x, p, y, keys, counter, cfg, ix, n):
     """With a navigation option: store the attitude and rate the guidance sees (sensor errors of step ``counter``)."""
     if cfg[C_NAV] <= 0.0:
@@ -209,7 +209,7 @@ def _navigate(x, p, y, keys, counter, cfg, ix, n):
     _set3_rows(y, k + NY_OMEGA, n, omega)
 
 
-@jit
+@jit_inline
 def _nav_state(x, y, n, cfg, ix):
     """The attitude and rate the guidance sees: the navigated ones with a navigation option, else the true ones."""
     if cfg[C_NAV] > 0.0:
@@ -218,7 +218,7 @@ def _nav_state(x, y, n, cfg, ix):
     return _get3(x, n, SIGMA), _get3(x, n, OMEGA)
 
 
-@jit
+@jit_inline
 def _set_true_error(y, n, ix, g):
     """Store the true ``sigma_BR`` and ``omega_BR_B`` of the guidance message ``g`` evaluated on the true state."""
     k = ix[I_NAV_Y]
@@ -226,7 +226,7 @@ def _set_true_error(y, n, ix, g):
     _set3_rows(y, k + NY_TRUE_OMEGA_BR, n, g[1])
 
 
-@jit
+@jit_inline
 def _advance_orbit_and_time(x, y, cfg, n):
     """The end of spacecraft ``n``'s control period, both modes: its orbit by Kepler, then its time [s]."""
     r, v = _kepler_propagate(_get3(x, n, R), _get3(x, n, V), cfg[C_MU], cfg[C_PERIOD])
@@ -235,14 +235,14 @@ def _advance_orbit_and_time(x, y, cfg, n):
     y[TIME, n] = y[TIME, n] + cfg[C_PERIOD]
 
 
-@jit
+@jit_inline
 def _set_guidance(y, n, g):
     """Store the guidance message ``g`` (four 3-tuples) of spacecraft ``n``."""
     for k in range(4):
         _set3_rows(y, GUID + 3 * k, n, g[k])
 
 
-@jit
+@jit_inline
 def _finish(y, n, cfg, ix, obs):
     """Observation entries of the guidance, the previous action, the actuator's and the integral; reward and diagnostics.
 
@@ -252,13 +252,14 @@ def _finish(y, n, cfg, ix, obs):
     sigma_BR, omega_BR_B = _get3_rows(y, G_SIGMA_BR, n), _get3_rows(y, G_OMEGA_BR_B, n)
     omega_RN_B, domega_RN_B = _get3_rows(y, G_OMEGA_RN_B, n), _get3_rows(y, G_DOMEGA_RN_B, n)
     _encode_into(obs, n, sigma_BR, omega_BR_B, omega_RN_B, domega_RN_B, cfg[C_RATE_SCALE], cfg[C_ACCEL_SCALE], ix[I_OBS_MODE])
-    angle = _mrp_principal_angle(sigma_BR)
-    rate = _norm(omega_BR_B)
-    true_angle, true_rate = angle, rate  # the reward and the diagnostics use the true errors (envs.uncertainty)
-    if cfg[C_NAV] > 0.0:
+    nav = cfg[C_NAV] > 0.0
+    if nav:  # the reward and the diagnostics use the true errors (envs.uncertainty)
         k = ix[I_NAV_Y]
         true_angle = _mrp_principal_angle(_get3_rows(y, k + NY_TRUE_SIGMA_BR, n))
         true_rate = _norm(_get3_rows(y, k + NY_TRUE_OMEGA_BR, n))
+    else:  # the message's errors are the true ones
+        true_angle = _mrp_principal_angle(sigma_BR)
+        true_rate = _norm(omega_BR_B)
     phi = true_angle if y[REF_VALID, n] > 0.0 else math.pi
     y[R_ATT, n] = cfg[C_W_ATT] * (phi / math.pi) ** cfg[C_EXPONENT]
     y[R_RATE, n] = cfg[C_W_RATE] * min(true_rate / cfg[C_RATE_SCALE], 1.0)
@@ -277,6 +278,7 @@ def _finish(y, n, cfg, ix, obs):
     if k >= 0:
         # conditional integration: sigma_BR accumulates while the error is inside the gate (and the
         # reference valid), and the integral restarts from zero outside it, so a slew never winds it up
+        angle = _mrp_principal_angle(sigma_BR) if nav else true_angle  # the navigated error's, as the observation's
         inside = y[REF_VALID, n] > 0.0 and angle < cfg[C_INTEGRAL_GATE]
         for i in range(3):
             if not inside:

@@ -29,7 +29,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from attitude_gym.guidance.compiler import jit
+from attitude_gym.guidance.compiler import jit, jit_inline
 from attitude_gym.guidance.validation import as_axis_index, as_matrix33, as_vector3
 
 __all__ = [
@@ -170,7 +170,7 @@ def _mrp_to_dcm(s):
     )
 
 
-@jit
+@jit_inline
 def _dcm_to_ep(C):
     """Sheppard's method: divide by the largest of the four ``|b_i|``, then ``b0 >= 0``."""
     tr = C[0][0] + C[1][1] + C[2][2]
@@ -205,7 +205,7 @@ def _dcm_to_ep(C):
     return beta
 
 
-@jit
+@jit_inline
 def _dcm_to_mrp(C):
     b = _dcm_to_ep(C)
     d = 1.0 + b[0]
@@ -244,7 +244,7 @@ def _mrp_shadow(s):
     return (s[0], s[1], s[2])
 
 
-@jit
+@jit_inline
 def _compose_mrp(sigma_FB, sigma_BN):
     """MRP of [FN] = [FB][BN] (Schaub and Junkins eq. 3.152), then |sigma| <= 1."""
     q1, q2 = _vec(sigma_BN), _vec(sigma_FB)
@@ -266,7 +266,7 @@ def _compose_mrp(sigma_FB, sigma_BN):
     )
 
 
-@jit
+@jit_inline
 def _relative_mrp(sigma_BN, sigma_RN):
     """MRP of [BR] = [BN][NR]; sigma_NR = -sigma_RN."""
     return _compose_mrp(sigma_BN, (-sigma_RN[0], -sigma_RN[1], -sigma_RN[2]))

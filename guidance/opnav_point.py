@@ -65,7 +65,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from attitude_gym.guidance.compiler import jit
+from attitude_gym.guidance.compiler import jit, jit_inline
 from attitude_gym.guidance.kinematics import (
     _cross,
     _dot,
@@ -100,14 +100,14 @@ def _eigen_axis_180(h_c: Array) -> Array:
     return e / np.linalg.norm(e)
 
 
-@jit
+@jit_inline
 def _heading_available(h_B, valid, min_unit_mag):
     """Whether a measured heading counts: flagged valid, non-zero and at least ``min_unit_mag`` long."""
     hn = _norm(h_B)
     return valid and hn > 0.0 and hn >= min_unit_mag
 
 
-@jit
+@jit_inline
 def _hold(h_B, available, BN, time, held_N, held_time, time_out):
     """Store a valid heading in N; use the held one, rotated into B, while none is valid and it is recent.
 
@@ -120,7 +120,7 @@ def _hold(h_B, available, BN, time, held_N, held_time, time_out):
     return h_B, False, held_N, held_time
 
 
-@jit
+@jit_inline
 def _opnav_error(h_B, omega_BN_B, available, h_c, e_180, small_angle, search_rate_B, spin_rate):
     """Kernel: ``(sigma_BR, omega_BR_B, omega_RN_B, domega_RN_B)`` of one spacecraft."""
     hn = _norm(h_B)

@@ -42,7 +42,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from attitude_gym.guidance.compiler import jit
+from attitude_gym.guidance.compiler import jit, jit_inline
 from attitude_gym.guidance.kinematics import (
     _add,
     _cross,
@@ -68,7 +68,7 @@ __all__ = ["OrbitAxisSpin"]
 Array = NDArray[np.float64]
 
 
-@jit
+@jit_inline
 def _spun_reference(sigma_R0N, omega_R0N_N, domega_R0N_N, phi, o_spin, b_spin, omega_spin):
     """Kernel: ``(sigma_RN, omega_RN_N, domega_RN_N)`` at spin angle ``phi`` [rad]."""
     R0N = _mrp_to_dcm(sigma_R0N)

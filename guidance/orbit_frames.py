@@ -36,7 +36,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from attitude_gym.guidance.compiler import jit
+from attitude_gym.guidance.compiler import jit, jit_inline
 from attitude_gym.guidance.kinematics import _cross, _dot, _norm, _put, _put_matrix, _scale, _vec, dcm_to_mrp
 from attitude_gym.guidance.messages import AttRefMsg
 from attitude_gym.guidance.validation import as_positive_scalar, as_vector3
@@ -122,7 +122,7 @@ def _velocity_frame(r, v, mu):
     return VN, _scale(rate, i_h), _scale(accel, i_h)
 
 
-@jit
+@jit_inline
 def _orbit_frame(velocity, r, v, mu):
     """The Hill frame (``velocity`` False) or the velocity frame (True)."""
     if velocity:

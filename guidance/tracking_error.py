@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from attitude_gym.guidance.compiler import jit
+from attitude_gym.guidance.compiler import jit, jit_inline
 from attitude_gym.guidance.kinematics import _matvec, _mrp_to_dcm, _put, _relative_mrp, _rows, _sub, _vec
 from attitude_gym.guidance.messages import AttGuidMsg, AttRefMsg
 from attitude_gym.guidance.validation import as_vector3
@@ -26,7 +26,7 @@ __all__ = ["attitude_tracking_error"]
 Array = NDArray[np.float64]
 
 
-@jit
+@jit_inline
 def _tracking_error(sigma_BN, omega_BN_B, sigma_RN, omega_RN_N, domega_RN_N):
     """Kernel: ``(sigma_BR, omega_BR_B, omega_RN_B, domega_RN_B)`` of one spacecraft."""
     BN = _mrp_to_dcm(sigma_BN)

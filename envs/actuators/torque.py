@@ -44,7 +44,7 @@ from attitude_gym.envs.layout import (
     R,
 )
 from attitude_gym.envs.step import _add_disturbances, _advance_orbit_and_time, _get3, _get3_rows, _get33, _push_delay, _set3, _set3_rows
-from attitude_gym.guidance.compiler import jit
+from attitude_gym.guidance.compiler import jit, jit_inline
 from attitude_gym.guidance.kinematics import _dot
 
 if TYPE_CHECKING:
@@ -53,7 +53,7 @@ if TYPE_CHECKING:
 __all__ = ["TorqueActuator"]
 
 
-@jit
+@jit_inline
 def _delayed_misaligned_torque(x, p, y, cfg, ix, n, a):
     """The body torque applied, ``R`` times the (delayed) action ``y[a:a + 3]`` times the torque limits, into ``y[TORQUE]``."""
     t = _get3_rows(y, TORQUE, n)

@@ -65,7 +65,7 @@ from attitude_gym.envs.layout import (
 from attitude_gym.envs.step import _add_disturbances, _advance_orbit_and_time, _get3, _get33, _push_delay, _set3, _set3_rows
 from attitude_gym.envs.stiffness import check_wheel_configuration
 from attitude_gym.envs.wheels import WheelArguments, WheelConfig
-from attitude_gym.guidance.compiler import jit
+from attitude_gym.guidance.compiler import jit, jit_inline
 from attitude_gym.guidance.validation import as_real_array
 
 if TYPE_CHECKING:
@@ -97,7 +97,7 @@ P_WHEEL_STRIDE = PER_WHEEL.size
 Y_ACTION, Y_SPEEDS, Y_TORQUES = 0, 1, 2
 
 
-@jit
+@jit_inline
 def _fail_wheels(p, y, ix, n):
     """Turn the episode's failed wheel off (its availability, for good) once the step starts at or after its failure time."""
     r = ix[I_UNCERTAINTY_P]
