@@ -9,7 +9,8 @@ A step (``attitude_gym.envs.dispatch``) runs, block by block (``BLOCK`` spacecra
 
 ``_initial_states`` turns the raw random numbers of a reset into initial states. Kernels read and write
 spacecraft n of a 2-D array by index, never through a row or column view: a view costs a reference count, an
-atomic operation that threads contend for.
+atomic operation that threads contend for. The per-spacecraft kernels that take arrays are ``jit_inline``
+(``attitude_gym.guidance.compiler``): inlined into the step, not called with every array's fields.
 """
 
 from __future__ import annotations

@@ -67,7 +67,8 @@ jit_parallel = numba.njit(cache=True, error_model="numpy", nogil=True, parallel=
 jit_inline = numba.njit(cache=True, error_model="numpy", nogil=True, inline="always")
 """Decorator for a per-spacecraft kernel of the env step that takes arrays: numba inlines it into its callers.
 
-LLVM leaves such kernels as calls, and a call passes every array as its nine fields: some 20 ns a call, paid by
-every spacecraft for every such kernel of the step (``envs.step``'s phases). Inlined, the step does 12-16 %
-less work (measured on one thread, N = 16384), with the same IEEE operations, so the same bits. A kernel called
-with ``*args`` cannot be inlined this way."""
+LLVM leaves such kernels as calls, and a call passes every array as its fields (nine for a 2-D one): some 20 ns a
+call, paid by every spacecraft for every such kernel of the step (``envs.step``'s phases). With them, and the
+guidance, orbit and noise kernels they call, inlined, a vector-env step at N = 16384 takes 0.76-0.78x the CPU
+time (one thread), with the same IEEE operations, so the same bits (``bench/bitcheck.py``). A kernel called with
+``*args`` cannot be inlined this way (``envs.dynamics._load_lane`` stays a call)."""
