@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numba
 
-__all__ = ["CACHE_DIR", "jit", "jit_parallel"]
+__all__ = ["CACHE_DIR", "jit", "jit_inline", "jit_parallel"]
 
 _PACKAGES = (Path(__file__).resolve().parent, Path(__file__).resolve().parent.parent / "envs")
 
@@ -63,3 +63,12 @@ jit = numba.njit(cache=True, error_model="numpy", nogil=True)
 
 jit_parallel = numba.njit(cache=True, error_model="numpy", nogil=True, parallel=True)
 """Decorator for a batch kernel whose ``numba.prange`` loop runs on all cores."""
+
+jit_inline = numba.njit(cache=True, error_model="numpy", nogil=True, inline="always")
+"""Decorator for a per-spacecraft kernel of the env step that takes arrays: numba inlines it into its callers.
+
+LLVM leaves such kernels as calls, and a call passes every array as its fields (nine for a 2-D one): some 20 ns a
+call, paid by every spacecraft for every such kernel of the step (``envs.step``'s phases). With them, and the
+guidance, orbit and noise kernels they call, inlined, a vector-env step at N = 16384 takes 0.76-0.78x the CPU
+time (one thread), with the same IEEE operations, so the same bits (``bench/bitcheck.py``). A kernel called with
+``*args`` cannot be inlined this way (``envs.dynamics._load_lane`` stays a call)."""
