@@ -555,7 +555,7 @@ def goal_cells(key: str, res: dict[str, Any], robust: bool) -> dict[str, tuple[s
         cells["success"] = (f"{100 * success:.1f} %", success >= GOAL_SUCCESS)
     if "chatter_episode" in agent:
         c = agent["chatter_episode"]["mean"]
-        cells["chatter"] = (f"{100 * c:.2f} %", c <= GOAL_CHATTER)
+        cells["chatter"] = (f"{100 * c:.2f} % (law {100 * law['chatter_episode']['mean']:.2f} %)", c <= GOAL_CHATTER)
     else:
         cells["chatter"] = ("n/a", None)
     floor = GOAL_STEADY_STATE_DEG

@@ -222,9 +222,14 @@ def test_the_docs_multiplicity_is_the_committed_results():
     n_seeds = int(re.search(r"\((\d+) seeds\)", results["seeds"]).group(1))
     m = rb.multiplicity(results["agents"])
     cells = [res for a in results["agents"].values() for key, res in a["rows"].items() if not key.startswith("_")]
-    verdicts = sum(len(res["paired"]) for res in cells)  # committed: 100 (agent, row) cells x 3 laws
-    assert m["return"]["tests"] == verdicts and m["summary"]["tests"] == 2 * len(cells)  # every return differs in spread
-    assert m["return"]["expected_false_positives"] == pytest.approx(verdicts * 0.0455, rel=1e-3)
+    verdicts = sum(len(res["paired"]) for res in cells)  # every (agent, row) cell x its laws
+    # a test is a return verdict with a spread: an agent equal to a law on every seed (a do-no-harm residual that kept
+    # its base law) tests nothing
+    spread = [v["return"]["standard_error"] > 0.0 for res in cells for v in res["paired"].values()]
+    assert m["return"]["tests"] == sum(spread) and verdicts / 2 < sum(spread) <= verdicts  # committed: 754 of 884
+    summary = [res["paired"][b]["return"]["standard_error"] > 0.0 for res in cells for b in ("pd", "steering")]
+    assert m["summary"]["tests"] == sum(summary)
+    assert m["return"]["expected_false_positives"] == pytest.approx(m["return"]["tests"] * 0.0455, rel=1e-3)
     assert m["return"]["tests"] <= m["table"]["tests"] <= m["all"]["tests"] <= verdicts * len(METRICS)
     text = (ROOT / "docs" / "results" / "robustness.md").read_text()
     for line in rb.multiplicity_lines(results["agents"], n_seeds):
