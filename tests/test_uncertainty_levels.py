@@ -101,4 +101,6 @@ def test_the_benchmark_rows_are_the_committed_tables_rows():
         assert len(tasks) == 1, f"{name}: one task on every row"
         for key, row in rows.items():  # the row's options exactly, none of a robust run's training randomisation left
             code_row = module.ROW_BY_KEY[module.RENAMED_ROWS.get(key, key)]  # a row renamed since the run: the same kwargs
-            assert {**uncertainty_levels.task_kwargs(row["env_kwargs"]), **code_row.env_kwargs} == row["env_kwargs"], key
+            expected = {**uncertainty_levels.task_kwargs(row["env_kwargs"]), **code_row.env_kwargs}
+            # as JSON holds it: a window pair (150.0, 300.0) reads back as a list
+            assert json.loads(json.dumps(expected)) == row["env_kwargs"], key
