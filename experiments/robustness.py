@@ -461,12 +461,14 @@ def nominal_targets(res: dict[str, Any], law: str = "pd") -> dict[str, tuple[flo
     }
 
 
-def row_best_law(res: dict[str, Any]) -> str:
+def row_best_law(res: dict[str, Any], among: list[str] | None = None) -> str:
     """The best classical law of a row by ``agents.runs.comparison.best_law``'s rule (the highest mean return), from its means.
 
-    The classical laws: every compared controller but the agent and ``agent@row base`` (the agent's own network).
+    The classical laws: ``among``, or every compared controller but the agent and ``agent@row base`` (the agent's own
+    network).
     """
-    laws = {n: s for n, s in res["summary"].items() if n != "agent" and n in res["paired"] and not n.startswith("agent")}
+    names = among if among is not None else [n for n in res["summary"] if n in res["paired"] and not n.startswith("agent")]
+    laws = {n: res["summary"][n] for n in names}
     means = comparison.Comparison("", {}, (0,), 1.0, metrics={n: {"return": np.array([s["return"]["mean"]])} for n, s in laws.items()})
     return comparison.best_law(means, a="")
 
@@ -539,7 +541,7 @@ def goal_cells(key: str, res: dict[str, Any], robust: bool) -> dict[str, tuple[s
     - tail: the agent's 1st-percentile return (``p99``, the bad side) at least the best law's.
     """
     s, laws = res["summary"], goal_laws(res, robust)
-    best = max(laws, key=lambda n: s[n]["return"]["mean"])
+    best = row_best_law(res, laws)
     name = comparison.NAMES.get(best, FAIR_LABELS.get(best, best))
     agent, law = s["agent"], s[best]
     ret = res["paired"][best]["return"]
@@ -589,8 +591,8 @@ def goal_lines(doc: dict[str, Any]) -> list[str]:
             "| row | best law | " + " | ".join(heads) + " |",
             "|---|---|" + "---|" * len(heads),
         ]
+        mark = {True: "", False: " MISSED", None: ""}
         for key, c in rows:
-            mark = {True: "", False: " MISSED", None: ""}
             lines.append(f"| {key} | {c['best law'][0]} | " + " | ".join(f"{c[h][0]}{mark[c[h][1]]}" for h in heads) + " |")
         lines.append("")
         best[a["env_id"]] = max(best.get(a["env_id"], ("", -1, 1)), (name, met, len(rows)), key=lambda b: b[1] / b[2])
@@ -819,10 +821,14 @@ def main(argv: list[str] | None = None) -> None:
     )
     a = p.parse_args(argv)
     if a.summarize is not None:
-        committed = json.loads(a.summarize.read_text())
-        n = int(committed["seeds"].split("(")[1].split()[0])
+        try:
+            committed = json.loads(a.summarize.read_text())
+            n = int(committed["seeds"].split("(")[1].split()[0])  # "60000000 .. 60000199 (200 seeds)"
+            agents = committed["agents"]
+        except (OSError, ValueError, KeyError, IndexError, TypeError, AttributeError) as e:
+            raise SystemExit(f"--summarize {a.summarize}: not a results.json this script wrote (its 'seeds' and 'agents'): {e!r}") from None
         a.out.mkdir(parents=True, exist_ok=True)
-        files.atomic_write_text(a.out / "summary.md", "\n".join(summary_document(committed["agents"], n)))
+        files.atomic_write_text(a.out / "summary.md", "\n".join(summary_document(agents, n)))
         print(f"wrote {a.out / 'summary.md'} from {a.summarize}")
         return
     n_seeds = a.seeds if a.seeds is not None else 2 if a.quick else 200

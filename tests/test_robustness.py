@@ -343,3 +343,17 @@ def test_goal_cells_judge_each_cell_against_the_best_training_law():
     assert rb.goal_cells("nominal", nominal, robust=False)["best law"][0] == "steering@nominal"
     lines = rb.goal_lines({"x": {"env_id": ENV_ID, "robust": True, "rows": {"nominal": _goal_row(good, law)}}})
     assert lines[0].endswith("the goal met on 1 of 1 rows.") and lines[-1].endswith("`x` meets the goal on every row.")
+
+
+def test_summarize_rebuilds_the_committed_summary_and_refuses_other_files(tmp_path):
+    """``--summarize`` writes exactly the committed summary.md from the committed results.json; a file it did not write
+    is refused by name."""
+    rb = _script()
+    rb.main(["--summarize", str(ROOT / "experiments" / "robustness" / "results.json"), "--out", str(tmp_path)])
+    assert (tmp_path / "summary.md").read_text() == (ROOT / "experiments" / "robustness" / "summary.md").read_text()
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"seeds": 3}))
+    for path in (bad, tmp_path / "missing.json"):
+        with pytest.raises(SystemExit, match=r"not a results\.json this script wrote"):
+            rb.main(["--summarize", str(path), "--out", str(tmp_path / "out")])
+    assert not (tmp_path / "out").exists()
