@@ -213,12 +213,18 @@ class Agent:
         name = baselines.NAMES[self.residual.base]
         return f"{name} + Ki" if self.residual.integral_gain > 0.0 else name
 
+    @property
+    def base_family(self) -> str:
+        """The name of the classical column of the base's family: ``pd``, ``steering``, or ``pd_fdi``/``steering_fdi``."""
+        assert self.residual is not None
+        return self.residual.base if self.residual.fault_tolerant else self.residual.family.name
+
     def base(self, tuning: str) -> Any | None:
         """The residual's base law alone, or None (a pure agent, or a base that is a classical column itself)."""
         if not isinstance(self.policy, ResidualPolicy) or self.residual is None:
             return None
-        if self.residual.integral_gain == 0.0 and tuning == "nominal":
-            return None
+        if self.residual.integral_gain == 0.0 and not self.residual.fault_tolerant and tuning == "nominal":
+            return None  # the base is the nominal-tuned column itself (the FDI columns have the per-row gains)
         return self.policy.base
 
     def on_base(self, law: Any) -> ResidualPolicy | None:
@@ -858,7 +864,7 @@ def main(argv: list[str] | None = None) -> None:
             bar.set_postfix_str(f"{agent.env_id.split('/')[-1]}: {row.key}")
             kw = {**agent.env_kwargs, **row.env_kwargs}
             laws = classical(agent, kw, a.baseline_tuning, tuning_seeds, cache)
-            row_base = laws[agent.residual.family.name][0] if agent.residual is not None else None
+            row_base = laws[agent.base_family][0] if agent.residual is not None else None
             if a.fair:
                 laws.update(fair_laws(agent, tuning_seeds, cache))
             policies = {"agent": agent.policy, **{k: law for k, (law, _) in laws.items()}}

@@ -162,6 +162,11 @@ class WheelFaultDetection:
             command_delay = int(getattr(getattr(getattr(base, "core", None), "uncertainty", None), "delay", 0))
         return cls(law, base.control_period, base.wheel_max_speed, threshold, persistence, command_delay)
 
+    @property
+    def observation_scaling(self) -> Any:
+        """The law's observation scaling (what decodes the guidance message from an observation)."""
+        return self.law.observation_scaling
+
     # ------------------------------------------------------------------ the detector
     def innovation(self, state: FaultDetectionState, speeds: Array, omega_BN_B: Array) -> Array:
         """``r_i`` [N m s] of the last period per env and wheel, (M, n) (module docstring)."""

@@ -70,7 +70,7 @@ through :meth:`ResidualConfig.base_law`; :meth:`ResidualConfig.build_base` makes
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, fields, replace
 from typing import Any
 
 import gymnasium as gym
@@ -79,7 +79,8 @@ from gymnasium.vector import AutoresetMode
 from numpy.typing import NDArray
 
 from attitude_gym.agents.control.allocation import null_space
-from attitude_gym.agents.control.families import FAMILIES, ControllerFamily
+from attitude_gym.agents.control.families import FAMILIES, FDI_FAMILIES, ControllerFamily
+from attitude_gym.agents.control.fault_detection import FaultDetectionState, WheelFaultDetection
 from attitude_gym.agents.control.mrp_feedback import MRPFeedback
 from attitude_gym.agents.control.rw_motor_torque import WheelArray
 from attitude_gym.agents.numbers import is_finite_number as _finite
@@ -98,8 +99,9 @@ __all__ = [
     "wheel_null_space",
 ]
 
-#: the classical laws a residual can be added to (the controller families' names)
-BASES = tuple(FAMILIES)
+#: the classical laws a residual can be added to: the controller families' names, and on wheels their fault-tolerant
+#: variants (``pd_fdi``, ``steering_fdi``: the L-infinity map inside the wheel FDI, on the gains of the base's record)
+BASES = (*FAMILIES, *FDI_FAMILIES)
 
 
 @dataclass(frozen=True)
@@ -159,7 +161,8 @@ class ResidualConfig:
         if self.base not in BASES:
             raise ValueError(f"residual base must be one of {BASES}, got {self.base!r}.")
         if self.base != "pd" and ki > 0.0:
-            raise ValueError("residual integral_gain is the PD base's integral term; the steering base tunes its own (set it to 0).")
+            own = "tunes its own" if self.base == "steering" else "has its record's gains, no Ki of its own"
+            raise ValueError(f"residual integral_gain is the PD base's integral term; the {self.base} base {own} (set it to 0).")
         for flag in ("zero_init", "keep_best", "null_space"):
             if not isinstance(getattr(self, flag), bool):
                 raise ValueError(f"residual {flag} must be true or false, got {getattr(self, flag)!r}.")
@@ -174,11 +177,31 @@ class ResidualConfig:
         ns = self.null_space_scale
         if isinstance(ns, bool) or not isinstance(ns, int | float) or not _finite(ns) or not 0.0 < ns <= 1.0:
             raise ValueError(f"residual null_space_scale must be a number in (0, 1] (a fraction of the wheel torque limit), got {ns!r}.")
+        if self.null_space and self.fault_tolerant:
+            raise ValueError(
+                f"residual null_space is a direction with no body torque on all the wheels; the {self.base} base isolates failed ones, "
+                "where it would torque the body: drop null_space or use the pd or steering base."
+            )
 
     @property
     def family(self) -> ControllerFamily:
-        """The controller family of the base law (``agents.control.families``), whose tuned baseline the residual sits on."""
-        return FAMILIES[self.base]
+        """The controller family whose tuned baseline (its record's gains) the residual sits on: PD or steering.
+
+        A fault-tolerant base (``pd_fdi``, ``steering_fdi``) has the gains of its base family's record (``gains_of``).
+        """
+        fdi = FDI_FAMILIES.get(self.base)
+        return FAMILIES[fdi.gains_of if fdi is not None and fdi.gains_of else self.base]
+
+    @property
+    def fault_tolerant(self) -> bool:
+        """Whether the base is a fault-tolerant wheel law (``pd_fdi``, ``steering_fdi``)."""
+        return self.base in FDI_FAMILIES
+
+    def controller(self, env: Any, gains: dict[str, Any]) -> Any:
+        """The base's controller of the tuned ``gains`` on ``env``, before :meth:`base_law` (the FDI law for a fault-tolerant base)."""
+        if self.fault_tolerant and getattr(getattr(env, "unwrapped", env), "actuator", "torque") != "wheels":
+            raise ValueError(f"residual base {self.base!r} is a reaction-wheel law (FDI and the L-infinity map): train it on a wheel env.")
+        return FDI_FAMILIES[self.base].build(env, gains) if self.fault_tolerant else self.family.build(env, gains)
 
     def required_env_kwargs(self) -> dict[str, Any]:
         """The env options the base law needs: ``observe_error_integral=True`` when ``integral_gain > 0``."""
@@ -202,7 +225,7 @@ class ResidualConfig:
 
     def build_base(self, env: Any, gains: dict[str, Any]) -> Any:
         """The law under the residual for ``env``: the family's controller of the tuned ``gains`` (a record's), through :meth:`base_law`."""
-        return self.base_law(self.family.build(env, gains))
+        return self.base_law(self.controller(env, gains))
 
     @classmethod
     def from_dict(cls, d: dict[str, Any] | None) -> ResidualConfig:
@@ -322,10 +345,28 @@ def residual_step(
     else:
         a_base, state = base.predict(obs, state=state, episode_start=episode_start)
     g = _schedule(guid, cfg)
-    action = a_base + cfg.scale * g[:, None] * res[:, :n_actions]
+    gated = res[:, :n_actions]
+    if isinstance(base, WheelFaultDetection):  # an isolated wheel gets no command (rwAvailability), residual included
+        gated = np.where(state.isolated, 0.0, gated)
+    action = a_base + cfg.scale * g[:, None] * gated
     if basis is not None:
         action = action + cfg.null_space_scale * res[:, n_actions:] @ basis.T
-    return np.clip(action, -1.0, 1.0).astype(np.float32), state
+    out = np.clip(action, -1.0, 1.0).astype(np.float32)
+    if isinstance(base, WheelFaultDetection):
+        state = _commanded(base, state, out)
+    return out, state
+
+
+def _commanded(fdi: WheelFaultDetection, state: FaultDetectionState, action: NDArray[np.float32]) -> FaultDetectionState:
+    """The detector's state with the command it last returned replaced by what the env applies: base plus residual.
+
+    The innovation compares each wheel's speed change with the torque it was commanded; the detector records its own
+    law's command, so under a residual it must record the sum, or a healthy wheel with a residual would be flagged.
+    """
+    assert fdi.wheels.max_torque is not None
+    commands = state.commands.copy()
+    commands[:, 0] = np.clip(action.astype(np.float64), -1.0, 1.0) * fdi.wheels.max_torque
+    return replace(state, commands=commands)
 
 
 def residual_action(obs: NDArray[Any], residual: NDArray[Any], base: Any, cfg: ResidualConfig) -> NDArray[np.float32]:

@@ -39,6 +39,7 @@ __all__ = [
     "load_or_tune_pd",
     "pd_baseline",
     "read_tuning_file",
+    "residual_law",
     "seed_span",
 ]
 
@@ -170,6 +171,31 @@ def load_or_tune(
     if out is not None:
         atomic_write_text(out / rec_file.name, json.dumps(record, indent=2) + "\n")
     return controller, record
+
+
+def residual_law(
+    src: Path, out: Path | None, cfg: RunConfig, seeds: RunSeeds, trained: dict[str, Any] | None = None, progress: bool = False
+) -> Any:
+    """The law a residual run's actions are added to, before its integral gain (``ResidualConfig.base_law``).
+
+    The run's tuned PD or steering (``trained[name]`` when the caller has it, else :func:`load_or_tune` from ``src``,
+    written to ``out``); for a fault-tolerant base (``pd_fdi``, ``steering_fdi``) the FDI + L-infinity law on the gains
+    of that record, built on the run's env (its control period, wheel limits and control delay).
+    """
+    settings = cfg.residual_settings
+    if settings is None:
+        raise ValueError(f"{src}: the run is not a residual one (kind {cfg.kind!r}); it has no base law.")
+    family = settings.family
+    if not settings.fault_tolerant:
+        if trained and family.name in trained:
+            return trained[family.name]
+        return load_or_tune(family, src, out, cfg, seeds, progress=progress)[0]
+    _, record = load_or_tune(family, src, out, cfg, seeds, progress=progress)
+    env = gym.make(cfg.env_id, **cfg.env_kwargs)
+    try:
+        return settings.controller(env, record["gains"])
+    finally:
+        env.close()
 
 
 def load_or_tune_pd(

@@ -24,7 +24,7 @@ import numpy as np
 from attitude_gym.agents.control.residual import ResidualPolicy
 from attitude_gym.agents.evaluation import SUCCESS_HOLD_S, WHEEL_LIMIT_MARGIN, Rollout, rollout
 from attitude_gym.agents.runs import backend
-from attitude_gym.agents.runs.baselines import BASELINES, fdi_baselines, gains_line, load_or_tune, seed_span
+from attitude_gym.agents.runs.baselines import BASELINES, fdi_baselines, gains_line, load_or_tune, residual_law, seed_span
 from attitude_gym.agents.runs.comparison import (
     NAMES,
     Comparison,
@@ -84,7 +84,7 @@ def agent_policy(src: Path, cfg: RunConfig, model_path: Path, seeds: RunSeeds, t
     """
     model, agent = backend.get(cfg).load_policy(model_path, cfg)  # ray is imported only for an RLlib run
     if (settings := cfg.residual_settings) is not None:
-        base = (trained or {}).get(settings.family.name) or load_or_tune(settings.family, src, None, cfg, seeds)[0]
+        base = residual_law(src, None, cfg, seeds, trained)
         agent = ResidualPolicy(base, agent, settings)
     return model, agent
 

@@ -69,7 +69,7 @@ from torch import nn
 from attitude_gym.agents.control.residual import ResidualConfig, ResidualPolicy, ResidualVectorWrapper
 from attitude_gym.agents.evaluation import rollout
 from attitude_gym.agents.runs import backend as bk
-from attitude_gym.agents.runs.baselines import load_or_tune
+from attitude_gym.agents.runs.baselines import load_or_tune, residual_law
 from attitude_gym.agents.runs.config import RunConfig, RunSeeds
 from attitude_gym.agents.runs.files import CHECKPOINTS, atomic_save, atomic_write_text
 from attitude_gym.agents.runs.hyperparams import METHOD_KEYS, check_hyperparams, normalize_kwargs, parse_kwargs, resolve_policy_names
@@ -165,7 +165,7 @@ def make_runner_env(ctx: dict[str, Any]) -> RunnerVectorEnv:
         gains = ctx.get("base_gains", ctx.get("pd_gains"))  # pd_gains: the key's name before the steering base
         if gains is None:
             raise ValueError("a residual run's env runner needs its base law's tuned gains (env_config base_gains); none given.")
-        env = ResidualVectorWrapper(env, settings.family.build(env, gains), settings)  # the run's tuned PD or steering
+        env = ResidualVectorWrapper(env, settings.controller(env, gains), settings)  # the run's tuned PD or steering (FDI)
     return RunnerVectorEnv(env, seeds)
 
 
@@ -534,8 +534,8 @@ def train(run_dir: Path, cfg: RunConfig, signals: bk.Signals, resume: bool, opti
     residual = None
     base_gains = None
     if (settings := cfg.residual_settings) is not None:
-        base, record = load_or_tune(settings.family, run_dir, run_dir, cfg, seeds, progress=options.progress)
-        residual = (base, settings)
+        law, record = load_or_tune(settings.family, run_dir, run_dir, cfg, seeds, progress=options.progress)
+        residual = (residual_law(run_dir, None, cfg, seeds, {settings.family.name: law}), settings)
         base_gains = record["gains"]  # the base's tuned gains, which each runner rebuilds its law from
     build_ppo_config(cfg, base_gains)  # a bad setting fails here, before Ray starts
     # ray.init installs a SIGTERM handler that exits at once; the run's (keep the newest checkpoint, note it) go back over it

@@ -35,7 +35,7 @@ from attitude_gym.agents.control.residual import ResidualConfig, ResidualVectorW
 from attitude_gym.agents.evaluation import NormalizedPolicy
 from attitude_gym.agents.runs import backend as bk
 from attitude_gym.agents.runs import sb3_callbacks as cb
-from attitude_gym.agents.runs.baselines import load_or_tune
+from attitude_gym.agents.runs.baselines import residual_law
 from attitude_gym.agents.runs.caps import CAPSPPO, check_caps
 from attitude_gym.agents.runs.config import RunConfig, RunSeeds
 from attitude_gym.agents.runs.files import CHECKPOINTS
@@ -312,7 +312,7 @@ def residual_base(run_dir: Path, cfg: RunConfig, seeds: RunSeeds, progress: bool
     settings = cfg.residual_settings
     if settings is None:
         return None
-    return load_or_tune(settings.family, run_dir, run_dir, cfg, seeds, progress=progress)[0], settings
+    return residual_law(run_dir, run_dir, cfg, seeds, progress=progress), settings
 
 
 def train(run_dir: Path, cfg: RunConfig, signals: bk.Signals, resume: bool, options: bk.TrainOptions) -> int:
