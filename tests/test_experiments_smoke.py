@@ -29,6 +29,7 @@ def _run(*args: str, timeout: float = 600) -> str:
 #: script -> its smoke test below (a new script without one fails test_every_script_has_a_smoke_test)
 COVERED = {
     "experiments/ablation.py": "test_ablation",
+    "experiments/chatter_bound.py": "test_chatter_bound",
     "experiments/classical.py": "test_classical",
     "experiments/failure_levels.py": "test_failure_levels",
     "experiments/generalization.py": "test_generalization",
@@ -44,6 +45,18 @@ COVERED = {
 def test_every_script_has_a_smoke_test() -> None:
     assert sorted(COVERED) == SCRIPTS, "add a smoke test for the new script (and a COVERED entry)"
     assert all(name in globals() for name in COVERED.values())
+
+
+@pytest.mark.slow
+def test_chatter_bound(tmp_path: Path) -> None:
+    """The quick run: both families at w_du 0 and 5 on OrbitAxisSpin, the floor line, per-seed records for 2 seeds."""
+    out = _run("experiments/chatter_bound.py", "--quick", "--out", str(tmp_path))
+    assert "Bang-bang floor 3 / (T - 1) = 1.003 % (T = 300)" in out
+    doc = json.loads((tmp_path / "results.json").read_text())
+    laws = doc["ids"]["AttitudeGym/OrbitAxisSpin-v0"]["laws"]
+    assert sorted(laws) == ["pd@0", "pd@5", "steering@0", "steering@5"]
+    assert all(len(v["return"]) == 2 and len(v["chatter_episode"]) == 2 for v in laws.values())
+    assert (tmp_path / "summary.md").read_text().count("| steering |") == 2
 
 
 def test_wheel_sizing() -> None:

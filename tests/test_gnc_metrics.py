@@ -83,6 +83,27 @@ def test_whole_episode_chatter_counts_every_step_but_the_first():
     assert episode_metrics(_rollout(np.ones(T), torque=torque))["chatter"][0] == 0.0  # the second half is quiet
 
 
+def test_a_full_torque_rest_to_rest_slew_sits_at_the_bang_bang_floor():
+    """+limit, then -limit, then 0: 3 limits of change after the first step, 3 / (T - 1) (experiments/chatter_bound.py);
+    braking at 0.8 of the limit brings it to 2.6 / (T - 1), under the floor."""
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location("chatter_bound", Path(__file__).resolve().parents[1] / "experiments" / "chatter_bound.py")
+    assert spec is not None and spec.loader is not None
+    cb = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(cb)
+    for brake in (1.0, 0.8):
+        torque = np.zeros((T, 1, 3))
+        torque[:10, 0, 2] = 0.05
+        torque[10 : 10 + round(10 / brake), 0, 2] = -0.05 * brake
+        m = gnc_metrics(_rollout(np.ones(T), torque=torque))
+        assert m["chatter_episode"][0] == pytest.approx((1.0 + 2.0 * brake) / (T - 1), rel=1e-12)
+    assert cb.bang_bang_floor(T) == pytest.approx(3.0 / (T - 1)) and cb.bang_bang_floor(300) == pytest.approx(0.010033, rel=1e-4)
+    with pytest.raises(ValueError, match="at least 3 steps"):
+        cb.bang_bang_floor(2)
+
+
 def test_wheel_margin_excess_and_power():
     """Pure null-space speeds hold no momentum, so the L-infinity distribution is all wheels at rest."""
     js, w_max = np.full(4, 3e-4), np.full(4, 600.0)
