@@ -88,7 +88,8 @@ def main(argv: list[str] | None = None) -> None:
         kw = dict(cfg.env_kwargs)  # the run's task (OpNavPoint: its observed error integral), w_du 0
         ref = fly(agent, env_id, seeds, kw)
         floor = 100.0 * bang_bang_floor(int(ref["steps"]))
-        entry: dict[str, Any] = {"bang_bang_floor_pct": floor, "agent": {k: ref[k].tolist() for k in ("return", "chatter_episode")}, "laws": {}}
+        agent_record = {k: ref[k].tolist() for k in ("return", "chatter_episode")}
+        entry: dict[str, Any] = {"bang_bang_floor_pct": floor, "agent": agent_record, "laws": {}}
         lines += [
             f"## {env_id}",
             "",
