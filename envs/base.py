@@ -53,10 +53,10 @@ def _check_render_mode(render_mode: str | None) -> str | None:
     return render_mode
 
 
-def _as_actions(x: Any, name: str) -> NDArray[np.float64]:
-    """The action(s) as float64; an entry no float holds (an int such as 10**400) or text is a ValueError naming ``name``."""
+def _as_actions(x: Any, name: str, copy: bool = False) -> NDArray[np.float64]:
+    """The action(s) as float64, a fresh array with ``copy``; an entry no float holds (10**400) or text is a ValueError naming ``name``."""
     try:
-        return np.asarray(x, dtype=np.float64)
+        return np.array(x, dtype=np.float64) if copy else np.asarray(x, dtype=np.float64)
     except OverflowError as exc:
         raise ValueError(
             f"{name} must hold numbers within float64's range (normalised torques in [-1, 1]), got an integer too large for a float."
@@ -207,13 +207,13 @@ class AttitudeEnv(_EnvArguments, _NominalSpacecraft, gym.Env[NDArray[np.float32]
         """Apply the normalised torque ``action`` (3,), or wheel motor torques (n_wheels,), clipped to [-1, 1], for one control period."""
         if not self._has_reset:
             raise RuntimeError("reset() must be called before step().")
-        a = _as_actions(action, "action")
+        a = _as_actions(action, "action", copy=True)  # a fresh copy: C-contiguous and aligned, as the bound kernel takes it
         core = self.core
         if a.shape != self._action_shape:
             raise ValueError(f"action must have shape ({core.action_dim},), got {a.shape}.")
         if self._base_core_step:  # the core's own step: the reward and the flag read from its outputs
-            out_of_range = core.step_checked(a.reshape(self._batch_shape))
-            reward, terminated = float(core._y[REWARD, 0]), out_of_range > 0
+            out_of_range = core._step_owned(a.reshape(self._batch_shape))
+            reward, terminated = core._y.item(REWARD, 0), out_of_range > 0
         else:  # a core subclass with a step of its own (e.g. a test's injected fault)
             rewards, flags = core.step(a.reshape(self._batch_shape))
             reward, terminated = float(rewards[0]), bool(flags[0])

@@ -25,6 +25,7 @@ from attitude_gym.envs import noise
 from attitude_gym.envs import uncertainty as _uncertainty
 from attitude_gym.envs.actuators import ACTUATORS, make_actuator
 from attitude_gym.envs.config import DEFAULT_INERTIA, LIMITS, EnvConfig
+from attitude_gym.envs.dispatch import bind_arrays
 from attitude_gym.envs.dynamics import MOMENT_ROUNDOFF, _whole_steps, check_inertia, gyroscopic_coefficient_rows
 from attitude_gym.envs.info import InfoBuilder
 from attitude_gym.envs.layout import (
@@ -133,6 +134,8 @@ class AttitudeCore(ABC):
     kernels: ClassVar[Any]
     #: the initial orbits; set by the task before ``AttitudeCore.__init__``.
     orbits: OrbitSampler
+    #: the step kernel with the core's arrays bound (``dispatch.bind_arrays``); None until the first step
+    _step_call: Any = None
 
     def __init__(self, num_envs: int, **kwargs: Any) -> None:
         cfg = self.config = EnvConfig.from_kwargs(kwargs)
@@ -248,6 +251,7 @@ class AttitudeCore(ABC):
         self._ix.flags.writeable = False
         serial, parallel = self.kernels.step(act.name, act.advance_block)
         self._step_kernel = parallel if n >= PARALLEL_MIN_ENVS else serial
+        self._step_call = None  # bound to these arrays on the first step
         self._info_plan = self._plan_info()
 
     def _config(self) -> list[float]:
@@ -473,10 +477,22 @@ class AttitudeCore(ABC):
         The envs' own step calls this after their checks (the single env reads its reward and flag from the
         outputs itself). A non-finite action is still refused here, by the kernel, before anything changes.
         """
-        if not action.flags.c_contiguous:
-            action = np.ascontiguousarray(action)
+        flags = action.flags
+        if not (flags.c_contiguous and flags.aligned):  # the types the kernel is bound for (``_step_owned``)
+            action = np.array(action, order="C")
+        return self._step_owned(action)
+
+    def _step_owned(self, action: Array) -> int:
+        """``step_checked`` of a C-contiguous, aligned float64 array of shape (N, action_dim) (such as a fresh one)."""
+        step = self._step_call
+        if step is None:  # once per core (and per copy: ``__getstate__`` drops it)
+            step = self._step_call = bind_arrays(
+                self._step_kernel,
+                (self._x, self._p, self._y, self._keys, self._steps, self._cfg, self._ix),
+                (np.zeros((self.num_envs, self.action_dim)), self._obs),
+            )
         obs = np.empty_like(self._obs)  # every row is written: a fresh array, never one handed out before
-        out_of_range: int = self._step_kernel(self._x, self._p, self._y, self._keys, self._steps, self._cfg, self._ix, action, obs)
+        out_of_range: int = step(action, obs)
         if out_of_range < 0:
             raise ValueError("action contains NaN or infinite values; actions must be finite numbers in [-1, 1].")
         self._obs = obs
@@ -526,7 +542,9 @@ class AttitudeCore(ABC):
         builder = self.__dict__.get("_info_builder")
         if builder is None or builder.plan is not self._info_plan:  # built once per layout (envs.info)
             builder = self._info_builder = InfoBuilder(self._info_plan)
-        if index is not None:  # the single env's hot path: one copy of the column, one list of floats
+        if index is not None:
+            if index == 0 and self.num_envs == 1:  # the single env's hot path: one gather from each array
+                return builder.only(self._y, self._x)
             return builder.single(self._y, self._x, index)
         if mask is not None:
             return builder.masked(self._y, self._x, mask)
@@ -628,6 +646,12 @@ class AttitudeCore(ABC):
             "failure_time": p[:, r + UN_FAIL_TIME].copy(),
             "control_delay": p[:, r + UN_DELAY].astype(np.int64),
         }
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle (and ``copy.deepcopy``) without the bound step kernel (``_step_owned`` binds the copy's own arrays)."""
+        state = dict(self.__dict__)
+        state.pop("_step_call", None)
+        return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         """Unpickle (and ``copy.deepcopy``): the constants and indices stay read-only, as the compiled kernels were specialised for."""

@@ -16,6 +16,7 @@ name, so the loop is written once and a step stays one call of one fused kernel.
 
 from __future__ import annotations
 
+import functools
 import types
 from collections.abc import Callable
 from typing import Any
@@ -26,7 +27,7 @@ from attitude_gym.envs.layout import C_PERIOD
 from attitude_gym.envs.step import BLOCK, _actions_finite, _navigate, _reset_common
 from attitude_gym.guidance.compiler import jit, jit_parallel
 
-__all__ = ["TaskKernels"]
+__all__ = ["TaskKernels", "bind_arrays"]
 
 # Bound per specialisation (``_specialize``): the task's and the actuator's kernels. Never called as these names.
 advance: Any = None
@@ -78,6 +79,18 @@ def _reset(mask, x, p, y, keys, steps, cfg, ix, obs):
             start_episode(x, y, cfg, ix, n)
             guidance(x, y, keys, cfg, ix, n, 0, 0.0)
             finish(y, n, cfg, ix, obs)
+
+
+def bind_arrays(kernel: Any, bound: tuple[Any, ...], examples: tuple[Any, ...]) -> Callable[..., Any]:
+    """``kernel`` with its first arguments ``bound``, calling its compiled code for these types without numba's dispatch.
+
+    numba's dispatcher types every argument of every call before it picks the compiled code: some 0.4 us of a
+    single env step's nine arrays. The returned callable takes the remaining arguments, which must have the types
+    (dtype, dimensions, C-contiguous and aligned, read-only or not) of ``examples``; it is ``kernel``'s compiled
+    entry for exactly those types (loaded from the cache or compiled, as a first call would).
+    """
+    signature = tuple(numba.typeof(a) for a in (*bound, *examples))
+    return functools.partial(kernel.compile(signature), *bound)
 
 
 def _specialize(template: Callable[..., Any], name: str, decorator: Any, **kernels: Any) -> Any:

@@ -1,11 +1,12 @@
 """The info dict of a core, built by one generated function per plan: one dict display, no loop over the entries.
 
 ``AttitudeCore._plan_info`` lists ``(key, array, first index, width, kind)`` per entry; ``InfoBuilder`` turns that
-plan into two functions whose bodies are the plan written out (``{"time": v[0], "sigma_BR": col[6:9], ...}``), so
-a step's info costs one column copy and one dict display instead of a Python loop over the entries:
+plan into functions whose bodies are the plan written out (``{"time": v[2], "sigma_BR": g[8:11], ...}``), so
+a step's info costs one gather of the values it reads and one dict display instead of a Python loop over the entries:
 
-* ``single(y, x, index)``: spacecraft ``index``'s values (floats, bools, 1-D arrays: views of one fresh copy of the
-  column of ``y`` and one of the row of ``x`` it reads);
+* ``single(y, x, index)``: spacecraft ``index``'s values (floats, bools, 1-D arrays: views of one fresh gather
+  (``take``) of the rows of ``y`` the plan reads, floats first, and one of the columns of ``x``);
+* ``only(y, x)``: ``single(y, x, 0)`` of a core with N = 1, whose arrays ``take`` reads flat: the single env's step;
 * ``batch(y, x)``: arrays with leading dimension N, views of one snapshot of only the output rows the plan reads
   (the navigation rows of a run without a navigation option, the task's and the actuator's internal rows are
   not copied), and a C-contiguous copy (``np.take``) of each state entry's columns;
@@ -27,7 +28,7 @@ __all__ = ["InfoBuilder"]
 
 
 class InfoBuilder:
-    """The compiled ``single`` and ``batch`` info functions of one plan (``AttitudeCore._plan_info``)."""
+    """The generated ``single``, ``only``, ``batch`` and ``masked`` info functions of one plan (``AttitudeCore._plan_info``)."""
 
     def __init__(self, plan: Sequence[tuple[str, str, int, int, str]]) -> None:
         self.plan = plan
@@ -36,30 +37,36 @@ class InfoBuilder:
         self.rows = np.array(rows, dtype=np.intp)
         single, batch, masks = [], [], []
         x_cols: dict[int, np.ndarray] = {}  # first state column of an x entry -> its columns
-        x_spans = [(k, k + w) for _, array, k, w, _ in plan if array == "x"]
-        x_low = min((lo for lo, _ in x_spans), default=0)  # the single info copies the x columns it reads once
-        x_high = max((hi for _, hi in x_spans), default=0)
+        scalars = [(k, kind) for _, array, k, _, kind in plan if kind in (FLOAT, FLAG)]
+        gather = [k for k, _ in scalars]  # the rows of y the single info gathers: the numbers first, then the vectors
+        x_gather: list[int] = []  # the columns of x it gathers
         for key, array, k, w, kind in plan:
             name = repr(key)
             masks.append(f"{'_' + key!r}: mask")
-            if kind == FLOAT:
-                single.append(f"{name}: v[{k}]")
-                batch.append(f"{name}: s[{new[k]}]")
-            elif kind == FLAG:
-                single.append(f"{name}: v[{k}] > 0.0")
-                batch.append(f"{name}: s[{new[k]}] > 0.0")
+            if kind in (FLOAT, FLAG):
+                value = f"v[{gather.index(k)}]"
+                single.append(f"{name}: {value}" if kind == FLOAT else f"{name}: {value} > 0.0")
+                batch.append(f"{name}: s[{new[k]}]" if kind == FLOAT else f"{name}: s[{new[k]}] > 0.0")
             elif array == "y":  # the declared blocks are contiguous rows, so their snapshot rows are too
-                single.append(f"{name}: col[{k}:{k + w}]")
+                single.append(f"{name}: g[{len(gather)}:{len(gather) + w}]")
+                gather.extend(range(k, k + w))
                 batch.append(f"{name}: s[{new[k]}:{new[k] + w}].T")
             else:
-                single.append(f"{name}: xs[{k - x_low}:{k - x_low + w}]")
+                single.append(f"{name}: gx[{len(x_gather)}:{len(x_gather) + w}]")
+                x_gather.extend(range(k, k + w))
                 batch.append(f"{name}: take(x, x_cols[{k}], axis=1)")  # a C-contiguous copy, 3x faster than x[:, k:k+w].copy()
                 x_cols[k] = np.arange(k, k + w)
+        scalars_of = f"g[:{len(scalars)}].tolist()"
         source = (
             "def single(y, x, index):\n"
-            "    col = y[:, index].copy()\n"
-            "    v = col.tolist()\n"
-            f"    xs = x[index, {x_low}:{x_high}].copy()\n"
+            "    g = y[:, index].take(gather)\n"
+            f"    v = {scalars_of}\n"
+            "    gx = x[index].take(x_gather)\n"
+            f"    return {{{', '.join(single)}}}\n"
+            "def only(y, x):\n"
+            "    g = y.take(gather)\n"
+            f"    v = {scalars_of}\n"
+            "    gx = x.take(x_gather)\n"
             f"    return {{{', '.join(single)}}}\n"
             "def batch(y, x):\n"
             "    s = y[rows]\n"
@@ -68,9 +75,16 @@ class InfoBuilder:
             "    s = y[rows]\n"
             f"    return {{{', '.join(batch + masks)}}}\n"
         )
-        namespace: dict[str, Any] = {"rows": self.rows, "x_cols": x_cols, "take": np.take}
+        namespace: dict[str, Any] = {
+            "rows": self.rows,
+            "x_cols": x_cols,
+            "take": np.take,
+            "gather": np.array(gather, dtype=np.intp),
+            "x_gather": np.array(x_gather, dtype=np.intp),
+        }
         exec(compile(source, f"<info plan of {len(plan)} entries>", "exec"), namespace)
         self.single: Callable[[Any, Any, int], dict[str, Any]] = namespace["single"]
+        self.only: Callable[[Any, Any], dict[str, Any]] = namespace["only"]
         self.batch: Callable[[Any, Any], dict[str, Any]] = namespace["batch"]
         self.masked: Callable[[Any, Any, Any], dict[str, Any]] = namespace["masked"]
 
