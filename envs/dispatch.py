@@ -22,12 +22,13 @@ from collections.abc import Callable
 from typing import Any
 
 import numba
+from numba.experimental import structref
 
 from attitude_gym.envs.layout import C_PERIOD
 from attitude_gym.envs.step import BLOCK, _actions_finite, _navigate, _reset_common
 from attitude_gym.guidance.compiler import jit, jit_parallel
 
-__all__ = ["TaskKernels", "bind_arrays"]
+__all__ = ["STEP_ARRAYS", "StepArrays", "TaskKernels", "bind_arrays"]
 
 # Bound per specialisation (``_specialize``): the task's and the actuator's kernels. Never called as these names.
 advance: Any = None
@@ -35,6 +36,7 @@ guidance: Any = None
 finish: Any = None
 start_episode: Any = None
 step_block: Any = None
+bound_kernel: Any = None
 
 
 def _step_block(x, p, y, keys, steps, cfg, ix, actions, obs, start, stop):
@@ -81,16 +83,55 @@ def _reset(mask, x, p, y, keys, steps, cfg, ix, obs):
             finish(y, n, cfg, ix, obs)
 
 
-def bind_arrays(kernel: Any, bound: tuple[Any, ...], examples: tuple[Any, ...]) -> Callable[..., Any]:
-    """``kernel`` with its first arguments ``bound``, calling its compiled code for these types without numba's dispatch.
+@structref.register
+class _StepArraysType(numba.types.StructRef):  # type: ignore[misc]  # numba is untyped
+    """numba's type of ``StepArrays``: its fields typed as the arrays given (dtype, dimensions, layout, read-only)."""
 
-    numba's dispatcher types every argument of every call before it picks the compiled code: some 0.4 us of a
-    single env step's nine arrays. The returned callable takes the remaining arguments, which must have the types
-    (dtype, dimensions, C-contiguous and aligned, read-only or not) of ``examples``; it is ``kernel``'s compiled
-    entry for exactly those types (loaded from the cache or compiled, as a first call would).
+    def preprocess_fields(self, fields: Any) -> tuple[tuple[str, Any], ...]:
+        return tuple((name, numba.types.unliteral(t)) for name, t in fields)
+
+
+class StepArrays(structref.StructRefProxy):  # type: ignore[misc]
+    """The seven arrays a step kernel takes first (``x, p, y, keys, steps, cfg, ix``), held as one object.
+
+    numba unboxes it as one argument, where it unboxes each array (some 60 ns each) of a call that passes them.
+    It references the arrays themselves: a kernel writes into them, not into copies.
     """
-    signature = tuple(numba.typeof(a) for a in (*bound, *examples))
-    return functools.partial(kernel.compile(signature), *bound)
+
+
+STEP_ARRAYS = ("x", "p", "y", "keys", "steps", "cfg", "ix")
+structref.define_proxy(StepArrays, _StepArraysType, list(STEP_ARRAYS))
+
+
+@jit
+def _pack(x, p, y, keys, steps, cfg, ix):
+    return StepArrays(x, p, y, keys, steps, cfg, ix)
+
+
+def _step_bound(arrays, actions, obs):
+    """``bound_kernel`` (a step kernel) of the arrays held in ``arrays`` (``StepArrays``)."""
+    return bound_kernel(arrays.x, arrays.p, arrays.y, arrays.keys, arrays.steps, arrays.cfg, arrays.ix, actions, obs)
+
+
+_BOUND: dict[Any, Any] = {}  # step kernel -> its ``_step_bound`` specialisation
+
+
+def bind_arrays(kernel: Any, arrays: tuple[Any, ...], examples: tuple[Any, ...]) -> Callable[[Any, Any], int]:
+    """The step kernel ``kernel`` with its seven first ``arrays`` bound: a callable of ``(actions, obs)``.
+
+    A call through numba's dispatcher types each of the nine arguments, then unboxes each: some 1 us of a single env
+    step. The returned callable calls the compiled code of a wrapper (``_step_bound``) for exactly these types, with
+    the arrays held in one ``StepArrays``: no dispatch, one object to unbox. ``actions`` and ``obs`` must have the
+    types (dtype, dimensions, C-contiguous and aligned) of ``examples``; the wrapper is loaded from numba's cache, or
+    compiled, as a first call would.
+    """
+    wrapper = _BOUND.get(kernel)
+    if wrapper is None:
+        name = kernel.py_func.__name__.replace("_step_", "_step_bound_", 1)  # e.g. _step_bound_serial__opnav_point__torque
+        wrapper = _BOUND[kernel] = _specialize(_step_bound, name, jit, bound_kernel=kernel)
+    packed = _pack(*arrays)
+    signature = (numba.typeof(packed), *(numba.typeof(a) for a in examples))
+    return functools.partial(wrapper.compile(signature), packed)
 
 
 def _specialize(template: Callable[..., Any], name: str, decorator: Any, **kernels: Any) -> Any:
