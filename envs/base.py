@@ -219,7 +219,7 @@ class AttitudeEnv(_EnvArguments, _NominalSpacecraft, gym.Env[NDArray[np.float32]
             reward, terminated = float(rewards[0]), bool(flags[0])
         if self.render_mode == "human":
             self.render()
-        return core._obs[0], reward, terminated, False, core.info(0)
+        return core._obs[0], reward, terminated, False, core._info_of_one()
 
     def _info(self) -> dict[str, Any]:
         return self.core.info(0)

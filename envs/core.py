@@ -136,6 +136,8 @@ class AttitudeCore(ABC):
     orbits: OrbitSampler
     #: the step kernel with the core's arrays bound (``dispatch.bind_arrays``); None until the first step
     _step_call: Any = None
+    #: ``info(0)`` of a core with N = 1, bound to its arrays (``envs.info.InfoBuilder.bind_one``); None until first used
+    _info_call: Any = None
 
     def __init__(self, num_envs: int, **kwargs: Any) -> None:
         cfg = self.config = EnvConfig.from_kwargs(kwargs)
@@ -251,7 +253,7 @@ class AttitudeCore(ABC):
         self._ix.flags.writeable = False
         serial, parallel = self.kernels.step(act.name, act.advance_block)
         self._step_kernel = parallel if n >= PARALLEL_MIN_ENVS else serial
-        self._step_call = None  # bound to these arrays on the first step
+        self._step_call = self._info_call = None  # bound to these arrays on the first step
         self._info_plan = self._plan_info()
 
     def _config(self) -> list[float]:
@@ -539,16 +541,27 @@ class AttitudeCore(ABC):
         (``AttGuidMsg.FIELDS``); ``AttGuidMsg.from_info(info)`` gives it back as a message. With ``mask`` (batch info
         only), the entries are followed by ``"_" + key: mask`` for every entry (the vector env's masks).
         """
-        builder = self.__dict__.get("_info_builder")
-        if builder is None or builder.plan is not self._info_plan:  # built once per layout (envs.info)
-            builder = self._info_builder = InfoBuilder(self._info_plan)
+        if index is not None and index == 0 and self.num_envs == 1:
+            return self._info_of_one()
+        builder = self._info_functions()
         if index is not None:
-            if index == 0 and self.num_envs == 1:  # the single env's hot path: one gather from each array
-                return builder.only(self._y, self._x)
             return builder.single(self._y, self._x, index)
         if mask is not None:
             return builder.masked(self._y, self._x, mask)
         return builder.batch(self._y, self._x)  # views of one snapshot of the rows read
+
+    def _info_functions(self) -> InfoBuilder:
+        builder = self.__dict__.get("_info_builder")
+        if builder is None or builder.plan is not self._info_plan:  # built once per layout (envs.info)
+            builder = self._info_builder = InfoBuilder(self._info_plan)
+        return builder
+
+    def _info_of_one(self) -> dict[str, Any]:
+        """``info(0)`` of a core with N = 1 (the single env's step): one gather from each array, bound once."""
+        info = self._info_call
+        if info is None:  # once per core (and per copy: ``__getstate__`` drops it)
+            info = self._info_call = self._info_functions().bind_one(self._y, self._x)
+        return info()
 
     @property
     def rate_scale(self) -> float:
@@ -648,9 +661,10 @@ class AttitudeCore(ABC):
         }
 
     def __getstate__(self) -> dict[str, Any]:
-        """Pickle (and ``copy.deepcopy``) without the bound step kernel (``_step_owned`` binds the copy's own arrays)."""
+        """Pickle (and ``copy.deepcopy``) without the kernel and info bound to the arrays (a copy binds its own)."""
         state = dict(self.__dict__)
         state.pop("_step_call", None)
+        state.pop("_info_call", None)
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:

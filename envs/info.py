@@ -6,7 +6,8 @@ a step's info costs one gather of the values it reads and one dict display inste
 
 * ``single(y, x, index)``: spacecraft ``index``'s values (floats, bools, 1-D arrays: views of one fresh gather
   (``take``) of the rows of ``y`` the plan reads, floats first, and one of the columns of ``x``);
-* ``only(y, x)``: ``single(y, x, 0)`` of a core with N = 1, whose arrays ``take`` reads flat: the single env's step;
+* ``bind_one(y, x)``: ``single(y, x, 0)`` of a core with N = 1 as a function of no arguments that reads flat views
+  of the two arrays (the single env's step);
 * ``batch(y, x)``: arrays with leading dimension N, views of one snapshot of only the output rows the plan reads
   (the navigation rows of a run without a navigation option, the task's and the actuator's internal rows are
   not copied), and a C-contiguous copy (``np.take``) of each state entry's columns;
@@ -28,7 +29,7 @@ __all__ = ["InfoBuilder"]
 
 
 class InfoBuilder:
-    """The generated ``single``, ``only``, ``batch`` and ``masked`` info functions of one plan (``AttitudeCore._plan_info``)."""
+    """The generated ``single``, ``bind_one``, ``batch`` and ``masked`` info functions of one plan (``AttitudeCore._plan_info``)."""
 
     def __init__(self, plan: Sequence[tuple[str, str, int, int, str]]) -> None:
         self.plan = plan
@@ -63,11 +64,13 @@ class InfoBuilder:
             f"    v = {scalars_of}\n"
             "    gx = x[index].take(x_gather)\n"
             f"    return {{{', '.join(single)}}}\n"
-            "def only(y, x):\n"
-            "    g = y.take(gather)\n"
-            f"    v = {scalars_of}\n"
-            "    gx = x.take(x_gather)\n"
-            f"    return {{{', '.join(single)}}}\n"
+            "def bind_one(y_flat, x_flat):\n"
+            "    def one():\n"
+            "        g = y_flat[gather]\n"
+            f"        v = {scalars_of}\n"
+            "        gx = x_flat[x_gather]\n"
+            f"        return {{{', '.join(single)}}}\n"
+            "    return one\n"
             "def batch(y, x):\n"
             "    s = y[rows]\n"
             f"    return {{{', '.join(batch)}}}\n"
@@ -84,9 +87,15 @@ class InfoBuilder:
         }
         exec(compile(source, f"<info plan of {len(plan)} entries>", "exec"), namespace)
         self.single: Callable[[Any, Any, int], dict[str, Any]] = namespace["single"]
-        self.only: Callable[[Any, Any], dict[str, Any]] = namespace["only"]
+        self._bind_one: Callable[[Any, Any], Callable[[], dict[str, Any]]] = namespace["bind_one"]
         self.batch: Callable[[Any, Any], dict[str, Any]] = namespace["batch"]
         self.masked: Callable[[Any, Any, Any], dict[str, Any]] = namespace["masked"]
+
+    def bind_one(self, y: np.ndarray, x: np.ndarray) -> Callable[[], dict[str, Any]]:
+        """``lambda: single(y, x, 0)`` of a core with N = 1 (the single env's step), reading ``y`` and ``x`` as flat views."""
+        if not (y.ndim == 2 and y.shape[1] == 1 and x.ndim == 2 and x.shape[0] == 1 and y.flags.c_contiguous and x.flags.c_contiguous):
+            raise ValueError(f"bind_one reads the arrays of one spacecraft, C-contiguous; got y {y.shape}, x {x.shape}.")
+        return self._bind_one(y.reshape(-1), x.reshape(-1))  # views: the values of the step that calls it
 
     def __reduce__(self) -> tuple[type[InfoBuilder], tuple[Any]]:
         """Pickled (and deep-copied) as its plan; the functions are generated again."""
