@@ -68,6 +68,10 @@ _SPECS: dict[str, tuple[str, str, int, dict[str, Any]]] = {
 
 _dot((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))  # the first kernel call of a process initialises numba's CPU target
 
+# order_enforce=False: the envs raise envs.base.ResetNeeded themselves on a step or render before reset, so gym.make
+# adds TimeLimit and PassiveEnvChecker but not OrderEnforcing (the same check, a wrapper call more per step).
 for _id, (_entry, _vector_entry, _steps, _kwargs) in _SPECS.items():
     if _id not in registry:
-        register(id=_id, entry_point=_entry, vector_entry_point=_vector_entry, max_episode_steps=_steps, kwargs=_kwargs)
+        register(
+            id=_id, entry_point=_entry, vector_entry_point=_vector_entry, max_episode_steps=_steps, kwargs=_kwargs, order_enforce=False
+        )

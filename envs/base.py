@@ -42,9 +42,17 @@ from attitude_gym.envs.core import AttitudeCore
 from attitude_gym.envs.layout import REWARD
 from attitude_gym.envs.observation import ObservationScaling
 
-__all__ = ["AttitudeEnv", "AttitudeVectorEnv"]
+__all__ = ["AttitudeEnv", "AttitudeVectorEnv", "ResetNeeded"]
 
 RENDER_MODES = ["human", "rgb_array"]
+
+
+class ResetNeeded(gym.error.ResetNeeded, RuntimeError):
+    """``step()`` or ``render()`` before ``reset()``: gymnasium's ``ResetNeeded`` (what its ``OrderEnforcing`` raises), a ``RuntimeError``.
+
+    The envs enforce the order themselves, so the ids are registered with ``order_enforce=False``: ``gym.make`` adds
+    no ``OrderEnforcing`` wrapper, whose check this one is (a call less per step).
+    """
 
 
 def _check_render_mode(render_mode: str | None) -> str | None:
@@ -206,7 +214,7 @@ class AttitudeEnv(_EnvArguments, _NominalSpacecraft, gym.Env[NDArray[np.float32]
     def step(self, action: Any) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
         """Apply the normalised torque ``action`` (3,), or wheel motor torques (n_wheels,), clipped to [-1, 1], for one control period."""
         if not self._has_reset:
-            raise RuntimeError("reset() must be called before step().")
+            raise ResetNeeded("reset() must be called before step().")
         a = _as_actions(action, "action", copy=True)  # a fresh copy: C-contiguous and aligned, as the bound kernel takes it
         core = self.core
         if a.shape != self._action_shape:
@@ -226,11 +234,11 @@ class AttitudeEnv(_EnvArguments, _NominalSpacecraft, gym.Env[NDArray[np.float32]
 
     def render(self) -> NDArray[np.uint8] | None:
         """An RGB frame (``rgb_array``) or a window update (``human``) of the body axes and the target."""
+        if not self._has_reset:  # first, with or without a render mode, as gymnasium's OrderEnforcing did
+            raise ResetNeeded("reset() must be called before render().")
         if self.render_mode is None:
             gym.logger.warn("render() was called without a render_mode; pass render_mode='rgb_array' or 'human' to gym.make.")
             return None
-        if not self._has_reset:
-            raise RuntimeError("reset() must be called before render().")
         from attitude_gym.envs.rendering import Renderer
 
         if self._renderer is None:
@@ -310,7 +318,7 @@ class AttitudeVectorEnv(_EnvArguments, _NominalSpacecraft, VectorEnv):
     def step(self, actions: Any) -> tuple[NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
         """Step all sub-envs with actions of shape (N, 3), or (N, n_wheels) with wheels, autoresetting as configured."""
         if not self._rngs:
-            raise RuntimeError("reset() must be called before step().")
+            raise ResetNeeded("reset() must be called before step().")
         a = _as_actions(actions, "actions")
         k = self.core.action_dim
         if a.shape != (self.num_envs, k):
@@ -350,7 +358,7 @@ class AttitudeVectorEnv(_EnvArguments, _NominalSpacecraft, VectorEnv):
             gym.logger.warn("render() was called without a render_mode; pass render_mode='rgb_array' to gym.make_vec.")
             return None
         if not self._rngs:  # set by the first reset(); before it the state is all zeros (as the single env)
-            raise RuntimeError("reset() must be called before render().")
+            raise ResetNeeded("reset() must be called before render().")
         from attitude_gym.envs.rendering import Renderer
 
         if self._renderer is None:

@@ -846,3 +846,23 @@ def test_pointing_error_is_the_true_camera_to_planet_angle(env_id: str) -> None:
     _, vinfo = venv.reset(seed=[1, 2, 3])
     assert vinfo["pointing_error_deg"].shape == (3,)
     venv.close()
+
+
+@pytest.mark.parametrize("env_id", [SPIN, POINT])
+def test_made_env_checks_the_order_itself_and_keeps_the_env_checker(env_id):
+    """Registered with order_enforce=False: gym.make adds TimeLimit and PassiveEnvChecker, and the env raises ResetNeeded."""
+    env = gym.make(env_id, render_mode="rgb_array")
+    wrappers = []
+    inner = env
+    while isinstance(inner, gym.Wrapper):
+        wrappers.append(type(inner).__name__)
+        inner = inner.env
+    assert wrappers == ["TimeLimit", "PassiveEnvChecker"]
+    for call, name in ((lambda: env.step(np.zeros(3, dtype=np.float32)), "step"), (env.render, "render")):
+        with pytest.raises(gym.error.ResetNeeded, match=rf"reset\(\) must be called before {name}\(\)") as caught:
+            call()
+        assert isinstance(caught.value, RuntimeError)
+    env.reset(seed=0)
+    assert env.step(np.zeros(3, dtype=np.float32))[0].shape == env.observation_space.shape
+    assert env.render().ndim == 3
+    env.close()

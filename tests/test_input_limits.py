@@ -181,7 +181,7 @@ def test_a_refused_scan_spacing_says_which_rate_exceeds_which_limit_and_what_to_
 
 def test_render_before_reset_raises_the_same_error_single_and_vector():
     """Issue 20 finding 14: the vector env drew a zero state with divide warnings where the single env raises."""
-    env = gym.make(SPIN, render_mode="rgb_array").unwrapped  # gym.make's OrderEnforcing would raise its own ResetNeeded
+    env = gym.make(SPIN, render_mode="rgb_array").unwrapped  # the env's own check (gym.make adds no OrderEnforcing)
     with pytest.raises(RuntimeError, match=r"reset\(\) must be called before render\(\)"):
         env.render()
     vec = _make_vec(SPIN, 2, render_mode="rgb_array")
