@@ -84,14 +84,14 @@ def _reset(mask, x, p, y, keys, steps, cfg, ix, obs):
 
 
 @structref.register
-class _StepArraysType(numba.types.StructRef):  # type: ignore[misc]  # numba is untyped
+class _StepArraysType(numba.types.StructRef):
     """numba's type of ``StepArrays``: its fields typed as the arrays given (dtype, dimensions, layout, read-only)."""
 
     def preprocess_fields(self, fields: Any) -> tuple[tuple[str, Any], ...]:
         return tuple((name, numba.types.unliteral(t)) for name, t in fields)
 
 
-class StepArrays(structref.StructRefProxy):  # type: ignore[misc]
+class StepArrays(structref.StructRefProxy):
     """The seven arrays a step kernel takes first (``x, p, y, keys, steps, cfg, ix``), held as one object.
 
     numba unboxes it as one argument, where it unboxes each array (some 60 ns each) of a call that passes them.
