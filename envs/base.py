@@ -215,15 +215,20 @@ class AttitudeEnv(_EnvArguments, _NominalSpacecraft, gym.Env[NDArray[np.float32]
         """Apply the normalised torque ``action`` (3,), or wheel motor torques (n_wheels,), clipped to [-1, 1], for one control period."""
         if not self._has_reset:
             raise ResetNeeded("reset() must be called before step().")
-        a = _as_actions(action, "action", copy=True)  # a fresh copy: C-contiguous and aligned, as the bound kernel takes it
         core = self.core
-        if a.shape != self._action_shape:
-            raise ValueError(f"action must have shape ({core.action_dim},), got {a.shape}.")
+        # a fresh float64 copy of shape (1, action_dim): C-contiguous and aligned, as the bound kernel takes it
+        if type(action) is np.ndarray and action.dtype.kind == "f" and action.shape == self._action_shape:  # a policy's
+            a = action.reshape(self._batch_shape).astype(np.float64, order="C")  # the same values as np.array, faster
+        else:
+            a = _as_actions(action, "action", copy=True)
+            if a.shape != self._action_shape:
+                raise ValueError(f"action must have shape ({core.action_dim},), got {a.shape}.")
+            a = a.reshape(self._batch_shape)
         if self._base_core_step:  # the core's own step: the reward and the flag read from its outputs
-            out_of_range = core._step_owned(a.reshape(self._batch_shape))
+            out_of_range = core._step_owned(a)
             reward, terminated = core._y.item(REWARD, 0), out_of_range > 0
         else:  # a core subclass with a step of its own (e.g. a test's injected fault)
-            rewards, flags = core.step(a.reshape(self._batch_shape))
+            rewards, flags = core.step(a)
             reward, terminated = float(rewards[0]), bool(flags[0])
         if self.render_mode == "human":
             self.render()
