@@ -866,3 +866,31 @@ def test_made_env_checks_the_order_itself_and_keeps_the_env_checker(env_id):
     assert env.step(np.zeros(3, dtype=np.float32))[0].shape == env.observation_space.shape
     assert env.render().ndim == 3
     env.close()
+
+
+def test_every_form_of_the_same_action_steps_the_same():
+    """The single step's fast copy (a float ndarray of the right shape) and the checked conversion give the same bits."""
+    values = [0.25, -0.5, 0.75]  # exact in float16, float32 and float64
+    strided = np.zeros(6)
+    strided[::2] = values
+    readonly = np.array(values)
+    readonly.flags.writeable = False
+    forms = [
+        np.array(values, dtype=np.float32),
+        np.array(values, dtype=np.float16),
+        np.array(values),
+        strided[::2],  # not contiguous
+        readonly,
+        np.array([values]).T[:, 0],  # a view with another base
+        values,
+        tuple(values),
+        np.array(values, dtype=object),
+    ]
+    outcomes = []
+    for action in forms:
+        env = gym.make(SPIN)
+        env.reset(seed=3)
+        steps = [env.step(action) for _ in range(3)]
+        outcomes.append([(obs.tobytes(), reward, info["torque_B"].tobytes()) for obs, reward, _, _, info in steps])
+    assert all(o == outcomes[0] for o in outcomes[1:])
+    assert np.array_equal(readonly, values) and np.array_equal(strided[::2], values)  # the inputs are left as they were
