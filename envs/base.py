@@ -220,10 +220,10 @@ class AttitudeEnv(_EnvArguments, _NominalSpacecraft, gym.Env[NDArray[np.float32]
         if type(action) is np.ndarray and action.dtype.kind == "f" and action.shape == self._action_shape:  # a policy's
             a = action.reshape(self._batch_shape).astype(np.float64, order="C")  # the same values as np.array, faster
         else:
-            a = _as_actions(action, "action", copy=True)
-            if a.shape != self._action_shape:
-                raise ValueError(f"action must have shape ({core.action_dim},), got {a.shape}.")
-            a = a.reshape(self._batch_shape)
+            converted = _as_actions(action, "action", copy=True)
+            if converted.shape != self._action_shape:
+                raise ValueError(f"action must have shape ({core.action_dim},), got {converted.shape}.")
+            a = converted.reshape(self._batch_shape)
         if self._base_core_step:  # the core's own step: the reward and the flag read from its outputs
             out_of_range = core._step_owned(a)
             reward, terminated = core._y.item(REWARD, 0), out_of_range > 0
