@@ -42,9 +42,17 @@ from attitude_gym.envs.core import AttitudeCore
 from attitude_gym.envs.layout import REWARD
 from attitude_gym.envs.observation import ObservationScaling
 
-__all__ = ["AttitudeEnv", "AttitudeVectorEnv"]
+__all__ = ["AttitudeEnv", "AttitudeVectorEnv", "ResetNeeded"]
 
 RENDER_MODES = ["human", "rgb_array"]
+
+
+class ResetNeeded(gym.error.ResetNeeded, RuntimeError):
+    """``step()`` or ``render()`` before ``reset()``: gymnasium's ``ResetNeeded`` (what its ``OrderEnforcing`` raises), a ``RuntimeError``.
+
+    The envs enforce the order themselves, so the ids are registered with ``order_enforce=False``: ``gym.make`` adds
+    no ``OrderEnforcing`` wrapper, whose check this one is (a call less per step).
+    """
 
 
 def _check_render_mode(render_mode: str | None) -> str | None:
@@ -53,10 +61,10 @@ def _check_render_mode(render_mode: str | None) -> str | None:
     return render_mode
 
 
-def _as_actions(x: Any, name: str) -> NDArray[np.float64]:
-    """The action(s) as float64; an entry no float holds (an int such as 10**400) or text is a ValueError naming ``name``."""
+def _as_actions(x: Any, name: str, copy: bool = False) -> NDArray[np.float64]:
+    """The action(s) as float64, a fresh array with ``copy``; an entry no float holds (10**400) or text is a ValueError naming ``name``."""
     try:
-        return np.asarray(x, dtype=np.float64)
+        return np.array(x, dtype=np.float64) if copy else np.asarray(x, dtype=np.float64)
     except OverflowError as exc:
         raise ValueError(
             f"{name} must hold numbers within float64's range (normalised torques in [-1, 1]), got an integer too large for a float."
@@ -206,31 +214,36 @@ class AttitudeEnv(_EnvArguments, _NominalSpacecraft, gym.Env[NDArray[np.float32]
     def step(self, action: Any) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
         """Apply the normalised torque ``action`` (3,), or wheel motor torques (n_wheels,), clipped to [-1, 1], for one control period."""
         if not self._has_reset:
-            raise RuntimeError("reset() must be called before step().")
-        a = _as_actions(action, "action")
+            raise ResetNeeded("reset() must be called before step().")
         core = self.core
-        if a.shape != self._action_shape:
-            raise ValueError(f"action must have shape ({core.action_dim},), got {a.shape}.")
+        # a fresh float64 copy of shape (1, action_dim): C-contiguous and aligned, as the bound kernel takes it
+        if type(action) is np.ndarray and action.dtype.kind == "f" and action.shape == self._action_shape:  # a policy's
+            a = action.reshape(self._batch_shape).astype(np.float64, order="C")  # the same values as np.array, faster
+        else:
+            converted = _as_actions(action, "action", copy=True)
+            if converted.shape != self._action_shape:
+                raise ValueError(f"action must have shape ({core.action_dim},), got {converted.shape}.")
+            a = converted.reshape(self._batch_shape)
         if self._base_core_step:  # the core's own step: the reward and the flag read from its outputs
-            out_of_range = core.step_checked(a.reshape(self._batch_shape))
-            reward, terminated = float(core._y[REWARD, 0]), out_of_range > 0
+            out_of_range = core._step_owned(a)
+            reward, terminated = core._y.item(REWARD, 0), out_of_range > 0
         else:  # a core subclass with a step of its own (e.g. a test's injected fault)
-            rewards, flags = core.step(a.reshape(self._batch_shape))
+            rewards, flags = core.step(a)
             reward, terminated = float(rewards[0]), bool(flags[0])
         if self.render_mode == "human":
             self.render()
-        return core._obs[0], reward, terminated, False, core.info(0)
+        return core._obs[0], reward, terminated, False, core._info_of_one()
 
     def _info(self) -> dict[str, Any]:
         return self.core.info(0)
 
     def render(self) -> NDArray[np.uint8] | None:
         """An RGB frame (``rgb_array``) or a window update (``human``) of the body axes and the target."""
+        if not self._has_reset:  # first, with or without a render mode, as gymnasium's OrderEnforcing did
+            raise ResetNeeded("reset() must be called before render().")
         if self.render_mode is None:
             gym.logger.warn("render() was called without a render_mode; pass render_mode='rgb_array' or 'human' to gym.make.")
             return None
-        if not self._has_reset:
-            raise RuntimeError("reset() must be called before render().")
         from attitude_gym.envs.rendering import Renderer
 
         if self._renderer is None:
@@ -310,7 +323,7 @@ class AttitudeVectorEnv(_EnvArguments, _NominalSpacecraft, VectorEnv):
     def step(self, actions: Any) -> tuple[NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
         """Step all sub-envs with actions of shape (N, 3), or (N, n_wheels) with wheels, autoresetting as configured."""
         if not self._rngs:
-            raise RuntimeError("reset() must be called before step().")
+            raise ResetNeeded("reset() must be called before step().")
         a = _as_actions(actions, "actions")
         k = self.core.action_dim
         if a.shape != (self.num_envs, k):
@@ -350,7 +363,7 @@ class AttitudeVectorEnv(_EnvArguments, _NominalSpacecraft, VectorEnv):
             gym.logger.warn("render() was called without a render_mode; pass render_mode='rgb_array' to gym.make_vec.")
             return None
         if not self._rngs:  # set by the first reset(); before it the state is all zeros (as the single env)
-            raise RuntimeError("reset() must be called before render().")
+            raise ResetNeeded("reset() must be called before render().")
         from attitude_gym.envs.rendering import Renderer
 
         if self._renderer is None:
