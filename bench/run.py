@@ -8,7 +8,8 @@ generates ``docs/benchmarks.md``.
 
 1. Single-env step cost [us] through the gymnasium API (``gym.make``, with its wrappers), default
    settings (1 s control period, 10 RK4 steps of 0.1 s), and reset cost [us]; each in fresh
-   subprocesses pinned to one CPU (the first this process may use) and unpinned.
+   subprocesses pinned to one CPU (the first this process may use) and unpinned, after one discarded
+   warm-up subprocess.
 2. The same work done by Basilisk (``bench/basilisk_step.py``: Spacecraft + ExtForceTorque + SimpleNav
    + guidance + mrpFeedback, a torque written and the guidance read per 1 s step), pinned and
    unpinned, and its ratio to item 1 under the same pinning.
@@ -353,6 +354,9 @@ def _run(args: argparse.Namespace) -> None:
     print("| env | pinning | step | reset | Basilisk step | Basilisk / env |")
     print("|---|---|---|---|---|---|")
     single: dict[str, tuple[float, float]] = {}  # pinned (env step, Basilisk step) [us], for section 7
+    # one discarded subprocess first: the first one of a run loads the caches (numba's, the disk's) and meets the
+    # machine's slow start, so the measured ones all start alike
+    run_isolated("bench.run:single_env", [SPIN, repeats, inner], min(os.sched_getaffinity(0)))
     for env_id in (SPIN, POINT):
         pin = min(os.sched_getaffinity(0))
         for cpu, label in ((pin, f"CPU {pin}"), (None, "unpinned")):

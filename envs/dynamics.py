@@ -251,17 +251,29 @@ def _lane_gyro(w, lane):
 @jit
 def _load_lane(w, lane, sigma, omega, torque, J, J_inv, G, r_BN_N):
     """Put one spacecraft in a lane: state, ``[I]^-1 L_B``, gyroscopic coefficients (and J, J^-1, r for gravity gradient)."""
+    _load_lane_state(w, lane, sigma, omega, _matvec(J_inv, torque), G)
+    if r_BN_N is not None:
+        _load_lane_gravity(w, lane, J, J_inv, r_BN_N)
+
+
+@jit_inline
+def _load_lane_state(w, lane, sigma, omega, accel, G):
+    """``_load_lane`` without gravity gradient, given ``accel = [I]^-1 L_B`` [rad/s^2]; inlined into the envs' step."""
     _set_lane3(w, L_SIGMA, lane, sigma)
     _set_lane3(w, L_OMEGA, lane, omega)
-    _set_lane3(w, L_ACCEL, lane, _matvec(J_inv, torque))
+    _set_lane3(w, L_ACCEL, lane, accel)
     for k in range(18):
         w[(L_GYRO + k) * LANES + lane] = G[k]
-    if r_BN_N is not None:
-        for i in range(3):
-            _set_lane3(w, L_J + 3 * i, lane, J[i])
-            _set_lane3(w, L_J_INV + 3 * i, lane, J_inv[i])
-        _set_lane3(w, L_R, lane, r_BN_N)
     w[L_IN_RANGE * LANES + lane] = 1.0
+
+
+@jit_inline
+def _load_lane_gravity(w, lane, J, J_inv, r_BN_N):
+    """The gravity-gradient rows of a lane: ``[I]`` [kg m^2], ``[I]^-1`` and ``r_BN_N`` [m]."""
+    for i in range(3):
+        _set_lane3(w, L_J + 3 * i, lane, J[i])
+        _set_lane3(w, L_J_INV + 3 * i, lane, J_inv[i])
+    _set_lane3(w, L_R, lane, r_BN_N)
 
 
 @jit_inline

@@ -204,6 +204,7 @@ CONSTANTS = Layout(
         Block("disturbance_episode", 1, "-", "1.0: per-episode disturbance on"),
         Block("failures", 1, "-", "1.0: wheel failures on"),
         Block("delay", 1, "-", "1.0: a control delay is on"),
+        Block("shared_actuator", 1, "-", "1.0: every spacecraft's actuator parameters (torque limits; wheel set, [M]) are row 0's of p"),
     ],
 )
 
@@ -250,7 +251,7 @@ C_DT, C_PERIOD, C_MU, C_GG, C_DIST, C_DIST_STD = (CONSTANTS[b.name] for b in CON
 C_W_ATT, C_W_RATE, C_W_CTRL, C_EXPONENT, C_RATE_SCALE, C_ACCEL_SCALE = (CONSTANTS[b.name] for b in CONSTANTS.blocks[6:12])
 C_SHARED_INERTIA, C_W_DU, C_INTEGRAL_GATE, C_INTEGRAL_SCALE, C_TERMINAL_REWARD = (CONSTANTS[b.name] for b in CONSTANTS.blocks[12:17])
 C_ACT_OBS_SCALE, C_NAV, C_ATT_NOISE, C_GYRO_NOISE = (CONSTANTS[b.name] for b in CONSTANTS.blocks[17:21])
-C_MISALIGN, C_DIST_EPISODE, C_FAIL, C_DELAY = (CONSTANTS[b.name] for b in CONSTANTS.blocks[21:])
+C_MISALIGN, C_DIST_EPISODE, C_FAIL, C_DELAY, C_SHARED_ACTUATOR = (CONSTANTS[b.name] for b in CONSTANTS.blocks[21:])
 CFG_TASK = CONSTANTS.size  # first entry of the task's constants
 I_SUBSTEPS, I_OBS_MODE, I_OBS_ACTION, I_OBS_INTEGRAL = (INDICES[b.name] for b in INDICES.blocks[:4])
 I_OBS_ACTUATOR, I_ACT_OBS_Y, I_ACT_OBS_SIZE = (INDICES[b.name] for b in INDICES.blocks[4:7])

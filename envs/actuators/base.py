@@ -88,10 +88,14 @@ class Actuator(ABC):
 
     # ---------------------------------------------------------------- hooks of the core
     def constants(self, core: AttitudeCore) -> dict[str, Any]:
-        """Its entries of the constant vector (``layout.CONSTANTS``): the observation scales and the option flags it applies."""
+        """Its entries of the constant vector (``layout.CONSTANTS``): the observation scales and the option flags it applies.
+
+        ``shared_actuator`` (1.0: every row of its parameters is row 0's, so the step reads row 0, which stays in
+        cache) is 0.0 here; an actuator sets it where its parameters are the same for every spacecraft.
+        """
         scales = np.ones(MAX_OBS)
         scales[: self.obs_scales.size] = self.obs_scales
-        return {"actuator_obs_scale": scales, "misalignment": 0.0, "failures": 0.0}
+        return {"actuator_obs_scale": scales, "misalignment": 0.0, "failures": 0.0, "shared_actuator": 0.0}
 
     def check_spacecraft(self, core: AttitudeCore) -> None:
         """Refuse spacecraft arguments it cannot fly (called once the core's arguments are checked)."""

@@ -15,13 +15,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from attitude_gym.envs.actuators.base import Actuator, Array
-from attitude_gym.envs.dynamics import L_OMEGA, L_SIGMA, _in_range, _lane3, _load_lane, _new_lanes, _rk4_lanes
+from attitude_gym.envs.dynamics import L_OMEGA, L_SIGMA, _in_range, _lane3, _load_lane_gravity, _load_lane_state, _new_lanes, _rk4_lanes
 from attitude_gym.envs.layout import (
     C_DELAY,
     C_DT,
     C_GG,
     C_MISALIGN,
     C_MU,
+    C_SHARED_ACTUATOR,
     C_SHARED_INERTIA,
     C_W_CTRL,
     C_W_DU,
@@ -43,9 +44,9 @@ from attitude_gym.envs.layout import (
     Block,
     R,
 )
-from attitude_gym.envs.step import _add_disturbances, _advance_orbit_and_time, _get3, _get3_rows, _get33, _push_delay, _set3, _set3_rows
+from attitude_gym.envs.step import _add_disturbances, _advance_orbit_and_time, _get3, _get33, _push_delay, _set3, _set3_rows
 from attitude_gym.guidance.compiler import jit, jit_inline
-from attitude_gym.guidance.kinematics import _dot
+from attitude_gym.guidance.kinematics import _dot, _matvec
 
 if TYPE_CHECKING:
     from attitude_gym.envs.core import AttitudeCore
@@ -54,13 +55,18 @@ __all__ = ["TorqueActuator"]
 
 
 @jit_inline
-def _delayed_misaligned_torque(x, p, y, cfg, ix, n, a):
-    """The body torque applied, ``R`` times the (delayed) action ``y[a:a + 3]`` times the torque limits, into ``y[TORQUE]``."""
-    t = _get3_rows(y, TORQUE, n)
+def _applied_torque(x, p, y, cfg, ix, n, a, u, limit):
+    """The body torque applied [N m]: ``R`` times the (delayed) clipped action times the torque limits ``limit``.
+
+    ``u`` is the step's clipped action (stored in ``y[a:a + 3]``); with a delay it is pushed into the buffer and the
+    delayed one applied. Computed in registers: the step stores it once, in ``y[TORQUE]``.
+    """
     if cfg[C_DELAY] > 0.0:
         _push_delay(x, p, y, n, ix, a, 3)
         b = ix[I_DELAY_X]
-        t = (x[n, b] * p[n, P_MAX_TORQUE], x[n, b + 1] * p[n, P_MAX_TORQUE + 1], x[n, b + 2] * p[n, P_MAX_TORQUE + 2])
+        t = (x[n, b] * limit[0], x[n, b + 1] * limit[1], x[n, b + 2] * limit[2])
+    else:
+        t = (u[0] * limit[0], u[1] * limit[1], u[2] * limit[2])
     if cfg[C_MISALIGN] > 0.0:
         r = ix[I_UNCERTAINTY_P] + UN_MISALIGN
         t = (
@@ -68,7 +74,7 @@ def _delayed_misaligned_torque(x, p, y, cfg, ix, n, a):
             p[n, r + 3] * t[0] + p[n, r + 4] * t[1] + p[n, r + 5] * t[2],
             p[n, r + 6] * t[0] + p[n, r + 7] * t[1] + p[n, r + 8] * t[2],
         )
-    _set3_rows(y, TORQUE, n, t)
+    return t
 
 
 @jit
@@ -77,37 +83,37 @@ def _advance_block(x, p, y, keys, steps, cfg, ix, actions, start, stop):
 
     Clips the actions and holds the torques: attitudes by RK4 (in lanes), orbits by Kepler, then the time.
     A spacecraft whose rate left the RK4's accurate range in any RK4 step keeps the attitude and rate
-    it started the step from and is flagged in ``y[OUT_OF_RANGE]`` (its episode ends).
+    it started the step from and is flagged in ``y[OUT_OF_RANGE]`` (its episode ends). The torque limits are
+    read from row 0 of ``p`` when every spacecraft has the same (``C_SHARED_ACTUATOR``), the inertia when
+    ``C_SHARED_INERTIA``: that row stays in cache.
     """
     w = _new_lanes(stop - start)
     gg = cfg[C_GG] > 0.0
     shared = cfg[C_SHARED_INERTIA] > 0.0
+    shared_limits = cfg[C_SHARED_ACTUATOR] > 0.0
     a = ix[I_ACTUATOR_Y]  # the action block
     for lane in range(stop - start):
         n = start + lane
         q = 0 if shared else n  # the row of p holding this spacecraft's inertia
+        u = (min(max(actions[n, 0], -1.0), 1.0), min(max(actions[n, 1], -1.0), 1.0), min(max(actions[n, 2], -1.0), 1.0))
         du = 0.0
         for i in range(3):
-            u = min(max(actions[n, i], -1.0), 1.0)
-            du += abs(u - y[a + i, n])
-            y[a + i, n] = u
-            y[TORQUE + i, n] = u * p[n, P_MAX_TORQUE + i]
+            du += abs(u[i] - y[a + i, n])
+        _set3_rows(y, a, n, u)
         y[R_DU, n] = cfg[C_W_DU] * du / 3.0
-        u3 = _get3_rows(y, a, n)
-        y[R_CTRL, n] = cfg[C_W_CTRL] * _dot(u3, u3) / 3.0
-        if cfg[C_DELAY] > 0.0 or cfg[C_MISALIGN] > 0.0:
-            _delayed_misaligned_torque(x, p, y, cfg, ix, n, a)
-        total = _add_disturbances(p, keys, steps, cfg, ix, n, _get3_rows(y, TORQUE, n))
+        y[R_CTRL, n] = cfg[C_W_CTRL] * _dot(u, u) / 3.0
+        torque = _applied_torque(x, p, y, cfg, ix, n, a, u, _get3(p, 0 if shared_limits else n, P_MAX_TORQUE))
+        _set3_rows(y, TORQUE, n, torque)
+        total = _add_disturbances(p, keys, steps, cfg, ix, n, torque)
         G = (
             *(p[q, P_GYRO], p[q, P_GYRO + 1], p[q, P_GYRO + 2], p[q, P_GYRO + 3], p[q, P_GYRO + 4], p[q, P_GYRO + 5]),
             *(p[q, P_GYRO + 6], p[q, P_GYRO + 7], p[q, P_GYRO + 8], p[q, P_GYRO + 9], p[q, P_GYRO + 10], p[q, P_GYRO + 11]),
             *(p[q, P_GYRO + 12], p[q, P_GYRO + 13], p[q, P_GYRO + 14], p[q, P_GYRO + 15], p[q, P_GYRO + 16], p[q, P_GYRO + 17]),
         )
-        state = (_get3(x, n, SIGMA), _get3(x, n, OMEGA), total, _get33(p, q, P_INERTIA), _get33(p, q, P_INERTIA_INV), G)
+        J_inv = _get33(p, q, P_INERTIA_INV)
+        _load_lane_state(w, lane, _get3(x, n, SIGMA), _get3(x, n, OMEGA), _matvec(J_inv, total), G)
         if gg:
-            _load_lane(w, lane, *state, _get3(x, n, R))
-        else:
-            _load_lane(w, lane, *state, None)
+            _load_lane_gravity(w, lane, _get33(p, q, P_INERTIA), J_inv, _get3(x, n, R))
     if gg:
         _rk4_lanes(w, stop - start, ix[I_SUBSTEPS], cfg[C_DT], cfg[C_MU], True)
     else:
@@ -144,8 +150,12 @@ class TorqueActuator(Actuator):
         self._layouts([], [Block("action", 3, "-", "clipped action, the body torque over its limits")], [])
 
     def constants(self, core: AttitudeCore) -> dict[str, Any]:
-        """The torque-axis misalignment is applied in the kernel (``C_MISALIGN``)."""
-        return {**super().constants(core), "misalignment": 1.0 if core.uncertainty.misalignment > 0.0 else 0.0}
+        """The torque-axis misalignment is applied in the kernel (``C_MISALIGN``); the limits are shared without their spread."""
+        return {
+            **super().constants(core),
+            "misalignment": 1.0 if core.uncertainty.misalignment > 0.0 else 0.0,
+            "shared_actuator": 1.0 if core.max_torque_randomization == 0.0 else 0.0,  # every row's limits are the nominal ones
+        }
 
     def start_episode(self, core: AttitudeCore, idx: NDArray[np.intp], values: Mapping[str, Array]) -> None:
         """The episode's torque-axis misalignment ``R`` (one per spacecraft) into its uncertainty columns."""

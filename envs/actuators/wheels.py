@@ -23,7 +23,8 @@ from attitude_gym.envs.dynamics import (
     W_OMEGA,
     _in_range,
     _lane3,
-    _load_lane,
+    _load_lane_gravity,
+    _load_lane_state,
     _load_wheel,
     _load_wheel_lane,
     _new_wheel_lanes,
@@ -37,6 +38,7 @@ from attitude_gym.envs.layout import (
     C_FAIL,
     C_GG,
     C_MU,
+    C_SHARED_ACTUATOR,
     C_SHARED_INERTIA,
     C_W_CTRL,
     C_W_DU,
@@ -111,54 +113,57 @@ def _advance_block_wheels(x, p, y, keys, steps, cfg, ix, actions, start, stop):
     """The dynamics of spacecraft ``start..stop-1`` on reaction wheels: the actions are motor torques over their limits.
 
     Output rows: the body torque the wheels exert (``TORQUE``, ``-sum_i g_i u_i``) and each wheel's motor torque,
-    both averaged over the control period (after clipping and the speed limit), and the wheel speeds.
+    both averaged over the control period (after clipping and the speed limit), and the wheel speeds. The wheel set
+    and ``[M]`` are read from row 0 of ``p`` when every spacecraft has the same (``C_SHARED_ACTUATOR``): that row
+    stays in cache, where each spacecraft's own row is 27 + 7 per wheel numbers to fetch from memory every step.
     """
     nw = ix[I_ACTION_DIM]
     wx, wy = ix[I_ACTUATOR_X], ix[I_ACTUATOR_Y]
     w = _new_wheel_lanes(stop - start, nw)
     gg = cfg[C_GG] > 0.0
     shared = cfg[C_SHARED_INERTIA] > 0.0
+    shared_wheels = cfg[C_SHARED_ACTUATOR] > 0.0
+    delay = cfg[C_DELAY] > 0.0
     for lane in range(stop - start):
         n = start + lane
         q = 0 if shared else n
+        c = 0 if shared_wheels else n  # the row of p holding this spacecraft's wheel set and [M]
         du = 0.0
         for i in range(nw):
             u = min(max(actions[n, i], -1.0), 1.0)
             du += abs(u - y[wy + i, n])
             y[wy + i, n] = u
         y[R_DU, n] = cfg[C_W_DU] * du / nw
-        c = 0.0
+        effort = 0.0
         for i in range(nw):
-            c += y[wy + i, n] * y[wy + i, n]
-        y[R_CTRL, n] = cfg[C_W_CTRL] * c / nw  # the mean square of the motor torque fractions
-        delay = cfg[C_DELAY] > 0.0
+            effort += y[wy + i, n] * y[wy + i, n]
+        y[R_CTRL, n] = cfg[C_W_CTRL] * effort / nw  # the mean square of the motor torque fractions
         if delay:
             _push_delay(x, p, y, n, ix, wy, nw)
         if cfg[C_FAIL] > 0.0:
             _fail_wheels(p, y, ix, n)
         G = (
-            *(p[n, P_WHEEL_GYRO], p[n, P_WHEEL_GYRO + 1], p[n, P_WHEEL_GYRO + 2], p[n, P_WHEEL_GYRO + 3], p[n, P_WHEEL_GYRO + 4]),
-            *(p[n, P_WHEEL_GYRO + 5], p[n, P_WHEEL_GYRO + 6], p[n, P_WHEEL_GYRO + 7], p[n, P_WHEEL_GYRO + 8], p[n, P_WHEEL_GYRO + 9]),
-            *(p[n, P_WHEEL_GYRO + 10], p[n, P_WHEEL_GYRO + 11], p[n, P_WHEEL_GYRO + 12], p[n, P_WHEEL_GYRO + 13]),
-            *(p[n, P_WHEEL_GYRO + 14], p[n, P_WHEEL_GYRO + 15], p[n, P_WHEEL_GYRO + 16], p[n, P_WHEEL_GYRO + 17]),
+            *(p[c, P_WHEEL_GYRO], p[c, P_WHEEL_GYRO + 1], p[c, P_WHEEL_GYRO + 2], p[c, P_WHEEL_GYRO + 3], p[c, P_WHEEL_GYRO + 4]),
+            *(p[c, P_WHEEL_GYRO + 5], p[c, P_WHEEL_GYRO + 6], p[c, P_WHEEL_GYRO + 7], p[c, P_WHEEL_GYRO + 8], p[c, P_WHEEL_GYRO + 9]),
+            *(p[c, P_WHEEL_GYRO + 10], p[c, P_WHEEL_GYRO + 11], p[c, P_WHEEL_GYRO + 12], p[c, P_WHEEL_GYRO + 13]),
+            *(p[c, P_WHEEL_GYRO + 14], p[c, P_WHEEL_GYRO + 15], p[c, P_WHEEL_GYRO + 16], p[c, P_WHEEL_GYRO + 17]),
         )
-        M_inv = _get33(p, n, P_WHEEL_MINV)
+        M_inv = _get33(p, c, P_WHEEL_MINV)
         omega = _get3(x, n, OMEGA)
-        state = (_get3(x, n, SIGMA), omega, (0.0, 0.0, 0.0), _get33(p, q, P_INERTIA), M_inv, G)
+        # the acceleration row is set at every RK4 step (dynamics._wheel_step_torques)
+        _load_lane_state(w, lane, _get3(x, n, SIGMA), omega, (0.0, 0.0, 0.0), G)
         if gg:
-            _load_lane(w, lane, *state, _get3(x, n, R))
-        else:
-            _load_lane(w, lane, *state, None)
+            _load_lane_gravity(w, lane, _get33(p, q, P_INERTIA), M_inv, _get3(x, n, R))
         momentum = (0.0, 0.0, 0.0)
         for i in range(nw):
             k = P_WHEEL + P_WHEEL_STRIDE * i
-            g = _get3(p, n, k + PW_AXIS)
-            js = p[n, k + PW_JS]
+            g = _get3(p, c, k + PW_AXIS)
+            js = p[c, k + PW_JS]
             h = js * (x[n, wx + i] + (g[0] * omega[0] + g[1] * omega[1] + g[2] * omega[2]))
             momentum = (momentum[0] + h * g[0], momentum[1] + h * g[1], momentum[2] + h * g[2])
             u = x[n, ix[I_DELAY_X] + i] if delay else y[wy + i, n]
-            command = u * p[n, k + PW_MAX_TORQUE] * p[n, k + PW_AVAILABLE]
-            _load_wheel(w, lane, i, x[n, wx + i], g, command, p[n, k + PW_MAX_SPEED], 1.0 / js)
+            command = u * p[c, k + PW_MAX_TORQUE] * p[c, k + PW_AVAILABLE]
+            _load_wheel(w, lane, i, x[n, wx + i], g, command, p[c, k + PW_MAX_SPEED], 1.0 / js)
         _load_wheel_lane(w, lane, _add_disturbances(p, keys, steps, cfg, ix, n, (0.0, 0.0, 0.0)), M_inv, momentum)
     n_sub = ix[I_SUBSTEPS]
     if gg:
@@ -180,7 +185,7 @@ def _advance_block_wheels(x, p, y, keys, steps, cfg, ix, actions, start, stop):
         torque = (0.0, 0.0, 0.0)
         for i in range(nw):
             u = _wheel_value(w, i, W_CMD, lane) * (_wheel_value(w, i, W_APPLIED_SUM, lane) / n_sub)
-            g = _get3(p, n, P_WHEEL + P_WHEEL_STRIDE * i + PW_AXIS)
+            g = _get3(p, 0 if shared_wheels else n, P_WHEEL + P_WHEEL_STRIDE * i + PW_AXIS)
             torque = (torque[0] - u * g[0], torque[1] - u * g[1], torque[2] - u * g[2])
             y[wy + Y_TORQUES * nw + i, n] = u
             y[wy + Y_SPEEDS * nw + i, n] = x[n, wx + i]
@@ -249,8 +254,11 @@ class WheelActuator(Actuator):
         return 1.0 / self.wheels.max_speed
 
     def constants(self, core: AttitudeCore) -> dict[str, Any]:
-        """The failures flag (``C_FAIL``) and the speed observation's scales."""
-        return {**super().constants(core), "failures": 1.0 if core.uncertainty.failures else 0.0}
+        """The failures flag (``C_FAIL``), the speed observation's scales and whether the wheel columns are shared."""
+        u = core.uncertainty
+        # without these three options every row of the wheel columns is a copy of row 0 (init_parameters)
+        shared = core.inertia_randomization == 0.0 and u.misalignment == 0.0 and not u.failures
+        return {**super().constants(core), "failures": 1.0 if u.failures else 0.0, "shared_actuator": 1.0 if shared else 0.0}
 
     # ------------------------------------------------------------------------------ hooks
     def check_spacecraft(self, core: AttitudeCore) -> None:
