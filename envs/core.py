@@ -276,7 +276,7 @@ class AttitudeCore(ABC):
                 "attitude_noise": u.attitude_noise,
                 "gyro_noise": u.gyro_noise,
                 "disturbance_episode": 1.0 if u.disturbance_radius > 0.0 else 0.0,
-                "delay": 1.0 if u.delay else 0.0,
+                "delay": (2.0 if u.random_delay else 1.0) if u.delay else 0.0,
                 **self.actuator_model.constants(self),
             }
         )

@@ -203,7 +203,7 @@ CONSTANTS = Layout(
         Block("misalignment", 1, "-", "1.0: torque-axis misalignment on"),
         Block("disturbance_episode", 1, "-", "1.0: per-episode disturbance on"),
         Block("failures", 1, "-", "1.0: wheel failures on"),
-        Block("delay", 1, "-", "1.0: a control delay is on"),
+        Block("delay", 1, "-", "1.0: a control delay is on, 2.0: drawn per episode (control_delay_max)"),
         Block("shared_actuator", 1, "-", "1.0: every spacecraft's actuator parameters (torque limits; wheel set, [M]) are row 0's of p"),
     ],
 )

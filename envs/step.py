@@ -24,6 +24,7 @@ from attitude_gym.envs.layout import (
     C_ACCEL_SCALE,
     C_ACT_OBS_SCALE,
     C_ATT_NOISE,
+    C_DELAY,
     C_DIST,
     C_DIST_EPISODE,
     C_DIST_STD,
@@ -160,17 +161,18 @@ def _add_episode_disturbance(p, ix, n, total):
 
 
 @jit_inline
-def _push_delay(x, p, y, n, ix, row, dim):
+def _push_delay(x, p, y, cfg, n, ix, row, dim):
     """Push the clipped actions ``y[row:row + dim, n]`` into the delay buffer; its slot 0 then holds the action to apply.
 
     The buffer holds ``k + 1`` slots of ``dim`` columns from ``ix[I_DELAY_X]`` (zero at reset), ``k`` the largest
     delay: each step shifts it one slot down and writes the action into slot ``d``, the episode's delay
-    (``p``'s ``UN_DELAY``; ``k`` unless ``control_delay_max`` draws it), so the action of step t reaches slot 0 at
-    step t + d (the slots above ``d`` stay zero).
+    (``p``'s ``UN_DELAY`` when ``control_delay_max`` draws it, ``cfg[C_DELAY]`` 2; else ``k``, which every row of
+    ``UN_DELAY`` holds, so ``p`` is not read), so the action of step t reaches slot 0 at step t + d (the slots above
+    ``d`` stay zero).
     """
     k = ix[I_DELAY]
     b = ix[I_DELAY_X]
-    d = int(p[n, ix[I_UNCERTAINTY_P] + UN_DELAY])
+    d = int(p[n, ix[I_UNCERTAINTY_P] + UN_DELAY]) if cfg[C_DELAY] > 1.0 else k
     for i in range(dim):
         for j in range(k):
             x[n, b + j * dim + i] = x[n, b + (j + 1) * dim + i]

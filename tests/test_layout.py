@@ -135,3 +135,43 @@ def test_each_actuator_argument_has_one_owner_and_the_envs_accept_it() -> None:
     assert {name for name, _ in owners.values()} <= set(ACTUATORS)
     params = inspect.signature(envs.OrbitAxisSpinEnv).parameters
     assert set(owners) <= set(params)
+
+
+@pytest.mark.parametrize(
+    ("actuator", "options", "shared"),
+    [
+        ("torque", {}, True),
+        ("torque", {"inertia_randomization": 0.1, "actuator_misalignment_deg": 0.5, "control_delay": 1}, True),
+        ("torque", {"max_torque_randomization": 0.1}, False),
+        ("wheels", {}, True),
+        ("wheels", {"disturbance_torque_randomization": 1e-5, "gyro_bias_std": 1e-5, "control_delay": 1}, True),
+        ("wheels", {"inertia_randomization": 0.1}, False),
+        ("wheels", {"actuator_misalignment_deg": 0.5}, False),
+        ("wheels", {"wheel_failure_probability": 1.0}, False),
+    ],
+)
+def test_shared_actuator_parameters_are_row_0s_bit_for_bit(actuator: str, options: dict, shared: bool) -> None:
+    """``C_SHARED_ACTUATOR`` (the step reads row 0) only where every spacecraft's actuator columns equal row 0's exactly."""
+    venv = gym.make_vec("AttitudeGym/OrbitAxisSpin-v0", num_envs=7, vectorization_mode="vector_entry_point", actuator=actuator, **options)
+    venv.reset(seed=3)
+    core = venv.unwrapped.core
+    rng = np.random.default_rng(0)
+    for t in range(4):
+        venv.step(rng.uniform(-1.0, 1.0, venv.action_space.shape))
+        core.reset(np.arange(7) % 2 == t % 2, [np.random.default_rng(10 * t + i) for i in range(7)])  # every other one again
+    assert core._cfg[layout.C_SHARED_ACTUATOR] == (1.0 if shared else 0.0)
+    act = core.actuator_model
+    cols = slice(layout.P_MAX_TORQUE, layout.P_MAX_TORQUE + 3) if actuator == "torque" else slice(act.parameters.start, act.parameters.end)
+    rows = core._p[:, cols]
+    if shared:
+        np.testing.assert_array_equal(rows.view(np.int64), np.broadcast_to(rows[0], rows.shape).view(np.int64))
+
+
+def test_the_delay_constant_says_whether_the_episode_draws_it() -> None:
+    """``C_DELAY`` is 2.0 with ``control_delay_max`` (the step reads each episode's delay), 1.0 for a fixed one (``ix[I_DELAY]``)."""
+    cases = (({}, 0.0), ({"control_delay": 2}, 1.0), ({"control_delay": 1, "control_delay_max": 1}, 1.0), ({"control_delay_max": 2}, 2.0))
+    for kwargs, flag in cases:
+        core = gym.make("AttitudeGym/OrbitAxisSpin-v0", **kwargs).unwrapped.core
+        assert core._cfg[layout.C_DELAY] == flag, kwargs
+        if flag == 1.0:  # every row holds the fixed delay, which the kernel takes from ix
+            assert np.all(core._p[:, core._uncertainty_p + layout.UN_DELAY] == core._ix[layout.I_DELAY])

@@ -62,7 +62,7 @@ def _applied_torque(x, p, y, cfg, ix, n, a, u, limit):
     delayed one applied. Computed in registers: the step stores it once, in ``y[TORQUE]``.
     """
     if cfg[C_DELAY] > 0.0:
-        _push_delay(x, p, y, n, ix, a, 3)
+        _push_delay(x, p, y, cfg, n, ix, a, 3)
         b = ix[I_DELAY_X]
         t = (x[n, b] * limit[0], x[n, b + 1] * limit[1], x[n, b + 2] * limit[2])
     else:

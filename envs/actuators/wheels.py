@@ -139,7 +139,7 @@ def _advance_block_wheels(x, p, y, keys, steps, cfg, ix, actions, start, stop):
             effort += y[wy + i, n] * y[wy + i, n]
         y[R_CTRL, n] = cfg[C_W_CTRL] * effort / nw  # the mean square of the motor torque fractions
         if delay:
-            _push_delay(x, p, y, n, ix, wy, nw)
+            _push_delay(x, p, y, cfg, n, ix, wy, nw)
         if cfg[C_FAIL] > 0.0:
             _fail_wheels(p, y, ix, n)
         G = (
