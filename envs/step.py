@@ -24,7 +24,6 @@ from attitude_gym.envs.layout import (
     C_ACCEL_SCALE,
     C_ACT_OBS_SCALE,
     C_ATT_NOISE,
-    C_DELAY,
     C_DIST,
     C_DIST_EPISODE,
     C_DIST_STD,
@@ -137,17 +136,28 @@ def _actions_finite(actions):
 
 
 @jit_inline
-def _add_disturbances(p, keys, steps, cfg, ix, n, torque):
+def _disturbance_options(cfg):
+    """``(constant torque (3,) [N m], std of the random one [N m], episode's on)``: read once per block, not per spacecraft.
+
+    Read inside a loop that stores into arrays, each value would be loaded again for every spacecraft (a store might
+    have changed ``cfg``, as far as the compiler knows), and its branches taken there.
+    """
+    return (cfg[C_DIST], cfg[C_DIST + 1], cfg[C_DIST + 2]), cfg[C_DIST_STD], cfg[C_DIST_EPISODE] > 0.0
+
+
+@jit_inline
+def _add_disturbances(p, keys, steps, ix, n, torque, options):
     """``torque`` [N m] plus spacecraft ``n``'s disturbances: the constant one, the step's random one, the episode's.
 
-    Torque mode passes the commanded body torque, wheel mode zero (its wheels' torque is integrated in the RK4).
+    Torque mode passes the commanded body torque, wheel mode zero (its wheels' torque is integrated in the RK4);
+    ``options`` is ``_disturbance_options(cfg)``.
     """
-    total = (torque[0] + cfg[C_DIST], torque[1] + cfg[C_DIST + 1], torque[2] + cfg[C_DIST + 2])
-    if cfg[C_DIST_STD] > 0.0:
+    constant, std, episode = options
+    total = (torque[0] + constant[0], torque[1] + constant[1], torque[2] + constant[2])
+    if std > 0.0:
         z = noise._normal3(keys[n], steps[n], noise.STREAM_DISTURBANCE)
-        std = cfg[C_DIST_STD]
         total = (total[0] + std * z[0], total[1] + std * z[1], total[2] + std * z[2])
-    if cfg[C_DIST_EPISODE] > 0.0:
+    if episode:
         total = _add_episode_disturbance(p, ix, n, total)
     return total
 
@@ -161,18 +171,18 @@ def _add_episode_disturbance(p, ix, n, total):
 
 
 @jit_inline
-def _push_delay(x, p, y, cfg, n, ix, row, dim):
+def _push_delay(x, p, y, n, ix, row, dim, drawn):
     """Push the clipped actions ``y[row:row + dim, n]`` into the delay buffer; its slot 0 then holds the action to apply.
 
     The buffer holds ``k + 1`` slots of ``dim`` columns from ``ix[I_DELAY_X]`` (zero at reset), ``k`` the largest
-    delay: each step shifts it one slot down and writes the action into slot ``d``, the episode's delay
-    (``p``'s ``UN_DELAY`` when ``control_delay_max`` draws it, ``cfg[C_DELAY]`` 2; else ``k``, which every row of
-    ``UN_DELAY`` holds, so ``p`` is not read), so the action of step t reaches slot 0 at step t + d (the slots above
-    ``d`` stay zero).
+    delay: each step shifts it one slot down and writes the action into slot ``d``, the episode's delay, so the
+    action of step t reaches slot 0 at step t + d (the slots above ``d`` stay zero). ``d`` is ``p``'s ``UN_DELAY``
+    when ``drawn`` (``control_delay_max`` draws it per episode: ``cfg[C_DELAY]`` 2), else ``k``, which every row of
+    ``UN_DELAY`` holds (``p`` is then not read).
     """
     k = ix[I_DELAY]
     b = ix[I_DELAY_X]
-    d = int(p[n, ix[I_UNCERTAINTY_P] + UN_DELAY]) if cfg[C_DELAY] > 1.0 else k
+    d = int(p[n, ix[I_UNCERTAINTY_P] + UN_DELAY]) if drawn else k
     for i in range(dim):
         for j in range(k):
             x[n, b + j * dim + i] = x[n, b + (j + 1) * dim + i]

@@ -44,37 +44,23 @@ from attitude_gym.envs.layout import (
     Block,
     R,
 )
-from attitude_gym.envs.step import _add_disturbances, _advance_orbit_and_time, _get3, _get33, _push_delay, _set3, _set3_rows
-from attitude_gym.guidance.compiler import jit, jit_inline
+from attitude_gym.envs.step import (
+    _add_disturbances,
+    _advance_orbit_and_time,
+    _disturbance_options,
+    _get3,
+    _get33,
+    _push_delay,
+    _set3,
+    _set3_rows,
+)
+from attitude_gym.guidance.compiler import jit
 from attitude_gym.guidance.kinematics import _dot, _matvec
 
 if TYPE_CHECKING:
     from attitude_gym.envs.core import AttitudeCore
 
 __all__ = ["TorqueActuator"]
-
-
-@jit_inline
-def _applied_torque(x, p, y, cfg, ix, n, a, u, limit):
-    """The body torque applied [N m]: ``R`` times the (delayed) clipped action times the torque limits ``limit``.
-
-    ``u`` is the step's clipped action (stored in ``y[a:a + 3]``); with a delay it is pushed into the buffer and the
-    delayed one applied. Computed in registers: the step stores it once, in ``y[TORQUE]``.
-    """
-    if cfg[C_DELAY] > 0.0:
-        _push_delay(x, p, y, cfg, n, ix, a, 3)
-        b = ix[I_DELAY_X]
-        t = (x[n, b] * limit[0], x[n, b + 1] * limit[1], x[n, b + 2] * limit[2])
-    else:
-        t = (u[0] * limit[0], u[1] * limit[1], u[2] * limit[2])
-    if cfg[C_MISALIGN] > 0.0:
-        r = ix[I_UNCERTAINTY_P] + UN_MISALIGN
-        t = (
-            p[n, r] * t[0] + p[n, r + 1] * t[1] + p[n, r + 2] * t[2],
-            p[n, r + 3] * t[0] + p[n, r + 4] * t[1] + p[n, r + 5] * t[2],
-            p[n, r + 6] * t[0] + p[n, r + 7] * t[1] + p[n, r + 8] * t[2],
-        )
-    return t
 
 
 @jit
@@ -85,26 +71,46 @@ def _advance_block(x, p, y, keys, steps, cfg, ix, actions, start, stop):
     A spacecraft whose rate left the RK4's accurate range in any RK4 step keeps the attitude and rate
     it started the step from and is flagged in ``y[OUT_OF_RANGE]`` (its episode ends). The torque limits are
     read from row 0 of ``p`` when every spacecraft has the same (``C_SHARED_ACTUATOR``), the inertia when
-    ``C_SHARED_INERTIA``: that row stays in cache.
+    ``C_SHARED_INERTIA``: that row stays in cache. The options' flags are read once, before the loop.
     """
     w = _new_lanes(stop - start)
     gg = cfg[C_GG] > 0.0
     shared = cfg[C_SHARED_INERTIA] > 0.0
     shared_limits = cfg[C_SHARED_ACTUATOR] > 0.0
+    delay, drawn_delay = cfg[C_DELAY] > 0.0, cfg[C_DELAY] > 1.0
+    misalign = cfg[C_MISALIGN] > 0.0
+    disturbances = _disturbance_options(cfg)
+    w_du, w_ctrl = cfg[C_W_DU], cfg[C_W_CTRL]
     a = ix[I_ACTUATOR_Y]  # the action block
     for lane in range(stop - start):
         n = start + lane
         q = 0 if shared else n  # the row of p holding this spacecraft's inertia
         u = (min(max(actions[n, 0], -1.0), 1.0), min(max(actions[n, 1], -1.0), 1.0), min(max(actions[n, 2], -1.0), 1.0))
-        du = 0.0
-        for i in range(3):
-            du += abs(u[i] - y[a + i, n])
+        du = 0.0  # three terms written out, as the tuple's entries
+        du += abs(u[0] - y[a, n])
+        du += abs(u[1] - y[a + 1, n])
+        du += abs(u[2] - y[a + 2, n])
         _set3_rows(y, a, n, u)
-        y[R_DU, n] = cfg[C_W_DU] * du / 3.0
-        y[R_CTRL, n] = cfg[C_W_CTRL] * _dot(u, u) / 3.0
-        torque = _applied_torque(x, p, y, cfg, ix, n, a, u, _get3(p, 0 if shared_limits else n, P_MAX_TORQUE))
+        y[R_DU, n] = w_du * du / 3.0
+        y[R_CTRL, n] = w_ctrl * _dot(u, u) / 3.0
+        # the body torque applied: R times the (delayed) clipped action times the limits, in registers (a helper
+        # taking the flags as a tuple ran the loop 8 % slower), stored once
+        limit = _get3(p, 0 if shared_limits else n, P_MAX_TORQUE)
+        if delay:
+            _push_delay(x, p, y, n, ix, a, 3, drawn_delay)
+            b = ix[I_DELAY_X]
+            torque = (x[n, b] * limit[0], x[n, b + 1] * limit[1], x[n, b + 2] * limit[2])
+        else:
+            torque = (u[0] * limit[0], u[1] * limit[1], u[2] * limit[2])
+        if misalign:
+            r = ix[I_UNCERTAINTY_P] + UN_MISALIGN
+            torque = (
+                p[n, r] * torque[0] + p[n, r + 1] * torque[1] + p[n, r + 2] * torque[2],
+                p[n, r + 3] * torque[0] + p[n, r + 4] * torque[1] + p[n, r + 5] * torque[2],
+                p[n, r + 6] * torque[0] + p[n, r + 7] * torque[1] + p[n, r + 8] * torque[2],
+            )
         _set3_rows(y, TORQUE, n, torque)
-        total = _add_disturbances(p, keys, steps, cfg, ix, n, torque)
+        total = _add_disturbances(p, keys, steps, ix, n, torque, disturbances)
         G = (
             *(p[q, P_GYRO], p[q, P_GYRO + 1], p[q, P_GYRO + 2], p[q, P_GYRO + 3], p[q, P_GYRO + 4], p[q, P_GYRO + 5]),
             *(p[q, P_GYRO + 6], p[q, P_GYRO + 7], p[q, P_GYRO + 8], p[q, P_GYRO + 9], p[q, P_GYRO + 10], p[q, P_GYRO + 11]),

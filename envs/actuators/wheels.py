@@ -64,7 +64,16 @@ from attitude_gym.envs.layout import (
     Layout,
     R,
 )
-from attitude_gym.envs.step import _add_disturbances, _advance_orbit_and_time, _get3, _get33, _push_delay, _set3, _set3_rows
+from attitude_gym.envs.step import (
+    _add_disturbances,
+    _advance_orbit_and_time,
+    _disturbance_options,
+    _get3,
+    _get33,
+    _push_delay,
+    _set3,
+    _set3_rows,
+)
 from attitude_gym.envs.stiffness import check_wheel_configuration
 from attitude_gym.envs.wheels import WheelArguments, WheelConfig
 from attitude_gym.guidance.compiler import jit, jit_inline
@@ -123,7 +132,10 @@ def _advance_block_wheels(x, p, y, keys, steps, cfg, ix, actions, start, stop):
     gg = cfg[C_GG] > 0.0
     shared = cfg[C_SHARED_INERTIA] > 0.0
     shared_wheels = cfg[C_SHARED_ACTUATOR] > 0.0
-    delay = cfg[C_DELAY] > 0.0
+    delay, drawn_delay = cfg[C_DELAY] > 0.0, cfg[C_DELAY] > 1.0
+    failures = cfg[C_FAIL] > 0.0
+    disturbances = _disturbance_options(cfg)
+    w_du, w_ctrl = cfg[C_W_DU], cfg[C_W_CTRL]
     for lane in range(stop - start):
         n = start + lane
         q = 0 if shared else n
@@ -133,14 +145,14 @@ def _advance_block_wheels(x, p, y, keys, steps, cfg, ix, actions, start, stop):
             u = min(max(actions[n, i], -1.0), 1.0)
             du += abs(u - y[wy + i, n])
             y[wy + i, n] = u
-        y[R_DU, n] = cfg[C_W_DU] * du / nw
+        y[R_DU, n] = w_du * du / nw
         effort = 0.0
         for i in range(nw):
             effort += y[wy + i, n] * y[wy + i, n]
-        y[R_CTRL, n] = cfg[C_W_CTRL] * effort / nw  # the mean square of the motor torque fractions
+        y[R_CTRL, n] = w_ctrl * effort / nw  # the mean square of the motor torque fractions
         if delay:
-            _push_delay(x, p, y, cfg, n, ix, wy, nw)
-        if cfg[C_FAIL] > 0.0:
+            _push_delay(x, p, y, n, ix, wy, nw, drawn_delay)
+        if failures:
             _fail_wheels(p, y, ix, n)
         G = (
             *(p[c, P_WHEEL_GYRO], p[c, P_WHEEL_GYRO + 1], p[c, P_WHEEL_GYRO + 2], p[c, P_WHEEL_GYRO + 3], p[c, P_WHEEL_GYRO + 4]),
@@ -164,7 +176,7 @@ def _advance_block_wheels(x, p, y, keys, steps, cfg, ix, actions, start, stop):
             u = x[n, ix[I_DELAY_X] + i] if delay else y[wy + i, n]
             command = u * p[c, k + PW_MAX_TORQUE] * p[c, k + PW_AVAILABLE]
             _load_wheel(w, lane, i, x[n, wx + i], g, command, p[c, k + PW_MAX_SPEED], 1.0 / js)
-        _load_wheel_lane(w, lane, _add_disturbances(p, keys, steps, cfg, ix, n, (0.0, 0.0, 0.0)), M_inv, momentum)
+        _load_wheel_lane(w, lane, _add_disturbances(p, keys, steps, ix, n, (0.0, 0.0, 0.0), disturbances), M_inv, momentum)
     n_sub = ix[I_SUBSTEPS]
     if gg:
         _rk4_lanes_wheels(w, stop - start, n_sub, cfg[C_DT], cfg[C_MU], True, nw)
