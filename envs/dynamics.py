@@ -259,12 +259,24 @@ def _load_lane(w, lane, sigma, omega, torque, J, J_inv, G, r_BN_N):
 @jit_inline
 def _load_lane_state(w, lane, sigma, omega, accel, G):
     """``_load_lane`` without gravity gradient, given ``accel = [I]^-1 L_B`` [rad/s^2]; inlined into the envs' step."""
+    _load_lane_rates(w, lane, sigma, omega, accel)
+    for k in range(18):
+        w[(L_GYRO + k) * LANES + lane] = G[k]
+
+
+@jit_inline
+def _load_lane_rates(w, lane, sigma, omega, accel):
+    """``_load_lane_state`` but the gyroscopic coefficients (set for every lane at once when all spacecraft share them)."""
     _set_lane3(w, L_SIGMA, lane, sigma)
     _set_lane3(w, L_OMEGA, lane, omega)
     _set_lane3(w, L_ACCEL, lane, accel)
-    for k in range(18):
-        w[(L_GYRO + k) * LANES + lane] = G[k]
     w[L_IN_RANGE * LANES + lane] = 1.0
+
+
+@jit_inline
+def _fill_row(w, row, value):
+    """Row ``row`` of every lane set to ``value``: what every spacecraft of the block shares, in one sweep."""
+    w[row * LANES : (row + 1) * LANES] = value
 
 
 @jit_inline
@@ -282,23 +294,36 @@ def _load_wheel_lane(w, lane, external_torque, M_inv, momentum):
 
     Call after ``_load_lane`` (given ``[M]^-1`` as its inverse inertia and the gyroscopic coefficients of ``[M]``).
     """
-    _set_lane3(w, L_LEXT, lane, external_torque)
-    _set_lane3(w, L_P, lane, momentum)
+    _load_wheel_momentum(w, lane, external_torque, momentum)
     for i in range(3):
         _set_lane3(w, L_MINV + 3 * i, lane, M_inv[i])
 
 
 @jit_inline
+def _load_wheel_momentum(w, lane, external_torque, momentum):
+    """``_load_wheel_lane`` but ``[M]^-1`` (set for every lane at once when all spacecraft share it)."""
+    _set_lane3(w, L_LEXT, lane, external_torque)
+    _set_lane3(w, L_P, lane, momentum)
+
+
+@jit_inline
 def _load_wheel(w, lane, i, speed, axis, command, max_speed, inv_js):
     """Wheel ``i`` of a lane: speed [rad/s], unit axis, commanded motor torque [N m] (clipped), speed limit [rad/s], 1/Js."""
+    _load_wheel_command(w, lane, i, speed, command)
     base = (L_WHEEL + W_STRIDE * i) * LANES + lane
-    w[base + W_OMEGA * LANES] = speed
     w[base + W_AXIS * LANES] = axis[0]
     w[base + (W_AXIS + 1) * LANES] = axis[1]
     w[base + (W_AXIS + 2) * LANES] = axis[2]
-    w[base + W_CMD * LANES] = command
     w[base + W_MAX_SPEED * LANES] = max_speed
     w[base + W_INV_JS * LANES] = inv_js
+
+
+@jit_inline
+def _load_wheel_command(w, lane, i, speed, command):
+    """``_load_wheel`` but the axis, speed limit and 1/Js (set for every lane at once when all spacecraft share them)."""
+    base = (L_WHEEL + W_STRIDE * i) * LANES + lane
+    w[base + W_OMEGA * LANES] = speed
+    w[base + W_CMD * LANES] = command
     w[base + W_APPLIED * LANES] = 0.0
     w[base + W_APPLIED_SUM * LANES] = 0.0
 

@@ -16,17 +16,28 @@ from numpy.typing import NDArray
 
 from attitude_gym.envs.actuators.base import Actuator, Array
 from attitude_gym.envs.dynamics import (
+    L_GYRO,
+    L_MINV,
     L_OMEGA,
     L_SIGMA,
+    L_WHEEL,
     W_APPLIED_SUM,
+    W_AXIS,
     W_CMD,
+    W_INV_JS,
+    W_MAX_SPEED,
     W_OMEGA,
+    W_STRIDE,
+    _fill_row,
     _in_range,
     _lane3,
     _load_lane_gravity,
+    _load_lane_rates,
     _load_lane_state,
     _load_wheel,
+    _load_wheel_command,
     _load_wheel_lane,
+    _load_wheel_momentum,
     _new_wheel_lanes,
     _rk4_lanes_wheels,
     _wheel_value,
@@ -117,6 +128,24 @@ def _fail_wheels(p, y, ix, n):
         p[n, P_WHEEL + P_WHEEL_STRIDE * f + PW_AVAILABLE] = 0.0
 
 
+@jit_inline
+def _fill_shared_wheel_rows(w, p, nw):
+    """Every lane's rows of what all spacecraft share (row 0 of ``p``), one sweep a row.
+
+    The gyroscopic coefficients of ``[M]``, ``[M]^-1``, and each wheel's axis, speed limit and 1/Js.
+    """
+    for k in range(18):
+        _fill_row(w, L_GYRO + k, p[0, P_WHEEL_GYRO + k])
+    for k in range(9):
+        _fill_row(w, L_MINV + k, p[0, P_WHEEL_MINV + k])
+    for i in range(nw):
+        row, k = L_WHEEL + W_STRIDE * i, P_WHEEL + P_WHEEL_STRIDE * i
+        for j in range(3):
+            _fill_row(w, row + W_AXIS + j, p[0, k + PW_AXIS + j])
+        _fill_row(w, row + W_MAX_SPEED, p[0, k + PW_MAX_SPEED])
+        _fill_row(w, row + W_INV_JS, 1.0 / p[0, k + PW_JS])
+
+
 @jit
 def _advance_block_wheels(x, p, y, keys, steps, cfg, ix, actions, start, stop):
     """The dynamics of spacecraft ``start..stop-1`` on reaction wheels: the actions are motor torques over their limits.
@@ -163,7 +192,10 @@ def _advance_block_wheels(x, p, y, keys, steps, cfg, ix, actions, start, stop):
         M_inv = _get33(p, c, P_WHEEL_MINV)
         omega = _get3(x, n, OMEGA)
         # the acceleration row is set at every RK4 step (dynamics._wheel_step_torques)
-        _load_lane_state(w, lane, _get3(x, n, SIGMA), omega, (0.0, 0.0, 0.0), G)
+        if shared_wheels:
+            _load_lane_rates(w, lane, _get3(x, n, SIGMA), omega, (0.0, 0.0, 0.0))
+        else:
+            _load_lane_state(w, lane, _get3(x, n, SIGMA), omega, (0.0, 0.0, 0.0), G)
         if gg:
             _load_lane_gravity(w, lane, _get33(p, q, P_INERTIA), M_inv, _get3(x, n, R))
         momentum = (0.0, 0.0, 0.0)
@@ -175,8 +207,17 @@ def _advance_block_wheels(x, p, y, keys, steps, cfg, ix, actions, start, stop):
             momentum = (momentum[0] + h * g[0], momentum[1] + h * g[1], momentum[2] + h * g[2])
             u = x[n, ix[I_DELAY_X] + i] if delay else y[wy + i, n]
             command = u * p[c, k + PW_MAX_TORQUE] * p[c, k + PW_AVAILABLE]
-            _load_wheel(w, lane, i, x[n, wx + i], g, command, p[c, k + PW_MAX_SPEED], 1.0 / js)
-        _load_wheel_lane(w, lane, _add_disturbances(p, keys, steps, ix, n, (0.0, 0.0, 0.0), disturbances), M_inv, momentum)
+            if shared_wheels:
+                _load_wheel_command(w, lane, i, x[n, wx + i], command)
+            else:
+                _load_wheel(w, lane, i, x[n, wx + i], g, command, p[c, k + PW_MAX_SPEED], 1.0 / js)
+        external = _add_disturbances(p, keys, steps, ix, n, (0.0, 0.0, 0.0), disturbances)
+        if shared_wheels:
+            _load_wheel_momentum(w, lane, external, momentum)
+        else:
+            _load_wheel_lane(w, lane, external, M_inv, momentum)
+    if shared_wheels:
+        _fill_shared_wheel_rows(w, p, nw)
     n_sub = ix[I_SUBSTEPS]
     if gg:
         _rk4_lanes_wheels(w, stop - start, n_sub, cfg[C_DT], cfg[C_MU], True, nw)
