@@ -128,3 +128,13 @@ def test_target_rows_go_to_the_record_and_the_page(tmp_path):
     assert all(r["target"] in text for r in rows) and "## Targets" in text
     with pytest.raises(ValueError, match="needs"):
         record.add("targets", target="x")
+
+
+def test_autoreset_share_finds_the_reset_steps():
+    """Two episodes of 64 envs: both autoresets found (a reset of 64 envs is about 14 steps' time here; a preempted
+    step may add one more), a share in (0, 1), and the mean without them below the mean with them."""
+    from bench.autoreset import autoreset_share
+
+    r = autoreset_share("AttitudeGym/OrbitAxisSpin-v0", 64, 0.3, episodes=2)
+    assert r["autoresets"] >= 2 and 0.0 < r["share"] < 1.0
+    assert r["mean_without_ms"] < r["mean_ms"] and r["autoreset_ms"] > 5.0 * r["median_ms"]
