@@ -27,8 +27,6 @@ import time
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
@@ -37,6 +35,7 @@ from attitude_gym.agents.control.families import PD, STEERING  # noqa: E402
 from attitude_gym.agents.evaluation import gnc_metrics, rollout  # noqa: E402
 from attitude_gym.agents.runs import config, files, report  # noqa: E402
 from attitude_gym.agents.runs.baselines import classical_baseline  # noqa: E402
+from attitude_gym.agents.runs.significance import paired_difference  # noqa: E402
 
 IDS = ("AttitudeGym/OrbitAxisSpin-v0", "AttitudeGym/OpNavPoint-v0")
 TUNING_SEEDS = list(range(24, 40))  # a default run's tuning seeds (RunSeeds.make(0, 16, ...).tuning)
@@ -55,12 +54,6 @@ def fly(policy: Any, env_id: str, seeds: list[int], env_kwargs: dict[str, Any]) 
     """Per-seed return and whole-episode chatter [% of the limit] on the task's own reward (``env_kwargs``: the agent run's)."""
     ro = rollout(policy, env_id, seeds, env_kwargs)
     return {"return": ro.reward.sum(axis=0), "chatter_episode": 100.0 * gnc_metrics(ro)["chatter_episode"], "steps": len(ro.time)}
-
-
-def paired(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
-    """Mean and standard error of ``a - b`` seed by seed (s.e. 0 for one seed)."""
-    d = np.asarray(a) - np.asarray(b)
-    return float(d.mean()), float(d.std(ddof=1) / np.sqrt(d.size)) if d.size > 1 else 0.0
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -106,8 +99,8 @@ def main(argv: list[str] | None = None) -> None:
                 got = fly(law, env_id, seeds, kw)
                 base = got if w == 0.0 else base
                 assert base is not None
-                d0, s0 = paired(got["return"], base["return"])
-                da, sa = paired(got["return"], ref["return"])
+                d0, s0 = paired_difference(got["return"], base["return"])
+                da, sa = paired_difference(got["return"], ref["return"])
                 entry["laws"][f"{family.name}@{w:g}"] = {
                     "point": record.get("point"),
                     "return": got["return"].tolist(),

@@ -18,6 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
+from attitude_gym.agents.runs.significance import paired_difference
+
 #: (key of the per-seed metrics, label, higher is better)
 ROWS = (
     ("return", "return", True),
@@ -41,9 +43,7 @@ def rows(run: Path, reference: Path) -> list[str]:
     ]
     for key, label, higher in ROWS:
         x, y = (np.asarray(m["agent"]["per_seed"][key], dtype=float) for m in (a, b))
-        d = x - y
-        se = float(d.std(ddof=1) / np.sqrt(d.size))
-        mean = float(d.mean())
+        mean, se = paired_difference(x, y)
         beyond = abs(mean) > 2.0 * se and mean != 0.0
         verdict = ("run" if (mean > 0) == higher else "reference") if beyond else "tie"
         run_cell, reference_cell = (f"{v.mean():.4g} ± {v.std(ddof=1):.3g}" for v in (x, y))

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from attitude_gym.agents.runs.significance import TWO_SE_FALSE_POSITIVE_RATE, binomial_two_sided_p, mcnemar
+from attitude_gym.agents.runs.significance import TWO_SE_FALSE_POSITIVE_RATE, binomial_two_sided_p, mcnemar, paired_difference
 
 
 def _paired(both: int, a_only: int, b_only: int, neither: int) -> tuple[np.ndarray, np.ndarray]:
@@ -76,3 +76,12 @@ def test_verdict_carries_mcnemar_for_success_and_the_report_line_says_it() -> No
     assert "return" in verdict(cmp) and "mcnemar" not in verdict(cmp)["return"]
     (line,) = [line for line in verdict_lines(cmp) if line.startswith("- success rate")]
     assert "McNemar's exact test: 2 seeds agent only, 12 PD only, p = 0.01294" in line
+
+
+def test_paired_difference_is_the_mean_and_standard_error_of_the_per_seed_differences():
+    a, b = np.array([3.0, 5.0, 4.0, 8.0]), np.array([1.0, 2.0, 4.0, 5.0])  # differences 2, 3, 0, 3
+    mean, se = paired_difference(a, b)
+    assert mean == pytest.approx(2.0, rel=1e-15)
+    assert se == pytest.approx(math.sqrt(2.0 / 4.0), rel=1e-15)  # sample variance of (2, 3, 0, 3) is 2
+    assert paired_difference([1.0], [0.25]) == (0.75, 0.0)  # one seed: no error estimate
+    assert paired_difference(b, a) == (-mean, se)

@@ -174,13 +174,20 @@ def load_or_tune(
 
 
 def residual_law(
-    src: Path, out: Path | None, cfg: RunConfig, seeds: RunSeeds, trained: dict[str, Any] | None = None, progress: bool = False
+    src: Path,
+    out: Path | None,
+    cfg: RunConfig,
+    seeds: RunSeeds,
+    trained: dict[str, Any] | None = None,
+    progress: bool = False,
+    record: dict[str, Any] | None = None,
 ) -> Any:
     """The law a residual run's actions are added to, before its integral gain (``ResidualConfig.base_law``).
 
     The run's tuned PD or steering (``trained[name]`` when the caller has it, else :func:`load_or_tune` from ``src``,
     written to ``out``); for a fault-tolerant base (``pd_fdi``, ``steering_fdi``) the FDI + L-infinity law on the gains
-    of that record, built on the run's env (its control period, wheel limits and control delay).
+    of that record (``record``, when the caller has read it already), built on the run's env (its control period,
+    wheel limits and control delay).
     """
     settings = cfg.residual_settings
     if settings is None:
@@ -190,7 +197,8 @@ def residual_law(
         if trained and family.name in trained:
             return trained[family.name]
         return load_or_tune(family, src, out, cfg, seeds, progress=progress)[0]
-    _, record = load_or_tune(family, src, out, cfg, seeds, progress=progress)
+    if record is None:
+        _, record = load_or_tune(family, src, out, cfg, seeds, progress=progress)
     env = gym.make(cfg.env_id, **cfg.env_kwargs)
     try:
         return settings.controller(env, record["gains"])

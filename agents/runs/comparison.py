@@ -8,7 +8,6 @@ reported as a tie, never as a win. The table and the sentences of ``report.md`` 
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -17,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from attitude_gym.agents.evaluation import GNC_METRICS, METRICS, WHEEL_GNC_METRICS, Rollout, chatter_per_axis, evaluate, summarize
-from attitude_gym.agents.runs.significance import mcnemar
+from attitude_gym.agents.runs.significance import mcnemar, paired_difference
 
 __all__ = [
     "EQUIVALENCE",
@@ -180,13 +179,12 @@ def verdict(cmp: Comparison, a: str | None = None, b: str | None = None) -> dict
     a, b = a or names[0], b or names[1]
     out = {}
     for key in METRICS:
-        d = np.asarray(cmp.metrics[a][key]) - np.asarray(cmp.metrics[b][key])
-        mean = float(d.mean())
-        se = float(d.std(ddof=1) / math.sqrt(d.size)) if d.size > 1 else 0.0
+        mean, se = paired_difference(cmp.metrics[a][key], cmp.metrics[b][key])
+        n = np.size(cmp.metrics[a][key])
         higher = METRIC_LABELS[key][1]
         scale = max(abs(float(np.mean(cmp.metrics[a][key]))), abs(float(np.mean(cmp.metrics[b][key]))))
         # within two standard errors, or too close to matter (identical closed loops near the reference)
-        tie = mean == 0.0 or (d.size > 1 and abs(mean) <= 2.0 * se) or abs(mean) <= EQUIVALENCE * scale
+        tie = mean == 0.0 or (n > 1 and abs(mean) <= 2.0 * se) or abs(mean) <= EQUIVALENCE * scale
         better = "tie" if tie else a if (mean > 0) == higher else b
         out[key] = {"better": better, "mean_difference": mean, "standard_error": se, "higher_is_better": higher}
     out["success"]["mcnemar"] = mcnemar(cmp.metrics[a]["success"], cmp.metrics[b]["success"])

@@ -535,7 +535,7 @@ def train(run_dir: Path, cfg: RunConfig, signals: bk.Signals, resume: bool, opti
     base_gains = None
     if (settings := cfg.residual_settings) is not None:
         law, record = load_or_tune(settings.family, run_dir, run_dir, cfg, seeds, progress=options.progress)
-        residual = (residual_law(run_dir, None, cfg, seeds, {settings.family.name: law}), settings)
+        residual = (residual_law(run_dir, None, cfg, seeds, {settings.family.name: law}, record=record), settings)
         base_gains = record["gains"]  # the base's tuned gains, which each runner rebuilds its law from
     build_ppo_config(cfg, base_gains)  # a bad setting fails here, before Ray starts
     # ray.init installs a SIGTERM handler that exits at once; the run's (keep the newest checkpoint, note it) go back over it

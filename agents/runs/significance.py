@@ -26,7 +26,20 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-__all__ = ["TWO_SE_FALSE_POSITIVE_RATE", "binomial_two_sided_p", "discordant_counts", "false_positive_rate", "mcnemar"]
+__all__ = [
+    "TWO_SE_FALSE_POSITIVE_RATE",
+    "binomial_two_sided_p",
+    "discordant_counts",
+    "false_positive_rate",
+    "mcnemar",
+    "paired_difference",
+]
+
+
+def paired_difference(a: ArrayLike, b: ArrayLike) -> tuple[float, float]:
+    """The mean of the per-seed differences ``a - b`` and its standard error (s.d. with ddof 1 over sqrt(n); 0 for one seed)."""
+    d = np.asarray(a, dtype=np.float64) - np.asarray(b, dtype=np.float64)
+    return float(d.mean()), float(d.std(ddof=1) / math.sqrt(d.size)) if d.size > 1 else 0.0
 
 
 def false_positive_rate(standard_errors: float) -> float:
